@@ -1,0 +1,21 @@
+//! The Total Lagrangian 8-node hexahedron.
+//!
+//! glossa integrates each hexahedron at one point (its centroid) with the
+//! uniform-strain gradient of Flanagan & Belytschko (1981), and stabilises the
+//! four zero-energy hourglass modes with a stiffness proportional to the
+//! shear modulus, as TLED does (Joldes, Wittek & Miller 2009). Why this
+//! element and not full 2x2x2 integration:
+//!
+//! - Near incompressibility: with a single volumetric sample per element the
+//!   volumetric constraint count equals the element count (as for mean
+//!   dilatation), so the element does not lock; 2x2x2 full integration
+//!   imposes eight constraints per element and locks.
+//! - Cost: one stress evaluation per element instead of eight, which is what
+//!   makes thousands of activation patterns affordable, on the CPU and on GPUs.
+//! - Hourglass modes are isochoric to first order, so stabilising them with
+//!   the shear modulus (not the bulk modulus) adds no volumetric stiffness.
+//!
+//! Node order is that of VTK and Abaqus C3D8: nodes 0-3 on the face
+//! zeta = -1, counter-clockwise seen from +zeta, nodes 4-7 above them.
+
+pub mod hex8;

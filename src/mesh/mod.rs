@@ -1,0 +1,496 @@
+//! Hexahedral meshes with node sets, muscle element sets and fibre directions.
+//!
+//! A [`Mesh`] holds reference node positions (m), 8-node hexahedra (indices
+//! into the node array, VTK/Abaqus order), named node sets (`hyoid`,
+//! `mandible`, ...) and muscle sets: each a [`MuscleName`], its elements and
+//! one unit reference fibre direction per element. Sets may overlap, as in
+//! the chapter's model (a region can belong to several muscles), and each
+//! muscle keeps its own fibre direction in an element it shares.
+//!
+//! Every reader ends with [`Mesh::validate`]: a mesh is either whole and valid
+//! or not returned at all.
+
+pub mod abaqus;
+pub mod artisynth;
+pub mod obstacle;
+pub mod tongue;
+pub mod vtu;
+
+pub use obstacle::Obstacle;
+
+use crate::element::hex8;
+use crate::muscle_names::MuscleName;
+use std::collections::BTreeMap;
+
+/// A muscle element set with its fibre directions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MuscleSet {
+    pub name: MuscleName,
+    /// Element indices (into [`Mesh::elements`]), without repeats.
+    pub elements: Vec<u32>,
+    /// Unit reference fibre direction a0 for each entry of `elements`.
+    pub fibres: Vec<[f64; 3]>,
+}
+
+/// A hexahedral mesh in the reference configuration.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Where the mesh came from (a path, or `generated:NAME`), for messages.
+    pub source: String,
+    /// Reference node positions, m.
+    pub nodes: Vec<[f64; 3]>,
+    /// The id of each node in its source file (for messages and round trips).
+    pub node_ids: Vec<u64>,
+    /// Hexahedra as node indices.
+    pub elements: Vec<[u32; 8]>,
+    /// The id of each element in its source file.
+    pub element_ids: Vec<u64>,
+    /// Named node sets, as node indices.
+    pub node_sets: BTreeMap<String, Vec<u32>>,
+    /// Muscle sets.
+    pub muscles: Vec<MuscleSet>,
+}
+
+/// Why a mesh was refused. Each names where the problem is.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("{file}:{line}: {message}")]
+    Parse {
+        file: String,
+        line: usize,
+        message: String,
+    },
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}:{line}: node id {id} is defined twice (first on line {first_line})")]
+    DuplicateNodeId {
+        file: String,
+        line: usize,
+        first_line: usize,
+        id: u64,
+    },
+    #[error("{file}:{line}: element id {id} is defined twice (first on line {first_line})")]
+    DuplicateElementId {
+        file: String,
+        line: usize,
+        first_line: usize,
+        id: u64,
+    },
+    #[error("{file}:{line}: element {element} refers to node {node}, which is not defined")]
+    MissingNode {
+        file: String,
+        line: usize,
+        element: u64,
+        node: u64,
+    },
+    #[error("{file}:{line}: set refers to element {element}, which is not defined")]
+    MissingElement {
+        file: String,
+        line: usize,
+        element: u64,
+    },
+    #[error("{file}:{line}: unknown muscle name '{name}' (expected one of GGA GGM GGP STY HG VERT TRANS SL IL GH MH, optionally with _L or _R)")]
+    UnknownMuscle {
+        file: String,
+        line: usize,
+        name: String,
+    },
+    #[error("{file}: element {element} is {kind}: Jacobian determinant {jacobian:.3e} at quadrature point {point} (relative {relative:.3e})")]
+    BadJacobian {
+        file: String,
+        element: u64,
+        point: usize,
+        jacobian: f64,
+        relative: f64,
+        kind: &'static str,
+    },
+    #[error("{file}: node {node} is not used by any element")]
+    UnreferencedNode { file: String, node: u64 },
+    #[error("{file}: muscle {muscle}: element {element} has a zero-length fibre direction")]
+    ZeroFibre {
+        file: String,
+        muscle: String,
+        element: u64,
+    },
+    #[error("{file}: muscle {muscle}: {message}")]
+    BadMuscleSet {
+        file: String,
+        muscle: String,
+        message: String,
+    },
+    #[error("{file}: node set '{set}': {message}")]
+    BadNodeSet {
+        file: String,
+        set: String,
+        message: String,
+    },
+    #[error("{file}: {message}")]
+    Invalid { file: String, message: String },
+}
+
+/// Relative Jacobian below which an element counts as degenerate: det J at a
+/// quadrature point divided by (mean edge length / 2)^3, which is 1 for a cube.
+pub const DEGENERATE_RELATIVE_JACOBIAN: f64 = 1e-6;
+
+/// Summary numbers of a mesh, as `glossa mesh info` prints them.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MeshInfo {
+    pub nodes: usize,
+    pub elements: usize,
+    pub volume_m3: f64,
+    pub bbox_min_m: [f64; 3],
+    pub bbox_max_m: [f64; 3],
+    pub muscles: Vec<(String, usize)>,
+    pub node_sets: Vec<(String, usize)>,
+    /// Smallest scaled Jacobian over all elements (1 = cube).
+    pub worst_quality: f64,
+    /// Element id with the smallest scaled Jacobian.
+    pub worst_element: u64,
+}
+
+impl Mesh {
+    /// Positions of the eight nodes of element `e`.
+    pub fn element_nodes(&self, e: usize) -> [[f64; 3]; 8] {
+        let conn = self.elements[e];
+        let mut x = [[0.0; 3]; 8];
+        for a in 0..8 {
+            x[a] = self.nodes[conn[a] as usize];
+        }
+        x
+    }
+
+    /// Reference centroid of element `e`.
+    pub fn element_centroid(&self, e: usize) -> [f64; 3] {
+        let x = self.element_nodes(e);
+        let mut c = [0.0; 3];
+        for p in x {
+            for i in 0..3 {
+                c[i] += 0.125 * p[i];
+            }
+        }
+        c
+    }
+
+    /// Total reference volume, m^3.
+    pub fn volume(&self) -> f64 {
+        (0..self.elements.len())
+            .map(|e| hex8::volume(&self.element_nodes(e)))
+            .sum()
+    }
+
+    /// Axis-aligned bounding box (min, max), m.
+    pub fn bounding_box(&self) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in &self.nodes {
+            for i in 0..3 {
+                lo[i] = lo[i].min(p[i]);
+                hi[i] = hi[i].max(p[i]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The muscle set of a given name, if the mesh has one.
+    pub fn muscle(&self, name: &str) -> Option<&MuscleSet> {
+        let n = MuscleName::parse(name)?;
+        self.muscles.iter().find(|m| m.name == n)
+    }
+
+    /// Counts, volume, box, per-muscle element counts and worst quality.
+    pub fn info(&self) -> MeshInfo {
+        let (lo, hi) = self.bounding_box();
+        let mut worst = f64::INFINITY;
+        let mut worst_element = 0;
+        for e in 0..self.elements.len() {
+            let q = hex8::scaled_jacobian(&self.element_nodes(e));
+            if q < worst {
+                worst = q;
+                worst_element = self.element_ids[e];
+            }
+        }
+        MeshInfo {
+            nodes: self.nodes.len(),
+            elements: self.elements.len(),
+            volume_m3: self.volume(),
+            bbox_min_m: lo,
+            bbox_max_m: hi,
+            muscles: self
+                .muscles
+                .iter()
+                .map(|m| (m.name.to_string(), m.elements.len()))
+                .collect(),
+            node_sets: self
+                .node_sets
+                .iter()
+                .map(|(k, v)| (k.clone(), v.len()))
+                .collect(),
+            worst_quality: worst,
+            worst_element,
+        }
+    }
+
+    /// Checks everything a solver relies on. Each failure names the file and
+    /// the element, node or set at fault:
+    /// - array lengths agree, ids are unique;
+    /// - every element's nodes exist and every node is used;
+    /// - det J > 0 and not near 0 at every 2x2x2 quadrature point;
+    /// - muscle sets refer to existing elements, once each, with non-zero
+    ///   fibres (normalised here to unit length);
+    /// - node sets refer to existing nodes.
+    pub fn validate(&mut self) -> Result<(), MeshError> {
+        let file = self.source.clone();
+        let n_nodes = self.nodes.len();
+        let n_elems = self.elements.len();
+        if n_elems == 0 {
+            return Err(MeshError::Invalid {
+                file,
+                message: "the mesh has no hexahedra".into(),
+            });
+        }
+        if self.node_ids.len() != n_nodes || self.element_ids.len() != n_elems {
+            return Err(MeshError::Invalid {
+                file,
+                message: "node or element id arrays do not match the node or element count".into(),
+            });
+        }
+        let mut seen = std::collections::HashMap::with_capacity(n_nodes);
+        for (i, &id) in self.node_ids.iter().enumerate() {
+            if let Some(first) = seen.insert(id, i) {
+                return Err(MeshError::Invalid {
+                    file,
+                    message: format!("node id {id} is used by nodes {first} and {i}"),
+                });
+            }
+        }
+        let mut seen = std::collections::HashMap::with_capacity(n_elems);
+        for (i, &id) in self.element_ids.iter().enumerate() {
+            if let Some(first) = seen.insert(id, i) {
+                return Err(MeshError::Invalid {
+                    file,
+                    message: format!("element id {id} is used by elements {first} and {i}"),
+                });
+            }
+        }
+        for (i, p) in self.nodes.iter().enumerate() {
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(MeshError::Invalid {
+                    file,
+                    message: format!("node {} has a non-finite coordinate", self.node_ids[i]),
+                });
+            }
+        }
+        let mut used = vec![false; n_nodes];
+        for (e, conn) in self.elements.iter().enumerate() {
+            for &n in conn {
+                if n as usize >= n_nodes {
+                    return Err(MeshError::Invalid {
+                        file,
+                        message: format!(
+                            "element {} refers to node index {n}, beyond the {n_nodes} nodes",
+                            self.element_ids[e]
+                        ),
+                    });
+                }
+                used[n as usize] = true;
+            }
+        }
+        if let Some(i) = used.iter().position(|u| !u) {
+            return Err(MeshError::UnreferencedNode {
+                file,
+                node: self.node_ids[i],
+            });
+        }
+        let gauss = hex8::gauss_points();
+        for e in 0..n_elems {
+            let x = self.element_nodes(e);
+            let mut edge = 0.0;
+            const EDGES: [[usize; 2]; 12] = [
+                [0, 1],
+                [1, 2],
+                [2, 3],
+                [3, 0],
+                [4, 5],
+                [5, 6],
+                [6, 7],
+                [7, 4],
+                [0, 4],
+                [1, 5],
+                [2, 6],
+                [3, 7],
+            ];
+            for [a, b] in EDGES {
+                let d = [x[b][0] - x[a][0], x[b][1] - x[a][1], x[b][2] - x[a][2]];
+                edge += (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / 12.0;
+            }
+            let scale = (0.5 * edge).powi(3);
+            for (q, &g) in gauss.iter().enumerate() {
+                let j = hex8::det3(&hex8::jacobian(&x, g));
+                let relative = if scale > 0.0 { j / scale } else { 0.0 };
+                if !(relative > DEGENERATE_RELATIVE_JACOBIAN) {
+                    return Err(MeshError::BadJacobian {
+                        file,
+                        element: self.element_ids[e],
+                        point: q,
+                        jacobian: j,
+                        relative,
+                        kind: if j < 0.0 { "inverted" } else { "degenerate" },
+                    });
+                }
+            }
+        }
+        for m in &mut self.muscles {
+            let name = m.name.to_string();
+            if m.elements.len() != m.fibres.len() {
+                return Err(MeshError::BadMuscleSet {
+                    file,
+                    muscle: name,
+                    message: format!(
+                        "{} elements but {} fibre directions",
+                        m.elements.len(),
+                        m.fibres.len()
+                    ),
+                });
+            }
+            let mut in_set = std::collections::HashSet::with_capacity(m.elements.len());
+            for (k, &e) in m.elements.iter().enumerate() {
+                if e as usize >= n_elems {
+                    return Err(MeshError::BadMuscleSet {
+                        file,
+                        muscle: name,
+                        message: format!("element index {e} is beyond the {n_elems} elements"),
+                    });
+                }
+                if !in_set.insert(e) {
+                    return Err(MeshError::BadMuscleSet {
+                        file,
+                        muscle: name,
+                        message: format!(
+                            "element {} is listed twice",
+                            self.element_ids[e as usize]
+                        ),
+                    });
+                }
+                let a = m.fibres[k];
+                let len = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+                if !(len > 1e-12) || !len.is_finite() {
+                    return Err(MeshError::ZeroFibre {
+                        file,
+                        muscle: name,
+                        element: self.element_ids[e as usize],
+                    });
+                }
+                m.fibres[k] = [a[0] / len, a[1] / len, a[2] / len];
+            }
+        }
+        let mut names = std::collections::HashSet::new();
+        for m in &self.muscles {
+            if !names.insert(m.name) {
+                return Err(MeshError::BadMuscleSet {
+                    file,
+                    muscle: m.name.to_string(),
+                    message: "the muscle set is defined twice".into(),
+                });
+            }
+        }
+        for (set, nodes) in &self.node_sets {
+            if let Some(&n) = nodes.iter().find(|&&n| n as usize >= n_nodes) {
+                return Err(MeshError::BadNodeSet {
+                    file,
+                    set: set.clone(),
+                    message: format!("node index {n} is beyond the {n_nodes} nodes"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Turns the mesh rigidly: x -> R x + t (R a rotation matrix, rows).
+    /// Fibres turn with it.
+    pub fn transform_rigid(&mut self, r: [[f64; 3]; 3], t: [f64; 3]) {
+        let apply = |p: [f64; 3]| {
+            let mut q = [0.0; 3];
+            for i in 0..3 {
+                q[i] = r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2];
+            }
+            q
+        };
+        for p in &mut self.nodes {
+            let q = apply(*p);
+            *p = [q[0] + t[0], q[1] + t[1], q[2] + t[2]];
+        }
+        for m in &mut self.muscles {
+            for a in &mut m.fibres {
+                *a = apply(*a);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_meshes {
+    use super::*;
+
+    /// A structured block of nx x ny x nz hexahedra of size (lx, ly, lz),
+    /// with its corner at the origin. Node sets `x0` and `x1` on the faces
+    /// x = 0 and x = lx.
+    pub fn block(n: [usize; 3], l: [f64; 3]) -> Mesh {
+        crate::mesh::block(n, l)
+    }
+}
+
+/// A structured block of n[0] x n[1] x n[2] hexahedra spanning [0, l] on each
+/// axis, for tests and specimens. Node sets on its six faces: `x0`, `x1`,
+/// `y0`, `y1`, `z0`, `z1`. No muscles.
+pub fn block(n: [usize; 3], l: [f64; 3]) -> Mesh {
+    let idx = |i: usize, j: usize, k: usize| (i + (n[0] + 1) * (j + (n[1] + 1) * k)) as u32;
+    let mut mesh = Mesh {
+        source: format!("generated:block{}x{}x{}", n[0], n[1], n[2]),
+        ..Default::default()
+    };
+    for k in 0..=n[2] {
+        for j in 0..=n[1] {
+            for i in 0..=n[0] {
+                mesh.nodes.push([
+                    l[0] * i as f64 / n[0] as f64,
+                    l[1] * j as f64 / n[1] as f64,
+                    l[2] * k as f64 / n[2] as f64,
+                ]);
+            }
+        }
+    }
+    mesh.node_ids = (1..=mesh.nodes.len() as u64).collect();
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                mesh.elements.push([
+                    idx(i, j, k),
+                    idx(i + 1, j, k),
+                    idx(i + 1, j + 1, k),
+                    idx(i, j + 1, k),
+                    idx(i, j, k + 1),
+                    idx(i + 1, j, k + 1),
+                    idx(i + 1, j + 1, k + 1),
+                    idx(i, j + 1, k + 1),
+                ]);
+            }
+        }
+    }
+    mesh.element_ids = (1..=mesh.elements.len() as u64).collect();
+    for (axis, name0, name1) in [(0, "x0", "x1"), (1, "y0", "y1"), (2, "z0", "z1")] {
+        let tol = 1e-9 * l[axis];
+        let s0 = (0..mesh.nodes.len() as u32)
+            .filter(|&i| mesh.nodes[i as usize][axis] < tol)
+            .collect();
+        let s1 = (0..mesh.nodes.len() as u32)
+            .filter(|&i| mesh.nodes[i as usize][axis] > l[axis] - tol)
+            .collect();
+        mesh.node_sets.insert(name0.into(), s0);
+        mesh.node_sets.insert(name1.into(), s1);
+    }
+    mesh
+}

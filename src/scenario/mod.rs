@@ -1,0 +1,6 @@
+//! Scenario files.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{0}")]
+    Invalid(String),
+}
