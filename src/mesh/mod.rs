@@ -494,3 +494,28 @@ pub fn block(n: [usize; 3], l: [f64; 3]) -> Mesh {
     }
     mesh
 }
+
+/// Reads a mesh by its path: `.inp` -> Abaqus ([`abaqus::read_inp`]), `.vtu`
+/// -> the glossa VTU schema ([`vtu::read_mesh`]), a folder or a `tongue.node`
+/// file -> the ArtiSynth tongue ([`artisynth::read_artisynth`]).
+pub fn read_mesh(path: &std::path::Path) -> Result<Mesh, MeshError> {
+    if path.is_dir() {
+        return artisynth::read_artisynth(path);
+    }
+    if path.file_name().is_some_and(|n| n == "tongue.node") {
+        return artisynth::read_artisynth(path.parent().unwrap_or(std::path::Path::new(".")));
+    }
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("inp") => abaqus::read_inp(path),
+        Some("vtu") => vtu::read_mesh(path),
+        _ => Err(MeshError::Invalid {
+            file: path.display().to_string(),
+            message: "unknown mesh format: expected an Abaqus .inp, a glossa .vtu, or an \
+                      ArtiSynth folder (or its tongue.node)"
+                .into(),
+        }),
+    }
+}
