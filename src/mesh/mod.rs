@@ -431,18 +431,6 @@ impl Mesh {
     }
 }
 
-#[cfg(test)]
-pub(crate) mod test_meshes {
-    use super::*;
-
-    /// A structured block of nx x ny x nz hexahedra of size (lx, ly, lz),
-    /// with its corner at the origin. Node sets `x0` and `x1` on the faces
-    /// x = 0 and x = lx.
-    pub fn block(n: [usize; 3], l: [f64; 3]) -> Mesh {
-        crate::mesh::block(n, l)
-    }
-}
-
 /// A structured block of n[0] x n[1] x n[2] hexahedra spanning [0, l] on each
 /// axis, for tests and specimens. Node sets on its six faces: `x0`, `x1`,
 /// `y0`, `y1`, `z0`, `z1`. No muscles.

@@ -1,1 +1,59 @@
+//! The CPU backend: one module per pass, each named as the WGSL pass it
+//! mirrors (`shaders/<pass>.wgsl`).
+//!
+//! A step is:
+//! 1. [`element_forces`]: per element, the deformation gradient, the Yeoh and
+//!    Hill-type stresses, the hourglass forces, written as eight element-local
+//!    nodal forces. No scatter: each element writes only its own slots.
+//! 2. [`node_update`]: per node, the gather of those forces through the
+//!    node-to-(element, local node) table in a fixed order, gravity and
+//!    obstacle contact, boundary conditions, and the central-difference
+//!    update with mass damping.
+//!
+//! Every `check_interval` steps [`stable_time_step`] re-evaluates the
+//! critical step on the current geometry and activation; at output times
+//! [`element_outputs`] evaluates the stress and strain fields and energies.
 
+pub mod element_forces;
+pub mod element_outputs;
+pub mod node_update;
+pub mod stable_time_step;
+
+use glam::{DMat3, DVec3};
+
+/// Below this many items a pass runs on the calling thread: waking the
+/// thread pool costs more than a few thousand items of work.
+pub const PARALLEL_THRESHOLD: usize = 4096;
+
+/// Whether a pass over `n` items should use the thread pool.
+#[inline]
+pub fn parallel(n: usize) -> bool {
+    n >= PARALLEL_THRESHOLD && rayon::current_num_threads() > 1
+}
+
+/// The mean deformation gradient F = I + sum_a u_a (x) B_a of element `e`
+/// and its rate Fdot = sum_a v_a (x) B_a.
+#[inline]
+pub fn deformation_gradient(
+    conn: &[u32; 8],
+    b: &[[f64; 3]; 8],
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+) -> (DMat3, DMat3) {
+    let mut f = DMat3::IDENTITY;
+    let mut f_dot = DMat3::ZERO;
+    for a in 0..8 {
+        let n = conn[a] as usize;
+        let ua = DVec3::from_array(u[n]);
+        let va = DVec3::from_array(v[n]);
+        let ba = b[a];
+        // outer(ua, ba): column j is ua * ba[j].
+        f.x_axis += ua * ba[0];
+        f.y_axis += ua * ba[1];
+        f.z_axis += ua * ba[2];
+        f_dot.x_axis += va * ba[0];
+        f_dot.y_axis += va * ba[1];
+        f_dot.z_axis += va * ba[2];
+    }
+    (f, f_dot)
+}

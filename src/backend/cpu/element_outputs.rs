@@ -1,0 +1,101 @@
+//! Pass `element_outputs` (twin of `shaders/element_outputs.wgsl`): the
+//! fields written at output times, per element.
+
+use super::deformation_gradient;
+use super::element_forces::element_stress;
+use crate::element::hex8;
+use crate::material::{measures, muscle, yeoh};
+use crate::solver::Model;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Output fields of one element.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ElementOutput {
+    /// Von Mises equivalent logarithmic strain, dimensionless.
+    pub von_mises_strain: f64,
+    /// Von Mises Cauchy stress, Pa.
+    pub von_mises_stress: f64,
+    /// Largest fibre stretch of the element's fibres (1 without fibres).
+    pub fibre_stretch: f64,
+    /// Largest activation among the element's fibres.
+    pub activation: f64,
+    /// det F of the mean deformation gradient.
+    pub jacobian: f64,
+    /// Stored energy: V0 (W_yeoh + sum W_passive fibre) + hourglass energy, J.
+    pub strain_energy: f64,
+    /// Exact current volume of the deformed trilinear hexahedron, m^3.
+    pub current_volume: f64,
+}
+
+/// Output fields of element `e`.
+pub fn element_output(
+    model: &Model,
+    e: usize,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+) -> ElementOutput {
+    let conn = &model.elements[e];
+    let (f, f_dot) = deformation_gradient(conn, &model.gradients[e], u, v);
+    let j = f.determinant();
+    let (p, max_stretch) = element_stress(model, e, f, f_dot, activation);
+    let lo = model.fibre_offsets[e] as usize;
+    let hi = model.fibre_offsets[e + 1] as usize;
+    let mut energy = yeoh::strain_energy(&model.tissue, f);
+    let mut act: f64 = 0.0;
+    for fibre in &model.fibres[lo..hi] {
+        let stretch = (f * DVec3::from_array(fibre.direction)).length();
+        energy += muscle::passive_energy(&model.muscle, stretch);
+        act = act.max(activation[fibre.channel as usize]);
+    }
+    let k = super::element_forces::hourglass_tensor(&model.hourglass_stiffness[e]);
+    let mut hg = 0.0;
+    for g in &model.hourglass[e] {
+        let mut q = DVec3::ZERO;
+        for a in 0..8 {
+            q += DVec3::from_array(u[conn[a] as usize]) * g[a];
+        }
+        hg += q.dot(k * q);
+    }
+    let mut x = [[0.0; 3]; 8];
+    for a in 0..8 {
+        let n = conn[a] as usize;
+        let r = model.reference_positions[n];
+        x[a] = [r[0] + u[n][0], r[1] + u[n][1], r[2] + u[n][2]];
+    }
+    ElementOutput {
+        von_mises_strain: measures::von_mises_strain(f),
+        von_mises_stress: if j > 0.0 {
+            measures::von_mises_stress(measures::cauchy(p, f))
+        } else {
+            f64::NAN
+        },
+        fibre_stretch: if hi > lo { max_stretch } else { 1.0 },
+        activation: act,
+        jacobian: j,
+        strain_energy: model.volumes[e] * energy + 0.5 * hg,
+        current_volume: hex8::volume(&x),
+    }
+}
+
+/// Runs the pass over all elements.
+pub fn element_outputs(
+    model: &Model,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    out: &mut Vec<ElementOutput>,
+) {
+    out.resize(model.n_elements, ElementOutput::default());
+    let pass =
+        |(e, o): (usize, &mut ElementOutput)| *o = element_output(model, e, u, v, activation);
+    if super::parallel(out.len()) {
+        out.par_iter_mut()
+            .with_min_len(256)
+            .enumerate()
+            .for_each(pass);
+    } else {
+        out.iter_mut().enumerate().for_each(pass);
+    }
+}

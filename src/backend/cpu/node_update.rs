@@ -1,0 +1,146 @@
+//! Pass `node_update` (twin of `shaders/node_update.wgsl`).
+//!
+//! For node n with lumped mass m, at step n -> n + 1:
+//!
+//! f = sum over (e, a) of n of f_e,a  +  m g  +  sum_obstacles k_c (-d) grad d / |grad d|
+//! v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
+//! u(n+1)   = u(n) + dt v(n+1/2),
+//!
+//! with dt = t(n+1) - t(n) and D = (dt(n-1/2) + dt) / 2 the step between
+//! the half-step velocities (D = dt / 2 at the first step, from rest).
+//! Fixed components keep u = 0, v = 0; prescribed components take their
+//! motion's displacement at t(n+1), v = (u(n+1) - u(n)) / dt. The damping work alpha m |v(n)|^2 D, with v(n)
+//! the mean of the half-step velocities, is added to the node's tally.
+
+use crate::solver::Model;
+use rayon::prelude::*;
+
+/// Uniform inputs of one node update.
+#[derive(Clone, Copy, Debug)]
+pub struct NodeStep {
+    /// t(n+1), s.
+    pub time_next: f64,
+    /// dt = t(n+1) - t(n), s.
+    pub dt: f64,
+    /// D, s.
+    pub dt_velocity: f64,
+}
+
+/// A node whose velocity or displacement stopped being finite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DivergedNode {
+    pub node: usize,
+}
+
+/// Gathered element force on node `n`.
+#[inline]
+pub fn gather_force(model: &Model, forces: &[[[f64; 3]; 8]], n: usize) -> [f64; 3] {
+    let mut f = [0.0; 3];
+    let lo = model.node_offsets[n] as usize;
+    let hi = model.node_offsets[n + 1] as usize;
+    for &entry in &model.node_entries[lo..hi] {
+        let fe = forces[(entry / 8) as usize][(entry % 8) as usize];
+        f[0] += fe[0];
+        f[1] += fe[1];
+        f[2] += fe[2];
+    }
+    f
+}
+
+/// External (gravity and contact) force on node `n` at displacement `u_n`,
+/// and its contact penalty energy.
+#[inline]
+pub fn external_force(
+    model: &Model,
+    contact_stiffness: &[f64],
+    n: usize,
+    u_n: [f64; 3],
+) -> ([f64; 3], f64) {
+    let m = model.mass[n];
+    let g = model.gravity_m_s2;
+    let mut f = [m * g[0], m * g[1], m * g[2]];
+    let mut energy = 0.0;
+    if !model.obstacles.is_empty() {
+        let x0 = model.reference_positions[n];
+        let x = [x0[0] + u_n[0], x0[1] + u_n[1], x0[2] + u_n[2]];
+        for grid in &model.obstacles {
+            let (fc, ec) = grid.penalty_force(x, contact_stiffness[n]);
+            f[0] += fc[0];
+            f[1] += fc[1];
+            f[2] += fc[2];
+            energy += ec;
+        }
+    }
+    (f, energy)
+}
+
+/// Runs the pass over all nodes in parallel.
+#[allow(clippy::too_many_arguments)]
+pub fn node_update(
+    model: &Model,
+    step: NodeStep,
+    forces: &[[[f64; 3]; 8]],
+    contact_stiffness: &[f64],
+    u: &mut [[f64; 3]],
+    v: &mut [[f64; 3]],
+    damping_work: &mut [f64],
+) -> Result<(), DivergedNode> {
+    let alpha = model.damping_alpha_per_s;
+    let d = step.dt_velocity;
+    let pass = |(n, ((un, vn), wn)): (usize, ((&mut [f64; 3], &mut [f64; 3]), &mut f64))| {
+        let c = model.node_constraint[n];
+        let fi = gather_force(model, forces, n);
+        let (fe, _) = external_force(model, contact_stiffness, n, *un);
+        let prescribed = if c.motion_mask != 0 {
+            model.prescribed[c.motion as usize]
+                .displacement(model.reference_positions[n], step.time_next)
+        } else {
+            [0.0; 3]
+        };
+        let inv_m = 1.0 / model.mass[n];
+        let mut v2 = 0.0;
+        for i in 0..3 {
+            let bit = 1u8 << i;
+            if c.motion_mask & bit != 0 {
+                vn[i] = (prescribed[i] - un[i]) / step.dt;
+                un[i] = prescribed[i];
+            } else if c.fixed_mask & bit != 0 {
+                un[i] = 0.0;
+                vn[i] = 0.0;
+            } else {
+                let old = vn[i];
+                let new = ((1.0 - 0.5 * alpha * d) * old + d * (fi[i] + fe[i]) * inv_m)
+                    / (1.0 + 0.5 * alpha * d);
+                let mean = 0.5 * (old + new);
+                v2 += mean * mean;
+                vn[i] = new;
+                un[i] += step.dt * new;
+            }
+        }
+        *wn += alpha * model.mass[n] * v2 * d;
+        if !(un.iter().chain(vn.iter()).all(|x| x.is_finite())) {
+            return Some(DivergedNode { node: n });
+        }
+        None
+    };
+    let bad = if super::parallel(u.len()) {
+        u.par_iter_mut()
+            .with_min_len(512)
+            .zip(v.par_iter_mut())
+            .zip(damping_work.par_iter_mut())
+            .enumerate()
+            .filter_map(pass)
+            .min_by_key(|b| b.node)
+    } else {
+        u.iter_mut()
+            .zip(v.iter_mut())
+            .zip(damping_work.iter_mut())
+            .enumerate()
+            .filter_map(pass)
+            .min_by_key(|b| b.node)
+    };
+    match bad {
+        Some(b) => Err(b),
+        None => Ok(()),
+    }
+}

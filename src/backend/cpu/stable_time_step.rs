@@ -1,0 +1,82 @@
+//! Pass `stable_time_step` (twin of `shaders/stable_time_step.wgsl`).
+//!
+//! The critical step of a one-point hexahedron with lumped mass follows
+//! from its largest eigenfrequency (Flanagan & Belytschko 1981):
+//!
+//! omega_max^2 <= 8 c^2 sum_a |b_a|^2,  dt_crit = 2 / omega_max,
+//!
+//! with b_a = F^-T B_a the current gradients and c the largest wave speed
+//! the current tangent allows:
+//!
+//! rho c^2 = kappa + 4/3 mu_t + alpha_hg mu + E_fibre,
+//!
+//! mu_t the Yeoh tangent shear modulus at the current I1bar and E_fibre the
+//! sum over the element's fibres of an upper bound of their tangent
+//! stiffness at the current stretch and activation (dilatational and active
+//! fibre waves, as the issue asks). By Irons' element eigenvalue theorem the
+//! mesh's omega_max is at most the largest element's, so the minimum over
+//! elements is a safe step.
+
+use super::deformation_gradient;
+use crate::material::{muscle, yeoh};
+use crate::solver::Model;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Critical step of element `e` at displacement `u`, activation `activation`.
+pub fn element_critical_step(model: &Model, e: usize, u: &[[f64; 3]], activation: &[f64]) -> f64 {
+    let conn = &model.elements[e];
+    let b = &model.gradients[e];
+    let (f, _) = deformation_gradient(conn, b, u, u);
+    let j = f.determinant();
+    if !(j > 0.0) {
+        return 0.0;
+    }
+    let f_inv_t = f.inverse().transpose();
+    let mut bb = 0.0;
+    for ba in b {
+        bb += (f_inv_t * DVec3::from_array(*ba)).length_squared();
+    }
+    let t = &model.tissue;
+    let i1m3 = j.powf(-2.0 / 3.0) * yeoh::trace_ftf(f) - 3.0;
+    let i1m3 = i1m3.max(0.0);
+    let mu_t =
+        2.0 * yeoh::dw_di1bar(t, i1m3) + 4.0 * (2.0 * t.c20_pa + 6.0 * t.c30_pa * i1m3) * i1m3;
+    let mut modulus = t.bulk_modulus_pa + 4.0 / 3.0 * mu_t + model.hourglass_coefficient_mu();
+    let lo = model.fibre_offsets[e] as usize;
+    let hi = model.fibre_offsets[e + 1] as usize;
+    for fibre in &model.fibres[lo..hi] {
+        let stretch = (f * DVec3::from_array(fibre.direction)).length();
+        modulus += muscle::fibre_stiffness_bound(
+            &model.muscle,
+            activation[fibre.channel as usize],
+            stretch,
+        );
+    }
+    let c2 = modulus / t.density_kg_m3;
+    let omega = (8.0 * c2 * bb).sqrt();
+    2.0 / omega
+}
+
+/// The smallest critical step over all elements, s, and the element that sets it.
+pub fn stable_time_step(model: &Model, u: &[[f64; 3]], activation: &[f64]) -> (f64, usize) {
+    let smaller = |a: (f64, usize), b: (f64, usize)| {
+        if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+            b
+        } else {
+            a
+        }
+    };
+    let step = |e: usize| (element_critical_step(model, e, u, activation), e);
+    if super::parallel(model.n_elements) {
+        (0..model.n_elements)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(step)
+            .reduce(|| (f64::INFINITY, usize::MAX), smaller)
+    } else {
+        (0..model.n_elements)
+            .map(step)
+            .fold((f64::INFINITY, usize::MAX), smaller)
+    }
+}

@@ -1,0 +1,316 @@
+//! Hill-type transversely isotropic muscle fibres (Blemker, Pinsky & Delp
+//! 2005; Nazari et al. 2013, the model of the chapter's section 3.2).
+//!
+//! Along the unit reference fibre direction a0 the fibre stretch is
+//! lambda = |F a0| and the fibre carries a nominal stress (force per
+//! reference area)
+//!
+//! s(lambda, lambda_dot, a) = sigma_max (a fL(lambda) fV(lambda_dot) + fP(lambda)),
+//!
+//! which enters the first Piola-Kirchhoff stress as
+//!
+//! P_f = (s / lambda) (F a0) (x) a0.
+//!
+//! The passive part derives from the energy W_f = sigma_max * integral_1^lambda fP;
+//! the active part is not conservative: it is work done by the muscle.
+//! The fibre stress adds to the isotropic Yeoh matrix stress of the element.
+//!
+//! Curves (lambda_n = lambda / optimal_stretch):
+//! - fL, active force-length (Blemker 2005): 9 (l - 0.4)^2 on [0.4, 0.6],
+//!   1 - 4 (1 - l)^2 on [0.6, 1.4], 9 (l - 1.6)^2 on [1.4, 1.6], 0 outside.
+//! - fP, passive fibre (Blemker 2005): 0 for l <= 1,
+//!   P1 (exp(P2 (l - 1)) - 1) up to l*, then its tangent line.
+//! - fV, force-velocity with u = lambda_dot / v_max (lambda_dot < 0 when
+//!   shortening): in shortening Hill's hyperbola (1 + u) / (1 - u / k)
+//!   (Hill 1938), 0 below u = -1; in lengthening
+//!   1 + (f_ecc - 1) u / (u + k_e) with k_e = (f_ecc - 1) k / (1 + k), which
+//!   makes fV continuous with a continuous slope at u = 0 and rise to the
+//!   eccentric plateau f_ecc (Katz 1939).
+
+use super::{check_range, MaterialError};
+use glam::{DMat3, DVec3};
+
+/// Parameters of the Hill-type fibre.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MuscleParams {
+    /// Maximal isometric stress sigma_max, Pa. Default 100 kPa: the maximum
+    /// active stress the chapter takes as reference (Titze 1994), and the
+    /// order of ArtiSynth's maximal muscle forces divided by the muscles'
+    /// cross-sections (e.g. GGP 37 N over about 4 cm^2).
+    pub sigma_max_pa: f64,
+    /// Fibre stretch at which active force peaks. Default 1: the rest
+    /// posture is taken at optimal length.
+    pub optimal_stretch: f64,
+    /// P1 of the passive curve, in units of sigma_max. Default 0.05 (Blemker 2005).
+    pub passive_p1: f64,
+    /// P2 of the passive curve, dimensionless. Default 6.6 (Blemker 2005).
+    pub passive_p2: f64,
+    /// Stretch l* beyond which the passive curve is linear. Default 1.4 (Blemker 2005).
+    pub passive_linear_stretch: f64,
+    /// Maximal shortening rate v_max, optimal lengths per second. Default
+    /// 10 /s (Zajac 1989).
+    pub vmax_per_s: f64,
+    /// Hill's curvature k = a / F0, dimensionless. Default 0.25 (Hill 1938).
+    pub hill_k: f64,
+    /// Eccentric force plateau f_ecc, in units of the isometric force.
+    /// Default 1.8 (Katz 1939).
+    pub eccentric_plateau: f64,
+}
+
+impl Default for MuscleParams {
+    fn default() -> Self {
+        MuscleParams {
+            sigma_max_pa: 1.0e5,
+            optimal_stretch: 1.0,
+            passive_p1: 0.05,
+            passive_p2: 6.6,
+            passive_linear_stretch: 1.4,
+            vmax_per_s: 10.0,
+            hill_k: 0.25,
+            eccentric_plateau: 1.8,
+        }
+    }
+}
+
+impl MuscleParams {
+    /// Checks every parameter's range.
+    pub fn validate(&self) -> Result<(), MaterialError> {
+        check_range(
+            "sigma_max_pa",
+            self.sigma_max_pa,
+            0.0,
+            1e8,
+            "0 <= sigma_max <= 100 MPa",
+        )?;
+        check_range(
+            "optimal_stretch",
+            self.optimal_stretch,
+            0.5,
+            2.0,
+            "0.5 <= optimal_stretch <= 2",
+        )?;
+        check_range("passive_p1", self.passive_p1, 0.0, 10.0, "0 <= P1 <= 10")?;
+        check_range(
+            "passive_p2",
+            self.passive_p2,
+            0.01,
+            100.0,
+            "0.01 <= P2 <= 100",
+        )?;
+        check_range(
+            "passive_linear_stretch",
+            self.passive_linear_stretch,
+            1.01,
+            5.0,
+            "1.01 <= l* <= 5",
+        )?;
+        check_range(
+            "vmax_per_s",
+            self.vmax_per_s,
+            0.1,
+            1e3,
+            "0.1 <= v_max <= 1000 /s",
+        )?;
+        check_range("hill_k", self.hill_k, 0.05, 2.0, "0.05 <= k <= 2")?;
+        check_range(
+            "eccentric_plateau",
+            self.eccentric_plateau,
+            1.0,
+            3.0,
+            "1 <= f_ecc <= 3",
+        )?;
+        Ok(())
+    }
+}
+
+/// Active force-length factor fL, dimensionless, in [0, 1].
+pub fn force_length(p: &MuscleParams, stretch: f64) -> f64 {
+    let l = stretch / p.optimal_stretch;
+    if (0.4..0.6).contains(&l) {
+        9.0 * (l - 0.4) * (l - 0.4)
+    } else if (0.6..=1.4).contains(&l) {
+        1.0 - 4.0 * (1.0 - l) * (1.0 - l)
+    } else if l > 1.4 && l <= 1.6 {
+        9.0 * (l - 1.6) * (l - 1.6)
+    } else {
+        0.0
+    }
+}
+
+/// Passive fibre factor fP, in units of sigma_max.
+pub fn passive(p: &MuscleParams, stretch: f64) -> f64 {
+    let ls = p.passive_linear_stretch;
+    if stretch <= 1.0 {
+        0.0
+    } else if stretch < ls {
+        p.passive_p1 * ((p.passive_p2 * (stretch - 1.0)).exp() - 1.0)
+    } else {
+        let (p3, p4) = passive_linear_coefficients(p);
+        p3 * stretch + p4
+    }
+}
+
+/// Slope p3 and intercept p4 of the linear continuation of fP beyond l*.
+pub fn passive_linear_coefficients(p: &MuscleParams) -> (f64, f64) {
+    let ls = p.passive_linear_stretch;
+    let e = (p.passive_p2 * (ls - 1.0)).exp();
+    let p3 = p.passive_p1 * p.passive_p2 * e;
+    let p4 = p.passive_p1 * (e - 1.0) - p3 * ls;
+    (p3, p4)
+}
+
+/// Passive fibre energy per reference volume, sigma_max * integral_1^l fP, J/m^3.
+pub fn passive_energy(p: &MuscleParams, stretch: f64) -> f64 {
+    let (p1, p2, ls) = (p.passive_p1, p.passive_p2, p.passive_linear_stretch);
+    let exp_part = |l: f64| p1 * (((p2 * (l - 1.0)).exp() - 1.0) / p2 - (l - 1.0));
+    let w = if stretch <= 1.0 {
+        0.0
+    } else if stretch < ls {
+        exp_part(stretch)
+    } else {
+        let (p3, p4) = passive_linear_coefficients(p);
+        exp_part(ls) + 0.5 * p3 * (stretch * stretch - ls * ls) + p4 * (stretch - ls)
+    };
+    p.sigma_max_pa * w
+}
+
+/// Force-velocity factor fV for a fibre stretch rate `stretch_rate` (1/s),
+/// <= 1 in shortening.
+pub fn force_velocity(p: &MuscleParams, stretch_rate: f64) -> f64 {
+    let u = stretch_rate / (p.vmax_per_s * p.optimal_stretch);
+    if u <= -1.0 {
+        0.0
+    } else if u < 0.0 {
+        (1.0 + u) / (1.0 - u / p.hill_k)
+    } else {
+        let k_e = (p.eccentric_plateau - 1.0) * p.hill_k / (1.0 + p.hill_k);
+        if k_e <= 0.0 {
+            1.0
+        } else {
+            1.0 + (p.eccentric_plateau - 1.0) * u / (u + k_e)
+        }
+    }
+}
+
+/// Nominal fibre stress s(lambda, lambda_dot, a), Pa.
+pub fn fibre_nominal_stress(
+    p: &MuscleParams,
+    stretch: f64,
+    stretch_rate: f64,
+    activation: f64,
+) -> f64 {
+    p.sigma_max_pa
+        * (activation * force_length(p, stretch) * force_velocity(p, stretch_rate)
+            + passive(p, stretch))
+}
+
+/// Fibre stretch lambda = |F a0| and its rate lambda_dot = (F a0) . (Fdot a0) / lambda.
+pub fn fibre_stretch(f: DMat3, f_dot: DMat3, a0: DVec3) -> (f64, f64) {
+    let fa = f * a0;
+    let stretch = fa.length();
+    let rate = fa.dot(f_dot * a0) / stretch;
+    (stretch, rate)
+}
+
+/// The fibre's first Piola-Kirchhoff stress P_f = (s / lambda) (F a0) (x) a0.
+pub fn fibre_first_piola(f: DMat3, a0: DVec3, nominal_stress: f64, stretch: f64) -> DMat3 {
+    let fa = f * a0 * (nominal_stress / stretch);
+    // outer(fa, a0): column j is fa * a0[j].
+    DMat3::from_cols(fa * a0.x, fa * a0.y, fa * a0.z)
+}
+
+/// An upper bound of the fibre's tangent stiffness d s / d lambda + s / lambda
+/// (Pa) over stretches in (0, max_stretch], for the stable time step, at an
+/// activation of at most `max_activation`.
+pub fn fibre_stiffness_bound(p: &MuscleParams, max_activation: f64, max_stretch: f64) -> f64 {
+    // |dfL/dl| <= 3.6 on every branch; fV <= f_ecc; fP' is increasing.
+    let l = max_stretch.max(p.passive_linear_stretch);
+    let dfp = if l >= p.passive_linear_stretch {
+        passive_linear_coefficients(p).0
+    } else {
+        p.passive_p1 * p.passive_p2 * (p.passive_p2 * (l - 1.0)).exp()
+    };
+    let active = max_activation * 3.6 / p.optimal_stretch * p.eccentric_plateau;
+    // s / lambda <= (a f_ecc + fP(l)) / 0.4 where the active part vanishes below 0.4.
+    let secant = (max_activation * p.eccentric_plateau + passive(p, l)) / (0.4 * p.optimal_stretch);
+    p.sigma_max_pa * (active + dfp + secant)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn curves_have_their_documented_values() {
+        let p = MuscleParams::default();
+        assert_eq!(force_length(&p, 1.0), 1.0);
+        assert!((force_length(&p, 0.6) - 0.36).abs() < 1e-12);
+        assert_eq!(force_length(&p, 0.3), 0.0);
+        assert_eq!(force_length(&p, 1.7), 0.0);
+        assert_eq!(passive(&p, 0.9), 0.0);
+        assert_eq!(force_velocity(&p, 0.0), 1.0);
+        assert!(force_velocity(&p, -1.0) < 1.0);
+        assert!(force_velocity(&p, 1.0) > 1.0 && force_velocity(&p, 1e6) <= 1.8);
+        assert_eq!(force_velocity(&p, -20.0), 0.0);
+        // Slope continuity of fV at zero.
+        let h = 1e-7;
+        let left = (force_velocity(&p, 0.0) - force_velocity(&p, -h)) / h;
+        let right = (force_velocity(&p, h) - force_velocity(&p, 0.0)) / h;
+        assert!((left - right).abs() < 1e-4 * left.abs(), "{left} {right}");
+    }
+
+    #[test]
+    fn passive_stress_is_the_derivative_of_passive_energy() {
+        let p = MuscleParams::default();
+        for l in [0.8, 1.05, 1.2, 1.39, 1.41, 1.7] {
+            let h = 1e-6;
+            let fd = (passive_energy(&p, l + h) - passive_energy(&p, l - h)) / (2.0 * h);
+            let an = p.sigma_max_pa * passive(&p, l);
+            assert!(
+                (fd - an).abs() < 1e-5 * (1.0 + an.abs()),
+                "l = {l}: {fd} vs {an}"
+            );
+        }
+    }
+
+    #[test]
+    fn fibre_piola_is_the_derivative_of_passive_energy_in_f() {
+        let p = MuscleParams::default();
+        let a0 = DVec3::new(1.0, 2.0, -0.5).normalize();
+        let f = DMat3::from_cols(
+            DVec3::new(1.2, 0.1, 0.05),
+            DVec3::new(0.1, 1.3, 0.0),
+            DVec3::new(0.0, 0.2, 1.1),
+        );
+        let energy = |f: DMat3| passive_energy(&p, (f * a0).length());
+        let (l, _) = fibre_stretch(f, DMat3::ZERO, a0);
+        let pf = fibre_first_piola(f, a0, fibre_nominal_stress(&p, l, 0.0, 0.0), l);
+        let h = 1e-6;
+        for c in 0..3 {
+            for r in 0..3 {
+                let mut fp = f;
+                let mut fm = f;
+                fp.col_mut(c)[r] += h;
+                fm.col_mut(c)[r] -= h;
+                let fd = (energy(fp) - energy(fm)) / (2.0 * h);
+                let an = pf.col(c)[r];
+                assert!(
+                    (fd - an).abs() < 1e-4 * (1.0 + an.abs()),
+                    "({r},{c}): {fd} vs {an}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn uniaxial_fibre_stress_is_nominal() {
+        // Stretch along the fibre: P_f11 = s.
+        let p = MuscleParams::default();
+        let a0 = DVec3::X;
+        let f = DMat3::from_diagonal(DVec3::new(1.2, 1.0 / 1.2f64.sqrt(), 1.0 / 1.2f64.sqrt()));
+        let s = fibre_nominal_stress(&p, 1.2, 0.0, 0.3);
+        let pf = fibre_first_piola(f, a0, s, 1.2);
+        assert!((pf.x_axis.x - s).abs() < 1e-9 * s);
+    }
+}

@@ -1,0 +1,249 @@
+//! Uncoupled Yeoh hyperelasticity with a volumetric penalty.
+//!
+//! Strain energy per reference volume:
+//!
+//! W(F) = C10 (I1bar - 3) + C20 (I1bar - 3)^2 + C30 (I1bar - 3)^3 + U(J),
+//! U(J) = kappa/2 (ln J)^2,
+//!
+//! with J = det F, C = F^T F, I1bar = J^(-2/3) tr C. The logarithmic penalty
+//! is chosen over kappa/2 (J - 1)^2 because it grows without bound as J -> 0
+//! (an element cannot be squeezed through zero volume at finite energy) and
+//! is symmetric in the sense U(J) = U(1/J).
+//!
+//! First Piola-Kirchhoff stress, with W1 = dW/dI1bar:
+//!
+//! P = 2 W1 J^(-2/3) (F - (tr C / 3) F^-T) + kappa ln J F^-T.
+//!
+//! The small-strain shear modulus is mu = 2 C10; the chapter's tissue has
+//! mu = 384 Pa.
+
+use super::{check_range, MaterialError};
+use glam::DMat3;
+
+/// Passive tissue parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TissueParams {
+    /// C10, Pa. Default 192 Pa: Gerard et al. (2005), fitted to the ex vivo
+    /// indentation of a fresh cadaver tongue (the chapter, eq. 1).
+    pub c10_pa: f64,
+    /// C20, Pa. Default 90 Pa (Gerard et al. 2005).
+    pub c20_pa: f64,
+    /// C30, Pa. Default 0 (the chapter's law has two terms).
+    pub c30_pa: f64,
+    /// Bulk modulus kappa of the volumetric penalty, Pa. Default 4 MPa,
+    /// about 10^4 times the shear modulus (Poisson's ratio 0.49995): enough
+    /// to keep the volume change of a muscle activation under 1% while
+    /// the dilatational wave still allows a time step of tens of
+    /// microseconds. The chapter's model is incompressible; this is the
+    /// penalty form of that constraint.
+    pub bulk_modulus_pa: f64,
+    /// Density, kg/m^3. Default 1040 (the chapter, section 3.2).
+    pub density_kg_m3: f64,
+}
+
+impl Default for TissueParams {
+    fn default() -> Self {
+        TissueParams {
+            c10_pa: 192.0,
+            c20_pa: 90.0,
+            c30_pa: 0.0,
+            bulk_modulus_pa: 4.0e6,
+            density_kg_m3: 1040.0,
+        }
+    }
+}
+
+impl TissueParams {
+    /// The "muscle tone" set of Buchaillard et al. (2007, 2009):
+    /// C10 = 1037 Pa, C20 = 486 Pa.
+    pub fn muscle_tone() -> Self {
+        TissueParams {
+            c10_pa: 1037.0,
+            c20_pa: 486.0,
+            ..Default::default()
+        }
+    }
+
+    /// Small-strain shear modulus mu = 2 C10, Pa.
+    pub fn shear_modulus_pa(&self) -> f64 {
+        2.0 * self.c10_pa
+    }
+
+    /// Checks every parameter's range.
+    pub fn validate(&self) -> Result<(), MaterialError> {
+        check_range("c10_pa", self.c10_pa, 1e-3, 1e9, "0 < C10 <= 1 GPa")?;
+        check_range("c20_pa", self.c20_pa, 0.0, 1e9, "0 <= C20 <= 1 GPa")?;
+        check_range("c30_pa", self.c30_pa, 0.0, 1e9, "0 <= C30 <= 1 GPa")?;
+        check_range(
+            "bulk_modulus_pa",
+            self.bulk_modulus_pa,
+            self.c10_pa,
+            1e12,
+            "C10 <= kappa <= 1 TPa",
+        )?;
+        check_range(
+            "density_kg_m3",
+            self.density_kg_m3,
+            1.0,
+            1e5,
+            "1 <= rho <= 1e5 kg/m^3",
+        )?;
+        Ok(())
+    }
+}
+
+/// dW/dI1bar for the Yeoh polynomial at I1bar - 3 = `i1m3`.
+#[inline]
+pub fn dw_di1bar(p: &TissueParams, i1m3: f64) -> f64 {
+    p.c10_pa + 2.0 * p.c20_pa * i1m3 + 3.0 * p.c30_pa * i1m3 * i1m3
+}
+
+/// Strain energy per reference volume, J/m^3.
+pub fn strain_energy(p: &TissueParams, f: DMat3) -> f64 {
+    let j = f.determinant();
+    let i1 = trace_ftf(f);
+    let i1m3 = j.powf(-2.0 / 3.0) * i1 - 3.0;
+    let ln_j = j.ln();
+    p.c10_pa * i1m3
+        + p.c20_pa * i1m3 * i1m3
+        + p.c30_pa * i1m3 * i1m3 * i1m3
+        + 0.5 * p.bulk_modulus_pa * ln_j * ln_j
+}
+
+/// tr(F^T F).
+#[inline]
+pub fn trace_ftf(f: DMat3) -> f64 {
+    f.x_axis.length_squared() + f.y_axis.length_squared() + f.z_axis.length_squared()
+}
+
+/// First Piola-Kirchhoff stress P = dW/dF, Pa.
+pub fn first_piola(p: &TissueParams, f: DMat3) -> DMat3 {
+    let j = f.determinant();
+    let f_inv_t = f.inverse().transpose();
+    let i1 = trace_ftf(f);
+    let j23 = j.powf(-2.0 / 3.0);
+    let w1 = dw_di1bar(p, j23 * i1 - 3.0);
+    (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23) + f_inv_t * (p.bulk_modulus_pa * j.ln())
+}
+
+/// Uniaxial nominal stress (force per reference area) of the incompressible
+/// law in homogeneous uniaxial tension or compression at stretch `l`:
+/// P = 2 (l - l^-2) W1(I1 = l^2 + 2/l).
+pub fn uniaxial_nominal_stress(p: &TissueParams, l: f64) -> f64 {
+    let i1m3 = l * l + 2.0 / l - 3.0;
+    2.0 * (l - 1.0 / (l * l)) * dw_di1bar(p, i1m3)
+}
+
+/// Simple-shear nominal shear stress of the incompressible law at shear
+/// `gamma`: P12 = 2 gamma W1(I1 = 3 + gamma^2).
+pub fn simple_shear_stress(p: &TissueParams, gamma: f64) -> f64 {
+    2.0 * gamma * dw_di1bar(p, gamma * gamma)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    fn stiff_penalty() -> TissueParams {
+        TissueParams {
+            bulk_modulus_pa: 1e9,
+            ..Default::default()
+        }
+    }
+
+    /// The lateral stretch that makes the lateral stress vanish, found by
+    /// bisection on the compressible law, for a uniaxial stretch `l`.
+    fn uniaxial_state(p: &TissueParams, l: f64) -> DMat3 {
+        let (mut lo, mut hi) = (0.2, 3.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            let f = DMat3::from_diagonal(DVec3::new(l, mid, mid));
+            if first_piola(p, f).y_axis.y > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        DMat3::from_diagonal(DVec3::new(l, t, t))
+    }
+
+    #[test]
+    fn uniaxial_tension_and_compression_match_the_closed_form() {
+        let p = stiff_penalty();
+        for l in [0.6, 0.8, 0.95, 1.05, 1.3, 1.6] {
+            let f = uniaxial_state(&p, l);
+            let p11 = first_piola(&p, f).x_axis.x;
+            let exact = uniaxial_nominal_stress(&p, l);
+            assert!(
+                ((p11 - exact) / exact).abs() < 5e-3,
+                "stretch {l}: {p11} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn simple_shear_matches_the_closed_form() {
+        let p = stiff_penalty();
+        for g in [0.1, 0.5, 1.0, 1.5] {
+            let f = DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
+            // P = F S; the shear component P12 is row 0, column 1.
+            let p12 = first_piola(&p, f).y_axis.x;
+            let exact = simple_shear_stress(&p, g);
+            assert!(
+                ((p12 - exact) / exact).abs() < 5e-3,
+                "shear {g}: {p12} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn stress_is_the_derivative_of_energy() {
+        let p = TissueParams {
+            c30_pa: 40.0,
+            bulk_modulus_pa: 5e4,
+            ..Default::default()
+        };
+        let f = DMat3::from_cols(
+            DVec3::new(1.1, 0.05, -0.02),
+            DVec3::new(0.1, 0.9, 0.03),
+            DVec3::new(-0.04, 0.07, 1.05),
+        );
+        let pk = first_piola(&p, f);
+        let h = 1e-6;
+        for c in 0..3 {
+            for r in 0..3 {
+                let mut fp = f;
+                let mut fm = f;
+                fp.col_mut(c)[r] += h;
+                fm.col_mut(c)[r] -= h;
+                let fd = (strain_energy(&p, fp) - strain_energy(&p, fm)) / (2.0 * h);
+                let an = pk.col(c)[r];
+                assert!(
+                    (fd - an).abs() < 1e-5 * (1.0 + an.abs()),
+                    "({r},{c}): {fd} vs {an}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn rotation_gives_zero_stress() {
+        let p = TissueParams::default();
+        let r = DMat3::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7);
+        let pk = first_piola(&p, r);
+        for c in 0..3 {
+            assert!(pk.col(c).length() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn ranges_are_checked() {
+        let mut p = TissueParams::default();
+        p.c10_pa = -1.0;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("c10_pa"), "{e}");
+    }
+}

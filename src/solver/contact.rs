@@ -1,0 +1,164 @@
+//! Penalty contact of tongue nodes with rigid obstacles.
+//!
+//! Each obstacle's signed distance is sampled once on a regular grid around
+//! it ([`DistanceGrid`]); a step then costs one trilinear lookup per node and
+//! obstacle, the same on the CPU and the GPU. A node at signed distance
+//! d < 0 (and d > -thickness) feels the force k_c (-d) n, n the grid's
+//! normalised distance gradient, with a per-node stiffness
+//! k_c = factor * m_a / dt^2 (see [`contact_stiffness`]): a fixed fraction
+//! of the node's own explicit stability limit 4 m / dt^2, so contact never
+//! sets the time step and penetrations recover within a few steps.
+
+use crate::mesh::Obstacle;
+
+/// A signed-distance field sampled on a regular grid.
+#[derive(Clone, Debug)]
+pub struct DistanceGrid {
+    pub name: String,
+    /// Position of grid point (0, 0, 0), m.
+    pub origin_m: [f64; 3],
+    /// Grid spacing, m.
+    pub spacing_m: f64,
+    /// Points per axis.
+    pub dims: [u32; 3],
+    /// Signed distances, m, x fastest.
+    pub distance_m: Vec<f64>,
+    /// Penetration depth beyond which a point is taken to be behind the surface.
+    pub thickness_m: f64,
+}
+
+impl DistanceGrid {
+    /// Samples `obstacle` with spacing `h` over its bounding box grown by
+    /// its thickness plus `margin` on every side.
+    pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> DistanceGrid {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for v in &obstacle.vertices {
+            for i in 0..3 {
+                lo[i] = lo[i].min(v[i]);
+                hi[i] = hi[i].max(v[i]);
+            }
+        }
+        let pad = obstacle.thickness + margin;
+        let mut dims = [0u32; 3];
+        for i in 0..3 {
+            lo[i] -= pad;
+            hi[i] += pad;
+            dims[i] = (((hi[i] - lo[i]) / h).ceil() as u32).max(1) + 1;
+        }
+        let n = (dims[0] * dims[1] * dims[2]) as usize;
+        use rayon::prelude::*;
+        let distance_m: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|idx| {
+                let i = idx as u32 % dims[0];
+                let j = (idx as u32 / dims[0]) % dims[1];
+                let k = idx as u32 / (dims[0] * dims[1]);
+                let p = [
+                    lo[0] + h * i as f64,
+                    lo[1] + h * j as f64,
+                    lo[2] + h * k as f64,
+                ];
+                obstacle.signed_distance(p).0
+            })
+            .collect();
+        DistanceGrid {
+            name: obstacle.name.clone(),
+            origin_m: lo,
+            spacing_m: h,
+            dims,
+            distance_m,
+            thickness_m: obstacle.thickness,
+        }
+    }
+
+    fn at(&self, i: u32, j: u32, k: u32) -> f64 {
+        self.distance_m[(i + self.dims[0] * (j + self.dims[1] * k)) as usize]
+    }
+
+    /// Trilinear signed distance and its gradient at `p`; `None` outside the grid.
+    pub fn sample(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        let mut cell = [0u32; 3];
+        let mut w = [0.0; 3];
+        for a in 0..3 {
+            let s = (p[a] - self.origin_m[a]) / self.spacing_m;
+            if !(s >= 0.0) || s >= (self.dims[a] - 1) as f64 {
+                return None;
+            }
+            let c = (s.floor() as u32).min(self.dims[a] - 2);
+            cell[a] = c;
+            w[a] = s - c as f64;
+        }
+        let [i, j, k] = cell;
+        let c = |di: u32, dj: u32, dk: u32| self.at(i + di, j + dj, k + dk);
+        let (wx, wy, wz) = (w[0], w[1], w[2]);
+        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+        let c00 = lerp(c(0, 0, 0), c(1, 0, 0), wx);
+        let c10 = lerp(c(0, 1, 0), c(1, 1, 0), wx);
+        let c01 = lerp(c(0, 0, 1), c(1, 0, 1), wx);
+        let c11 = lerp(c(0, 1, 1), c(1, 1, 1), wx);
+        let c0 = lerp(c00, c10, wy);
+        let c1 = lerp(c01, c11, wy);
+        let d = lerp(c0, c1, wz);
+        // Gradient of the trilinear interpolant.
+        let gx = lerp(
+            lerp(c(1, 0, 0) - c(0, 0, 0), c(1, 1, 0) - c(0, 1, 0), wy),
+            lerp(c(1, 0, 1) - c(0, 0, 1), c(1, 1, 1) - c(0, 1, 1), wy),
+            wz,
+        );
+        let gy = lerp(c10 - c00, c11 - c01, wz);
+        let gz = c1 - c0;
+        let inv_h = 1.0 / self.spacing_m;
+        Some((d, [gx * inv_h, gy * inv_h, gz * inv_h]))
+    }
+
+    /// The penalty force on a node at `p` with contact stiffness `k` (N/m),
+    /// and the penalty energy 1/2 k d^2. Zero when not penetrating.
+    pub fn penalty_force(&self, p: [f64; 3], k: f64) -> ([f64; 3], f64) {
+        match self.sample(p) {
+            Some((d, g)) if d < 0.0 && d > -self.thickness_m => {
+                let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                if len == 0.0 {
+                    return ([0.0; 3], 0.0);
+                }
+                let s = -d * k / len;
+                ([g[0] * s, g[1] * s, g[2] * s], 0.5 * k * d * d)
+            }
+            _ => ([0.0; 3], 0.0),
+        }
+    }
+}
+
+/// Per-node contact stiffness k_c = factor * m / dt^2, N/m.
+pub fn contact_stiffness(mass: f64, dt: f64, factor: f64) -> f64 {
+    factor * mass / (dt * dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_reproduces_a_plane() {
+        let o = Obstacle {
+            name: "floor".into(),
+            vertices: vec![
+                [-0.01, -0.01, 0.0],
+                [0.01, -0.01, 0.0],
+                [0.01, 0.01, 0.0],
+                [-0.01, 0.01, 0.0],
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            thickness: 0.005,
+        };
+        let g = DistanceGrid::build(&o, 0.001, 0.001);
+        let (d, n) = g.sample([0.0012, -0.0031, 0.0023]).unwrap();
+        assert!((d - 0.0023).abs() < 1e-9, "{d}");
+        assert!((n[2] - 1.0).abs() < 1e-6 && n[0].abs() < 1e-6);
+        let (f, e) = g.penalty_force([0.0, 0.0, -0.001], 100.0);
+        assert!((f[2] - 0.1).abs() < 1e-9 && e > 0.0);
+        let (f, _) = g.penalty_force([0.0, 0.0, 0.001], 100.0);
+        assert_eq!(f, [0.0; 3]);
+        assert!(g.sample([1.0, 0.0, 0.0]).is_none());
+    }
+}

@@ -1,0 +1,507 @@
+//! The static model: everything precomputed once from a mesh and a
+//! configuration, as flat arrays that the CPU passes (and their WGSL twins)
+//! read every step.
+
+use super::boundary::RigidMotion;
+use super::contact::DistanceGrid;
+use super::control::ActivationCurve;
+use super::SolverError;
+use crate::element::hex8;
+use crate::material::{MuscleParams, TissueParams};
+use crate::mesh::{Mesh, Obstacle};
+use crate::muscle_names::{MuscleName, Side};
+
+/// Everything about a run that is not the mesh or the state.
+#[derive(Clone, Debug)]
+pub struct ModelConfig {
+    pub tissue: TissueParams,
+    pub muscle: MuscleParams,
+    /// Rayleigh mass-proportional damping alpha, 1/s (C = alpha M). Default
+    /// 20 /s (the chapter, section 3.3).
+    pub damping_alpha_per_s: f64,
+    /// Hourglass stiffness as a fraction c_hg of the value that makes a
+    /// rectangular element exact in pure bending of an incompressible beam:
+    /// K_hg = c_hg (32/5) mu V sum_a B_a (x) B_a (see [`crate::element`]).
+    /// Default 1.
+    pub hourglass_coefficient: f64,
+    /// Gravity, m/s^2, in the head frame (supine: [-9.81, 0, 0]).
+    pub gravity_m_s2: [f64; 3],
+    /// Node sets held fixed, with the components held (bit mask, see
+    /// [`component_mask`]).
+    pub fixed_sets: Vec<(String, u8)>,
+    /// Node sets moved rigidly, with the components that follow the motion.
+    pub prescribed: Vec<(String, u8, RigidMotion)>,
+    /// Rigid obstacles for contact.
+    pub obstacles: Vec<Obstacle>,
+    pub contact: ContactParams,
+    pub time_step: TimeStepParams,
+    /// Activation histories, by muscle name (`GGP`, `STY_L`, ...).
+    pub activations: Vec<(MuscleName, ActivationCurve)>,
+}
+
+/// Contact settings.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactParams {
+    /// k_c = stiffness_factor * m / dt^2, dimensionless, in (0, 1]. Default 0.2.
+    pub stiffness_factor: f64,
+    /// Spacing of the distance grids, m. Default 1 mm.
+    pub grid_spacing_m: f64,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        ContactParams {
+            stiffness_factor: 0.2,
+            grid_spacing_m: 1e-3,
+        }
+    }
+}
+
+/// Time-step control.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeStepParams {
+    /// dt = safety * (critical step). Default 0.8.
+    pub safety: f64,
+    /// Steps between re-evaluations of the critical step on the current
+    /// geometry and activation. Default 25.
+    pub check_interval: u32,
+    /// A fixed step, s, instead of the automatic one (refused if above the
+    /// critical step).
+    pub fixed_dt_s: Option<f64>,
+}
+
+impl Default for TimeStepParams {
+    fn default() -> Self {
+        TimeStepParams {
+            safety: 0.8,
+            check_interval: 25,
+            fixed_dt_s: None,
+        }
+    }
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            tissue: TissueParams::default(),
+            muscle: MuscleParams::default(),
+            damping_alpha_per_s: 20.0,
+            hourglass_coefficient: 1.0,
+            gravity_m_s2: [0.0; 3],
+            fixed_sets: vec![],
+            prescribed: vec![],
+            obstacles: vec![],
+            contact: ContactParams::default(),
+            time_step: TimeStepParams::default(),
+            activations: vec![],
+        }
+    }
+}
+
+/// K_hg = (32/5) mu V sum_a B_a (x) B_a makes a rectangular hexahedron of
+/// sides (a, b, c) exact in pure bending of an incompressible beam with free
+/// lateral faces: for a box, sum_a B_a (x) B_a = diag(1/a^2, 1/b^2, 1/c^2) / 2,
+/// so the stiffness of every hourglass mode in displacement component i is
+/// (16/5) mu V / l_i^2, which is what the bending energy
+/// 1/2 (3 mu) kappa^2 I of the element demands once the anticlastic
+/// (Poisson) companion mode, of relative amplitude nu = 1/2, is counted:
+/// 4 mu V / l_i^2 / (1 + nu^2).
+pub const HOURGLASS_BENDING_FACTOR: f64 = 32.0 / 5.0;
+
+/// One muscle fibre in one element: its unit reference direction and the
+/// activation channel that drives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FibreEntry {
+    pub direction: [f64; 3],
+    pub channel: u32,
+}
+
+/// How a node's components move: bit i (x = 1, y = 2, z = 4) of
+/// `fixed_mask` holds component i at zero displacement; bit i of
+/// `motion_mask` makes it follow prescribed motion `motion`. Motion wins
+/// where both are set. The rest is free.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct NodeConstraint {
+    pub fixed_mask: u8,
+    pub motion_mask: u8,
+    pub motion: u32,
+}
+
+impl NodeConstraint {
+    /// Whether no component is constrained.
+    pub fn is_free(&self) -> bool {
+        (self.fixed_mask | self.motion_mask) == 0
+    }
+}
+
+/// Components of a constraint, as written in scenarios: any of "x", "y",
+/// "z" (e.g. "xyz", "z"). Returns the bit mask, or None for bad text.
+pub fn component_mask(text: &str) -> Option<u8> {
+    let mut m = 0u8;
+    for c in text.chars() {
+        m |= match c.to_ascii_lowercase() {
+            'x' => 1,
+            'y' => 2,
+            'z' => 4,
+            _ => return None,
+        };
+    }
+    if m == 0 {
+        None
+    } else {
+        Some(m)
+    }
+}
+
+/// An activation channel: one side of one muscle set of the mesh.
+#[derive(Clone, Debug)]
+pub struct Channel {
+    /// The muscle set's name as in the mesh.
+    pub set: MuscleName,
+    /// The side of a paired set this channel covers (None: a sided set, or SL).
+    pub side: Option<Side>,
+    /// The curves that add up to its activation (clamped to 1).
+    pub curves: Vec<ActivationCurve>,
+}
+
+/// The precomputed model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub n_nodes: usize,
+    pub n_elements: usize,
+    pub reference_positions: Vec<[f64; 3]>,
+    /// Lumped nodal mass, kg (rho V_e / 8 from each element).
+    pub mass: Vec<f64>,
+    pub elements: Vec<[u32; 8]>,
+    /// Uniform-strain gradients B_a per element.
+    pub gradients: Vec<[[f64; 3]; 8]>,
+    /// Hourglass shape vectors gamma_k per element.
+    pub hourglass: Vec<[[f64; 8]; 4]>,
+    /// Reference volumes, m^3.
+    pub volumes: Vec<f64>,
+    /// Hourglass stiffness tensor K_hg per element (N/m), symmetric, stored
+    /// as [xx, yy, zz, xy, yz, zx].
+    pub hourglass_stiffness: Vec<[f64; 6]>,
+    /// Fibres of element e: fibres[fibre_offsets[e]..fibre_offsets[e + 1]].
+    pub fibre_offsets: Vec<u32>,
+    pub fibres: Vec<FibreEntry>,
+    /// Element-local forces gathered by node n:
+    /// node_entries[node_offsets[n]..node_offsets[n + 1]], each e * 8 + a.
+    pub node_offsets: Vec<u32>,
+    pub node_entries: Vec<u32>,
+    pub node_constraint: Vec<NodeConstraint>,
+    pub prescribed: Vec<RigidMotion>,
+    pub channels: Vec<Channel>,
+    /// For each mesh muscle set, its element indices (for summaries).
+    pub muscle_sets: Vec<(MuscleName, Vec<u32>)>,
+    pub obstacles: Vec<DistanceGrid>,
+    pub tissue: TissueParams,
+    pub muscle: MuscleParams,
+    pub damping_alpha_per_s: f64,
+    pub hourglass_coefficient: f64,
+    pub gravity_m_s2: [f64; 3],
+    pub contact: ContactParams,
+    pub time_step: TimeStepParams,
+    /// Ids of nodes and elements in the mesh file, for messages.
+    pub node_ids: Vec<u64>,
+    pub element_ids: Vec<u64>,
+}
+
+impl Model {
+    /// An upper bound of the hourglass modes' share of an element's wave
+    /// modulus, Pa: their frequencies are omega^2 = lambda(K_hg) |gamma|^2 / m
+    /// <= c_hg (32/5) mu sum |B|^2 / (8 rho), below this modulus in the
+    /// volumetric bound 8 c^2 sum |B|^2.
+    pub fn hourglass_coefficient_mu(&self) -> f64 {
+        self.hourglass_coefficient * HOURGLASS_BENDING_FACTOR * self.tissue.shear_modulus_pa() / 8.0
+    }
+
+    /// Builds the model, checking every parameter and name.
+    pub fn new(mesh: &Mesh, config: &ModelConfig) -> Result<Model, crate::Error> {
+        config.tissue.validate()?;
+        config.muscle.validate()?;
+        let invalid = |m: String| SolverError::Config(m);
+        if !(config.damping_alpha_per_s >= 0.0 && config.damping_alpha_per_s.is_finite()) {
+            return Err(invalid(format!(
+                "damping alpha {} must be >= 0",
+                config.damping_alpha_per_s
+            ))
+            .into());
+        }
+        if !(config.hourglass_coefficient >= 0.0 && config.hourglass_coefficient <= 10.0) {
+            return Err(invalid(format!(
+                "hourglass coefficient {} must be in [0, 10]",
+                config.hourglass_coefficient
+            ))
+            .into());
+        }
+        if config.gravity_m_s2.iter().any(|g| !g.is_finite()) {
+            return Err(invalid("gravity must be finite".into()).into());
+        }
+        let ts = config.time_step;
+        if !(ts.safety > 0.0 && ts.safety <= 1.0) {
+            return Err(
+                invalid(format!("time step safety {} must be in (0, 1]", ts.safety)).into(),
+            );
+        }
+        if ts.check_interval == 0 {
+            return Err(invalid("time step check_interval must be >= 1".into()).into());
+        }
+        if let Some(dt) = ts.fixed_dt_s {
+            if !(dt > 0.0 && dt.is_finite()) {
+                return Err(invalid(format!("fixed_dt_s {dt} must be > 0")).into());
+            }
+        }
+        let c = config.contact;
+        if !(c.stiffness_factor > 0.0 && c.stiffness_factor <= 1.0) {
+            return Err(invalid(format!(
+                "contact stiffness_factor {} must be in (0, 1]",
+                c.stiffness_factor
+            ))
+            .into());
+        }
+        if !(c.grid_spacing_m > 1e-5 && c.grid_spacing_m < 0.05) {
+            return Err(invalid(format!(
+                "contact grid_spacing_m {} must be in (1e-5, 0.05)",
+                c.grid_spacing_m
+            ))
+            .into());
+        }
+
+        let n_nodes = mesh.nodes.len();
+        let n_elements = mesh.elements.len();
+        let rho = config.tissue.density_kg_m3;
+        let mu = config.tissue.shear_modulus_pa();
+        let mut mass = vec![0.0; n_nodes];
+        let mut gradients = Vec::with_capacity(n_elements);
+        let mut hourglass = Vec::with_capacity(n_elements);
+        let mut volumes = Vec::with_capacity(n_elements);
+        let mut hourglass_stiffness = Vec::with_capacity(n_elements);
+        for e in 0..n_elements {
+            let x = mesh.element_nodes(e);
+            let (b, v) = hex8::uniform_gradient(&x);
+            let g = hex8::hourglass_vectors(&x, &b);
+            for &n in &mesh.elements[e] {
+                mass[n as usize] += rho * v / 8.0;
+            }
+            gradients.push(b);
+            hourglass.push(g);
+            volumes.push(v);
+            let mut k = [0.0; 6];
+            for ba in &b {
+                k[0] += ba[0] * ba[0];
+                k[1] += ba[1] * ba[1];
+                k[2] += ba[2] * ba[2];
+                k[3] += ba[0] * ba[1];
+                k[4] += ba[1] * ba[2];
+                k[5] += ba[2] * ba[0];
+            }
+            let scale = config.hourglass_coefficient * HOURGLASS_BENDING_FACTOR * mu * v;
+            hourglass_stiffness.push(k.map(|x| x * scale));
+        }
+
+        // Activation channels: each muscle set, split by side when paired
+        // and side-less. Every scenario entry must address some set.
+        let mut channels: Vec<Channel> = Vec::new();
+        let mut set_channels: Vec<[u32; 2]> = Vec::new();
+        for m in &mesh.muscles {
+            if m.name.side.is_some() || m.name.muscle == crate::muscle_names::Muscle::SL {
+                let k = channels.len() as u32;
+                channels.push(Channel {
+                    set: m.name,
+                    side: None,
+                    curves: vec![],
+                });
+                set_channels.push([k, k]);
+            } else {
+                let k = channels.len() as u32;
+                channels.push(Channel {
+                    set: m.name,
+                    side: Some(Side::Left),
+                    curves: vec![],
+                });
+                channels.push(Channel {
+                    set: m.name,
+                    side: Some(Side::Right),
+                    curves: vec![],
+                });
+                set_channels.push([k, k + 1]);
+            }
+        }
+        for (name, curve) in &config.activations {
+            curve
+                .validate()
+                .map_err(|m| invalid(format!("activation of {name}: {m}")))?;
+            let mut hit = false;
+            for ch in channels.iter_mut() {
+                let side_ok = match (name.side, ch.side) {
+                    (Some(a), Some(b)) => a == b,
+                    _ => true,
+                };
+                if name.addresses(&ch.set) && side_ok {
+                    ch.curves.push(curve.clone());
+                    hit = true;
+                }
+            }
+            if !hit {
+                return Err(invalid(format!(
+                    "activation of {name}: the mesh {} has no such muscle set (it has: {})",
+                    mesh.source,
+                    mesh.muscles
+                        .iter()
+                        .map(|m| m.name.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                ))
+                .into());
+            }
+        }
+
+        let mut per_element: Vec<Vec<FibreEntry>> = vec![vec![]; n_elements];
+        for (s, m) in mesh.muscles.iter().enumerate() {
+            for (k, &e) in m.elements.iter().enumerate() {
+                let y = mesh.element_centroid(e as usize)[1];
+                let [left, right] = set_channels[s];
+                let channel = if y >= 0.0 { left } else { right };
+                per_element[e as usize].push(FibreEntry {
+                    direction: m.fibres[k],
+                    channel,
+                });
+            }
+        }
+        let mut fibre_offsets = Vec::with_capacity(n_elements + 1);
+        let mut fibres = Vec::new();
+        fibre_offsets.push(0);
+        for list in per_element {
+            fibres.extend(list);
+            fibre_offsets.push(fibres.len() as u32);
+        }
+
+        // Node gather table, in element order so every backend adds in the same order.
+        let mut counts = vec![0u32; n_nodes + 1];
+        for conn in &mesh.elements {
+            for &n in conn {
+                counts[n as usize + 1] += 1;
+            }
+        }
+        for i in 0..n_nodes {
+            counts[i + 1] += counts[i];
+        }
+        let node_offsets = counts.clone();
+        let mut fill = counts;
+        let mut node_entries = vec![0u32; 8 * n_elements];
+        for (e, conn) in mesh.elements.iter().enumerate() {
+            for (a, &n) in conn.iter().enumerate() {
+                node_entries[fill[n as usize] as usize] = (e * 8 + a) as u32;
+                fill[n as usize] += 1;
+            }
+        }
+
+        let mut node_constraint = vec![NodeConstraint::default(); n_nodes];
+        let set = |name: &str| {
+            mesh.node_sets.get(name).ok_or_else(|| {
+                invalid(format!(
+                    "node set '{name}' is not in the mesh {} (it has: {})",
+                    mesh.source,
+                    mesh.node_sets.keys().cloned().collect::<Vec<_>>().join(" ")
+                ))
+            })
+        };
+        for (name, mask) in &config.fixed_sets {
+            for &n in set(name)? {
+                node_constraint[n as usize].fixed_mask |= mask & 7;
+            }
+        }
+        let mut prescribed = Vec::new();
+        for (k, (name, mask, motion)) in config.prescribed.iter().enumerate() {
+            motion
+                .validate()
+                .map_err(|m| invalid(format!("motion of node set '{name}': {m}")))?;
+            for &n in set(name)? {
+                let c = &mut node_constraint[n as usize];
+                if c.motion_mask != 0 && c.motion != k as u32 {
+                    return Err(invalid(format!(
+                        "node {} is moved by two prescribed motions (node set '{name}' and an earlier one)",
+                        mesh.node_ids[n as usize]
+                    ))
+                    .into());
+                }
+                c.motion_mask |= mask & 7;
+                c.motion = k as u32;
+            }
+            prescribed.push(motion.clone());
+        }
+
+        let obstacles = config
+            .obstacles
+            .iter()
+            .map(|o| {
+                o.validate(&o.name)?;
+                Ok(DistanceGrid::build(
+                    o,
+                    c.grid_spacing_m,
+                    2.0 * c.grid_spacing_m,
+                ))
+            })
+            .collect::<Result<Vec<_>, crate::mesh::MeshError>>()?;
+
+        Ok(Model {
+            n_nodes,
+            n_elements,
+            reference_positions: mesh.nodes.clone(),
+            mass,
+            elements: mesh.elements.clone(),
+            gradients,
+            hourglass,
+            volumes,
+            hourglass_stiffness,
+            fibre_offsets,
+            fibres,
+            node_offsets,
+            node_entries,
+            node_constraint,
+            prescribed,
+            channels,
+            muscle_sets: mesh
+                .muscles
+                .iter()
+                .map(|m| (m.name, m.elements.clone()))
+                .collect(),
+            obstacles,
+            tissue: config.tissue,
+            muscle: config.muscle,
+            damping_alpha_per_s: config.damping_alpha_per_s,
+            hourglass_coefficient: config.hourglass_coefficient,
+            node_ids: mesh.node_ids.clone(),
+            element_ids: mesh.element_ids.clone(),
+            gravity_m_s2: config.gravity_m_s2,
+            contact: c,
+            time_step: ts,
+        })
+    }
+
+    /// Activation of every channel at time t.
+    pub fn activations_at(&self, t: f64, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.channels
+                .iter()
+                .map(|c| c.curves.iter().map(|k| k.at(t)).sum::<f64>().min(1.0)),
+        );
+    }
+
+    /// The largest activation each channel reaches, for the time-step bound.
+    pub fn max_activation(&self) -> f64 {
+        self.channels
+            .iter()
+            .map(|c| c.curves.iter().map(|k| k.max_level()).sum::<f64>().min(1.0))
+            .fold(0.0, f64::max)
+    }
+
+    /// Total mass, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.mass.iter().sum()
+    }
+}

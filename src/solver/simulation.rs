@@ -1,0 +1,308 @@
+//! The simulation: the state, the time-step control and the step loop.
+
+use super::contact::contact_stiffness;
+use super::{Model, SolverError};
+use crate::backend::cpu::element_forces::{element_force, element_forces};
+use crate::backend::cpu::element_outputs::{element_outputs, ElementOutput};
+use crate::backend::cpu::node_update::{external_force, gather_force, node_update, NodeStep};
+use crate::backend::cpu::stable_time_step::stable_time_step;
+
+/// The evolving state: u(n), v(n - 1/2) and the damping tally.
+#[derive(Clone, Debug)]
+pub struct State {
+    /// t(n), s.
+    pub time: f64,
+    /// n.
+    pub step: u64,
+    /// Nodal displacements u(n), m.
+    pub u: Vec<[f64; 3]>,
+    /// Nodal velocities v(n - 1/2), m/s.
+    pub v: Vec<[f64; 3]>,
+    /// Damping work done so far at each node, J.
+    pub damping_work: Vec<f64>,
+    /// dt(n - 1/2), s (0 before the first step).
+    pub dt_previous: f64,
+}
+
+/// Energies at t(n), J, with velocities synchronised to t(n).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Energies {
+    pub kinetic_j: f64,
+    pub strain_j: f64,
+    pub contact_j: f64,
+    /// -sum m g . u.
+    pub gravity_potential_j: f64,
+    /// Work dissipated by mass damping so far.
+    pub damping_work_j: f64,
+}
+
+/// Statistics of the time step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct TimeStepStats {
+    pub initial_s: f64,
+    pub min_s: f64,
+    pub max_s: f64,
+    /// Element (file id) that set the initial critical step.
+    pub critical_element: u64,
+}
+
+/// A model with its state, advanced by explicit central differences.
+pub struct Simulation {
+    pub model: Model,
+    pub state: State,
+    forces: Vec<[[f64; 3]; 8]>,
+    activation: Vec<f64>,
+    contact_k: Vec<f64>,
+    dt: f64,
+    steps_since_check: u32,
+    stats: TimeStepStats,
+}
+
+impl Simulation {
+    /// Starts from rest. The first step is `safety` times the critical step
+    /// of the undeformed mesh at the run's largest activation.
+    pub fn new(model: Model) -> Result<Simulation, SolverError> {
+        let n = model.n_nodes;
+        let mut activation = Vec::new();
+        let max_act = model.max_activation();
+        let full: Vec<f64> = vec![max_act; model.channels.len()];
+        let zero = vec![[0.0; 3]; n];
+        let (critical, element) = stable_time_step(&model, &zero, &full);
+        let safe = model.time_step.safety * critical;
+        let dt = match model.time_step.fixed_dt_s {
+            Some(fixed) if fixed > critical => {
+                return Err(SolverError::UnstableTimeStep {
+                    fixed_s: fixed,
+                    critical_s: critical,
+                    element: model.element_ids[element],
+                })
+            }
+            Some(fixed) => fixed,
+            None => safe,
+        };
+        model.activations_at(0.0, &mut activation);
+        let contact_k = model
+            .mass
+            .iter()
+            .map(|&m| contact_stiffness(m, dt, model.contact.stiffness_factor))
+            .collect();
+        let mut state = State {
+            time: 0.0,
+            step: 0,
+            u: zero,
+            v: vec![[0.0; 3]; n],
+            damping_work: vec![0.0; n],
+            dt_previous: 0.0,
+        };
+        // Prescribed nodes start at their motion's t = 0 position.
+        for (i, c) in model.node_constraint.iter().enumerate() {
+            if c.motion_mask != 0 {
+                let d = model.prescribed[c.motion as usize]
+                    .displacement(model.reference_positions[i], 0.0);
+                for k in 0..3 {
+                    if c.motion_mask & (1 << k) != 0 {
+                        state.u[i][k] = d[k];
+                    }
+                }
+            }
+        }
+        Ok(Simulation {
+            forces: vec![[[0.0; 3]; 8]; model.n_elements],
+            activation,
+            contact_k,
+            dt,
+            steps_since_check: 0,
+            stats: TimeStepStats {
+                initial_s: dt,
+                min_s: dt,
+                max_s: dt,
+                critical_element: model.element_ids[element],
+            },
+            model,
+            state,
+        })
+    }
+
+    /// The step the next call to [`Simulation::step`] will take, s.
+    pub fn time_step(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn time_step_stats(&self) -> TimeStepStats {
+        self.stats
+    }
+
+    /// Activation of each channel at the current time.
+    pub fn activations(&self) -> &[f64] {
+        &self.activation
+    }
+
+    /// One step of at most `max_dt` (to land on output times).
+    pub fn step_at_most(&mut self, max_dt: f64) -> Result<(), SolverError> {
+        let dt = self.dt.min(max_dt);
+        let model = &self.model;
+        let state = &mut self.state;
+        model.activations_at(state.time, &mut self.activation);
+        if let Err(bad) = element_forces(
+            model,
+            &state.u,
+            &state.v,
+            &self.activation,
+            &mut self.forces,
+        ) {
+            return Err(SolverError::ElementInverted {
+                element: model.element_ids[bad.element],
+                time_s: state.time,
+                step: state.step,
+                jacobian: bad.jacobian,
+                dt_s: dt,
+            });
+        }
+        let dt_velocity = if state.step == 0 {
+            0.5 * dt
+        } else {
+            0.5 * (state.dt_previous + dt)
+        };
+        let step = NodeStep {
+            time_next: state.time + dt,
+            dt,
+            dt_velocity,
+        };
+        if let Err(bad) = node_update(
+            model,
+            step,
+            &self.forces,
+            &self.contact_k,
+            &mut state.u,
+            &mut state.v,
+            &mut state.damping_work,
+        ) {
+            return Err(SolverError::Diverged {
+                node: model.node_ids[bad.node],
+                time_s: state.time,
+                step: state.step,
+            });
+        }
+        state.time += dt;
+        state.step += 1;
+        state.dt_previous = dt;
+        self.steps_since_check += 1;
+        if self.steps_since_check >= model.time_step.check_interval
+            && model.time_step.fixed_dt_s.is_none()
+        {
+            self.steps_since_check = 0;
+            model.activations_at(state.time, &mut self.activation);
+            let (critical, _) = stable_time_step(model, &state.u, &self.activation);
+            self.dt = model.time_step.safety * critical;
+            self.stats.min_s = self.stats.min_s.min(self.dt);
+            self.stats.max_s = self.stats.max_s.max(self.dt);
+        }
+        Ok(())
+    }
+
+    /// One full step.
+    pub fn step(&mut self) -> Result<(), SolverError> {
+        self.step_at_most(f64::INFINITY)
+    }
+
+    /// Steps until t = `time` exactly (the last step is shortened).
+    pub fn advance_to(&mut self, time: f64) -> Result<(), SolverError> {
+        while self.state.time < time - 1e-12 * time.abs().max(1e-9) {
+            let remaining = time - self.state.time;
+            self.step_at_most(remaining)?;
+        }
+        Ok(())
+    }
+
+    /// Element output fields at the current state.
+    pub fn element_outputs(&self, out: &mut Vec<ElementOutput>) {
+        let mut act = Vec::new();
+        self.model.activations_at(self.state.time, &mut act);
+        element_outputs(&self.model, &self.state.u, &self.state.v, &act, out);
+    }
+
+    /// Energies at t(n). The velocity is synchronised to t(n) with the
+    /// half step of the update itself, v(n) = [v(n-1/2) + (D/2) f(n)/m] / (1 + alpha D/2)
+    /// with D the last step, which costs one extra force evaluation.
+    pub fn energies(&self) -> Energies {
+        let model = &self.model;
+        let state = &self.state;
+        let mut act = Vec::new();
+        model.activations_at(state.time, &mut act);
+        let mut outputs = Vec::new();
+        element_outputs(model, &state.u, &state.v, &act, &mut outputs);
+        let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
+        let mut forces = vec![[[0.0; 3]; 8]; model.n_elements];
+        for (e, f) in forces.iter_mut().enumerate() {
+            if let Ok(fe) = element_force(model, e, &state.u, &state.v, &act) {
+                *f = fe;
+            }
+        }
+        let half = 0.5 * state.dt_previous;
+        let alpha = model.damping_alpha_per_s;
+        let g = model.gravity_m_s2;
+        let mut kinetic = 0.0;
+        let mut contact = 0.0;
+        let mut gravity = 0.0;
+        for n in 0..model.n_nodes {
+            let m = model.mass[n];
+            let (fe, ec) = external_force(model, &self.contact_k, n, state.u[n]);
+            contact += ec;
+            gravity -= m * (g[0] * state.u[n][0] + g[1] * state.u[n][1] + g[2] * state.u[n][2]);
+            let c = model.node_constraint[n];
+            let fi = gather_force(model, &forces, n);
+            let mut v2 = 0.0;
+            for i in 0..3 {
+                if (c.fixed_mask | c.motion_mask) & (1 << i) != 0 {
+                    let vi = state.v[n][i];
+                    v2 += vi * vi;
+                    continue;
+                }
+                let vn = ((1.0 - 0.5 * alpha * half) * state.v[n][i] + half * (fi[i] + fe[i]) / m)
+                    / (1.0 + 0.5 * alpha * half);
+                v2 += vn * vn;
+            }
+            kinetic += 0.5 * m * v2;
+        }
+        Energies {
+            kinetic_j: kinetic,
+            strain_j: strain,
+            contact_j: contact,
+            gravity_potential_j: gravity,
+            damping_work_j: state.damping_work.iter().sum(),
+        }
+    }
+
+    /// The force the tissue exerts on a set of nodes (the sum of their
+    /// gathered element forces at the current state), N. At equilibrium it
+    /// is minus the reaction of the constraint that holds them.
+    pub fn tissue_force_on(&self, nodes: &[u32]) -> [f64; 3] {
+        let mut act = Vec::new();
+        self.model.activations_at(self.state.time, &mut act);
+        let mut total = [0.0; 3];
+        for &n in nodes {
+            let lo = self.model.node_offsets[n as usize] as usize;
+            let hi = self.model.node_offsets[n as usize + 1] as usize;
+            for &entry in &self.model.node_entries[lo..hi] {
+                let e = (entry / 8) as usize;
+                if let Ok(fe) = element_force(&self.model, e, &self.state.u, &self.state.v, &act) {
+                    let f = fe[(entry % 8) as usize];
+                    for i in 0..3 {
+                        total[i] += f[i];
+                    }
+                }
+            }
+        }
+        total
+    }
+
+    /// Current node positions x = X + u.
+    pub fn positions(&self) -> Vec<[f64; 3]> {
+        self.model
+            .reference_positions
+            .iter()
+            .zip(&self.state.u)
+            .map(|(x, u)| [x[0] + u[0], x[1] + u[1], x[2] + u[2]])
+            .collect()
+    }
+}

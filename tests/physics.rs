@@ -1,0 +1,319 @@
+//! Physics verification of the element and the explicit solver: patch test,
+//! objectivity, mass, no volumetric locking (compression and bending
+//! against analytic answers), energy balance with and without damping.
+
+use glossa::backend::cpu::element_forces::element_forces;
+use glossa::backend::cpu::node_update::gather_force;
+use glossa::material::{yeoh, TissueParams};
+use glossa::mesh::{block, Mesh};
+use glossa::solver::boundary::RigidMotion;
+use glossa::solver::control::ActivationCurve;
+use glossa::solver::{Model, ModelConfig, Simulation};
+
+/// A block with its interior nodes moved pseudo-randomly (deterministic),
+/// so that elements are general hexahedra.
+fn distorted_block() -> Mesh {
+    let mut m = block([4, 3, 3], [0.04, 0.03, 0.03]);
+    let h = 0.01;
+    for (i, p) in m.nodes.iter_mut().enumerate() {
+        let interior = (0..3).all(|a| p[a] > 1e-9 && p[a] < [0.04, 0.03, 0.03][a] - 1e-9);
+        if interior {
+            let s = (i as f64 * 12.9898).sin() * 43758.5453;
+            let r = |k: f64| ((s * k).fract() - 0.5) * 0.3 * h;
+            p[0] += r(1.0);
+            p[1] += r(2.0);
+            p[2] += r(3.0);
+        }
+    }
+    m.validate().unwrap();
+    m
+}
+
+fn apply(f: [[f64; 3]; 3], x: [f64; 3]) -> [f64; 3] {
+    let mut y = [0.0; 3];
+    for i in 0..3 {
+        y[i] = f[i][0] * x[0] + f[i][1] * x[1] + f[i][2] * x[2];
+    }
+    y
+}
+
+fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
+    let u: Vec<[f64; 3]> = model
+        .reference_positions
+        .iter()
+        .map(|&x| {
+            let y = apply(f, x);
+            [y[0] - x[0], y[1] - x[1], y[2] - x[2]]
+        })
+        .collect();
+    let v = vec![[0.0; 3]; model.n_nodes];
+    let mut fe = vec![[[0.0; 3]; 8]; model.n_elements];
+    element_forces(model, &u, &v, &[], &mut fe).unwrap();
+    (0..model.n_nodes)
+        .map(|n| gather_force(model, &fe, n))
+        .collect()
+}
+
+#[test]
+fn patch_test_homogeneous_deformation_leaves_interior_nodes_in_equilibrium() {
+    let mesh = distorted_block();
+    let model = Model::new(&mesh, &ModelConfig::default()).unwrap();
+    let f = [[1.1, 0.05, 0.0], [0.02, 0.95, 0.03], [-0.04, 0.0, 0.97]];
+    let forces = forces_for(&model, f);
+    let scale = forces
+        .iter()
+        .map(|f| f.iter().map(|v| v.abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    for (n, p) in mesh.nodes.iter().enumerate() {
+        let interior = (0..3).all(|a| p[a] > 1e-9 && p[a] < [0.04, 0.03, 0.03][a] - 1e-9);
+        if interior {
+            let m = forces[n].iter().map(|v| v.abs()).fold(0.0, f64::max);
+            assert!(
+                m < 1e-9 * scale,
+                "interior node {n}: {m} vs boundary scale {scale}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rigid_rotation_gives_zero_force() {
+    let mesh = distorted_block();
+    let model = Model::new(&mesh, &ModelConfig::default()).unwrap();
+    let (s, c) = (0.8f64.sin(), 0.8f64.cos());
+    // Rotation about the axis (1, 1, 1)/sqrt(3) by 0.8 rad (Rodrigues).
+    let n = [1.0 / 3f64.sqrt(); 3];
+    let k = 1.0 - c;
+    let r = [
+        [
+            c + n[0] * n[0] * k,
+            n[0] * n[1] * k - n[2] * s,
+            n[0] * n[2] * k + n[1] * s,
+        ],
+        [
+            n[1] * n[0] * k + n[2] * s,
+            c + n[1] * n[1] * k,
+            n[1] * n[2] * k - n[0] * s,
+        ],
+        [
+            n[2] * n[0] * k - n[1] * s,
+            n[2] * n[1] * k + n[0] * s,
+            c + n[2] * n[2] * k,
+        ],
+    ];
+    let forces = forces_for(&model, r);
+    // Compare with the force scale of a 1% stretch.
+    let stretch = forces_for(&model, [[1.01, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    let scale = stretch
+        .iter()
+        .map(|f| f.iter().map(|v| v.abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    for (i, f) in forces.iter().enumerate() {
+        let m = f.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        assert!(m < 1e-9 * scale, "node {i}: {m} (scale {scale})");
+    }
+}
+
+#[test]
+fn mass_is_density_times_volume() {
+    let mesh = distorted_block();
+    let model = Model::new(&mesh, &ModelConfig::default()).unwrap();
+    let expected = 1040.0 * 0.04 * 0.03 * 0.03;
+    assert!((model.total_mass() - expected).abs() < 1e-12 * expected);
+    assert!((mesh.volume() - 0.04 * 0.03 * 0.03).abs() < 1e-15);
+}
+
+/// Uniaxial compression between frictionless plates of a nearly
+/// incompressible block (kappa / mu = 10^4), loaded slowly and held: the
+/// plate force must match the closed form P(lambda) A0.
+#[test]
+fn no_locking_in_compression() {
+    let l = 0.01;
+    let mesh = block([4, 4, 4], [l, l, l]);
+    let tissue = TissueParams {
+        bulk_modulus_pa: 1e4 * 384.0,
+        ..Default::default()
+    };
+    let stretch = 0.8;
+    let config = ModelConfig {
+        tissue,
+        damping_alpha_per_s: 300.0,
+        fixed_sets: vec![("x0".into(), 1), ("y0".into(), 2), ("z0".into(), 4)],
+        prescribed: vec![(
+            "z1".into(),
+            4,
+            RigidMotion {
+                centre_m: [0.0; 3],
+                axis: [0.0, 1.0, 0.0],
+                angle_deg: 0.0,
+                translation_m: [0.0, 0.0, (stretch - 1.0) * l],
+                start_s: 0.0,
+                duration_s: 0.15,
+            },
+        )],
+        ..Default::default()
+    };
+    let model = Model::new(&mesh, &config).unwrap();
+    let mut sim = Simulation::new(model).unwrap();
+    sim.advance_to(0.25).unwrap();
+    let top = mesh.node_sets["z1"].clone();
+    let f = sim.tissue_force_on(&top);
+    // The tissue pushes the plate up with P * A0 (P < 0 in compression).
+    let exact = -yeoh::uniaxial_nominal_stress(&tissue, stretch) * l * l;
+    let err = (f[2] - exact).abs() / exact.abs();
+    assert!(
+        err < 0.02,
+        "plate force {} N vs closed form {} N ({:.3}%)",
+        f[2],
+        exact,
+        100.0 * err
+    );
+}
+
+/// Pure bending of a nearly incompressible block (kappa / mu = 1000): the
+/// face x = 0 is a symmetry plane (u_x = 0), the face x = L turns as a plane
+/// by a small angle theta (u_x only, so the faces may contract laterally
+/// as they do in a beam). The bending moment on that face must be
+/// M = E I theta / L with E = 3 mu. A locking element would be many times
+/// stiffer; one-point integration without hourglass control would have no
+/// stiffness at all with a single element through the thickness.
+#[test]
+fn no_locking_in_bending() {
+    // Cubes, bricks long in x, bricks flat in z, and a finer mesh. (With a
+    // single element through the thickness the anticlastic companion mode
+    // is not excited and bending is 20% soft: bending needs two layers.)
+    bending_moment([4, 2, 2], [0.04, 0.02, 0.02]);
+    bending_moment([2, 2, 2], [0.04, 0.02, 0.02]);
+    bending_moment([4, 2, 4], [0.04, 0.02, 0.02]);
+    bending_moment([8, 4, 4], [0.04, 0.02, 0.02]);
+}
+
+fn bending_moment(cells: [usize; 3], size: [f64; 3]) {
+    let [len, b, h] = size;
+    let mesh = block(cells, size);
+    let tissue = TissueParams {
+        c20_pa: 0.0,
+        bulk_modulus_pa: 1000.0 * 384.0,
+        ..Default::default()
+    };
+    let mu = tissue.shear_modulus_pa();
+    // Outer-fibre strain theta h / (2 L) of 0.2%: linear response.
+    let theta: f64 = 0.004 * len / h;
+    let centre = [len, 0.5 * b, 0.5 * h];
+    let config = ModelConfig {
+        tissue,
+        damping_alpha_per_s: 30.0,
+        fixed_sets: vec![("x0".into(), 1)],
+        prescribed: vec![(
+            "x1".into(),
+            1,
+            RigidMotion {
+                centre_m: centre,
+                axis: [0.0, 1.0, 0.0],
+                angle_deg: theta.to_degrees(),
+                translation_m: [0.0; 3],
+                start_s: 0.0,
+                duration_s: 0.05,
+            },
+        )],
+        ..Default::default()
+    };
+    let model = Model::new(&mesh, &config).unwrap();
+    let mut sim = Simulation::new(model).unwrap();
+    sim.advance_to(0.8).unwrap();
+    let face = &mesh.node_sets["x1"];
+    let mut moment = 0.0;
+    for &n in face {
+        let f = sim.tissue_force_on(&[n]);
+        moment += (mesh.nodes[n as usize][2] - centre[2]) * f[0];
+    }
+    // The tissue resists: its moment opposes the imposed rotation.
+    let exact = 3.0 * mu * b * h.powi(3) / 12.0 * theta / len;
+    let err = (moment.abs() - exact).abs() / exact;
+    println!(
+        "{cells:?}: bending moment {:.4e} N m vs E I theta / L = {exact:.4e} N m ({:.2}%)",
+        moment.abs(),
+        100.0 * err
+    );
+    assert!(
+        err < 0.02,
+        "{cells:?}: bending moment {:.4e} N m vs {exact:.4e} N m ({:.2}%)",
+        moment.abs(),
+        100.0 * err
+    );
+}
+
+fn released_cantilever(damping: f64) -> (Simulation, f64) {
+    let mesh = block([10, 2, 2], [0.05, 0.01, 0.01]);
+    let tissue = TissueParams {
+        bulk_modulus_pa: 100.0 * 384.0,
+        ..Default::default()
+    };
+    let config = ModelConfig {
+        tissue,
+        damping_alpha_per_s: damping,
+        gravity_m_s2: [0.0, 0.0, -2.0],
+        fixed_sets: vec![("x0".into(), 7)],
+        activations: vec![],
+        ..Default::default()
+    };
+    let _ = ActivationCurve::Constant {
+        level: 0.0,
+        start_s: 0.0,
+    };
+    let model = Model::new(&mesh, &config).unwrap();
+    let sim = Simulation::new(model).unwrap();
+    let m: f64 = sim.model.total_mass();
+    (sim, m)
+}
+
+#[test]
+fn energy_is_conserved_without_damping() {
+    let (mut sim, _) = released_cantilever(0.0);
+    let mut peak: f64 = 0.0;
+    let mut worst: f64 = 0.0;
+    for k in 0..100 {
+        for _ in 0..100 {
+            sim.step().unwrap();
+        }
+        let e = sim.energies();
+        let total = e.kinetic_j + e.strain_j + e.gravity_potential_j + e.contact_j;
+        peak = peak.max(e.gravity_potential_j.abs()).max(e.strain_j);
+        worst = worst.max(total.abs());
+        let _ = k;
+    }
+    assert!(sim.state.step >= 10_000);
+    assert!(peak > 0.0);
+    assert!(
+        worst < 0.01 * peak,
+        "energy drift {worst:.3e} J against an energy scale of {peak:.3e} J"
+    );
+}
+
+#[test]
+fn damping_work_accounts_for_the_energy_lost() {
+    let (mut sim, _) = released_cantilever(20.0);
+    let mut peak: f64 = 0.0;
+    let mut worst: f64 = 0.0;
+    for _ in 0..50 {
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+        let e = sim.energies();
+        let total =
+            e.kinetic_j + e.strain_j + e.gravity_potential_j + e.contact_j + e.damping_work_j;
+        peak = peak.max(e.gravity_potential_j.abs());
+        worst = worst.max(total.abs());
+    }
+    let e = sim.energies();
+    assert!(
+        e.damping_work_j > 0.1 * peak,
+        "damping removed too little: {:.3e} of {peak:.3e}",
+        e.damping_work_j
+    );
+    assert!(
+        worst < 0.01 * peak,
+        "balance off by {worst:.3e} J against {peak:.3e} J"
+    );
+}
