@@ -1,0 +1,8 @@
+//! `glossa calibrate` (being built).
+
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("glossa calibrate is not available in this build yet")
+}

@@ -1,0 +1,47 @@
+//! Subcommands. Each module owns its arguments and its `run`; errors are
+//! reported with anyhow here, at the edge, from the library's typed errors.
+
+pub mod calibrate;
+pub mod figure;
+pub mod mesh;
+pub mod render;
+pub mod simulate;
+pub mod sweep;
+
+use clap::{Parser, Subcommand};
+
+/// glossa: a finite-element simulator of the human tongue driven by its muscles.
+#[derive(Parser, Debug)]
+#[command(name = "glossa", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a simulation from a scenario file, or a single muscle on the default tongue.
+    Simulate(simulate::Args),
+    /// Generate, inspect and convert meshes.
+    #[command(subcommand)]
+    Mesh(mesh::Command),
+    /// Run many activation patterns at once.
+    Sweep(sweep::Args),
+    /// Render a result frame to PNG.
+    Render(render::Args),
+    /// Make the chapter's figure set from fresh runs.
+    Figure(figure::Args),
+    /// Fit the model to measured data, find what it lacks, add it.
+    Calibrate(calibrate::Args),
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Mesh(c) => mesh::run(c),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Figure(a) => figure::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+    }
+}

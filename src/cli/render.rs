@@ -1,0 +1,8 @@
+//! `glossa render` (being built).
+
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("glossa render is not available in this build yet")
+}
