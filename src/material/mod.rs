@@ -4,6 +4,8 @@
 //!   volumetric penalty (Gerard et al. 2005; the chapter, section 2).
 //! - [`muscle`]: the Hill-type transversely isotropic fibre stress
 //!   (Blemker, Pinsky & Delp 2005; Nazari et al. 2013).
+//! - [`viscoelastic`]: a finite-strain Prony series on the isochoric stress
+//!   (Simo 1987, Holzapfel 2000), optional, with per-element internal variables.
 //! - [`measures`]: Cauchy stress, von Mises stress and strain for output.
 //!
 //! Parameters are plain structs with units in their names; every one has a
@@ -12,9 +14,11 @@
 
 pub mod measures;
 pub mod muscle;
+pub mod viscoelastic;
 pub mod yeoh;
 
 pub use muscle::MuscleParams;
+pub use viscoelastic::PronySeries;
 pub use yeoh::TissueParams;
 
 /// A parameter outside its valid range.

@@ -2,21 +2,28 @@
 //!
 //! Strain energy per reference volume:
 //!
-//! W(F) = C10 (I1bar - 3) + C20 (I1bar - 3)^2 + C30 (I1bar - 3)^3 + U(J),
+//! W(F) = C10 (I1bar - 3) + C20 (I1bar - 3)^2 + C30 (I1bar - 3)^3
+//!        + C01 (I2bar - 3) + U(J),
 //! U(J) = kappa/2 (ln J)^2,
 //!
-//! with J = det F, C = F^T F, I1bar = J^(-2/3) tr C. The logarithmic penalty
+//! with J = det F, C = F^T F, I1bar = J^(-2/3) tr C and
+//! I2bar = J^(-4/3) (tr(C)^2 - tr(C^2)) / 2. The C01 term (Mooney-Rivlin
+//! I2 dependence) defaults to 0, which is the chapter's law. The logarithmic penalty
 //! is chosen over kappa/2 (J - 1)^2 because it grows without bound as J -> 0
 //! (an element cannot be squeezed through zero volume at finite energy) and
 //! is symmetric in the sense U(J) = U(1/J).
 //!
 //! First Piola-Kirchhoff stress, with W1 = dW/dI1bar:
 //!
-//! P = 2 W1 J^(-2/3) (F - (tr C / 3) F^-T) + kappa ln J F^-T.
+//! P = 2 W1 J^(-2/3) (F - (tr C / 3) F^-T)
+//!   + 2 C01 J^(-4/3) (I1 F - F C - (2/3) I2 F^-T) + kappa ln J F^-T.
 //!
-//! The small-strain shear modulus is mu = 2 C10; the chapter's tissue has
-//! mu = 384 Pa.
+//! The small-strain shear modulus is mu = 2 (C10 + C01); the chapter's
+//! tissue has mu = 384 Pa. An optional Prony series ([`PronySeries`], see
+//! [`super::viscoelastic`]) makes the isochoric part viscoelastic; by
+//! default it has no terms.
 
+use super::viscoelastic::PronySeries;
 use super::{check_range, MaterialError};
 use glam::DMat3;
 
@@ -31,6 +38,9 @@ pub struct TissueParams {
     pub c20_pa: f64,
     /// C30, Pa. Default 0 (the chapter's law has two terms).
     pub c30_pa: f64,
+    /// C01, Pa: the Mooney-Rivlin I2bar term. Default 0 (the chapter's law
+    /// has no I2 dependence).
+    pub c01_pa: f64,
     /// Bulk modulus kappa of the volumetric penalty, Pa. Default 4 MPa,
     /// about 10^4 times the shear modulus (Poisson's ratio 0.49995): enough
     /// to keep the volume change of a muscle activation under 1% while
@@ -40,6 +50,9 @@ pub struct TissueParams {
     pub bulk_modulus_pa: f64,
     /// Density, kg/m^3. Default 1040 (the chapter, section 3.2).
     pub density_kg_m3: f64,
+    /// Prony series of the isochoric stress (viscoelasticity). Default: no
+    /// terms (elastic).
+    pub prony: PronySeries,
 }
 
 impl Default for TissueParams {
@@ -48,8 +61,10 @@ impl Default for TissueParams {
             c10_pa: 192.0,
             c20_pa: 90.0,
             c30_pa: 0.0,
+            c01_pa: 0.0,
             bulk_modulus_pa: 4.0e6,
             density_kg_m3: 1040.0,
+            prony: PronySeries::default(),
         }
     }
 }
@@ -65,9 +80,9 @@ impl TissueParams {
         }
     }
 
-    /// Small-strain shear modulus mu = 2 C10, Pa.
+    /// Small-strain (equilibrium) shear modulus mu = 2 (C10 + C01), Pa.
     pub fn shear_modulus_pa(&self) -> f64 {
-        2.0 * self.c10_pa
+        2.0 * (self.c10_pa + self.c01_pa)
     }
 
     /// Checks every parameter's range.
@@ -75,6 +90,8 @@ impl TissueParams {
         check_range("c10_pa", self.c10_pa, 1e-3, 1e9, "0 < C10 <= 1 GPa")?;
         check_range("c20_pa", self.c20_pa, 0.0, 1e9, "0 <= C20 <= 1 GPa")?;
         check_range("c30_pa", self.c30_pa, 0.0, 1e9, "0 <= C30 <= 1 GPa")?;
+        check_range("c01_pa", self.c01_pa, 0.0, 1e9, "0 <= C01 <= 1 GPa")?;
+        self.prony.validate()?;
         check_range(
             "bulk_modulus_pa",
             self.bulk_modulus_pa,
@@ -105,9 +122,13 @@ pub fn strain_energy(p: &TissueParams, f: DMat3) -> f64 {
     let i1 = trace_ftf(f);
     let i1m3 = j.powf(-2.0 / 3.0) * i1 - 3.0;
     let ln_j = j.ln();
+    let c = f.transpose() * f;
+    let i2 = 0.5 * (i1 * i1 - trace_ftf(c));
+    let i2m3 = j.powf(-4.0 / 3.0) * i2 - 3.0;
     p.c10_pa * i1m3
         + p.c20_pa * i1m3 * i1m3
         + p.c30_pa * i1m3 * i1m3 * i1m3
+        + p.c01_pa * i2m3
         + 0.5 * p.bulk_modulus_pa * ln_j * ln_j
 }
 
@@ -117,28 +138,43 @@ pub fn trace_ftf(f: DMat3) -> f64 {
     f.x_axis.length_squared() + f.y_axis.length_squared() + f.z_axis.length_squared()
 }
 
-/// First Piola-Kirchhoff stress P = dW/dF, Pa.
+/// First Piola-Kirchhoff stress P = dW/dF, Pa (the equilibrium response:
+/// without the viscous stresses of the Prony series).
 pub fn first_piola(p: &TissueParams, f: DMat3) -> DMat3 {
+    let j = f.determinant();
+    let f_inv_t = f.inverse().transpose();
+    first_piola_isochoric(p, f) + f_inv_t * (p.bulk_modulus_pa * j.ln())
+}
+
+/// The isochoric part of P (the Yeoh and C01 terms, without the
+/// volumetric penalty), Pa. Its pull-back F^-1 P_iso drives the Prony series.
+pub fn first_piola_isochoric(p: &TissueParams, f: DMat3) -> DMat3 {
     let j = f.determinant();
     let f_inv_t = f.inverse().transpose();
     let i1 = trace_ftf(f);
     let j23 = j.powf(-2.0 / 3.0);
     let w1 = dw_di1bar(p, j23 * i1 - 3.0);
-    (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23) + f_inv_t * (p.bulk_modulus_pa * j.ln())
+    let mut pk = (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23);
+    if p.c01_pa != 0.0 {
+        let c = f.transpose() * f;
+        let i2 = 0.5 * (i1 * i1 - trace_ftf(c));
+        pk += (f * i1 - f * c - f_inv_t * (2.0 / 3.0 * i2)) * (2.0 * p.c01_pa * j23 * j23);
+    }
+    pk
 }
 
 /// Uniaxial nominal stress (force per reference area) of the incompressible
 /// law in homogeneous uniaxial tension or compression at stretch `l`:
-/// P = 2 (l - l^-2) W1(I1 = l^2 + 2/l).
+/// P = 2 (l - l^-2) (W1(I1 = l^2 + 2/l) + C01 / l).
 pub fn uniaxial_nominal_stress(p: &TissueParams, l: f64) -> f64 {
     let i1m3 = l * l + 2.0 / l - 3.0;
-    2.0 * (l - 1.0 / (l * l)) * dw_di1bar(p, i1m3)
+    2.0 * (l - 1.0 / (l * l)) * (dw_di1bar(p, i1m3) + p.c01_pa / l)
 }
 
 /// Simple-shear nominal shear stress of the incompressible law at shear
-/// `gamma`: P12 = 2 gamma W1(I1 = 3 + gamma^2).
+/// `gamma`: P12 = 2 gamma (W1(I1 = 3 + gamma^2) + C01).
 pub fn simple_shear_stress(p: &TissueParams, gamma: f64) -> f64 {
-    2.0 * gamma * dw_di1bar(p, gamma * gamma)
+    2.0 * gamma * (dw_di1bar(p, gamma * gamma) + p.c01_pa)
 }
 
 #[cfg(test)]
@@ -148,6 +184,15 @@ mod tests {
 
     fn stiff_penalty() -> TissueParams {
         TissueParams {
+            bulk_modulus_pa: 1e9,
+            ..Default::default()
+        }
+    }
+
+    fn with_c01() -> TissueParams {
+        TissueParams {
+            c01_pa: 150.0,
+            c30_pa: 20.0,
             bulk_modulus_pa: 1e9,
             ..Default::default()
         }
@@ -172,30 +217,32 @@ mod tests {
 
     #[test]
     fn uniaxial_tension_and_compression_match_the_closed_form() {
-        let p = stiff_penalty();
-        for l in [0.6, 0.8, 0.95, 1.05, 1.3, 1.6] {
-            let f = uniaxial_state(&p, l);
-            let p11 = first_piola(&p, f).x_axis.x;
-            let exact = uniaxial_nominal_stress(&p, l);
-            assert!(
-                ((p11 - exact) / exact).abs() < 5e-3,
-                "stretch {l}: {p11} vs {exact}"
-            );
+        for p in [stiff_penalty(), with_c01()] {
+            for l in [0.6, 0.8, 0.95, 1.05, 1.3, 1.6] {
+                let f = uniaxial_state(&p, l);
+                let p11 = first_piola(&p, f).x_axis.x;
+                let exact = uniaxial_nominal_stress(&p, l);
+                assert!(
+                    ((p11 - exact) / exact).abs() < 5e-3,
+                    "stretch {l}: {p11} vs {exact}"
+                );
+            }
         }
     }
 
     #[test]
     fn simple_shear_matches_the_closed_form() {
-        let p = stiff_penalty();
-        for g in [0.1, 0.5, 1.0, 1.5] {
-            let f = DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
-            // P = F S; the shear component P12 is row 0, column 1.
-            let p12 = first_piola(&p, f).y_axis.x;
-            let exact = simple_shear_stress(&p, g);
-            assert!(
-                ((p12 - exact) / exact).abs() < 5e-3,
-                "shear {g}: {p12} vs {exact}"
-            );
+        for p in [stiff_penalty(), with_c01()] {
+            for g in [0.1, 0.5, 1.0, 1.5] {
+                let f = DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
+                // P = F S; the shear component P12 is row 0, column 1.
+                let p12 = first_piola(&p, f).y_axis.x;
+                let exact = simple_shear_stress(&p, g);
+                assert!(
+                    ((p12 - exact) / exact).abs() < 5e-3,
+                    "shear {g}: {p12} vs {exact}"
+                );
+            }
         }
     }
 
@@ -203,6 +250,7 @@ mod tests {
     fn stress_is_the_derivative_of_energy() {
         let p = TissueParams {
             c30_pa: 40.0,
+            c01_pa: 70.0,
             bulk_modulus_pa: 5e4,
             ..Default::default()
         };
