@@ -38,7 +38,12 @@ impl RigidMotion {
 
     /// Rotation matrix (rows) and translation at time t.
     pub fn at(&self, t: f64) -> ([[f64; 3]; 3], [f64; 3]) {
-        let s = self.progress(t);
+        self.at_progress(self.progress(t))
+    }
+
+    /// Rotation matrix (rows) and translation at a fraction `s` of the motion
+    /// (s may lie outside [0, 1] when a [`ProgressHistory`] drives it).
+    pub fn at_progress(&self, s: f64) -> ([[f64; 3]; 3], [f64; 3]) {
         let n = self.axis;
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
         let n = if len > 0.0 {
@@ -72,7 +77,13 @@ impl RigidMotion {
 
     /// Displacement of a point with reference position `x` at time t.
     pub fn displacement(&self, x: [f64; 3], t: f64) -> [f64; 3] {
-        let (r, d) = self.at(t);
+        self.displacement_at_progress(x, self.progress(t))
+    }
+
+    /// Displacement of a point with reference position `x` at a fraction
+    /// `s` of the motion.
+    pub fn displacement_at_progress(&self, x: [f64; 3], s: f64) -> [f64; 3] {
+        let (r, d) = self.at_progress(s);
         let p = [
             x[0] - self.centre_m[0],
             x[1] - self.centre_m[1],
@@ -108,9 +119,88 @@ impl RigidMotion {
     }
 }
 
+/// A piecewise-linear history of a motion's progress, replacing its linear
+/// ramp: progress(t) interpolates `values` at `times_s` (increasing) and is
+/// held constant before the first and after the last time. Calibration uses
+/// it to drive a plate with a measured displacement history (progress =
+/// displacement / final translation). Attach it with
+/// [`crate::solver::Model::set_progress_history`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProgressHistory {
+    pub times_s: Vec<f64>,
+    pub values: Vec<f64>,
+}
+
+impl ProgressHistory {
+    /// The progress at time t.
+    pub fn at(&self, t: f64) -> f64 {
+        let ts = &self.times_s;
+        let n = ts.len();
+        if n == 0 {
+            return 0.0;
+        }
+        if t <= ts[0] {
+            return self.values[0];
+        }
+        if t >= ts[n - 1] {
+            return self.values[n - 1];
+        }
+        // First index with ts[k] > t.
+        let k = ts.partition_point(|&x| x <= t);
+        let (t0, t1) = (ts[k - 1], ts[k]);
+        let (v0, v1) = (self.values[k - 1], self.values[k]);
+        if t1 <= t0 {
+            return v1;
+        }
+        v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+    }
+
+    /// Checks lengths, finiteness and strictly increasing times.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.times_s.len() != self.values.len() || self.times_s.is_empty() {
+            return Err("times_s and values must have the same, non-zero length".into());
+        }
+        if self
+            .times_s
+            .iter()
+            .chain(&self.values)
+            .any(|v| !v.is_finite())
+        {
+            return Err("every time and value must be finite".into());
+        }
+        if self.times_s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err("times_s must increase strictly".into());
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_history_interpolates_and_holds() {
+        let h = ProgressHistory {
+            times_s: vec![0.0, 1.0, 3.0],
+            values: vec![0.0, 1.0, -1.0],
+        };
+        assert!(h.validate().is_ok());
+        assert_eq!(h.at(-1.0), 0.0);
+        assert!((h.at(0.5) - 0.5).abs() < 1e-15);
+        assert!((h.at(2.0) - 0.0).abs() < 1e-15);
+        assert_eq!(h.at(9.0), -1.0);
+        let m = RigidMotion {
+            centre_m: [0.0; 3],
+            axis: [0.0, 1.0, 0.0],
+            angle_deg: 0.0,
+            translation_m: [0.0, 0.0, 0.002],
+            start_s: 0.0,
+            duration_s: 1.0,
+        };
+        assert!((m.displacement_at_progress([0.0; 3], -0.5)[2] + 0.001).abs() < 1e-15);
+    }
 
     #[test]
     fn rotation_about_y() {

@@ -2,7 +2,7 @@
 //! configuration, as flat arrays that the CPU passes (and their WGSL twins)
 //! read every step.
 
-use super::boundary::RigidMotion;
+use super::boundary::{ProgressHistory, RigidMotion};
 use super::contact::DistanceGrid;
 use super::control::ActivationCurve;
 use super::SolverError;
@@ -166,6 +166,95 @@ pub struct Channel {
     pub curves: Vec<ActivationCurve>,
 }
 
+/// Why an activation entry could not be given to a channel.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ActivationFault {
+    /// The curve is malformed (the message names the fault).
+    Curve(String),
+    /// No channel's muscle set is addressed by the name.
+    NoSuchSet,
+}
+
+/// Gives each activation entry to every channel it addresses (a paired
+/// side-less set is split into a left and a right channel; `GGP` drives
+/// both, `GGP_L` the left one), appending the curve to the channel's list.
+/// This is the resolution [`Model::new`] applies to
+/// [`ModelConfig::activations`]; [`Model::channel_curves`] applies it to
+/// other activation patterns over the same channels (batched sweeps).
+pub fn assign_activations(
+    channels: &mut [Channel],
+    activations: &[(MuscleName, ActivationCurve)],
+) -> Result<(), (MuscleName, ActivationFault)> {
+    for (name, curve) in activations {
+        curve
+            .validate()
+            .map_err(|m| (*name, ActivationFault::Curve(m)))?;
+        let mut hit = false;
+        for ch in channels.iter_mut() {
+            let side_ok = match (name.side, ch.side) {
+                (Some(a), Some(b)) => a == b,
+                _ => true,
+            };
+            if name.addresses(&ch.set) && side_ok {
+                ch.curves.push(curve.clone());
+                hit = true;
+            }
+        }
+        if !hit {
+            return Err((*name, ActivationFault::NoSuchSet));
+        }
+    }
+    Ok(())
+}
+
+impl Model {
+    /// The curves of each channel (in the order of [`Model::channels`]) for
+    /// another activation pattern on this model, resolved as [`Model::new`]
+    /// resolves [`ModelConfig::activations`].
+    pub fn channel_curves(
+        &self,
+        activations: &[(MuscleName, ActivationCurve)],
+    ) -> Result<Vec<Vec<ActivationCurve>>, SolverError> {
+        let mut channels: Vec<Channel> = self
+            .channels
+            .iter()
+            .map(|c| Channel {
+                set: c.set,
+                side: c.side,
+                curves: vec![],
+            })
+            .collect();
+        assign_activations(&mut channels, activations).map_err(|(name, fault)| {
+            SolverError::Config(match fault {
+                ActivationFault::Curve(m) => format!("activation of {name}: {m}"),
+                ActivationFault::NoSuchSet => format!(
+                    "activation of {name}: the model has no such muscle set (it has: {})",
+                    self.muscle_sets
+                        .iter()
+                        .map(|(n, _)| n.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                ),
+            })
+        })?;
+        Ok(channels.into_iter().map(|c| c.curves).collect())
+    }
+
+    /// This model driven by another activation pattern instead of its own
+    /// (a copy; the CPU backend of a sweep runs one per pattern).
+    pub fn with_activations(
+        &self,
+        activations: &[(MuscleName, ActivationCurve)],
+    ) -> Result<Model, SolverError> {
+        let curves = self.channel_curves(activations)?;
+        let mut m = self.clone();
+        for (c, k) in m.channels.iter_mut().zip(curves) {
+            c.curves = k;
+        }
+        Ok(m)
+    }
+}
+
 /// The precomputed model.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -193,6 +282,10 @@ pub struct Model {
     pub node_entries: Vec<u32>,
     pub node_constraint: Vec<NodeConstraint>,
     pub prescribed: Vec<RigidMotion>,
+    /// Optional piecewise-linear progress of each prescribed motion, in
+    /// place of its linear ramp (None: the ramp). Set with
+    /// [`Model::set_progress_history`].
+    pub prescribed_progress: Vec<Option<ProgressHistory>>,
     pub channels: Vec<Channel>,
     /// For each mesh muscle set, its element indices (for summaries).
     pub muscle_sets: Vec<(MuscleName, Vec<u32>)>,
@@ -330,33 +423,20 @@ impl Model {
                 set_channels.push([k, k + 1]);
             }
         }
-        for (name, curve) in &config.activations {
-            curve
-                .validate()
-                .map_err(|m| invalid(format!("activation of {name}: {m}")))?;
-            let mut hit = false;
-            for ch in channels.iter_mut() {
-                let side_ok = match (name.side, ch.side) {
-                    (Some(a), Some(b)) => a == b,
-                    _ => true,
-                };
-                if name.addresses(&ch.set) && side_ok {
-                    ch.curves.push(curve.clone());
-                    hit = true;
-                }
-            }
-            if !hit {
-                return Err(invalid(format!(
-                    "activation of {name}: the mesh {} has no such muscle set (it has: {})",
+        if let Err((name, message)) = assign_activations(&mut channels, &config.activations) {
+            let message = match message {
+                ActivationFault::Curve(m) => m,
+                ActivationFault::NoSuchSet => format!(
+                    "the mesh {} has no such muscle set (it has: {})",
                     mesh.source,
                     mesh.muscles
                         .iter()
                         .map(|m| m.name.to_string())
                         .collect::<Vec<_>>()
                         .join(" ")
-                ))
-                .into());
-            }
+                ),
+            };
+            return Err(invalid(format!("activation of {name}: {message}")).into());
         }
 
         let mut per_element: Vec<Vec<FibreEntry>> = vec![vec![]; n_elements];
@@ -447,7 +527,9 @@ impl Model {
             })
             .collect::<Result<Vec<_>, crate::mesh::MeshError>>()?;
 
+        let prescribed_progress = vec![None; prescribed.len()];
         Ok(Model {
+            prescribed_progress,
             n_nodes,
             n_elements,
             reference_positions: mesh.nodes.clone(),
@@ -480,6 +562,46 @@ impl Model {
             contact: c,
             time_step: ts,
         })
+    }
+
+    /// Drives prescribed motion `k` (in the order of `ModelConfig::prescribed`)
+    /// by a piecewise-linear progress history instead of its linear ramp.
+    pub fn set_progress_history(
+        &mut self,
+        k: usize,
+        history: ProgressHistory,
+    ) -> Result<(), SolverError> {
+        if k >= self.prescribed.len() {
+            return Err(SolverError::Config(format!(
+                "prescribed motion {k} does not exist (the model has {})",
+                self.prescribed.len()
+            )));
+        }
+        history
+            .validate()
+            .map_err(|m| SolverError::Config(format!("progress history of motion {k}: {m}")))?;
+        self.prescribed_progress[k] = Some(history);
+        Ok(())
+    }
+
+    /// Displacement of the point with reference position `x` under
+    /// prescribed motion `k` at time t.
+    #[inline]
+    pub fn prescribed_displacement(&self, k: usize, x: [f64; 3], t: f64) -> [f64; 3] {
+        match &self.prescribed_progress[k] {
+            Some(h) => self.prescribed[k].displacement_at_progress(x, h.at(t)),
+            None => self.prescribed[k].displacement(x, t),
+        }
+    }
+
+    /// Floats of viscoelastic internal variables per element (0 when the
+    /// tissue has no Prony terms).
+    pub fn history_stride(&self) -> usize {
+        if self.tissue.prony.is_active() {
+            crate::material::viscoelastic::HISTORY_STRIDE
+        } else {
+            0
+        }
     }
 
     /// Activation of every channel at time t.

@@ -92,8 +92,11 @@ pub fn node_update(
         let fi = gather_force(model, forces, n);
         let (fe, _) = external_force(model, contact_stiffness, n, *un);
         let prescribed = if c.motion_mask != 0 {
-            model.prescribed[c.motion as usize]
-                .displacement(model.reference_positions[n], step.time_next)
+            model.prescribed_displacement(
+                c.motion as usize,
+                model.reference_positions[n],
+                step.time_next,
+            )
         } else {
             [0.0; 3]
         };
