@@ -2,8 +2,10 @@
 
 use super::contact::contact_stiffness;
 use super::{Model, SolverError};
-use crate::backend::cpu::element_forces::{element_force, element_forces};
-use crate::backend::cpu::element_outputs::{element_outputs, ElementOutput};
+use crate::backend::cpu::element_forces::{
+    element_force_with_history, element_forces_with_history,
+};
+use crate::backend::cpu::element_outputs::{element_outputs_with_history, ElementOutput};
 use crate::backend::cpu::node_update::{external_force, gather_force, node_update, NodeStep};
 use crate::backend::cpu::stable_time_step::stable_time_step;
 
@@ -51,6 +53,11 @@ pub struct Simulation {
     pub model: Model,
     pub state: State,
     forces: Vec<[[f64; 3]; 8]>,
+    /// Viscoelastic internal variables of every element as of the last
+    /// element pass (`Model::history_stride()` floats each; empty when the
+    /// tissue is elastic), and the buffer the next pass writes.
+    history: Vec<f64>,
+    history_next: Vec<f64>,
     activation: Vec<f64>,
     contact_k: Vec<f64>,
     dt: f64,
@@ -97,8 +104,11 @@ impl Simulation {
         // Prescribed nodes start at their motion's t = 0 position.
         for (i, c) in model.node_constraint.iter().enumerate() {
             if c.motion_mask != 0 {
-                let d = model.prescribed[c.motion as usize]
-                    .displacement(model.reference_positions[i], 0.0);
+                let d = model.prescribed_displacement(
+                    c.motion as usize,
+                    model.reference_positions[i],
+                    0.0,
+                );
                 for k in 0..3 {
                     if c.motion_mask & (1 << k) != 0 {
                         state.u[i][k] = d[k];
@@ -106,7 +116,10 @@ impl Simulation {
                 }
             }
         }
+        let history = vec![0.0; model.history_stride() * model.n_elements];
         Ok(Simulation {
+            history_next: history.clone(),
+            history,
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
             activation,
             contact_k,
@@ -143,11 +156,15 @@ impl Simulation {
         let model = &self.model;
         let state = &mut self.state;
         model.activations_at(state.time, &mut self.activation);
-        if let Err(bad) = element_forces(
+        // The history was written at t(n-1) = t(n) - dt(n-1/2).
+        if let Err(bad) = element_forces_with_history(
             model,
             &state.u,
             &state.v,
             &self.activation,
+            state.dt_previous,
+            &self.history,
+            &mut self.history_next,
             &mut self.forces,
         ) {
             return Err(SolverError::ElementInverted {
@@ -158,6 +175,7 @@ impl Simulation {
                 dt_s: dt,
             });
         }
+        std::mem::swap(&mut self.history, &mut self.history_next);
         let dt_velocity = if state.step == 0 {
             0.5 * dt
         } else {
@@ -218,7 +236,40 @@ impl Simulation {
     pub fn element_outputs(&self, out: &mut Vec<ElementOutput>) {
         let mut act = Vec::new();
         self.model.activations_at(self.state.time, &mut act);
-        element_outputs(&self.model, &self.state.u, &self.state.v, &act, out);
+        element_outputs_with_history(
+            &self.model,
+            &self.state.u,
+            &self.state.v,
+            &act,
+            self.state.dt_previous,
+            &self.history,
+            out,
+        );
+    }
+
+    /// The viscoelastic internal variables as of the last element pass
+    /// (empty when the tissue is elastic).
+    pub fn history(&self) -> &[f64] {
+        &self.history
+    }
+
+    /// Element-local forces of element `e` at the current state, with the
+    /// viscous stress of a trial update of its internal variables (nothing
+    /// is stored).
+    fn current_element_force(&self, e: usize, act: &[f64]) -> Result<[[f64; 3]; 8], f64> {
+        let stride = self.model.history_stride();
+        let prev = &self.history[e * stride..(e + 1) * stride];
+        let mut scratch = [0.0; crate::material::viscoelastic::HISTORY_STRIDE];
+        element_force_with_history(
+            &self.model,
+            e,
+            &self.state.u,
+            &self.state.v,
+            act,
+            self.state.dt_previous,
+            prev,
+            &mut scratch[..stride],
+        )
     }
 
     /// Energies at t(n). The velocity is synchronised to t(n) with the
@@ -230,11 +281,11 @@ impl Simulation {
         let mut act = Vec::new();
         model.activations_at(state.time, &mut act);
         let mut outputs = Vec::new();
-        element_outputs(model, &state.u, &state.v, &act, &mut outputs);
+        self.element_outputs(&mut outputs);
         let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
         let mut forces = vec![[[0.0; 3]; 8]; model.n_elements];
         for (e, f) in forces.iter_mut().enumerate() {
-            if let Ok(fe) = element_force(model, e, &state.u, &state.v, &act) {
+            if let Ok(fe) = self.current_element_force(e, &act) {
                 *f = fe;
             }
         }
@@ -285,7 +336,7 @@ impl Simulation {
             let hi = self.model.node_offsets[n as usize + 1] as usize;
             for &entry in &self.model.node_entries[lo..hi] {
                 let e = (entry / 8) as usize;
-                if let Ok(fe) = element_force(&self.model, e, &self.state.u, &self.state.v, &act) {
+                if let Ok(fe) = self.current_element_force(e, &act) {
                     let f = fe[(entry % 8) as usize];
                     for i in 0..3 {
                         total[i] += f[i];

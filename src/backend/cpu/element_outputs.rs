@@ -36,10 +36,31 @@ pub fn element_output(
     v: &[[f64; 3]],
     activation: &[f64],
 ) -> ElementOutput {
+    element_output_with_history(model, e, u, v, activation, 0.0, &[])
+}
+
+/// Output fields of element `e` with its viscoelastic internal variables
+/// `prev` (written `h` seconds before; empty: elastic): the stress then
+/// includes the viscous part (a trial update, nothing is stored). The
+/// strain energy is the equilibrium one (the energy held in the Prony
+/// terms is not counted).
+pub fn element_output_with_history(
+    model: &Model,
+    e: usize,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    h: f64,
+    prev: &[f64],
+) -> ElementOutput {
     let conn = &model.elements[e];
     let (f, f_dot) = deformation_gradient(conn, &model.gradients[e], u, v);
     let j = f.determinant();
-    let (p, max_stretch) = element_stress(model, e, f, f_dot, activation);
+    let (mut p, max_stretch) = element_stress(model, e, f, f_dot, activation);
+    if !prev.is_empty() && j > 0.0 {
+        let mut scratch = [0.0; crate::material::viscoelastic::HISTORY_STRIDE];
+        p += super::element_forces::viscous_stress(model, f, h, prev, &mut scratch);
+    }
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
     let mut energy = yeoh::strain_energy(&model.tissue, f);
@@ -87,9 +108,31 @@ pub fn element_outputs(
     activation: &[f64],
     out: &mut Vec<ElementOutput>,
 ) {
+    element_outputs_with_history(model, u, v, activation, 0.0, &[], out)
+}
+
+/// Runs the pass over all elements with the viscoelastic internal
+/// variables `history` (`Model::history_stride()` floats per element,
+/// written `h` seconds before; empty: elastic).
+pub fn element_outputs_with_history(
+    model: &Model,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    h: f64,
+    history: &[f64],
+    out: &mut Vec<ElementOutput>,
+) {
     out.resize(model.n_elements, ElementOutput::default());
-    let pass =
-        |(e, o): (usize, &mut ElementOutput)| *o = element_output(model, e, u, v, activation);
+    let stride = if history.is_empty() {
+        0
+    } else {
+        model.history_stride()
+    };
+    let pass = |(e, o): (usize, &mut ElementOutput)| {
+        let prev = &history[e * stride..(e + 1) * stride];
+        *o = element_output_with_history(model, e, u, v, activation, h, prev)
+    };
     if super::parallel(out.len()) {
         out.par_iter_mut()
             .with_min_len(256)

@@ -10,7 +10,8 @@
 //!
 //! rho c^2 = kappa + 4/3 mu_t + alpha_hg mu + E_fibre,
 //!
-//! mu_t the Yeoh tangent shear modulus at the current I1bar and E_fibre the
+//! mu_t the Yeoh tangent shear modulus at the current I1bar (with the C01
+//! term, and times 1 + sum g_i for a viscoelastic tissue) and E_fibre the
 //! sum over the element's fibres of an upper bound of their tangent
 //! stiffness at the current stretch and activation (dilatational and active
 //! fibre waves, as the issue asks). By Irons' element eigenvalue theorem the
@@ -40,8 +41,12 @@ pub fn element_critical_step(model: &Model, e: usize, u: &[[f64; 3]], activation
     let t = &model.tissue;
     let i1m3 = j.powf(-2.0 / 3.0) * yeoh::trace_ftf(f) - 3.0;
     let i1m3 = i1m3.max(0.0);
-    let mu_t =
-        2.0 * yeoh::dw_di1bar(t, i1m3) + 4.0 * (2.0 * t.c20_pa + 6.0 * t.c30_pa * i1m3) * i1m3;
+    // Tangent shear modulus, times 1 + sum g_i for the instantaneous
+    // response of a viscoelastic tissue (1 when elastic).
+    let mu_t = (2.0 * yeoh::dw_di1bar(t, i1m3)
+        + 4.0 * (2.0 * t.c20_pa + 6.0 * t.c30_pa * i1m3) * i1m3
+        + 2.0 * t.c01_pa * (1.0 + i1m3))
+        * t.prony.instantaneous_factor();
     let mut modulus = t.bulk_modulus_pa + 4.0 / 3.0 * mu_t + model.hourglass_coefficient_mu();
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
