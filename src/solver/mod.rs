@@ -8,6 +8,7 @@
 //! - [`simulation`]: the [`Simulation`] that owns the state and steps it
 //!   with the CPU backend's passes, choosing the stable time step.
 
+pub mod anchors;
 pub mod boundary;
 pub mod contact;
 pub mod control;

@@ -287,6 +287,8 @@ pub struct Model {
     /// [`Model::set_progress_history`].
     pub prescribed_progress: Vec<Option<ProgressHistory>>,
     pub channels: Vec<Channel>,
+    /// External muscle anchors (empty unless set with [`Model::set_anchors`]).
+    pub anchors: super::anchors::AnchorTable,
     /// For each mesh muscle set, its element indices (for summaries).
     pub muscle_sets: Vec<(MuscleName, Vec<u32>)>,
     pub obstacles: Vec<DistanceGrid>,
@@ -530,6 +532,7 @@ impl Model {
         let prescribed_progress = vec![None; prescribed.len()];
         Ok(Model {
             prescribed_progress,
+            anchors: Default::default(),
             n_nodes,
             n_elements,
             reference_positions: mesh.nodes.clone(),

@@ -3,6 +3,8 @@
 //! For node n with lumped mass m, at step n -> n + 1:
 //!
 //! f = sum over (e, a) of n of f_e,a  +  m g  +  sum_obstacles k_c (-d) grad d / |grad d|
+//!     +  sum over the anchor strands of n of F_i (A - x) / |A - x|
+//!        (`anchor_force`, see [`crate::solver::anchors`]; activation at t(n))
 //! v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
 //! u(n+1)   = u(n) + dt v(n+1/2),
 //!
@@ -12,6 +14,7 @@
 //! motion's displacement at t(n+1), v = (u(n+1) - u(n)) / dt. The damping work alpha m |v(n)|^2 D, with v(n)
 //! the mean of the half-step velocities, is added to the node's tally.
 
+use crate::solver::anchors::anchor_force;
 use crate::solver::Model;
 use rayon::prelude::*;
 
@@ -90,7 +93,9 @@ pub fn node_update(
     let pass = |(n, ((un, vn), wn)): (usize, ((&mut [f64; 3], &mut [f64; 3]), &mut f64))| {
         let c = model.node_constraint[n];
         let fi = gather_force(model, forces, n);
-        let (fe, _) = external_force(model, contact_stiffness, n, *un);
+        let (mut fe, _) = external_force(model, contact_stiffness, n, *un);
+        let fa = anchor_force(model, n, *un, *vn, step.time_next - step.dt);
+        fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
         let prescribed = if c.motion_mask != 0 {
             model.prescribed_displacement(
                 c.motion as usize,
