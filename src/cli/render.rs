@@ -1,8 +1,262 @@
-//! `glossa render` (being built).
+//! `glossa render`: a result frame (.vtu) or run (.pvd) to PNG, a PNG
+//! sequence or an animated GIF, off screen.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use glossa::mesh::vtu::{read_frame, read_pvd};
+use glossa::mesh::Obstacle;
+use glossa::render::anim::{render_series, AnimationOutput};
+use glossa::render::{
+    render_frame, write_png, Camera, FieldKind, Gpu, Highlight, RenderOptions, Renderer, Title,
+    View,
+};
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// A result frame (.vtu) or a run's collection (.pvd).
+    pub result: PathBuf,
+    /// displacement, displacement_x|y|z, von_mises_strain, von_mises_stress, fibre_stretch, activation.
+    #[arg(long, default_value = "displacement")]
+    pub field: FieldKind,
+    /// sagittal (mid-sagittal cut), front, lateral, top, oblique.
+    #[arg(long, default_value = "sagittal")]
+    pub view: View,
+    /// The PNG to write (for a .pvd: its last frame, or the frame at --time).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// For a .pvd: the frame nearest this time, s.
+    #[arg(long)]
+    pub time: Option<f64>,
+    /// For a .pvd: write every frame as DIR/frame_0000.png, ...
+    #[arg(long)]
+    pub frames: Option<PathBuf>,
+    /// For a .pvd: write an animated GIF of every frame.
+    #[arg(long)]
+    pub gif: Option<PathBuf>,
+    /// Milliseconds per GIF frame (default: the run's pace).
+    #[arg(long, default_value_t = 0)]
+    pub gif_delay_ms: u32,
+    /// Image size WIDTHxHEIGHT.
+    #[arg(long, default_value = "1600x1200")]
+    pub size: String,
+    /// Background colour, #rrggbb or white/black.
+    #[arg(long, default_value = "white")]
+    pub background: String,
+    /// The muscle drawn opaque (the rest translucent): a name (GGP, STY_L...),
+    /// auto (the most activated one in the frame) or none (all opaque).
+    #[arg(long, default_value = "auto")]
+    pub muscle: String,
+    /// Folder of the obstacle surfaces (*.obj); `none` to draw none.
+    #[arg(long, default_value = "meshes")]
+    pub obstacles: String,
+    /// Draw the rest shape's outline (on by default).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub rest: bool,
+    /// Colour range MIN:MAX in display units (mm, %, kPa); default the field's extremes.
+    #[arg(long)]
+    pub range: Option<String>,
+    /// Camera azimuth from +x toward +y, degrees (overrides the view's).
+    #[arg(long)]
+    pub azimuth: Option<f64>,
+    /// Camera elevation toward +z, degrees.
+    #[arg(long)]
+    pub elevation: Option<f64>,
+    /// Magnification (1: the tongue fills the view).
+    #[arg(long)]
+    pub zoom: Option<f64>,
+    /// Title text (default: muscle, activation, time and field).
+    #[arg(long)]
+    pub title: Option<String>,
+    /// No shading: colours straight from the colour map.
+    #[arg(long)]
+    pub flat: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("glossa render is not available in this build yet")
+pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size '{s}' is not WIDTHxHEIGHT"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--size '{s}': width"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--size '{s}': height"))?;
+    anyhow::ensure!(
+        (64..=8192).contains(&w) && (48..=8192).contains(&h),
+        "--size {w}x{h}: 64x48 to 8192x8192"
+    );
+    Ok((w, h))
+}
+
+pub fn parse_colour(s: &str) -> anyhow::Result<[u8; 3]> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "white" => return Ok([255; 3]),
+        "black" => return Ok([0; 3]),
+        _ => {}
+    }
+    let hex = s.trim().trim_start_matches('#');
+    anyhow::ensure!(
+        hex.len() == 6,
+        "colour '{s}' is not #rrggbb, white or black"
+    );
+    let c = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16);
+    Ok([c(0)?, c(2)?, c(4)?])
+}
+
+/// The obstacles of a folder: every `*.obj` in it, by file name order.
+pub fn load_obstacles(dir: &Path) -> anyhow::Result<Vec<Obstacle>> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading obstacles from {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("obj")))
+        .collect();
+    paths.sort();
+    let mut out = Vec::new();
+    for p in paths {
+        let text =
+            std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+        let name = p
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        let o = Obstacle::from_obj(
+            &text,
+            &p.display().to_string(),
+            &name,
+            glossa::mesh::tongue::OBSTACLE_THICKNESS,
+        )
+        .with_context(|| format!("reading {}", p.display()))?;
+        out.push(o);
+    }
+    Ok(out)
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (width, height) = parse_size(&args.size)?;
+    let is_pvd = args
+        .result
+        .extension()
+        .is_some_and(|x| x.eq_ignore_ascii_case("pvd"));
+    anyhow::ensure!(
+        args.out.is_some() || args.frames.is_some() || args.gif.is_some(),
+        "nothing to write: give --out FILE.png (or --frames DIR / --gif FILE.gif for a .pvd)"
+    );
+    anyhow::ensure!(
+        is_pvd || (args.frames.is_none() && args.gif.is_none()),
+        "--frames and --gif need a .pvd run"
+    );
+    let range = match &args.range {
+        None => None,
+        Some(r) => {
+            let (a, b) = r
+                .split_once(':')
+                .with_context(|| format!("--range '{r}' is not MIN:MAX"))?;
+            Some((a.trim().parse::<f64>()?, b.trim().parse::<f64>()?))
+        }
+    };
+    let mut camera: Camera = args.view.camera();
+    if let Some(a) = args.azimuth {
+        camera.azimuth_deg = a;
+    }
+    if let Some(e) = args.elevation {
+        camera.elevation_deg = e;
+    }
+    if let Some(z) = args.zoom {
+        anyhow::ensure!(z > 0.0, "--zoom must be > 0");
+        camera.zoom = z;
+    }
+    let highlight = match args.muscle.to_ascii_lowercase().as_str() {
+        "auto" => Highlight::Auto,
+        "none" => Highlight::None,
+        _ => Highlight::Muscle(args.muscle.clone()),
+    };
+    let obstacles = if args.obstacles.eq_ignore_ascii_case("none") {
+        vec![]
+    } else {
+        let dir = Path::new(&args.obstacles);
+        if dir.is_dir() {
+            load_obstacles(dir)?
+        } else {
+            anyhow::bail!(
+                "--obstacles {}: not a folder (give `none` to draw no obstacles)",
+                dir.display()
+            );
+        }
+    };
+    let opts = RenderOptions {
+        width,
+        height,
+        view: args.view,
+        camera: Some(camera),
+        background: parse_colour(&args.background)?,
+        field: args.field,
+        range,
+        highlight,
+        show_rest: args.rest,
+        title: args.title.clone().map_or(Title::Auto, Title::Text),
+        lighting: !args.flat,
+        ..RenderOptions::default()
+    };
+
+    // The device first: without one, fail before reading or writing anything.
+    let gpu = Gpu::new()?;
+    let renderer = Renderer::new(&gpu, opts.msaa)?;
+    if is_pvd {
+        let entries = read_pvd(&args.result)?;
+        anyhow::ensure!(!entries.is_empty(), "{}: no frames", args.result.display());
+        if args.frames.is_some() || args.gif.is_some() {
+            let out = AnimationOutput {
+                frames_dir: args.frames.clone(),
+                gif: args.gif.clone(),
+                gif_delay_ms: args.gif_delay_ms,
+            };
+            let written = render_series(&renderer, &entries, &obstacles, &opts, &out)?;
+            if let Some(d) = &args.frames {
+                eprintln!("glossa render: {} frames in {}", written.len(), d.display());
+            }
+            if let Some(g) = &args.gif {
+                eprintln!("glossa render: {}", g.display());
+            }
+        }
+        if let Some(out) = &args.out {
+            let (t, path) = match args.time {
+                None => entries.last().cloned().expect("not empty"),
+                Some(t) => entries
+                    .iter()
+                    .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+                    .cloned()
+                    .expect("not empty"),
+            };
+            let frame = read_frame(&path)?;
+            let o = RenderOptions {
+                time_s: Some(t),
+                ..opts.clone()
+            };
+            let r = render_frame(&renderer, &frame, &obstacles, &o)?;
+            write_png(&r.image, out)?;
+            eprintln!(
+                "glossa render: {} ({}, t = {t} s, on {})",
+                out.display(),
+                r.info.title,
+                gpu.adapter
+            );
+        }
+    } else {
+        let frame = read_frame(&args.result)?;
+        let r = render_frame(&renderer, &frame, &obstacles, &opts)?;
+        let out = args.out.as_ref().expect("checked above");
+        write_png(&r.image, out)?;
+        eprintln!(
+            "glossa render: {} ({}, on {})",
+            out.display(),
+            r.info.title,
+            gpu.adapter
+        );
+    }
+    Ok(())
 }
