@@ -16,6 +16,7 @@
 //!   over flat arrays; [`backend::cpu`] runs those passes on all cores.
 //! - [`scenario`]: TOML scenario files.
 //! - [`output`]: VTK frames and the run summary.
+//! - [`render`]: off-screen wgpu rendering of frames to PNG and GIF.
 //!
 //! Units are SI throughout (m, kg, s, N, Pa). The head frame has x forward,
 //! y to the subject's left and z up; the mid-sagittal plane is y = 0.
@@ -27,6 +28,7 @@ pub mod material;
 pub mod mesh;
 pub mod muscle_names;
 pub mod output;
+pub mod render;
 pub mod scenario;
 pub mod solver;
 
