@@ -1,0 +1,471 @@
+// glossa: code shared by every compute pass. It is concatenated in front of
+// each pass (element_forces.wgsl, node_update.wgsl, stable_time_step.wgsl,
+// element_outputs.wgsl) when the pipelines are built, and by build.rs, which
+// validates every concatenation with naga.
+//
+// f32 throughout. The state is the displacement u (not the position x = X + u),
+// so that f32 keeps its precision on small motions; J - 1, ln J and
+// J^(-2/3) - 1 are formed from H = du/dX directly, without the cancellation of
+// 1 + (small) - 1.
+//
+// KEEP IN SYNC: every struct below has a #[repr(C)] bytemuck twin of the same
+// name in src/backend/gpu/layout.rs; tests/gpu.rs checks their member offsets
+// and sizes with naga's reflection against std::mem::offset_of!.
+//
+// Batch layout: pattern b of a chunk owns u[(b * n_nodes + n) * 3 + i],
+// forces[((b * n_elements + e) * 8 + a) * 3 + i], status[b]. Invocation
+// global_invocation_id.x is the element (or node), .y the pattern.
+
+struct ModelParams {
+    n_nodes: u32,
+    n_elements: u32,
+    n_channels: u32,
+    batch: u32,
+    n_obstacles: u32,
+    n_motions: u32,
+    _pad0: u32,
+    _pad1: u32,
+    c10: f32,
+    c20: f32,
+    c30: f32,
+    kappa: f32,
+    density: f32,
+    hourglass_mu: f32,
+    alpha: f32,
+    safety: f32,
+    sigma_max: f32,
+    optimal_stretch: f32,
+    p1: f32,
+    p2: f32,
+    linear_stretch: f32,
+    p3: f32,
+    p4: f32,
+    vmax: f32,
+    hill_k: f32,
+    f_ecc: f32,
+    k_e: f32,
+    _pad2: f32,
+    gravity_x: f32,
+    gravity_y: f32,
+    gravity_z: f32,
+    _pad3: f32,
+}
+
+// One step's uniforms, at a dynamic offset (one 256-byte slot per step of a
+// submitted block).
+struct StepParams {
+    // t(n), s: activation of element_forces.
+    time: f32,
+    // t(n+1), s: prescribed motion; activation of stable_time_step and element_outputs.
+    time_next: f32,
+    dt: f32,
+    // D = (dt(n-1/2) + dt) / 2 (dt / 2 at the first step).
+    dt_velocity: f32,
+    // n, for the status buffer.
+    step: u32,
+    // Index of this step's first entry in `motions`.
+    motion_base: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Static data of one element.
+struct ElementData {
+    nodes: array<u32, 8>,
+    // B_a, a-major: b[3 a + i].
+    b: array<f32, 24>,
+    // Hourglass vectors gamma_k, k-major: gamma[8 k + a].
+    gamma: array<f32, 32>,
+    // K_hg as [xx, yy, zz, xy, yz, zx], N/m.
+    k_hg: array<f32, 6>,
+    volume: f32,
+    fibre_start: u32,
+    fibre_count: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+struct Fibre {
+    dir_x: f32,
+    dir_y: f32,
+    dir_z: f32,
+    channel: u32,
+}
+
+// Static data of one node.
+struct NodeData {
+    ref_x: f32,
+    ref_y: f32,
+    ref_z: f32,
+    mass: f32,
+    contact_k: f32,
+    // fixed_mask | motion_mask << 8 | motion << 16.
+    constraint: u32,
+    gather_start: u32,
+    gather_count: u32,
+}
+
+// An activation curve: kind 0 constant, 1 ramp, 2 piecewise linear
+// (points[first_point .. first_point + n_points] as (time, level)).
+struct Curve {
+    kind: u32,
+    level: f32,
+    start: f32,
+    rise: f32,
+    first_point: u32,
+    n_points: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// A prescribed rigid motion at one step: rows of R - I with the translation
+// d in w, and the centre c; displacement = (R - I)(X - c) + d.
+struct Motion {
+    r0: vec4<f32>,
+    r1: vec4<f32>,
+    r2: vec4<f32>,
+    centre: vec4<f32>,
+}
+
+// A signed-distance grid (distances[offset ..], x fastest).
+struct Obstacle {
+    origin_x: f32,
+    origin_y: f32,
+    origin_z: f32,
+    spacing: f32,
+    dims_x: u32,
+    dims_y: u32,
+    dims_z: u32,
+    offset: u32,
+    thickness: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// The first failure of a pattern: step and lowest element of an inversion,
+// step and lowest node of a divergence (0xffffffff: none). A failed pattern
+// is frozen: later passes skip it.
+struct Status {
+    inverted_step: atomic<u32>,
+    inverted_element: atomic<u32>,
+    diverged_step: atomic<u32>,
+    diverged_node: atomic<u32>,
+}
+
+struct ElementOutput {
+    von_mises_strain: f32,
+    von_mises_stress: f32,
+    fibre_stretch: f32,
+    activation: f32,
+    jacobian: f32,
+    strain_energy: f32,
+    current_volume: f32,
+    _pad0: f32,
+}
+
+@group(0) @binding(0) var<uniform> model: ModelParams;
+@group(0) @binding(1) var<uniform> step: StepParams;
+@group(0) @binding(2) var<storage, read> elements: array<ElementData>;
+@group(0) @binding(3) var<storage, read> fibres: array<Fibre>;
+@group(0) @binding(4) var<storage, read> curve_ranges: array<u32>;
+@group(0) @binding(5) var<storage, read> curves: array<Curve>;
+@group(0) @binding(6) var<storage, read> curve_points: array<vec2<f32>>;
+@group(0) @binding(7) var<storage, read> nodes: array<NodeData>;
+@group(0) @binding(8) var<storage, read> node_entries: array<u32>;
+@group(0) @binding(9) var<storage, read> obstacles: array<Obstacle>;
+@group(0) @binding(10) var<storage, read> distances: array<f32>;
+@group(0) @binding(11) var<storage, read> motions: array<Motion>;
+@group(0) @binding(12) var<storage, read_write> u: array<f32>;
+// Kahan compensation of u (what the last additions lost).
+@group(0) @binding(13) var<storage, read_write> u_err: array<f32>;
+@group(0) @binding(14) var<storage, read_write> v: array<f32>;
+@group(0) @binding(15) var<storage, read_write> forces: array<f32>;
+@group(0) @binding(16) var<storage, read_write> status: array<Status>;
+@group(0) @binding(17) var<storage, read_write> dt_min: array<atomic<u32>>;
+@group(0) @binding(18) var<storage, read_write> outputs: array<ElementOutput>;
+
+const NONE: u32 = 0xffffffffu;
+const WG: u32 = 64u;
+
+// ------------------------------------------------------------ helpers
+
+// Not NaN and not +-inf (WGSL lets compilers assume finite floats, so the
+// test looks at the bits).
+fn is_finite(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+fn pattern_failed(b: u32) -> bool {
+    return atomicLoad(&status[b].inverted_step) != NONE
+        || atomicLoad(&status[b].diverged_step) != NONE;
+}
+
+// ln(1 + x), accurate for small x.
+fn log1p_f(x: f32) -> f32 {
+    if (abs(x) < 0.05) {
+        // Alternating series; the first neglected term is below 0.05^9 / 9.
+        return x * (1.0 - x * (0.5 - x * (1.0 / 3.0 - x * (0.25 - x * (0.2 - x * (1.0 / 6.0 - x * (1.0 / 7.0 - x * 0.125)))))));
+    }
+    return log(1.0 + x);
+}
+
+// exp(x) - 1, accurate for small x.
+fn expm1_f(x: f32) -> f32 {
+    if (abs(x) < 0.05) {
+        return x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0))))));
+    }
+    return exp(x) - 1.0;
+}
+
+fn node_u(b: u32, n: u32) -> vec3<f32> {
+    let i = (b * model.n_nodes + n) * 3u;
+    return vec3<f32>(u[i], u[i + 1u], u[i + 2u]);
+}
+
+fn node_v(b: u32, n: u32) -> vec3<f32> {
+    let i = (b * model.n_nodes + n) * 3u;
+    return vec3<f32>(v[i], v[i + 1u], v[i + 2u]);
+}
+
+fn grad_b(e: u32, a: u32) -> vec3<f32> {
+    return vec3<f32>(elements[e].b[3u * a], elements[e].b[3u * a + 1u], elements[e].b[3u * a + 2u]);
+}
+
+// H = sum_a u_a (x) B_a (column j = sum_a u_a B_a[j]) and its rate.
+struct Kinematics {
+    h: mat3x3<f32>,
+    h_dot: mat3x3<f32>,
+}
+
+fn kinematics(e: u32, b: u32, with_rate: bool) -> Kinematics {
+    var h = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var hd = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    for (var a = 0u; a < 8u; a++) {
+        let n = elements[e].nodes[a];
+        let ua = node_u(b, n);
+        let ba = grad_b(e, a);
+        h[0] += ua * ba.x;
+        h[1] += ua * ba.y;
+        h[2] += ua * ba.z;
+        if (with_rate) {
+            let va = node_v(b, n);
+            hd[0] += va * ba.x;
+            hd[1] += va * ba.y;
+            hd[2] += va * ba.z;
+        }
+    }
+    return Kinematics(h, hd);
+}
+
+fn identity3() -> mat3x3<f32> {
+    return mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
+}
+
+// det(I + H) - 1 = tr H + (sum of principal 2x2 minors of H) + det H.
+fn det_minus_one(h: mat3x3<f32>) -> f32 {
+    let tr = h[0].x + h[1].y + h[2].z;
+    let m2 = (h[0].x * h[1].y - h[1].x * h[0].y)
+        + (h[1].y * h[2].z - h[2].y * h[1].z)
+        + (h[0].x * h[2].z - h[2].x * h[0].z);
+    return tr + m2 + determinant(h);
+}
+
+// The cofactor matrix of F: F^-T = cof(F) / J.
+fn cofactor(f: mat3x3<f32>) -> mat3x3<f32> {
+    return mat3x3<f32>(cross(f[1], f[2]), cross(f[2], f[0]), cross(f[0], f[1]));
+}
+
+fn outer(a: vec3<f32>, b: vec3<f32>) -> mat3x3<f32> {
+    return mat3x3<f32>(a * b.x, a * b.y, a * b.z);
+}
+
+fn hourglass_tensor(e: u32) -> mat3x3<f32> {
+    let k = elements[e].k_hg;
+    return mat3x3<f32>(vec3<f32>(k[0], k[3], k[5]), vec3<f32>(k[3], k[1], k[4]), vec3<f32>(k[5], k[4], k[2]));
+}
+
+// ------------------------------------------------------------ activation
+
+fn curve_at(c: Curve, t: f32) -> f32 {
+    var a = 0.0;
+    if (c.kind == 0u) {
+        if (t >= c.start) {
+            a = c.level;
+        }
+    } else if (c.kind == 1u) {
+        if (t < c.start) {
+            a = 0.0;
+        } else if (c.rise <= 0.0 || t >= c.start + c.rise) {
+            a = c.level;
+        } else {
+            a = c.level * (t - c.start) / c.rise;
+        }
+    } else if (c.n_points > 0u) {
+        let first = curve_points[c.first_point];
+        let last = curve_points[c.first_point + c.n_points - 1u];
+        if (t <= first.x) {
+            a = first.y;
+        } else if (t >= last.x) {
+            a = last.y;
+        } else {
+            // The first point later than t (there is one, and it is not the first).
+            var k = 1u;
+            while (k < c.n_points - 1u && curve_points[c.first_point + k].x <= t) {
+                k++;
+            }
+            let p0 = curve_points[c.first_point + k - 1u];
+            let p1 = curve_points[c.first_point + k];
+            var w = 1.0;
+            if (p1.x > p0.x) {
+                w = (t - p0.x) / (p1.x - p0.x);
+            }
+            a = p0.y + w * (p1.y - p0.y);
+        }
+    }
+    return clamp(a, 0.0, 1.0);
+}
+
+// Activation of channel `ch` of pattern `b` at time t: the sum of its curves, at most 1.
+fn activation(b: u32, ch: u32, t: f32) -> f32 {
+    let k = b * model.n_channels + ch;
+    var s = 0.0;
+    for (var i = curve_ranges[k]; i < curve_ranges[k + 1u]; i++) {
+        s += curve_at(curves[i], t);
+    }
+    return min(s, 1.0);
+}
+
+// ------------------------------------------------------------ Yeoh
+
+fn dw_di1bar(i1m3: f32) -> f32 {
+    return model.c10 + 2.0 * model.c20 * i1m3 + 3.0 * model.c30 * i1m3 * i1m3;
+}
+
+// Isochoric and volumetric measures of F = I + H.
+struct Invariants {
+    // J - 1, ln J, J^(-2/3), I1bar - 3.
+    jm1: f32,
+    ln_j: f32,
+    j23: f32,
+    i1m3: f32,
+    // tr C = tr(F^T F).
+    tr_c: f32,
+}
+
+fn invariants(h: mat3x3<f32>) -> Invariants {
+    let jm1 = det_minus_one(h);
+    let ln_j = log1p_f(jm1);
+    let j23m1 = expm1_f(-2.0 / 3.0 * ln_j);
+    let tr_h = h[0].x + h[1].y + h[2].z;
+    let hh = dot(h[0], h[0]) + dot(h[1], h[1]) + dot(h[2], h[2]);
+    // tr C - 3 = 2 tr H + |H|^2; I1bar - 3 = 3 (J^-2/3 - 1) + J^-2/3 (tr C - 3).
+    let trc_m3 = 2.0 * tr_h + hh;
+    let j23 = 1.0 + j23m1;
+    return Invariants(jm1, ln_j, j23, 3.0 * j23m1 + j23 * trc_m3, 3.0 + trc_m3);
+}
+
+// P = 2 W1 J^(-2/3) (F - (tr C / 3) F^-T) + kappa ln J F^-T.
+fn yeoh_first_piola(f: mat3x3<f32>, inv: Invariants) -> mat3x3<f32> {
+    let j = 1.0 + inv.jm1;
+    let f_inv_t = cofactor(f) * (1.0 / j);
+    let w1 = dw_di1bar(inv.i1m3);
+    return (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23) + f_inv_t * (model.kappa * inv.ln_j);
+}
+
+fn yeoh_energy(inv: Invariants) -> f32 {
+    let x = inv.i1m3;
+    return model.c10 * x + model.c20 * x * x + model.c30 * x * x * x + 0.5 * model.kappa * inv.ln_j * inv.ln_j;
+}
+
+// ------------------------------------------------------------ Hill-type fibre
+
+fn force_length(stretch: f32) -> f32 {
+    let l = stretch / model.optimal_stretch;
+    if (l >= 0.4 && l < 0.6) {
+        return 9.0 * (l - 0.4) * (l - 0.4);
+    } else if (l >= 0.6 && l <= 1.4) {
+        return 1.0 - 4.0 * (1.0 - l) * (1.0 - l);
+    } else if (l > 1.4 && l <= 1.6) {
+        return 9.0 * (l - 1.6) * (l - 1.6);
+    }
+    return 0.0;
+}
+
+fn passive(stretch: f32) -> f32 {
+    if (stretch <= 1.0) {
+        return 0.0;
+    } else if (stretch < model.linear_stretch) {
+        return model.p1 * expm1_f(model.p2 * (stretch - 1.0));
+    }
+    return model.p3 * stretch + model.p4;
+}
+
+fn passive_energy(stretch: f32) -> f32 {
+    var w = 0.0;
+    if (stretch > 1.0) {
+        let l = min(stretch, model.linear_stretch);
+        w = model.p1 * (expm1_f(model.p2 * (l - 1.0)) / model.p2 - (l - 1.0));
+        if (stretch >= model.linear_stretch) {
+            let ls = model.linear_stretch;
+            w += 0.5 * model.p3 * (stretch * stretch - ls * ls) + model.p4 * (stretch - ls);
+        }
+    }
+    return model.sigma_max * w;
+}
+
+fn force_velocity(stretch_rate: f32) -> f32 {
+    let x = stretch_rate / (model.vmax * model.optimal_stretch);
+    if (x <= -1.0) {
+        return 0.0;
+    } else if (x < 0.0) {
+        return (1.0 + x) / (1.0 - x / model.hill_k);
+    }
+    if (model.k_e <= 0.0) {
+        return 1.0;
+    }
+    return 1.0 + (model.f_ecc - 1.0) * x / (x + model.k_e);
+}
+
+fn fibre_nominal_stress(stretch: f32, rate: f32, a: f32) -> f32 {
+    return model.sigma_max * (a * force_length(stretch) * force_velocity(rate) + passive(stretch));
+}
+
+// Upper bound of the fibre's tangent stiffness (Pa), as the CPU's
+// muscle::fibre_stiffness_bound.
+fn fibre_stiffness_bound(a: f32, stretch: f32) -> f32 {
+    let l = max(stretch, model.linear_stretch);
+    let dfp = model.p3;
+    let active_part = a * 3.6 / model.optimal_stretch * model.f_ecc;
+    let secant = (a * model.f_ecc + passive(l)) / (0.4 * model.optimal_stretch);
+    return model.sigma_max * (active_part + dfp + secant);
+}
+
+fn fibre_dir(k: u32) -> vec3<f32> {
+    return vec3<f32>(fibres[k].dir_x, fibres[k].dir_y, fibres[k].dir_z);
+}
+
+// The total first Piola-Kirchhoff stress of element e (Yeoh + fibres) at
+// activation time t, and the largest fibre stretch.
+struct Stress {
+    p: mat3x3<f32>,
+    max_stretch: f32,
+}
+
+fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invariants, t: f32) -> Stress {
+    var p = yeoh_first_piola(f, inv);
+    var max_stretch = 0.0;
+    let lo = elements[e].fibre_start;
+    let hi = lo + elements[e].fibre_count;
+    for (var k = lo; k < hi; k++) {
+        let a0 = fibre_dir(k);
+        let fa = f * a0;
+        let stretch = length(fa);
+        let rate = dot(fa, f_dot * a0) / stretch;
+        let s = fibre_nominal_stress(stretch, rate, activation(b, fibres[k].channel, t));
+        p += outer(fa * (s / stretch), a0);
+        max_stretch = max(max_stretch, stretch);
+    }
+    return Stress(p, max_stretch);
+}

@@ -1,0 +1,54 @@
+// Pass element_forces (twin of src/backend/cpu/element_forces.rs), for every
+// element e and pattern b of a chunk:
+//
+// F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
+// P = P_yeoh(F) + sum_fibres (s / lambda) (F a0) (x) a0,
+// s = sigma_max (a_c fL(lambda) fV(lambda_dot) + fP(lambda)),
+// f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
+//
+// written to the element's own eight slots (no scatter). An inverted element
+// marks its pattern failed at this step (atomicMin of step and element).
+
+@compute @workgroup_size(64)
+fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let e = gid.x;
+    let b = gid.y;
+    if (e >= model.n_elements || b >= model.batch) {
+        return;
+    }
+    if (pattern_failed(b)) {
+        return;
+    }
+    let k = kinematics(e, b, true);
+    let f = identity3() + k.h;
+    let inv = invariants(k.h);
+    let j = 1.0 + inv.jm1;
+    if (!(j > 0.0) || !is_finite(j)) {
+        atomicMin(&status[b].inverted_step, step.step);
+        atomicMin(&status[b].inverted_element, e);
+        return;
+    }
+    let stress = element_stress(e, b, f, k.h_dot, inv, step.time);
+    let v0 = elements[e].volume;
+    var out: array<vec3<f32>, 8>;
+    for (var a = 0u; a < 8u; a++) {
+        out[a] = stress.p * grad_b(e, a) * (-v0);
+    }
+    let kh = hourglass_tensor(e);
+    for (var m = 0u; m < 4u; m++) {
+        var q = vec3<f32>(0.0);
+        for (var a = 0u; a < 8u; a++) {
+            q += node_u(b, elements[e].nodes[a]) * elements[e].gamma[8u * m + a];
+        }
+        let kq = kh * q;
+        for (var a = 0u; a < 8u; a++) {
+            out[a] -= kq * elements[e].gamma[8u * m + a];
+        }
+    }
+    let base = (b * model.n_elements + e) * 24u;
+    for (var a = 0u; a < 8u; a++) {
+        forces[base + 3u * a] = out[a].x;
+        forces[base + 3u * a + 1u] = out[a].y;
+        forces[base + 3u * a + 2u] = out[a].z;
+    }
+}

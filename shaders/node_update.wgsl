@@ -1,0 +1,148 @@
+// Pass node_update (twin of src/backend/cpu/node_update.rs), for every node n
+// and pattern b of a chunk, at step n -> n + 1:
+//
+// f = sum over (e, a) of n of f_e,a (in the fixed order of the gather table)
+//     + m g + sum_obstacles k_c (-d) grad d / |grad d|,
+// v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
+// u(n+1)   = u(n) + dt v(n+1/2)   (Kahan-compensated in f32),
+//
+// fixed components keep u = 0, v = 0; prescribed components take their
+// motion's displacement at t(n+1), v = (u(n+1) - u(n)) / dt. A non-finite
+// result marks the pattern diverged at this step.
+
+// Trilinear signed distance d and its gradient g at x, or inside = false
+// outside the grid (as DistanceGrid::sample).
+struct Sample {
+    inside: bool,
+    d: f32,
+    g: vec3<f32>,
+}
+
+fn sample_distance(o: Obstacle, x: vec3<f32>) -> Sample {
+    let origin = vec3<f32>(o.origin_x, o.origin_y, o.origin_z);
+    let dims = vec3<u32>(o.dims_x, o.dims_y, o.dims_z);
+    let s = (x - origin) / o.spacing;
+    var cell = vec3<u32>(0u);
+    var w = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        if (!(s[a] >= 0.0) || s[a] >= f32(dims[a] - 1u)) {
+            return Sample(false, 0.0, vec3<f32>(0.0));
+        }
+        let c = min(u32(floor(s[a])), dims[a] - 2u);
+        cell[a] = c;
+        w[a] = s[a] - f32(c);
+    }
+    let sy = dims.x;
+    let sz = dims.x * dims.y;
+    let i0 = o.offset + cell.x + dims.x * (cell.y + dims.y * cell.z);
+    let c000 = distances[i0];
+    let c100 = distances[i0 + 1u];
+    let c010 = distances[i0 + sy];
+    let c110 = distances[i0 + 1u + sy];
+    let c001 = distances[i0 + sz];
+    let c101 = distances[i0 + 1u + sz];
+    let c011 = distances[i0 + sy + sz];
+    let c111 = distances[i0 + 1u + sy + sz];
+    let c00 = mix(c000, c100, w.x);
+    let c10 = mix(c010, c110, w.x);
+    let c01 = mix(c001, c101, w.x);
+    let c11 = mix(c011, c111, w.x);
+    let c0 = mix(c00, c10, w.y);
+    let c1 = mix(c01, c11, w.y);
+    let d = mix(c0, c1, w.z);
+    let gx = mix(mix(c100 - c000, c110 - c010, w.y), mix(c101 - c001, c111 - c011, w.y), w.z);
+    let gy = mix(c10 - c00, c11 - c01, w.z);
+    let gz = c1 - c0;
+    return Sample(true, d, vec3<f32>(gx, gy, gz) / o.spacing);
+}
+
+// The penalty force k (-d) g / |g| on a node at x, zero when not penetrating.
+fn penalty_force(o: Obstacle, x: vec3<f32>, k: f32) -> vec3<f32> {
+    let smp = sample_distance(o, x);
+    if (smp.inside && smp.d < 0.0 && smp.d > -o.thickness) {
+        let len = length(smp.g);
+        if (len == 0.0) {
+            return vec3<f32>(0.0);
+        }
+        return smp.g * (-smp.d * k / len);
+    }
+    return vec3<f32>(0.0);
+}
+
+@compute @workgroup_size(64)
+fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = gid.x;
+    let b = gid.y;
+    if (n >= model.n_nodes || b >= model.batch) {
+        return;
+    }
+    if (pattern_failed(b)) {
+        return;
+    }
+    let nd = nodes[n];
+    var fi = vec3<f32>(0.0);
+    let fbase = b * model.n_elements * 24u;
+    for (var k = nd.gather_start; k < nd.gather_start + nd.gather_count; k++) {
+        let i = fbase + node_entries[k] * 3u;
+        fi += vec3<f32>(forces[i], forces[i + 1u], forces[i + 2u]);
+    }
+    let idx = (b * model.n_nodes + n) * 3u;
+    var un = vec3<f32>(u[idx], u[idx + 1u], u[idx + 2u]);
+    var en = vec3<f32>(u_err[idx], u_err[idx + 1u], u_err[idx + 2u]);
+    var vn = vec3<f32>(v[idx], v[idx + 1u], v[idx + 2u]);
+    let m = nd.mass;
+    var fe = vec3<f32>(model.gravity_x, model.gravity_y, model.gravity_z) * m;
+    let x0 = vec3<f32>(nd.ref_x, nd.ref_y, nd.ref_z);
+    if (model.n_obstacles > 0u) {
+        let x = x0 + un;
+        for (var o = 0u; o < model.n_obstacles; o++) {
+            fe += penalty_force(obstacles[o], x, nd.contact_k);
+        }
+    }
+    let fixed_mask = nd.constraint & 0xffu;
+    let motion_mask = (nd.constraint >> 8u) & 0xffu;
+    var prescribed = vec3<f32>(0.0);
+    if (motion_mask != 0u) {
+        let mo = motions[step.motion_base + (nd.constraint >> 16u)];
+        let p = x0 - mo.centre.xyz;
+        prescribed = vec3<f32>(dot(mo.r0.xyz, p) + mo.r0.w, dot(mo.r1.xyz, p) + mo.r1.w, dot(mo.r2.xyz, p) + mo.r2.w);
+    }
+    let alpha = model.alpha;
+    let d = step.dt_velocity;
+    let inv_m = 1.0 / m;
+    let f = fi + fe;
+    for (var i = 0u; i < 3u; i++) {
+        let bit = 1u << i;
+        if ((motion_mask & bit) != 0u) {
+            vn[i] = (prescribed[i] - (un[i] - en[i])) / step.dt;
+            un[i] = prescribed[i];
+            en[i] = 0.0;
+        } else if ((fixed_mask & bit) != 0u) {
+            un[i] = 0.0;
+            en[i] = 0.0;
+            vn[i] = 0.0;
+        } else {
+            let new_v = ((1.0 - 0.5 * alpha * d) * vn[i] + d * f[i] * inv_m) / (1.0 + 0.5 * alpha * d);
+            vn[i] = new_v;
+            // Kahan: the sum is u - e; e holds what the rounded additions added too much.
+            let y = step.dt * new_v - en[i];
+            let t = un[i] + y;
+            en[i] = (t - un[i]) - y;
+            un[i] = t;
+        }
+    }
+    u[idx] = un.x;
+    u[idx + 1u] = un.y;
+    u[idx + 2u] = un.z;
+    u_err[idx] = en.x;
+    u_err[idx + 1u] = en.y;
+    u_err[idx + 2u] = en.z;
+    v[idx] = vn.x;
+    v[idx + 1u] = vn.y;
+    v[idx + 2u] = vn.z;
+    if (!is_finite(un.x) || !is_finite(un.y) || !is_finite(un.z)
+        || !is_finite(vn.x) || !is_finite(vn.y) || !is_finite(vn.z)) {
+        atomicMin(&status[b].diverged_step, step.step);
+        atomicMin(&status[b].diverged_node, n);
+    }
+}

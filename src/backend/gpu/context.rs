@@ -1,0 +1,291 @@
+//! Device creation, split from the work so that tests and callers can make
+//! (or inject) the device once and run many simulations on it.
+
+use super::GpuError;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Environment variable that lets `auto` and `gpu` take a software adapter
+/// (lavapipe, llvmpipe) when no hardware one exists: `GLOSSA_ALLOW_SOFTWARE_GPU=1`.
+pub const ALLOW_SOFTWARE_ENV: &str = "GLOSSA_ALLOW_SOFTWARE_GPU";
+
+/// How a GPU is looked for.
+#[derive(Clone, Debug)]
+pub struct GpuOptions {
+    /// Accept a software adapter (wgpu `DeviceType::Cpu`: lavapipe,
+    /// llvmpipe) when no hardware adapter exists. Tests set it; otherwise
+    /// it is taken from [`ALLOW_SOFTWARE_ENV`].
+    pub allow_software: bool,
+    /// How long one wait for the device may take before it is reported as
+    /// [`GpuError::Timeout`] (a hung or lost device, never a hang).
+    pub timeout: Duration,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            allow_software: software_allowed_by_env(),
+            timeout: Duration::from_secs(120),
+        }
+    }
+}
+
+/// Whether [`ALLOW_SOFTWARE_ENV`] is set to 1 / true / yes.
+pub fn software_allowed_by_env() -> bool {
+    std::env::var(ALLOW_SOFTWARE_ENV)
+        .map(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "1" | "true" | "yes"))
+        .unwrap_or(false)
+}
+
+/// A wgpu device with its queue, adapter description and error flags.
+/// Cheap to clone (the handles are shared).
+#[derive(Clone)]
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    pub timeout: Duration,
+    /// Set by the device-lost callback and the uncaptured-error handler.
+    fault: Arc<Mutex<Option<String>>>,
+}
+
+impl std::fmt::Debug for GpuContext {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuContext")
+            .field("adapter", &self.info.name)
+            .field("backend", &self.info.backend)
+            .field("device_type", &self.info.device_type)
+            .finish()
+    }
+}
+
+/// Whether an adapter is a hardware GPU.
+pub fn is_hardware(info: &wgpu::AdapterInfo) -> bool {
+    matches!(
+        info.device_type,
+        wgpu::DeviceType::DiscreteGpu | wgpu::DeviceType::IntegratedGpu
+    )
+}
+
+fn rank(info: &wgpu::AdapterInfo) -> u32 {
+    let ty = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    };
+    // Vulkan before GL for the same device type (lavapipe before llvmpipe).
+    let backend = match info.backend {
+        wgpu::Backend::Vulkan | wgpu::Backend::Metal | wgpu::Backend::Dx12 => 0,
+        _ => 1,
+    };
+    ty * 2 + backend
+}
+
+impl GpuContext {
+    /// Finds the best adapter and opens a device on it with the adapter's
+    /// own limits. Hardware adapters (discrete, then integrated) come first;
+    /// a software adapter is taken only with `allow_software`.
+    pub fn new(options: &GpuOptions) -> Result<GpuContext, GpuError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        adapters.sort_by_key(|a| rank(&a.get_info()));
+        let found: Vec<String> = adapters
+            .iter()
+            .map(|a| {
+                let i = a.get_info();
+                format!("{} ({:?}, {:?})", i.name, i.device_type, i.backend)
+            })
+            .collect();
+        let chosen = adapters.into_iter().find(|a| {
+            let i = a.get_info();
+            is_hardware(&i)
+                || (options.allow_software && i.device_type == wgpu::DeviceType::Cpu)
+                || matches!(
+                    i.device_type,
+                    wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other
+                ) && options.allow_software
+        });
+        let adapter = match chosen {
+            Some(a) => a,
+            None if found.is_empty() => return Err(GpuError::NoAdapter),
+            None => return Err(GpuError::SoftwareOnly { found }),
+        };
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("glossa"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| GpuError::RequestDevice(e.to_string()))?;
+        let fault = Arc::new(Mutex::new(None));
+        {
+            let fault = fault.clone();
+            device.set_device_lost_callback(move |reason, message| {
+                let mut f = fault.lock().unwrap_or_else(|p| p.into_inner());
+                f.get_or_insert_with(|| format!("device lost ({reason:?}): {message}"));
+            });
+        }
+        {
+            let fault = fault.clone();
+            device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+                let mut f = fault.lock().unwrap_or_else(|p| p.into_inner());
+                f.get_or_insert_with(|| format!("wgpu error: {error}"));
+            }));
+        }
+        Ok(GpuContext {
+            device,
+            queue,
+            info,
+            limits,
+            timeout: options.timeout,
+            fault,
+        })
+    }
+
+    /// The adapter's name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.
+    pub fn adapter_name(&self) -> &str {
+        &self.info.name
+    }
+
+    /// A one-line description: name, type and backend.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {:?})",
+            self.info.name, self.info.device_type, self.info.backend
+        )
+    }
+
+    /// Whether the device is a software rasteriser (lavapipe, llvmpipe).
+    pub fn is_software(&self) -> bool {
+        !is_hardware(&self.info)
+    }
+
+    /// The first device loss or uncaptured error, if any.
+    pub fn check(&self) -> Result<(), GpuError> {
+        let f = self.fault.lock().unwrap_or_else(|p| p.into_inner());
+        match f.as_ref() {
+            Some(m) if m.starts_with("device lost") => Err(GpuError::DeviceLost(m.clone())),
+            Some(m) => Err(GpuError::Wgpu(m.clone())),
+            None => Ok(()),
+        }
+    }
+
+    /// Waits for `submission` to finish, at most [`GpuContext::timeout`].
+    pub fn wait(&self, submission: wgpu::SubmissionIndex) -> Result<(), GpuError> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(submission),
+                timeout: Some(self.timeout),
+            })
+            .map_err(|e| match e {
+                wgpu::PollError::Timeout => GpuError::Timeout(self.timeout),
+                other => GpuError::DeviceLost(other.to_string()),
+            })?;
+        self.check()
+    }
+
+    /// Maps `buffer` (MAP_READ) after `submission`, hands its bytes to
+    /// `read`, and unmaps it.
+    pub fn read_buffer<T>(
+        &self,
+        buffer: &wgpu::Buffer,
+        submission: wgpu::SubmissionIndex,
+        read: impl FnOnce(&[u8]) -> T,
+    ) -> Result<T, GpuError> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait(submission)?;
+        match rx.recv_timeout(self.timeout) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(GpuError::Map(e.to_string())),
+            Err(_) => return Err(GpuError::Timeout(self.timeout)),
+        }
+        let out = {
+            let view = buffer
+                .get_mapped_range(..)
+                .map_err(|e| GpuError::Map(e.to_string()))?;
+            read(&view)
+        };
+        buffer.unmap();
+        Ok(out)
+    }
+}
+
+/// `--backend auto|gpu|cpu`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BackendChoice {
+    /// A hardware GPU when there is one, else the CPU backend (a software
+    /// adapter only with [`ALLOW_SOFTWARE_ENV`]).
+    #[default]
+    Auto,
+    /// A GPU, or an error (a software adapter with [`ALLOW_SOFTWARE_ENV`]).
+    Gpu,
+    /// The CPU backend.
+    Cpu,
+}
+
+impl std::str::FromStr for BackendChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "auto" => Ok(BackendChoice::Auto),
+            "gpu" => Ok(BackendChoice::Gpu),
+            "cpu" => Ok(BackendChoice::Cpu),
+            other => Err(format!("unknown backend '{other}' (auto, gpu or cpu)")),
+        }
+    }
+}
+
+impl std::fmt::Display for BackendChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BackendChoice::Auto => "auto",
+            BackendChoice::Gpu => "gpu",
+            BackendChoice::Cpu => "cpu",
+        })
+    }
+}
+
+/// The backend a run got.
+#[derive(Clone, Debug)]
+pub enum Backend {
+    Cpu,
+    Gpu(GpuContext),
+}
+
+impl Backend {
+    /// For logs and summaries: `cpu (N threads)` or `gpu: <adapter>`.
+    pub fn describe(&self) -> String {
+        match self {
+            Backend::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+            Backend::Gpu(c) => format!("gpu: {}", c.describe()),
+        }
+    }
+}
+
+/// Resolves `--backend`: `cpu` is the CPU; `gpu` a GPU or the error saying
+/// why not; `auto` a GPU when [`GpuContext::new`] finds one, else the CPU
+/// with the reason (for the log), never a panic.
+pub fn select_backend(
+    choice: BackendChoice,
+    options: &GpuOptions,
+) -> Result<(Backend, Option<String>), GpuError> {
+    match choice {
+        BackendChoice::Cpu => Ok((Backend::Cpu, None)),
+        BackendChoice::Gpu => GpuContext::new(options).map(|c| (Backend::Gpu(c), None)),
+        BackendChoice::Auto => match GpuContext::new(options) {
+            Ok(c) => Ok((Backend::Gpu(c), None)),
+            Err(e) => Ok((Backend::Cpu, Some(format!("using the CPU backend: {e}")))),
+        },
+    }
+}

@@ -1,0 +1,221 @@
+//! The structs shared with WGSL: `#[repr(C)]` plain old data, each the twin
+//! of the struct of the same name in `shaders/common.wgsl`.
+//!
+//! KEEP IN SYNC with shaders/common.wgsl: `tests/gpu.rs` checks every
+//! member's offset and every struct's size against naga's reflection of the
+//! WGSL. Only 4-byte scalars and `vec4<f32>` members are used, so the WGSL
+//! layout rules (alignment of vec4 is 16) and C's agree once the structs are
+//! padded to 16 bytes.
+
+use bytemuck::{Pod, Zeroable};
+
+/// The uniforms of the whole run (binding 0).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct ModelParams {
+    pub n_nodes: u32,
+    pub n_elements: u32,
+    pub n_channels: u32,
+    /// Patterns in this chunk.
+    pub batch: u32,
+    pub n_obstacles: u32,
+    pub n_motions: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub c10: f32,
+    pub c20: f32,
+    pub c30: f32,
+    pub kappa: f32,
+    pub density: f32,
+    /// `Model::hourglass_coefficient_mu`, Pa.
+    pub hourglass_mu: f32,
+    pub alpha: f32,
+    pub safety: f32,
+    pub sigma_max: f32,
+    pub optimal_stretch: f32,
+    pub p1: f32,
+    pub p2: f32,
+    pub linear_stretch: f32,
+    /// Slope and intercept of the passive curve's linear part.
+    pub p3: f32,
+    pub p4: f32,
+    pub vmax: f32,
+    pub hill_k: f32,
+    pub f_ecc: f32,
+    /// k_e = (f_ecc - 1) k / (1 + k).
+    pub k_e: f32,
+    pub _pad2: f32,
+    pub gravity_x: f32,
+    pub gravity_y: f32,
+    pub gravity_z: f32,
+    pub _pad3: f32,
+}
+
+/// One step's uniforms (binding 1, at a dynamic offset).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StepParams {
+    pub time: f32,
+    pub time_next: f32,
+    pub dt: f32,
+    pub dt_velocity: f32,
+    pub step: u32,
+    pub motion_base: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// Static data of one element (binding 2).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct ElementData {
+    pub nodes: [u32; 8],
+    pub b: [f32; 24],
+    pub gamma: [f32; 32],
+    pub k_hg: [f32; 6],
+    pub volume: f32,
+    pub fibre_start: u32,
+    pub fibre_count: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+/// One fibre of an element (binding 3).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Fibre {
+    pub dir_x: f32,
+    pub dir_y: f32,
+    pub dir_z: f32,
+    pub channel: u32,
+}
+
+/// Static data of one node (binding 7).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct NodeData {
+    pub ref_x: f32,
+    pub ref_y: f32,
+    pub ref_z: f32,
+    pub mass: f32,
+    pub contact_k: f32,
+    /// fixed_mask | motion_mask << 8 | motion << 16.
+    pub constraint: u32,
+    pub gather_start: u32,
+    pub gather_count: u32,
+}
+
+/// An activation curve (binding 5): kind 0 constant, 1 ramp, 2 piecewise.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Curve {
+    pub kind: u32,
+    pub level: f32,
+    pub start: f32,
+    pub rise: f32,
+    pub first_point: u32,
+    pub n_points: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// A prescribed motion at one step (binding 11): rows of R - I with the
+/// translation in the fourth column, and the centre.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Motion {
+    pub r0: [f32; 4],
+    pub r1: [f32; 4],
+    pub r2: [f32; 4],
+    pub centre: [f32; 4],
+}
+
+/// A signed-distance grid header (binding 9).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Obstacle {
+    pub origin_x: f32,
+    pub origin_y: f32,
+    pub origin_z: f32,
+    pub spacing: f32,
+    pub dims_x: u32,
+    pub dims_y: u32,
+    pub dims_z: u32,
+    pub offset: u32,
+    pub thickness: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+/// A pattern's first failure (binding 16); `u32::MAX` is none.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Pod, Zeroable)]
+pub struct Status {
+    pub inverted_step: u32,
+    pub inverted_element: u32,
+    pub diverged_step: u32,
+    pub diverged_node: u32,
+}
+
+impl Status {
+    pub const NONE: Status = Status {
+        inverted_step: u32::MAX,
+        inverted_element: u32::MAX,
+        diverged_step: u32::MAX,
+        diverged_node: u32::MAX,
+    };
+}
+
+/// Output fields of one element (binding 18).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct ElementOutput {
+    pub von_mises_strain: f32,
+    pub von_mises_stress: f32,
+    pub fibre_stretch: f32,
+    pub activation: f32,
+    pub jacobian: f32,
+    pub strain_energy: f32,
+    pub current_volume: f32,
+    pub _pad0: f32,
+}
+
+/// Every shared struct with its WGSL name, size and member offsets, for
+/// the layout test.
+pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+    use std::mem::{offset_of, size_of};
+    macro_rules! layout {
+        ($t:ident { $($f:ident),* $(,)? }) => {
+            (stringify!($t), size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f))),*])
+        };
+    }
+    vec![
+        layout!(ModelParams {
+            n_nodes, n_elements, n_channels, batch, n_obstacles, n_motions, _pad0, _pad1,
+            c10, c20, c30, kappa, density, hourglass_mu, alpha, safety, sigma_max,
+            optimal_stretch, p1, p2, linear_stretch, p3, p4, vmax, hill_k, f_ecc, k_e,
+            _pad2, gravity_x, gravity_y, gravity_z, _pad3
+        }),
+        layout!(StepParams { time, time_next, dt, dt_velocity, step, motion_base, _pad0, _pad1 }),
+        layout!(ElementData {
+            nodes, b, gamma, k_hg, volume, fibre_start, fibre_count, _pad0, _pad1, _pad2
+        }),
+        layout!(Fibre { dir_x, dir_y, dir_z, channel }),
+        layout!(NodeData {
+            ref_x, ref_y, ref_z, mass, contact_k, constraint, gather_start, gather_count
+        }),
+        layout!(Curve { kind, level, start, rise, first_point, n_points, _pad0, _pad1 }),
+        layout!(Motion { r0, r1, r2, centre }),
+        layout!(Obstacle {
+            origin_x, origin_y, origin_z, spacing, dims_x, dims_y, dims_z, offset,
+            thickness, _pad0, _pad1, _pad2
+        }),
+        layout!(Status { inverted_step, inverted_element, diverged_step, diverged_node }),
+        layout!(ElementOutput {
+            von_mises_strain, von_mises_stress, fibre_stretch, activation, jacobian,
+            strain_energy, current_volume, _pad0
+        }),
+    ]
+}
