@@ -1,8 +1,137 @@
-//! `glossa simulate` (being built).
+//! `glossa simulate`: a scenario file, or one muscle on the default tongue.
+
+use anyhow::Context;
+use glossa::output::{self, Progress};
+use glossa::scenario::Scenario;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// A scenario file (TOML). Without it, the quick form below is used.
+    pub scenario: Option<PathBuf>,
+    /// Quick form: the muscle to activate (GGA GGM GGP STY HG VERT TRANS SL IL GH MH, or e.g. STY_L).
+    #[arg(long, default_value = "GGP")]
+    pub muscle: String,
+    /// Quick form: its constant activation, 0 to 1.
+    #[arg(long, default_value_t = 0.1)]
+    pub activation: f64,
+    /// Quick form: simulated time, s.
+    #[arg(long, default_value_t = 0.5)]
+    pub duration: f64,
+    /// Quick form: coarse, full (the default tongue), artisynth, or a mesh file.
+    #[arg(long, default_value = "full")]
+    pub mesh: String,
+    /// Output folder (default: the scenario's [output] dir, or out/<muscle>_<activation>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Time between frames, s (overrides the scenario).
+    #[arg(long)]
+    pub frame_interval: Option<f64>,
+    /// Worker threads for the CPU backend (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("not yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let clock = std::time::Instant::now();
+    let mut scenario = match &args.scenario {
+        Some(path) => Scenario::from_file(path)?,
+        None => {
+            let mut s =
+                Scenario::single_muscle(&args.mesh, &args.muscle, args.activation, args.duration)?;
+            s.output.dir = output::default_dir(&s.name);
+            s
+        }
+    };
+    if let Some(out) = &args.out {
+        scenario.output.dir = out.clone();
+    }
+    if let Some(dt) = args.frame_interval {
+        anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
+        scenario.output.frame_interval_s = dt;
+    }
+    if let Some(t) = args.threads {
+        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("setting the thread count")?;
+    }
+    eprintln!(
+        "glossa: scenario and mesh ready in {:.2} s",
+        clock.elapsed().as_secs_f64()
+    );
+    eprintln!(
+        "glossa: {} on {} ({} hexahedra, {} nodes), {} s, backend cpu ({} threads), output {}",
+        scenario.name,
+        scenario.mesh.source,
+        scenario.mesh.elements.len(),
+        scenario.mesh.nodes.len(),
+        scenario.duration_s,
+        rayon::current_num_threads(),
+        scenario.output.dir.display()
+    );
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1_000_000)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% t = {msg} [{elapsed_precise} < {eta_precise}]",
+        )
+        .expect("a valid template"),
+    );
+    let mut on_progress = |p: Progress| {
+        bar.set_position((1e6 * p.time_s / p.duration_s) as u64);
+        bar.set_message(format!(
+            "{:.4} s, {} steps, {:.0} steps/s",
+            p.time_s,
+            p.steps,
+            p.steps as f64 / p.wall_s.max(1e-9)
+        ));
+    };
+    let result = output::run_scenario(&scenario, &mut on_progress);
+    bar.finish_and_clear();
+    let summary = result.with_context(|| {
+        format!(
+            "the run stopped; what it wrote before stays valid in {} (summary.json says where it stopped)",
+            scenario.output.dir.display()
+        )
+    })?;
+    let ts = summary.time_step;
+    println!(
+        "done: {} steps in {:.2} s wall ({:.0} steps/s, {:.3e} element updates/s), dt {:.3e} s (min {:.3e}, set by element {})",
+        summary.steps,
+        summary.wall_time_s,
+        summary.steps_per_s,
+        summary.element_updates_per_s,
+        ts.initial_s,
+        ts.min_s,
+        ts.critical_element
+    );
+    println!(
+        "max displacement {:.2} mm, volume change {:+.3}%",
+        1e3 * summary.max_displacement_m,
+        100.0 * summary.volume.final_change
+    );
+    for (name, m) in &summary.muscles {
+        if m.max_von_mises_strain > 0.0 {
+            println!(
+                "  {name:8} max von Mises strain {:6.1}%  stress {:8.2} kPa",
+                100.0 * m.max_von_mises_strain,
+                1e-3 * m.max_von_mises_stress_pa
+            );
+        }
+    }
+    println!(
+        "outputs: {}/result.pvd (frames in frames/), {}/summary.json",
+        scenario.output.dir.display(),
+        scenario.output.dir.display()
+    );
+    Ok(())
 }

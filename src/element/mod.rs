@@ -3,8 +3,13 @@
 //! glossa integrates each hexahedron at one point (its centroid) with the
 //! uniform-strain gradient of Flanagan & Belytschko (1981), and stabilises the
 //! four zero-energy hourglass modes with a stiffness proportional to the
-//! shear modulus, as TLED does (Joldes, Wittek & Miller 2009). Why this
-//! element and not full 2x2x2 integration:
+//! shear modulus, as TLED does (Joldes, Wittek & Miller 2009). The
+//! hourglass stiffness is a tensor, K_hg = (32/5) mu V sum_a B_a (x) B_a,
+//! which makes a rectangular element of any aspect ratio exact in pure
+//! bending of an incompressible beam (the derivation is at
+//! [`crate::solver::model::HOURGLASS_BENDING_FACTOR`]); a scalar stiffness
+//! would be exact for one aspect ratio only. Why this element and not full
+//! 2x2x2 integration:
 //!
 //! - Near incompressibility: with a single volumetric sample per element the
 //!   volumetric constraint count equals the element count (as for mean

@@ -225,7 +225,7 @@ pub fn fibre_first_piola(f: DMat3, a0: DVec3, nominal_stress: f64, stretch: f64)
 /// activation of at most `max_activation`.
 pub fn fibre_stiffness_bound(p: &MuscleParams, max_activation: f64, max_stretch: f64) -> f64 {
     // |dfL/dl| <= 3.6 on every branch; fV <= f_ecc; fP' is increasing.
-    let l = max_stretch.max(p.passive_linear_stretch);
+    let l = max_stretch.max(1.0);
     let dfp = if l >= p.passive_linear_stretch {
         passive_linear_coefficients(p).0
     } else {

@@ -41,12 +41,13 @@ pub struct TissueParams {
     /// C01, Pa: the Mooney-Rivlin I2bar term. Default 0 (the chapter's law
     /// has no I2 dependence).
     pub c01_pa: f64,
-    /// Bulk modulus kappa of the volumetric penalty, Pa. Default 4 MPa,
-    /// about 10^4 times the shear modulus (Poisson's ratio 0.49995): enough
-    /// to keep the volume change of a muscle activation under 1% while
-    /// the dilatational wave still allows a time step of tens of
-    /// microseconds. The chapter's model is incompressible; this is the
-    /// penalty form of that constraint.
+    /// Bulk modulus kappa of the volumetric penalty, Pa. Default 1 MPa,
+    /// about 2600 times the shear modulus (Poisson's ratio 0.4998): the
+    /// active stresses of the chapter's activations (about 10 kPa) then
+    /// change the volume by well under 1%, while the dilatational wave
+    /// speed (31 m/s) still allows steps of tens of microseconds. The
+    /// chapter's model is incompressible; this is the penalty form of that
+    /// constraint.
     pub bulk_modulus_pa: f64,
     /// Density, kg/m^3. Default 1040 (the chapter, section 3.2).
     pub density_kg_m3: f64,
@@ -62,7 +63,7 @@ impl Default for TissueParams {
             c20_pa: 90.0,
             c30_pa: 0.0,
             c01_pa: 0.0,
-            bulk_modulus_pa: 4.0e6,
+            bulk_modulus_pa: 1.0e6,
             density_kg_m3: 1040.0,
             prony: PronySeries::default(),
         }
@@ -141,18 +142,30 @@ pub fn trace_ftf(f: DMat3) -> f64 {
 /// First Piola-Kirchhoff stress P = dW/dF, Pa (the equilibrium response:
 /// without the viscous stresses of the Prony series).
 pub fn first_piola(p: &TissueParams, f: DMat3) -> DMat3 {
-    let j = f.determinant();
-    let f_inv_t = f.inverse().transpose();
+    let (f_inv_t, j) = inverse_transpose_and_det(f);
     first_piola_isochoric(p, f) + f_inv_t * (p.bulk_modulus_pa * j.ln())
+}
+
+/// F^-T and J = det F from the cofactor matrix cof F = J F^-T, whose columns
+/// are cross products of the columns of F (cheaper than det plus inverse).
+#[inline]
+pub fn inverse_transpose_and_det(f: DMat3) -> (DMat3, f64) {
+    let cof = DMat3::from_cols(
+        f.y_axis.cross(f.z_axis),
+        f.z_axis.cross(f.x_axis),
+        f.x_axis.cross(f.y_axis),
+    );
+    let j = f.x_axis.dot(cof.x_axis);
+    (cof * (1.0 / j), j)
 }
 
 /// The isochoric part of P (the Yeoh and C01 terms, without the
 /// volumetric penalty), Pa. Its pull-back F^-1 P_iso drives the Prony series.
 pub fn first_piola_isochoric(p: &TissueParams, f: DMat3) -> DMat3 {
-    let j = f.determinant();
-    let f_inv_t = f.inverse().transpose();
+    let (f_inv_t, j) = inverse_transpose_and_det(f);
     let i1 = trace_ftf(f);
-    let j23 = j.powf(-2.0 / 3.0);
+    let cbrt_j = j.cbrt();
+    let j23 = 1.0 / (cbrt_j * cbrt_j);
     let w1 = dw_di1bar(p, j23 * i1 - 3.0);
     let mut pk = (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23);
     if p.c01_pa != 0.0 {

@@ -11,6 +11,20 @@
 
 use crate::mesh::Obstacle;
 
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
 /// A signed-distance field sampled on a regular grid.
 #[derive(Clone, Debug)]
 pub struct DistanceGrid {
@@ -29,7 +43,10 @@ pub struct DistanceGrid {
 
 impl DistanceGrid {
     /// Samples `obstacle` with spacing `h` over its bounding box grown by
-    /// its thickness plus `margin` on every side.
+    /// its thickness plus `margin` on every side. Only grid points within
+    /// that band of some triangle are computed (each triangle visits the
+    /// points of its own grown box and keeps the nearest); points farther
+    /// than the band from every triangle hold +band, which is never contact.
     pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> DistanceGrid {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
@@ -46,22 +63,77 @@ impl DistanceGrid {
             hi[i] += pad;
             dims[i] = (((hi[i] - lo[i]) / h).ceil() as u32).max(1) + 1;
         }
-        let n = (dims[0] * dims[1] * dims[2]) as usize;
-        use rayon::prelude::*;
-        let distance_m: Vec<f64> = (0..n)
-            .into_par_iter()
-            .map(|idx| {
-                let i = idx as u32 % dims[0];
-                let j = (idx as u32 / dims[0]) % dims[1];
-                let k = idx as u32 / (dims[0] * dims[1]);
-                let p = [
-                    lo[0] + h * i as f64,
-                    lo[1] + h * j as f64,
-                    lo[2] + h * k as f64,
+        // Triangles with their unit normals and the grid ranges they touch.
+        struct Tri {
+            a: [f64; 3],
+            b: [f64; 3],
+            c: [f64; 3],
+            normal: [f64; 3],
+            range: [[u32; 2]; 3],
+        }
+        let mut tris = Vec::with_capacity(obstacle.triangles.len());
+        for t in &obstacle.triangles {
+            let a = obstacle.vertices[t[0] as usize];
+            let b = obstacle.vertices[t[1] as usize];
+            let c = obstacle.vertices[t[2] as usize];
+            let normal = cross(sub(b, a), sub(c, a));
+            let len = dot(normal, normal).sqrt();
+            if len == 0.0 {
+                continue;
+            }
+            let mut range = [[0u32; 2]; 3];
+            for i in 0..3 {
+                let tmin = a[i].min(b[i]).min(c[i]) - pad;
+                let tmax = a[i].max(b[i]).max(c[i]) + pad;
+                range[i] = [
+                    ((tmin - lo[i]) / h).floor().max(0.0) as u32,
+                    (((tmax - lo[i]) / h).ceil().max(0.0) as u32).min(dims[i] - 1),
                 ];
-                obstacle.signed_distance(p).0
-            })
-            .collect();
+            }
+            tris.push(Tri {
+                a,
+                b,
+                c,
+                normal: [normal[0] / len, normal[1] / len, normal[2] / len],
+                range,
+            });
+        }
+        // One z-slice of the grid per task: each keeps, per point, the
+        // signed distance of its nearest triangle within the band.
+        use rayon::prelude::*;
+        let slice = (dims[0] * dims[1]) as usize;
+        let mut distance_m = vec![pad; slice * dims[2] as usize];
+        distance_m
+            .par_chunks_mut(slice)
+            .enumerate()
+            .for_each(|(k, out)| {
+                let k = k as u32;
+                let mut best2 = vec![f64::INFINITY; slice];
+                for t in tris
+                    .iter()
+                    .filter(|t| t.range[2][0] <= k && k <= t.range[2][1])
+                {
+                    for j in t.range[1][0]..=t.range[1][1] {
+                        for i in t.range[0][0]..=t.range[0][1] {
+                            let p = [
+                                lo[0] + h * i as f64,
+                                lo[1] + h * j as f64,
+                                lo[2] + h * k as f64,
+                            ];
+                            let q =
+                                crate::mesh::obstacle::closest_point_on_triangle(p, t.a, t.b, t.c);
+                            let d = sub(p, q);
+                            let d2 = dot(d, d);
+                            let idx = (i + dims[0] * j) as usize;
+                            if d2 < best2[idx] && d2 <= pad * pad {
+                                best2[idx] = d2;
+                                let sign = if dot(d, t.normal) >= 0.0 { 1.0 } else { -1.0 };
+                                out[idx] = sign * d2.sqrt();
+                            }
+                        }
+                    }
+                }
+            });
         DistanceGrid {
             name: obstacle.name.clone(),
             origin_m: lo,

@@ -45,7 +45,9 @@ pub struct ModelConfig {
 pub struct ContactParams {
     /// k_c = stiffness_factor * m / dt^2, dimensionless, in (0, 1]. Default 0.2.
     pub stiffness_factor: f64,
-    /// Spacing of the distance grids, m. Default 1 mm.
+    /// Spacing of the distance grids, m. Default 2 mm (trilinear
+    /// interpolation is exact for flat walls; the error on a wall of
+    /// curvature radius R is about h^2 / (8 R), 0.05 mm for R = 1 cm).
     pub grid_spacing_m: f64,
 }
 
@@ -53,7 +55,7 @@ impl Default for ContactParams {
     fn default() -> Self {
         ContactParams {
             stiffness_factor: 0.2,
-            grid_spacing_m: 1e-3,
+            grid_spacing_m: 2e-3,
         }
     }
 }
@@ -62,7 +64,8 @@ impl Default for ContactParams {
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimeStepParams {
-    /// dt = safety * (critical step). Default 0.8.
+    /// dt = safety * (critical step). Default 0.9: the critical step is the
+    /// element-wise upper frequency bound, itself conservative.
     pub safety: f64,
     /// Steps between re-evaluations of the critical step on the current
     /// geometry and activation. Default 25.
@@ -75,7 +78,7 @@ pub struct TimeStepParams {
 impl Default for TimeStepParams {
     fn default() -> Self {
         TimeStepParams {
-            safety: 0.8,
+            safety: 0.9,
             check_interval: 25,
             fixed_dt_s: None,
         }
@@ -292,6 +295,9 @@ pub struct Model {
     /// For each mesh muscle set, its element indices (for summaries).
     pub muscle_sets: Vec<(MuscleName, Vec<u32>)>,
     pub obstacles: Vec<DistanceGrid>,
+    /// Whether each node lies on the mesh's boundary (on a face used by one
+    /// element): only those are tested for contact.
+    pub on_surface: Vec<bool>,
     pub tissue: TissueParams,
     pub muscle: MuscleParams,
     pub damping_alpha_per_s: f64,
@@ -516,6 +522,7 @@ impl Model {
             prescribed.push(motion.clone());
         }
 
+        let on_surface = surface_nodes(mesh);
         let obstacles = config
             .obstacles
             .iter()
@@ -555,6 +562,7 @@ impl Model {
                 .map(|m| (m.name, m.elements.clone()))
                 .collect(),
             obstacles,
+            on_surface,
             tissue: config.tissue,
             muscle: config.muscle,
             damping_alpha_per_s: config.damping_alpha_per_s,
@@ -629,4 +637,34 @@ impl Model {
     pub fn total_mass(&self) -> f64 {
         self.mass.iter().sum()
     }
+}
+
+/// Marks the nodes of boundary faces: the quadrilateral faces that belong to
+/// exactly one hexahedron.
+pub fn surface_nodes(mesh: &Mesh) -> Vec<bool> {
+    const FACES: [[usize; 4]; 6] = [
+        [0, 3, 2, 1],
+        [4, 5, 6, 7],
+        [0, 1, 5, 4],
+        [1, 2, 6, 5],
+        [2, 3, 7, 6],
+        [3, 0, 4, 7],
+    ];
+    let mut count: std::collections::HashMap<[u32; 4], u32> = std::collections::HashMap::new();
+    for conn in &mesh.elements {
+        for f in FACES {
+            let mut key = f.map(|a| conn[a]);
+            key.sort_unstable();
+            *count.entry(key).or_insert(0) += 1;
+        }
+    }
+    let mut on = vec![false; mesh.nodes.len()];
+    for (key, c) in count {
+        if c == 1 {
+            for n in key {
+                on[n as usize] = true;
+            }
+        }
+    }
+    on
 }

@@ -112,10 +112,11 @@ pub fn element_force_with_history(
         out[a] = fa.to_array();
     }
     let k = hourglass_tensor(&model.hourglass_stiffness[e]);
+    let ua = conn.map(|n| DVec3::from_array(u[n as usize]));
     for g in &model.hourglass[e] {
         let mut q = DVec3::ZERO;
         for a in 0..8 {
-            q += DVec3::from_array(u[conn[a] as usize]) * g[a];
+            q += ua[a] * g[a];
         }
         let kq = k * q;
         for a in 0..8 {

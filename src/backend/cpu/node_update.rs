@@ -51,7 +51,7 @@ pub fn gather_force(model: &Model, forces: &[[[f64; 3]; 8]], n: usize) -> [f64; 
 }
 
 /// External (gravity and contact) force on node `n` at displacement `u_n`,
-/// and its contact penalty energy.
+/// and its contact penalty energy. Only surface nodes are tested for contact.
 #[inline]
 pub fn external_force(
     model: &Model,
@@ -63,7 +63,7 @@ pub fn external_force(
     let g = model.gravity_m_s2;
     let mut f = [m * g[0], m * g[1], m * g[2]];
     let mut energy = 0.0;
-    if !model.obstacles.is_empty() {
+    if model.on_surface[n] && !model.obstacles.is_empty() {
         let x0 = model.reference_positions[n];
         let x = [x0[0] + u_n[0], x0[1] + u_n[1], x0[2] + u_n[2]];
         for grid in &model.obstacles {

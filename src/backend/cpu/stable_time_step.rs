@@ -52,10 +52,12 @@ pub fn element_critical_step(model: &Model, e: usize, u: &[[f64; 3]], activation
     let hi = model.fibre_offsets[e + 1] as usize;
     for fibre in &model.fibres[lo..hi] {
         let stretch = (f * DVec3::from_array(fibre.direction)).length();
+        // 10% of headroom: the stretch cannot grow more than that before
+        // the next check, check_interval steps later.
         modulus += muscle::fibre_stiffness_bound(
             &model.muscle,
             activation[fibre.channel as usize],
-            stretch,
+            1.1 * stretch,
         );
     }
     let c2 = modulus / t.density_kg_m3;
