@@ -14,6 +14,8 @@
 //!   hourglass control) and its precomputed reference data.
 //! - [`solver`]: the explicit central-difference solver, organised as passes
 //!   over flat arrays; [`backend::cpu`] runs those passes on all cores.
+//! - [`calibrate`]: fitting to measured data, residual analysis and the
+//!   candidate effects the model may lack (`glossa calibrate`).
 //! - [`scenario`]: TOML scenario files.
 //! - [`output`]: VTK frames and the run summary.
 //! - [`render`]: off-screen wgpu rendering of frames to PNG and GIF.
@@ -22,6 +24,7 @@
 //! y to the subject's left and z up; the mid-sagittal plane is y = 0.
 
 pub mod backend;
+pub mod calibrate;
 pub mod element;
 pub mod error;
 pub mod material;

@@ -1,0 +1,736 @@
+//! Experiment files (TOML) and their datasets (CSV), parsed strictly: every
+//! error names the file, the line and column where it can, and the key.
+//!
+//! ```toml
+//! [[dataset]]
+//! kind = "uniaxial"             # uniaxial | shear | compression | indentation
+//! file = "rate_F_01.csv"        # relative to the experiment file
+//! noise = 5.0                   # optional: standard deviation of the measurement, in its unit
+//!
+//! [model]
+//! material = "yeoh"
+//! fit = ["c10", "c20"]
+//! [model.start]                 # start values; names not in `fit` are held fixed
+//! c10 = 500.0
+//! c20 = 100.0
+//! [model.bounds]                # optional
+//! c10 = [1.0, 1e5]
+//!
+//! [candidates]                  # optional; default: every candidate
+//! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction"]
+//! ```
+//!
+//! Columns by kind: `uniaxial`: `time_s,stretch,nominal_stress_pa` or
+//! `time_s,stretch,cauchy_stress_pa`; `shear`: `time_s,shear,nominal_shear_stress_pa`;
+//! `compression`: `time_s,displacement_m,force_n` with `specimen_m = [width, depth, height]`
+//! and `plates = "frictionless" | "bonded"`; `indentation`: `time_s,depth_m,force_n`
+//! with `block_m = [length, width, height]` and `indenter_radius_m` (a flat punch).
+//! Displacements and depths are positive toward the specimen, forces positive in
+//! compression.
+
+use super::CalibrateError;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// The kinds of experiment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    Uniaxial,
+    Shear,
+    Compression,
+    Indentation,
+}
+
+impl Kind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Kind::Uniaxial => "uniaxial",
+            Kind::Shear => "shear",
+            Kind::Compression => "compression",
+            Kind::Indentation => "indentation",
+        }
+    }
+    /// Whether the homogeneous closed form stands in for the solver.
+    pub fn homogeneous(&self) -> bool {
+        matches!(self, Kind::Uniaxial | Kind::Shear)
+    }
+}
+
+/// What the measured column is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Measured {
+    NominalStressPa,
+    CauchyStressPa,
+    NominalShearStressPa,
+    ForceN,
+}
+
+impl Measured {
+    pub fn column(&self) -> &'static str {
+        match self {
+            Measured::NominalStressPa => "nominal_stress_pa",
+            Measured::CauchyStressPa => "cauchy_stress_pa",
+            Measured::NominalShearStressPa => "nominal_shear_stress_pa",
+            Measured::ForceN => "force_n",
+        }
+    }
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Measured::ForceN => "N",
+            _ => "Pa",
+        }
+    }
+}
+
+/// Plate condition of a compression test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Plates {
+    Frictionless,
+    Bonded,
+}
+
+/// The specimen geometry of the solver kinds.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum Specimen {
+    /// A block between plates: width (x), depth (y), height (z), m.
+    Block { size_m: [f64; 3], plates: Plates },
+    /// A block on a rigid bonded base under a frictionless flat punch of
+    /// radius `radius_m` at the centre of its top face.
+    Indented { size_m: [f64; 3], radius_m: f64 },
+    /// Homogeneous (uniaxial, shear).
+    Homogeneous,
+}
+
+/// One dataset: a time history of a driving quantity and a measured one.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Dataset {
+    pub name: String,
+    pub kind: Kind,
+    pub file: PathBuf,
+    pub measured: Measured,
+    pub time_s: Vec<f64>,
+    /// Stretch (uniaxial), shear (shear), displacement or depth, m (solver kinds).
+    pub drive: Vec<f64>,
+    pub data: Vec<f64>,
+    /// Declared noise (standard deviation) in the measured unit.
+    pub noise: Option<f64>,
+    pub specimen: Specimen,
+    /// Elements of the specimen mesh per axis (solver kinds).
+    pub mesh: [usize; 3],
+}
+
+impl Dataset {
+    /// Name of the driving column.
+    pub fn drive_name(&self) -> &'static str {
+        match self.kind {
+            Kind::Uniaxial => "stretch",
+            Kind::Shear => "shear",
+            Kind::Compression => "displacement_m",
+            Kind::Indentation => "depth_m",
+        }
+    }
+}
+
+/// Every parameter the calibration knows, with its unit and valid range.
+pub const PARAMETERS: &[(&str, &str, f64, f64)] = &[
+    ("c10", "Pa", 1e-3, 1e8),
+    ("c20", "Pa", 0.0, 1e8),
+    ("c30", "Pa", 0.0, 1e8),
+    ("c01", "Pa", 0.0, 1e8),
+    ("bulk_modulus", "Pa", 1.0, 1e12),
+    ("density", "kg/m^3", 1.0, 1e5),
+    ("g1", "-", 0.0, 100.0),
+    ("tau1", "s", 1e-4, 1e7),
+    ("g2", "-", 0.0, 100.0),
+    ("tau2", "s", 1e-4, 1e7),
+    ("g3", "-", 0.0, 100.0),
+    ("tau3", "s", 1e-4, 1e7),
+    ("friction", "-", 0.0, 5.0),
+];
+
+/// The candidate effects.
+pub const CANDIDATES: &[&str] = &[
+    "viscoelastic",
+    "yeoh_c30",
+    "mooney_c01",
+    "compressible",
+    "friction",
+];
+
+/// The unit of a parameter, or None for an unknown name.
+pub fn parameter_unit(name: &str) -> Option<&'static str> {
+    PARAMETERS.iter().find(|p| p.0 == name).map(|p| p.1)
+}
+
+/// Default bounds of a parameter.
+pub fn parameter_range(name: &str) -> (f64, f64) {
+    PARAMETERS
+        .iter()
+        .find(|p| p.0 == name)
+        .map(|p| (p.2, p.3))
+        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+}
+
+/// The declared model.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ModelDecl {
+    pub material: String,
+    /// The free parameters, in declaration order.
+    pub fit: Vec<String>,
+    /// Start values of free parameters and values of fixed ones.
+    pub start: BTreeMap<String, f64>,
+    pub bounds: BTreeMap<String, (f64, f64)>,
+}
+
+/// A parsed experiment.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Experiment {
+    pub name: String,
+    pub path: PathBuf,
+    pub datasets: Vec<Dataset>,
+    pub model: ModelDecl,
+    pub candidates: Vec<String>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawExperiment {
+    name: Option<String>,
+    #[serde(default)]
+    dataset: Vec<RawDataset>,
+    model: RawModel,
+    candidates: Option<RawCandidates>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDataset {
+    name: Option<String>,
+    kind: Spanned<String>,
+    file: Spanned<String>,
+    noise: Option<Spanned<f64>>,
+    specimen_m: Option<Spanned<[f64; 3]>>,
+    plates: Option<Spanned<String>>,
+    block_m: Option<Spanned<[f64; 3]>>,
+    indenter_radius_m: Option<Spanned<f64>>,
+    mesh: Option<Spanned<[usize; 3]>>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    material: Spanned<String>,
+    fit: Vec<Spanned<String>>,
+    #[serde(default)]
+    start: BTreeMap<Spanned<String>, Spanned<f64>>,
+    #[serde(default)]
+    bounds: BTreeMap<Spanned<String>, Spanned<[f64; 2]>>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCandidates {
+    #[serde(rename = "try")]
+    try_: Vec<Spanned<String>>,
+}
+
+/// 1-based line and column of byte `offset` in `text`.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map(|i| offset - i).unwrap_or(offset + 1);
+    (line, col)
+}
+
+impl Experiment {
+    /// Reads and checks an experiment file and every dataset it names.
+    pub fn load(path: &Path) -> Result<Experiment, CalibrateError> {
+        let text = std::fs::read_to_string(path).map_err(|e| CalibrateError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Experiment::parse(&text, path)
+    }
+
+    /// Parses experiment text; `path` names it in errors and anchors the
+    /// dataset files.
+    pub fn parse(text: &str, path: &Path) -> Result<Experiment, CalibrateError> {
+        let file = path.display().to_string();
+        let at = |span: std::ops::Range<usize>, key: &str, message: String| {
+            let (line, column) = line_col(text, span.start);
+            CalibrateError::Experiment {
+                file: file.clone(),
+                line,
+                column,
+                key: key.to_string(),
+                message,
+            }
+        };
+        let raw: RawExperiment = toml::from_str(text).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
+            CalibrateError::Experiment {
+                file: file.clone(),
+                line,
+                column,
+                key: String::new(),
+                message: e.message().to_string(),
+            }
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        if raw.dataset.is_empty() {
+            return Err(at(
+                0..0,
+                "dataset",
+                "the experiment has no [[dataset]]".into(),
+            ));
+        }
+        let mut datasets = Vec::new();
+        for d in &raw.dataset {
+            let kind = match d.kind.get_ref().as_str() {
+                "uniaxial" => Kind::Uniaxial,
+                "shear" => Kind::Shear,
+                "compression" => Kind::Compression,
+                "indentation" => Kind::Indentation,
+                other => {
+                    return Err(at(
+                        d.kind.span(),
+                        "dataset.kind",
+                        format!(
+                        "unknown kind '{other}' (known: uniaxial, shear, compression, indentation)"
+                    ),
+                    ))
+                }
+            };
+            let positive3 =
+                |v: &Option<Spanned<[f64; 3]>>, key: &str| -> Result<[f64; 3], CalibrateError> {
+                    match v {
+                        None => Err(at(
+                            d.kind.span(),
+                            key,
+                            format!("a {} dataset needs {key}", kind.name()),
+                        )),
+                        Some(s) if s.get_ref().iter().all(|x| x.is_finite() && *x > 0.0) => {
+                            Ok(*s.get_ref())
+                        }
+                        Some(s) => Err(at(
+                            s.span(),
+                            key,
+                            "every size must be finite and > 0 m".into(),
+                        )),
+                    }
+                };
+            let specimen = match kind {
+                Kind::Uniaxial | Kind::Shear => {
+                    for (v, key) in [
+                        (d.specimen_m.as_ref().map(|s| s.span()), "specimen_m"),
+                        (d.block_m.as_ref().map(|s| s.span()), "block_m"),
+                        (d.plates.as_ref().map(|s| s.span()), "plates"),
+                        (
+                            d.indenter_radius_m.as_ref().map(|s| s.span()),
+                            "indenter_radius_m",
+                        ),
+                    ] {
+                        if let Some(span) = v {
+                            return Err(at(
+                                span,
+                                key,
+                                format!(
+                                    "{key} has no meaning for a homogeneous {} dataset",
+                                    kind.name()
+                                ),
+                            ));
+                        }
+                    }
+                    Specimen::Homogeneous
+                }
+                Kind::Compression => {
+                    let size_m = positive3(&d.specimen_m, "specimen_m")?;
+                    let plates = match d.plates.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {
+                        None | Some(("frictionless", _)) => Plates::Frictionless,
+                        Some(("bonded", _)) => Plates::Bonded,
+                        Some((other, span)) => {
+                            return Err(at(
+                                span,
+                                "plates",
+                                format!("unknown plates '{other}' (frictionless or bonded)"),
+                            ))
+                        }
+                    };
+                    Specimen::Block { size_m, plates }
+                }
+                Kind::Indentation => {
+                    let size_m = positive3(&d.block_m, "block_m")?;
+                    let radius_m = match &d.indenter_radius_m {
+                        Some(r) if *r.get_ref() > 0.0 && r.get_ref().is_finite() => *r.get_ref(),
+                        Some(r) => {
+                            return Err(at(r.span(), "indenter_radius_m", "must be > 0 m".into()))
+                        }
+                        None => {
+                            return Err(at(
+                                d.kind.span(),
+                                "indenter_radius_m",
+                                "an indentation dataset needs indenter_radius_m".into(),
+                            ))
+                        }
+                    };
+                    Specimen::Indented { size_m, radius_m }
+                }
+            };
+            let mesh = match &d.mesh {
+                Some(m) if m.get_ref().iter().all(|&n| (1..=24).contains(&n)) => *m.get_ref(),
+                Some(m) => {
+                    return Err(at(
+                        m.span(),
+                        "mesh",
+                        "elements per axis must be in 1..=24".into(),
+                    ))
+                }
+                None => match kind {
+                    Kind::Indentation => [6, 6, 3],
+                    _ => [3, 3, 3],
+                },
+            };
+            let noise = match &d.noise {
+                Some(n) if *n.get_ref() > 0.0 && n.get_ref().is_finite() => Some(*n.get_ref()),
+                Some(n) => return Err(at(n.span(), "noise", "must be finite and > 0".into())),
+                None => None,
+            };
+            let csv_path = base.join(d.file.get_ref());
+            let csv = std::fs::read_to_string(&csv_path).map_err(|e| {
+                at(
+                    d.file.span(),
+                    "dataset.file",
+                    format!("cannot read {}: {e}", csv_path.display()),
+                )
+            })?;
+            let (measured, time_s, drive, data) = parse_csv(&csv, &csv_path, kind)?;
+            let name = d.name.clone().unwrap_or_else(|| {
+                csv_path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            });
+            datasets.push(Dataset {
+                name,
+                kind,
+                file: csv_path,
+                measured,
+                time_s,
+                drive,
+                data,
+                noise,
+                specimen,
+                mesh,
+            });
+        }
+
+        let m = &raw.model;
+        if m.material.get_ref() != "yeoh" {
+            return Err(at(
+                m.material.span(),
+                "model.material",
+                format!("unknown material '{}' (known: yeoh)", m.material.get_ref()),
+            ));
+        }
+        let check_name = |s: &Spanned<String>, key: &str| -> Result<String, CalibrateError> {
+            let n = s.get_ref();
+            if parameter_unit(n).is_none() {
+                return Err(at(
+                    s.span(),
+                    key,
+                    format!(
+                        "unknown parameter '{n}' (known: {})",
+                        PARAMETERS
+                            .iter()
+                            .map(|p| p.0)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
+            }
+            Ok(n.clone())
+        };
+        let mut fit = Vec::new();
+        for s in &m.fit {
+            let n = check_name(s, "model.fit")?;
+            if fit.contains(&n) {
+                return Err(at(s.span(), "model.fit", format!("'{n}' is listed twice")));
+            }
+            fit.push(n);
+        }
+        if fit.is_empty() {
+            return Err(at(
+                m.material.span(),
+                "model.fit",
+                "no free parameter".into(),
+            ));
+        }
+        let mut start = BTreeMap::new();
+        for (k, v) in &m.start {
+            let n = check_name(k, "model.start")?;
+            let (lo, hi) = parameter_range(&n);
+            let x = *v.get_ref();
+            if !(x.is_finite() && x >= lo && x <= hi) {
+                return Err(at(
+                    v.span(),
+                    &format!("model.start.{n}"),
+                    format!("{x} is outside the valid range [{lo}, {hi}]"),
+                ));
+            }
+            start.insert(n, x);
+        }
+        for (n, s) in fit.iter().zip(&m.fit) {
+            if !start.contains_key(n) {
+                return Err(at(
+                    s.span(),
+                    "model.start",
+                    format!("the free parameter '{n}' has no start value in [model.start]"),
+                ));
+            }
+        }
+        let mut bounds = BTreeMap::new();
+        for (k, v) in &m.bounds {
+            let n = check_name(k, "model.bounds")?;
+            let [lo, hi] = *v.get_ref();
+            let (vlo, vhi) = parameter_range(&n);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= vlo && hi <= vhi) {
+                return Err(at(
+                    v.span(),
+                    &format!("model.bounds.{n}"),
+                    format!("bounds [{lo}, {hi}] must be increasing and inside [{vlo}, {vhi}]"),
+                ));
+            }
+            if let Some(&x) = start.get(&n) {
+                if x < lo || x > hi {
+                    return Err(at(
+                        v.span(),
+                        &format!("model.bounds.{n}"),
+                        format!("the start value {x} is outside the bounds [{lo}, {hi}]"),
+                    ));
+                }
+            }
+            bounds.insert(n, (lo, hi));
+        }
+        let candidates = match &raw.candidates {
+            None => CANDIDATES.iter().map(|s| s.to_string()).collect(),
+            Some(c) => {
+                let mut v = Vec::new();
+                for s in &c.try_ {
+                    if !CANDIDATES.contains(&s.get_ref().as_str()) {
+                        return Err(at(
+                            s.span(),
+                            "candidates.try",
+                            format!(
+                                "unknown candidate '{}' (known: {})",
+                                s.get_ref(),
+                                CANDIDATES.join(", ")
+                            ),
+                        ));
+                    }
+                    v.push(s.get_ref().clone());
+                }
+                v
+            }
+        };
+        Ok(Experiment {
+            name: raw.name.clone().unwrap_or_else(|| {
+                path.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            }),
+            path: path.to_path_buf(),
+            datasets,
+            model: ModelDecl {
+                material: m.material.get_ref().clone(),
+                fit,
+                start,
+                bounds,
+            },
+            candidates,
+        })
+    }
+}
+
+/// Parses a dataset's CSV for `kind`: (measured quantity, time, drive, data).
+pub fn parse_csv(
+    text: &str,
+    path: &Path,
+    kind: Kind,
+) -> Result<(Measured, Vec<f64>, Vec<f64>, Vec<f64>), CalibrateError> {
+    let file = path.display().to_string();
+    let err = |line: usize, column: usize, key: &str, message: String| CalibrateError::Data {
+        file: file.clone(),
+        line,
+        column,
+        key: key.to_string(),
+        message,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (hl, header) = lines
+        .next()
+        .ok_or_else(|| err(1, 1, "", "the file is empty (it needs a header)".into()))?;
+    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let find = |name: &str| cols.iter().position(|c| c == name);
+    let (drive_name, allowed): (&str, &[Measured]) = match kind {
+        Kind::Uniaxial => (
+            "stretch",
+            &[Measured::NominalStressPa, Measured::CauchyStressPa],
+        ),
+        Kind::Shear => ("shear", &[Measured::NominalShearStressPa]),
+        Kind::Compression => ("displacement_m", &[Measured::ForceN]),
+        Kind::Indentation => ("depth_m", &[Measured::ForceN]),
+    };
+    let expected = format!(
+        "time_s,{drive_name},{}",
+        allowed
+            .iter()
+            .map(|m| m.column())
+            .collect::<Vec<_>>()
+            .join(" or ")
+    );
+    // Columns that belong to another kind or carry another unit.
+    let foreign = |c: &str| {
+        let known = [
+            "stretch",
+            "shear",
+            "displacement_m",
+            "depth_m",
+            "force_n",
+            "nominal_stress_pa",
+            "cauchy_stress_pa",
+            "nominal_shear_stress_pa",
+        ];
+        (known.contains(&c) && c != drive_name && !allowed.iter().any(|m| m.column() == c))
+            || c.contains("stress") && !c.ends_with("_pa")
+            || c.starts_with("force") && c != "force_n"
+            || (c.starts_with("displacement") || c.starts_with("depth")) && !c.ends_with("_m")
+            || c.starts_with("time") && c != "time_s"
+    };
+    let t_col = find("time_s");
+    let d_col = find(drive_name);
+    let m_found: Vec<(Measured, usize)> = allowed
+        .iter()
+        .filter_map(|m| find(m.column()).map(|i| (*m, i)))
+        .collect();
+    if t_col.is_none() || d_col.is_none() || m_found.is_empty() {
+        let hint = cols
+            .iter()
+            .find(|c| foreign(c))
+            .map(|c| {
+                format!(
+                    "; the column '{c}' does not match the kind {} (units or quantity): a {} dataset needs {expected}",
+                    kind.name(),
+                    kind.name()
+                )
+            })
+            .unwrap_or_default();
+        let missing: Vec<&str> = [
+            (t_col.is_none(), "time_s"),
+            (d_col.is_none(), drive_name),
+            (m_found.is_empty(), allowed[0].column()),
+        ]
+        .iter()
+        .filter(|(m, _)| *m)
+        .map(|(_, n)| *n)
+        .collect();
+        return Err(err(
+            hl + 1,
+            1,
+            missing[0],
+            format!(
+                "missing column {} (header: '{}'; expected {expected}){hint}",
+                missing.join(", "),
+                header.trim()
+            ),
+        ));
+    }
+    if m_found.len() > 1 {
+        return Err(err(
+            hl + 1,
+            1,
+            "",
+            format!(
+                "both {} and {} given: keep one",
+                m_found[0].0.column(),
+                m_found[1].0.column()
+            ),
+        ));
+    }
+    let (measured, m_col) = m_found[0];
+    let (t_col, d_col) = (t_col.unwrap(), d_col.unwrap());
+    let (mut t, mut dv, mut mv) = (vec![], vec![], vec![]);
+    for (ln, line) in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != cols.len() {
+            return Err(err(
+                ln + 1,
+                1,
+                "",
+                format!(
+                    "{} fields where the header has {}",
+                    fields.len(),
+                    cols.len()
+                ),
+            ));
+        }
+        let column_of = |i: usize| fields[..i].iter().map(|f| f.len() + 1).sum::<usize>() + 1;
+        let get = |i: usize| -> Result<f64, CalibrateError> {
+            let s = fields[i].trim();
+            let v: f64 = s.parse().map_err(|_| {
+                err(
+                    ln + 1,
+                    column_of(i),
+                    &cols[i],
+                    format!("'{s}' is not a number"),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(err(
+                    ln + 1,
+                    column_of(i),
+                    &cols[i],
+                    format!("'{s}' is not finite (NaN or infinite values are refused)"),
+                ));
+            }
+            Ok(v)
+        };
+        let (tv, d, m) = (get(t_col)?, get(d_col)?, get(m_col)?);
+        if let Some(&prev) = t.last() {
+            if tv <= prev {
+                return Err(err(
+                    ln + 1,
+                    column_of(t_col),
+                    "time_s",
+                    format!("time {tv} s does not increase (previous {prev} s): time must be strictly increasing"),
+                ));
+            }
+        }
+        if kind == Kind::Uniaxial && d <= 0.0 {
+            return Err(err(
+                ln + 1,
+                column_of(d_col),
+                "stretch",
+                format!("stretch {d} must be > 0"),
+            ));
+        }
+        t.push(tv);
+        dv.push(d);
+        mv.push(m);
+    }
+    if t.len() < 3 {
+        return Err(err(
+            hl + 1,
+            1,
+            "",
+            format!("{} samples: at least 3 are needed", t.len()),
+        ));
+    }
+    Ok((measured, t, dv, mv))
+}

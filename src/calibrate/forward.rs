@@ -1,0 +1,314 @@
+//! Forward models: the predicted measurement of a dataset for a parameter set.
+//!
+//! - `uniaxial`, `shear`: the homogeneous deformation of the same 3D
+//!   material law the element uses ([`yeoh::first_piola`] plus the Prony
+//!   recursion of [`viscoelastic::update`]), integrated along the data's
+//!   piecewise-linear time history with sub-steps. In uniaxial stress the
+//!   lateral stretch is solved at every sub-step so that the total lateral
+//!   stress (viscous part included) vanishes: it is one hexahedron of the
+//!   solver without inertia. `tests/calibrate.rs` checks it against the
+//!   solver (a frictionless block compressed and held) to 0.5%.
+//! - `compression`, `indentation`: glossa's explicit solver on a quarter
+//!   mesh of the specimen (symmetry planes x = 0, y = 0), the plate or punch
+//!   driven by the measured displacement through a
+//!   [`ProgressHistory`]. The response is quasi-static: the data's time is
+//!   mapped to solver time by one factor s (chosen so that the fastest
+//!   strain rate takes well over the specimen's lowest period per percent of
+//!   strain: 600 periods per unit strain) and the relaxation times are scaled by the same s, which
+//!   leaves the inertia-free response unchanged. Damping is twice the lowest
+//!   angular frequency (critical for that mode).
+//!
+//! A history that does not start undeformed is preceded by a linear ramp
+//! from the undeformed state at the first interval's rate.
+
+use super::experiment::{Dataset, Kind, Measured, Plates, Specimen};
+use crate::material::viscoelastic::{self, HISTORY_STRIDE, MAX_PRONY_TERMS};
+use crate::material::{yeoh, TissueParams};
+use crate::solver::boundary::{ProgressHistory, RigidMotion};
+use crate::solver::{Model, ModelConfig, Simulation};
+use glam::{DMat3, DVec3};
+use std::collections::BTreeMap;
+
+/// The material and boundary parameters of one forward evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Physical {
+    pub tissue: TissueParams,
+    /// Coulomb friction coefficient of plates and indenters.
+    pub friction: f64,
+}
+
+/// Builds the physical parameters from named values (missing names take
+/// the defaults of [`TissueParams`], no Prony terms, no friction).
+pub fn physical(values: &BTreeMap<String, f64>) -> Physical {
+    let mut t = TissueParams::default();
+    let mut friction = 0.0;
+    for (k, &v) in values {
+        match k.as_str() {
+            "c10" => t.c10_pa = v,
+            "c20" => t.c20_pa = v,
+            "c30" => t.c30_pa = v,
+            "c01" => t.c01_pa = v,
+            "bulk_modulus" => t.bulk_modulus_pa = v,
+            "density" => t.density_kg_m3 = v,
+            "friction" => friction = v,
+            _ => {
+                for i in 0..MAX_PRONY_TERMS {
+                    if k == &format!("g{}", i + 1) {
+                        t.prony.g[i] = v;
+                    }
+                    if k == &format!("tau{}", i + 1) {
+                        t.prony.tau_s[i] = v;
+                    }
+                }
+            }
+        }
+    }
+    Physical {
+        tissue: t,
+        friction,
+    }
+}
+
+/// The predicted measured quantity at every sample of `ds`.
+pub fn predict(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
+    p.tissue.validate().map_err(|e| e.to_string())?;
+    match ds.kind {
+        Kind::Uniaxial => Ok(uniaxial(&p.tissue, &ds.time_s, &ds.drive, ds.measured)),
+        Kind::Shear => Ok(shear(&p.tissue, &ds.time_s, &ds.drive)),
+        Kind::Compression | Kind::Indentation => solver(p, ds),
+    }
+}
+
+/// The history with a ramp from the undeformed state prepended when needed.
+fn with_start(t: &[f64], d: &[f64], rest: f64) -> (Vec<f64>, Vec<f64>, usize) {
+    let (mut tt, mut dd) = (t.to_vec(), d.to_vec());
+    if (d[0] - rest).abs() > 1e-12 {
+        let rate = (d[1] - d[0]) / (t[1] - t[0]);
+        let lead = if rate.abs() > 0.0 && (d[0] - rest) / rate > 0.0 {
+            (d[0] - rest) / rate
+        } else {
+            t[1] - t[0]
+        };
+        tt.insert(0, t[0] - lead);
+        dd.insert(0, rest);
+        return (tt, dd, 1);
+    }
+    (tt, dd, 0)
+}
+
+/// Sub-steps of an interval of length `dt` for a series with shortest time `tau`.
+fn substeps(tissue: &TissueParams, dt: f64) -> usize {
+    if !tissue.prony.is_active() {
+        return 1;
+    }
+    let tau = tissue
+        .prony
+        .g
+        .iter()
+        .zip(&tissue.prony.tau_s)
+        .filter(|(g, _)| **g > 0.0)
+        .map(|(_, t)| *t)
+        .fold(f64::INFINITY, f64::min);
+    ((dt / (0.1 * tau)).ceil() as usize).clamp(4, 400)
+}
+
+/// Total first Piola-Kirchhoff stress at F with the viscous update.
+fn total_stress(tissue: &TissueParams, f: DMat3, h: f64, prev: &[f64], next: &mut [f64]) -> DMat3 {
+    let mut p = yeoh::first_piola(tissue, f);
+    if tissue.prony.is_active() {
+        let s_iso = f.inverse() * yeoh::first_piola_isochoric(tissue, f);
+        p += f * viscoelastic::update(&tissue.prony, s_iso, h, prev, next);
+    }
+    p
+}
+
+/// Homogeneous uniaxial stress along x: nominal or Cauchy axial stress at
+/// each sample.
+pub fn uniaxial(
+    tissue: &TissueParams,
+    time: &[f64],
+    stretch: &[f64],
+    measured: Measured,
+) -> Vec<f64> {
+    let (t, l, skip) = with_start(time, stretch, 1.0);
+    let mut prev = [0.0; HISTORY_STRIDE];
+    let mut next = [0.0; HISTORY_STRIDE];
+    let mut lat = 1.0 / l[0].sqrt();
+    let mut out = Vec::with_capacity(time.len());
+    let mut solve = |lam: f64, h: f64, lat: &mut f64, prev: &mut [f64; HISTORY_STRIDE]| -> f64 {
+        // Newton on the lateral stretch: P22(total) = 0.
+        let mut x = *lat;
+        let f_of = |x: f64, next: &mut [f64; HISTORY_STRIDE]| {
+            let f = DMat3::from_diagonal(DVec3::new(lam, x, x));
+            total_stress(tissue, f, h, prev, next)
+        };
+        for _ in 0..30 {
+            let r = f_of(x, &mut next).y_axis.y;
+            let dx = 1e-7 * x;
+            let r2 = f_of(x + dx, &mut next).y_axis.y;
+            let slope = (r2 - r) / dx;
+            if slope == 0.0 || !slope.is_finite() {
+                break;
+            }
+            let step = -r / slope;
+            x = (x + step).clamp(0.5 * x, 2.0 * x);
+            if step.abs() < 1e-13 * x {
+                break;
+            }
+        }
+        *lat = x;
+        let p = f_of(x, &mut next);
+        *prev = next;
+        match measured {
+            Measured::CauchyStressPa => p.x_axis.x / (x * x),
+            _ => p.x_axis.x,
+        }
+    };
+    // The first point (at rest or the first sample).
+    let s0 = solve(l[0], 0.0, &mut lat, &mut prev);
+    if skip == 0 {
+        out.push(s0);
+    }
+    for k in 1..t.len() {
+        let n = substeps(tissue, t[k] - t[k - 1]);
+        let h = (t[k] - t[k - 1]) / n as f64;
+        let mut s = 0.0;
+        let mut lam_prev = l[k - 1];
+        for j in 1..=n {
+            let lam = l[k - 1] + (l[k] - l[k - 1]) * j as f64 / n as f64;
+            // Start Newton from the incompressible update of the last solution.
+            lat *= (lam_prev / lam).sqrt();
+            lam_prev = lam;
+            s = solve(lam, h, &mut lat, &mut prev);
+        }
+        out.push(s);
+    }
+    out
+}
+
+/// Homogeneous simple shear F = I + gamma e_x (x) e_y: nominal shear stress P_xy.
+pub fn shear(tissue: &TissueParams, time: &[f64], gamma: &[f64]) -> Vec<f64> {
+    let (t, g, skip) = with_start(time, gamma, 0.0);
+    let mut prev = [0.0; HISTORY_STRIDE];
+    let mut next = [0.0; HISTORY_STRIDE];
+    let mut out = Vec::with_capacity(time.len());
+    let f_of = |g: f64| DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
+    let p = total_stress(tissue, f_of(g[0]), 0.0, &prev, &mut next);
+    prev = next;
+    if skip == 0 {
+        out.push(p.y_axis.x);
+    }
+    for k in 1..t.len() {
+        let n = substeps(tissue, t[k] - t[k - 1]);
+        let h = (t[k] - t[k - 1]) / n as f64;
+        let mut s = 0.0;
+        for j in 1..=n {
+            let gj = g[k - 1] + (g[k] - g[k - 1]) * j as f64 / n as f64;
+            s = total_stress(tissue, f_of(gj), h, &prev, &mut next).y_axis.x;
+            prev = next;
+        }
+        out.push(s);
+    }
+    out
+}
+
+/// The solver kinds: compression between plates, flat-punch indentation.
+fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
+    let (size, top, bottom_mask, top_mask, radius) = match ds.specimen {
+        Specimen::Block { size_m, plates } => {
+            let m = if plates == Plates::Bonded { 7 } else { 4 };
+            (size_m, "z1", m, m, None)
+        }
+        Specimen::Indented { size_m, radius_m } => (size_m, "punch", 7, 4, Some(radius_m)),
+        Specimen::Homogeneous => return Err("not a solver kind".into()),
+    };
+    let mut mesh = crate::mesh::block(ds.mesh, [0.5 * size[0], 0.5 * size[1], size[2]]);
+    if let Some(r) = radius {
+        let h = size[2];
+        let set: Vec<u32> = (0..mesh.nodes.len() as u32)
+            .filter(|&i| {
+                let x = mesh.nodes[i as usize];
+                (x[2] - h).abs() < 1e-9 * h
+                    && (x[0] * x[0] + x[1] * x[1]).sqrt() <= r * (1.0 + 1e-9)
+            })
+            .collect();
+        if set.is_empty() {
+            return Err("the indenter covers no node of the mesh: refine the mesh".into());
+        }
+        mesh.node_sets.insert("punch".into(), set);
+    }
+    let height = size[2];
+    let (t, d, skip) = with_start(&ds.time_s, &ds.drive, 0.0);
+    let dmax = d.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    if dmax <= 0.0 {
+        return Err("the displacement history is zero throughout".into());
+    }
+    // Time scale: the fastest strain rate takes 600 lowest periods per unit strain.
+    let t1 = {
+        let mu = p.tissue.shear_modulus_pa() * p.tissue.prony.instantaneous_factor();
+        4.0 * height / (mu / p.tissue.density_kg_m3).sqrt()
+    };
+    let rate = t
+        .windows(2)
+        .zip(d.windows(2))
+        .map(|(tw, dw)| (dw[1] - dw[0]).abs() / height / (tw[1] - tw[0]))
+        .fold(0.0, f64::max);
+    let s = (600.0 * rate * t1).max(1e-12);
+    let mut tissue = p.tissue;
+    for tau in tissue.prony.tau_s.iter_mut() {
+        *tau = (*tau * s).max(1e-6);
+    }
+    let t0 = t[0];
+    let sim_t: Vec<f64> = t.iter().map(|x| (x - t0) * s).collect();
+    let config = ModelConfig {
+        tissue,
+        damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
+        fixed_sets: vec![
+            ("x0".into(), 1),
+            ("y0".into(), 2),
+            ("z0".into(), bottom_mask),
+        ],
+        prescribed: vec![(
+            top.into(),
+            top_mask,
+            RigidMotion {
+                centre_m: [0.0; 3],
+                axis: [0.0, 1.0, 0.0],
+                angle_deg: 0.0,
+                translation_m: [0.0, 0.0, -dmax],
+                start_s: 0.0,
+                duration_s: 1.0,
+            },
+        )],
+        ..Default::default()
+    };
+    let mut model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
+    model
+        .set_progress_history(
+            0,
+            ProgressHistory {
+                times_s: sim_t.clone(),
+                values: d.iter().map(|x| x / dmax).collect(),
+            },
+        )
+        .map_err(|e| e.to_string())?;
+    let nodes = mesh.node_sets[top].clone();
+    let mut sim = Simulation::new(model).map_err(|e| e.to_string())?;
+    let mut out = Vec::with_capacity(ds.time_s.len());
+    let steps_limit = 2_000_000u64;
+    for (k, &ts) in sim_t.iter().enumerate() {
+        if ts > 0.0 {
+            sim.advance_to(ts).map_err(|e| e.to_string())?;
+        }
+        if sim.state.step > steps_limit {
+            return Err(format!(
+                "more than {steps_limit} solver steps: the run is too long"
+            ));
+        }
+        if k >= skip {
+            // Quarter model: four times the force the tissue exerts on the plate.
+            out.push(4.0 * sim.tissue_force_on(&nodes)[2]);
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,644 @@
+//! Calibration: fit the declared model to measured data, analyse the
+//! residual, try the candidate effects the model lacks, keep one only when
+//! the data demand it, and report the error before and after.
+//!
+//! - [`experiment`]: the experiment file (TOML) and datasets (CSV), strict.
+//! - [`forward`]: the forward models (homogeneous closed forms of the
+//!   element's own law for uniaxial and shear, the solver for compression and
+//!   indentation).
+//! - [`fit`]: bounded Levenberg-Marquardt with standard errors.
+//! - [`residual`]: runs and autocorrelation tests, structure of the residual.
+//! - [`report`]: report.md, report.json; [`plot`]: PNG plots.
+//!
+//! Weighting: each dataset's residual is divided by its declared noise, or
+//! without one by 1% of the RMS of its data (so datasets in different units
+//! weigh alike). Information criteria use the Gaussian likelihood with the
+//! weighted residual sum of squares: BIC = n ln(RSS/n) + k ln n,
+//! AIC = n ln(RSS/n) + 2k. A candidate is kept only when it lowers the BIC by
+//! more than 10 ("very strong" evidence, Kass & Raftery 1995); of those, the
+//! one with the lowest BIC is selected.
+
+pub mod experiment;
+pub mod fit;
+pub mod forward;
+pub mod plot;
+pub mod report;
+pub mod residual;
+
+use experiment::{parameter_range, parameter_unit, Dataset, Experiment, Kind};
+use fit::{levenberg_marquardt, FitResult, FreeParam};
+use residual::Analysis;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Why a calibration could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrateError {
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+    #[error("{file}:{line}:{column}: {key}{}{message}", if key.is_empty() { "" } else { ": " })]
+    Experiment {
+        file: String,
+        line: usize,
+        column: usize,
+        key: String,
+        message: String,
+    },
+    #[error("{file}:{line}:{column}: column {key}{}{message}", if key.is_empty() { "" } else { ": " })]
+    Data {
+        file: String,
+        line: usize,
+        column: usize,
+        key: String,
+        message: String,
+    },
+    #[error("the fit of the {model} model failed: {message}")]
+    Fit { model: String, message: String },
+}
+
+/// BIC drop a candidate must achieve to be kept.
+pub const BIC_THRESHOLD: f64 = 10.0;
+
+/// One parameter estimate.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Estimate {
+    pub value: f64,
+    /// Standard error (null when the parameter was held fixed or is not identifiable).
+    pub std_error: Option<f64>,
+    pub unit: &'static str,
+    pub free: bool,
+}
+
+/// Error of one dataset.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DatasetError {
+    pub name: String,
+    pub unit: &'static str,
+    pub rmse: f64,
+    /// RMSE / (max - min of the data).
+    pub nrmse: f64,
+}
+
+/// A fitted model.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FitSummary {
+    /// The model's name: "declared" or the candidate effect.
+    pub name: String,
+    pub params: BTreeMap<String, Estimate>,
+    /// RMSE over all samples of all datasets, in their unit.
+    pub rmse: f64,
+    /// Mean of the datasets' NRMSE.
+    pub nrmse: f64,
+    pub datasets: Vec<DatasetError>,
+    pub bic: f64,
+    pub aic: f64,
+    pub n: usize,
+    pub k: usize,
+    pub converged: bool,
+    pub at_bounds: Vec<String>,
+    /// Predictions per dataset (for plots).
+    #[serde(skip)]
+    pub predictions: Vec<Vec<f64>>,
+}
+
+/// A candidate effect's outcome.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Candidate {
+    pub name: String,
+    /// Whether it could be tried on these data.
+    pub tried: bool,
+    pub note: String,
+    pub params: BTreeMap<String, Estimate>,
+    pub rmse: Option<f64>,
+    pub nrmse: Option<f64>,
+    pub bic: Option<f64>,
+    pub aic: Option<f64>,
+    /// BIC of the candidate minus BIC of the declared model.
+    pub delta_bic: Option<f64>,
+    pub delta_aic: Option<f64>,
+    pub demanded: bool,
+    /// Whether its residual is consistent with noise in every dataset.
+    pub explains_residual: Option<bool>,
+    #[serde(skip)]
+    pub fit: Option<FitSummary>,
+}
+
+/// The residual verdict of a fit.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ResidualSummary {
+    pub consistent_with_noise: bool,
+    pub structure: Vec<Analysis>,
+}
+
+/// The whole calibration.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Report {
+    pub experiment: String,
+    pub datasets: Vec<String>,
+    pub declared: FitSummary,
+    pub residual: ResidualSummary,
+    pub candidates: Vec<Candidate>,
+    pub selected: Option<String>,
+    #[serde(rename = "final")]
+    pub final_fit: FitSummary,
+    pub final_residual: ResidualSummary,
+    pub improvement: f64,
+    /// The story, line by line.
+    pub story: Vec<String>,
+}
+
+/// Weight (1 / scale) of each dataset's residual.
+fn dataset_scale(ds: &Dataset) -> f64 {
+    ds.noise.unwrap_or_else(|| {
+        let rms = (ds.data.iter().map(|v| v * v).sum::<f64>() / ds.data.len() as f64).sqrt();
+        (0.01 * rms).max(1e-300)
+    })
+}
+
+fn rest_of(ds: &Dataset) -> f64 {
+    if ds.kind == Kind::Uniaxial {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// A model to fit: the free parameters and the fixed values.
+#[derive(Clone, Debug)]
+struct Spec {
+    name: String,
+    free: Vec<FreeParam>,
+    fixed: BTreeMap<String, f64>,
+}
+
+fn free_param(name: &str, start: f64, exp: &Experiment) -> FreeParam {
+    let (lo, hi) = exp
+        .model
+        .bounds
+        .get(name)
+        .copied()
+        .unwrap_or_else(|| parameter_range(name));
+    let log = matches!(name, "c10" | "bulk_modulus" | "density") || name.starts_with("tau");
+    let scale = match parameter_unit(name) {
+        Some("Pa") => exp
+            .model
+            .start
+            .get("c10")
+            .copied()
+            .unwrap_or(100.0)
+            .abs()
+            .max(1.0),
+        _ => 1.0,
+    };
+    FreeParam {
+        name: name.into(),
+        start,
+        lo,
+        hi,
+        log,
+        scale,
+    }
+}
+
+fn uses_solver(exp: &Experiment) -> bool {
+    exp.datasets.iter().any(|d| !d.kind.homogeneous())
+}
+
+/// Fits `spec` to every dataset jointly.
+fn fit_spec(exp: &Experiment, spec: &Spec) -> Result<(FitSummary, FitResult), String> {
+    let scales: Vec<f64> = exp.datasets.iter().map(dataset_scale).collect();
+    let values_of = |p: &[f64]| {
+        let mut v = spec.fixed.clone();
+        for (fp, x) in spec.free.iter().zip(p) {
+            v.insert(fp.name.clone(), *x);
+        }
+        v
+    };
+    let residual = |p: &[f64]| -> Result<Vec<f64>, String> {
+        let phys = forward::physical(&values_of(p));
+        let mut r = Vec::new();
+        for (ds, s) in exp.datasets.iter().zip(&scales) {
+            let pred =
+                forward::predict(&phys, ds).map_err(|e| format!("dataset {}: {e}", ds.name))?;
+            r.extend(pred.iter().zip(&ds.data).map(|(m, d)| (m - d) / s));
+        }
+        Ok(r)
+    };
+    let solver = uses_solver(exp);
+    let result = levenberg_marquardt(
+        &spec.free,
+        &residual,
+        if solver { 1e-3 } else { 1e-6 },
+        if solver { 30 } else { 200 },
+    )?;
+    let values = values_of(&result.params);
+    let phys = forward::physical(&values);
+    let mut predictions = Vec::new();
+    let mut datasets = Vec::new();
+    let mut sq = 0.0;
+    let mut n = 0;
+    for ds in &exp.datasets {
+        let pred = forward::predict(&phys, ds)?;
+        let s2: f64 = pred
+            .iter()
+            .zip(&ds.data)
+            .map(|(m, d)| (m - d) * (m - d))
+            .sum();
+        let rmse = (s2 / ds.data.len() as f64).sqrt();
+        let range = ds.data.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b))
+            - ds.data.iter().fold(f64::INFINITY, |a, b| a.min(*b));
+        sq += s2;
+        n += ds.data.len();
+        datasets.push(DatasetError {
+            name: ds.name.clone(),
+            unit: ds.measured.unit(),
+            rmse,
+            nrmse: rmse / range.max(1e-300),
+        });
+        predictions.push(pred);
+    }
+    let k = spec.free.len();
+    let nf = n as f64;
+    let ll = nf * (result.cost / nf).max(1e-300).ln();
+    let mut params = BTreeMap::new();
+    for (name, v) in &spec.fixed {
+        params.insert(
+            name.clone(),
+            Estimate {
+                value: *v,
+                std_error: None,
+                unit: parameter_unit(name).unwrap_or(""),
+                free: false,
+            },
+        );
+    }
+    for (i, fp) in spec.free.iter().enumerate() {
+        let se = result.std_errors[i];
+        params.insert(
+            fp.name.clone(),
+            Estimate {
+                value: result.params[i],
+                std_error: if se.is_finite() { Some(se) } else { None },
+                unit: parameter_unit(&fp.name).unwrap_or(""),
+                free: true,
+            },
+        );
+    }
+    let summary = FitSummary {
+        name: spec.name.clone(),
+        params,
+        rmse: (sq / nf).sqrt(),
+        nrmse: datasets.iter().map(|d| d.nrmse).sum::<f64>() / datasets.len() as f64,
+        datasets,
+        bic: ll + k as f64 * nf.ln(),
+        aic: ll + 2.0 * k as f64,
+        n,
+        k,
+        converged: result.converged,
+        at_bounds: result.at_bounds.clone(),
+        predictions,
+    };
+    Ok((summary, result))
+}
+
+fn analyse_fit(exp: &Experiment, fit: &FitSummary) -> ResidualSummary {
+    let kd = fit.k as f64 / exp.datasets.len() as f64;
+    let structure: Vec<Analysis> = exp
+        .datasets
+        .iter()
+        .zip(&fit.predictions)
+        .map(|(ds, pred)| {
+            let r: Vec<f64> = pred.iter().zip(&ds.data).map(|(m, d)| m - d).collect();
+            residual::analyse(
+                &ds.name,
+                &ds.time_s,
+                &ds.drive,
+                rest_of(ds),
+                &r,
+                ds.noise,
+                kd,
+            )
+        })
+        .collect();
+    ResidualSummary {
+        consistent_with_noise: structure.iter().all(|a| a.consistent_with_noise),
+        structure,
+    }
+}
+
+/// The declared model's spec.
+fn declared_spec(exp: &Experiment) -> Spec {
+    let mut fixed = BTreeMap::new();
+    for (k, v) in &exp.model.start {
+        if !exp.model.fit.contains(k) {
+            fixed.insert(k.clone(), *v);
+        }
+    }
+    let free = exp
+        .model
+        .fit
+        .iter()
+        .map(|n| free_param(n, exp.model.start[n], exp))
+        .collect();
+    Spec {
+        name: "declared".into(),
+        free,
+        fixed,
+    }
+}
+
+/// Variants (added parameters with start values) of a candidate, or why it
+/// cannot be tried.
+fn candidate_variants(
+    exp: &Experiment,
+    name: &str,
+    declared: &FitSummary,
+) -> Result<Vec<Vec<(String, f64)>>, String> {
+    let has = |p: &str| exp.model.fit.iter().any(|f| f == p);
+    let c10 = declared.params.get("c10").map(|e| e.value).unwrap_or(192.0);
+    let t_span = exp
+        .datasets
+        .iter()
+        .map(|d| d.time_s[d.time_s.len() - 1] - d.time_s[0])
+        .fold(0.0, f64::max);
+    let solver = uses_solver(exp);
+    match name {
+        "viscoelastic" => {
+            if has("g1") {
+                return Err("already declared (g1 is a free parameter)".into());
+            }
+            let mut v = vec![];
+            let one: &[f64] = if solver { &[0.1] } else { &[0.01, 0.1, 0.5] };
+            for f in one {
+                v.push(vec![("g1".into(), 0.5), ("tau1".into(), f * t_span)]);
+            }
+            let two: &[(f64, f64)] = if solver {
+                &[]
+            } else {
+                &[(0.005, 0.2), (0.02, 0.5)]
+            };
+            for (a, b) in two {
+                v.push(vec![
+                    ("g1".into(), 0.5),
+                    ("tau1".into(), a * t_span),
+                    ("g2".into(), 0.5),
+                    ("tau2".into(), b * t_span),
+                ]);
+            }
+            Ok(v)
+        }
+        "yeoh_c30" => {
+            if has("c30") {
+                return Err("already declared (c30 is a free parameter)".into());
+            }
+            Ok(vec![vec![("c30".into(), 0.01 * c10)]])
+        }
+        "mooney_c01" => {
+            if has("c01") {
+                return Err("already declared (c01 is a free parameter)".into());
+            }
+            Ok(vec![vec![("c01".into(), 0.1 * c10)]])
+        }
+        "compressible" => {
+            if has("bulk_modulus") {
+                return Err("already declared (bulk_modulus is a free parameter)".into());
+            }
+            let mu = 2.0 * c10;
+            Ok(vec![
+                vec![("bulk_modulus".into(), 3.0 * mu)],
+                vec![("bulk_modulus".into(), 30.0 * mu)],
+            ])
+        }
+        "friction" => {
+            if !solver {
+                Err("not applicable: no compression or indentation dataset (homogeneous tests have no plate contact)".into())
+            } else {
+                Err("not available yet: the solver has no plate or indenter friction law (plates are frictionless or bonded)".into())
+            }
+        }
+        other => Err(format!("unknown candidate {other}")),
+    }
+}
+
+/// How many Prony terms a set of values holds.
+fn prony_terms(params: &BTreeMap<String, Estimate>) -> usize {
+    (1..=3)
+        .filter(|i| params.contains_key(&format!("g{i}")))
+        .count()
+}
+
+/// Runs the whole loop on a parsed experiment.
+pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
+    let mut story = Vec::new();
+    let fail = |message: String| CalibrateError::Fit {
+        model: "declared".into(),
+        message,
+    };
+    let spec = declared_spec(exp);
+    let (declared, _) = fit_spec(exp, &spec).map_err(fail)?;
+    if !declared.converged {
+        return Err(fail(format!(
+            "Levenberg-Marquardt did not converge (RMSE {:.4e} at parameters {}); check the start values and bounds",
+            declared.rmse,
+            fmt_params(&declared.params)
+        )));
+    }
+    let n_total: usize = exp.datasets.iter().map(|d| d.data.len()).sum();
+    story.push(format!(
+        "Fitted the declared {} model ({}) to {} dataset(s), {} samples: RMSE {} (NRMSE {:.2}%).",
+        exp.model.material,
+        exp.model.fit.join(", "),
+        exp.datasets.len(),
+        n_total,
+        fmt_rmse(&declared),
+        100.0 * declared.nrmse
+    ));
+    story.push(format!("  parameters: {}", fmt_params(&declared.params)));
+    if !declared.at_bounds.is_empty() {
+        story.push(format!(
+            "  warning: {} ended on a bound: the declared model is strained to fit",
+            declared.at_bounds.join(", ")
+        ));
+    }
+    let residual = analyse_fit(exp, &declared);
+    if residual.consistent_with_noise {
+        story.push("The residual is consistent with noise (runs test, lag-1 autocorrelation, declared noise).".into());
+    } else {
+        story.push("The residual is NOT consistent with noise:".into());
+        for a in &residual.structure {
+            for f in &a.findings {
+                story.push(format!("  {}: {f}", a.dataset));
+            }
+        }
+    }
+
+    let mut candidates = Vec::new();
+    for name in &exp.candidates {
+        let mut c = Candidate {
+            name: name.clone(),
+            tried: false,
+            note: String::new(),
+            params: BTreeMap::new(),
+            rmse: None,
+            nrmse: None,
+            bic: None,
+            aic: None,
+            delta_bic: None,
+            delta_aic: None,
+            demanded: false,
+            explains_residual: None,
+            fit: None,
+        };
+        match candidate_variants(exp, name, &declared) {
+            Err(why) => c.note = why,
+            Ok(variants) => {
+                let mut best: Option<FitSummary> = None;
+                for added in variants {
+                    let mut s = spec.clone();
+                    s.name = name.clone();
+                    // Start from the declared fit.
+                    for fp in s.free.iter_mut() {
+                        fp.start = declared.params[&fp.name].value;
+                    }
+                    for (p, v) in added {
+                        s.fixed.remove(&p);
+                        s.free.push(free_param(&p, v, exp));
+                    }
+                    if let Ok((f, _)) = fit_spec(exp, &s) {
+                        if best.as_ref().map(|b| f.bic < b.bic).unwrap_or(true) {
+                            best = Some(f);
+                        }
+                    }
+                }
+                match best {
+                    None => c.note = "every refit failed (the forward model failed)".into(),
+                    Some(f) => {
+                        c.tried = true;
+                        c.params = f.params.clone();
+                        c.rmse = Some(f.rmse);
+                        c.nrmse = Some(f.nrmse);
+                        c.bic = Some(f.bic);
+                        c.aic = Some(f.aic);
+                        c.delta_bic = Some(f.bic - declared.bic);
+                        c.delta_aic = Some(f.aic - declared.aic);
+                        c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged;
+                        c.explains_residual = Some(analyse_fit(exp, &f).consistent_with_noise);
+                        if name == "viscoelastic" {
+                            c.note = format!(
+                                "{} Prony term(s) (the count with the lowest BIC)",
+                                prony_terms(&f.params)
+                            );
+                        }
+                        if !f.converged {
+                            c.note = format!("{} the refit did not converge", c.note);
+                        }
+                        c.fit = Some(f);
+                    }
+                }
+            }
+        }
+        candidates.push(c);
+    }
+    story.push(
+        "Candidate effects, each refitted with its added parameters (dBIC < -10 to be kept):"
+            .into(),
+    );
+    for c in &candidates {
+        if c.tried {
+            story.push(format!(
+                "  {:<13} RMSE {:.4e}  dBIC {:+.1}  dAIC {:+.1}  {}{}{}",
+                c.name,
+                c.rmse.unwrap(),
+                c.delta_bic.unwrap(),
+                c.delta_aic.unwrap(),
+                if c.demanded {
+                    "demanded"
+                } else {
+                    "not demanded"
+                },
+                if c.explains_residual == Some(true) {
+                    ", residual then consistent with noise"
+                } else {
+                    ""
+                },
+                if c.note.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", c.note)
+                }
+            ));
+        } else {
+            story.push(format!("  {:<13} not tried: {}", c.name, c.note));
+        }
+    }
+    let selected = candidates
+        .iter()
+        .filter(|c| c.demanded)
+        .min_by(|a, b| a.bic.unwrap().total_cmp(&b.bic.unwrap()))
+        .map(|c| c.name.clone());
+    let (final_fit, final_residual) = match &selected {
+        Some(name) => {
+            let c = candidates.iter().find(|c| &c.name == name).unwrap();
+            let f = c.fit.clone().unwrap();
+            let r = analyse_fit(exp, &f);
+            story.push(format!(
+                "Selected {name}: RMSE {} -> {} ({:.2}x lower), parameters {}.",
+                fmt_rmse(&declared),
+                fmt_rmse(&f),
+                declared.rmse / f.rmse,
+                fmt_params(&f.params)
+            ));
+            if r.consistent_with_noise {
+                story.push("With it the residual is consistent with noise.".into());
+            } else {
+                story.push(format!(
+                    "{name} is demanded by the data but does not explain the whole residual: it is still structured ({}). The model still lacks something none of the candidates supplies.",
+                    r.structure.iter().flat_map(|a| a.findings.iter().map(move |f| format!("{}: {f}", a.dataset))).collect::<Vec<_>>().join("; ")
+                ));
+            }
+            (f, r)
+        }
+        None => {
+            if residual.consistent_with_noise {
+                story.push("No candidate is demanded, and none is needed: the declared model explains the data to within the noise.".into());
+            } else {
+                story.push("No candidate explains the residual: none lowers the BIC enough to be kept. The declared model is kept, and the residual above stays unexplained.".into());
+            }
+            (declared.clone(), residual.clone())
+        }
+    };
+    let improvement = declared.rmse / final_fit.rmse;
+    Ok(Report {
+        experiment: exp.path.display().to_string(),
+        datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
+        declared,
+        residual,
+        candidates,
+        selected,
+        final_fit,
+        final_residual,
+        improvement,
+        story,
+    })
+}
+
+/// Parameters as "name = value +/- se unit".
+pub fn fmt_params(p: &BTreeMap<String, Estimate>) -> String {
+    p.iter()
+        .filter(|(_, e)| e.free)
+        .map(|(k, e)| match e.std_error {
+            Some(se) => format!("{k} = {:.4} +/- {:.2} {}", e.value, se, e.unit),
+            None => format!("{k} = {:.4} (s.e. n/a) {}", e.value, e.unit),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn fmt_rmse(f: &FitSummary) -> String {
+    let units: Vec<&str> = f.datasets.iter().map(|d| d.unit).collect();
+    if units.windows(2).all(|w| w[0] == w[1]) {
+        format!("{:.4} {}", f.rmse, units[0])
+    } else {
+        format!("{:.4} (mixed units)", f.rmse)
+    }
+}

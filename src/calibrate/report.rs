@@ -1,0 +1,276 @@
+//! DIR/report.md, DIR/report.json and the PNG plots of a calibration.
+
+use super::experiment::Experiment;
+use super::plot::{write_figure, Panel, Series, BLUE, GREEN, ORANGE, RED};
+use super::{fmt_params, FitSummary, Report};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The plots written, by file name.
+pub const PLOTS: &[&str] = &[
+    "fit_vs_time.png",
+    "fit_vs_drive.png",
+    "residual_vs_time.png",
+    "residual_vs_drive.png",
+];
+
+/// Writes report.md, report.json and the plots into `dir` (created).
+pub fn write_all(report: &Report, exp: &Experiment, dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("report.json"), json).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("report.md"), markdown(report, exp)).map_err(|e| e.to_string())?;
+    plots(report, exp, dir)
+}
+
+fn plots(report: &Report, exp: &Experiment, dir: &Path) -> Result<(), String> {
+    let sel = report.selected.clone().unwrap_or_else(|| "none".into());
+    let final_label = format!("final ({sel})");
+    let resid = |f: &FitSummary, k: usize| -> Vec<f64> {
+        f.predictions[k]
+            .iter()
+            .zip(&exp.datasets[k].data)
+            .map(|(m, d)| m - d)
+            .collect()
+    };
+    let declared_r: Vec<Vec<f64>> = (0..exp.datasets.len())
+        .map(|k| resid(&report.declared, k))
+        .collect();
+    let final_r: Vec<Vec<f64>> = (0..exp.datasets.len())
+        .map(|k| resid(&report.final_fit, k))
+        .collect();
+    for (file, vs_time, residuals) in [
+        (PLOTS[0], true, false),
+        (PLOTS[1], false, false),
+        (PLOTS[2], true, true),
+        (PLOTS[3], false, true),
+    ] {
+        let mut panels = Vec::new();
+        for (k, ds) in exp.datasets.iter().enumerate() {
+            let x: &[f64] = if vs_time { &ds.time_s } else { &ds.drive };
+            let x_label = if vs_time { "time (s)" } else { ds.drive_name() };
+            let unit = ds.measured.unit();
+            let series = if residuals {
+                vec![
+                    Series {
+                        label: "declared",
+                        x,
+                        y: &declared_r[k],
+                        color: ORANGE,
+                        markers: true,
+                    },
+                    Series {
+                        label: &final_label,
+                        x,
+                        y: &final_r[k],
+                        color: GREEN,
+                        markers: true,
+                    },
+                ]
+            } else {
+                vec![
+                    Series {
+                        label: "measured",
+                        x,
+                        y: &ds.data,
+                        color: BLUE,
+                        markers: true,
+                    },
+                    Series {
+                        label: "declared",
+                        x,
+                        y: &report.declared.predictions[k],
+                        color: ORANGE,
+                        markers: false,
+                    },
+                    Series {
+                        label: &final_label,
+                        x,
+                        y: &report.final_fit.predictions[k],
+                        color: RED,
+                        markers: false,
+                    },
+                ]
+            };
+            panels.push(Panel {
+                title: format!(
+                    "{}: {} {}",
+                    ds.name,
+                    if residuals {
+                        "residual (model - data),"
+                    } else {
+                        ""
+                    },
+                    if residuals {
+                        unit
+                    } else {
+                        ds.measured.column()
+                    }
+                ),
+                x_label,
+                y_label: if residuals {
+                    "residual"
+                } else {
+                    ds.measured.column()
+                },
+                series,
+            });
+        }
+        write_figure(&dir.join(file), &panels, 900, 320)?;
+    }
+    Ok(())
+}
+
+fn fit_table(out: &mut String, f: &FitSummary) {
+    let _ = writeln!(
+        out,
+        "| parameter | value | std. error | unit |\n|---|---|---|---|"
+    );
+    for (k, e) in &f.params {
+        let _ = writeln!(
+            out,
+            "| {k}{} | {:.5} | {} | {} |",
+            if e.free { "" } else { " (fixed)" },
+            e.value,
+            e.std_error
+                .map(|s| format!("{s:.3}"))
+                .unwrap_or_else(|| "-".into()),
+            e.unit
+        );
+    }
+    let _ = writeln!(out, "\n| dataset | RMSE | NRMSE |\n|---|---|---|");
+    for d in &f.datasets {
+        let _ = writeln!(
+            out,
+            "| {} | {:.4} {} | {:.2}% |",
+            d.name,
+            d.rmse,
+            d.unit,
+            100.0 * d.nrmse
+        );
+    }
+    let _ = writeln!(
+        out,
+        "| all | {:.4} | {:.2}% |\n\nBIC {:.1}, AIC {:.1}, n = {}, k = {}{}\n",
+        f.rmse,
+        100.0 * f.nrmse,
+        f.bic,
+        f.aic,
+        f.n,
+        f.k,
+        if f.converged { "" } else { ", NOT CONVERGED" }
+    );
+}
+
+/// The report as Markdown.
+pub fn markdown(r: &Report, exp: &Experiment) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Calibration: {}\n", exp.name);
+    let _ = writeln!(s, "Experiment `{}`; datasets:\n", r.experiment);
+    for d in &exp.datasets {
+        let _ = writeln!(
+            s,
+            "- `{}`: {} ({} samples, {} against {}{})",
+            d.name,
+            d.kind.name(),
+            d.data.len(),
+            d.measured.column(),
+            d.drive_name(),
+            d.noise
+                .map(|n| format!(", declared noise {n}"))
+                .unwrap_or_default()
+        );
+    }
+    let _ = writeln!(s, "\n## Story\n");
+    for l in &r.story {
+        let _ = writeln!(s, "    {l}");
+    }
+    let _ = writeln!(s, "\n## Declared model\n");
+    fit_table(&mut s, &r.declared);
+    let _ = writeln!(
+        s,
+        "## Residual of the declared model\n\nConsistent with noise: **{}**.\n\n| dataset | runs (z) | lag-1 autocorr. | chi^2 / threshold | corr. time | corr. drive | corr. rate | mean loading | mean hold | mean unloading |\n|---|---|---|---|---|---|---|---|---|---|",
+        if r.residual.consistent_with_noise { "yes" } else { "no" }
+    );
+    let o = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
+    for a in &r.residual.structure {
+        let _ = writeln!(
+            s,
+            "| {} | {} ({:.1}) | {:.2} | {} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
+            a.dataset,
+            a.runs,
+            a.runs_z,
+            a.lag1_autocorrelation,
+            match (a.chi2, a.chi2_threshold) {
+                (Some(c), Some(t)) => format!("{c:.1} / {t:.1}"),
+                _ => "no noise declared".into(),
+            },
+            a.correlation_with_time,
+            a.correlation_with_drive,
+            a.correlation_with_rate,
+            o(a.mean_loading),
+            o(a.mean_hold),
+            o(a.mean_unloading)
+        );
+    }
+    for a in &r.residual.structure {
+        for f in &a.findings {
+            let _ = writeln!(s, "\n- {}: {f}", a.dataset);
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n## Candidate effects\n\nEach is refitted with its added parameters; it is kept only when it lowers the BIC by more than {}.\n\n| candidate | RMSE | dBIC | dAIC | demanded | residual then consistent | parameters / note |\n|---|---|---|---|---|---|---|",
+        super::BIC_THRESHOLD
+    );
+    for c in &r.candidates {
+        if c.tried {
+            let _ = writeln!(
+                s,
+                "| {} | {:.4} | {:+.1} | {:+.1} | {} | {} | {} {} |",
+                c.name,
+                c.rmse.unwrap(),
+                c.delta_bic.unwrap(),
+                c.delta_aic.unwrap(),
+                if c.demanded { "yes" } else { "no" },
+                if c.explains_residual == Some(true) {
+                    "yes"
+                } else {
+                    "no"
+                },
+                fmt_params(&c.params),
+                c.note
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "| {} | - | - | - | - | - | not tried: {} |",
+                c.name, c.note
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n## Final model: {}\n",
+        r.selected
+            .clone()
+            .unwrap_or_else(|| "declared (no effect added)".into())
+    );
+    fit_table(&mut s, &r.final_fit);
+    let _ = writeln!(
+        s,
+        "Residual consistent with noise: **{}**. Improvement (declared RMSE / final RMSE): **{:.2}**.\n",
+        if r.final_residual.consistent_with_noise { "yes" } else { "no" },
+        r.improvement
+    );
+    for a in &r.final_residual.structure {
+        for f in &a.findings {
+            let _ = writeln!(s, "- {}: {f}", a.dataset);
+        }
+    }
+    let _ = writeln!(s, "\n## Plots\n");
+    for p in PLOTS {
+        let _ = writeln!(s, "![{p}]({p})\n");
+    }
+    s
+}

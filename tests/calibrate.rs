@@ -1,0 +1,665 @@
+//! The calibration loop: forward models against the solver, synthetic data
+//! holding an undeclared effect (one test per candidate), data with no
+//! missing effect, bad input, and the real muscle data.
+//!
+//! Synthetic data are made by independent closed forms written here (the
+//! incompressible Yeoh/Mooney-Rivlin uniaxial stress, its hereditary
+//! integral evaluated by quadrature on a fine grid, the compressible
+//! principal-stretch equations solved by bisection), never by the fit's own
+//! forward model, with Gaussian noise of a stated level.
+
+use glossa::calibrate::experiment::{Dataset, Experiment, Kind, Measured, Plates, Specimen};
+use glossa::calibrate::{calibrate, forward, report, Report};
+use glossa::material::TissueParams;
+use std::path::{Path, PathBuf};
+
+/// Deterministic standard normal deviates (splitmix64 + Box-Muller).
+struct Noise(u64);
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.uniform(), self.uniform());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    }
+}
+
+/// Material constants of the independent closed forms.
+#[derive(Clone, Copy)]
+struct Truth {
+    c10: f64,
+    c20: f64,
+    c30: f64,
+    c01: f64,
+    g: [f64; 2],
+    tau: [f64; 2],
+}
+
+const BASE: Truth = Truth {
+    c10: 400.0,
+    c20: 150.0,
+    c30: 0.0,
+    c01: 0.0,
+    g: [0.0; 2],
+    tau: [1.0; 2],
+};
+
+fn w1(m: &Truth, i1m3: f64) -> f64 {
+    m.c10 + 2.0 * m.c20 * i1m3 + 3.0 * m.c30 * i1m3 * i1m3
+}
+
+/// Incompressible uniaxial 2nd Piola-Kirchhoff isochoric stresses
+/// (S11, S22) at stretch l, and the nominal stress with hereditary parts
+/// q = (Q11, Q22): P11 = l (S11 + Q11) - (S22 + Q22) / l^2.
+fn s_iso(m: &Truth, l: f64) -> (f64, f64) {
+    let i1 = l * l + 2.0 / l;
+    let i2 = 2.0 * l + 1.0 / (l * l);
+    let a = 2.0 * w1(m, i1 - 3.0);
+    let b = 2.0 * m.c01;
+    // S_iso = 2 W1 (I - I1/3 C^-1) + 2 W2 (I1 I - C - 2/3 I2 C^-1), C = diag(l^2, 1/l, 1/l).
+    let s11 = a * (1.0 - i1 / (3.0 * l * l)) + b * (i1 - l * l - 2.0 * i2 / (3.0 * l * l));
+    let s22 = a * (1.0 - i1 * l / 3.0) + b * (i1 - 1.0 / l - 2.0 * i2 * l / 3.0);
+    (s11, s22)
+}
+
+/// Nominal (or Cauchy) uniaxial stress history of the incompressible
+/// viscoelastic law, by quadrature of the hereditary integral on a grid of
+/// `fine` points per data interval, stretch interpolated linearly.
+fn uniaxial_truth(m: &Truth, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
+    let fine = 400;
+    let mut q = [[0.0f64; 2]; 2];
+    let (mut s_prev, mut t_prev) = (s_iso(m, l[0]), t[0]);
+    let nominal = |l: f64, s: (f64, f64), q: &[[f64; 2]; 2]| {
+        let (q11, q22) = (q[0][0] + q[1][0], q[0][1] + q[1][1]);
+        let p = l * (s.0 + q11) - (s.1 + q22) / (l * l);
+        if cauchy {
+            p * l
+        } else {
+            p
+        }
+    };
+    // The first sample is reached from rest instantaneously (samples start at l = 1 here).
+    for i in 0..2 {
+        q[i] = [m.g[i] * s_prev.0, m.g[i] * s_prev.1];
+    }
+    let mut out = vec![nominal(l[0], s_prev, &q)];
+    for k in 1..t.len() {
+        for j in 1..=fine {
+            let tj = t[k - 1] + (t[k] - t[k - 1]) * j as f64 / fine as f64;
+            let lj = l[k - 1] + (l[k] - l[k - 1]) * j as f64 / fine as f64;
+            let s = s_iso(m, lj);
+            let h = tj - t_prev;
+            for i in 0..2 {
+                // Midpoint quadrature of int g exp(-(t - s)/tau) dS.
+                let d = (-h / m.tau[i]).exp();
+                let mid = (-0.5 * h / m.tau[i]).exp();
+                q[i][0] = d * q[i][0] + m.g[i] * mid * (s.0 - s_prev.0);
+                q[i][1] = d * q[i][1] + m.g[i] * mid * (s.1 - s_prev.1);
+            }
+            s_prev = s;
+            t_prev = tj;
+        }
+        out.push(nominal(l[k], s_prev, &q));
+    }
+    out
+}
+
+/// Compressible uniaxial nominal stress (Yeoh, kappa/2 (ln J)^2), the
+/// lateral stretch found by bisection of the principal lateral stress.
+fn compressible_truth(m: &Truth, kappa: f64, l: f64) -> f64 {
+    let p_of = |t: f64| {
+        let j = l * t * t;
+        let j23 = j.powf(-2.0 / 3.0);
+        let i1 = l * l + 2.0 * t * t;
+        let w = w1(m, j23 * i1 - 3.0);
+        let p11 = 2.0 * w * j23 * (l - i1 / (3.0 * l)) + kappa * j.ln() / l;
+        let p22 = 2.0 * w * j23 * (t - i1 / (3.0 * t)) + kappa * j.ln() / t;
+        (p11, p22)
+    };
+    let (mut lo, mut hi) = (0.3, 3.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if p_of(mid).1 > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    p_of(0.5 * (lo + hi)).0
+}
+
+/// A ramp from stretch 1 to `l_end` over `t_ramp`, then a hold to `t_end`, `n` samples.
+fn ramp_hold(l_end: f64, t_ramp: f64, t_end: f64, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let t: Vec<f64> = (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect();
+    let l = t
+        .iter()
+        .map(|&t| 1.0 + (l_end - 1.0) * (t / t_ramp).min(1.0))
+        .collect();
+    (t, l)
+}
+
+struct Case {
+    dir: tempfile::TempDir,
+    files: Vec<(String, String)>,
+}
+
+impl Case {
+    fn new() -> Case {
+        Case {
+            dir: tempfile::tempdir().unwrap(),
+            files: vec![],
+        }
+    }
+    fn csv(&mut self, name: &str, header: &str, rows: &[Vec<f64>]) -> &mut Self {
+        let mut s = format!("{header}\n");
+        for r in rows {
+            s += &r
+                .iter()
+                .map(|v| format!("{v:.9e}"))
+                .collect::<Vec<_>>()
+                .join(",");
+            s += "\n";
+        }
+        std::fs::write(self.dir.path().join(name), s).unwrap();
+        self.files.push((name.into(), header.into()));
+        self
+    }
+    fn write(&self, toml: &str) -> PathBuf {
+        let p = self.dir.path().join("experiment.toml");
+        std::fs::write(&p, toml).unwrap();
+        p
+    }
+}
+
+fn columns(t: &[f64], l: &[f64], s: &[f64]) -> Vec<Vec<f64>> {
+    (0..t.len()).map(|i| vec![t[i], l[i], s[i]]).collect()
+}
+
+fn add_noise(s: &[f64], sigma: f64, seed: u64) -> Vec<f64> {
+    let mut n = Noise(seed);
+    s.iter().map(|v| v + sigma * n.normal()).collect()
+}
+
+const DECLARED: &str = r#"
+[model]
+material = "yeoh"
+fit = ["c10", "c20"]
+[model.start]
+c10 = 300.0
+c20 = 50.0
+"#;
+
+fn uniaxial_toml(files: &[&str], noise: f64, extra: &str) -> String {
+    let mut s = String::new();
+    for f in files {
+        s += &format!("[[dataset]]\nkind = \"uniaxial\"\nfile = \"{f}\"\nnoise = {noise}\n\n");
+    }
+    s + DECLARED + extra
+}
+
+fn run(path: &Path) -> Report {
+    let exp = Experiment::load(path).unwrap();
+    let r = calibrate(&exp).unwrap();
+    for l in &r.story {
+        println!("{l}");
+    }
+    let out = path.parent().unwrap().join("out");
+    report::write_all(&r, &exp, &out).unwrap();
+    for p in report::PLOTS {
+        assert!(out.join(p).exists(), "{p} missing");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for key in [
+        "declared",
+        "residual",
+        "candidates",
+        "selected",
+        "final",
+        "improvement",
+    ] {
+        assert!(json.get(key).is_some(), "report.json lacks {key}");
+    }
+    for key in ["params", "rmse", "nrmse"] {
+        assert!(json["declared"].get(key).is_some() && json["final"].get(key).is_some());
+    }
+    assert!(json["residual"].get("consistent_with_noise").is_some());
+    assert!(json["residual"].get("structure").is_some());
+    r
+}
+
+fn param(r: &Report, name: &str) -> f64 {
+    r.final_fit.params[name].value
+}
+
+fn assert_found(r: &Report, effect: &str, noise: f64) {
+    assert!(
+        !r.residual.consistent_with_noise,
+        "the declared fit's residual should be above the noise"
+    );
+    assert_eq!(r.selected.as_deref(), Some(effect), "selected effect");
+    assert!(
+        r.final_fit.rmse < 1.25 * noise,
+        "final RMSE {} should be near the noise {noise}",
+        r.final_fit.rmse
+    );
+    assert!(r.final_residual.consistent_with_noise);
+}
+
+/// The closed form of the homogeneous kinds against the solver: a block
+/// compressed between frictionless plates (quarter mesh, symmetry planes)
+/// to stretch 0.8 and held, viscoelastic with C01 and C30: force / A0 must
+/// equal the closed form's nominal stress within 0.5% at every sample.
+#[test]
+fn homogeneous_closed_form_agrees_with_the_solver() {
+    let mut tissue = TissueParams {
+        c10_pa: 400.0,
+        c20_pa: 150.0,
+        c30_pa: 30.0,
+        c01_pa: 60.0,
+        ..Default::default()
+    };
+    tissue.prony.g = [0.6, 0.0, 0.0];
+    tissue.prony.tau_s = [3.0, 1.0, 1.0];
+    let h = 0.01;
+    let (t, l) = ramp_hold(0.8, 5.0, 15.0, 16);
+    let disp: Vec<f64> = l.iter().map(|l| (1.0 - l) * h).collect();
+    let ds = Dataset {
+        name: "block".into(),
+        kind: Kind::Compression,
+        file: PathBuf::new(),
+        measured: Measured::ForceN,
+        time_s: t.clone(),
+        drive: disp,
+        data: vec![0.0; t.len()],
+        noise: None,
+        specimen: Specimen::Block {
+            size_m: [h, h, h],
+            plates: Plates::Frictionless,
+        },
+        mesh: [2, 2, 2],
+    };
+    let p = forward::Physical {
+        tissue,
+        friction: 0.0,
+    };
+    let force = forward::predict(&p, &ds).unwrap();
+    let closed = forward::uniaxial(&tissue, &t, &l, Measured::NominalStressPa);
+    let mut worst: f64 = 0.0;
+    for k in 1..t.len() {
+        let solver = -force[k] / (h * h);
+        let err = (solver - closed[k]).abs() / closed[k].abs();
+        println!(
+            "t {:6.2} s  stretch {:.3}  solver {solver:9.3} Pa  closed form {:9.3} Pa  ({:.3}%)",
+            t[k],
+            l[k],
+            closed[k],
+            100.0 * err
+        );
+        worst = worst.max(err);
+    }
+    assert!(worst < 0.005, "worst disagreement {:.3}%", 100.0 * worst);
+}
+
+/// The fit's closed form against the independent incompressible one.
+#[test]
+fn closed_form_matches_the_independent_incompressible_solution() {
+    let m = Truth {
+        c01: 80.0,
+        c30: 20.0,
+        g: [0.5, 0.3],
+        tau: [2.0, 20.0],
+        ..BASE
+    };
+    let (t, l) = ramp_hold(0.7, 10.0, 60.0, 31);
+    let truth = uniaxial_truth(&m, &t, &l, true);
+    let mut tissue = TissueParams {
+        c10_pa: m.c10,
+        c20_pa: m.c20,
+        c30_pa: m.c30,
+        c01_pa: m.c01,
+        ..Default::default()
+    };
+    tissue.prony.g = [0.5, 0.3, 0.0];
+    tissue.prony.tau_s = [2.0, 20.0, 1.0];
+    let ours = forward::uniaxial(&tissue, &t, &l, Measured::CauchyStressPa);
+    for k in 1..t.len() {
+        let err = (ours[k] - truth[k]).abs() / truth[k].abs();
+        assert!(
+            err < 2e-3,
+            "t {}: {} vs {} ({err})",
+            t[k],
+            ours[k],
+            truth[k]
+        );
+    }
+}
+
+/// Three loading rates, ramp then hold, with an undeclared relaxation.
+#[test]
+fn finds_undeclared_viscoelasticity() {
+    let m = Truth {
+        g: [0.8, 0.0],
+        tau: [8.0, 1.0],
+        ..BASE
+    };
+    let mut case = Case::new();
+    let sigma = 8.0;
+    let mut files = vec![];
+    for (i, ramp) in [5.0, 15.0, 45.0].iter().enumerate() {
+        let (t, l) = ramp_hold(0.7, *ramp, ramp + 60.0, 40);
+        let s = add_noise(&uniaxial_truth(&m, &t, &l, true), sigma, 11 + i as u64);
+        let f = format!("rate{i}.csv");
+        case.csv(&f, "time_s,stretch,cauchy_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let r = run(&case.write(&uniaxial_toml(&names, sigma, "")));
+    assert_found(&r, "viscoelastic", sigma);
+    // One term recovered within 10% (g) and 15% (tau); c10 within 5%.
+    assert!(
+        (param(&r, "g1") / 0.8 - 1.0).abs() < 0.10,
+        "g1 {}",
+        param(&r, "g1")
+    );
+    assert!(
+        (param(&r, "tau1") / 8.0 - 1.0).abs() < 0.15,
+        "tau1 {}",
+        param(&r, "tau1")
+    );
+    assert!((param(&r, "c10") / 400.0 - 1.0).abs() < 0.05);
+}
+
+/// Tension to 1.8 and compression to 0.55 with an undeclared C30.
+#[test]
+fn finds_undeclared_yeoh_c30() {
+    let m = Truth { c30: 60.0, ..BASE };
+    let mut case = Case::new();
+    let sigma = 15.0;
+    let mut files = vec![];
+    for (i, l_end) in [1.8, 0.55].iter().enumerate() {
+        let (t, l) = ramp_hold(*l_end, 10.0, 10.0, 40);
+        let s = add_noise(&uniaxial_truth(&m, &t, &l, false), sigma, 5 + i as u64);
+        let f = format!("u{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let r = run(&case.write(&uniaxial_toml(&names, sigma, "")));
+    assert_found(&r, "yeoh_c30", sigma);
+    assert!(
+        (param(&r, "c30") / 60.0 - 1.0).abs() < 0.15,
+        "c30 {}",
+        param(&r, "c30")
+    );
+}
+
+/// Tension and compression with an undeclared Mooney-Rivlin C01.
+#[test]
+fn finds_undeclared_mooney_c01() {
+    let m = Truth {
+        c01: 250.0,
+        c20: 20.0,
+        ..BASE
+    };
+    let mut case = Case::new();
+    let sigma = 10.0;
+    let mut files = vec![];
+    for (i, l_end) in [1.6, 0.6].iter().enumerate() {
+        let (t, l) = ramp_hold(*l_end, 10.0, 10.0, 40);
+        let s = add_noise(&uniaxial_truth(&m, &t, &l, false), sigma, 21 + i as u64);
+        let f = format!("u{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    // The truth is incompressible: hold the penalty stiff so that the
+    // default 4 MPa penalty's compliance at these stresses does not count.
+    let toml =
+        uniaxial_toml(&names, sigma, "").replace("c20 = 50.0", "c20 = 50.0\nbulk_modulus = 1.0e9");
+    let r = run(&case.write(&toml));
+    assert_found(&r, "mooney_c01", sigma);
+    assert!(
+        (param(&r, "c01") / 250.0 - 1.0).abs() < 0.15,
+        "c01 {}",
+        param(&r, "c01")
+    );
+}
+
+/// Compression and tension of a compressible tissue (kappa = 2 mu).
+#[test]
+fn finds_undeclared_compressibility() {
+    let m = Truth { c20: 0.0, ..BASE };
+    let kappa = 1600.0;
+    let mut case = Case::new();
+    let sigma = 3.0;
+    let mut files = vec![];
+    for (i, l_end) in [1.5, 0.6].iter().enumerate() {
+        let (t, l) = ramp_hold(*l_end, 10.0, 10.0, 40);
+        let s: Vec<f64> = l
+            .iter()
+            .map(|&l| compressible_truth(&m, kappa, l))
+            .collect();
+        let s = add_noise(&s, sigma, 31 + i as u64);
+        let f = format!("u{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let r = run(&case.write(&uniaxial_toml(&names, sigma, "")));
+    assert_found(&r, "compressible", sigma);
+    assert!(
+        (param(&r, "bulk_modulus") / kappa - 1.0).abs() < 0.15,
+        "kappa {}",
+        param(&r, "bulk_modulus")
+    );
+}
+
+/// Data with no missing effect: nothing is added.
+#[test]
+fn adds_nothing_when_nothing_is_missing() {
+    let mut case = Case::new();
+    let sigma = 5.0;
+    let mut files = vec![];
+    for (i, l_end) in [1.5, 0.65].iter().enumerate() {
+        let (t, l) = ramp_hold(*l_end, 10.0, 20.0, 40);
+        let s = add_noise(&uniaxial_truth(&BASE, &t, &l, false), sigma, 41 + i as u64);
+        let f = format!("u{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let r = run(&case.write(&uniaxial_toml(&names, sigma, "")));
+    assert!(r.residual.consistent_with_noise);
+    assert_eq!(r.selected, None);
+    assert!((r.improvement - 1.0).abs() < 1e-12);
+    assert!((param(&r, "c10") / 400.0 - 1.0).abs() < 0.05);
+}
+
+/// Friction is reported, not faked, when it cannot be tried.
+#[test]
+fn friction_is_reported_as_not_tried_for_homogeneous_data() {
+    let mut case = Case::new();
+    let (t, l) = ramp_hold(0.7, 10.0, 10.0, 20);
+    let s = uniaxial_truth(&BASE, &t, &l, false);
+    case.csv(
+        "u.csv",
+        "time_s,stretch,nominal_stress_pa",
+        &columns(&t, &l, &s),
+    );
+    let exp = Experiment::load(&case.write(&uniaxial_toml(
+        &["u.csv"],
+        1.0,
+        "[candidates]\ntry = [\"friction\"]\n",
+    )))
+    .unwrap();
+    let r = calibrate(&exp).unwrap();
+    assert!(!r.candidates[0].tried && r.candidates[0].note.contains("not applicable"));
+    assert_eq!(r.selected, None);
+}
+
+fn load_err(case: &Case, toml: &str) -> String {
+    match Experiment::load(&case.write(toml)) {
+        Ok(_) => panic!("accepted bad input"),
+        Err(e) => {
+            let s = e.to_string();
+            println!("{s}");
+            s
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_refused_with_file_line_column_and_key() {
+    let mut case = Case::new();
+    case.csv(
+        "ok.csv",
+        "time_s,stretch,nominal_stress_pa",
+        &[
+            vec![0.0, 1.0, 0.0],
+            vec![1.0, 0.9, -50.0],
+            vec![2.0, 0.8, -120.0],
+        ],
+    );
+    std::fs::write(
+        case.dir.path().join("missing.csv"),
+        "time_s,nominal_stress_pa\n0,0\n1,2\n2,3\n",
+    )
+    .unwrap();
+    std::fs::write(
+        case.dir.path().join("back.csv"),
+        "time_s,stretch,nominal_stress_pa\n0,1,0\n1,0.9,-50\n0.5,0.8,-120\n",
+    )
+    .unwrap();
+    std::fs::write(
+        case.dir.path().join("nan.csv"),
+        "time_s,stretch,nominal_stress_pa\n0,1,0\n1,NaN,-50\n2,0.8,-120\n",
+    )
+    .unwrap();
+    std::fs::write(
+        case.dir.path().join("units.csv"),
+        "time_s,stretch,force_n\n0,1,0\n1,0.9,-50\n2,0.8,-120\n",
+    )
+    .unwrap();
+    std::fs::write(
+        case.dir.path().join("kpa.csv"),
+        "time_s,stretch,nominal_stress_kpa\n0,1,0\n1,0.9,-50\n2,0.8,-120\n",
+    )
+    .unwrap();
+
+    let e = load_err(&case, &uniaxial_toml(&["missing.csv"], 1.0, ""));
+    assert!(
+        e.contains("missing.csv:1:1") && e.contains("missing column stretch"),
+        "{e}"
+    );
+    let e = load_err(&case, &uniaxial_toml(&["back.csv"], 1.0, ""));
+    assert!(
+        e.contains("back.csv:4:1") && e.contains("time_s") && e.contains("increas"),
+        "{e}"
+    );
+    let e = load_err(&case, &uniaxial_toml(&["nan.csv"], 1.0, ""));
+    assert!(
+        e.contains("nan.csv:3:3") && e.contains("stretch") && e.contains("not finite"),
+        "{e}"
+    );
+    let e = load_err(&case, &uniaxial_toml(&["units.csv"], 1.0, ""));
+    assert!(
+        e.contains("force_n") && e.contains("does not match the kind uniaxial"),
+        "{e}"
+    );
+    let e = load_err(&case, &uniaxial_toml(&["kpa.csv"], 1.0, ""));
+    assert!(
+        e.contains("nominal_stress_kpa") && e.contains("does not match"),
+        "{e}"
+    );
+    // An unknown parameter name, with its line and column in the TOML.
+    let toml = uniaxial_toml(&["ok.csv"], 1.0, "")
+        .replace("fit = [\"c10\", \"c20\"]", "fit = [\"c10\", \"c2O\"]");
+    let e = load_err(&case, &toml);
+    let line = toml.lines().position(|l| l.contains("c2O")).unwrap() + 1;
+    assert!(
+        e.contains(&format!("experiment.toml:{line}:15"))
+            && e.contains("model.fit")
+            && e.contains("unknown parameter 'c2O'"),
+        "{e}"
+    );
+    // An unknown key.
+    let e = load_err(
+        &case,
+        &uniaxial_toml(&["ok.csv"], 1.0, "").replace("noise = 1", "nosie = 1"),
+    );
+    assert!(e.contains("nosie"), "{e}");
+    // A start value out of range, and a kind mismatch of the specimen.
+    let e = load_err(
+        &case,
+        &uniaxial_toml(&["ok.csv"], 1.0, "").replace("c10 = 300.0", "c10 = -3.0"),
+    );
+    assert!(
+        e.contains("model.start.c10") && e.contains("outside"),
+        "{e}"
+    );
+    let e = load_err(
+        &case,
+        &uniaxial_toml(&["ok.csv"], 1.0, "").replace("noise = 1", "noise = 1\nplates = \"bonded\""),
+    );
+    assert!(e.contains("plates") && e.contains("no meaning"), "{e}");
+}
+
+/// A fit the declared model cannot make (stress of the wrong sign):
+/// a clear failure report, not a silent nonsense fit.
+#[test]
+fn impossible_fit_is_reported_plainly() {
+    let mut case = Case::new();
+    let (t, l) = ramp_hold(0.7, 10.0, 10.0, 20);
+    let s: Vec<f64> = uniaxial_truth(&BASE, &t, &l, false)
+        .iter()
+        .map(|v| -v)
+        .collect();
+    case.csv(
+        "u.csv",
+        "time_s,stretch,nominal_stress_pa",
+        &columns(&t, &l, &s),
+    );
+    let exp = Experiment::load(&case.write(&uniaxial_toml(&["u.csv"], 1.0, ""))).unwrap();
+    match calibrate(&exp) {
+        Err(e) => println!("refused: {e}"),
+        Ok(r) => {
+            for l in &r.story {
+                println!("{l}");
+            }
+            assert!(!r.declared.at_bounds.is_empty());
+            assert!(r.story.iter().any(|l| l.contains("ended on a bound")));
+            assert!(!r.final_residual.consistent_with_noise);
+            assert!(r
+                .story
+                .iter()
+                .any(|l| l.contains("No candidate explains") || l.contains("does not explain")));
+        }
+    }
+}
+
+/// The real data: porcine muscle compressed at three rates and held.
+#[test]
+fn real_muscle_compression_data() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("../shared/data/muscle-compression");
+    if !data.exists() {
+        println!("SKIPPED: ../shared/data/muscle-compression not found");
+        eprintln!("SKIPPED: ../shared/data/muscle-compression not found");
+        return;
+    }
+    let exp = Experiment::load(&root.join("experiments/muscle_compression.toml")).unwrap();
+    let r = calibrate(&exp).unwrap();
+    for l in &r.story {
+        println!("{l}");
+    }
+    assert!(!r.residual.consistent_with_noise);
+    assert_eq!(r.selected.as_deref(), Some("viscoelastic"));
+    assert!(r.improvement > 2.0, "improvement {}", r.improvement);
+}
