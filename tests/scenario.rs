@@ -1,0 +1,186 @@
+//! Scenario files and the run driver: errors that name the key and line,
+//! and a short run whose outputs are complete and readable.
+
+use glossa::scenario::Scenario;
+use std::path::Path;
+
+fn parse(text: &str) -> Result<Scenario, glossa::Error> {
+    Scenario::from_str(text, "test.toml", Path::new("."), "test")
+}
+
+#[test]
+fn unknown_key_names_its_line() {
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[solver]\nduration_s = 0.1\ndamping = 3.0\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(e.contains("test.toml:6"), "{e}");
+    assert!(e.contains("damping"), "{e}");
+}
+
+#[test]
+fn value_out_of_range_names_key_and_line() {
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material]\nc10_pa = -5.0\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(e.contains("test.toml:5"), "{e}");
+    assert!(e.contains("material.c10_pa"), "{e}");
+
+    let text = "[mesh]\nbuiltin = \"coarse\"\n[solver]\nduration_s = 0.1\n[solver.time_step]\nsafety = 1.5\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(
+        e.contains("test.toml:6") && e.contains("solver.time_step.safety"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_activation_entries_are_refused() {
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[[activation]]\nmuscle = \"GGX\"\nkind = \"constant\"\nlevel = 0.1\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(e.contains("GGX") && e.contains("test.toml:5"), "{e}");
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[[activation]]\nmuscle = \"GGP\"\nkind = \"constant\"\nlevel = 1.5\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(
+        e.contains("level 1.5") && e.contains("activation[1]"),
+        "{e}"
+    );
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[[activation]]\nmuscle = \"GGP\"\nkind = \"sine\"\nlevel = 0.1\n";
+    assert!(parse(text).is_err());
+}
+
+#[test]
+fn bad_mesh_and_sets_are_refused() {
+    let e = parse("[mesh]\nbuiltin = \"medium\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("medium"), "{e}");
+    let e = parse("[mesh]\npath = \"does/not/exist.vtu\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("does/not/exist.vtu"), "{e}");
+    // A fixed set the mesh does not have is refused when the model is built.
+    let s = parse("[mesh]\nbuiltin = \"coarse\"\n[[boundary.fixed]]\nset = \"jaw\"\n").unwrap();
+    let e = glossa::solver::Model::new(&s.mesh, &s.config)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'jaw'") && e.contains("hyoid"), "{e}");
+}
+
+#[test]
+fn a_short_run_writes_frames_pvd_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = Scenario::single_muscle("coarse", "GGP", 0.1, 0.02).unwrap();
+    s.output.dir = dir.path().join("run");
+    s.output.frame_interval_s = 0.01;
+    let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    assert_eq!(summary.status, "completed");
+    assert!(summary.steps > 10);
+    assert!(summary.max_displacement_m > 0.0);
+    assert_eq!(summary.frames.len(), 3);
+    let pvd = glossa::mesh::vtu::read_pvd(&s.output.dir.join("result.pvd")).unwrap();
+    assert_eq!(pvd.len(), 3);
+    assert!((pvd[2].0 - 0.02).abs() < 1e-9);
+    let frame = glossa::mesh::vtu::read_frame(&pvd[2].1).unwrap();
+    assert_eq!(frame.points.len(), s.mesh.nodes.len());
+    for name in [
+        "von_mises_strain",
+        "von_mises_stress",
+        "fibre_stretch",
+        "activation",
+    ] {
+        assert!(frame.cell_data.contains_key(name), "{name} missing");
+    }
+    let (c, d) = &frame.point_data["displacement"];
+    assert_eq!(*c, 3);
+    let max = d
+        .chunks(3)
+        .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+        .fold(0.0, f64::max);
+    assert!(
+        (max - summary.max_displacement_m).abs()
+            < 1e-6 * summary.max_displacement_m.max(1e-9) + 1e-9
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.output.dir.join("summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "max_displacement_m",
+        "muscles",
+        "volume",
+        "energies",
+        "time_step",
+        "steps",
+        "wall_time_s",
+        "landmarks",
+    ] {
+        assert!(json.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert!(
+        json["muscles"]["GGP"]["max_von_mises_strain"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    for k in ["kinetic_j", "strain_j", "damping_work_j"] {
+        assert!(json["energies"][k].is_number());
+    }
+}
+
+#[test]
+fn the_example_scenarios_parse() {
+    for f in ["examples/ggp.toml", "examples/supine.toml"] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
+        Scenario::from_file(&p).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
+#[test]
+fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
+    use glossa::solver::boundary::RigidMotion;
+    use glossa::solver::ModelConfig;
+    // Crush a block to beyond zero height: an element must invert.
+    let mesh = glossa::mesh::block([2, 2, 2], [0.01, 0.01, 0.01]);
+    let config = ModelConfig {
+        fixed_sets: vec![("z0".into(), 7)],
+        prescribed: vec![(
+            "z1".into(),
+            7,
+            RigidMotion {
+                centre_m: [0.0; 3],
+                axis: [0.0, 1.0, 0.0],
+                angle_deg: 0.0,
+                translation_m: [0.0, 0.0, -0.02],
+                start_s: 0.0,
+                duration_s: 0.02,
+            },
+        )],
+        ..Default::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let s = Scenario {
+        name: "crush".into(),
+        mesh,
+        config,
+        duration_s: 0.02,
+        output: glossa::scenario::OutputSpec {
+            dir: dir.path().join("crush"),
+            frame_interval_s: 0.002,
+            frames: true,
+        },
+    };
+    let e = glossa::output::run_scenario(&s, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("element") && e.contains("inverted") && e.contains("t = "),
+        "{e}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.output.dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["status"], "failed");
+    assert!(json["error"].as_str().unwrap().contains("inverted"));
+    let frames = glossa::mesh::vtu::read_pvd(&s.output.dir.join("result.pvd")).unwrap();
+    assert!(!frames.is_empty());
+    for (_, f) in frames {
+        glossa::mesh::vtu::read_frame(&f).unwrap();
+    }
+}
