@@ -143,7 +143,8 @@ pub fn trace_ftf(f: DMat3) -> f64 {
 /// without the viscous stresses of the Prony series).
 pub fn first_piola(p: &TissueParams, f: DMat3) -> DMat3 {
     let (f_inv_t, j) = inverse_transpose_and_det(f);
-    first_piola_isochoric(p, f) + f_inv_t * (p.bulk_modulus_pa * j.ln())
+    let ln_j = j.ln();
+    isochoric_from(p, f, f_inv_t, ln_j) + f_inv_t * (p.bulk_modulus_pa * ln_j)
 }
 
 /// F^-T and J = det F from the cofactor matrix cof F = J F^-T, whose columns
@@ -163,9 +164,15 @@ pub fn inverse_transpose_and_det(f: DMat3) -> (DMat3, f64) {
 /// volumetric penalty), Pa. Its pull-back F^-1 P_iso drives the Prony series.
 pub fn first_piola_isochoric(p: &TissueParams, f: DMat3) -> DMat3 {
     let (f_inv_t, j) = inverse_transpose_and_det(f);
+    isochoric_from(p, f, f_inv_t, j.ln())
+}
+
+/// P_iso given F^-T and ln J (J^(-2/3) = exp(-2/3 ln J), which reuses the
+/// logarithm the volumetric part needs).
+#[inline]
+fn isochoric_from(p: &TissueParams, f: DMat3, f_inv_t: DMat3, ln_j: f64) -> DMat3 {
     let i1 = trace_ftf(f);
-    let cbrt_j = j.cbrt();
-    let j23 = 1.0 / (cbrt_j * cbrt_j);
+    let j23 = (-2.0 / 3.0 * ln_j).exp();
     let w1 = dw_di1bar(p, j23 * i1 - 3.0);
     let mut pk = (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23);
     if p.c01_pa != 0.0 {
