@@ -44,7 +44,8 @@ struct ModelParams {
     hill_k: f32,
     f_ecc: f32,
     k_e: f32,
-    _pad2: f32,
+    // Mooney-Rivlin C01, Pa.
+    c01: f32,
     gravity_x: f32,
     gravity_y: f32,
     gravity_z: f32,
@@ -100,7 +101,7 @@ struct NodeData {
     ref_z: f32,
     mass: f32,
     contact_k: f32,
-    // fixed_mask | motion_mask << 8 | motion << 16.
+    // fixed_mask | 0x80 if on the surface (contact) | motion_mask << 8 | motion << 16.
     constraint: u32,
     gather_start: u32,
     gather_count: u32,
@@ -202,21 +203,41 @@ fn pattern_failed(b: u32) -> bool {
         || atomicLoad(&status[b].diverged_step) != NONE;
 }
 
-// ln(1 + x), accurate for small x.
+// ln(1 + x) = 2 atanh(s), s = x / (2 + x), by its odd series where
+// |x| < 0.5 (|s| < 0.2: the first neglected term is below 0.2^17 / 17):
+// accurate for small x, and independent of the accuracy of the
+// adapter's log (software rasterisers approximate it).
 fn log1p_f(x: f32) -> f32 {
-    if (abs(x) < 0.05) {
-        // Alternating series; the first neglected term is below 0.05^9 / 9.
-        return x * (1.0 - x * (0.5 - x * (1.0 / 3.0 - x * (0.25 - x * (0.2 - x * (1.0 / 6.0 - x * (1.0 / 7.0 - x * 0.125)))))));
+    if (abs(x) < 0.5) {
+        let s = x / (2.0 + x);
+        let s2 = s * s;
+        return 2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0 + s2 * (1.0 / 11.0 + s2 * (1.0 / 13.0 + s2 * (1.0 / 15.0))))))));
     }
     return log(1.0 + x);
 }
 
-// exp(x) - 1, accurate for small x.
+// exp(x) by range reduction x = k ln 2 + r, |r| <= ln 2 / 2, a degree-9
+// Taylor polynomial of exp(r) (relative error below 1e-9) and an exact
+// power of two: the built-in exp of software rasterisers is a coarser
+// approximation (llvmpipe's is off by ~1e-4 relative at x ~ 1).
+fn exp_f(x: f32) -> f32 {
+    let xc = clamp(x, -87.0, 88.0);
+    let k = round(xc * 1.4426950408889634);
+    let r = (xc - k * 0.693145751953125) - k * 1.428606765330187e-6;
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0 + r * (1.0 / 40320.0 + r * (1.0 / 362880.0)))))))));
+    // 2^k from its bits (k in [-126, 127] here): exact, unlike an
+    // approximated exp2 inside ldexp.
+    let ki = clamp(i32(k), -126, 127);
+    return p * bitcast<f32>(u32(ki + 127) << 23u);
+}
+
+// exp(x) - 1 by its Taylor series where |x| < 0.5 (first neglected term
+// below 0.5^12 / 12!), else exp(x) - 1.
 fn expm1_f(x: f32) -> f32 {
-    if (abs(x) < 0.05) {
-        return x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0))))));
+    if (abs(x) < 0.5) {
+        return x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0 + x * (1.0 / 5040.0 + x * (1.0 / 40320.0 + x * (1.0 / 362880.0 + x * (1.0 / 3628800.0 + x * (1.0 / 39916800.0)))))))))));
     }
-    return exp(x) - 1.0;
+    return exp_f(x) - 1.0;
 }
 
 fn node_u(b: u32, n: u32) -> vec3<f32> {
@@ -366,17 +387,33 @@ fn invariants(h: mat3x3<f32>) -> Invariants {
     return Invariants(jm1, ln_j, j23, 3.0 * j23m1 + j23 * trc_m3, 3.0 + trc_m3);
 }
 
-// P = 2 W1 J^(-2/3) (F - (tr C / 3) F^-T) + kappa ln J F^-T.
+// P = 2 W1 J^(-2/3) (F - (tr C / 3) F^-T)
+//   + 2 C01 J^(-4/3) (I1 F - F C - (2/3) I2 F^-T) + kappa ln J F^-T
+// (material::yeoh::first_piola).
 fn yeoh_first_piola(f: mat3x3<f32>, inv: Invariants) -> mat3x3<f32> {
     let j = 1.0 + inv.jm1;
     let f_inv_t = cofactor(f) * (1.0 / j);
     let w1 = dw_di1bar(inv.i1m3);
-    return (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23) + f_inv_t * (model.kappa * inv.ln_j);
+    var p = (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23) + f_inv_t * (model.kappa * inv.ln_j);
+    if (model.c01 != 0.0) {
+        let c = transpose(f) * f;
+        let trc2 = dot(c[0], c[0]) + dot(c[1], c[1]) + dot(c[2], c[2]);
+        let i2 = 0.5 * (inv.tr_c * inv.tr_c - trc2);
+        p += (f * inv.tr_c - f * c - f_inv_t * (2.0 / 3.0 * i2)) * (2.0 * model.c01 * inv.j23 * inv.j23);
+    }
+    return p;
 }
 
-fn yeoh_energy(inv: Invariants) -> f32 {
+fn yeoh_energy(f: mat3x3<f32>, inv: Invariants) -> f32 {
     let x = inv.i1m3;
-    return model.c10 * x + model.c20 * x * x + model.c30 * x * x * x + 0.5 * model.kappa * inv.ln_j * inv.ln_j;
+    var w = model.c10 * x + model.c20 * x * x + model.c30 * x * x * x + 0.5 * model.kappa * inv.ln_j * inv.ln_j;
+    if (model.c01 != 0.0) {
+        let c = transpose(f) * f;
+        let trc2 = dot(c[0], c[0]) + dot(c[1], c[1]) + dot(c[2], c[2]);
+        let i2 = 0.5 * (inv.tr_c * inv.tr_c - trc2);
+        w += model.c01 * (inv.j23 * inv.j23 * i2 - 3.0);
+    }
+    return w;
 }
 
 // ------------------------------------------------------------ Hill-type fibre
@@ -435,8 +472,11 @@ fn fibre_nominal_stress(stretch: f32, rate: f32, a: f32) -> f32 {
 // Upper bound of the fibre's tangent stiffness (Pa), as the CPU's
 // muscle::fibre_stiffness_bound.
 fn fibre_stiffness_bound(a: f32, stretch: f32) -> f32 {
-    let l = max(stretch, model.linear_stretch);
-    let dfp = model.p3;
+    let l = max(stretch, 1.0);
+    var dfp = model.p3;
+    if (l < model.linear_stretch) {
+        dfp = model.p1 * model.p2 * exp_f(model.p2 * (l - 1.0));
+    }
     let active_part = a * 3.6 / model.optimal_stretch * model.f_ecc;
     let secant = (a * model.f_ecc + passive(l)) / (0.4 * model.optimal_stretch);
     return model.sigma_max * (active_part + dfp + secant);

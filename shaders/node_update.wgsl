@@ -93,13 +93,14 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
     let m = nd.mass;
     var fe = vec3<f32>(model.gravity_x, model.gravity_y, model.gravity_z) * m;
     let x0 = vec3<f32>(nd.ref_x, nd.ref_y, nd.ref_z);
-    if (model.n_obstacles > 0u) {
+    // Only surface nodes are tested for contact (Model::on_surface).
+    if (model.n_obstacles > 0u && (nd.constraint & 0x80u) != 0u) {
         let x = x0 + un;
         for (var o = 0u; o < model.n_obstacles; o++) {
             fe += penalty_force(obstacles[o], x, nd.contact_k);
         }
     }
-    let fixed_mask = nd.constraint & 0xffu;
+    let fixed_mask = nd.constraint & 0x7u;
     let motion_mask = (nd.constraint >> 8u) & 0xffu;
     var prescribed = vec3<f32>(0.0);
     if (motion_mask != 0u) {

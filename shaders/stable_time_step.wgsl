@@ -25,13 +25,18 @@ fn element_critical_step(e: u32, b: u32) -> f32 {
         bb += dot(g, g);
     }
     let i1m3 = max(inv.i1m3, 0.0);
-    let mu_t = 2.0 * dw_di1bar(i1m3) + 4.0 * (2.0 * model.c20 + 6.0 * model.c30 * i1m3) * i1m3;
+    // Tangent shear modulus with the C01 term (the tissue is elastic on the
+    // GPU: 1 + sum g_i = 1).
+    let mu_t = 2.0 * dw_di1bar(i1m3) + 4.0 * (2.0 * model.c20 + 6.0 * model.c30 * i1m3) * i1m3
+        + 2.0 * model.c01 * (1.0 + i1m3);
     var modulus = model.kappa + 4.0 / 3.0 * mu_t + model.hourglass_mu;
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;
     for (var q = lo; q < hi; q++) {
         let stretch = length(f * fibre_dir(q));
-        modulus += fibre_stiffness_bound(activation(b, fibres[q].channel, step.time_next), stretch);
+        // 10% of headroom, as the CPU: the stretch cannot grow more than
+        // that before the next check.
+        modulus += fibre_stiffness_bound(activation(b, fibres[q].channel, step.time_next), 1.1 * stretch);
     }
     let c2 = modulus / model.density;
     return 2.0 / sqrt(8.0 * c2 * bb);

@@ -34,5 +34,6 @@ pub mod output;
 pub mod render;
 pub mod scenario;
 pub mod solver;
+pub mod sweep;
 
 pub use error::{Error, Result};

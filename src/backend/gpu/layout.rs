@@ -44,7 +44,8 @@ pub struct ModelParams {
     pub f_ecc: f32,
     /// k_e = (f_ecc - 1) k / (1 + k).
     pub k_e: f32,
-    pub _pad2: f32,
+    /// Mooney-Rivlin C01, Pa.
+    pub c01: f32,
     pub gravity_x: f32,
     pub gravity_y: f32,
     pub gravity_z: f32,
@@ -100,7 +101,7 @@ pub struct NodeData {
     pub ref_z: f32,
     pub mass: f32,
     pub contact_k: f32,
-    /// fixed_mask | motion_mask << 8 | motion << 16.
+    /// fixed_mask | 0x80 on the surface | motion_mask << 8 | motion << 16.
     pub constraint: u32,
     pub gather_start: u32,
     pub gather_count: u32,
@@ -196,7 +197,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             n_nodes, n_elements, n_channels, batch, n_obstacles, n_motions, _pad0, _pad1,
             c10, c20, c30, kappa, density, hourglass_mu, alpha, safety, sigma_max,
             optimal_stretch, p1, p2, linear_stretch, p3, p4, vmax, hill_k, f_ecc, k_e,
-            _pad2, gravity_x, gravity_y, gravity_z, _pad3
+            c01, gravity_x, gravity_y, gravity_z, _pad3
         }),
         layout!(StepParams { time, time_next, dt, dt_velocity, step, motion_base, _pad0, _pad1 }),
         layout!(ElementData {

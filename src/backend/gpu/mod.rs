@@ -47,6 +47,8 @@ pub enum GpuError {
     Wgpu(String),
     #[error("the adapter's limits are too small: {0}")]
     Limits(String),
+    #[error("not supported by the GPU backend: {0}")]
+    Unsupported(String),
     #[error("invalid batch: {0}")]
     Config(String),
     #[error(transparent)]

@@ -196,6 +196,16 @@ impl GpuSimulation {
                 )));
             }
         }
+        if model.tissue.prony.is_active() {
+            return Err(GpuError::Unsupported(
+                "viscoelastic tissue (a Prony series) is not in the WGSL passes yet: use --backend cpu".into(),
+            ));
+        }
+        if !model.anchors.is_empty() {
+            return Err(GpuError::Unsupported(
+                "external muscle anchors are not in the WGSL passes yet: use --backend cpu".into(),
+            ));
+        }
         let limits = &ctx.limits;
         if limits.max_storage_buffers_per_shader_stage < 17 {
             return Err(GpuError::Limits(format!(
@@ -267,7 +277,8 @@ impl GpuSimulation {
                     mass: model.mass[k] as f32,
                     contact_k: contact_stiffness(model.mass[k], dt, model.contact.stiffness_factor)
                         as f32,
-                    constraint: c.fixed_mask as u32
+                    constraint: (c.fixed_mask & 7) as u32
+                        | if model.on_surface[k] { 0x80 } else { 0 }
                         | (c.motion_mask as u32) << 8
                         | (c.motion.min(0xffff)) << 16,
                     gather_start: model.node_offsets[k],
@@ -1156,6 +1167,7 @@ fn model_params(model: &Model, batch: usize, n_motions: usize) -> ModelParams {
         c10: t.c10_pa as f32,
         c20: t.c20_pa as f32,
         c30: t.c30_pa as f32,
+        c01: t.c01_pa as f32,
         kappa: t.bulk_modulus_pa as f32,
         density: t.density_kg_m3 as f32,
         hourglass_mu: model.hourglass_coefficient_mu() as f32,

@@ -1,0 +1,968 @@
+//! Activation sweeps: many patterns on one model, a summary row each.
+//!
+//! A sweep file (TOML):
+//!
+//! ```toml
+//! [model]
+//! mesh = "coarse"                 # coarse | full | a mesh file
+//! fixed = ["hyoid", "mandible"]   # node sets held fixed (xyz)
+//! duration_s = 0.5
+//! obstacles = false               # the default tongue's rigid walls
+//!
+//! [activation]                    # how a level becomes a curve
+//! kind = "constant"               # constant | ramp
+//! rise_s = 0.05                   # ramp only
+//!
+//! [patterns]                      # one of:
+//! kind = "grid"                   # every combination of levels
+//! muscles = ["GGP", "STY"]
+//! levels = [0.0, 0.05, 0.1]
+//! # kind = "list"
+//! # patterns = [{ GGP = 0.1 }, { STY = 0.05, HG = 0.1 }]
+//! # kind = "latin_hypercube"      # seeded, levels in [min, max]
+//! # muscles = ["GGP", "STY", "HG"]
+//! # samples = 100
+//! # seed = 1
+//! # min = 0.0
+//! # max = 0.2
+//!
+//! [output]
+//! dir = "out/sweep"
+//! vtu = false                     # final frame of every pattern
+//! batch_size = 64                 # patterns per GPU batch
+//! ```
+//!
+//! Rows are appended to `rows.jsonl` and `rows.csv` (with `--shard K/N`:
+//! `rows.part-K-of-N.*`) and flushed as each pattern finishes, so a stopped
+//! sweep keeps every finished row; [`RunOptions::resume`] skips the
+//! patterns already in the JSON lines file (the authority: the CSV is
+//! rewritten from it, which also drops a half-written last line).
+//! [`merge`] joins the parts.
+
+use crate::backend::cpu::element_outputs::ElementOutput;
+use crate::backend::gpu::{Backend, BatchOptions, GpuSimulation, Pattern};
+use crate::element::hex8;
+use crate::mesh::tongue::{self, Landmarks, Resolution};
+use crate::mesh::Mesh;
+use crate::muscle_names::MuscleName;
+use crate::solver::control::ActivationCurve;
+use crate::solver::{Model, ModelConfig, Simulation, SolverError};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Why a sweep could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error("{file}: {message}")]
+    File { file: String, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Model(#[from] crate::Error),
+    #[error(transparent)]
+    Gpu(#[from] crate::backend::gpu::GpuError),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The sweep file as written.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    #[serde(default)]
+    pub model: ModelSpec,
+    #[serde(default)]
+    pub activation: CurveSpec,
+    pub patterns: PatternSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelSpec {
+    /// coarse | full | a mesh file (relative to the sweep file).
+    pub mesh: String,
+    /// Node sets held fixed in x, y and z.
+    pub fixed: Vec<String>,
+    pub duration_s: f64,
+    /// Contact with the default tongue's rigid walls.
+    pub obstacles: bool,
+    pub gravity_m_s2: [f64; 3],
+}
+
+impl Default for ModelSpec {
+    fn default() -> Self {
+        ModelSpec {
+            mesh: "coarse".into(),
+            fixed: vec!["hyoid".into(), "mandible".into()],
+            duration_s: 0.5,
+            obstacles: false,
+            gravity_m_s2: [0.0; 3],
+        }
+    }
+}
+
+/// How a pattern's level becomes an activation curve.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurveSpec {
+    /// constant | ramp.
+    pub kind: String,
+    pub rise_s: f64,
+}
+
+impl Default for CurveSpec {
+    fn default() -> Self {
+        CurveSpec {
+            kind: "constant".into(),
+            rise_s: 0.05,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PatternSpec {
+    Grid {
+        muscles: Vec<String>,
+        levels: Vec<f64>,
+    },
+    List {
+        patterns: Vec<BTreeMap<String, f64>>,
+    },
+    LatinHypercube {
+        muscles: Vec<String>,
+        samples: usize,
+        #[serde(default)]
+        seed: u64,
+        #[serde(default)]
+        min: f64,
+        #[serde(default = "default_max")]
+        max: f64,
+    },
+}
+
+fn default_max() -> f64 {
+    0.2
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    pub dir: PathBuf,
+    pub vtu: bool,
+    pub batch_size: usize,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            dir: PathBuf::from("out/sweep"),
+            vtu: false,
+            batch_size: 64,
+        }
+    }
+}
+
+/// One pattern: its id (its index in the full, unsharded list) and levels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PatternLevels {
+    pub id: usize,
+    pub levels: Vec<(String, f64)>,
+}
+
+/// A deterministic generator (SplitMix64), uniform in [0, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn below(&mut self, n: usize) -> usize {
+        ((self.next() * n as f64) as usize).min(n - 1)
+    }
+}
+
+fn check_muscle(name: &str) -> Result<MuscleName, SweepError> {
+    MuscleName::parse(name).ok_or_else(|| {
+        SweepError::Invalid(format!(
+            "unknown muscle '{name}' (expected GGA GGM GGP STY HG VERT TRANS SL IL GH MH, optionally _L or _R)"
+        ))
+    })
+}
+
+fn check_level(l: f64) -> Result<(), SweepError> {
+    if l.is_finite() && (0.0..=1.0).contains(&l) {
+        Ok(())
+    } else {
+        Err(SweepError::Invalid(format!("activation level {l} is outside [0, 1]")))
+    }
+}
+
+impl PatternSpec {
+    /// Every pattern of the sweep, in a fixed order (ids 0..).
+    pub fn expand(&self) -> Result<Vec<PatternLevels>, SweepError> {
+        let mut out = Vec::new();
+        match self {
+            PatternSpec::Grid { muscles, levels } => {
+                for m in muscles {
+                    check_muscle(m)?;
+                }
+                for &l in levels {
+                    check_level(l)?;
+                }
+                if muscles.is_empty() || levels.is_empty() {
+                    return Err(SweepError::Invalid("a grid needs muscles and levels".into()));
+                }
+                let total = levels
+                    .len()
+                    .checked_pow(muscles.len() as u32)
+                    .filter(|&t| t <= 10_000_000)
+                    .ok_or_else(|| SweepError::Invalid("the grid has more than 10^7 patterns".into()))?;
+                for id in 0..total {
+                    let mut k = id;
+                    let mut lv = Vec::new();
+                    // The last muscle varies fastest.
+                    let mut digits = vec![0; muscles.len()];
+                    for d in digits.iter_mut().rev() {
+                        *d = k % levels.len();
+                        k /= levels.len();
+                    }
+                    for (m, d) in muscles.iter().zip(digits) {
+                        lv.push((m.to_ascii_uppercase(), levels[d]));
+                    }
+                    out.push(PatternLevels { id, levels: lv });
+                }
+            }
+            PatternSpec::List { patterns } => {
+                for (id, p) in patterns.iter().enumerate() {
+                    let mut lv = Vec::new();
+                    for (m, &l) in p {
+                        check_muscle(m)?;
+                        check_level(l)?;
+                        lv.push((m.to_ascii_uppercase(), l));
+                    }
+                    out.push(PatternLevels { id, levels: lv });
+                }
+            }
+            PatternSpec::LatinHypercube {
+                muscles,
+                samples,
+                seed,
+                min,
+                max,
+            } => {
+                for m in muscles {
+                    check_muscle(m)?;
+                }
+                check_level(*min)?;
+                check_level(*max)?;
+                if !(max >= min) || *samples == 0 {
+                    return Err(SweepError::Invalid(
+                        "latin_hypercube needs samples >= 1 and min <= max".into(),
+                    ));
+                }
+                // One stratum per sample along each muscle, strata permuted
+                // independently (Fisher-Yates), a uniform point in each.
+                let mut rng = Rng(*seed ^ 0x5EED_5EED);
+                let mut columns = Vec::new();
+                for _ in muscles {
+                    let mut perm: Vec<usize> = (0..*samples).collect();
+                    for i in (1..*samples).rev() {
+                        perm.swap(i, rng.below(i + 1));
+                    }
+                    let col: Vec<f64> = perm
+                        .iter()
+                        .map(|&s| {
+                            let x = (s as f64 + rng.next()) / *samples as f64;
+                            min + (max - min) * x
+                        })
+                        .collect();
+                    columns.push(col);
+                }
+                for id in 0..*samples {
+                    let lv = muscles
+                        .iter()
+                        .zip(&columns)
+                        .map(|(m, c)| (m.to_ascii_uppercase(), c[id]))
+                        .collect();
+                    out.push(PatternLevels { id, levels: lv });
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// `--shard K/N` (1 <= K <= N): pattern i belongs to shard (i mod N) + 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let (a, b) = s
+            .split_once('/')
+            .ok_or_else(|| format!("shard '{s}': expected K/N, e.g. 3/10"))?;
+        let k: usize = a.trim().parse().map_err(|_| format!("shard '{s}': K is not a number"))?;
+        let n: usize = b.trim().parse().map_err(|_| format!("shard '{s}': N is not a number"))?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("shard '{s}': need 1 <= K <= N"));
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+impl Shard {
+    pub fn contains(&self, id: usize) -> bool {
+        id % self.n == self.k - 1
+    }
+    fn suffix(&self) -> String {
+        format!(".part-{}-of-{}", self.k, self.n)
+    }
+}
+
+/// Per-muscle maxima over the muscle's elements.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MuscleSummary {
+    pub max_von_mises_strain: f64,
+    pub max_von_mises_stress_pa: f64,
+}
+
+/// The summary of one pattern.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub pattern: usize,
+    pub activations: BTreeMap<String, f64>,
+    /// "ok", or the solver's error.
+    pub status: String,
+    /// Landmark displacements, mm.
+    pub tip_mm: [f64; 3],
+    pub blade_mm: [f64; 3],
+    pub dorsum_mm: [f64; 3],
+    pub root_mm: [f64; 3],
+    pub max_displacement_mm: f64,
+    /// By mesh muscle set.
+    pub muscles: BTreeMap<String, MuscleSummary>,
+    /// Relative change of the tongue's volume.
+    pub volume_change: f64,
+    pub simulated_s: f64,
+    pub backend: String,
+}
+
+/// Summarises a final state (u, element outputs) as a row.
+#[allow(clippy::too_many_arguments)]
+pub fn summarize(
+    model: &Model,
+    landmarks: &Landmarks,
+    pattern: &PatternLevels,
+    u: &[[f64; 3]],
+    outputs: &[ElementOutput],
+    error: Option<&SolverError>,
+    simulated_s: f64,
+    backend: &str,
+) -> Row {
+    let mm = |n: usize| u[n].map(|c| c * 1e3);
+    let max_u = u
+        .iter()
+        .map(|x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt())
+        .fold(0.0, f64::max);
+    let mut muscles = BTreeMap::new();
+    for (name, elements) in &model.muscle_sets {
+        let mut s = MuscleSummary {
+            max_von_mises_strain: 0.0,
+            max_von_mises_stress_pa: 0.0,
+        };
+        for &e in elements {
+            if let Some(o) = outputs.get(e as usize) {
+                s.max_von_mises_strain = s.max_von_mises_strain.max(o.von_mises_strain);
+                s.max_von_mises_stress_pa = s.max_von_mises_stress_pa.max(o.von_mises_stress);
+            }
+        }
+        muscles.insert(name.to_string(), s);
+    }
+    let (mut v0, mut v1) = (0.0, 0.0);
+    for conn in &model.elements {
+        let mut x = [[0.0; 3]; 8];
+        for a in 0..8 {
+            let n = conn[a] as usize;
+            let r = model.reference_positions[n];
+            x[a] = [r[0] + u[n][0], r[1] + u[n][1], r[2] + u[n][2]];
+        }
+        v1 += hex8::volume(&x);
+    }
+    for v in &model.volumes {
+        v0 += v;
+    }
+    Row {
+        pattern: pattern.id,
+        activations: pattern.levels.iter().cloned().collect(),
+        status: error.map(|e| e.to_string()).unwrap_or_else(|| "ok".into()),
+        tip_mm: mm(landmarks.tip),
+        blade_mm: mm(landmarks.blade),
+        dorsum_mm: mm(landmarks.dorsum),
+        root_mm: mm(landmarks.root),
+        max_displacement_mm: max_u * 1e3,
+        muscles,
+        volume_change: v1 / v0 - 1.0,
+        simulated_s,
+        backend: backend.into(),
+    }
+}
+
+fn csv_header(activation_names: &[String], muscles: &[String]) -> String {
+    let mut h = vec!["pattern".to_string(), "status".into()];
+    for m in activation_names {
+        h.push(format!("a_{m}"));
+    }
+    for l in ["tip", "blade", "dorsum", "root"] {
+        for c in ["x", "y", "z"] {
+            h.push(format!("{l}_d{c}_mm"));
+        }
+    }
+    h.push("max_displacement_mm".into());
+    h.push("volume_change".into());
+    for m in muscles {
+        h.push(format!("{m}_max_vm_strain"));
+        h.push(format!("{m}_max_vm_stress_pa"));
+    }
+    h.push("simulated_s".into());
+    h.push("backend".into());
+    h.join(",")
+}
+
+fn csv_quote(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
+    } else {
+        s.to_string()
+    }
+}
+
+fn csv_line(row: &Row, activation_names: &[String], muscles: &[String]) -> String {
+    let mut v = vec![row.pattern.to_string(), csv_quote(&row.status)];
+    for m in activation_names {
+        v.push(row.activations.get(m).copied().unwrap_or(0.0).to_string());
+    }
+    for d in [row.tip_mm, row.blade_mm, row.dorsum_mm, row.root_mm] {
+        for c in d {
+            v.push(format!("{c:.6e}"));
+        }
+    }
+    v.push(format!("{:.6e}", row.max_displacement_mm));
+    v.push(format!("{:.6e}", row.volume_change));
+    for m in muscles {
+        match row.muscles.get(m) {
+            Some(s) => {
+                v.push(format!("{:.6e}", s.max_von_mises_strain));
+                v.push(format!("{:.6e}", s.max_von_mises_stress_pa));
+            }
+            None => {
+                v.push(String::new());
+                v.push(String::new());
+            }
+        }
+    }
+    v.push(row.simulated_s.to_string());
+    v.push(csv_quote(&row.backend));
+    v.join(",")
+}
+
+/// Reads the rows of a JSON lines file, skipping a line that does not parse
+/// (a row half-written when the sweep was stopped).
+pub fn read_rows(path: &Path) -> Result<Vec<Row>, SweepError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![]),
+        Err(e) => return Err(io(path)(e)),
+    };
+    Ok(text
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Row>(l).ok())
+        .collect())
+}
+
+/// Writes rows to `stem.jsonl` and `stem.csv` (replacing them), sorted by pattern.
+fn write_rows(dir: &Path, stem: &str, rows: &[Row]) -> Result<(), SweepError> {
+    let (acts, muscles) = columns(rows);
+    let mut jsonl = String::new();
+    let mut csv = csv_header(&acts, &muscles) + "\n";
+    for r in rows {
+        jsonl.push_str(&serde_json::to_string(r).expect("rows serialise"));
+        jsonl.push('\n');
+        csv.push_str(&csv_line(r, &acts, &muscles));
+        csv.push('\n');
+    }
+    for (ext, text) in [("jsonl", jsonl), ("csv", csv)] {
+        let path = dir.join(format!("{stem}.{ext}"));
+        let tmp = dir.join(format!(".{stem}.{ext}.tmp"));
+        std::fs::write(&tmp, text).map_err(io(&tmp))?;
+        std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    }
+    Ok(())
+}
+
+fn columns(rows: &[Row]) -> (Vec<String>, Vec<String>) {
+    let mut acts = BTreeSet::new();
+    let mut muscles = BTreeSet::new();
+    for r in rows {
+        acts.extend(r.activations.keys().cloned());
+        muscles.extend(r.muscles.keys().cloned());
+    }
+    (acts.into_iter().collect(), muscles.into_iter().collect())
+}
+
+/// Appends rows as they finish, flushing each.
+struct RowWriter {
+    jsonl: std::fs::File,
+    csv: std::fs::File,
+    acts: Vec<String>,
+    muscles: Vec<String>,
+    path: PathBuf,
+}
+
+impl RowWriter {
+    fn append(&mut self, row: &Row) -> Result<(), SweepError> {
+        let mut line = serde_json::to_string(row).expect("rows serialise");
+        line.push('\n');
+        self.jsonl.write_all(line.as_bytes()).map_err(io(&self.path))?;
+        self.jsonl.flush().map_err(io(&self.path))?;
+        let c = csv_line(row, &self.acts, &self.muscles) + "\n";
+        self.csv.write_all(c.as_bytes()).map_err(io(&self.path))?;
+        self.csv.flush().map_err(io(&self.path))?;
+        Ok(())
+    }
+}
+
+/// How to run a sweep.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub backend: Backend,
+    pub shard: Option<Shard>,
+    pub resume: bool,
+    /// Overrides `[output] dir`.
+    pub out_dir: Option<PathBuf>,
+    pub progress: bool,
+}
+
+/// What a sweep did.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepReport {
+    pub total_patterns: usize,
+    pub in_shard: usize,
+    pub already_done: usize,
+    pub ran: usize,
+    pub failed: usize,
+    pub wall_s: f64,
+    pub simulated_s: f64,
+    /// patterns x simulated seconds per wall second (of this run).
+    pub throughput: f64,
+    pub backend: String,
+    pub rows_jsonl: PathBuf,
+    pub rows_csv: PathBuf,
+}
+
+/// A parsed sweep, ready to run.
+pub struct Sweep {
+    pub file: SweepFile,
+    pub base: PathBuf,
+    pub name: String,
+    pub mesh: Mesh,
+    pub model: Model,
+    pub landmarks: Landmarks,
+    pub patterns: Vec<PatternLevels>,
+}
+
+impl Sweep {
+    pub fn from_file(path: &Path) -> Result<Sweep, SweepError> {
+        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        Sweep::from_str(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+    }
+
+    pub fn from_str(text: &str, file: &str, base: &Path) -> Result<Sweep, SweepError> {
+        let parsed: SweepFile = toml::from_str(text).map_err(|e| SweepError::File {
+            file: file.into(),
+            message: e.to_string(),
+        })?;
+        let invalid = |m: String| SweepError::File {
+            file: file.into(),
+            message: m,
+        };
+        let spec = &parsed.model;
+        if !(spec.duration_s > 0.0 && spec.duration_s <= 1e3) {
+            return Err(invalid(format!("model.duration_s = {} must be in (0, 1000]", spec.duration_s)));
+        }
+        if !matches!(parsed.activation.kind.as_str(), "constant" | "ramp") {
+            return Err(invalid(format!(
+                "activation.kind = '{}': expected constant or ramp",
+                parsed.activation.kind
+            )));
+        }
+        if parsed.output.batch_size == 0 {
+            return Err(invalid("output.batch_size must be >= 1".into()));
+        }
+        let (mesh, obstacles) = match Resolution::parse(&spec.mesh) {
+            Some(r) => {
+                let t = tongue::try_generate(r).map_err(crate::Error::from)?;
+                (t.mesh, t.obstacles)
+            }
+            None => (
+                crate::mesh::read_mesh(&base.join(&spec.mesh)).map_err(crate::Error::from)?,
+                vec![],
+            ),
+        };
+        let config = ModelConfig {
+            fixed_sets: spec.fixed.iter().map(|s| (s.clone(), 7)).collect(),
+            obstacles: if spec.obstacles { obstacles } else { vec![] },
+            gravity_m_s2: spec.gravity_m_s2,
+            ..Default::default()
+        };
+        let model = Model::new(&mesh, &config)?;
+        let patterns = parsed.patterns.expand().map_err(|e| invalid(e.to_string()))?;
+        // Every pattern must resolve on this mesh.
+        let sweep = Sweep {
+            landmarks: tongue::landmarks(&mesh),
+            name: file.into(),
+            base: base.to_path_buf(),
+            file: parsed,
+            mesh,
+            model,
+            patterns,
+        };
+        for p in &sweep.patterns {
+            sweep
+                .model
+                .channel_curves(&sweep.pattern(p))
+                .map_err(|e| invalid(format!("pattern {}: {e}", p.id)))?;
+        }
+        Ok(sweep)
+    }
+
+    /// A pattern's activation curves.
+    pub fn pattern(&self, p: &PatternLevels) -> Pattern {
+        p.levels
+            .iter()
+            .filter(|(_, l)| *l > 0.0)
+            .map(|(m, l)| {
+                let curve = match self.file.activation.kind.as_str() {
+                    "ramp" => ActivationCurve::Ramp {
+                        level: *l,
+                        start_s: 0.0,
+                        rise_s: self.file.activation.rise_s,
+                    },
+                    _ => ActivationCurve::Constant {
+                        level: *l,
+                        start_s: 0.0,
+                    },
+                };
+                (MuscleName::parse(m).expect("checked"), curve)
+            })
+            .collect()
+    }
+
+    /// Runs the sweep (the shard's patterns not yet done).
+    pub fn run(&self, options: &RunOptions) -> Result<SweepReport, SweepError> {
+        let dir = options
+            .out_dir
+            .clone()
+            .unwrap_or_else(|| self.base.join(&self.file.output.dir));
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let stem = format!("rows{}", options.shard.map(|s| s.suffix()).unwrap_or_default());
+        let jsonl_path = dir.join(format!("{stem}.jsonl"));
+        let csv_path = dir.join(format!("{stem}.csv"));
+        let mut done = read_rows(&jsonl_path)?;
+        if !done.is_empty() && !options.resume {
+            return Err(SweepError::Invalid(format!(
+                "{} already holds {} rows: pass --resume to carry on, or remove it",
+                jsonl_path.display(),
+                done.len()
+            )));
+        }
+        done.sort_by_key(|r| r.pattern);
+        done.dedup_by_key(|r| r.pattern);
+        let done_ids: BTreeSet<usize> = done.iter().map(|r| r.pattern).collect();
+        let in_shard: Vec<&PatternLevels> = self
+            .patterns
+            .iter()
+            .filter(|p| options.shard.is_none_or(|s| s.contains(p.id)))
+            .collect();
+        let todo: Vec<&PatternLevels> =
+            in_shard.iter().copied().filter(|p| !done_ids.contains(&p.id)).collect();
+        // The columns: every muscle of the sweep and of the mesh.
+        let mut acts = BTreeSet::new();
+        for p in &self.patterns {
+            acts.extend(p.levels.iter().map(|(m, _)| m.clone()));
+        }
+        let mut rows_for_columns = done.clone();
+        rows_for_columns.push(Row {
+            pattern: 0,
+            activations: acts.iter().map(|m| (m.clone(), 0.0)).collect(),
+            status: String::new(),
+            tip_mm: [0.0; 3],
+            blade_mm: [0.0; 3],
+            dorsum_mm: [0.0; 3],
+            root_mm: [0.0; 3],
+            max_displacement_mm: 0.0,
+            muscles: self
+                .model
+                .muscle_sets
+                .iter()
+                .map(|(n, _)| {
+                    (
+                        n.to_string(),
+                        MuscleSummary {
+                            max_von_mises_strain: 0.0,
+                            max_von_mises_stress_pa: 0.0,
+                        },
+                    )
+                })
+                .collect(),
+            volume_change: 0.0,
+            simulated_s: 0.0,
+            backend: String::new(),
+        });
+        let (acts, muscles) = columns(&rows_for_columns);
+        // Rewrite what is kept (drops a torn last line), then append.
+        write_rows(&dir, &stem, &done)?;
+        let open = |p: &Path| {
+            std::fs::OpenOptions::new()
+                .append(true)
+                .open(p)
+                .map_err(io(p))
+        };
+        {
+            // The header of the CSV must list the columns used below.
+            let header = csv_header(&acts, &muscles) + "\n";
+            let mut csv = String::new();
+            csv.push_str(&header);
+            for r in &done {
+                csv.push_str(&csv_line(r, &acts, &muscles));
+                csv.push('\n');
+            }
+            std::fs::write(&csv_path, csv).map_err(io(&csv_path))?;
+        }
+        let manifest = serde_json::json!({
+            "sweep": self.name,
+            "total_patterns": self.patterns.len(),
+            "shard": options.shard.map(|s| format!("{}/{}", s.k, s.n)),
+            "patterns_in_shard": in_shard.len(),
+            "duration_s": self.file.model.duration_s,
+        });
+        let mpath = dir.join(format!("manifest{}.json", options.shard.map(|s| s.suffix()).unwrap_or_default()));
+        std::fs::write(&mpath, serde_json::to_string_pretty(&manifest).unwrap()).map_err(io(&mpath))?;
+        let writer = std::sync::Mutex::new(RowWriter {
+            jsonl: open(&jsonl_path)?,
+            csv: open(&csv_path)?,
+            acts,
+            muscles,
+            path: jsonl_path.clone(),
+        });
+        let bar = indicatif::ProgressBar::new(todo.len() as u64);
+        if !options.progress {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        }
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} patterns ({per_sec}, eta {eta})",
+            )
+            .unwrap(),
+        );
+        let duration = self.file.model.duration_s;
+        let start = std::time::Instant::now();
+        let failed = std::sync::atomic::AtomicUsize::new(0);
+        let emit = |p: &PatternLevels,
+                    u: &[[f64; 3]],
+                    outputs: &[ElementOutput],
+                    err: Option<&SolverError>,
+                    simulated: f64,
+                    backend: &str|
+         -> Result<(), SweepError> {
+            let row = summarize(&self.model, &self.landmarks, p, u, outputs, err, simulated, backend);
+            if err.is_some() {
+                failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+            if self.file.output.vtu {
+                self.write_vtu(&dir, p.id, u, outputs)?;
+            }
+            writer.lock().unwrap_or_else(|e| e.into_inner()).append(&row)?;
+            bar.inc(1);
+            Ok(())
+        };
+        let backend = options.backend.describe();
+        match &options.backend {
+            Backend::Gpu(ctx) => {
+                for batch in todo.chunks(self.file.output.batch_size) {
+                    let patterns: Vec<Pattern> = batch.iter().map(|p| self.pattern(p)).collect();
+                    let mut sim =
+                        GpuSimulation::new(ctx, &self.model, &patterns, &BatchOptions::default())?;
+                    sim.advance_to(duration)?;
+                    let us = sim.displacements()?;
+                    let outs = sim.element_outputs()?;
+                    for (k, p) in batch.iter().enumerate() {
+                        let err = sim.pattern_error(k);
+                        let simulated = match err {
+                            Some(SolverError::ElementInverted { time_s, .. })
+                            | Some(SolverError::Diverged { time_s, .. }) => *time_s,
+                            _ => duration,
+                        };
+                        emit(p, &us[k], &outs[k], err, simulated, &backend)?;
+                    }
+                }
+            }
+            Backend::Cpu => {
+                use rayon::prelude::*;
+                todo.par_iter().with_max_len(1).try_for_each(|p| -> Result<(), SweepError> {
+                    let model = self.model.with_activations(&self.pattern(p)).map_err(crate::Error::from)?;
+                    let mut sim = Simulation::new(model).map_err(crate::Error::from)?;
+                    let result = sim.advance_to(duration);
+                    let mut outs = Vec::new();
+                    sim.element_outputs(&mut outs);
+                    let err = result.err();
+                    emit(p, &sim.state.u, &outs, err.as_ref(), sim.state.time, &backend)
+                })?;
+            }
+        }
+        bar.finish_and_clear();
+        let wall = start.elapsed().as_secs_f64();
+        let ran = todo.len();
+        Ok(SweepReport {
+            total_patterns: self.patterns.len(),
+            in_shard: in_shard.len(),
+            already_done: in_shard.len() - ran,
+            ran,
+            failed: failed.into_inner(),
+            wall_s: wall,
+            simulated_s: duration,
+            throughput: ran as f64 * duration / wall.max(1e-9),
+            backend,
+            rows_jsonl: jsonl_path,
+            rows_csv: csv_path,
+        })
+    }
+
+    fn write_vtu(
+        &self,
+        dir: &Path,
+        id: usize,
+        u: &[[f64; 3]],
+        outputs: &[ElementOutput],
+    ) -> Result<(), SweepError> {
+        let frames = dir.join("frames");
+        std::fs::create_dir_all(&frames).map_err(io(&frames))?;
+        let path = frames.join(format!("pattern_{id:06}.vtu"));
+        let positions: Vec<[f64; 3]> = self
+            .mesh
+            .nodes
+            .iter()
+            .zip(u)
+            .map(|(x, d)| [x[0] + d[0], x[1] + d[1], x[2] + d[2]])
+            .collect();
+        let disp: Vec<f64> = u.iter().flatten().copied().collect();
+        let strain: Vec<f64> = outputs.iter().map(|o| o.von_mises_strain).collect();
+        let stress: Vec<f64> = outputs.iter().map(|o| o.von_mises_stress).collect();
+        use crate::mesh::vtu::{write_frame, Field};
+        write_frame(
+            &path,
+            &self.mesh,
+            &positions,
+            &[Field {
+                name: "displacement",
+                components: 3,
+                values: &disp,
+            }],
+            &[
+                Field {
+                    name: "von_mises_strain",
+                    components: 1,
+                    values: &strain,
+                },
+                Field {
+                    name: "von_mises_stress",
+                    components: 1,
+                    values: &stress,
+                },
+            ],
+        )
+        .map_err(io(&path))
+    }
+}
+
+/// What [`merge`] found.
+#[derive(Clone, Debug, Serialize)]
+pub struct MergeReport {
+    pub parts: usize,
+    pub rows: usize,
+    pub total_patterns: Option<usize>,
+    pub missing: Vec<usize>,
+    pub rows_jsonl: PathBuf,
+    pub rows_csv: PathBuf,
+}
+
+/// Joins the parts `rows*.jsonl` of `dir` (deduplicated by pattern, sorted)
+/// into `out/rows.jsonl` and `out/rows.csv`, and lists the patterns missing
+/// against the manifests' total.
+pub fn merge(dir: &Path, out: &Path) -> Result<MergeReport, SweepError> {
+    let mut rows: BTreeMap<usize, Row> = BTreeMap::new();
+    let mut parts = 0;
+    let mut total = None;
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(io(dir))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for p in &entries {
+        let name = p.file_name().unwrap_or_default().to_string_lossy().into_owned();
+        if name.starts_with("rows") && name.ends_with(".jsonl") {
+            parts += 1;
+            for r in read_rows(p)? {
+                rows.entry(r.pattern).or_insert(r);
+            }
+        }
+        if name.starts_with("manifest") && name.ends_with(".json") {
+            let text = std::fs::read_to_string(p).map_err(io(p))?;
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
+                if let Some(t) = v.get("total_patterns").and_then(|t| t.as_u64()) {
+                    total = Some(total.map_or(t as usize, |x: usize| x.max(t as usize)));
+                }
+            }
+        }
+    }
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let list: Vec<Row> = rows.into_values().collect();
+    write_rows(out, "rows", &list)?;
+    let have: BTreeSet<usize> = list.iter().map(|r| r.pattern).collect();
+    let missing = match total {
+        Some(t) => (0..t).filter(|i| !have.contains(i)).collect(),
+        None => vec![],
+    };
+    Ok(MergeReport {
+        parts,
+        rows: list.len(),
+        total_patterns: total,
+        missing,
+        rows_jsonl: out.join("rows.jsonl"),
+        rows_csv: out.join("rows.csv"),
+    })
+}

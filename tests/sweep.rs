@@ -1,0 +1,170 @@
+//! Sweeps: pattern expansion, shards, rows kept across a stop, --resume,
+//! merge; the CPU backend always, the GPU backend where an adapter exists.
+
+use glossa::backend::gpu::{Backend, GpuContext, GpuOptions};
+use glossa::sweep::{merge, read_rows, PatternSpec, RunOptions, Shard, Sweep};
+use std::path::Path;
+
+fn sweep_text(dir: &Path, patterns: &str) -> String {
+    format!(
+        r#"
+[model]
+mesh = "coarse"
+duration_s = 0.004
+
+[patterns]
+{patterns}
+
+[output]
+dir = "{}"
+batch_size = 4
+"#,
+        dir.display()
+    )
+}
+
+const GRID: &str = r#"kind = "grid"
+muscles = ["GGP", "STY"]
+levels = [0.0, 0.1, 0.2]"#;
+
+fn cpu(shard: Option<Shard>, resume: bool) -> RunOptions {
+    RunOptions {
+        backend: Backend::Cpu,
+        shard,
+        resume,
+        out_dir: None,
+        progress: false,
+    }
+}
+
+#[test]
+fn grid_list_and_latin_hypercube_expand_deterministically() {
+    let grid: PatternSpec = toml::from_str(GRID).unwrap();
+    let p = grid.expand().unwrap();
+    assert_eq!(p.len(), 9);
+    assert_eq!(p[5].levels, vec![("GGP".into(), 0.1), ("STY".into(), 0.2)]);
+    let lhs: PatternSpec = toml::from_str(
+        "kind = \"latin_hypercube\"\nmuscles = [\"GGP\", \"HG\"]\nsamples = 10\nseed = 7\nmax = 0.5",
+    )
+    .unwrap();
+    let a = lhs.expand().unwrap();
+    assert_eq!(a, lhs.expand().unwrap(), "seeded: the same every time");
+    // One sample in each tenth of [0, 0.5] along each muscle.
+    for m in 0..2 {
+        let mut strata: Vec<usize> = a.iter().map(|p| (p.levels[m].1 / 0.05) as usize).collect();
+        strata.sort();
+        assert_eq!(strata, (0..10).collect::<Vec<_>>());
+    }
+    let list: PatternSpec =
+        toml::from_str("kind = \"list\"\npatterns = [{ GGP = 0.1 }, { STY = 0.05, HG = 0.1 }]").unwrap();
+    assert_eq!(list.expand().unwrap().len(), 2);
+    let bad: PatternSpec = toml::from_str("kind = \"list\"\npatterns = [{ XYZ = 0.1 }]").unwrap();
+    assert!(bad.expand().unwrap_err().to_string().contains("XYZ"));
+}
+
+#[test]
+fn shards_partition_the_patterns_and_merge_joins_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = Sweep::from_str(&sweep_text(tmp.path(), GRID), "test.toml", tmp.path()).unwrap();
+    let mut total = 0;
+    for k in 1..=3 {
+        let r = sweep.run(&cpu(Some(Shard { k, n: 3 }), false)).unwrap();
+        assert_eq!(r.failed, 0);
+        total += r.ran;
+    }
+    assert_eq!(total, 9);
+    let m = merge(tmp.path(), tmp.path()).unwrap();
+    assert_eq!((m.parts, m.rows, m.total_patterns), (3, 9, Some(9)));
+    assert!(m.missing.is_empty());
+    let rows = read_rows(&tmp.path().join("rows.jsonl")).unwrap();
+    assert_eq!(rows.iter().map(|r| r.pattern).collect::<Vec<_>>(), (0..9).collect::<Vec<_>>());
+    // Pattern 0 activates nothing: nothing moves. The others move the tongue.
+    assert!(rows[0].max_displacement_mm < 1e-9);
+    assert!(rows[4].max_displacement_mm > 0.0);
+    assert!(rows[4].muscles["GGP"].max_von_mises_stress_pa > 0.0);
+    let csv = std::fs::read_to_string(tmp.path().join("rows.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 10);
+    assert!(csv.lines().next().unwrap().starts_with("pattern,status,a_GGP,a_STY,tip_dx_mm"));
+    assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
+}
+
+#[test]
+fn a_stopped_sweep_keeps_its_rows_and_resume_redoes_none() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = Sweep::from_str(&sweep_text(tmp.path(), GRID), "test.toml", tmp.path()).unwrap();
+    let first = sweep.run(&cpu(None, false)).unwrap();
+    assert_eq!(first.ran, 9);
+    let path = tmp.path().join("rows.jsonl");
+    let rows = read_rows(&path).unwrap();
+    // Simulate a stop after 4 rows, the fifth half written.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let kept = format!("{}\n{}", lines[..4].join("\n"), &lines[4][..lines[4].len() / 2]);
+    std::fs::write(&path, kept).unwrap();
+    assert!(sweep.run(&cpu(None, false)).is_err(), "refuses to overwrite without --resume");
+    let again = sweep.run(&cpu(None, true)).unwrap();
+    assert_eq!((again.already_done, again.ran), (4, 5));
+    let mut after = read_rows(&path).unwrap();
+    after.sort_by_key(|r| r.pattern);
+    assert_eq!(after.len(), 9);
+    let mut before = rows.clone();
+    before.sort_by_key(|r| r.pattern);
+    for (a, b) in after.iter().zip(&before) {
+        assert_eq!(a.pattern, b.pattern);
+        assert!((a.max_displacement_mm - b.max_displacement_mm).abs() <= 1e-12 * b.max_displacement_mm.max(1.0));
+    }
+    let nothing = sweep.run(&cpu(None, true)).unwrap();
+    assert_eq!(nothing.ran, 0);
+}
+
+#[test]
+fn the_gpu_backend_gives_the_cpu_rows() {
+    let ctx = match GpuContext::new(&GpuOptions {
+        allow_software: true,
+        ..Default::default()
+    }) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("SKIPPED (no wgpu adapter): the_gpu_backend_gives_the_cpu_rows ({e})");
+            println!("SKIPPED (no wgpu adapter): the_gpu_backend_gives_the_cpu_rows");
+            return;
+        }
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let list = r#"kind = "list"
+patterns = [{ GGP = 0.1 }, { STY = 0.1, HG = 0.05 }, { SL = 0.2 }, { GGA = 0.1, IL = 0.1 }, { TRANS = 0.1 }]"#;
+    let sweep = Sweep::from_str(&sweep_text(tmp.path(), list), "test.toml", tmp.path()).unwrap();
+    let cpu_dir = tmp.path().join("cpu");
+    let gpu_dir = tmp.path().join("gpu");
+    sweep
+        .run(&RunOptions {
+            out_dir: Some(cpu_dir.clone()),
+            ..cpu(None, false)
+        })
+        .unwrap();
+    let r = sweep
+        .run(&RunOptions {
+            backend: Backend::Gpu(ctx),
+            out_dir: Some(gpu_dir.clone()),
+            ..cpu(None, false)
+        })
+        .unwrap();
+    assert_eq!((r.ran, r.failed), (5, 0));
+    let mut a = read_rows(&cpu_dir.join("rows.jsonl")).unwrap();
+    let mut b = read_rows(&gpu_dir.join("rows.jsonl")).unwrap();
+    a.sort_by_key(|r| r.pattern);
+    b.sort_by_key(|r| r.pattern);
+    // The batch shares one step (the smallest of its patterns') while each
+    // CPU run takes its own; 4 ms is deep in the transient, where the
+    // explicit scheme's dispersion of the fastest (dilatational) waves
+    // depends on dt / dt_crit: measured up to 1.2e-2 (TRANS), not f32 agreement.
+    // tests/gpu.rs compares with one step size for all, to 1e-3.
+    for (x, y) in a.iter().zip(&b) {
+        let scale = x.max_displacement_mm;
+        assert!(scale > 0.0);
+        assert!((x.max_displacement_mm - y.max_displacement_mm).abs() <= 3e-2 * scale, "{x:?}\n{y:?}");
+        for k in 0..3 {
+            assert!((x.tip_mm[k] - y.tip_mm[k]).abs() <= 3e-2 * scale);
+        }
+    }
+}
