@@ -41,13 +41,13 @@ pub struct TissueParams {
     /// C01, Pa: the Mooney-Rivlin I2bar term. Default 0 (the chapter's law
     /// has no I2 dependence).
     pub c01_pa: f64,
-    /// Bulk modulus kappa of the volumetric penalty, Pa. Default 1 MPa,
-    /// about 2600 times the shear modulus (Poisson's ratio 0.4998): the
+    /// Bulk modulus kappa of the volumetric penalty, Pa. Default 0.5 MPa,
+    /// about 1300 times the shear modulus (Poisson's ratio 0.4998): the
     /// active stresses of the chapter's activations (about 10 kPa) then
-    /// change the volume by well under 1%, while the dilatational wave
-    /// speed (31 m/s) still allows steps of tens of microseconds. The
-    /// chapter's model is incompressible; this is the penalty form of that
-    /// constraint.
+    /// change the volume by well under 1% (a test checks it), while the
+    /// dilatational wave speed (22 m/s), which sets the time step, stays
+    /// low. The chapter's model is incompressible; this is the penalty form
+    /// of that constraint.
     pub bulk_modulus_pa: f64,
     /// Density, kg/m^3. Default 1040 (the chapter, section 3.2).
     pub density_kg_m3: f64,
@@ -63,7 +63,7 @@ impl Default for TissueParams {
             c20_pa: 90.0,
             c30_pa: 0.0,
             c01_pa: 0.0,
-            bulk_modulus_pa: 1.0e6,
+            bulk_modulus_pa: 5.0e5,
             density_kg_m3: 1040.0,
             prony: PronySeries::default(),
         }
