@@ -45,7 +45,9 @@ fn main() {
     .ok();
     println!(
         "adapter: {}",
-        ctx.as_ref().map(|c| c.describe()).unwrap_or_else(|| "none".into())
+        ctx.as_ref()
+            .map(|c| c.describe())
+            .unwrap_or_else(|| "none".into())
     );
     println!("| mesh | elements | backend | batch | steps/s (batch) | element updates/s |");
     println!("|---|---|---|---|---|---|");
@@ -63,13 +65,17 @@ fn main() {
             // stepped `steps` times (memory: one Simulation per worker).
             for threads in [1, 2] {
                 let steps = (if res == Resolution::Coarse { 4000 } else { 400 } / b).max(4);
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
                 let times: Vec<f64> = (0..3)
                     .map(|_| {
                         pool.install(|| {
                             let start = Instant::now();
                             pats.par_iter().with_max_len(1).for_each(|p| {
-                                let mut sim = Simulation::new(model.with_activations(p).unwrap()).unwrap();
+                                let mut sim =
+                                    Simulation::new(model.with_activations(p).unwrap()).unwrap();
                                 for _ in 0..steps {
                                     sim.step().unwrap();
                                 }
@@ -90,7 +96,8 @@ fn main() {
             }
             if let Some(ctx) = &ctx {
                 let steps = (if res == Resolution::Coarse { 2000 } else { 200 } / b).max(4);
-                let mut sim = GpuSimulation::new(ctx, &model, &pats, &BatchOptions::default()).unwrap();
+                let mut sim =
+                    GpuSimulation::new(ctx, &model, &pats, &BatchOptions::default()).unwrap();
                 let dt = sim.time_step();
                 sim.advance_to(dt * 2.0).unwrap();
                 let times: Vec<f64> = (0..3)

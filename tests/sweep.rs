@@ -56,7 +56,8 @@ fn grid_list_and_latin_hypercube_expand_deterministically() {
         assert_eq!(strata, (0..10).collect::<Vec<_>>());
     }
     let list: PatternSpec =
-        toml::from_str("kind = \"list\"\npatterns = [{ GGP = 0.1 }, { STY = 0.05, HG = 0.1 }]").unwrap();
+        toml::from_str("kind = \"list\"\npatterns = [{ GGP = 0.1 }, { STY = 0.05, HG = 0.1 }]")
+            .unwrap();
     assert_eq!(list.expand().unwrap().len(), 2);
     let bad: PatternSpec = toml::from_str("kind = \"list\"\npatterns = [{ XYZ = 0.1 }]").unwrap();
     assert!(bad.expand().unwrap_err().to_string().contains("XYZ"));
@@ -77,14 +78,21 @@ fn shards_partition_the_patterns_and_merge_joins_them() {
     assert_eq!((m.parts, m.rows, m.total_patterns), (3, 9, Some(9)));
     assert!(m.missing.is_empty());
     let rows = read_rows(&tmp.path().join("rows.jsonl")).unwrap();
-    assert_eq!(rows.iter().map(|r| r.pattern).collect::<Vec<_>>(), (0..9).collect::<Vec<_>>());
+    assert_eq!(
+        rows.iter().map(|r| r.pattern).collect::<Vec<_>>(),
+        (0..9).collect::<Vec<_>>()
+    );
     // Pattern 0 activates nothing: nothing moves. The others move the tongue.
     assert!(rows[0].max_displacement_mm < 1e-9);
     assert!(rows[4].max_displacement_mm > 0.0);
     assert!(rows[4].muscles["GGP"].max_von_mises_stress_pa > 0.0);
     let csv = std::fs::read_to_string(tmp.path().join("rows.csv")).unwrap();
     assert_eq!(csv.lines().count(), 10);
-    assert!(csv.lines().next().unwrap().starts_with("pattern,status,a_GGP,a_STY,tip_dx_mm"));
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .starts_with("pattern,status,a_GGP,a_STY,tip_dx_mm"));
     assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
 }
 
@@ -99,9 +107,16 @@ fn a_stopped_sweep_keeps_its_rows_and_resume_redoes_none() {
     // Simulate a stop after 4 rows, the fifth half written.
     let text = std::fs::read_to_string(&path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let kept = format!("{}\n{}", lines[..4].join("\n"), &lines[4][..lines[4].len() / 2]);
+    let kept = format!(
+        "{}\n{}",
+        lines[..4].join("\n"),
+        &lines[4][..lines[4].len() / 2]
+    );
     std::fs::write(&path, kept).unwrap();
-    assert!(sweep.run(&cpu(None, false)).is_err(), "refuses to overwrite without --resume");
+    assert!(
+        sweep.run(&cpu(None, false)).is_err(),
+        "refuses to overwrite without --resume"
+    );
     let again = sweep.run(&cpu(None, true)).unwrap();
     assert_eq!((again.already_done, again.ran), (4, 5));
     let mut after = read_rows(&path).unwrap();
@@ -111,7 +126,10 @@ fn a_stopped_sweep_keeps_its_rows_and_resume_redoes_none() {
     before.sort_by_key(|r| r.pattern);
     for (a, b) in after.iter().zip(&before) {
         assert_eq!(a.pattern, b.pattern);
-        assert!((a.max_displacement_mm - b.max_displacement_mm).abs() <= 1e-12 * b.max_displacement_mm.max(1.0));
+        assert!(
+            (a.max_displacement_mm - b.max_displacement_mm).abs()
+                <= 1e-12 * b.max_displacement_mm.max(1.0)
+        );
     }
     let nothing = sweep.run(&cpu(None, true)).unwrap();
     assert_eq!(nothing.ran, 0);
@@ -162,7 +180,10 @@ patterns = [{ GGP = 0.1 }, { STY = 0.1, HG = 0.05 }, { SL = 0.2 }, { GGA = 0.1, 
     for (x, y) in a.iter().zip(&b) {
         let scale = x.max_displacement_mm;
         assert!(scale > 0.0);
-        assert!((x.max_displacement_mm - y.max_displacement_mm).abs() <= 3e-2 * scale, "{x:?}\n{y:?}");
+        assert!(
+            (x.max_displacement_mm - y.max_displacement_mm).abs() <= 3e-2 * scale,
+            "{x:?}\n{y:?}"
+        );
         for k in 0..3 {
             assert!((x.tip_mm[k] - y.tip_mm[k]).abs() <= 3e-2 * scale);
         }

@@ -214,7 +214,9 @@ fn check_level(l: f64) -> Result<(), SweepError> {
     if l.is_finite() && (0.0..=1.0).contains(&l) {
         Ok(())
     } else {
-        Err(SweepError::Invalid(format!("activation level {l} is outside [0, 1]")))
+        Err(SweepError::Invalid(format!(
+            "activation level {l} is outside [0, 1]"
+        )))
     }
 }
 
@@ -231,13 +233,17 @@ impl PatternSpec {
                     check_level(l)?;
                 }
                 if muscles.is_empty() || levels.is_empty() {
-                    return Err(SweepError::Invalid("a grid needs muscles and levels".into()));
+                    return Err(SweepError::Invalid(
+                        "a grid needs muscles and levels".into(),
+                    ));
                 }
                 let total = levels
                     .len()
                     .checked_pow(muscles.len() as u32)
                     .filter(|&t| t <= 10_000_000)
-                    .ok_or_else(|| SweepError::Invalid("the grid has more than 10^7 patterns".into()))?;
+                    .ok_or_else(|| {
+                        SweepError::Invalid("the grid has more than 10^7 patterns".into())
+                    })?;
                 for id in 0..total {
                     let mut k = id;
                     let mut lv = Vec::new();
@@ -326,8 +332,14 @@ impl std::str::FromStr for Shard {
         let (a, b) = s
             .split_once('/')
             .ok_or_else(|| format!("shard '{s}': expected K/N, e.g. 3/10"))?;
-        let k: usize = a.trim().parse().map_err(|_| format!("shard '{s}': K is not a number"))?;
-        let n: usize = b.trim().parse().map_err(|_| format!("shard '{s}': N is not a number"))?;
+        let k: usize = a
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard '{s}': K is not a number"))?;
+        let n: usize = b
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard '{s}': N is not a number"))?;
         if n == 0 || k == 0 || k > n {
             return Err(format!("shard '{s}': need 1 <= K <= N"));
         }
@@ -547,7 +559,9 @@ impl RowWriter {
     fn append(&mut self, row: &Row) -> Result<(), SweepError> {
         let mut line = serde_json::to_string(row).expect("rows serialise");
         line.push('\n');
-        self.jsonl.write_all(line.as_bytes()).map_err(io(&self.path))?;
+        self.jsonl
+            .write_all(line.as_bytes())
+            .map_err(io(&self.path))?;
         self.jsonl.flush().map_err(io(&self.path))?;
         let c = csv_line(row, &self.acts, &self.muscles) + "\n";
         self.csv.write_all(c.as_bytes()).map_err(io(&self.path))?;
@@ -598,7 +612,11 @@ pub struct Sweep {
 impl Sweep {
     pub fn from_file(path: &Path) -> Result<Sweep, SweepError> {
         let text = std::fs::read_to_string(path).map_err(io(path))?;
-        Sweep::from_str(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+        Sweep::from_str(
+            &text,
+            &path.display().to_string(),
+            path.parent().unwrap_or(Path::new(".")),
+        )
     }
 
     pub fn from_str(text: &str, file: &str, base: &Path) -> Result<Sweep, SweepError> {
@@ -612,7 +630,10 @@ impl Sweep {
         };
         let spec = &parsed.model;
         if !(spec.duration_s > 0.0 && spec.duration_s <= 1e3) {
-            return Err(invalid(format!("model.duration_s = {} must be in (0, 1000]", spec.duration_s)));
+            return Err(invalid(format!(
+                "model.duration_s = {} must be in (0, 1000]",
+                spec.duration_s
+            )));
         }
         if !matches!(parsed.activation.kind.as_str(), "constant" | "ramp") {
             return Err(invalid(format!(
@@ -640,7 +661,10 @@ impl Sweep {
             ..Default::default()
         };
         let model = Model::new(&mesh, &config)?;
-        let patterns = parsed.patterns.expand().map_err(|e| invalid(e.to_string()))?;
+        let patterns = parsed
+            .patterns
+            .expand()
+            .map_err(|e| invalid(e.to_string()))?;
         // Every pattern must resolve on this mesh.
         let sweep = Sweep {
             landmarks: tongue::landmarks(&mesh),
@@ -689,7 +713,10 @@ impl Sweep {
             .clone()
             .unwrap_or_else(|| self.base.join(&self.file.output.dir));
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-        let stem = format!("rows{}", options.shard.map(|s| s.suffix()).unwrap_or_default());
+        let stem = format!(
+            "rows{}",
+            options.shard.map(|s| s.suffix()).unwrap_or_default()
+        );
         let jsonl_path = dir.join(format!("{stem}.jsonl"));
         let csv_path = dir.join(format!("{stem}.csv"));
         let mut done = read_rows(&jsonl_path)?;
@@ -708,8 +735,11 @@ impl Sweep {
             .iter()
             .filter(|p| options.shard.is_none_or(|s| s.contains(p.id)))
             .collect();
-        let todo: Vec<&PatternLevels> =
-            in_shard.iter().copied().filter(|p| !done_ids.contains(&p.id)).collect();
+        let todo: Vec<&PatternLevels> = in_shard
+            .iter()
+            .copied()
+            .filter(|p| !done_ids.contains(&p.id))
+            .collect();
         // The columns: every muscle of the sweep and of the mesh.
         let mut acts = BTreeSet::new();
         for p in &self.patterns {
@@ -770,8 +800,12 @@ impl Sweep {
             "patterns_in_shard": in_shard.len(),
             "duration_s": self.file.model.duration_s,
         });
-        let mpath = dir.join(format!("manifest{}.json", options.shard.map(|s| s.suffix()).unwrap_or_default()));
-        std::fs::write(&mpath, serde_json::to_string_pretty(&manifest).unwrap()).map_err(io(&mpath))?;
+        let mpath = dir.join(format!(
+            "manifest{}.json",
+            options.shard.map(|s| s.suffix()).unwrap_or_default()
+        ));
+        std::fs::write(&mpath, serde_json::to_string_pretty(&manifest).unwrap())
+            .map_err(io(&mpath))?;
         let writer = std::sync::Mutex::new(RowWriter {
             jsonl: open(&jsonl_path)?,
             csv: open(&csv_path)?,
@@ -799,14 +833,26 @@ impl Sweep {
                     simulated: f64,
                     backend: &str|
          -> Result<(), SweepError> {
-            let row = summarize(&self.model, &self.landmarks, p, u, outputs, err, simulated, backend);
+            let row = summarize(
+                &self.model,
+                &self.landmarks,
+                p,
+                u,
+                outputs,
+                err,
+                simulated,
+                backend,
+            );
             if err.is_some() {
                 failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
             if self.file.output.vtu {
                 self.write_vtu(&dir, p.id, u, outputs)?;
             }
-            writer.lock().unwrap_or_else(|e| e.into_inner()).append(&row)?;
+            writer
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .append(&row)?;
             bar.inc(1);
             Ok(())
         };
@@ -833,15 +879,27 @@ impl Sweep {
             }
             Backend::Cpu => {
                 use rayon::prelude::*;
-                todo.par_iter().with_max_len(1).try_for_each(|p| -> Result<(), SweepError> {
-                    let model = self.model.with_activations(&self.pattern(p)).map_err(crate::Error::from)?;
-                    let mut sim = Simulation::new(model).map_err(crate::Error::from)?;
-                    let result = sim.advance_to(duration);
-                    let mut outs = Vec::new();
-                    sim.element_outputs(&mut outs);
-                    let err = result.err();
-                    emit(p, &sim.state.u, &outs, err.as_ref(), sim.state.time, &backend)
-                })?;
+                todo.par_iter()
+                    .with_max_len(1)
+                    .try_for_each(|p| -> Result<(), SweepError> {
+                        let model = self
+                            .model
+                            .with_activations(&self.pattern(p))
+                            .map_err(crate::Error::from)?;
+                        let mut sim = Simulation::new(model).map_err(crate::Error::from)?;
+                        let result = sim.advance_to(duration);
+                        let mut outs = Vec::new();
+                        sim.element_outputs(&mut outs);
+                        let err = result.err();
+                        emit(
+                            p,
+                            &sim.state.u,
+                            &outs,
+                            err.as_ref(),
+                            sim.state.time,
+                            &backend,
+                        )
+                    })?;
             }
         }
         bar.finish_and_clear();
@@ -933,7 +991,11 @@ pub fn merge(dir: &Path, out: &Path) -> Result<MergeReport, SweepError> {
         .collect();
     entries.sort();
     for p in &entries {
-        let name = p.file_name().unwrap_or_default().to_string_lossy().into_owned();
+        let name = p
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
         if name.starts_with("rows") && name.ends_with(".jsonl") {
             parts += 1;
             for r in read_rows(p)? {

@@ -194,29 +194,117 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     }
     vec![
         layout!(ModelParams {
-            n_nodes, n_elements, n_channels, batch, n_obstacles, n_motions, _pad0, _pad1,
-            c10, c20, c30, kappa, density, hourglass_mu, alpha, safety, sigma_max,
-            optimal_stretch, p1, p2, linear_stretch, p3, p4, vmax, hill_k, f_ecc, k_e,
-            c01, gravity_x, gravity_y, gravity_z, _pad3
+            n_nodes,
+            n_elements,
+            n_channels,
+            batch,
+            n_obstacles,
+            n_motions,
+            _pad0,
+            _pad1,
+            c10,
+            c20,
+            c30,
+            kappa,
+            density,
+            hourglass_mu,
+            alpha,
+            safety,
+            sigma_max,
+            optimal_stretch,
+            p1,
+            p2,
+            linear_stretch,
+            p3,
+            p4,
+            vmax,
+            hill_k,
+            f_ecc,
+            k_e,
+            c01,
+            gravity_x,
+            gravity_y,
+            gravity_z,
+            _pad3
         }),
-        layout!(StepParams { time, time_next, dt, dt_velocity, step, motion_base, _pad0, _pad1 }),
+        layout!(StepParams {
+            time,
+            time_next,
+            dt,
+            dt_velocity,
+            step,
+            motion_base,
+            _pad0,
+            _pad1
+        }),
         layout!(ElementData {
-            nodes, b, gamma, k_hg, volume, fibre_start, fibre_count, _pad0, _pad1, _pad2
+            nodes,
+            b,
+            gamma,
+            k_hg,
+            volume,
+            fibre_start,
+            fibre_count,
+            _pad0,
+            _pad1,
+            _pad2
         }),
-        layout!(Fibre { dir_x, dir_y, dir_z, channel }),
+        layout!(Fibre {
+            dir_x,
+            dir_y,
+            dir_z,
+            channel
+        }),
         layout!(NodeData {
-            ref_x, ref_y, ref_z, mass, contact_k, constraint, gather_start, gather_count
+            ref_x,
+            ref_y,
+            ref_z,
+            mass,
+            contact_k,
+            constraint,
+            gather_start,
+            gather_count
         }),
-        layout!(Curve { kind, level, start, rise, first_point, n_points, _pad0, _pad1 }),
+        layout!(Curve {
+            kind,
+            level,
+            start,
+            rise,
+            first_point,
+            n_points,
+            _pad0,
+            _pad1
+        }),
         layout!(Motion { r0, r1, r2, centre }),
         layout!(Obstacle {
-            origin_x, origin_y, origin_z, spacing, dims_x, dims_y, dims_z, offset,
-            thickness, _pad0, _pad1, _pad2
+            origin_x,
+            origin_y,
+            origin_z,
+            spacing,
+            dims_x,
+            dims_y,
+            dims_z,
+            offset,
+            thickness,
+            _pad0,
+            _pad1,
+            _pad2
         }),
-        layout!(Status { inverted_step, inverted_element, diverged_step, diverged_node }),
+        layout!(Status {
+            inverted_step,
+            inverted_element,
+            diverged_step,
+            diverged_node
+        }),
         layout!(ElementOutput {
-            von_mises_strain, von_mises_stress, fibre_stretch, activation, jacobian,
-            strain_energy, current_volume, _pad0
+            von_mises_strain,
+            von_mises_stress,
+            fibre_stretch,
+            activation,
+            jacobian,
+            strain_energy,
+            current_volume,
+            _pad0
         }),
     ]
 }

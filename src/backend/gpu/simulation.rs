@@ -185,7 +185,9 @@ impl GpuSimulation {
         ctx.check()?;
         let patterns = curves.len();
         if patterns == 0 {
-            return Err(GpuError::Config("a batch needs at least one pattern".into()));
+            return Err(GpuError::Config(
+                "a batch needs at least one pattern".into(),
+            ));
         }
         for c in &curves {
             if c.len() != model.channels.len() {
@@ -305,7 +307,9 @@ impl GpuSimulation {
         }
         let n_motions = model.prescribed.len();
         if n_motions > 0xffff {
-            return Err(GpuError::Config("more than 65535 prescribed motions".into()));
+            return Err(GpuError::Config(
+                "more than 65535 prescribed motions".into(),
+            ));
         }
 
         let storage = |label: &str, bytes: &[u8]| -> wgpu::Buffer {
@@ -353,15 +357,11 @@ impl GpuSimulation {
         let pipelines = Pipelines::new(ctx)?;
 
         // Chunks: the largest per-pattern array is the element-local forces.
-        let per_pattern_max = [
-            e * 24 * 4,
-            n * 12,
-            e * size_of::<layout::ElementOutput>(),
-        ]
-        .into_iter()
-        .max()
-        .unwrap()
-        .max(1) as u64;
+        let per_pattern_max = [e * 24 * 4, n * 12, e * size_of::<layout::ElementOutput>()]
+            .into_iter()
+            .max()
+            .unwrap()
+            .max(1) as u64;
         let binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
         let mut chunk_size = ((binding / per_pattern_max) as usize)
             .min(limits.max_compute_workgroups_per_dimension as usize)
@@ -636,7 +636,11 @@ impl GpuSimulation {
             let mut check = false;
             while plan.len() < MAX_BLOCK && t < time - eps {
                 let dt = self.dt.min(time - t);
-                plan.push(PlannedStep { time: t, dt, step: n });
+                plan.push(PlannedStep {
+                    time: t,
+                    dt,
+                    step: n,
+                });
                 t += dt;
                 n += 1;
                 dtp = dt;
@@ -679,9 +683,11 @@ impl GpuSimulation {
     /// Writes the uniforms of `steps` (slot k for step k) and their motions.
     fn write_steps(&self, uniforms: &[(usize, StepParams, f64)]) {
         for &(slot, params, time_next) in uniforms {
-            self.ctx
-                .queue
-                .write_buffer(&self.step_params, slot as u64 * SLOT, bytemuck::bytes_of(&params));
+            self.ctx.queue.write_buffer(
+                &self.step_params,
+                slot as u64 * SLOT,
+                bytemuck::bytes_of(&params),
+            );
             if self.n_motions > 0 {
                 let m: Vec<Motion> = self
                     .model
@@ -882,7 +888,12 @@ impl GpuSimulation {
     }
 
     /// Copies `[offset, offset + size)` of a buffer back.
-    fn read_back(&mut self, src: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>, GpuError> {
+    fn read_back(
+        &mut self,
+        src: &wgpu::Buffer,
+        offset: u64,
+        size: u64,
+    ) -> Result<Vec<u8>, GpuError> {
         let staging = self.staging(size.max(4));
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(src, offset, &staging, 0, size);
@@ -900,14 +911,15 @@ impl GpuSimulation {
         let (u, e) = {
             let ub = self.chunks[k].u.clone();
             let eb = self.chunks[k].u_err.clone();
-            (self.read_back(&ub, off, bytes)?, self.read_back(&eb, off, bytes)?)
+            (
+                self.read_back(&ub, off, bytes)?,
+                self.read_back(&eb, off, bytes)?,
+            )
         };
         let u: &[f32] = bytemuck::cast_slice(&u);
         let e: &[f32] = bytemuck::cast_slice(&e);
         Ok((0..n)
-            .map(|j| {
-                [0, 1, 2].map(|c| u[3 * j + c] as f64 - e[3 * j + c] as f64)
-            })
+            .map(|j| [0, 1, 2].map(|c| u[3 * j + c] as f64 - e[3 * j + c] as f64))
             .collect())
     }
 
@@ -963,7 +975,9 @@ impl GpuSimulation {
         let vb = self.chunks[k].v.clone();
         let v = self.read_back(&vb, i as u64 * bytes, bytes)?;
         let v: &[f32] = bytemuck::cast_slice(&v);
-        Ok((0..n).map(|j| [0, 1, 2].map(|c| v[3 * j + c] as f64)).collect())
+        Ok((0..n)
+            .map(|j| [0, 1, 2].map(|c| v[3 * j + c] as f64))
+            .collect())
     }
 
     /// The `element_outputs` pass at the current state and time, for every
@@ -1048,7 +1062,11 @@ impl GpuSimulation {
         q.write_buffer(&c.u, off, bytemuck::cast_slice(&uf));
         q.write_buffer(&c.u_err, off, bytemuck::cast_slice(&ue));
         q.write_buffer(&c.v, off, bytemuck::cast_slice(&vf));
-        q.write_buffer(&c.status, (i * 16) as u64, bytemuck::bytes_of(&layout::Status::NONE));
+        q.write_buffer(
+            &c.status,
+            (i * 16) as u64,
+            bytemuck::bytes_of(&layout::Status::NONE),
+        );
         self.errors[b] = None;
         Ok(())
     }
@@ -1061,9 +1079,11 @@ impl GpuSimulation {
             .iter()
             .flat_map(|fe| fe.iter().flat_map(|x| x.map(|c| c as f32)))
             .collect();
-        self.ctx
-            .queue
-            .write_buffer(&self.chunks[k].forces, (i * e * 96) as u64, bytemuck::cast_slice(&f));
+        self.ctx.queue.write_buffer(
+            &self.chunks[k].forces,
+            (i * e * 96) as u64,
+            bytemuck::cast_slice(&f),
+        );
         Ok(())
     }
 
@@ -1201,8 +1221,8 @@ impl Pipelines {
     fn new(ctx: &GpuContext) -> Result<Pipelines, GpuError> {
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let entry = |binding: u32, ty: wgpu::BufferBindingType, dynamic: bool| {
-            wgpu::BindGroupLayoutEntry {
+        let entry =
+            |binding: u32, ty: wgpu::BufferBindingType, dynamic: bool| wgpu::BindGroupLayoutEntry {
                 binding,
                 visibility: wgpu::ShaderStages::COMPUTE,
                 ty: wgpu::BindingType::Buffer {
@@ -1211,8 +1231,7 @@ impl Pipelines {
                     min_binding_size: None,
                 },
                 count: None,
-            }
-        };
+            };
         let mut entries = vec![
             entry(0, wgpu::BufferBindingType::Uniform, false),
             entry(1, wgpu::BufferBindingType::Uniform, true),
