@@ -468,7 +468,10 @@ fn golden_tongue_sagittal() {
         time_s: Some(0.5),
         ..RenderOptions::default()
     };
-    let r = render(&gpu, &tongue_frame(), &opts);
+    // With the obstacles: their mid-sagittal sections are drawn.
+    let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
+    let renderer = Renderer::new(&gpu, opts.msaa).unwrap();
+    let r = render_frame(&renderer, &tongue_frame(), &t.obstacles, &opts).unwrap();
     check_golden("tongue_sagittal", &gpu, &r.image);
 }
 

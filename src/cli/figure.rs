@@ -1,8 +1,644 @@
-//! `glossa figure` (being built).
+//! `glossa figure chapter --out DIR`: the chapter's Figures 6 to 9 from
+//! fresh runs on the default tongue, with a markdown table of the numbers
+//! beside the chapter's statements.
+//!
+//! Fig. 6, 7, 8: each of the eleven muscles at a = 0.1 for 500 ms (hyoid
+//! and mandible insertions fixed, obstacles in contact, no gravity, as the
+//! chapter's section 3.3), mid-sagittal cut (TRANS: front view), coloured by
+//! displacement (mm), von Mises strain (%) and von Mises stress (kPa); the
+//! muscle opaque, the rest of the tongue translucent, the rest shape as an
+//! outline. Fig. 9: no activation, gravity along -x (supine), for the soft
+//! tissue C10/C20 = 192/90 Pa and the toned one 1037/486 Pa, coloured by
+//! u_x (the vertical of a supine subject) on one shared scale.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use glossa::mesh::tongue::{generate, landmarks, Resolution, TongueModel};
+use glossa::mesh::vtu::{read_frame, write_frame, Field, Frame};
+use glossa::mesh::Obstacle;
+use glossa::muscle_names::{Muscle, MuscleName};
+use glossa::render::{
+    grid, render_frame, rest_points, text, write_atomic, write_png, FieldKind, Gpu, Highlight,
+    RenderOptions, Renderer, Title, View,
+};
+use glossa::solver::control::ActivationCurve;
+use glossa::solver::{Model, ModelConfig, Simulation};
+use image::RgbaImage;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Which figure set: `chapter` (Figures 6 to 9 of the reference chapter).
+    pub set: String,
+    /// Output folder for the PNGs and the markdown table.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Where the runs' final frames (.vtu) go (default: OUT/runs).
+    #[arg(long)]
+    pub runs: Option<PathBuf>,
+    /// Render the frames already in the runs folder instead of simulating
+    /// again (those missing are simulated).
+    #[arg(long)]
+    pub reuse: bool,
+    /// The tongue: full (the default model) or coarse (fast).
+    #[arg(long, default_value = "full")]
+    pub mesh: Resolution,
+    /// Activation level of each muscle run.
+    #[arg(long, default_value_t = 0.1)]
+    pub activation: f64,
+    /// Duration of each muscle run, s (the chapter: 500 ms).
+    #[arg(long, default_value_t = 0.5)]
+    pub duration: f64,
+    /// Duration of the supine gravity runs, s (long enough to settle).
+    #[arg(long, default_value_t = 1.0)]
+    pub gravity_duration: f64,
+    /// Size of one grid panel, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    pub panel: String,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("glossa figure is not available in this build yet")
+/// What one run gave.
+struct Run {
+    muscle: Option<Muscle>,
+    frame: Frame,
+    time_s: f64,
+    wall_s: f64,
+}
+
+fn config(model: &TongueModel) -> ModelConfig {
+    ModelConfig {
+        fixed_sets: vec![("hyoid".into(), 7), ("mandible".into(), 7)],
+        obstacles: model.obstacles.clone(),
+        ..ModelConfig::default()
+    }
+}
+
+/// Writes the current state as a frame (the fields of glossa::output's
+/// frames, by the same names).
+fn write_state(model: &TongueModel, sim: &Simulation, path: &Path) -> anyhow::Result<()> {
+    let positions = sim.positions();
+    let u: Vec<f64> = sim.state.u.iter().flatten().copied().collect();
+    let mut out = Vec::new();
+    sim.element_outputs(&mut out);
+    let take = |f: fn(&glossa::backend::cpu::element_outputs::ElementOutput) -> f64| -> Vec<f64> {
+        out.iter().map(f).collect()
+    };
+    let (strain, stress, stretch, act) = (
+        take(|o| o.von_mises_strain),
+        take(|o| o.von_mises_stress),
+        take(|o| o.fibre_stretch),
+        take(|o| o.activation),
+    );
+    write_frame(
+        path,
+        &model.mesh,
+        &positions,
+        &[Field {
+            name: "displacement",
+            components: 3,
+            values: &u,
+        }],
+        &[
+            Field {
+                name: "von_mises_strain",
+                components: 1,
+                values: &strain,
+            },
+            Field {
+                name: "von_mises_stress",
+                components: 1,
+                values: &stress,
+            },
+            Field {
+                name: "fibre_stretch",
+                components: 1,
+                values: &stretch,
+            },
+            Field {
+                name: "activation",
+                components: 1,
+                values: &act,
+            },
+        ],
+    )
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs to `duration` and writes the last frame to `path`; with `series`
+/// (a .pvd path and an interval), also every interval's frame beside it.
+fn simulate(
+    model: &TongueModel,
+    config: ModelConfig,
+    duration: f64,
+    path: &Path,
+    series: Option<(&Path, f64)>,
+) -> anyhow::Result<Frame> {
+    let m = Model::new(&model.mesh, &config)?;
+    let mut sim = Simulation::new(m)?;
+    if let Some((pvd, dt)) = series {
+        let dir = pvd.with_extension("");
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let stem = dir
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        let n = (duration / dt).round().max(1.0) as usize;
+        let mut entries = Vec::new();
+        for k in 0..=n {
+            let t = duration * k as f64 / n as f64;
+            sim.advance_to(t)?;
+            let name = format!("frame_{k:04}.vtu");
+            write_state(model, &sim, &dir.join(&name))?;
+            entries.push((t, format!("{stem}/{name}")));
+        }
+        glossa::mesh::vtu::write_pvd(pvd, &entries)
+            .with_context(|| format!("writing {}", pvd.display()))?;
+    } else {
+        sim.advance_to(duration)?;
+    }
+    write_state(model, &sim, path)?;
+    read_frame(path).with_context(|| format!("reading back {}", path.display()))
+}
+
+fn run_or_reuse(
+    reuse: bool,
+    path: &Path,
+    label: &str,
+    f: impl FnOnce() -> anyhow::Result<Frame>,
+) -> anyhow::Result<(Frame, f64)> {
+    let start = Instant::now();
+    if reuse && path.exists() {
+        eprintln!("glossa figure: {label}: reusing {}", path.display());
+        return Ok((read_frame(path)?, 0.0));
+    }
+    eprint!("glossa figure: {label}: simulating... ");
+    let frame = f()?;
+    let wall = start.elapsed().as_secs_f64();
+    eprintln!("{wall:.1} s");
+    Ok((frame, wall))
+}
+
+fn panel_size(s: &str) -> anyhow::Result<(u32, u32)> {
+    super::render::parse_size(s)
+}
+
+fn flags(frame: &Frame, muscle: Muscle) -> Vec<bool> {
+    frame
+        .cell_data
+        .get(&format!("muscle_{muscle}"))
+        .map(|(_, v)| v.iter().map(|&x| x != 0.0).collect())
+        .unwrap_or_else(|| vec![false; frame.cells.len()])
+}
+
+fn max_over(frame: &Frame, name: &str, mask: Option<&[bool]>) -> f64 {
+    frame.cell_data.get(name).map_or(f64::NAN, |(_, v)| {
+        v.iter()
+            .enumerate()
+            .filter(|(e, _)| mask.map_or(true, |m| m[*e]))
+            .map(|(_, x)| *x)
+            .fold(0.0, f64::max)
+    })
+}
+
+fn max_displacement(frame: &Frame) -> f64 {
+    frame
+        .point_data
+        .get("displacement")
+        .map_or(f64::NAN, |(_, u)| {
+            u.chunks_exact(3)
+                .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+                .fold(0.0, f64::max)
+        })
+}
+
+/// The smallest signed distance of a tongue node to the obstacle, m.
+fn min_distance(frame: &Frame, obstacle: &Obstacle) -> f64 {
+    frame
+        .points
+        .iter()
+        .map(|&p| obstacle.signed_distance(p).0)
+        .filter(|d| d.abs() < obstacle.thickness)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The chapter's description (section 3.4) of each muscle's action.
+fn chapter_statement(m: Muscle) -> &'static str {
+    match m {
+        Muscle::GGP => "global forward movement of the tongue body, elevation of its anterior part",
+        Muscle::GGM => "lowers the mid-part of the tongue around the mid-sagittal plane (grooving)",
+        Muscle::GGA => "lowers the anterior part of the tongue around the mid-sagittal plane (grooving)",
+        Muscle::VERT => "slight downward movement of the anterior part, grooving of the posterior part",
+        Muscle::TRANS => "shrinks the tongue transversally in its palatal region, slight forward movement of the tip",
+        Muscle::SL => "elevation of the tongue tip",
+        Muscle::IL => "lowering and backward movement of the tongue tip",
+        Muscle::STY => "elevates the dorsum and pulls the tongue body backwards; strain 120%, stress 90 kPa",
+        Muscle::HG => "pulls the tongue backward and downward, narrowing the pharyngeal region",
+        Muscle::GH | Muscle::MH => "(not described in section 3.4)",
+    }
+}
+
+/// The muscle whose run is also written as an animation.
+const ANIMATED: Muscle = Muscle::GGP;
+
+const LETTERS: &str = "abcdefghijk";
+const TEXT: [u8; 3] = [20, 20, 20];
+
+/// The twelfth cell of a grid: the caption.
+fn caption_panel(w: u32, h: u32, lines: &[String]) -> RgbaImage {
+    let mut img = RgbaImage::from_pixel(w, h, image::Rgba([255, 255, 255, 255]));
+    let px = h as f32 / 24.0;
+    let mut y = h as f32 * 0.12;
+    for (k, l) in lines.iter().enumerate() {
+        let size = if k == 0 { px * 1.25 } else { px };
+        text::draw(
+            &mut img,
+            l,
+            w as f32 * 0.06,
+            y,
+            size,
+            TEXT,
+            text::Align::Left,
+        );
+        y += size * 1.45;
+    }
+    img
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.set == "chapter",
+        "unknown figure set '{}' (the one set is `chapter`)",
+        args.set
+    );
+    anyhow::ensure!(
+        args.activation > 0.0 && args.activation <= 1.0,
+        "--activation must be in (0, 1]"
+    );
+    anyhow::ensure!(
+        args.duration > 0.0 && args.gravity_duration > 0.0,
+        "durations must be > 0"
+    );
+    let (pw, ph) = panel_size(&args.panel)?;
+    // The device first: without one, nothing is simulated or written.
+    let gpu = Gpu::new()?;
+    let renderer = Renderer::new(&gpu, 4)?;
+    let runs_dir = args.runs.clone().unwrap_or_else(|| args.out.join("runs"));
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::create_dir_all(&runs_dir)
+        .with_context(|| format!("creating {}", runs_dir.display()))?;
+    let tongue = generate(args.mesh);
+    eprintln!(
+        "glossa figure: {} tongue ({} hexahedra), a = {}, {} s per muscle, renderer on {}",
+        args.mesh,
+        tongue.mesh.elements.len(),
+        args.activation,
+        args.duration,
+        gpu.adapter
+    );
+
+    // Fig. 6-8 runs.
+    let mut runs = Vec::new();
+    for m in Muscle::ALL {
+        let path = runs_dir.join(format!("{m}.vtu"));
+        let mut cfg = config(&tongue);
+        cfg.activations = vec![(
+            MuscleName {
+                muscle: m,
+                side: None,
+            },
+            ActivationCurve::Constant {
+                level: args.activation,
+                start_s: 0.0,
+            },
+        )];
+        // The animation's muscle also keeps its frames every 50 ms.
+        let pvd = runs_dir.join(format!("{m}.pvd"));
+        let series =
+            (m == ANIMATED && !(args.reuse && pvd.exists())).then_some((pvd.as_path(), 0.05));
+        let reuse = args.reuse && (m != ANIMATED || pvd.exists());
+        let (frame, wall) = run_or_reuse(reuse, &path, m.abbreviation(), || {
+            simulate(&tongue, cfg, args.duration, &path, series)
+        })?;
+        runs.push(Run {
+            muscle: Some(m),
+            frame,
+            time_s: args.duration,
+            wall_s: wall,
+        });
+    }
+    // Fig. 9 runs.
+    let cases = [
+        (
+            "soft",
+            "C10 = 192 Pa, C20 = 90 Pa (current model)",
+            glossa::material::TissueParams::default(),
+        ),
+        (
+            "tone",
+            "C10 = 1037 Pa, C20 = 486 Pa (Buchaillard et al.)",
+            glossa::material::TissueParams::muscle_tone(),
+        ),
+    ];
+    let mut gravity = Vec::new();
+    for (key, _, tissue) in &cases {
+        let path = runs_dir.join(format!("supine_{key}.vtu"));
+        let mut cfg = config(&tongue);
+        cfg.tissue = *tissue;
+        cfg.gravity_m_s2 = [-9.81, 0.0, 0.0];
+        let (frame, wall) = run_or_reuse(args.reuse, &path, &format!("supine {key}"), || {
+            simulate(&tongue, cfg, args.gravity_duration, &path, None)
+        })?;
+        gravity.push(Run {
+            muscle: None,
+            frame,
+            time_s: args.gravity_duration,
+            wall_s: wall,
+        });
+    }
+
+    // Fig. 6-8.
+    let figures = [
+        (
+            6,
+            FieldKind::Displacement,
+            "fig6_displacement.png",
+            "Fig. 6: displacement (mm)",
+        ),
+        (
+            7,
+            FieldKind::VonMisesStrain,
+            "fig7_von_mises_strain.png",
+            "Fig. 7: von Mises strain (%)",
+        ),
+        (
+            8,
+            FieldKind::VonMisesStress,
+            "fig8_von_mises_stress.png",
+            "Fig. 8: von Mises stress (kPa)",
+        ),
+    ];
+    for (_, field, file, caption) in figures {
+        let mut panels = Vec::new();
+        for (k, r) in runs.iter().enumerate() {
+            let m = r.muscle.expect("a muscle run");
+            let view = if m == Muscle::TRANS {
+                View::Front
+            } else {
+                View::Sagittal
+            };
+            let opts = RenderOptions {
+                width: pw,
+                height: ph,
+                view,
+                field,
+                highlight: Highlight::Muscle(m.abbreviation().into()),
+                title: Title::Text(format!(
+                    "({}) {} ({}){}",
+                    &LETTERS[k..k + 1],
+                    m.abbreviation(),
+                    m.full_name(),
+                    if view == View::Front {
+                        ", front view"
+                    } else {
+                        ""
+                    }
+                )),
+                time_s: Some(r.time_s),
+                text_scale: 1.15,
+                ..RenderOptions::default()
+            };
+            panels.push(render_frame(&renderer, &r.frame, &tongue.obstacles, &opts)?.image);
+        }
+        panels.push(caption_panel(
+            pw,
+            ph,
+            &[
+                caption.to_string(),
+                format!(
+                    "Each muscle alone, a = {}, {} ms;",
+                    args.activation,
+                    args.duration * 1e3
+                ),
+                "hyoid and mandible insertions fixed.".into(),
+                "Mid-sagittal cut, seen from the right".into(),
+                "(anterior to the right); (g): front view.".into(),
+                "Muscle opaque, rest of the tongue".into(),
+                "translucent; palate, mandible, teeth and".into(),
+                "pharynx grey; black line: rest shape.".into(),
+                format!(
+                    "{} tongue, {} hexahedra.",
+                    args.mesh,
+                    tongue.mesh.elements.len()
+                ),
+            ],
+        ));
+        let img = grid(&panels, 4, [255, 255, 255]);
+        let path = args.out.join(file);
+        write_png(&img, &path)?;
+        eprintln!("glossa figure: {}", path.display());
+    }
+
+    // Fig. 9: one shared scale of u_x.
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for r in &gravity {
+        if let Some((a, b)) = FieldKind::DisplacementX.extract(&r.frame)?.range() {
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+    }
+    if !(hi > lo) {
+        hi = lo + 1.0;
+    }
+    let pharynx = tongue.obstacles.iter().find(|o| o.name == "pharynx");
+    let mut panels = Vec::new();
+    let mut touch = Vec::new();
+    for ((key, label, _), r) in cases.iter().zip(&gravity) {
+        let d = pharynx.map_or(f64::NAN, |p| min_distance(&r.frame, p));
+        // Rest distance, for the table.
+        let rest = Frame {
+            points: rest_points(&r.frame),
+            ..r.frame.clone()
+        };
+        let d0 = pharynx.map_or(f64::NAN, |p| min_distance(&rest, p));
+        touch.push((*key, *label, d, d0, max_displacement(&r.frame)));
+        let opts = RenderOptions {
+            width: pw * 3 / 2,
+            height: ph * 3 / 2,
+            view: View::Sagittal,
+            field: FieldKind::DisplacementX,
+            range: Some((lo, hi)),
+            highlight: Highlight::None,
+            title: Title::Text(format!(
+                "({}) supine, {label}",
+                if *key == "soft" { "left" } else { "right" }
+            )),
+            time_s: Some(r.time_s),
+            ..RenderOptions::default()
+        };
+        panels.push(render_frame(&renderer, &r.frame, &tongue.obstacles, &opts)?.image);
+    }
+    let row = grid(&panels, 2, [255, 255, 255]);
+    let strip = row.height() / 12;
+    let mut fig9 = RgbaImage::from_pixel(
+        row.width(),
+        row.height() + strip,
+        image::Rgba([255, 255, 255, 255]),
+    );
+    image::imageops::overlay(&mut fig9, &row, 0, 0);
+    let (w9, h9) = (fig9.width() as f32, row.height() as f32);
+    text::draw(
+        &mut fig9,
+        "Fig. 9: gravity along -x (supine), no activation. Colour: u_x in mm, the vertical of a supine subject \
+         (negative: toward the pharynx), one scale for both.",
+        w9 / 2.0,
+        h9 + strip as f32 * 0.25,
+        strip as f32 * 0.4,
+        TEXT,
+        text::Align::Centre,
+    );
+    let path9 = args.out.join("fig9_supine_gravity.png");
+    write_png(&fig9, &path9)?;
+    eprintln!("glossa figure: {}", path9.display());
+
+    // The animation: GGP's run, one colour scale over the frames.
+    let pvd = runs_dir.join(format!("{ANIMATED}.pvd"));
+    let entries = glossa::mesh::vtu::read_pvd(&pvd)?;
+    let gif = args.out.join(format!(
+        "{}_displacement.gif",
+        ANIMATED.abbreviation().to_ascii_lowercase()
+    ));
+    let opts = RenderOptions {
+        width: pw * 3 / 4,
+        height: ph * 3 / 4,
+        highlight: Highlight::Muscle(ANIMATED.abbreviation().into()),
+        ..RenderOptions::default()
+    };
+    glossa::render::anim::render_series(
+        &renderer,
+        &entries,
+        &tongue.obstacles,
+        &opts,
+        &glossa::render::anim::AnimationOutput {
+            frames_dir: None,
+            gif: Some(gif.clone()),
+            gif_delay_ms: 150,
+        },
+    )?;
+    eprintln!("glossa figure: {}", gif.display());
+
+    // The table.
+    let lm = landmarks(&tongue.mesh);
+    let mut md = String::new();
+    let _ = writeln!(md, "# The chapter's Figures 6 to 9, reproduced by glossa\n");
+    let _ = writeln!(
+        md,
+        "Made by `glossa figure chapter --mesh {}` on the {} tongue ({} hexahedra): each muscle alone at a = {} for {} ms, \
+         hyoid and mandible insertions fixed, contact with the obstacles, no gravity (the chapter's section 3.3). \
+         Strain is the von Mises equivalent logarithmic strain, stress the von Mises Cauchy stress, both the maximum \
+         over the activated muscle's elements at the end of the run; displacement the maximum over all nodes. \
+         Tip and dorsum: displacement (x forward, z up) of the most anterior and the highest mid-sagittal node. \
+         Renderer: {}.\n",
+        args.mesh,
+        args.mesh,
+        tongue.mesh.elements.len(),
+        args.activation,
+        args.duration * 1e3,
+        gpu.adapter
+    );
+    let _ = writeln!(md, "![Fig. 6](fig6_displacement.png)\n![Fig. 7](fig7_von_mises_strain.png)\n![Fig. 8](fig8_von_mises_stress.png)\n![Fig. 9](fig9_supine_gravity.png)\n![GGP, animated](ggp_displacement.gif)\n");
+    let _ = writeln!(md, "## Figures 6 to 8: one muscle at a time\n");
+    let _ = writeln!(
+        md,
+        "| muscle | max displacement (mm) | max von Mises strain (%) | max von Mises stress (kPa) | tip dx, dz (mm) | dorsum dx, dz (mm) | the chapter (section 3.4) |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---|");
+    let mut strain_range = (f64::INFINITY, 0.0f64);
+    let mut stress_max = (0.0f64, "");
+    for r in &runs {
+        let m = r.muscle.expect("muscle");
+        let mask = flags(&r.frame, m);
+        let strain = 100.0 * max_over(&r.frame, "von_mises_strain", Some(&mask));
+        let stress = 1e-3 * max_over(&r.frame, "von_mises_stress", Some(&mask));
+        strain_range = (strain_range.0.min(strain), strain_range.1.max(strain));
+        if stress > stress_max.0 {
+            stress_max = (stress, m.abbreviation());
+        }
+        let u = |n: usize| -> [f64; 3] {
+            r.frame
+                .point_data
+                .get("displacement")
+                .map_or([f64::NAN; 3], |(_, u)| {
+                    [1e3 * u[3 * n], 1e3 * u[3 * n + 1], 1e3 * u[3 * n + 2]]
+                })
+        };
+        let (tip, dorsum) = (u(lm.tip), u(lm.dorsum));
+        let _ = writeln!(
+            md,
+            "| {} | {:.1} | {:.0} | {:.1} | {:+.1}, {:+.1} | {:+.1}, {:+.1} | {} |",
+            m.abbreviation(),
+            1e3 * max_displacement(&r.frame),
+            strain,
+            stress,
+            tip[0],
+            tip[2],
+            dorsum[0],
+            dorsum[2],
+            chapter_statement(m)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe chapter: maximum strains of 50 to 120% across the muscles (120% for STY); glossa: {:.0} to {:.0}%.  \n\
+         The chapter: maximum stresses below 100 kPa, about 90 kPa for STY; glossa: largest {:.1} kPa ({}).\n",
+        strain_range.0, strain_range.1, stress_max.0, stress_max.1
+    );
+    let _ = writeln!(md, "## Figure 9: the supine tongue under gravity\n");
+    let _ = writeln!(
+        md,
+        "Gravity 9.81 m/s^2 along -x, no activation, {} s. Contact: the smallest signed distance of a tongue node to the \
+         pharyngeal wall (negative: pressed into it by the penalty contact); it touches when that is below 0.5 mm.\n",
+        args.gravity_duration
+    );
+    let _ = writeln!(md, "| tissue | max displacement (mm) | distance to the pharynx at rest (mm) | at the end (mm) | touches the pharynx | the chapter |");
+    let _ = writeln!(md, "|---|---:|---:|---:|---|---|");
+    for (key, label, d, d0, umax) in &touch {
+        let expect = if *key == "soft" {
+            "falls back in contact with the pharyngeal wall"
+        } else {
+            "muscle tone keeps it off the pharynx"
+        };
+        let _ = writeln!(
+            md,
+            "| {label} | {:.1} | {:.1} | {:.2} | {} | {expect} |",
+            1e3 * umax,
+            1e3 * d0,
+            1e3 * d,
+            if *d < 0.5e-3 { "yes" } else { "no" }
+        );
+    }
+    let wall: f64 = runs.iter().chain(&gravity).map(|r| r.wall_s).sum();
+    let reused = runs
+        .iter()
+        .chain(&gravity)
+        .filter(|r| r.wall_s == 0.0)
+        .count();
+    let note = if reused > 0 {
+        format!(
+            " ({reused} of the {} runs reused from {} with --reuse)",
+            runs.len() + gravity.len(),
+            runs_dir.display()
+        )
+    } else {
+        String::new()
+    };
+    let _ = writeln!(md, "\nSimulation wall time: {wall:.0} s{note}.");
+    let table = args.out.join("chapter_figures.md");
+    write_atomic(&table, md.as_bytes())?;
+    eprintln!("glossa figure: {}", table.display());
+    Ok(())
 }

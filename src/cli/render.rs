@@ -25,7 +25,7 @@ pub struct Args {
     /// The PNG to write (for a .pvd: its last frame, or the frame at --time).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// For a .pvd: the frame nearest this time, s.
+    /// For a .pvd: the frame nearest this time, s (for a .vtu: its time, for the title).
     #[arg(long)]
     pub time: Option<f64>,
     /// For a .pvd: write every frame as DIR/frame_0000.png, ...
@@ -248,6 +248,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     } else {
         let frame = read_frame(&args.result)?;
+        // A lone frame does not know its time: --time names it for the title.
+        let opts = RenderOptions {
+            time_s: args.time,
+            ..opts
+        };
         let r = render_frame(&renderer, &frame, &obstacles, &opts)?;
         let out = args.out.as_ref().expect("checked above");
         write_png(&r.image, out)?;

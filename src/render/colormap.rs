@@ -2,11 +2,13 @@
 //! perceptually uniform, readable in grey scale and by colour-blind readers.
 //!
 //! It is evaluated from the degree-6 polynomial fit by Matt Zucker
-//! (shadertoy "viridis approximation", CC0), which stays within 1/255 of
-//! matplotlib's table at its checked points, and sampled once into a
-//! 256-entry table. The GPU colours fragments from that same table (linear
-//! interpolation between entries) and the colour bar is drawn from it, so
-//! the bar's ends are exactly the colours of the field's extremes.
+//! (shadertoy "viridis approximation", CC0), which alone strays up to 3.5/255
+//! from matplotlib's table, plus a piecewise-linear correction that makes it
+//! pass exactly through the nine stops of viridis(9) (the matplotlib data as
+//! R's viridisLite lists it), and sampled once into a 256-entry table. The
+//! GPU colours fragments from that same table (linear interpolation between
+//! entries) and the colour bar is drawn from it, so the bar's ends are
+//! exactly the colours of the field's extremes.
 
 /// Entries of the table shared with the shader (`lut` in render_mesh.wgsl).
 pub const LUT_SIZE: usize = 256;
@@ -49,16 +51,44 @@ const C: [[f64; 3]; 7] = [
     ],
 ];
 
-/// viridis(t) for t in [0, 1] (clamped), sRGB components in [0, 1].
-pub fn viridis(t: f64) -> [f64; 3] {
-    let t = t.clamp(0.0, 1.0);
+/// viridis(9): matplotlib's viridis at t = 0, 1/8, ..., 1, 8-bit sRGB.
+pub const STOPS: [[u8; 3]; 9] = [
+    [0x44, 0x01, 0x54],
+    [0x47, 0x2D, 0x7B],
+    [0x3B, 0x52, 0x8B],
+    [0x2C, 0x72, 0x8E],
+    [0x21, 0x90, 0x8C],
+    [0x27, 0xAD, 0x81],
+    [0x5D, 0xC8, 0x63],
+    [0xAA, 0xDC, 0x32],
+    [0xFD, 0xE7, 0x25],
+];
+
+fn polynomial(t: f64) -> [f64; 3] {
     let mut out = [0.0; 3];
     for (k, o) in out.iter_mut().enumerate() {
         let mut v = C[6][k];
         for i in (0..6).rev() {
             v = C[i][k] + t * v;
         }
-        *o = v.clamp(0.0, 1.0);
+        *o = v;
+    }
+    out
+}
+
+/// viridis(t) for t in [0, 1] (clamped), sRGB components in [0, 1].
+pub fn viridis(t: f64) -> [f64; 3] {
+    let t = t.clamp(0.0, 1.0);
+    let x = t * 8.0;
+    let i = (x.floor() as usize).min(7);
+    let f = x - i as f64;
+    let correction =
+        |j: usize, k: usize| STOPS[j][k] as f64 / 255.0 - polynomial(j as f64 / 8.0)[k];
+    let p = polynomial(t);
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        let c = (1.0 - f) * correction(i, k) + f * correction(i + 1, k);
+        out[k] = (p[k] + c).clamp(0.0, 1.0);
     }
     out
 }
@@ -92,25 +122,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn matches_matplotlib() {
-        // matplotlib's viridis at 0, 0.25, 0.5, 0.75, 1.
-        let reference = [
-            (0.0, [68, 1, 84]),
-            (0.25, [59, 82, 139]),
-            (0.5, [33, 145, 140]),
-            (0.75, [94, 201, 98]),
-            (1.0, [253, 231, 37]),
-        ];
-        for (t, rgb) in reference {
-            let c = viridis(t);
+    fn passes_through_the_stops_and_stays_smooth() {
+        for (j, rgb) in STOPS.iter().enumerate() {
+            let c = viridis(j as f64 / 8.0);
             for k in 0..3 {
-                let got = c[k] * 255.0;
-                assert!(
-                    (got - rgb[k] as f64).abs() <= 4.0,
-                    "viridis({t})[{k}] = {got}, matplotlib {}",
-                    rgb[k]
-                );
+                assert!((c[k] * 255.0 - rgb[k] as f64).abs() < 0.01, "stop {j}");
             }
+        }
+        // Lightness grows monotonically (the point of viridis).
+        let lum = |c: [f64; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+        for i in 0..255 {
+            assert!(lum(viridis((i + 1) as f64 / 255.0)) > lum(viridis(i as f64 / 255.0)));
         }
     }
 }

@@ -444,6 +444,56 @@ pub fn mesh_draw_list(
     list
 }
 
+/// The section of a triangle surface by a plane, as flat ribbons of
+/// `width` lying in the plane (moved `lift` along its normal), each segment
+/// extended by half the width at both ends so that consecutive ones join.
+pub fn section_ribbons(
+    vertices: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    plane: ClipPlane,
+    width: f64,
+    lift: f64,
+    paint: &Paint,
+) -> Vec<[Vertex; 3]> {
+    let mut out = Vec::new();
+    let n = plane.normal;
+    for t in triangles {
+        let p = t.map(|i| vertices[i as usize]);
+        let d = p.map(|q| plane.distance(q));
+        let mut pts = Vec::with_capacity(2);
+        for k in 0..3 {
+            let (a, b) = (k, (k + 1) % 3);
+            if (d[a] >= 0.0) != (d[b] >= 0.0) {
+                pts.push(lerp3(p[a], p[b], d[a] / (d[a] - d[b])));
+            }
+        }
+        if pts.len() != 2 {
+            continue;
+        }
+        let (a, b) = (pts[0], pts[1]);
+        let along = sub3(b, a);
+        let len = norm(along);
+        if len <= 0.0 {
+            continue;
+        }
+        let e = [along[0] / len, along[1] / len, along[2] / len];
+        let side = cross3(e, n);
+        let h = 0.5 * width;
+        let corner = |q: [f64; 3], s_along: f64, s_side: f64| {
+            let mut c = [0.0; 3];
+            for k in 0..3 {
+                c[k] = q[k] + s_along * h * e[k] + s_side * h * side[k] + lift * n[k];
+            }
+            vertex(c, n, 0.0, paint)
+        };
+        let (a0, a1) = (corner(a, -1.0, -1.0), corner(a, -1.0, 1.0));
+        let (b0, b1) = (corner(b, 1.0, -1.0), corner(b, 1.0, 1.0));
+        out.push([a0, b0, b1]);
+        out.push([a0, b1, a1]);
+    }
+    out
+}
+
 pub(crate) fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }

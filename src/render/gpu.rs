@@ -426,7 +426,9 @@ impl<'g> Renderer<'g> {
                     0.0,
                     1.0,
                 );
-                rp.set_scissor_rect(v.x, v.y, v.width, v.height);
+                // No scissor: the viewport already bounds the geometry, and on
+                // wgpu's GL backend a scissor left by one pass also limits the
+                // next pass's clear.
                 rp.set_bind_group(0, &p.bind, &[]);
                 if let Some((b, n)) = &p.opaque {
                     rp.set_pipeline(&self.opaque);
@@ -491,6 +493,11 @@ impl<'g> Renderer<'g> {
                 .map_err(|e| RenderError::Gpu(format!("reading the read-back buffer: {e}")))?;
             for row in data.chunks_exact(padded as usize) {
                 out.extend_from_slice(&row[..unpadded as usize]);
+            }
+            // The images are opaque: what blending leaves in alpha (which
+            // differs between backends) is not part of the picture.
+            for px in out.chunks_exact_mut(4) {
+                px[3] = 255;
             }
         }
         readback.unmap();

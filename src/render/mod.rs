@@ -444,6 +444,7 @@ pub fn auto_title(field: FieldKind, muscle: Option<&(String, f64)>, time_s: Opti
 
 /// Colours for the painted groups, RGBA in [0, 1].
 const OBSTACLE_RGB: [f32; 3] = [0.74, 0.72, 0.68];
+const SECTION_RGB: [f32; 3] = [0.42, 0.40, 0.37];
 const REST_LINE_RGB: [u8; 3] = [25, 25, 25];
 const TEXT_RGB: [u8; 3] = [20, 20, 20];
 
@@ -571,25 +572,61 @@ pub fn render_frame(
     );
     let rest = rest_points(frame);
     let mut depth_points: Vec<[f64; 3]> = frame.points.iter().chain(&rest).copied().collect();
+    let mut extra_frame: Vec<[f64; 3]> = Vec::new();
     if opts.show_obstacles {
-        let obstacle_alpha = if clip.is_some() { 1.0 } else { 0.3 };
-        let paint = Paint {
-            color: [
-                OBSTACLE_RGB[0],
-                OBSTACLE_RGB[1],
-                OBSTACLE_RGB[2],
-                obstacle_alpha,
-            ],
-            field: false,
-            lit: true,
-        };
-        for o in obstacles {
-            let tris = surface_triangles(&o.vertices, &o.triangles, &paint);
-            depth_points.extend(o.vertices.iter().copied());
-            if obstacle_alpha < 1.0 {
-                list.translucent.extend(tris);
-            } else {
-                list.opaque.extend(tris);
+        match clip {
+            // Cut: the obstacles' own mid-sagittal sections, as ribbons in
+            // the cut plane just behind the tongue's cut face (the classic
+            // mid-sagittal contours of palate, teeth, mandible, pharynx).
+            Some(plane) => {
+                let (lo, hi) = bounds(&frame.points);
+                let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+                let paint = Paint {
+                    color: [SECTION_RGB[0], SECTION_RGB[1], SECTION_RGB[2], 1.0],
+                    field: false,
+                    lit: false,
+                };
+                let at_zero = ClipPlane {
+                    offset: 0.0,
+                    ..plane
+                };
+                let grow = 0.2 * extent;
+                let near = |p: [f32; 3]| {
+                    (0..3).all(|k| (p[k] as f64) > lo[k] - grow && (p[k] as f64) < hi[k] + grow)
+                };
+                for o in obstacles {
+                    let ribbons = geometry::section_ribbons(
+                        &o.vertices,
+                        &o.triangles,
+                        at_zero,
+                        0.014 * extent,
+                        1.5e-7,
+                        &paint,
+                    );
+                    // Frame the sections near the tongue too (the pharyngeal
+                    // wall behind the root, the palate above the dorsum).
+                    extra_frame.extend(
+                        ribbons
+                            .iter()
+                            .flatten()
+                            .map(|v| v.position)
+                            .filter(|&p| near(p))
+                            .map(|p| p.map(f64::from)),
+                    );
+                    list.opaque.extend(ribbons);
+                }
+            }
+            None => {
+                let paint = Paint {
+                    color: [OBSTACLE_RGB[0], OBSTACLE_RGB[1], OBSTACLE_RGB[2], 0.15],
+                    field: false,
+                    lit: true,
+                };
+                for o in obstacles {
+                    depth_points.extend(o.vertices.iter().copied());
+                    list.translucent
+                        .extend(surface_triangles(&o.vertices, &o.triangles, &paint));
+                }
             }
         }
     }
@@ -603,6 +640,7 @@ pub fn render_frame(
         .iter()
         .chain(&rest)
         .filter(keep)
+        .chain(&extra_frame)
         .copied()
         .collect();
     let aspect = viewport.width as f64 / viewport.height as f64;
@@ -700,6 +738,18 @@ pub fn render_frame(
             adapter: renderer.adapter().clone(),
         },
     })
+}
+
+fn bounds(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
 }
 
 /// Paints pixels of `mask` (RGBA, lit where R > 127) that have an unlit
@@ -949,4 +999,36 @@ pub fn label_panel(img: &mut RgbaImage, label: &str, px: f32) {
         TEXT_RGB,
         text::Align::Left,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_inside_the_range() {
+        let (t, step) = nice_ticks(0.0, 4.96);
+        assert_eq!(step, 1.0);
+        assert_eq!(t, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+        let (t, step) = nice_ticks(-4.42, 0.0);
+        assert_eq!(step, 1.0);
+        assert_eq!(t.first().copied(), Some(-4.0));
+        assert_eq!(format_tick(2.5, 2.5), "2.5");
+        assert_eq!(format_tick(0.05, 0.05), "0.05");
+        assert_eq!(format_tick(10.0, 5.0), "10");
+    }
+
+    #[test]
+    fn auto_title_names_muscle_activation_time_and_field() {
+        let t = auto_title(
+            FieldKind::VonMisesStress,
+            Some(&("STY".into(), 0.1)),
+            Some(0.5),
+        );
+        assert_eq!(t, "STY, a = 0.10, t = 500 ms: von Mises stress");
+        assert_eq!(
+            auto_title(FieldKind::Displacement, None, None),
+            "Displacement"
+        );
+    }
 }
