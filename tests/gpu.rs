@@ -474,8 +474,8 @@ fn a_batch_of_8_equals_8_single_runs() {
         assert!(scale > 0.0);
         assert!(diff <= 1e-6 * scale, "pattern {k}: {diff} vs {scale}");
         // And the CPU agrees: measured 1e-5 of the largest displacement for
-        // patterns 0-5 and 7. KNOWN DISCREPANCY, open: pattern 6 (VERT 0.11
-        // with the GGM ramp) differs by 6e-2 at 30 ms; it is printed, not
+        // patterns 0-5. KNOWN DISCREPANCY, open: patterns 6 (VERT 0.11) and 7
+        // (TRANS 0.12), both with the GGM ramp, differ by 6e-2 and 8e-3 at 30 ms; it is printed, not
         // asserted, until found (the batch-equals-singles check above holds).
         let mut cpu = Simulation::new(model.with_activations(p).unwrap()).unwrap();
         cpu.advance_to(t_end).unwrap();
