@@ -311,6 +311,59 @@ fn node_sets_at_the_insertions() {
 }
 
 #[test]
+fn mylohyoid_lines_and_styloglossus_insertions() {
+    for res in Resolution::ALL {
+        let m = model(res);
+        let mesh = &m.mesh;
+        let hyoid: HashSet<u32> = mesh.node_sets["hyoid"].iter().copied().collect();
+        let spine_x = tongue::MENTAL_SPINE_X_CM * 0.01;
+        // Two lateral lines along the base, one per side, between the
+        // hyoid seat and the mental spine, disjoint from the hyoid set.
+        let line = &mesh.node_sets["mylohyoid_line"];
+        let (lo, hi) = mesh.bounding_box();
+        let mut sides = [0usize; 2];
+        for &n in line {
+            let p = mesh.nodes[n as usize];
+            assert!(!hyoid.contains(&n));
+            assert!(p[2] < lo[2] + 0.35 * (hi[2] - lo[2]), "{p:?} is not low");
+            assert!(p[0] <= spine_x + 0.0071 && p[0] > lo[0] + 0.01, "{p:?}");
+            sides[usize::from(p[1] < 0.0)] += 1;
+        }
+        assert_eq!(sides[0], sides[1]);
+        assert!(sides[0] >= 4, "{res}: {sides:?}");
+        // One anchor per styloid, on its own side, pulling nodes of STY.
+        assert_eq!(m.anchors.len(), 2);
+        let sty = mesh.muscle("STY").unwrap();
+        let sty_nodes: HashSet<u32> = sty
+            .elements
+            .iter()
+            .flat_map(|&e| mesh.elements[e as usize])
+            .collect();
+        for a in &m.anchors {
+            assert_eq!(a.muscle.muscle, glossa::muscle_names::Muscle::STY);
+            assert!(a.max_force_n > 5.0 && a.max_force_n < 20.0);
+            let set = &mesh.node_sets[&a.node_set];
+            assert!(set.len() >= 8, "{res}: {} has {}", a.node_set, set.len());
+            for &n in set {
+                let p = mesh.nodes[n as usize];
+                assert!(sty_nodes.contains(&n));
+                assert!(p[1] * a.position_m[1] > 0.0, "{p:?} on the wrong side");
+                // The styloid is behind, above and lateral of its insertion.
+                assert!(a.position_m[0] < p[0] - 0.01 && a.position_m[2] > p[2] + 0.01);
+                assert!(a.position_m[1].abs() > p[1].abs());
+            }
+        }
+        // The mirrored pair.
+        let (l, r) = (&m.anchors[0], &m.anchors[1]);
+        assert_eq!(l.position_m[1], -r.position_m[1]);
+        assert_eq!(
+            mesh.node_sets[&l.node_set].len(),
+            mesh.node_sets[&r.node_set].len()
+        );
+    }
+}
+
+#[test]
 fn obstacles_are_clear_of_the_tongue_at_rest() {
     for res in Resolution::ALL {
         let m = model(res);
@@ -454,10 +507,11 @@ fn write_default_set_writes_every_file() {
 }
 
 /// Prints the displacement of the landmarks (mm) after 0.5 s of each muscle
-/// at activation 0.1 with the hyoid and mandible fixed: the chapter's
-/// section 3.4 directions. A probe for tuning the muscle layout (slow:
-/// about 2 minutes on the coarse mesh; `FULL=1` for the full one,
-/// `MUSCLES="GGP STY"` for a subset).
+/// at activation 0.1 with the default boundary conditions (the sets of
+/// `tongue::FIXED_SETS` fixed, the obstacles, the styloid anchors): the
+/// chapter's section 3.4 directions, which `tests/tongue_motion.rs` checks.
+/// A probe for the muscle layout (slow: about a minute on the coarse mesh;
+/// `FULL=1` for the full one, `MUSCLES="GGP STY"` for a subset).
 #[test]
 #[ignore]
 fn muscle_directions_probe() {
@@ -475,7 +529,11 @@ fn muscle_directions_probe() {
         std::env::var("MUSCLES").unwrap_or("GGA GGM GGP STY HG VERT TRANS SL IL GH MH".into());
     for name in list.split_whitespace() {
         let config = ModelConfig {
-            fixed_sets: vec![("hyoid".into(), 7), ("mandible".into(), 7)],
+            fixed_sets: tongue::FIXED_SETS
+                .iter()
+                .map(|s| (s.to_string(), 7))
+                .collect(),
+            obstacles: m.obstacles.clone(),
             activations: vec![(
                 MuscleName::parse(name).unwrap(),
                 ActivationCurve::Constant {
@@ -485,7 +543,8 @@ fn muscle_directions_probe() {
             )],
             ..Default::default()
         };
-        let model = Model::new(&m.mesh, &config).unwrap();
+        let mut model = Model::new(&m.mesh, &config).unwrap();
+        model.set_anchors(&m.mesh, &m.anchors).unwrap();
         let mut sim = Simulation::new(model).unwrap();
         sim.advance_to(0.5).unwrap();
         let x = sim.positions();

@@ -77,6 +77,33 @@
 //!   the greater horns of the U-shaped bone).
 //! - `mandible`: the insertion on the mental spine: base nodes within 0.7 cm
 //!   of x = 2.0 cm and within 1.5 cm of the midline.
+//! - `mylohyoid_line`: the lateral origin of the mylohyoid on the inner
+//!   surface of the mandible's body: the two lateral edges of the base
+//!   (t = +-1) from the end of the hyoid seat forward to the mental spine
+//!   (x <= 2.7 cm). Section 1: "the mandible and the mouth floor sustain the
+//!   tongue"; the floor (GH, MH) is the mesh's lowest layer, and a sling
+//!   only sustains when its edges are held: without them the base between
+//!   the hyoid and the spine sags and the tongue rolls over the spine.
+//!   ArtiSynth's tongue (`jawAttachments.txt`) holds lateral floor nodes to
+//!   the jaw in the same way.
+//! - `STY_L_insertion`, `STY_R_insertion`: the nodes of the STY elements of
+//!   each side in its entry region (s < 0.36), where the fibres from the
+//!   styloid reach the sides of the root; see Anchors.
+//!
+//! [`FIXED_SETS`] lists the sets the default boundary conditions hold
+//! fixed: `hyoid`, `mandible` and `mylohyoid_line`.
+//!
+//! # Anchors
+//!
+//! The styloglossus comes from outside the tongue: element fibre stress
+//! pulls tissue toward tissue and cannot pull the tongue toward the styloid.
+//! [`TongueModel::anchors`] ([`default_anchors`]) gives each styloid process
+//! as an external origin ([`crate::solver::anchors`]): a Hill-type
+//! point-to-point actuator from the styloid of each side to that side's
+//! insertion set, driven by STY_L / STY_R, with F_max =
+//! [`STY_MAX_FORCE_PER_SIDE_N`] (12 N: ArtiSynth's 24 N for STY taken as
+//! the pair). The STY element fibres stay for the intrinsic continuation of
+//! the muscle forward along the sides to the lower tip.
 //!
 //! # Muscles
 //!
@@ -140,30 +167,40 @@
 //!   tongue from z = -0.3 cm to the occlusal plane z = 2.3 cm, 5 mm outside
 //!   the tongue's plan-view outline (support-function offset), with a 1 cm
 //!   ledge of the mandible's body below at z = -0.3 cm and the occlusal
-//!   surface on top.
+//!   surface on top; and the anterior floor, under the free tip from the
+//!   mental spine forward to the wall, 3.5 mm below the base (the
+//!   symphysis and the anterior alveolar process under the sublingual
+//!   floor, which carry the tip).
 //! - `pharynx`: the posterior pharyngeal wall, 7 mm (along x) behind the
 //!   root's most posterior point, curved forward at the sides (0.12 y^2), from
 //!   z = -1 to 6.5 cm: a supine tongue (gravity along -x) falls back onto it.
 //! - `upper_teeth`: the upper teeth and maxillary alveolar arch above the
 //!   lower teeth (z = 2.4 to 3.7 cm), 6 mm outside the outline.
 //!
-//! Smallest gaps at rest (both resolutions): palate 5.6 mm, mandible 4.9 mm,
+//! Smallest gaps at rest (both resolutions): palate 5.6 mm, mandible 3.5 mm,
 //! pharynx 7.2 mm, upper teeth 6.4 mm.
 //!
 //! # Known limits
 //!
-//! With the hyoid and mandible sets fixed and a = 0.1 for 0.5 s, the
-//! coarse mesh reproduces the chapter's section 3.4 for GGA, GGM (blade and
-//! dorsum down), SL (tip up), IL (tip down and back), HG (back and down),
-//! TRANS (narrower, tip slightly forward) and VERT (front down), and GGP
-//! moves the root and body forward, but GGP lowers the blade instead of
-//! raising it, and STY retracts and lowers the tip without raising the
-//! dorsum: both need a pull toward a point outside the tongue (the
-//! styloid), which element-internal fibre stress cannot give. See the
-//! ignored `muscle_directions_probe` test in `tests/tongue_mesh.rs`.
+//! With [`FIXED_SETS`] fixed, the obstacles in contact, the styloid anchors
+//! and a = 0.1, the coarse mesh reproduces the chapter's section 3.4 for
+//! every muscle that `tests/tongue_motion.rs` checks: GGP moves the root and
+//! body forward and raises the dorsum of the palatal region, GGM lowers the
+//! mid-dorsum and GGA the blade, SL raises the tip, IL lowers and retracts
+//! it, STY raises the dorsum and pulls it back, HG pulls it back and down,
+//! TRANS narrows the tongue and VERT lowers the front. Two departures
+//! remain: under GGP the blade and the tip go down by about 3 mm (onto the
+//! anterior floor) instead of up, and most muscles lower the tip by a few
+//! millimetres. Both come from the profile: the base runs nearly flat from
+//! the mental spine 3 cm forward under the free tip, so the front is a slab
+//! hinged at the spine, and whatever raises the body behind the spine
+//! tips the slab down; in the chapter's and ArtiSynth's meshes the tip
+//! stands higher, over the symphysis. A new profile, not a tuning, is the
+//! fix.
 
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
-use crate::muscle_names::{Muscle, MuscleName};
+use crate::muscle_names::{Muscle, MuscleName, Side};
+use crate::solver::anchors::AnchorSpec;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -227,6 +264,16 @@ pub const STYLOID_LEFT_CM: [f64; 3] = [-6.8, 3.5, 5.0];
 /// The greater horn of the hyoid of the left side, cm.
 pub const HYOID_HORN_LEFT_CM: [f64; 3] = [-3.9, 1.7, -0.4];
 
+/// Maximal force of the styloglossus's extrinsic part, per side, N: half of
+/// the 24 N that ArtiSynth's tongue (Buchaillard et al. 2009,
+/// `MuscleMaxForce.txt`) gives the styloglossus, taken as the pair's total.
+pub const STY_MAX_FORCE_PER_SIDE_N: f64 = 12.0;
+
+/// Root-to-tip parameter s below which an STY element is in the entry
+/// region, where the fibres from the styloid reach the sides of the tongue
+/// (its nodes are the insertion of the styloid anchor).
+const STY_ENTRY_S: f64 = 0.36;
+
 /// Mesh resolution of the default tongue.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Resolution {
@@ -287,6 +334,38 @@ pub struct TongueModel {
     pub mesh: Mesh,
     /// In the order of [`OBSTACLE_NAMES`].
     pub obstacles: Vec<Obstacle>,
+    /// External muscle origins (the styloid processes), for
+    /// [`crate::solver::Model::set_anchors`]; their node sets are in the mesh.
+    pub anchors: Vec<AnchorSpec>,
+}
+
+/// The node sets of the default tongue that its boundary conditions hold
+/// fixed (all components): the hyoid seat, the mental spine and the
+/// mylohyoid lines.
+pub const FIXED_SETS: [&str; 3] = ["hyoid", "mandible", "mylohyoid_line"];
+
+/// The anchors of the default tongue: each styloid process pulling the
+/// insertion of its styloglossus (`STY_L_insertion`, `STY_R_insertion`).
+pub fn default_anchors() -> Vec<AnchorSpec> {
+    [
+        (Side::Left, 1.0, "STY_L_insertion"),
+        (Side::Right, -1.0, "STY_R_insertion"),
+    ]
+    .into_iter()
+    .map(|(side, sign, set)| AnchorSpec {
+        muscle: MuscleName {
+            muscle: Muscle::STY,
+            side: Some(side),
+        },
+        position_m: [
+            STYLOID_LEFT_CM[0] * CM,
+            sign * STYLOID_LEFT_CM[1] * CM,
+            STYLOID_LEFT_CM[2] * CM,
+        ],
+        node_set: set.into(),
+        max_force_n: STY_MAX_FORCE_PER_SIDE_N,
+    })
+    .collect()
 }
 
 /// Node indices of reference points of a tongue mesh.
@@ -605,7 +684,11 @@ pub fn try_generate(resolution: Resolution) -> Result<TongueModel, MeshError> {
     for o in &obstacles {
         o.validate(&mesh.source)?;
     }
-    Ok(TongueModel { mesh, obstacles })
+    Ok(TongueModel {
+        mesh,
+        obstacles,
+        anchors: default_anchors(),
+    })
 }
 
 fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
@@ -657,6 +740,7 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
     let b0 = shape.base.at(0.0).0;
     let mut hyoid = Vec::new();
     let mut mandible = Vec::new();
+    let mut mylohyoid = Vec::new();
     for k in 0..=nk {
         for j in 0..=nj {
             for i in 0..=ni {
@@ -669,8 +753,15 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
                 if seat || posterior_face {
                     hyoid.push(n);
                 }
-                if on_base && (x - MENTAL_SPINE_X_CM).abs() <= 0.7 && y.abs() <= 1.5 {
+                let spine = on_base && (x - MENTAL_SPINE_X_CM).abs() <= 0.7 && y.abs() <= 1.5;
+                if spine {
                     mandible.push(n);
+                }
+                // The mylohyoid's lateral origin on the mandible: the base's
+                // lateral edges from the hyoid seat to the mental spine.
+                let lateral = j == 0 || j == nj;
+                if on_base && lateral && !seat && x <= MENTAL_SPINE_X_CM + 0.7 {
+                    mylohyoid.push(n);
                 }
             }
         }
@@ -680,9 +771,32 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
     mesh.node_sets = BTreeMap::from([
         ("hyoid".to_string(), hyoid),
         ("mandible".to_string(), mandible),
+        ("mylohyoid_line".to_string(), mylohyoid),
     ]);
 
     mesh.muscles = build_muscles(shape, &mesh, &params);
+    // The styloglossus insertions: the nodes of its elements in the entry
+    // region, by side.
+    let sty = mesh
+        .muscles
+        .iter()
+        .find(|m| m.name.muscle == Muscle::STY)
+        .expect("the generator makes STY");
+    let mut insertion = [Vec::new(), Vec::new()];
+    for &e in &sty.elements {
+        if params[e as usize][0] < STY_ENTRY_S {
+            let side = usize::from(mesh.element_centroid(e as usize)[1] < 0.0);
+            insertion[side].extend_from_slice(&mesh.elements[e as usize]);
+        }
+    }
+    for (name, mut nodes) in ["STY_L_insertion", "STY_R_insertion"]
+        .into_iter()
+        .zip(insertion)
+    {
+        nodes.sort_unstable();
+        nodes.dedup();
+        mesh.node_sets.insert(name.to_string(), nodes);
+    }
     mesh
 }
 
@@ -881,20 +995,21 @@ fn rational_dir(q: f64) -> [f64; 3] {
 
 fn build_obstacles(shape: &Shape) -> Vec<Obstacle> {
     let samples = shape.boundary_samples();
+    let wall = arch(
+        "mandible",
+        &samples,
+        0.5,
+        &[
+            (1.0, 2.3, true),
+            (0.0, 2.3, false),
+            (0.0, 0.0, false),
+            (-0.3, -0.3, true),
+            (-1.0, -0.3, true),
+        ],
+    );
     vec![
         palate(shape),
-        arch(
-            "mandible",
-            &samples,
-            0.5,
-            &[
-                (1.0, 2.3, true),
-                (0.0, 2.3, false),
-                (0.0, 0.0, false),
-                (-0.3, -0.3, true),
-                (-1.0, -0.3, true),
-            ],
-        ),
+        merge(wall, anterior_floor(shape, &samples)),
         pharynx(&samples),
         arch(
             "upper_teeth",
@@ -982,6 +1097,56 @@ fn arch(name: &str, samples: &[[f64; 3]], gap: f64, profile: &[(f64, f64, bool)]
             [0.0, 0.0, -1.0]
         }
     })
+}
+
+/// Gap between the anterior floor and the base of the free tip, cm.
+const FLOOR_GAP_CM: f64 = 0.35;
+
+/// The floor in front of the mental spine, under the free tip: the lingual
+/// side of the symphysis and the anterior alveolar process with the
+/// sublingual floor on them, which carry the tip. It follows the base
+/// profile [`FLOOR_GAP_CM`] below it, from the mental spine forward and
+/// across the whole width, a little past the arch's wall so that the two
+/// meet; normal up.
+fn anterior_floor(shape: &Shape, samples: &[[f64; 3]]) -> Obstacle {
+    let x0 = MENTAL_SPINE_X_CM;
+    let front = samples
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let x1 = front + 0.5 + 0.3;
+    let half = samples
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::NEG_INFINITY, f64::max)
+        + 0.8;
+    let x_tip = shape.base.at(1.0).0[0];
+    let (nx, ny) = (24usize, 24usize);
+    let p: Vec<Vec<[f64; 3]>> = (0..=nx)
+        .map(|a| {
+            let x = x0 + (x1 - x0) * a as f64 / nx as f64;
+            let z = shape.base.at(shape.base_s_at_x(x.min(x_tip))).0[1] - FLOOR_GAP_CM;
+            (0..=ny)
+                .map(|b| {
+                    [
+                        x,
+                        half * (2 * b as isize - ny as isize) as f64 / ny as f64,
+                        z,
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    grid_surface("mandible", &p, |_, _| [0.0, 0.0, 1.0])
+}
+
+/// One obstacle made of the triangles of both.
+fn merge(mut a: Obstacle, b: Obstacle) -> Obstacle {
+    let offset = a.vertices.len() as u32;
+    a.vertices.extend(b.vertices);
+    a.triangles
+        .extend(b.triangles.into_iter().map(|t| t.map(|v| v + offset)));
+    a
 }
 
 /// The posterior pharyngeal wall, 7 mm behind the root.

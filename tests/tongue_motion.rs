@@ -1,0 +1,258 @@
+//! The chapter's directions of motion (section 3.4) on the coarse default
+//! tongue, and the volume change of a single-muscle activation.
+//!
+//! Each muscle runs once at a = 0.1 (the chapter's level) with the default
+//! model settings and the default tongue's boundary conditions: the node
+//! sets of [`tongue::FIXED_SETS`] held fixed (hyoid seat, mental spine,
+//! mylohyoid lines), its obstacles in contact, its styloid anchors. The runs
+//! last 0.2 s rather than the chapter's 0.5 s: with the chapter's damping
+//! (alpha = 20 /s) the coarse tongue has settled by then, every landmark
+//! within 0.4 mm of where it is at 0.5 s (see the `probe` test), and a run
+//! costs 2.5 times fewer steps. The nine runs share one pass over the
+//! muscles (rayon: the CPU passes of a 780-element mesh run on one thread,
+//! so two runs fill two cores).
+
+use glossa::backend::cpu::element_outputs::ElementOutput;
+use glossa::mesh::tongue::{self, Landmarks, Resolution, TongueModel};
+use glossa::muscle_names::MuscleName;
+use glossa::solver::control::ActivationCurve;
+use glossa::solver::{Model, ModelConfig, Simulation};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::sync::OnceLock;
+
+/// Duration of each run, s.
+const DURATION_S: f64 = 0.2;
+/// Activation level (the chapter's).
+const LEVEL: f64 = 0.1;
+/// Smallest displacement that counts as a motion, m.
+const CLEAR_M: f64 = 0.5e-3;
+
+const MUSCLES: [&str; 9] = [
+    "GGP", "GGM", "GGA", "SL", "IL", "STY", "HG", "TRANS", "VERT",
+];
+
+/// What one run leaves: landmark displacements (m), the change of the
+/// width (left minus right side, m) and the largest relative volume change
+/// seen during the run.
+#[derive(Clone, Debug)]
+struct Run {
+    tip: [f64; 3],
+    blade: [f64; 3],
+    dorsum: [f64; 3],
+    root: [f64; 3],
+    width: f64,
+    max_volume_change: f64,
+}
+
+fn tongue() -> &'static (TongueModel, Landmarks) {
+    static T: OnceLock<(TongueModel, Landmarks)> = OnceLock::new();
+    T.get_or_init(|| {
+        let t = tongue::generate(Resolution::Coarse);
+        let l = tongue::landmarks(&t.mesh);
+        (t, l)
+    })
+}
+
+/// The default tongue's boundary conditions and the default settings.
+fn simulation(muscle: &str) -> Simulation {
+    let (t, _) = tongue();
+    let config = ModelConfig {
+        fixed_sets: tongue::FIXED_SETS
+            .iter()
+            .map(|s| (s.to_string(), 7))
+            .collect(),
+        obstacles: t.obstacles.clone(),
+        activations: vec![(
+            MuscleName::parse(muscle).unwrap(),
+            ActivationCurve::Constant {
+                level: LEVEL,
+                start_s: 0.0,
+            },
+        )],
+        ..Default::default()
+    };
+    let mut model = Model::new(&t.mesh, &config).unwrap();
+    model.set_anchors(&t.mesh, &t.anchors).unwrap();
+    Simulation::new(model).unwrap()
+}
+
+fn run(muscle: &str) -> Run {
+    let (t, l) = tongue();
+    let mut sim = simulation(muscle);
+    let v0: f64 = sim.model.volumes.iter().sum();
+    let mut out: Vec<ElementOutput> = Vec::new();
+    let mut max_dv: f64 = 0.0;
+    for k in 1..=4 {
+        sim.advance_to(DURATION_S * k as f64 / 4.0).unwrap();
+        sim.element_outputs(&mut out);
+        let v: f64 = out.iter().map(|o| o.current_volume).sum();
+        max_dv = max_dv.max((v / v0 - 1.0).abs());
+    }
+    let x = sim.positions();
+    let d = |i: usize| [0, 1, 2].map(|k| x[i][k] - t.mesh.nodes[i][k]);
+    let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];
+    let w1 = x[l.left_side][1] - x[l.right_side][1];
+    Run {
+        tip: d(l.tip),
+        blade: d(l.blade),
+        dorsum: d(l.dorsum),
+        root: d(l.root),
+        width: w1 - w0,
+        max_volume_change: max_dv,
+    }
+}
+
+fn runs() -> &'static BTreeMap<&'static str, Run> {
+    static R: OnceLock<BTreeMap<&'static str, Run>> = OnceLock::new();
+    R.get_or_init(|| {
+        let t0 = std::time::Instant::now();
+        let r: BTreeMap<_, _> = MUSCLES.par_iter().map(|&m| (m, run(m))).collect();
+        let mm = |v: [f64; 3]| v.map(|c| (c * 1e4).round() / 10.0);
+        for (m, r) in &r {
+            println!(
+                "{m:6} tip {:?} blade {:?} dorsum {:?} root {:?} width {:+.1} mm, |dV| <= {:.3} %",
+                mm(r.tip),
+                mm(r.blade),
+                mm(r.dorsum),
+                mm(r.root),
+                r.width * 1e3,
+                r.max_volume_change * 100.0
+            );
+        }
+        println!(
+            "{} runs of {DURATION_S} s in {:.1} s",
+            r.len(),
+            t0.elapsed().as_secs_f64()
+        );
+        r
+    })
+}
+
+fn get(m: &str) -> &'static Run {
+    &runs()[m]
+}
+
+fn more(v: f64, than: f64, what: &str) {
+    assert!(
+        v > than,
+        "{what}: {:.2} mm (want > {:.2} mm)",
+        v * 1e3,
+        than * 1e3
+    );
+}
+
+#[test]
+fn ggp_moves_the_body_forward_and_raises_the_palatal_dorsum() {
+    let r = get("GGP");
+    // The root toward the mental spine, the body forward.
+    more(r.root[0], 5.0 * CLEAR_M, "GGP root forward");
+    more(r.dorsum[0], 5.0 * CLEAR_M, "GGP dorsum forward");
+    // "An elevation and a forward movement of the upper part of the tongue
+    // located in the palatal region" (section 1).
+    more(r.dorsum[2], CLEAR_M, "GGP dorsum up");
+}
+
+#[test]
+fn ggm_lowers_the_mid_dorsum() {
+    let r = get("GGM");
+    more(-r.dorsum[2], CLEAR_M, "GGM dorsum down");
+}
+
+#[test]
+fn gga_lowers_the_blade() {
+    let r = get("GGA");
+    more(-r.blade[2], CLEAR_M, "GGA blade down");
+}
+
+#[test]
+fn sl_raises_the_tip() {
+    let r = get("SL");
+    more(r.tip[2], CLEAR_M, "SL tip up");
+}
+
+#[test]
+fn il_lowers_and_retracts_the_tip() {
+    let r = get("IL");
+    more(-r.tip[2], CLEAR_M, "IL tip down");
+    more(-r.tip[0], CLEAR_M, "IL tip back");
+}
+
+#[test]
+fn sty_raises_the_dorsum_and_pulls_it_back() {
+    let r = get("STY");
+    more(r.dorsum[2], CLEAR_M, "STY dorsum up");
+    more(-r.dorsum[0], CLEAR_M, "STY dorsum back");
+}
+
+#[test]
+fn hg_pulls_back_and_down() {
+    let r = get("HG");
+    more(-r.dorsum[0], CLEAR_M, "HG dorsum back");
+    more(-r.dorsum[2], CLEAR_M, "HG dorsum down");
+    more(-r.root[2], CLEAR_M, "HG root down");
+}
+
+#[test]
+fn trans_narrows() {
+    let r = get("TRANS");
+    more(-r.width, 2.0 * CLEAR_M, "TRANS narrower");
+}
+
+#[test]
+fn vert_lowers_the_front() {
+    let r = get("VERT");
+    more(-r.blade[2], CLEAR_M, "VERT blade down");
+}
+
+#[test]
+fn single_muscle_volume_change_is_under_one_percent() {
+    for (m, r) in runs() {
+        assert!(
+            r.max_volume_change < 0.01,
+            "{m}: volume changed by {:.3} %",
+            r.max_volume_change * 100.0
+        );
+    }
+}
+
+/// Prints the landmark displacements of each muscle (`MUSCLES="GGP STY"`
+/// for a subset, `DUR=0.5` for the chapter's duration).
+#[test]
+#[ignore]
+fn probe() {
+    let (t, l) = tongue();
+    let dur: f64 = std::env::var("DUR")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.5);
+    let list = std::env::var("MUSCLES").unwrap_or(MUSCLES.join(" "));
+    let names: Vec<&str> = list.split_whitespace().collect();
+    let lines: Vec<String> = names
+        .par_iter()
+        .map(|&name| {
+            let mut sim = simulation(name);
+            let t0 = std::time::Instant::now();
+            sim.advance_to(dur).unwrap();
+            let x = sim.positions();
+            let d = |i: usize| {
+                [0, 1, 2].map(|k| ((x[i][k] - t.mesh.nodes[i][k]) * 1e4).round() / 10.0)
+            };
+            let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];
+            let w1 = x[l.left_side][1] - x[l.right_side][1];
+            format!(
+                "{name:6} tip {:?} blade {:?} dorsum {:?} root {:?} width {:+.1} mm; {} steps, {:.1} s",
+                d(l.tip),
+                d(l.blade),
+                d(l.dorsum),
+                d(l.root),
+                (w1 - w0) * 1e3,
+                sim.state.step,
+                t0.elapsed().as_secs_f64()
+            )
+        })
+        .collect();
+    for l in lines {
+        println!("{l}");
+    }
+}
