@@ -18,11 +18,17 @@
 //! kind = "constant"             # constant | ramp | piecewise
 //! level = 0.1
 //!
-//! [[boundary.fixed]]
+//! [[boundary.fixed]]              # default: hyoid, mandible, mylohyoid_line
 //! set = "hyoid"
 //! [[boundary.fixed]]
 //! set = "mandible"
 //! components = "xyz"
+//!
+//! [[anchor]]                      # default: the styloid anchors of the default tongue
+//! muscle = "STY_L"
+//! position_m = [-0.068, 0.035, 0.05]
+//! node_set = "STY_L_insertion"
+//! max_force_n = 12.0
 //!
 //! [solver]
 //! duration_s = 0.5
@@ -93,6 +99,7 @@ pub struct ScenarioFile {
     pub contact: ContactSpec,
     #[serde(default)]
     pub output: OutputSpec,
+    pub anchor: Option<Vec<AnchorToml>>,
 }
 
 /// Which mesh, and which obstacles.
@@ -140,32 +147,28 @@ pub struct ActivationSpec {
     pub curve: ActivationCurve,
 }
 
-#[derive(Clone, Debug, Deserialize)]
+/// Boundary conditions. Without `fixed`, the default tongue's insertions
+/// ([`tongue::FIXED_SETS`]: hyoid, mandible, mylohyoid_line) are fixed, those
+/// of them that the mesh has.
+#[derive(Clone, Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct BoundarySpec {
-    #[serde(default = "default_fixed")]
-    pub fixed: Vec<FixedSpec>,
+    pub fixed: Option<Vec<FixedSpec>>,
     #[serde(default)]
     pub prescribed: Vec<PrescribedSpec>,
 }
 
-fn default_fixed() -> Vec<FixedSpec> {
-    ["hyoid", "mandible"]
-        .iter()
-        .map(|s| FixedSpec {
-            set: (*s).into(),
-            components: "xyz".into(),
-        })
-        .collect()
-}
-
-impl Default for BoundarySpec {
-    fn default() -> Self {
-        BoundarySpec {
-            fixed: default_fixed(),
-            prescribed: vec![],
-        }
-    }
+/// An external muscle origin (`[[anchor]]`): a fixed point pulling a node
+/// set with a Hill-type force driven by the muscle's activation. Without any
+/// `[[anchor]]`, a mesh that has the default tongue's insertion sets
+/// (`STY_L_insertion`, `STY_R_insertion`) gets the styloid anchors.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnchorToml {
+    pub muscle: String,
+    pub position_m: [f64; 3],
+    pub node_set: String,
+    pub max_force_n: f64,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -439,6 +442,12 @@ impl Scenario {
                 format!("{} must be in (1e-5, 0.05) m", c.grid_spacing_m),
             ));
         }
+        if !(c.friction_coefficient >= 0.0 && c.friction_coefficient <= 10.0) {
+            return Err(value_err(
+                "contact.friction_coefficient",
+                format!("{} must be in [0, 10]", c.friction_coefficient),
+            ));
+        }
         let o = &raw.output;
         if !(o.frame_interval_s > 0.0) {
             return Err(value_err(
@@ -473,7 +482,7 @@ impl Scenario {
             activations.push((name, a.curve.clone()));
         }
         let mut fixed_sets = Vec::new();
-        for (i, f) in raw.boundary.fixed.iter().enumerate() {
+        for (i, f) in raw.boundary.fixed.iter().flatten().enumerate() {
             let mask = component_mask(&f.components).ok_or_else(|| -> crate::Error {
                 ScenarioError::Value {
                     file: file.into(),
@@ -510,6 +519,59 @@ impl Scenario {
         }
 
         let (mesh, builtin_obstacles) = load_mesh(&raw.mesh, base, file)?;
+        if raw.boundary.fixed.is_none() {
+            for set in tongue::FIXED_SETS {
+                if mesh.node_sets.contains_key(set) {
+                    fixed_sets.push((set.to_string(), 7));
+                }
+            }
+        }
+        let anchors = match &raw.anchor {
+            Some(list) => {
+                let mut v = Vec::new();
+                for (i, a) in list.iter().enumerate() {
+                    let line = entry_line(text, "anchor", i);
+                    let bad = |key: &str, message: String| -> crate::Error {
+                        ScenarioError::Value {
+                            file: file.into(),
+                            line,
+                            key: format!("anchor[{}].{key}", i + 1),
+                            message,
+                        }
+                        .into()
+                    };
+                    let muscle = MuscleName::parse(&a.muscle)
+                        .ok_or_else(|| bad("muscle", format!("unknown muscle '{}'", a.muscle)))?;
+                    if !(a.max_force_n >= 0.0 && a.max_force_n <= 1e4) {
+                        return Err(bad(
+                            "max_force_n",
+                            format!("{} must be in [0, 10000] N", a.max_force_n),
+                        ));
+                    }
+                    if a.position_m.iter().any(|x| !x.is_finite()) {
+                        return Err(bad("position_m", "must be finite".into()));
+                    }
+                    v.push(crate::solver::anchors::AnchorSpec {
+                        muscle,
+                        position_m: a.position_m,
+                        node_set: a.node_set.clone(),
+                        max_force_n: a.max_force_n,
+                    });
+                }
+                v
+            }
+            None => {
+                let defaults = tongue::default_anchors();
+                if defaults
+                    .iter()
+                    .all(|a| mesh.node_sets.contains_key(&a.node_set))
+                {
+                    defaults
+                } else {
+                    vec![]
+                }
+            }
+        };
         let obstacles = if !raw.contact.enabled {
             vec![]
         } else {
@@ -558,6 +620,7 @@ impl Scenario {
             contact: raw.contact.params,
             time_step: s.time_step,
             activations,
+            anchors,
         };
         Ok(Scenario {
             name: name.into(),

@@ -37,6 +37,23 @@ pub struct ModelConfig {
     pub time_step: TimeStepParams,
     /// Activation histories, by muscle name (`GGP`, `STY_L`, ...).
     pub activations: Vec<(MuscleName, ActivationCurve)>,
+    /// External muscle origins (point-to-point Hill actuators to node sets),
+    /// e.g. the styloid processes of the default tongue.
+    pub anchors: Vec<super::anchors::AnchorSpec>,
+}
+
+impl ModelConfig {
+    /// The default tongue's boundary conditions: its fixed sets
+    /// ([`crate::mesh::tongue::FIXED_SETS`]), its obstacles and its anchors,
+    /// with every other setting at its default.
+    pub fn for_tongue(tongue: &crate::mesh::tongue::TongueModel) -> ModelConfig {
+        ModelConfig {
+            fixed_sets: crate::mesh::tongue::FIXED_SETS.iter().map(|s| (s.to_string(), 7)).collect(),
+            obstacles: tongue.obstacles.clone(),
+            anchors: tongue.anchors.clone(),
+            ..Default::default()
+        }
+    }
 }
 
 /// Contact settings.
@@ -49,6 +66,10 @@ pub struct ContactParams {
     /// interpolation is exact for flat walls; the error on a wall of
     /// curvature radius R is about h^2 / (8 R), 0.05 mm for R = 1 cm).
     pub grid_spacing_m: f64,
+    /// Coulomb friction coefficient mu_f of every obstacle, in [0, 10]
+    /// (per obstacle: [`Model::set_obstacle_friction`]). Default 0
+    /// (frictionless). The law: [`crate::solver::contact`].
+    pub friction_coefficient: f64,
 }
 
 impl Default for ContactParams {
@@ -56,6 +77,7 @@ impl Default for ContactParams {
         ContactParams {
             stiffness_factor: 0.2,
             grid_spacing_m: 2e-3,
+            friction_coefficient: 0.0,
         }
     }
 }
@@ -99,6 +121,7 @@ impl Default for ModelConfig {
             contact: ContactParams::default(),
             time_step: TimeStepParams::default(),
             activations: vec![],
+            anchors: vec![],
         }
     }
 }
@@ -371,6 +394,14 @@ impl Model {
             .into());
         }
 
+        if !(c.friction_coefficient >= 0.0 && c.friction_coefficient <= 10.0) {
+            return Err(invalid(format!(
+                "contact friction_coefficient {} must be in [0, 10]",
+                c.friction_coefficient
+            ))
+            .into());
+        }
+
         let n_nodes = mesh.nodes.len();
         let n_elements = mesh.elements.len();
         let rho = config.tissue.density_kg_m3;
@@ -528,16 +559,14 @@ impl Model {
             .iter()
             .map(|o| {
                 o.validate(&o.name)?;
-                Ok(DistanceGrid::build(
-                    o,
-                    c.grid_spacing_m,
-                    2.0 * c.grid_spacing_m,
-                ))
+                let mut grid = DistanceGrid::build(o, c.grid_spacing_m, 2.0 * c.grid_spacing_m);
+                grid.friction_coefficient = c.friction_coefficient;
+                Ok(grid)
             })
             .collect::<Result<Vec<_>, crate::mesh::MeshError>>()?;
 
         let prescribed_progress = vec![None; prescribed.len()];
-        Ok(Model {
+        let mut model = Model {
             prescribed_progress,
             anchors: Default::default(),
             n_nodes,
@@ -572,7 +601,11 @@ impl Model {
             gravity_m_s2: config.gravity_m_s2,
             contact: c,
             time_step: ts,
-        })
+        };
+        if !config.anchors.is_empty() {
+            model.set_anchors(mesh, &config.anchors)?;
+        }
+        Ok(model)
     }
 
     /// Drives prescribed motion `k` (in the order of `ModelConfig::prescribed`)
@@ -593,6 +626,28 @@ impl Model {
             .map_err(|m| SolverError::Config(format!("progress history of motion {k}: {m}")))?;
         self.prescribed_progress[k] = Some(history);
         Ok(())
+    }
+
+    /// Sets the Coulomb friction coefficient of the obstacle named `name`
+    /// (see [`crate::solver::contact`]).
+    pub fn set_obstacle_friction(&mut self, name: &str, mu: f64) -> Result<(), SolverError> {
+        if !(0.0..=10.0).contains(&mu) {
+            return Err(SolverError::Config(format!(
+                "friction coefficient {mu} of obstacle {name} must be in [0, 10]"
+            )));
+        }
+        match self.obstacles.iter_mut().find(|g| g.name == name) {
+            Some(g) => {
+                g.friction_coefficient = mu;
+                Ok(())
+            }
+            None => Err(SolverError::Config(format!("no obstacle named {name}"))),
+        }
+    }
+
+    /// Whether any obstacle has friction (the node pass then keeps stick anchors).
+    pub fn has_friction(&self) -> bool {
+        self.obstacles.iter().any(|g| g.friction_coefficient > 0.0)
     }
 
     /// Displacement of the point with reference position `x` under
