@@ -635,3 +635,66 @@ fn png_writes_are_atomic_and_gif_animations_have_every_frame() {
         }
     }
 }
+
+#[test]
+fn the_cli_renders_a_frame_with_the_shipped_obstacles() {
+    let Some(_gpu) = gpu("the_cli_renders_a_frame_with_the_shipped_obstacles") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let vtu = dir.path().join("f.vtu");
+    let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
+    let u: Vec<f64> = t
+        .mesh
+        .nodes
+        .iter()
+        .flat_map(|p| [0.0, 0.0, 0.05 * (p[0] + 0.05)])
+        .collect();
+    let pos: Vec<[f64; 3]> = t
+        .mesh
+        .nodes
+        .iter()
+        .map(|p| [p[0], p[1], p[2] + 0.05 * (p[0] + 0.05)])
+        .collect();
+    glossa::mesh::vtu::write_frame(
+        &vtu,
+        &t.mesh,
+        &pos,
+        &[glossa::mesh::vtu::Field {
+            name: "displacement",
+            components: 3,
+            values: &u,
+        }],
+        &[],
+    )
+    .unwrap();
+    let png = dir.path().join("out.png");
+    let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glossa"))
+        .args([
+            "render",
+            vtu.to_str().unwrap(),
+            "--field",
+            "displacement_z",
+            "--view",
+            "oblique",
+        ])
+        .args([
+            "--size",
+            "320x240",
+            "--muscle",
+            "SL",
+            "--obstacles",
+            meshes.to_str().unwrap(),
+        ])
+        .args(["--out", png.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (320, 240));
+}

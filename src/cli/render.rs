@@ -240,7 +240,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let r = render_frame(&renderer, &frame, &obstacles, &o)?;
             write_png(&r.image, out)?;
             eprintln!(
-                "glossa render: {} ({}, t = {t} s, on {})",
+                "glossa render: {} ({}, on {})",
                 out.display(),
                 r.info.title,
                 gpu.adapter

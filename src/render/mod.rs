@@ -590,7 +590,7 @@ pub fn render_frame(
                     offset: 0.0,
                     ..plane
                 };
-                let grow = 0.2 * extent;
+                let grow = 0.1 * extent;
                 let near = |p: [f32; 3]| {
                     (0..3).all(|k| (p[k] as f64) > lo[k] - grow && (p[k] as f64) < hi[k] + grow)
                 };
