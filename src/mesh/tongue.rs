@@ -58,8 +58,8 @@
 //!   q = (s - 0.7)/0.3 in front of s = 0.7. These roundings are kept mild so
 //!   that the corner elements keep a scaled Jacobian above 0.28 (a single
 //!   mapped block cannot round its edges fully without flattening them).
-//! - Resolution: [`Resolution::Full`] is 26 x 22 x 12 elements (6,864
-//!   hexahedra, 8,073 nodes, close to the chapter's 6,534 / 8,679; a single
+//! - Resolution: [`Resolution::Full`] is 34 x 22 x 9 elements (6,732
+//!   hexahedra, 8,050 nodes, close to the chapter's 6,534 / 8,679; a single
 //!   structured block cannot have both numbers), [`Resolution::Coarse`] is
 //!   13 x 10 x 6 (780 hexahedra, 1,078 nodes) of the same shape. `t` takes
 //!   the values (2j - nj)/nj, exact negatives of each other, so that the node
@@ -279,7 +279,9 @@ const STY_ENTRY_S: f64 = 0.36;
 pub enum Resolution {
     /// 13 x 10 x 6 = 780 hexahedra, for fast tests.
     Coarse,
-    /// 26 x 22 x 12 = 6,864 hexahedra, 8,073 nodes: the default model.
+    /// 34 x 22 x 9 = 6,732 hexahedra, 8,050 nodes: the default model (nine
+    /// layers through the thickness, so that the thinnest, at the tip, are
+    /// not so thin that they set a tiny time step).
     Full,
 }
 
@@ -290,7 +292,7 @@ impl Resolution {
     pub fn grid(self) -> [usize; 3] {
         match self {
             Resolution::Coarse => [13, 10, 6],
-            Resolution::Full => [26, 22, 12],
+            Resolution::Full => [34, 22, 9],
         }
     }
 
