@@ -332,11 +332,74 @@ fn renders_are_deterministic() {
     assert!(a.image.as_raw() == b.image.as_raw(), "two renders differ");
 }
 
-/// The coarse default tongue with a made-up smooth displacement (up and
-/// forward, growing toward the tip), activation in GGP and strain in it.
+/// A tongue-like dome defined here (not by the tongue generator, which other
+/// work changes, so that the golden images only move when the renderer
+/// does): 10 x 6 x 4 hexahedra over x in [-5, 5] cm, narrowing toward the
+/// tip, arched on top; "GGP" is the mid-line fan of the posterior half.
+fn toy_tongue() -> (glossa::mesh::Mesh, Vec<glossa::mesh::Obstacle>) {
+    use std::f64::consts::PI;
+    let mut m = glossa::mesh::block([10, 6, 4], [1.0, 1.0, 1.0]);
+    let height = |s: f64| 0.012 + 0.02 * (PI * (0.15 + 0.7 * s)).sin();
+    for p in &mut m.nodes {
+        let (s, t, r) = (p[0], p[1], p[2]);
+        let half_width = 0.025 * (1.0 - 0.5 * s * s);
+        *p = [
+            -0.05 + 0.1 * s,
+            half_width * (2.0 * t - 1.0),
+            r * height(s) * (1.0 - 0.3 * (2.0 * t - 1.0).powi(2)),
+        ];
+    }
+    let ggp: Vec<u32> = (0..m.elements.len() as u32)
+        .filter(|&e| {
+            let c = m.element_centroid(e as usize);
+            c[1].abs() < 0.006 && c[0] < 0.01
+        })
+        .collect();
+    m.muscles.push(glossa::mesh::MuscleSet {
+        name: glossa::muscle_names::MuscleName::parse("GGP").unwrap(),
+        fibres: vec![[0.0, 0.0, 1.0]; ggp.len()],
+        elements: ggp,
+    });
+    let grid_surface = |name: &str, f: &dyn Fn(f64, f64) -> [f64; 3]| {
+        let n = 12u32;
+        let mut vertices = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                vertices.push(f(i as f64 / n as f64, j as f64 / n as f64));
+            }
+        }
+        let id = |i: u32, j: u32| i + (n + 1) * j;
+        let mut triangles = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        glossa::mesh::Obstacle {
+            name: name.into(),
+            vertices,
+            triangles,
+            thickness: 0.01,
+        }
+    };
+    let palate = grid_surface("palate", &|a, b| {
+        [
+            -0.04 + 0.09 * a,
+            0.03 * (2.0 * b - 1.0),
+            height(0.1 + 0.9 * a) + 0.006,
+        ]
+    });
+    let pharynx = grid_surface("pharynx", &|a, b| {
+        [-0.057, 0.03 * (2.0 * b - 1.0), -0.01 + 0.05 * a]
+    });
+    (m, vec![palate, pharynx])
+}
+
+/// The toy tongue with a made-up smooth displacement (up and forward,
+/// growing toward the tip), activation in GGP and strain in it.
 fn tongue_frame() -> Frame {
-    let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
-    let m = t.mesh;
+    let m = toy_tongue().0;
     let u: Vec<[f64; 3]> = m
         .nodes
         .iter()
@@ -469,9 +532,9 @@ fn golden_tongue_sagittal() {
         ..RenderOptions::default()
     };
     // With the obstacles: their mid-sagittal sections are drawn.
-    let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
+    let obstacles = toy_tongue().1;
     let renderer = Renderer::new(&gpu, opts.msaa).unwrap();
-    let r = render_frame(&renderer, &tongue_frame(), &t.obstacles, &opts).unwrap();
+    let r = render_frame(&renderer, &tongue_frame(), &obstacles, &opts).unwrap();
     check_golden("tongue_sagittal", &gpu, &r.image);
 }
 

@@ -383,15 +383,16 @@ pub fn surface_triangles(
         .collect()
 }
 
-/// The triangles of a hexahedral mesh as the renderer shows it: the
-/// boundary of the whole mesh, or of the `highlight` elements opaque and the
-/// rest translucent; with `clip`, the polygons on the plane (the shader
-/// discards the far side of everything).
+/// The paints of the two parts of a mesh.
 pub struct MeshPaint {
     pub opaque: Paint,
     pub translucent: Paint,
 }
 
+/// The triangles of a hexahedral mesh as the renderer shows it: the
+/// boundary of the whole mesh, or of the `highlight` elements opaque and the
+/// rest translucent; with `clip`, the polygons on the plane (the shader
+/// discards the far side of everything).
 pub fn mesh_draw_list(
     points: &[[f64; 3]],
     cells: &[[u32; 8]],
