@@ -8,6 +8,38 @@
 //! k_c = factor * m_a / dt^2 (see [`contact_stiffness`]): a fixed fraction
 //! of the node's own explicit stability limit 4 m / dt^2, so contact never
 //! sets the time step and penetrations recover within a few steps.
+//!
+//! # Coulomb friction
+//!
+//! Each obstacle has a friction coefficient mu_f ([`DistanceGrid::friction_coefficient`],
+//! set for all obstacles by [`crate::solver::model::ContactParams::friction_coefficient`],
+//! per obstacle by [`crate::solver::Model::set_obstacle_friction`]; default 0,
+//! frictionless). The law is the regularised (penalty) Coulomb law with a
+//! stick/slip return map, the standard one of explicit codes. A node in
+//! contact with an obstacle carries a stick anchor a (a displacement, m),
+//! set to its displacement u when contact begins and forgotten when it ends.
+//! With n = grad d / |grad d| the unit normal, f_n = k_c (-d) >= 0 the
+//! normal force and k_t the tangential stiffness:
+//!
+//! ```text
+//! s       = (I - n n) (u - a)              tangential slip since sticking
+//! f_trial = -k_t s
+//! stick:  |f_trial| <= mu_f f_n  ->  f_t = f_trial                (a unchanged)
+//! slip:   |f_trial| >  mu_f f_n  ->  f_t = -mu_f f_n s / |s|,
+//!                                    a  <- u - (mu_f f_n / k_t) s / |s|
+//! ```
+//!
+//! so |f_t| <= mu_f f_n always, a sticking node creeps at most
+//! mu_f f_n / k_t (the regularisation), and a sliding one is opposed by
+//! mu_f f_n along its slip. The tangential stiffness is the normal one,
+//! k_t = k_c = factor * m / dt^2: it acts in the tangent plane, orthogonal
+//! to the normal spring, so the node's largest contact eigenvalue stays
+//! factor * m / dt^2, the same fraction of the explicit limit 4 m / dt^2 as
+//! frictionless contact (the time step is unchanged). The anchors are a
+//! flat array of one [f64; 3] per node and obstacle (NaN: not in contact),
+//! written only by the node's own update in the node pass (no atomics). With
+//! mu_f = 0 nothing is computed and the frictionless result is unchanged to
+//! the bit.
 
 use crate::mesh::Obstacle;
 
@@ -39,6 +71,8 @@ pub struct DistanceGrid {
     pub distance_m: Vec<f64>,
     /// Penetration depth beyond which a point is taken to be behind the surface.
     pub thickness_m: f64,
+    /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
+    pub friction_coefficient: f64,
 }
 
 impl DistanceGrid {
@@ -141,6 +175,7 @@ impl DistanceGrid {
             dims,
             distance_m,
             thickness_m: obstacle.thickness,
+            friction_coefficient: 0.0,
         }
     }
 
@@ -150,6 +185,17 @@ impl DistanceGrid {
 
     /// Trilinear signed distance and its gradient at `p`; `None` outside the grid.
     pub fn sample(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        self.sample_impl(p, false)
+    }
+
+    /// As [`DistanceGrid::sample`], but `None` also where the grid proves
+    /// the point at least a cell diagonal away from the surface (no contact).
+    pub fn sample_near(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        self.sample_impl(p, true)
+    }
+
+    #[inline]
+    fn sample_impl(&self, p: [f64; 3], near_only: bool) -> Option<(f64, [f64; 3])> {
         let mut cell = [0u32; 3];
         let mut w = [0.0; 3];
         for a in 0..3 {
@@ -162,6 +208,12 @@ impl DistanceGrid {
             w[a] = s - c as f64;
         }
         let [i, j, k] = cell;
+        // The signed distance is 1-Lipschitz, so a corner farther than the
+        // cell diagonal from the surface proves the whole cell free: no
+        // contact, and no need of the other seven corners (most samples).
+        if near_only && self.at(i, j, k) > 1.8 * self.spacing_m {
+            return None;
+        }
         let c = |di: u32, dj: u32, dk: u32| self.at(i + di, j + dj, k + dk);
         let (wx, wy, wz) = (w[0], w[1], w[2]);
         let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
@@ -187,7 +239,7 @@ impl DistanceGrid {
     /// The penalty force on a node at `p` with contact stiffness `k` (N/m),
     /// and the penalty energy 1/2 k d^2. Zero when not penetrating.
     pub fn penalty_force(&self, p: [f64; 3], k: f64) -> ([f64; 3], f64) {
-        match self.sample(p) {
+        match self.sample_near(p) {
             Some((d, g)) if d < 0.0 && d > -self.thickness_m => {
                 let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
                 if len == 0.0 {
@@ -198,6 +250,49 @@ impl DistanceGrid {
             }
             _ => ([0.0; 3], 0.0),
         }
+    }
+}
+
+impl DistanceGrid {
+    /// The Coulomb friction force on a node at position `p` with
+    /// displacement `u` and contact stiffness `k` (normal and tangential),
+    /// updating its stick anchor `anchor` (NaN when not in contact; see the
+    /// module doc for the law). Zero, and the anchor forgotten, when the node
+    /// does not penetrate or the obstacle is frictionless.
+    pub fn friction_force(
+        &self,
+        p: [f64; 3],
+        u: [f64; 3],
+        k: f64,
+        anchor: &mut [f64; 3],
+    ) -> [f64; 3] {
+        let mu = self.friction_coefficient;
+        let contact = match self.sample_near(p) {
+            Some((d, g)) if mu > 0.0 && d < 0.0 && d > -self.thickness_m => {
+                let len = dot(g, g).sqrt();
+                (len > 0.0).then(|| (-d * k, [g[0] / len, g[1] / len, g[2] / len]))
+            }
+            _ => None,
+        };
+        let Some((f_n, n)) = contact else {
+            *anchor = [f64::NAN; 3];
+            return [0.0; 3];
+        };
+        if anchor[0].is_nan() {
+            *anchor = u;
+        }
+        let r = sub(u, *anchor);
+        let rn = dot(r, n);
+        let s = [r[0] - rn * n[0], r[1] - rn * n[1], r[2] - rn * n[2]];
+        let slip = dot(s, s).sqrt();
+        let cap = mu * f_n;
+        if k * slip <= cap {
+            return [-k * s[0], -k * s[1], -k * s[2]];
+        }
+        let t = [s[0] / slip, s[1] / slip, s[2] / slip];
+        let back = cap / k;
+        *anchor = [u[0] - back * t[0], u[1] - back * t[1], u[2] - back * t[2]];
+        [-cap * t[0], -cap * t[1], -cap * t[2]]
     }
 }
 
@@ -232,5 +327,50 @@ mod tests {
         let (f, _) = g.penalty_force([0.0, 0.0, 0.001], 100.0);
         assert_eq!(f, [0.0; 3]);
         assert!(g.sample([1.0, 0.0, 0.0]).is_none());
+    }
+
+    #[test]
+    fn friction_sticks_below_the_cap_and_slides_above_it() {
+        let o = Obstacle {
+            name: "floor".into(),
+            vertices: vec![
+                [-0.01, -0.01, 0.0],
+                [0.01, -0.01, 0.0],
+                [0.01, 0.01, 0.0],
+                [-0.01, 0.01, 0.0],
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            thickness: 0.005,
+        };
+        let mut g = DistanceGrid::build(&o, 0.001, 0.001);
+        let k = 100.0;
+        let mut a = [f64::NAN; 3];
+        // Frictionless: nothing, and no anchor.
+        let f = g.friction_force([0.0, 0.0, -0.001], [0.0, 0.0, -0.001], k, &mut a);
+        assert_eq!(f, [0.0; 3]);
+        assert!(a[0].is_nan());
+        g.friction_coefficient = 0.5;
+        // Contact begins at u = (0, 0, -1 mm): f_n = 0.1 N, cap 0.05 N.
+        let u0 = [0.0, 0.0, -0.001];
+        assert_eq!(g.friction_force(u0, u0, k, &mut a), [0.0; 3]);
+        assert_eq!(a, u0);
+        // Slip of 0.3 mm in x: trial 0.03 N < cap, stick (spring force).
+        let u1 = [0.0003, 0.0, -0.001];
+        let f = g.friction_force(u1, u1, k, &mut a);
+        assert!(
+            (f[0] + 0.03).abs() < 1e-12 && f[1] == 0.0 && f[2].abs() < 1e-12,
+            "{f:?}"
+        );
+        assert_eq!(a, u0);
+        // 2 mm: trial 0.2 N > cap: slides, force -cap along the slip, anchor
+        // dragged to 0.5 mm behind the node.
+        let u2 = [0.002, 0.0, -0.001];
+        let f = g.friction_force(u2, u2, k, &mut a);
+        assert!((f[0] + 0.05).abs() < 1e-12, "{f:?}");
+        assert!((a[0] - 0.0015).abs() < 1e-12);
+        // Out of contact: the anchor is forgotten.
+        let u3 = [0.002, 0.0, 0.001];
+        assert_eq!(g.friction_force(u3, u3, k, &mut a), [0.0; 3]);
+        assert!(a[0].is_nan());
     }
 }

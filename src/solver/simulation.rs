@@ -6,7 +6,9 @@ use crate::backend::cpu::element_forces::{
     element_force_with_history, element_forces_with_history,
 };
 use crate::backend::cpu::element_outputs::{element_outputs_with_history, ElementOutput};
-use crate::backend::cpu::node_update::{external_force, gather_force, node_update, NodeStep};
+use crate::backend::cpu::node_update::{
+    external_force, gather_force, node_update_with_friction, NodeStep,
+};
 use crate::backend::cpu::stable_time_step::stable_time_step;
 
 /// The evolving state: u(n), v(n - 1/2) and the damping tally.
@@ -60,6 +62,9 @@ pub struct Simulation {
     history_next: Vec<f64>,
     activation: Vec<f64>,
     contact_k: Vec<f64>,
+    /// Coulomb stick anchors, max(1, obstacles) per node (NaN: not in
+    /// contact; see [`crate::solver::contact`]).
+    stick: Vec<[f64; 3]>,
     dt: f64,
     steps_since_check: u32,
     stats: TimeStepStats,
@@ -123,6 +128,7 @@ impl Simulation {
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
             activation,
             contact_k,
+            stick: vec![[f64::NAN; 3]; n * model.obstacles.len().max(1)],
             dt,
             steps_since_check: 0,
             stats: TimeStepStats {
@@ -186,7 +192,7 @@ impl Simulation {
             dt,
             dt_velocity,
         };
-        if let Err(bad) = node_update(
+        if let Err(bad) = node_update_with_friction(
             model,
             step,
             &self.forces,
@@ -194,6 +200,7 @@ impl Simulation {
             &mut state.u,
             &mut state.v,
             &mut state.damping_work,
+            &mut self.stick,
         ) {
             return Err(SolverError::Diverged {
                 node: model.node_ids[bad.node],
@@ -345,6 +352,12 @@ impl Simulation {
             }
         }
         total
+    }
+
+    /// The Coulomb stick anchors, max(1, obstacles) per node, node-major
+    /// (NaN: not in contact with that obstacle); see [`crate::solver::contact`].
+    pub fn stick_anchors(&self) -> &[[f64; 3]] {
+        &self.stick
     }
 
     /// Current node positions x = X + u.

@@ -5,6 +5,8 @@
 //! f = sum over (e, a) of n of f_e,a  +  m g  +  sum_obstacles k_c (-d) grad d / |grad d|
 //!     +  sum over the anchor strands of n of F_i (A - x) / |A - x|
 //!        (`anchor_force`, see [`crate::solver::anchors`]; activation at t(n))
+//!     +  sum_obstacles f_t  (Coulomb friction, `friction_force`, see
+//!        [`crate::solver::contact`]; updates the node's stick anchors)
 //! v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
 //! u(n+1)   = u(n) + dt v(n+1/2),
 //!
@@ -77,7 +79,31 @@ pub fn external_force(
     (f, energy)
 }
 
-/// Runs the pass over all nodes in parallel.
+/// Coulomb friction force on node `n` at displacement `u_n`, summed over
+/// the frictional obstacles, updating the node's stick anchors `stick` (one
+/// per obstacle). Only surface nodes are tested.
+#[inline]
+pub fn friction_force(
+    model: &Model,
+    contact_stiffness: &[f64],
+    n: usize,
+    u_n: [f64; 3],
+    stick: &mut [[f64; 3]],
+) -> [f64; 3] {
+    let mut f = [0.0; 3];
+    if model.on_surface[n] {
+        let x0 = model.reference_positions[n];
+        let x = [x0[0] + u_n[0], x0[1] + u_n[1], x0[2] + u_n[2]];
+        for (grid, a) in model.obstacles.iter().zip(stick.iter_mut()) {
+            let ft = grid.friction_force(x, u_n, contact_stiffness[n], a);
+            f = [f[0] + ft[0], f[1] + ft[1], f[2] + ft[2]];
+        }
+    }
+    f
+}
+
+/// Runs the pass over all nodes in parallel (frictional obstacles start
+/// with no stick anchors: see [`node_update_with_friction`]).
 #[allow(clippy::too_many_arguments)]
 pub fn node_update(
     model: &Model,
@@ -88,14 +114,59 @@ pub fn node_update(
     v: &mut [[f64; 3]],
     damping_work: &mut [f64],
 ) -> Result<(), DivergedNode> {
+    let mut stick = vec![[f64::NAN; 3]; u.len() * model.obstacles.len().max(1)];
+    node_update_with_friction(
+        model,
+        step,
+        forces,
+        contact_stiffness,
+        u,
+        v,
+        damping_work,
+        &mut stick,
+    )
+}
+
+/// Runs the pass over all nodes in parallel; `stick` holds the stick
+/// anchors, max(1, obstacles) per node (NaN: not in contact), and is
+/// updated by each node's own update.
+#[allow(clippy::too_many_arguments)]
+pub fn node_update_with_friction(
+    model: &Model,
+    step: NodeStep,
+    forces: &[[[f64; 3]; 8]],
+    contact_stiffness: &[f64],
+    u: &mut [[f64; 3]],
+    v: &mut [[f64; 3]],
+    damping_work: &mut [f64],
+    stick: &mut [[f64; 3]],
+) -> Result<(), DivergedNode> {
     let alpha = model.damping_alpha_per_s;
     let d = step.dt_velocity;
-    let pass = |(n, ((un, vn), wn)): (usize, ((&mut [f64; 3], &mut [f64; 3]), &mut f64))| {
+    let per = model.obstacles.len().max(1);
+    assert_eq!(
+        stick.len(),
+        u.len() * per,
+        "stick anchors: max(1, obstacles) per node"
+    );
+    let friction = model.has_friction();
+    type Item<'a> = (
+        usize,
+        (
+            ((&'a mut [f64; 3], &'a mut [f64; 3]), &'a mut f64),
+            &'a mut [[f64; 3]],
+        ),
+    );
+    let pass = |(n, (((un, vn), wn), an)): Item| {
         let c = model.node_constraint[n];
         let fi = gather_force(model, forces, n);
         let (mut fe, _) = external_force(model, contact_stiffness, n, *un);
         let fa = anchor_force(model, n, *un, *vn, step.time_next - step.dt);
         fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
+        if friction {
+            let ff = friction_force(model, contact_stiffness, n, *un, an);
+            fe = [fe[0] + ff[0], fe[1] + ff[1], fe[2] + ff[2]];
+        }
         let prescribed = if c.motion_mask != 0 {
             model.prescribed_displacement(
                 c.motion as usize,
@@ -136,6 +207,7 @@ pub fn node_update(
             .with_min_len(512)
             .zip(v.par_iter_mut())
             .zip(damping_work.par_iter_mut())
+            .zip(stick.par_chunks_mut(per))
             .enumerate()
             .filter_map(pass)
             .min_by_key(|b| b.node)
@@ -143,6 +215,7 @@ pub fn node_update(
         u.iter_mut()
             .zip(v.iter_mut())
             .zip(damping_work.iter_mut())
+            .zip(stick.chunks_mut(per))
             .enumerate()
             .filter_map(pass)
             .min_by_key(|b| b.node)
