@@ -420,7 +420,7 @@ fn finds_undeclared_mooney_c01() {
     }
     let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
     // The truth is incompressible: hold the penalty stiff so that the
-    // default 4 MPa penalty's compliance at these stresses does not count.
+    // default 1 MPa penalty's compliance at these stresses does not count.
     let toml =
         uniaxial_toml(&names, sigma, "").replace("c20 = 50.0", "c20 = 50.0\nbulk_modulus = 1.0e9");
     let r = run(&case.write(&toml));
@@ -662,4 +662,135 @@ fn real_muscle_compression_data() {
     assert!(!r.residual.consistent_with_noise);
     assert_eq!(r.selected.as_deref(), Some("viscoelastic"));
     assert!(r.improvement > 2.0, "improvement {}", r.improvement);
+}
+
+fn compression_dataset(size: [f64; 3], mesh: [usize; 3], strain: f64, n: usize) -> Dataset {
+    let (t, l) = ramp_hold(1.0 - strain, 10.0, 10.0, n);
+    let disp: Vec<f64> = l.iter().map(|l| (1.0 - l) * size[2]).collect();
+    Dataset {
+        name: "block".into(),
+        kind: Kind::Compression,
+        file: PathBuf::new(),
+        measured: Measured::ForceN,
+        time_s: t.clone(),
+        drive: disp,
+        data: vec![0.0; t.len()],
+        noise: None,
+        specimen: Specimen::Block {
+            size_m: size,
+            plates: Plates::Frictionless,
+        },
+        mesh,
+    }
+}
+
+/// Contact plates at a vanishing friction coefficient against the
+/// prescribed frictionless plates: they differ only by the penalty's
+/// penetration (force / k_c at the plate nodes), under 2.5% at 20% strain on
+/// this mesh with kappa = 250 mu (the penetration grows as kappa falls,
+/// since k_c scales with m / dt^2).
+#[test]
+fn contact_plates_without_friction_agree_with_prescribed_plates() {
+    let tissue = TissueParams {
+        c10_pa: 400.0,
+        c20_pa: 150.0,
+        bulk_modulus_pa: 2e5,
+        ..Default::default()
+    };
+    let ds = compression_dataset([0.02, 0.02, 0.01], [3, 3, 2], 0.2, 8);
+    let plates = forward::predict(
+        &forward::Physical {
+            tissue,
+            friction: 0.0,
+        },
+        &ds,
+    )
+    .unwrap();
+    let contact = forward::solver_with_friction(
+        &forward::Physical {
+            tissue,
+            friction: 1e-9,
+        },
+        &ds,
+    )
+    .unwrap();
+    for k in 1..plates.len() {
+        let err = (contact[k] / plates[k] - 1.0).abs();
+        println!(
+            "{:.4e} N vs {:.4e} N ({:.2}%)",
+            contact[k],
+            plates[k],
+            100.0 * err
+        );
+        assert!(err < 0.025);
+    }
+}
+
+/// Undeclared plate friction: a flat block (20 x 20 x 10 mm) compressed by
+/// 20% between plates with Coulomb friction mu_f = 0.3, made by the solver
+/// on a finer mesh (6 x 6 x 4 elements in the octant) than the fit's
+/// (3 x 3 x 2), with a uniaxial tension test of the same tissue (the
+/// independent closed form) that pins C10 and C20; the experiment declares
+/// frictionless plates. Slow (each compression evaluation is a solver run
+/// of about a second on two cores): run with --ignored.
+#[test]
+#[ignore]
+fn finds_undeclared_plate_friction() {
+    let tissue = TissueParams {
+        c10_pa: BASE.c10,
+        c20_pa: BASE.c20,
+        bulk_modulus_pa: 2e5,
+        ..Default::default()
+    };
+    let mu = 0.3;
+    let sigma_f = 2e-3;
+    let sigma_s = 5.0;
+    let fine = compression_dataset([0.02, 0.02, 0.01], [6, 6, 4], 0.2, 16);
+    let f = forward::predict(
+        &forward::Physical {
+            tissue,
+            friction: mu,
+        },
+        &fine,
+    )
+    .unwrap();
+    let f = add_noise(&f, sigma_f, 51);
+    let mut case = Case::new();
+    case.csv(
+        "c.csv",
+        "time_s,displacement_m,force_n",
+        &columns(&fine.time_s, &fine.drive, &f),
+    );
+    let (t, l) = ramp_hold(1.3, 10.0, 10.0, 30);
+    let s = add_noise(&uniaxial_truth(&BASE, &t, &l, false), sigma_s, 52);
+    case.csv(
+        "u.csv",
+        "time_s,stretch,nominal_stress_pa",
+        &columns(&t, &l, &s),
+    );
+    let toml = format!(
+        "[[dataset]]\nkind = \"compression\"\nfile = \"c.csv\"\nnoise = {sigma_f}\nspecimen_m = [0.02, 0.02, 0.01]\nplates = \"frictionless\"\nmesh = [3, 3, 2]\n\n\
+         [[dataset]]\nkind = \"uniaxial\"\nfile = \"u.csv\"\nnoise = {sigma_s}\n\n{}\
+         [candidates]\ntry = [\"yeoh_c30\", \"mooney_c01\", \"friction\"]\n",
+        DECLARED.replace("c20 = 50.0", "c20 = 50.0\nbulk_modulus = 2.0e5")
+    );
+    let r = run(&case.write(&toml));
+    assert!(!r.residual.consistent_with_noise);
+    assert_eq!(r.selected.as_deref(), Some("friction"));
+    // mu_f within 15%; each dataset's RMSE within 1.5 times its noise.
+    assert!(
+        (param(&r, "friction") / mu - 1.0).abs() < 0.15,
+        "mu_f {}",
+        param(&r, "friction")
+    );
+    assert!(
+        r.final_fit.datasets[0].rmse < 1.5 * sigma_f,
+        "{}",
+        r.final_fit.datasets[0].rmse
+    );
+    assert!(
+        r.final_fit.datasets[1].rmse < 1.5 * sigma_s,
+        "{}",
+        r.final_fit.datasets[1].rmse
+    );
 }

@@ -106,7 +106,19 @@ pub fn levenberg_marquardt(
                 1.0
             };
             xp[c] += sign * h;
-            let rp = residual(&to_p(&xp))?;
+            // A step the model refuses (a joint constraint the box bounds do
+            // not know, e.g. the material's kappa >= C10, with the fit on its
+            // edge) is taken to the other side instead.
+            let (rp, sign) = match residual(&to_p(&xp)) {
+                Ok(rp) => (rp, sign),
+                Err(first) => {
+                    xp[c] = x[c] - sign * h;
+                    match residual(&to_p(&xp)) {
+                        Ok(rp) => (rp, -sign),
+                        Err(_) => return Err(first),
+                    }
+                }
+            };
             for i in 0..n {
                 j[(i, c)] = (rp[i] - r[i]) / (sign * h);
             }

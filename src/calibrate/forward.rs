@@ -213,7 +213,20 @@ pub fn shear(tissue: &TissueParams, time: &[f64], gamma: &[f64]) -> Vec<f64> {
 }
 
 /// The solver kinds: compression between plates, flat-punch indentation.
+/// With a friction coefficient > 0 the plate or punch is a rigid contact
+/// obstacle with Coulomb friction ([`solver_with_friction`]); at 0 it is
+/// the frictionless (or bonded) prescribed face below.
 fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
+    let bonded = matches!(
+        ds.specimen,
+        Specimen::Block {
+            plates: Plates::Bonded,
+            ..
+        }
+    );
+    if p.friction > 0.0 && !bonded {
+        return solver_with_friction(p, ds);
+    }
     let (size, top, bottom_mask, top_mask, radius) = match ds.specimen {
         Specimen::Block { size_m, plates } => {
             let m = if plates == Plates::Bonded { 7 } else { 4 };
@@ -308,6 +321,192 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
         if k >= skip {
             // Quarter model: four times the force the tissue exerts on the plate.
             out.push(4.0 * sim.tissue_force_on(&nodes)[2]);
+        }
+    }
+    Ok(out)
+}
+
+/// Time scale and damping of a quasi-static run of height `height`: the
+/// factor s that maps data time to solver time (600 lowest periods per unit
+/// strain at the fastest rate), the lowest period t1 and the tissue with its
+/// relaxation times scaled by s.
+fn quasi_static(p: &Physical, t: &[f64], d: &[f64], height: f64) -> (f64, f64, TissueParams) {
+    let t1 = {
+        let mu = p.tissue.shear_modulus_pa() * p.tissue.prony.instantaneous_factor();
+        4.0 * height / (mu / p.tissue.density_kg_m3).sqrt()
+    };
+    let rate = t
+        .windows(2)
+        .zip(d.windows(2))
+        .map(|(tw, dw)| (dw[1] - dw[0]).abs() / height / (tw[1] - tw[0]))
+        .fold(0.0, f64::max);
+    let s = (600.0 * rate * t1).max(1e-12);
+    let mut tissue = p.tissue;
+    for tau in tissue.prony.tau_s.iter_mut() {
+        *tau = (*tau * s).max(1e-6);
+    }
+    (s, t1, tissue)
+}
+
+/// A rigid square plate in the plane z = `z`, of half-width `half`, facing
+/// -z (the specimen below it).
+fn plate_below_facing_down(name: &str, z: f64, half: f64, thickness: f64) -> crate::mesh::Obstacle {
+    crate::mesh::Obstacle {
+        name: name.into(),
+        vertices: vec![
+            [-half, -half, z],
+            [-half, half, z],
+            [half, half, z],
+            [half, -half, z],
+        ],
+        // Counter-clockwise seen from below (normal -z).
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        thickness,
+    }
+}
+
+/// A rigid flat disc of radius `r` centred on the z axis in the plane z =
+/// `z`, facing -z (a flat punch seen from the block below it).
+fn punch_facing_down(z: f64, r: f64, thickness: f64) -> crate::mesh::Obstacle {
+    let n = 48;
+    let mut vertices = vec![[0.0, 0.0, z]];
+    for i in 0..n {
+        let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+        // The polygon circumscribes the circle (its edge midpoints at r).
+        let rr = r / (std::f64::consts::PI / n as f64).cos();
+        vertices.push([rr * a.cos(), rr * a.sin(), z]);
+    }
+    let triangles = (0..n as u32)
+        .map(|i| [0, 1 + (i + 1) % n as u32, 1 + i])
+        .collect();
+    crate::mesh::Obstacle {
+        name: "punch".into(),
+        vertices,
+        triangles,
+        thickness,
+    }
+}
+
+/// Compression between plates with Coulomb friction, and flat-punch
+/// indentation with a frictional punch: the plate or punch is a static
+/// rigid obstacle (penalty contact with friction coefficient `p.friction`,
+/// [`crate::solver::contact`]) and the specimen is driven into it from the
+/// other side, which is the same relative motion (the response is
+/// quasi-static and there is no gravity).
+///
+/// - `compression`: an octant of the block (symmetry planes x = 0, y = 0
+///   and the mid-height plane z = 0, whose nodes move up by half the
+///   measured displacement with x, y free); the plate at z = h/2.
+/// - `indentation`: a quarter of the block (x = 0, y = 0), its bonded base
+///   moved up by the depth; the punch (a disc of the indenter's radius) at
+///   the top face's height.
+///
+/// The force is the tissue force on the driven nodes (4 times, quarter
+/// sections). The contact penetration (force / k_c) is a few micrometres
+/// at these loads; `tests/calibrate.rs` checks that at a vanishing
+/// coefficient this model agrees with the prescribed frictionless plates.
+pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
+    let (t, d, skip) = with_start(&ds.time_s, &ds.drive, 0.0);
+    let dmax = d.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    if dmax <= 0.0 {
+        return Err("the displacement history is zero throughout".into());
+    }
+    let (mesh, obstacle, driven_fraction, base_mask, height) = match ds.specimen {
+        Specimen::Block { size_m, plates } => {
+            if plates == Plates::Bonded {
+                return Err("bonded plates cannot slide: friction has no meaning".into());
+            }
+            let half_h = 0.5 * size_m[2];
+            let mesh = crate::mesh::block(ds.mesh, [0.5 * size_m[0], 0.5 * size_m[1], half_h]);
+            let half = 2.0 * size_m[0].max(size_m[1]);
+            (
+                mesh,
+                plate_below_facing_down("plate", half_h, half, half_h),
+                0.5,
+                4u8,
+                half_h,
+            )
+        }
+        Specimen::Indented { size_m, radius_m } => {
+            let h = size_m[2];
+            let mesh = crate::mesh::block(ds.mesh, [0.5 * size_m[0], 0.5 * size_m[1], h]);
+            (mesh, punch_facing_down(h, radius_m, 0.5 * h), 1.0, 7u8, h)
+        }
+        Specimen::Homogeneous => return Err("not a solver kind".into()),
+    };
+    // The same time scale as the prescribed-plate model of the full height.
+    let full_height = match ds.specimen {
+        Specimen::Block { size_m, .. } => size_m[2],
+        _ => height,
+    };
+    let (s, t1, tissue) = quasi_static(p, &t, &d, full_height);
+    let t0 = t[0];
+    let sim_t: Vec<f64> = t.iter().map(|x| (x - t0) * s).collect();
+    let min_cell = {
+        let size = match ds.specimen {
+            Specimen::Block { size_m, .. } => [0.5 * size_m[0], 0.5 * size_m[1], 0.5 * size_m[2]],
+            Specimen::Indented { size_m, .. } => [0.5 * size_m[0], 0.5 * size_m[1], size_m[2]],
+            Specimen::Homogeneous => unreachable!(),
+        };
+        (0..3)
+            .map(|i| size[i] / ds.mesh[i] as f64)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let config = ModelConfig {
+        tissue,
+        damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
+        fixed_sets: vec![("x0".into(), 1), ("y0".into(), 2)],
+        prescribed: vec![(
+            "z0".into(),
+            base_mask,
+            RigidMotion {
+                centre_m: [0.0; 3],
+                axis: [0.0, 1.0, 0.0],
+                angle_deg: 0.0,
+                translation_m: [0.0, 0.0, driven_fraction * dmax],
+                start_s: 0.0,
+                duration_s: 1.0,
+            },
+        )],
+        obstacles: vec![obstacle],
+        contact: crate::solver::model::ContactParams {
+            friction_coefficient: p.friction,
+            // A plane is exact on any grid: a spacing of about a cell.
+            grid_spacing_m: min_cell.clamp(2e-5, 0.04),
+            // Half the explicit limit's m / dt^2 (the node's own bound is
+            // 4 m / dt^2): stable, and the penetration, force / k_c, is 2.5
+            // times smaller than at the default 0.2.
+            stiffness_factor: 0.5,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
+    model
+        .set_progress_history(
+            0,
+            ProgressHistory {
+                times_s: sim_t.clone(),
+                values: d.iter().map(|x| x / dmax).collect(),
+            },
+        )
+        .map_err(|e| e.to_string())?;
+    let nodes = mesh.node_sets["z0"].clone();
+    let mut sim = Simulation::new(model).map_err(|e| e.to_string())?;
+    let mut out = Vec::with_capacity(ds.time_s.len());
+    let steps_limit = 2_000_000u64;
+    for (k, &ts) in sim_t.iter().enumerate() {
+        if ts > 0.0 {
+            sim.advance_to(ts).map_err(|e| e.to_string())?;
+        }
+        if sim.state.step > steps_limit {
+            return Err(format!(
+                "more than {steps_limit} solver steps: the run is too long"
+            ));
+        }
+        if k >= skip {
+            // The driven nodes are pushed up; the tissue holds them back.
+            out.push(-4.0 * sim.tissue_force_on(&nodes)[2]);
         }
     }
     Ok(out)

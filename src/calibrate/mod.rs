@@ -410,11 +410,25 @@ fn candidate_variants(
             ])
         }
         "friction" => {
-            if !solver {
-                Err("not applicable: no compression or indentation dataset (homogeneous tests have no plate contact)".into())
-            } else {
-                Err("not available yet: the solver has no plate or indenter friction law (plates are frictionless or bonded)".into())
+            if has("friction") {
+                return Err("already declared (friction is a free parameter)".into());
             }
+            if !solver {
+                return Err("not applicable: no compression or indentation dataset (homogeneous tests have no plate contact)".into());
+            }
+            let slides = exp.datasets.iter().any(|d| match d.specimen {
+                experiment::Specimen::Block { plates, .. } => {
+                    plates == experiment::Plates::Frictionless
+                }
+                experiment::Specimen::Indented { .. } => true,
+                experiment::Specimen::Homogeneous => false,
+            });
+            if !slides {
+                return Err("not applicable: every plate is bonded (nothing slides)".into());
+            }
+            // Coulomb friction of the plates or the punch (contact obstacles
+            // with the solver's stick/slip law, forward::solver_with_friction).
+            Ok(vec![vec![("friction".into(), 0.2)]])
         }
         other => Err(format!("unknown candidate {other}")),
     }
@@ -493,6 +507,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
             Err(why) => c.note = why,
             Ok(variants) => {
                 let mut best: Option<FitSummary> = None;
+                let mut errors: Vec<String> = Vec::new();
                 for added in variants {
                     let mut s = spec.clone();
                     s.name = name.clone();
@@ -504,14 +519,22 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
                         s.fixed.remove(&p);
                         s.free.push(free_param(&p, v, exp));
                     }
-                    if let Ok((f, _)) = fit_spec(exp, &s) {
-                        if best.as_ref().map(|b| f.bic < b.bic).unwrap_or(true) {
-                            best = Some(f);
+                    match fit_spec(exp, &s) {
+                        Ok((f, _)) => {
+                            if best.as_ref().map(|b| f.bic < b.bic).unwrap_or(true) {
+                                best = Some(f);
+                            }
                         }
+                        Err(e) => errors.push(e),
                     }
                 }
                 match best {
-                    None => c.note = "every refit failed (the forward model failed)".into(),
+                    None => {
+                        c.note = format!(
+                            "every refit failed (the forward model failed: {})",
+                            errors.join("; ")
+                        )
+                    }
                     Some(f) => {
                         c.tried = true;
                         c.params = f.params.clone();
