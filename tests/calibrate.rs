@@ -732,9 +732,8 @@ fn contact_plates_without_friction_agree_with_prescribed_plates() {
 /// (3 x 3 x 2), with a uniaxial tension test of the same tissue (the
 /// independent closed form) that pins C10 and C20; the experiment declares
 /// frictionless plates. Slow (each compression evaluation is a solver run
-/// of about a second on two cores): run with --ignored.
+/// of about a second on two cores): about two minutes, the slowest test.
 #[test]
-#[ignore]
 fn finds_undeclared_plate_friction() {
     let tissue = TissueParams {
         c10_pa: BASE.c10,
