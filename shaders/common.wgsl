@@ -105,6 +105,27 @@ struct NodeData {
     constraint: u32,
     gather_start: u32,
     gather_count: u32,
+    // The node's anchor strands: anchor_strands[anchor_start ..][.. anchor_count].
+    anchor_start: u32,
+    anchor_count: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// One strand of an external muscle anchor on one node (AnchorEntry of
+// src/solver/anchors.rs with its anchor's point and channel copied in).
+struct AnchorStrand {
+    // The anchor point A, m.
+    pos_x: f32,
+    pos_y: f32,
+    pos_z: f32,
+    channel: u32,
+    // w_i F_max, N.
+    max_force: f32,
+    // L_i = |A - X_i|, m.
+    rest_length: f32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 // An activation curve: kind 0 constant, 1 ramp, 2 piecewise linear
@@ -186,6 +207,7 @@ struct ElementOutput {
 @group(0) @binding(16) var<storage, read_write> status: array<Status>;
 @group(0) @binding(17) var<storage, read_write> dt_min: array<atomic<u32>>;
 @group(0) @binding(18) var<storage, read_write> outputs: array<ElementOutput>;
+@group(0) @binding(19) var<storage, read> anchor_strands: array<AnchorStrand>;
 
 const NONE: u32 = 0xffffffffu;
 const WG: u32 = 64u;

@@ -2,7 +2,9 @@
 // and pattern b of a chunk, at step n -> n + 1:
 //
 // f = sum over (e, a) of n of f_e,a (in the fixed order of the gather table)
-//     + m g + sum_obstacles k_c (-d) grad d / |grad d|,
+//     + m g + sum_obstacles k_c (-d) grad d / |grad d|
+//     + sum over the anchor strands of n of F_i (A - x) / |A - x|
+//       (anchor_force, twin of src/solver/anchors.rs; activation at t(n)),
 // v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
 // u(n+1)   = u(n) + dt v(n+1/2)   (Kahan-compensated in f32),
 //
@@ -69,6 +71,31 @@ fn penalty_force(o: Obstacle, x: vec3<f32>, k: f32) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
+// The pull of the external muscle anchors on a node at x = X + u(n) with
+// half-step velocity v(n - 1/2), activation at t (= t(n), the element
+// pass's time), as anchor_force of src/solver/anchors.rs:
+// f_i = w_i F_max a(t) fL(l / L) fV(ldot / L) (A - x) / l,
+// l = |A - x|, ldot = -(A - x) . v / l, summed in the order of the table.
+fn anchor_force(b: u32, nd: NodeData, x: vec3<f32>, vn: vec3<f32>, t: f32) -> vec3<f32> {
+    var f = vec3<f32>(0.0);
+    for (var k = nd.anchor_start; k < nd.anchor_start + nd.anchor_count; k++) {
+        let s = anchor_strands[k];
+        let a = activation(b, s.channel, t);
+        if (a <= 0.0) {
+            continue;
+        }
+        let d = vec3<f32>(s.pos_x, s.pos_y, s.pos_z) - x;
+        let l = length(d);
+        if (!(l > 0.0)) {
+            continue;
+        }
+        let rate = -dot(d, vn) / l;
+        let tension = s.max_force * a * force_length(l / s.rest_length) * force_velocity(rate / s.rest_length);
+        f += d * (tension / l);
+    }
+    return f;
+}
+
 @compute @workgroup_size(64)
 fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = gid.x;
@@ -99,6 +126,9 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
         for (var o = 0u; o < model.n_obstacles; o++) {
             fe += penalty_force(obstacles[o], x, nd.contact_k);
         }
+    }
+    if (nd.anchor_count > 0u) {
+        fe += anchor_force(b, nd, x0 + un, vn, step.time);
     }
     let fixed_mask = nd.constraint & 0x7u;
     let motion_mask = (nd.constraint >> 8u) & 0xffu;

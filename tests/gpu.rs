@@ -102,8 +102,9 @@ fn coarse_config() -> (glossa::mesh::Mesh, ModelConfig) {
     (t.mesh, config)
 }
 
-/// A coarse model with every kind of activation curve, obstacles, gravity
-/// and a prescribed motion: the inputs of the pass-by-pass tests.
+/// A coarse model with every kind of activation curve, obstacles, gravity,
+/// a prescribed motion and the styloid anchors: the inputs of the
+/// pass-by-pass tests.
 fn rich_model() -> Model {
     let t = tongue::generate(Resolution::Coarse);
     let config = ModelConfig {
@@ -122,8 +123,11 @@ fn rich_model() -> Model {
         )],
         gravity_m_s2: [-9.81, 0.0, 0.0],
         obstacles: t.obstacles.clone(),
+        // The styloid anchors of the default tongue (node pass: anchor_force).
+        anchors: t.anchors.clone(),
         activations: vec![
             (m("GGP"), constant(0.1)),
+            (m("STY_R"), constant(0.2)),
             (
                 m("STY_L"),
                 ActivationCurve::Ramp {
@@ -311,6 +315,86 @@ fn node_update_pass_matches_cpu() {
     }
 }
 
+/// The anchors' term of the node pass alone: no element forces, so the
+/// velocity change is gravity, contact and the anchors' pull; the test
+/// checks that the pull is there (against the same model without anchors)
+/// and that the GPU's matches the CPU's `anchor_force`, at a time when the
+/// left styloglossus ramp is still off (t < 10 ms) and when it is on.
+#[test]
+fn anchor_force_in_node_update_matches_cpu() {
+    let ctx = gpu_or_skip!("anchor_force_in_node_update_matches_cpu");
+    let model = rich_model();
+    assert!(
+        !model.anchors.is_empty(),
+        "the default tongue has styloid anchors"
+    );
+    let mut bare = model.clone();
+    bare.anchors = Default::default();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    let mut gpu_bare = GpuSimulation::single(ctx, &bare).unwrap();
+    let dt = gpu.time_step();
+    let contact_k: Vec<f64> = model
+        .mass
+        .iter()
+        .map(|&mass| contact_stiffness(mass, dt, model.contact.stiffness_factor))
+        .collect();
+    let forces = vec![[[0.0; 3]; 8]; model.n_elements];
+    let mut rng = Rng(5);
+    for (trial, t) in [0.005, 0.04].into_iter().enumerate() {
+        let (u, v) = random_state(&model, &mut rng);
+        let u: Vec<[f64; 3]> = u.iter().map(|x| x.map(|c| 0.05 * c)).collect();
+        let v = round_v(&v);
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_forces(0, &forces).unwrap();
+        let step = NodeStep {
+            time_next: t + dt,
+            dt,
+            dt_velocity: dt,
+        };
+        gpu.run_node_update(step, 3).unwrap();
+        let gv = gpu.velocities_of(0).unwrap();
+        gpu_bare.set_state(0, &u, &v).unwrap();
+        gpu_bare.set_forces(0, &forces).unwrap();
+        gpu_bare.run_node_update(step, 3).unwrap();
+        let gv_bare = gpu_bare.velocities_of(0).unwrap();
+        let run = |m: &Model| {
+            let (mut cu, mut cv) = (u.clone(), v.clone());
+            let mut work = vec![0.0; m.n_nodes];
+            node_update(m, step, &forces, &contact_k, &mut cu, &mut cv, &mut work).unwrap();
+            cv
+        };
+        let cv = run(&model);
+        let without = run(&bare);
+        // The velocity change due to the anchors alone on each side.
+        let delta = |a: &[[f64; 3]], b: &[[f64; 3]]| -> Vec<[f64; 3]> {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| [x[0] - y[0], x[1] - y[1], x[2] - y[2]])
+                .collect()
+        };
+        let (cpu_pull, gpu_pull) = (delta(&cv, &without), delta(&gv, &gv_bare));
+        let pull = max_norm(&cpu_pull);
+        let err = max_difference(&gpu_pull, &cpu_pull);
+        let whole = max_difference(&gv, &cv);
+        let vscale = max_norm(&cv);
+        eprintln!(
+            "anchors trial {trial} (t = {t} s): their velocity change {pull:.3e} m/s, gpu - cpu {err:.2e} of it {:.1e}; whole update gpu - cpu {whole:.2e} m/s (max |v| {vscale:.2e})",
+            err / pull
+        );
+        assert!(
+            pull > 1e-3,
+            "trial {trial}: the anchors do not pull ({pull:e} m/s)"
+        );
+        // f32: the pull's own rounding (1e-7) and that of the velocities it
+        // is the difference of (|v| ~ 0.01-0.1 m/s at the anchored nodes).
+        assert!(err < 1e-4 * pull, "trial {trial}: {err:e} vs {pull:e}");
+        assert!(
+            whole < 1e-6 * vscale,
+            "trial {trial}: {whole:e} vs {vscale:e}"
+        );
+    }
+}
+
 #[test]
 fn stable_time_step_pass_matches_cpu() {
     let ctx = gpu_or_skip!("stable_time_step_pass_matches_cpu");
@@ -447,6 +531,28 @@ fn eight_patterns() -> Vec<Pattern> {
         .collect()
 }
 
+/// A batch of 8 patterns against 8 single GPU runs and 8 CPU runs.
+///
+/// Why v_max = 1000 /s here. With the default v_max (10 /s) the fibres'
+/// force-velocity factor acts, to first order, as a viscosity along the
+/// fibre, eta = sigma_max a fL fV'(0) / v_max = 5 sigma_max a / v_max
+/// (5500 Pa s at a = 0.11), taken explicitly from v(n - 1/2). The
+/// explicit scheme is stable for it only when dt < ~2 rho h^2 / eta (h the
+/// element's length along the fibre): ~1e-6 s for the short vertical and
+/// transverse fibres of the coarse tongue at a = 0.11-0.12, below any
+/// step the solver takes (the stable step ignores this limit). The VERT
+/// and TRANS runs then chatter (velocities ~1 m/s, bounded by the
+/// saturation of fV), which amplifies any rounding difference
+/// exponentially: the CPU against itself with its velocities rounded to
+/// f32 once at t = 1 ms differs by 6e-2 of the largest displacement at
+/// 30 ms, as the GPU did (6e-2 and 8e-3: the old KNOWN DISCREPANCY). No
+/// f32 backend can match f64 there, so the comparison is made where the
+/// problem is well conditioned, v_max = 1000 /s (eta 100 times smaller),
+/// and the test checks that it is: the CPU against its f32-rounded self
+/// must agree to 1e-6 (measured 3e-9 for VERT) before the GPU is held to
+/// 1e-3 (measured 4e-5 for VERT). The shared batch dt is not the cause
+/// (every run takes the same fixed 1e-5 s), nor the curves or channels
+/// (same answers with v_max large). The chatter itself is a solver issue.
 #[test]
 fn a_batch_of_8_equals_8_single_runs() {
     let ctx = gpu_or_skip!("a_batch_of_8_equals_8_single_runs");
@@ -454,6 +560,7 @@ fn a_batch_of_8_equals_8_single_runs() {
     // One step size for all runs, so that the batch (which shares dt) and
     // the single runs take the same steps.
     config.time_step.fixed_dt_s = Some(1e-5);
+    config.muscle.vmax_per_s = 1000.0;
     let model = Model::new(&mesh, &config).unwrap();
     let patterns = eight_patterns();
     let t_end = 0.03;
@@ -473,23 +580,85 @@ fn a_batch_of_8_equals_8_single_runs() {
         eprintln!("pattern {k}: max |u| {scale:.3e} m, batch - single {diff:.1e} m");
         assert!(scale > 0.0);
         assert!(diff <= 1e-6 * scale, "pattern {k}: {diff} vs {scale}");
-        // And the CPU agrees: measured 1e-5 of the largest displacement for
-        // patterns 0-5. KNOWN DISCREPANCY, open: patterns 6 (VERT 0.11) and 7
-        // (TRANS 0.12), both with the GGM ramp, differ by 6e-2 and 8e-3 at 30 ms; it is printed, not
-        // asserted, until found (the batch-equals-singles check above holds).
-        let mut cpu = Simulation::new(model.with_activations(p).unwrap()).unwrap();
-        cpu.advance_to(t_end).unwrap();
-        let cdiff = max_difference(&cpu.state.u, &su);
-        eprintln!("pattern {k}: cpu - gpu {:.1e} of max", cdiff / scale);
-        if k >= 6 {
-            eprintln!(
-                "KNOWN DISCREPANCY (not asserted): pattern {k} cpu - gpu {:.1e} of max",
-                cdiff / scale
-            );
-        } else {
-            assert!(cdiff <= 1e-3 * scale, "pattern {k}: cpu {cdiff} vs {scale}");
+        // The CPU, and the CPU with its velocities rounded to f32 at 1 ms
+        // (the conditioning of the comparison: see above).
+        let pm = model.with_activations(p).unwrap();
+        let mut cpu = Simulation::new(pm.clone()).unwrap();
+        let mut rounded = Simulation::new(pm).unwrap();
+        cpu.advance_to(0.001).unwrap();
+        rounded.advance_to(0.001).unwrap();
+        for v in rounded.state.v.iter_mut() {
+            *v = v.map(|c| c as f32 as f64);
         }
+        cpu.advance_to(t_end).unwrap();
+        rounded.advance_to(t_end).unwrap();
+        let cdiff = max_difference(&cpu.state.u, &su);
+        let self_diff = max_difference(&cpu.state.u, &rounded.state.u);
+        eprintln!(
+            "pattern {k}: cpu - gpu {:.1e} of max; cpu - cpu(f32 v at 1 ms) {:.1e}",
+            cdiff / scale,
+            self_diff / scale
+        );
+        assert!(
+            self_diff <= 1e-6 * scale,
+            "pattern {k}: the CPU run is ill-conditioned ({:.1e} of max from one f32 rounding): \
+             the GPU cannot be compared with it",
+            self_diff / scale
+        );
+        assert!(cdiff <= 1e-3 * scale, "pattern {k}: cpu {cdiff} vs {scale}");
     }
+}
+
+/// The default tongue's fixed sets and styloid anchors
+/// ([`ModelConfig::for_tongue`], without its obstacles) with the
+/// styloglossus on, CPU against GPU: the anchors' pull through a whole run.
+#[test]
+fn styloglossus_with_anchors_on_the_coarse_tongue_matches_cpu() {
+    let ctx = gpu_or_skip!("styloglossus_with_anchors_on_the_coarse_tongue_matches_cpu");
+    let t = tongue::generate(Resolution::Coarse);
+    let mut config = ModelConfig::for_tongue(&t);
+    config.activations = vec![(m("STY"), constant(0.1))];
+    // Only a well-conditioned run can be compared (see
+    // a_batch_of_8_equals_8_single_runs): with the obstacles the CPU against
+    // its f32-rounded self differs by 2e-3 to 5e-3 at 100 ms (contact
+    // switching on and off), so they are left out here (the node pass's
+    // contact term is compared alone in node_update_pass_matches_cpu), and
+    // the fibres are fast (v_max = 1000 /s).
+    config.obstacles.clear();
+    config.muscle.vmax_per_s = 1000.0;
+    let model = Model::new(&t.mesh, &config).unwrap();
+    assert!(!model.anchors.is_empty());
+    let t_end = 0.1;
+    let mut cpu = Simulation::new(model.clone()).unwrap();
+    let mut rounded = Simulation::new(model.clone()).unwrap();
+    cpu.advance_to(0.001).unwrap();
+    rounded.advance_to(0.001).unwrap();
+    for v in rounded.state.v.iter_mut() {
+        *v = v.map(|c| c as f32 as f64);
+    }
+    cpu.advance_to(t_end).unwrap();
+    rounded.advance_to(t_end).unwrap();
+    let self_diff = max_difference(&cpu.state.u, &rounded.state.u) / max_norm(&cpu.state.u);
+    eprintln!("cpu - cpu(f32 v at 1 ms): {self_diff:.1e} of max");
+    assert!(
+        self_diff < 1e-5,
+        "the CPU run is ill-conditioned: {self_diff:.1e}"
+    );
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    gpu.advance_to(t_end).unwrap();
+    assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+    let gu = gpu.displacements().unwrap().remove(0);
+    let scale = max_norm(&cpu.state.u);
+    let diff = max_difference(&gu, &cpu.state.u);
+    eprintln!(
+        "STY 0.1 with anchors, {t_end} s, coarse: max |u| {:.4} mm, gpu - cpu {:.2e} of max; steps cpu {} gpu {}",
+        scale * 1e3,
+        diff / scale,
+        cpu.state.step,
+        gpu.step_count()
+    );
+    assert!(scale > 1e-4, "STY should move the tongue: {scale}");
+    assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
 }
 
 #[test]
@@ -534,4 +703,78 @@ fn inversion_is_reported_as_the_cpu_reports_it() {
         other => panic!("expected two inversions, got {other:?}"),
     }
     eprintln!("GPU: {got}\nCPU: {want}");
+}
+
+/// `glossa simulate --backend gpu` with software adapters allowed: the
+/// coarse tongue (with its styloid anchors) runs on the GPU and the
+/// summary and log say which adapter ran.
+#[test]
+fn simulate_with_backend_gpu_says_gpu_in_its_summary() {
+    let ctx = gpu_or_skip!("simulate_with_backend_gpu_says_gpu_in_its_summary");
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glossa"))
+        .env("GLOSSA_ALLOW_SOFTWARE_GPU", "1")
+        .args([
+            "simulate",
+            "--mesh",
+            "coarse",
+            "--muscle",
+            "STY",
+            "--activation",
+            "0.1",
+            "--duration",
+            "0.005",
+            "--frame-interval",
+            "0.0025",
+            "--backend",
+            "gpu",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    let backend = json["backend"].as_str().unwrap();
+    eprintln!("summary backend: {backend}");
+    assert!(backend.starts_with("gpu: "), "{backend}");
+    assert!(backend.contains(ctx.adapter_name()), "{backend}");
+    assert!(stderr.contains("backend gpu: "), "{stderr}");
+    assert_eq!(json["status"], "completed");
+    assert!((json["simulated_s"].as_f64().unwrap() - 0.005).abs() < 1e-9);
+    assert!(json["max_displacement_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(json["frames"].as_array().unwrap().len(), 3);
+    for f in json["frames"].as_array().unwrap() {
+        glossa::mesh::vtu::read_frame(&out_dir.join(f.as_str().unwrap())).unwrap();
+    }
+}
+
+/// What the WGSL passes do not cover yet is refused with a typed error,
+/// never run without it: viscoelastic tissue and contact friction.
+#[test]
+fn models_the_gpu_cannot_run_are_refused() {
+    let ctx = gpu_or_skip!("models_the_gpu_cannot_run_are_refused");
+    let t = tongue::generate(Resolution::Coarse);
+    let mut config = ModelConfig::for_tongue(&t);
+    config.activations = vec![(m("GGP"), constant(0.1))];
+    let mut visco = config.clone();
+    visco.tissue.prony.g[0] = 0.5;
+    visco.tissue.prony.tau_s[0] = 0.01;
+    let mut friction = config.clone();
+    friction.contact.friction_coefficient = 0.3;
+    for (what, c) in [("Prony", visco), ("friction", friction)] {
+        let model = Model::new(&t.mesh, &c).unwrap();
+        match GpuSimulation::single(ctx, &model) {
+            Err(glossa::backend::gpu::GpuError::Unsupported(why)) => {
+                eprintln!("{what}: refused: {why}")
+            }
+            Err(e) => panic!("{what}: expected Unsupported, got {e}"),
+            Ok(_) => panic!("{what}: the GPU accepted a model it cannot run"),
+        }
+    }
 }

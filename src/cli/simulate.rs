@@ -1,7 +1,8 @@
 //! `glossa simulate`: a scenario file, or one muscle on the default tongue.
 
 use anyhow::Context;
-use glossa::output::{self, Progress};
+use glossa::backend::gpu::{select_backend, Backend, BackendChoice, GpuError, GpuOptions};
+use glossa::output::{self, Progress, RunError};
 use glossa::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -31,6 +32,13 @@ pub struct Args {
     /// Worker threads for the CPU backend (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// auto: a hardware GPU when there is one, else the CPU (a software
+    /// adapter such as lavapipe only with GLOSSA_ALLOW_SOFTWARE_GPU=1);
+    /// gpu: a GPU or an error; cpu: the CPU. A model the GPU passes do not
+    /// cover runs on the CPU under auto (said in the log), and is an error
+    /// under gpu.
+    #[arg(long, default_value = "auto")]
+    pub backend: BackendChoice,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -65,14 +73,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "glossa: scenario and mesh ready in {:.2} s",
         clock.elapsed().as_secs_f64()
     );
+    let (backend, note) = select_backend(args.backend, &GpuOptions::default())
+        .context("--backend gpu: no usable GPU")?;
+    if let Some(n) = note {
+        eprintln!("glossa: {n}");
+    }
+    let describe = |b: &Backend| match b {
+        Backend::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+        gpu => gpu.describe(),
+    };
     eprintln!(
-        "glossa: {} on {} ({} hexahedra, {} nodes), {} s, backend cpu ({} threads), output {}",
+        "glossa: {} on {} ({} hexahedra, {} nodes), {} s, backend {}, output {}",
         scenario.name,
         scenario.mesh.source,
         scenario.mesh.elements.len(),
         scenario.mesh.nodes.len(),
         scenario.duration_s,
-        rayon::current_num_threads(),
+        describe(&backend),
         scenario.output.dir.display()
     );
     let bar = if args.quiet {
@@ -95,7 +112,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.steps as f64 / p.wall_s.max(1e-9)
         ));
     };
-    let result = output::run_scenario(&scenario, &mut on_progress);
+    let mut result = output::run_scenario_on(&scenario, &backend, &mut on_progress);
+    if let Err(RunError::Gpu(GpuError::Unsupported(why))) = &result {
+        if args.backend == BackendChoice::Auto {
+            bar.suspend(|| {
+                eprintln!(
+                    "glossa: falling back to the CPU backend ({} threads): the GPU backend cannot run this model: {why}",
+                    rayon::current_num_threads()
+                )
+            });
+            result = output::run_scenario_on(&scenario, &Backend::Cpu, &mut on_progress);
+        } else {
+            bar.finish_and_clear();
+            anyhow::bail!("--backend gpu: the GPU backend cannot run this model: {why}");
+        }
+    }
     bar.finish_and_clear();
     let summary = result.with_context(|| {
         format!(

@@ -9,10 +9,11 @@
 //! or an interrupt) leaves valid files describing what it did.
 
 use crate::backend::cpu::element_outputs::ElementOutput;
+use crate::backend::gpu::{Backend, GpuContext, GpuError, GpuSimulation};
 use crate::mesh::vtu::{self, Field};
 use crate::scenario::Scenario;
 use crate::solver::simulation::TimeStepStats;
-use crate::solver::{Energies, Model, Simulation};
+use crate::solver::{Energies, Model, Simulation, SolverError};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -94,13 +95,233 @@ pub fn run_scenario(
     run(scenario, &mut sim, "cpu", progress)
 }
 
-/// Drives a built simulation through the scenario's duration and outputs.
-pub fn run(
+/// What [`run`] drives: a single run on one backend. The CPU's
+/// [`Simulation`] and the GPU's [`GpuRun`] implement it, so that frames and
+/// summaries come out the same whichever backend ran.
+pub trait RunDriver {
+    /// Why a step or a read-back failed.
+    type Error: From<crate::Error> + std::fmt::Display;
+    /// The model being run.
+    fn model(&self) -> &Model;
+    /// t(n), s (for a failed run: where it stopped).
+    fn time(&self) -> f64;
+    /// n.
+    fn steps(&self) -> u64;
+    fn time_step_stats(&self) -> TimeStepStats;
+    /// Steps until t = `time` exactly (the last step shortened).
+    fn advance_to(&mut self, time: f64) -> Result<(), Self::Error>;
+    /// Displacements u(n), m.
+    fn displacements(&mut self) -> Result<&[[f64; 3]], Self::Error>;
+    /// Element output fields at the current state.
+    fn element_outputs(&mut self, out: &mut Vec<ElementOutput>) -> Result<(), Self::Error>;
+    /// Energies at the current state.
+    fn energies(&mut self) -> Energies;
+}
+
+impl RunDriver for Simulation {
+    type Error = crate::Error;
+    fn model(&self) -> &Model {
+        &self.model
+    }
+    fn time(&self) -> f64 {
+        self.state.time
+    }
+    fn steps(&self) -> u64 {
+        self.state.step
+    }
+    fn time_step_stats(&self) -> TimeStepStats {
+        Simulation::time_step_stats(self)
+    }
+    fn advance_to(&mut self, time: f64) -> Result<(), crate::Error> {
+        Ok(Simulation::advance_to(self, time)?)
+    }
+    fn displacements(&mut self) -> Result<&[[f64; 3]], crate::Error> {
+        Ok(&self.state.u)
+    }
+    fn element_outputs(&mut self, out: &mut Vec<ElementOutput>) -> Result<(), crate::Error> {
+        Simulation::element_outputs(self, out);
+        Ok(())
+    }
+    fn energies(&mut self) -> Energies {
+        Simulation::energies(self)
+    }
+}
+
+/// Why a run on a chosen backend failed: the run's own errors, or the GPU's.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Glossa(#[from] crate::Error),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+}
+
+impl From<SolverError> for RunError {
+    fn from(e: SolverError) -> RunError {
+        RunError::Glossa(e.into())
+    }
+}
+
+/// A single run on the GPU backend ([`GpuSimulation`], a batch of one),
+/// with the last displacements read back.
+pub struct GpuRun {
+    sim: GpuSimulation,
+    u: Vec<[f64; 3]>,
+    /// The time `u` was read at (NaN: not yet).
+    u_time: f64,
+    /// Where the run stopped, when it failed.
+    failed_at: Option<(f64, u64)>,
+}
+
+impl GpuRun {
+    /// The model with its own activations on `ctx`; refuses a model the
+    /// WGSL passes do not cover with [`GpuError::Unsupported`].
+    pub fn new(ctx: &GpuContext, model: &Model) -> Result<GpuRun, GpuError> {
+        let sim = GpuSimulation::single(ctx, model)?;
+        Ok(GpuRun {
+            u: vec![[0.0; 3]; model.n_nodes],
+            u_time: f64::NAN,
+            sim,
+            failed_at: None,
+        })
+    }
+
+    pub fn simulation(&self) -> &GpuSimulation {
+        &self.sim
+    }
+}
+
+/// A copy of a solver error (the GPU keeps its own).
+fn copy_solver_error(e: &SolverError) -> SolverError {
+    match e {
+        SolverError::ElementInverted {
+            element,
+            time_s,
+            step,
+            jacobian,
+            dt_s,
+        } => SolverError::ElementInverted {
+            element: *element,
+            time_s: *time_s,
+            step: *step,
+            jacobian: *jacobian,
+            dt_s: *dt_s,
+        },
+        SolverError::Diverged { node, time_s, step } => SolverError::Diverged {
+            node: *node,
+            time_s: *time_s,
+            step: *step,
+        },
+        other => SolverError::Config(other.to_string()),
+    }
+}
+
+impl RunDriver for GpuRun {
+    type Error = RunError;
+    fn model(&self) -> &Model {
+        self.sim.model()
+    }
+    fn time(&self) -> f64 {
+        self.failed_at.map_or(self.sim.time(), |(t, _)| t)
+    }
+    fn steps(&self) -> u64 {
+        self.failed_at.map_or(self.sim.step_count(), |(_, n)| n)
+    }
+    fn time_step_stats(&self) -> TimeStepStats {
+        self.sim.time_step_stats()
+    }
+    fn advance_to(&mut self, time: f64) -> Result<(), RunError> {
+        self.sim.advance_to(time)?;
+        if let Some(e) = self.sim.pattern_error(0) {
+            let e = copy_solver_error(e);
+            if let SolverError::ElementInverted { time_s, step, .. }
+            | SolverError::Diverged { time_s, step, .. } = e
+            {
+                self.failed_at = Some((time_s, step));
+            }
+            return Err(e.into());
+        }
+        Ok(())
+    }
+    fn displacements(&mut self) -> Result<&[[f64; 3]], RunError> {
+        if self.u_time.to_bits() != self.sim.time().to_bits() {
+            self.u = self.sim.displacements_of(0)?;
+            self.u_time = self.sim.time();
+        }
+        Ok(&self.u)
+    }
+    fn element_outputs(&mut self, out: &mut Vec<ElementOutput>) -> Result<(), RunError> {
+        *out = self.sim.element_outputs()?.swap_remove(0);
+        Ok(())
+    }
+    /// Kinetic, strain, contact and gravity energies from the GPU's state,
+    /// evaluated by the CPU's [`Simulation::energies`]; the GPU does not
+    /// tally the damping work, so `damping_work_j` is NaN (null in JSON).
+    fn energies(&mut self) -> Energies {
+        let state = self
+            .displacements()
+            .map(|u| u.to_vec())
+            .and_then(|u| Ok((u, self.sim.velocities_of(0)?)));
+        let Ok((u, v)) = state else {
+            return Energies {
+                damping_work_j: f64::NAN,
+                ..Default::default()
+            };
+        };
+        match Simulation::new(self.sim.model().clone()) {
+            Ok(mut cpu) => {
+                cpu.state.u = u;
+                cpu.state.v = v;
+                cpu.state.time = self.sim.time();
+                cpu.state.step = self.sim.step_count();
+                cpu.state.dt_previous = self.sim.time_step();
+                Energies {
+                    damping_work_j: f64::NAN,
+                    ..cpu.energies()
+                }
+            }
+            Err(_) => Energies {
+                damping_work_j: f64::NAN,
+                ..Default::default()
+            },
+        }
+    }
+}
+
+/// Runs `scenario` on `backend` (see [`crate::backend::gpu::select_backend`]).
+/// On the GPU, a model the WGSL passes do not cover is refused with
+/// [`GpuError::Unsupported`] before anything is written; the caller may
+/// then run it on the CPU. The summary's `backend` says which ran: `cpu`,
+/// or `gpu: <adapter> (<type>, <API>)`.
+pub fn run_scenario_on(
     scenario: &Scenario,
-    sim: &mut Simulation,
+    backend: &Backend,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Summary, RunError> {
+    match backend {
+        Backend::Cpu => Ok(run_scenario(scenario, progress)?),
+        Backend::Gpu(ctx) => {
+            let clock = std::time::Instant::now();
+            let model = Model::new(&scenario.mesh, &scenario.config)?;
+            let mut sim = GpuRun::new(ctx, &model)?;
+            progress(Progress {
+                time_s: 0.0,
+                duration_s: scenario.duration_s,
+                steps: 0,
+                wall_s: clock.elapsed().as_secs_f64(),
+            });
+            run(scenario, &mut sim, &backend.describe(), progress)
+        }
+    }
+}
+
+/// Drives a built simulation through the scenario's duration and outputs.
+pub fn run<D: RunDriver + ?Sized>(
+    scenario: &Scenario,
+    sim: &mut D,
     backend: &str,
     progress: &mut dyn FnMut(Progress),
-) -> Result<Summary, crate::Error> {
+) -> Result<Summary, D::Error> {
     let dir = &scenario.output.dir;
     let frames_dir = dir.join("frames");
     let mkdir = |p: &Path| std::fs::create_dir_all(p).map_err(crate::error::io_error(p));
@@ -158,18 +379,33 @@ pub fn run(
     let interval = scenario.output.frame_interval_s;
     let n_frames = (scenario.duration_s / interval - 1e-9).ceil().max(1.0) as usize;
     let report_every = (scenario.duration_s / 200.0).max(1e-6);
-    let mut record = |sim: &Simulation,
+    let node_ids = sim.model().node_ids.clone();
+    let muscle_sets = sim.model().muscle_sets.clone();
+    let reference = sim.model().reference_positions.clone();
+    let mut record = |sim: &mut D,
                       summary: &mut Summary,
                       pvd: &mut Vec<(f64, String)>,
                       index: usize|
-     -> Result<(), crate::Error> {
-        sim.element_outputs(&mut outputs);
-        observe(sim, &outputs, summary, reference_volume, &landmarks);
+     -> Result<(), D::Error> {
+        sim.element_outputs(&mut outputs)?;
+        let time = sim.time();
+        let u = sim.displacements()?;
+        observe(
+            u,
+            time,
+            &outputs,
+            summary,
+            reference_volume,
+            &landmarks,
+            &node_ids,
+            &muscle_sets,
+        );
         if scenario.output.frames {
             let name = format!("frame_{index:04}.vtu");
             let path = frames_dir.join(&name);
-            write_frame(&path, scenario, sim, &outputs).map_err(crate::error::io_error(&path))?;
-            pvd.push((sim.state.time, format!("frames/{name}")));
+            write_frame_of(&path, scenario, &reference, u, &outputs)
+                .map_err(crate::error::io_error(&path))?;
+            pvd.push((time, format!("frames/{name}")));
             let pvd_path = dir.join("result.pvd");
             vtu::write_pvd(&pvd_path, pvd).map_err(crate::error::io_error(&pvd_path))?;
             summary.frames.push(format!("frames/{name}"));
@@ -180,27 +416,27 @@ pub fn run(
     let mut failure = None;
     'frames: for k in 1..=n_frames {
         let target = (k as f64 * interval).min(scenario.duration_s);
-        while sim.state.time < target - 1e-12 {
-            let next = (sim.state.time + report_every).min(target);
+        while sim.time() < target - 1e-12 {
+            let next = (sim.time() + report_every).min(target);
             if let Err(e) = sim.advance_to(next) {
                 failure = Some(e);
                 break 'frames;
             }
             progress(Progress {
-                time_s: sim.state.time,
+                time_s: sim.time(),
                 duration_s: scenario.duration_s,
-                steps: sim.state.step,
+                steps: sim.steps(),
                 wall_s: start.elapsed().as_secs_f64(),
             });
         }
         record(sim, &mut summary, &mut pvd, k)?;
     }
     let wall = start.elapsed().as_secs_f64();
-    summary.simulated_s = sim.state.time;
-    summary.steps = sim.state.step;
+    summary.simulated_s = sim.time();
+    summary.steps = sim.steps();
     summary.time_step = sim.time_step_stats();
     summary.wall_time_s = wall;
-    summary.steps_per_s = sim.state.step as f64 / wall.max(1e-9);
+    summary.steps_per_s = sim.steps() as f64 / wall.max(1e-9);
     summary.element_updates_per_s = summary.steps_per_s * mesh.elements.len() as f64;
     summary.energies = sim.energies();
     match &failure {
@@ -213,7 +449,7 @@ pub fn run(
     write_summary(&dir.join("summary.json"), &summary)?;
     match failure {
         None => Ok(summary),
-        Some(e) => Err(e.into()),
+        Some(e) => Err(e),
     }
 }
 
@@ -236,23 +472,28 @@ fn landmark_nodes(mesh: &crate::mesh::Mesh) -> Vec<(String, usize)> {
     ]
 }
 
-/// Updates the running extremes from the current state.
+/// Updates the running extremes from the current state (displacements
+/// `u` at time `time`), with the model's node ids and muscle sets.
+#[allow(clippy::too_many_arguments)]
 fn observe(
-    sim: &Simulation,
+    u: &[[f64; 3]],
+    time: f64,
     outputs: &[ElementOutput],
     summary: &mut Summary,
     reference_volume: f64,
     landmarks: &[(String, usize)],
+    node_ids: &[u64],
+    muscle_sets: &[(crate::muscle_names::MuscleName, Vec<u32>)],
 ) {
-    for (n, u) in sim.state.u.iter().enumerate() {
+    for (n, u) in u.iter().enumerate() {
         let d = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
         if d > summary.max_displacement_m {
             summary.max_displacement_m = d;
-            summary.max_displacement_node = sim.model.node_ids[n];
-            summary.max_displacement_time_s = sim.state.time;
+            summary.max_displacement_node = node_ids[n];
+            summary.max_displacement_time_s = time;
         }
     }
-    for (name, elements) in &sim.model.muscle_sets {
+    for (name, elements) in muscle_sets {
         let entry = summary.muscles.entry(name.to_string()).or_default();
         for &e in elements {
             let o = &outputs[e as usize];
@@ -266,7 +507,7 @@ fn observe(
     summary.volume.final_change = change;
     summary.volume.max_abs_change = summary.volume.max_abs_change.max(change.abs());
     for (name, n) in landmarks {
-        summary.landmarks.insert(name.clone(), sim.state.u[*n]);
+        summary.landmarks.insert(name.clone(), u[*n]);
     }
 }
 
@@ -277,8 +518,30 @@ pub fn write_frame(
     sim: &Simulation,
     outputs: &[ElementOutput],
 ) -> std::io::Result<()> {
-    let positions = sim.positions();
-    let displacement: Vec<f64> = sim.state.u.iter().flatten().copied().collect();
+    write_frame_of(
+        path,
+        scenario,
+        &sim.model.reference_positions,
+        &sim.state.u,
+        outputs,
+    )
+}
+
+/// Writes one .vtu frame of displacements `u` from the reference positions
+/// `reference` (positions X + u).
+pub fn write_frame_of(
+    path: &Path,
+    scenario: &Scenario,
+    reference: &[[f64; 3]],
+    u: &[[f64; 3]],
+    outputs: &[ElementOutput],
+) -> std::io::Result<()> {
+    let positions: Vec<[f64; 3]> = reference
+        .iter()
+        .zip(u)
+        .map(|(x, u)| [x[0] + u[0], x[1] + u[1], x[2] + u[2]])
+        .collect();
+    let displacement: Vec<f64> = u.iter().flatten().copied().collect();
     let take = |f: fn(&ElementOutput) -> f64| outputs.iter().map(f).collect::<Vec<f64>>();
     let strain = take(|o| o.von_mises_strain);
     let stress = take(|o| o.von_mises_stress);

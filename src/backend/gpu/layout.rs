@@ -105,6 +105,31 @@ pub struct NodeData {
     pub constraint: u32,
     pub gather_start: u32,
     pub gather_count: u32,
+    /// The node's anchor strands: `anchor_strands[anchor_start ..][.. anchor_count]`.
+    pub anchor_start: u32,
+    pub anchor_count: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// One strand of an external muscle anchor on one node (binding 19): the
+/// resolved [`crate::solver::anchors::AnchorEntry`] with its anchor's
+/// point and channel copied in, so that the node pass reads one record.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct AnchorStrand {
+    /// The anchor point A, m.
+    pub pos_x: f32,
+    pub pos_y: f32,
+    pub pos_z: f32,
+    /// The activation channel of the anchor's muscle.
+    pub channel: u32,
+    /// w_i F_max, N.
+    pub max_force: f32,
+    /// L_i = |A - X_i|, m.
+    pub rest_length: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
 }
 
 /// An activation curve (binding 5): kind 0 constant, 1 ramp, 2 piecewise.
@@ -263,7 +288,21 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             contact_k,
             constraint,
             gather_start,
-            gather_count
+            gather_count,
+            anchor_start,
+            anchor_count,
+            _pad0,
+            _pad1
+        }),
+        layout!(AnchorStrand {
+            pos_x,
+            pos_y,
+            pos_z,
+            channel,
+            max_force,
+            rest_length,
+            _pad0,
+            _pad1
         }),
         layout!(Curve {
             kind,

@@ -34,6 +34,8 @@ const SLOT: u64 = 256;
 const WG: u32 = 64;
 /// The spare slot used by single passes and outputs.
 const SPARE: usize = MAX_BLOCK;
+/// Storage buffers in the bind group (bindings 2-19).
+const STORAGE_BINDINGS: u32 = 18;
 
 /// An activation pattern: muscles and their curves, as in
 /// [`crate::solver::ModelConfig::activations`].
@@ -203,15 +205,15 @@ impl GpuSimulation {
                 "viscoelastic tissue (a Prony series) is not in the WGSL passes yet: use --backend cpu".into(),
             ));
         }
-        if !model.anchors.is_empty() {
+        if model.has_friction() {
             return Err(GpuError::Unsupported(
-                "external muscle anchors are not in the WGSL passes yet: use --backend cpu".into(),
+                "contact friction (an obstacle with friction_coefficient > 0) is not in the WGSL passes yet: use --backend cpu".into(),
             ));
         }
         let limits = &ctx.limits;
-        if limits.max_storage_buffers_per_shader_stage < 17 {
+        if limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS {
             return Err(GpuError::Limits(format!(
-                "the adapter allows {} storage buffers per stage, glossa needs 17",
+                "the adapter allows {} storage buffers per stage, glossa needs {STORAGE_BINDINGS}",
                 limits.max_storage_buffers_per_shader_stage
             )));
         }
@@ -285,6 +287,28 @@ impl GpuSimulation {
                         | (c.motion.min(0xffff)) << 16,
                     gather_start: model.node_offsets[k],
                     gather_count: model.node_offsets[k + 1] - model.node_offsets[k],
+                    anchor_start: model.anchors.node_offsets.get(k).copied().unwrap_or(0),
+                    anchor_count: model.anchors.node_entries(k).len() as u32,
+                    _pad0: 0,
+                    _pad1: 0,
+                }
+            })
+            .collect();
+        // The anchor strands in the CPU's table order (AnchorTable::entries).
+        let strands: Vec<layout::AnchorStrand> = model
+            .anchors
+            .entries
+            .iter()
+            .map(|s| {
+                let a = &model.anchors.anchors[s.anchor as usize];
+                layout::AnchorStrand {
+                    pos_x: a.position_m[0] as f32,
+                    pos_y: a.position_m[1] as f32,
+                    pos_z: a.position_m[2] as f32,
+                    channel: a.channel,
+                    max_force: s.max_force_n as f32,
+                    rest_length: s.rest_length_m as f32,
+                    ..Default::default()
                 }
             })
             .collect();
@@ -341,6 +365,7 @@ impl GpuSimulation {
         let b_entries = storage("node_entries", bytemuck::cast_slice(&model.node_entries));
         let b_obstacles = storage("obstacles", bytemuck::cast_slice(&obstacles));
         let b_distances = storage("distances", bytemuck::cast_slice(&distances));
+        let b_strands = storage("anchor_strands", bytemuck::cast_slice(&strands));
         let motions = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("motions"),
             size: ((MAX_BLOCK + 1) * n_motions.max(1) * size_of::<Motion>()) as u64,
@@ -467,7 +492,7 @@ impl GpuSimulation {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            let buffers: [&wgpu::Buffer; 19] = [
+            let buffers: [&wgpu::Buffer; 20] = [
                 &b_params,
                 &step_params,
                 &b_elements,
@@ -487,6 +512,7 @@ impl GpuSimulation {
                 &status,
                 &dt_min,
                 &outputs,
+                &b_strands,
             ];
             let entries: Vec<wgpu::BindGroupEntry> = buffers
                 .iter()
@@ -543,6 +569,7 @@ impl GpuSimulation {
                 b_entries,
                 b_obstacles,
                 b_distances,
+                b_strands,
             ],
             staging: None,
             time: 0.0,
@@ -1250,6 +1277,11 @@ impl Pipelines {
                 false,
             ));
         }
+        entries.push(entry(
+            19,
+            wgpu::BufferBindingType::Storage { read_only: true },
+            false,
+        ));
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("glossa"),
             entries: &entries,
