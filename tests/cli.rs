@@ -105,3 +105,41 @@ fn bad_input_is_a_clear_error_and_exit_code_one() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/does/not/exist.inp"));
 }
+
+#[test]
+fn simulate_png_renders_every_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let pictures = dir.path().join("pictures");
+    let out = glossa()
+        .args([
+            "simulate",
+            "--mesh",
+            "coarse",
+            "--muscle",
+            "SL",
+            "--duration",
+            "0.004",
+            "--frame-interval",
+            "0.002",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out_dir)
+        .arg("--png")
+        .arg(&pictures)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && err.contains("mesa-vulkan-drivers") {
+        println!("SKIPPED (no wgpu adapter): simulate_png_renders_every_frame: {err}");
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    for k in 0..3 {
+        let p = pictures.join(format!("frame_{k:04}.png"));
+        let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert_eq!((img.width(), img.height()), (1600, 1200));
+    }
+}

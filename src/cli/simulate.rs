@@ -42,6 +42,11 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Also render every frame to DIR as frame_NNNN.png (sagittal view,
+    /// displacement, the activated muscle opaque; one colour scale for the
+    /// run). Needs a wgpu adapter (a GPU, or lavapipe/llvmpipe).
+    #[arg(long, value_name = "DIR")]
+    pub png: Option<std::path::PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -58,6 +63,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(out) = &args.out {
         scenario.output.dir = out.clone();
     }
+    // The renderer's device first, so that a missing adapter fails before
+    // the run rather than after it.
+    let gpu = match &args.png {
+        Some(_) => Some(glossa::render::Gpu::new()?),
+        None => None,
+    };
+    let renderer = match &gpu {
+        Some(gpu) => Some(glossa::render::Renderer::new(gpu, 4)?),
+        None => None,
+    };
     if let Some(dt) = args.frame_interval {
         anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
         scenario.output.frame_interval_s = dt;
@@ -164,5 +179,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scenario.output.dir.display(),
         scenario.output.dir.display()
     );
+    if let (Some(dir), Some(renderer)) = (&args.png, &renderer) {
+        let entries = glossa::mesh::vtu::read_pvd(&scenario.output.dir.join("result.pvd"))?;
+        let out = glossa::render::anim::AnimationOutput {
+            frames_dir: Some(dir.clone()),
+            gif: None,
+            gif_delay_ms: 0,
+        };
+        let written = glossa::render::anim::render_series(
+            renderer,
+            &entries,
+            &scenario.config.obstacles,
+            &glossa::render::RenderOptions::default(),
+            &out,
+        )?;
+        println!("pictures: {} frames in {}", written.len(), dir.display());
+    }
     Ok(())
 }
