@@ -48,7 +48,10 @@ impl ModelConfig {
     /// with every other setting at its default.
     pub fn for_tongue(tongue: &crate::mesh::tongue::TongueModel) -> ModelConfig {
         ModelConfig {
-            fixed_sets: crate::mesh::tongue::FIXED_SETS.iter().map(|s| (s.to_string(), 7)).collect(),
+            fixed_sets: crate::mesh::tongue::FIXED_SETS
+                .iter()
+                .map(|s| (s.to_string(), 7))
+                .collect(),
             obstacles: tongue.obstacles.clone(),
             anchors: tongue.anchors.clone(),
             ..Default::default()
