@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use glossa::mesh::tongue::{generate, landmarks, Resolution, TongueModel};
-use glossa::mesh::vtu::{read_frame, write_frame, Field, Frame};
+use glossa::mesh::vtu::{read_frame, Frame};
 use glossa::mesh::Obstacle;
 use glossa::muscle_names::{Muscle, MuscleName};
 use glossa::render::{
@@ -75,53 +75,16 @@ fn config(model: &TongueModel) -> ModelConfig {
     }
 }
 
-/// Writes the current state as a frame (the fields of glossa::output's
-/// frames, by the same names).
+/// Writes the current state as a frame, as `glossa simulate` writes them.
 fn write_state(model: &TongueModel, sim: &Simulation, path: &Path) -> anyhow::Result<()> {
-    let positions = sim.positions();
-    let u: Vec<f64> = sim.state.u.iter().flatten().copied().collect();
     let mut out = Vec::new();
     sim.element_outputs(&mut out);
-    let take = |f: fn(&glossa::backend::cpu::element_outputs::ElementOutput) -> f64| -> Vec<f64> {
-        out.iter().map(f).collect()
-    };
-    let (strain, stress, stretch, act) = (
-        take(|o| o.von_mises_strain),
-        take(|o| o.von_mises_stress),
-        take(|o| o.fibre_stretch),
-        take(|o| o.activation),
-    );
-    write_frame(
+    glossa::output::write_frame_of(
         path,
         &model.mesh,
-        &positions,
-        &[Field {
-            name: "displacement",
-            components: 3,
-            values: &u,
-        }],
-        &[
-            Field {
-                name: "von_mises_strain",
-                components: 1,
-                values: &strain,
-            },
-            Field {
-                name: "von_mises_stress",
-                components: 1,
-                values: &stress,
-            },
-            Field {
-                name: "fibre_stretch",
-                components: 1,
-                values: &stretch,
-            },
-            Field {
-                name: "activation",
-                components: 1,
-                values: &act,
-            },
-        ],
+        &sim.model.reference_positions,
+        &sim.state.u,
+        &out,
     )
     .with_context(|| format!("writing {}", path.display()))
 }

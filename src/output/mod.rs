@@ -403,7 +403,7 @@ pub fn run<D: RunDriver + ?Sized>(
         if scenario.output.frames {
             let name = format!("frame_{index:04}.vtu");
             let path = frames_dir.join(&name);
-            write_frame_of(&path, scenario, &reference, u, &outputs)
+            write_frame_of(&path, &scenario.mesh, &reference, u, &outputs)
                 .map_err(crate::error::io_error(&path))?;
             pvd.push((time, format!("frames/{name}")));
             let pvd_path = dir.join("result.pvd");
@@ -520,7 +520,7 @@ pub fn write_frame(
 ) -> std::io::Result<()> {
     write_frame_of(
         path,
-        scenario,
+        &scenario.mesh,
         &sim.model.reference_positions,
         &sim.state.u,
         outputs,
@@ -531,7 +531,7 @@ pub fn write_frame(
 /// `reference` (positions X + u).
 pub fn write_frame_of(
     path: &Path,
-    scenario: &Scenario,
+    mesh: &crate::mesh::Mesh,
     reference: &[[f64; 3]],
     u: &[[f64; 3]],
     outputs: &[ElementOutput],
@@ -549,7 +549,7 @@ pub fn write_frame_of(
     let activation = take(|o| o.activation);
     vtu::write_frame(
         path,
-        &scenario.mesh,
+        mesh,
         &positions,
         &[Field {
             name: "displacement",
