@@ -309,6 +309,10 @@ impl Simulation {
             gravity -= m * (g[0] * state.u[n][0] + g[1] * state.u[n][1] + g[2] * state.u[n][2]);
             let c = model.node_constraint[n];
             let fi = gather_force(model, &forces, n);
+            // The anchors' pull belongs in the synchronisation too.
+            let fa =
+                crate::solver::anchors::anchor_force(model, n, state.u[n], state.v[n], state.time);
+            let fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
             let mut v2 = 0.0;
             for i in 0..3 {
                 if (c.fixed_mask | c.motion_mask) & (1 << i) != 0 {
