@@ -41,21 +41,8 @@
 //! mu_f = 0 nothing is computed and the frictionless result is unchanged to
 //! the bit.
 
+use crate::mesh::obstacle::{cross, dot, sub};
 use crate::mesh::Obstacle;
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
 
 /// A signed-distance field sampled on a regular grid.
 #[derive(Clone, Debug)]
