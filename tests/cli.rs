@@ -143,3 +143,89 @@ fn simulate_png_renders_every_frame() {
         assert_eq!((img.width(), img.height()), (1600, 1200));
     }
 }
+
+/// `glossa figure chapter` end to end on the coarse tongue with short runs:
+/// every figure, the GGP animation and the table with a row per muscle and
+/// per supine case; then `--reuse` renders again without simulating.
+#[test]
+fn figure_chapter_writes_every_figure_and_the_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("figures");
+    let run = |reuse: bool| {
+        let mut cmd = glossa();
+        cmd.args([
+            "figure",
+            "chapter",
+            "--mesh",
+            "coarse",
+            "--duration",
+            "0.01",
+            "--gravity-duration",
+            "0.01",
+            "--panel",
+            "160x120",
+            "--out",
+        ])
+        .arg(&out_dir)
+        .env("NODEVICE_SELECT", "1");
+        if reuse {
+            cmd.arg("--reuse");
+        }
+        cmd.output().unwrap()
+    };
+    let out = run(false);
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && err.contains("mesa-vulkan-drivers") {
+        println!(
+            "SKIPPED (no wgpu adapter): figure_chapter_writes_every_figure_and_the_table: {err}"
+        );
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    for f in [
+        "fig6_displacement.png",
+        "fig7_von_mises_strain.png",
+        "fig8_von_mises_stress.png",
+        "fig9_supine_gravity.png",
+    ] {
+        let p = out_dir.join(f);
+        let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        // Grids of 160x120 panels, at least two across and two down.
+        assert!(
+            img.width() >= 320 && img.height() >= 240,
+            "{f}: {}x{}",
+            img.width(),
+            img.height()
+        );
+    }
+    // The animation: frames of 3/4 of a panel, one per 50 ms of the run
+    // and its first (the run is 10 ms: two frames).
+    let gif = std::fs::File::open(out_dir.join("ggp_displacement.gif")).unwrap();
+    let frames = image::AnimationDecoder::into_frames(
+        image::codecs::gif::GifDecoder::new(std::io::BufReader::new(gif)).unwrap(),
+    )
+    .collect_frames()
+    .unwrap();
+    assert!(frames.len() >= 2, "{} frames", frames.len());
+    assert_eq!(frames[0].buffer().dimensions(), (120, 90));
+    let table = std::fs::read_to_string(out_dir.join("chapter_figures.md")).unwrap();
+    for m in [
+        "GGA", "GGM", "GGP", "STY", "HG", "VERT", "TRANS", "SL", "IL", "GH", "MH",
+    ] {
+        assert!(
+            table.lines().any(|l| l.starts_with(&format!("| {m} "))),
+            "no row for {m} in\n{table}"
+        );
+    }
+    let supine_rows = table
+        .lines()
+        .filter(|l| l.starts_with("| C10/C20 = "))
+        .count();
+    assert_eq!(supine_rows, 4, "{table}");
+    // Reuse: nothing is simulated again.
+    let again = run(true);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{err}");
+    assert!(!err.contains("simulating"), "{err}");
+    assert!(err.contains("reusing"), "{err}");
+}

@@ -2,9 +2,9 @@
 //! fresh runs on the default tongue, with a markdown table of the numbers
 //! beside the chapter's statements.
 //!
-//! Fig. 6, 7, 8: each of the eleven muscles at a = 0.1 for 500 ms (hyoid
-//! and mandible insertions fixed, obstacles in contact, no gravity, as the
-//! chapter's section 3.3), mid-sagittal cut (TRANS: front view), coloured by
+//! Fig. 6, 7, 8: each of the eleven muscles at a = 0.1 for 500 ms (hyoid,
+//! mandible and mylohyoid-line insertions fixed, styloid anchors, obstacles
+//! in contact, no gravity, as the chapter's section 3.3), mid-sagittal cut (TRANS: front view), coloured by
 //! displacement (mm), von Mises strain (%) and von Mises stress (kPa); the
 //! muscle opaque, the rest of the tongue translucent, the rest shape as an
 //! outline. Fig. 9: no activation, gravity along -x (supine), for the soft
@@ -65,14 +65,15 @@ struct Run {
     frame: Frame,
     time_s: f64,
     wall_s: f64,
+    /// Why the run stopped before its end, if it did.
+    failure: Option<String>,
 }
 
+/// The default tongue's boundary conditions, as `glossa simulate` takes
+/// them: the hyoid, mandible and mylohyoid-line insertions fixed, the
+/// styloid anchors, contact with the obstacles.
 fn config(model: &TongueModel) -> ModelConfig {
-    ModelConfig {
-        fixed_sets: vec![("hyoid".into(), 7), ("mandible".into(), 7)],
-        obstacles: model.obstacles.clone(),
-        ..ModelConfig::default()
-    }
+    ModelConfig::for_tongue(model)
 }
 
 /// Writes the current state as a frame, as `glossa simulate` writes them.
@@ -89,59 +90,152 @@ fn write_state(model: &TongueModel, sim: &Simulation, path: &Path) -> anyhow::Re
     .with_context(|| format!("writing {}", path.display()))
 }
 
+/// What a run ended with: its last frame, the time of that frame, and why
+/// it stopped early if it did.
+struct Outcome {
+    frame: Frame,
+    time_s: f64,
+    failure: Option<String>,
+}
+
+/// Chunk of simulated time between the checkpoints a failed run falls back
+/// to, s.
+const CHECKPOINT_S: f64 = 0.01;
+
 /// Runs to `duration` and writes the last frame to `path`; with `series`
 /// (a .pvd path and an interval), also every interval's frame beside it.
+///
+/// A run the solver stops (an inverted element) does not stop the figure
+/// set: its last checkpoint (every [`CHECKPOINT_S`]) is written instead,
+/// with the reason in `path` + `.stopped.txt`, and the figure and the table
+/// say so.
 fn simulate(
     model: &TongueModel,
     config: ModelConfig,
     duration: f64,
     path: &Path,
     series: Option<(&Path, f64)>,
-) -> anyhow::Result<Frame> {
+) -> anyhow::Result<Outcome> {
     let m = Model::new(&model.mesh, &config)?;
     let mut sim = Simulation::new(m)?;
-    if let Some((pvd, dt)) = series {
-        let dir = pvd.with_extension("");
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let stem = dir
-            .file_name()
-            .unwrap_or_default()
-            .to_string_lossy()
-            .into_owned();
-        let n = (duration / dt).round().max(1.0) as usize;
-        let mut entries = Vec::new();
-        for k in 0..=n {
-            let t = duration * k as f64 / n as f64;
-            sim.advance_to(t)?;
+    let mut entries = Vec::new();
+    let (dir, stem, frame_dt) = match series {
+        Some((pvd, dt)) => {
+            let dir = pvd.with_extension("");
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            let stem = dir
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
+            (Some(dir), stem, dt)
+        }
+        None => (None, String::new(), duration),
+    };
+    let n_frames = (duration / frame_dt).round().max(1.0) as usize;
+    let chunks_per_frame = ((duration / n_frames as f64) / CHECKPOINT_S)
+        .ceil()
+        .max(1.0) as usize;
+    let mut out = Vec::new();
+    sim.element_outputs(&mut out);
+    let mut good = (0.0, sim.state.u.clone(), out.clone());
+    let mut failure = None;
+    if let Some(dir) = &dir {
+        write_state(model, &sim, &dir.join("frame_0000.vtu"))?;
+        entries.push((0.0, format!("{stem}/frame_0000.vtu")));
+    }
+    'frames: for k in 1..=n_frames {
+        for c in 1..=chunks_per_frame {
+            let t =
+                duration * ((k - 1) as f64 + c as f64 / chunks_per_frame as f64) / n_frames as f64;
+            if let Err(e) = sim.advance_to(t) {
+                failure = Some(e.to_string());
+                break 'frames;
+            }
+            sim.element_outputs(&mut out);
+            good = (t, sim.state.u.clone(), out.clone());
+        }
+        if let Some(dir) = &dir {
             let name = format!("frame_{k:04}.vtu");
             write_state(model, &sim, &dir.join(&name))?;
-            entries.push((t, format!("{stem}/{name}")));
+            entries.push((good.0, format!("{stem}/{name}")));
         }
+    }
+    if let Some((pvd, _)) = series {
         glossa::mesh::vtu::write_pvd(pvd, &entries)
             .with_context(|| format!("writing {}", pvd.display()))?;
-    } else {
-        sim.advance_to(duration)?;
     }
-    write_state(model, &sim, path)?;
-    read_frame(path).with_context(|| format!("reading back {}", path.display()))
+    let (time_s, u, out) = good;
+    glossa::output::write_frame_of(path, &model.mesh, &sim.model.reference_positions, &u, &out)
+        .with_context(|| format!("writing {}", path.display()))?;
+    let note = stopped_note(path);
+    match &failure {
+        Some(why) => write_atomic(&note, format!("{time_s}\n{why}\n").as_bytes())?,
+        None => {
+            if note.exists() {
+                std::fs::remove_file(&note)
+                    .with_context(|| format!("removing {}", note.display()))?;
+            }
+        }
+    }
+    let frame = read_frame(path).with_context(|| format!("reading back {}", path.display()))?;
+    Ok(Outcome {
+        frame,
+        time_s,
+        failure,
+    })
+}
+
+/// The note beside a run's frame that says why and when it stopped.
+fn stopped_note(path: &Path) -> PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".stopped.txt");
+    PathBuf::from(p)
 }
 
 fn run_or_reuse(
     reuse: bool,
     path: &Path,
     label: &str,
-    f: impl FnOnce() -> anyhow::Result<Frame>,
-) -> anyhow::Result<(Frame, f64)> {
+    duration: f64,
+    f: impl FnOnce() -> anyhow::Result<Outcome>,
+) -> anyhow::Result<(Outcome, f64)> {
     let start = Instant::now();
     if reuse && path.exists() {
         eprintln!("glossa figure: {label}: reusing {}", path.display());
-        return Ok((read_frame(path)?, 0.0));
+        let frame = read_frame(path)?;
+        let note = stopped_note(path);
+        let (time_s, failure) = match std::fs::read_to_string(&note) {
+            Ok(text) => {
+                let (t, why) = text.split_once('\n').unwrap_or((text.as_str(), ""));
+                let t: f64 = t
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("{}: line 1 is not a time", note.display()))?;
+                (t, Some(why.trim().to_string()))
+            }
+            Err(_) => (duration, None),
+        };
+        return Ok((
+            Outcome {
+                frame,
+                time_s,
+                failure,
+            },
+            0.0,
+        ));
     }
     eprint!("glossa figure: {label}: simulating... ");
-    let frame = f()?;
+    let outcome = f()?;
     let wall = start.elapsed().as_secs_f64();
-    eprintln!("{wall:.1} s");
-    Ok((frame, wall))
+    match &outcome.failure {
+        Some(why) => eprintln!(
+            "{wall:.1} s; stopped, the frame of t = {:.3} s is kept: {why}",
+            outcome.time_s
+        ),
+        None => eprintln!("{wall:.1} s"),
+    }
+    Ok((outcome, wall))
 }
 
 fn panel_size(s: &str) -> anyhow::Result<(u32, u32)> {
@@ -283,43 +377,65 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let series =
             (m == ANIMATED && !(args.reuse && pvd.exists())).then_some((pvd.as_path(), 0.05));
         let reuse = args.reuse && (m != ANIMATED || pvd.exists());
-        let (frame, wall) = run_or_reuse(reuse, &path, m.abbreviation(), || {
+        let (o, wall) = run_or_reuse(reuse, &path, m.abbreviation(), args.duration, || {
             simulate(&tongue, cfg, args.duration, &path, series)
         })?;
         runs.push(Run {
             muscle: Some(m),
-            frame,
-            time_s: args.duration,
+            frame: o.frame,
+            time_s: o.time_s,
             wall_s: wall,
+            failure: o.failure,
         });
     }
-    // Fig. 9 runs.
+    // Fig. 9 runs: the two tissues, each with the chapter's passive law (the
+    // Yeoh matrix alone: the passive fibre curve off) and with glossa's
+    // default model (the matrix plus Blemker's passive fibres).
     let cases = [
         (
-            "soft",
-            "C10 = 192 Pa, C20 = 90 Pa (current model)",
+            "soft_matrix",
+            "C10/C20 = 192/90 Pa, matrix only",
             glossa::material::TissueParams::default(),
+            false,
+        ),
+        (
+            "tone_matrix",
+            "C10/C20 = 1037/486 Pa, matrix only",
+            glossa::material::TissueParams::muscle_tone(),
+            false,
+        ),
+        (
+            "soft",
+            "C10/C20 = 192/90 Pa, with passive fibres",
+            glossa::material::TissueParams::default(),
+            true,
         ),
         (
             "tone",
-            "C10 = 1037 Pa, C20 = 486 Pa (Buchaillard et al.)",
+            "C10/C20 = 1037/486 Pa, with passive fibres",
             glossa::material::TissueParams::muscle_tone(),
+            true,
         ),
     ];
     let mut gravity = Vec::new();
-    for (key, _, tissue) in &cases {
+    for (key, _, tissue, passive_fibres) in &cases {
         let path = runs_dir.join(format!("supine_{key}.vtu"));
         let mut cfg = config(&tongue);
         cfg.tissue = *tissue;
+        if !passive_fibres {
+            cfg.muscle.passive_p1 = 0.0;
+        }
         cfg.gravity_m_s2 = [-9.81, 0.0, 0.0];
-        let (frame, wall) = run_or_reuse(args.reuse, &path, &format!("supine {key}"), || {
+        let label = format!("supine {key}");
+        let (o, wall) = run_or_reuse(args.reuse, &path, &label, args.gravity_duration, || {
             simulate(&tongue, cfg, args.gravity_duration, &path, None)
         })?;
         gravity.push(Run {
             muscle: None,
-            frame,
-            time_s: args.gravity_duration,
+            frame: o.frame,
+            time_s: o.time_s,
             wall_s: wall,
+            failure: o.failure,
         });
     }
 
@@ -360,12 +476,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 field,
                 highlight: Highlight::Muscle(m.abbreviation().into()),
                 title: Title::Text(format!(
-                    "({}) {} ({}){}",
+                    "({}) {} ({}){}{}",
                     &LETTERS[k..k + 1],
                     m.abbreviation(),
                     m.full_name(),
                     if view == View::Front {
                         ", front view"
+                    } else {
+                        ""
+                    },
+                    if r.failure.is_some() {
+                        ", STOPPED (see the table)"
                     } else {
                         ""
                     }
@@ -386,7 +507,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     args.activation,
                     args.duration * 1e3
                 ),
-                "hyoid and mandible insertions fixed.".into(),
+                "hyoid, mandible, mylohyoid line fixed.".into(),
                 "Mid-sagittal cut, seen from the right".into(),
                 "(anterior to the right); (g): front view.".into(),
                 "Muscle opaque, rest of the tongue".into(),
@@ -420,7 +541,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let pharynx = tongue.obstacles.iter().find(|o| o.name == "pharynx");
     let mut panels = Vec::new();
     let mut touch = Vec::new();
-    for ((key, label, _), r) in cases.iter().zip(&gravity) {
+    for (k, ((key, label, _, _), r)) in cases.iter().zip(&gravity).enumerate() {
         let d = pharynx.map_or(f64::NAN, |p| min_distance(&r.frame, p));
         // Rest distance, for the table.
         let rest = Frame {
@@ -428,7 +549,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ..r.frame.clone()
         };
         let d0 = pharynx.map_or(f64::NAN, |p| min_distance(&rest, p));
-        touch.push((*key, *label, d, d0, max_displacement(&r.frame)));
+        let row_label = match &r.failure {
+            Some(why) => format!(
+                "{label} (stopped: the frame of t = {:.0} ms is shown; {why})",
+                1e3 * r.time_s
+            ),
+            None => label.to_string(),
+        };
+        touch.push((*key, row_label, d, d0, max_displacement(&r.frame)));
         let opts = RenderOptions {
             width: pw * 3 / 2,
             height: ph * 3 / 2,
@@ -436,17 +564,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             field: FieldKind::DisplacementX,
             range: Some((lo, hi)),
             highlight: Highlight::None,
-            title: Title::Text(format!(
-                "({}) supine, {label}",
-                if *key == "soft" { "left" } else { "right" }
-            )),
+            title: Title::Text(format!("({}) supine, {label}", ["a", "b", "c", "d"][k])),
             time_s: Some(r.time_s),
             ..RenderOptions::default()
         };
         panels.push(render_frame(&renderer, &r.frame, &tongue.obstacles, &opts)?.image);
     }
     let row = grid(&panels, 2, [255, 255, 255]);
-    let strip = row.height() / 12;
+    let strip = row.height() / 10;
     let mut fig9 = RgbaImage::from_pixel(
         row.width(),
         row.height() + strip,
@@ -454,16 +579,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     image::imageops::overlay(&mut fig9, &row, 0, 0);
     let (w9, h9) = (fig9.width() as f32, row.height() as f32);
-    text::draw(
-        &mut fig9,
-        "Fig. 9: gravity along -x (supine), no activation. Colour: u_x in mm, the vertical of a supine subject \
-         (negative: toward the pharynx), one scale for both.",
-        w9 / 2.0,
-        h9 + strip as f32 * 0.25,
-        strip as f32 * 0.4,
-        TEXT,
-        text::Align::Centre,
-    );
+    let lines = [
+        "Fig. 9: gravity along -x (supine), no activation. Top: the chapter's passive law (Yeoh matrix only);",
+        "bottom: with Blemker's passive fibres (glossa's default). Colour: u_x in mm, the vertical of a supine subject",
+        "(negative: toward the pharynx), one scale for all.",
+    ];
+    let size = strip as f32 * 0.22;
+    for (k, line) in lines.iter().enumerate() {
+        text::draw(
+            &mut fig9,
+            line,
+            w9 / 2.0,
+            h9 + strip as f32 * 0.1 + k as f32 * size * 1.3,
+            size,
+            TEXT,
+            text::Align::Centre,
+        );
+    }
     let path9 = args.out.join("fig9_supine_gravity.png");
     write_png(&fig9, &path9)?;
     eprintln!("glossa figure: {}", path9.display());
@@ -501,7 +633,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let _ = writeln!(
         md,
         "Made by `glossa figure chapter --mesh {}` on the {} tongue ({} hexahedra): each muscle alone at a = {} for {} ms, \
-         hyoid and mandible insertions fixed, contact with the obstacles, no gravity (the chapter's section 3.3). \
+         hyoid, mandible and mylohyoid-line insertions fixed, styloid anchors, contact with the obstacles, no gravity \
+         (the chapter's section 3.3). \
          Strain is the von Mises equivalent logarithmic strain, stress the von Mises Cauchy stress, both the maximum \
          over the activated muscle's elements at the end of the run; displacement the maximum over all nodes. \
          Tip and dorsum: displacement (x forward, z up) of the most anterior and the highest mid-sagittal node. \
@@ -542,8 +675,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let (tip, dorsum) = (u(lm.tip), u(lm.dorsum));
         let _ = writeln!(
             md,
-            "| {} | {:.1} | {:.0} | {:.1} | {:+.1}, {:+.1} | {:+.1}, {:+.1} | {} |",
+            "| {}{} | {:.1} | {:.0} | {:.1} | {:+.1}, {:+.1} | {:+.1}, {:+.1} | {} |",
             m.abbreviation(),
+            match &r.failure {
+                Some(why) => format!(
+                    " (stopped: the frame of t = {:.0} ms is shown; {why})",
+                    1e3 * r.time_s
+                ),
+                None => String::new(),
+            },
             1e3 * max_displacement(&r.frame),
             strain,
             stress,
@@ -567,10 +707,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
          pharyngeal wall (negative: pressed into it by the penalty contact); it touches when that is below 0.5 mm.\n",
         args.gravity_duration
     );
+    let _ = writeln!(
+        md,
+        "The chapter's passive law is the Yeoh matrix alone (\"a purely passive constitutive law\", section 3.4), \
+         so panels (a) and (b) switch the passive fibre curve off (`passive_p1 = 0`). Panels (c) and (d) are \
+         glossa's default model, whose passive fibre curve (Blemker et al. 2005, P1 = 0.05) adds a fibre modulus \
+         sigma_max P1 P2 = 33 kPa, 86 times the soft matrix's shear modulus, and holds the tongue up whichever the \
+         matrix. The default keeps it because without it the active muscles have nothing but the 384 Pa matrix to \
+         work against: at a = 0.1 (10 kPa of active stress) SL inverts elements of the coarse tongue within 0.11 s.\n"
+    );
     let _ = writeln!(md, "| tissue | max displacement (mm) | distance to the pharynx at rest (mm) | at the end (mm) | touches the pharynx | the chapter |");
     let _ = writeln!(md, "|---|---:|---:|---:|---|---|");
     for (key, label, d, d0, umax) in &touch {
-        let expect = if *key == "soft" {
+        let expect = if key.starts_with("soft") {
             "falls back in contact with the pharyngeal wall"
         } else {
             "muscle tone keeps it off the pharynx"
