@@ -223,6 +223,7 @@ fn run(path: &Path) -> Report {
         "selected",
         "final",
         "improvement",
+        "held_out",
     ] {
         assert!(json.get(key).is_some(), "report.json lacks {key}");
     }
@@ -250,6 +251,29 @@ fn assert_found(r: &Report, effect: &str, noise: f64) {
         r.final_fit.rmse
     );
     assert!(r.final_residual.consistent_with_noise);
+    // Held out: the effect must also predict the blocks it was not fitted
+    // to, better than the declared model, and to near the noise (a block's
+    // prediction error adds the parameters' uncertainty, a few % of the
+    // noise for these sizes, to the noise itself).
+    let (before, after) = (
+        r.held_out.declared.as_ref().expect("held-out declared"),
+        r.held_out.final_fit.as_ref().expect("held-out final"),
+    );
+    println!(
+        "held out: declared {:.4e}, final {:.4e} (noise {noise})",
+        before.rmse, after.rmse
+    );
+    assert!(
+        after.rmse < before.rmse,
+        "{} vs {}",
+        after.rmse,
+        before.rmse
+    );
+    assert!(
+        after.rmse < 1.5 * noise,
+        "held-out RMSE {} should be near the noise {noise}",
+        after.rmse
+    );
 }
 
 /// The closed form of the homogeneous kinds against the solver: a block
@@ -479,6 +503,9 @@ fn adds_nothing_when_nothing_is_missing() {
     assert!(r.residual.consistent_with_noise);
     assert_eq!(r.selected, None);
     assert!((r.improvement - 1.0).abs() < 1e-12);
+    assert_eq!(r.held_out.improvement, Some(1.0));
+    let h = r.held_out.declared.as_ref().unwrap().rmse;
+    assert!(h < 1.5 * sigma, "held-out RMSE {h} vs noise {sigma}");
     assert!((param(&r, "c10") / 400.0 - 1.0).abs() < 0.05);
 }
 
@@ -662,6 +689,8 @@ fn real_muscle_compression_data() {
     assert!(!r.residual.consistent_with_noise);
     assert_eq!(r.selected.as_deref(), Some("viscoelastic"));
     assert!(r.improvement > 2.0, "improvement {}", r.improvement);
+    let held = r.held_out.improvement.expect("held-out check");
+    assert!(held > 2.0, "held-out improvement {held}");
 }
 
 fn compression_dataset(size: [f64; 3], mesh: [usize; 3], strain: f64, n: usize) -> Dataset {

@@ -130,6 +130,66 @@ pub struct ResidualSummary {
     pub structure: Vec<Analysis>,
 }
 
+/// Folds of the held-out check.
+pub const HELD_OUT_FOLDS: usize = 5;
+
+/// Blocked cross-validation of a fitted model: every dataset is cut into
+/// [`HELD_OUT_FOLDS`] contiguous blocks of samples; for each fold k the
+/// model is refitted without block k of every dataset (from the full fit's
+/// values) and its prediction of the left-out samples is scored. Contiguous
+/// blocks, not random samples, so that a fold asks the model to predict a
+/// stretch of the history it has not seen (the end of the hold, the
+/// unloading), which is what overfitting and a missing effect fail at.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct HeldOut {
+    pub folds: usize,
+    /// RMSE over the left-out samples of all folds, in the data's unit.
+    pub rmse: f64,
+    /// RMSE of each fold's left-out samples.
+    pub fold_rmse: Vec<f64>,
+}
+
+/// The fold of sample `i` of `n`.
+fn fold_of(i: usize, n: usize) -> usize {
+    i * HELD_OUT_FOLDS / n.max(1)
+}
+
+/// The held-out check of `spec` fitted as `fitted`.
+fn held_out(exp: &Experiment, spec: &Spec, fitted: &FitSummary) -> Result<HeldOut, String> {
+    let mut spec = spec.clone();
+    for fp in spec.free.iter_mut() {
+        fp.start = fitted.params[&fp.name].value;
+    }
+    let sizes: Vec<usize> = exp.datasets.iter().map(|d| d.data.len()).collect();
+    let (mut sq_all, mut n_all) = (0.0, 0usize);
+    let mut fold_rmse = Vec::with_capacity(HELD_OUT_FOLDS);
+    for k in 0..HELD_OUT_FOLDS {
+        let keep = |d: usize, i: usize| fold_of(i, sizes[d]) != k;
+        // Each fold starts at the full fit, a few iterations from its own
+        // optimum: solver-driven folds are capped at 8 (each costs k + 1
+        // solver runs).
+        let cap = uses_solver(exp).then_some(8);
+        let (fit, _) = fit_spec_on(exp, &spec, &keep, cap).map_err(|e| format!("fold {k}: {e}"))?;
+        let (mut sq, mut n) = (0.0, 0usize);
+        for (d, (ds, pred)) in exp.datasets.iter().zip(&fit.predictions).enumerate() {
+            for (i, (m, y)) in pred.iter().zip(&ds.data).enumerate() {
+                if !keep(d, i) {
+                    sq += (m - y) * (m - y);
+                    n += 1;
+                }
+            }
+        }
+        fold_rmse.push((sq / n.max(1) as f64).sqrt());
+        sq_all += sq;
+        n_all += n;
+    }
+    Ok(HeldOut {
+        folds: HELD_OUT_FOLDS,
+        rmse: (sq_all / n_all.max(1) as f64).sqrt(),
+        fold_rmse,
+    })
+}
+
 /// The whole calibration.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Report {
@@ -143,8 +203,23 @@ pub struct Report {
     pub final_fit: FitSummary,
     pub final_residual: ResidualSummary,
     pub improvement: f64,
+    /// The held-out check ([`HeldOut`]) of the declared and the final
+    /// model, or why it could not be made.
+    pub held_out: HeldOutCheck,
     /// The story, line by line.
     pub story: Vec<String>,
+}
+
+/// The held-out errors before and after.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct HeldOutCheck {
+    pub declared: Option<HeldOut>,
+    #[serde(rename = "final")]
+    pub final_fit: Option<HeldOut>,
+    /// Held-out RMSE declared / final (1 when nothing was added).
+    pub improvement: Option<f64>,
+    /// Why a check is missing, if one is.
+    pub note: String,
 }
 
 /// Weight (1 / scale) of each dataset's residual.
@@ -206,6 +281,17 @@ fn uses_solver(exp: &Experiment) -> bool {
 
 /// Fits `spec` to every dataset jointly.
 fn fit_spec(exp: &Experiment, spec: &Spec) -> Result<(FitSummary, FitResult), String> {
+    fit_spec_on(exp, spec, &|_, _| true, None)
+}
+
+/// Fits `spec` to the samples `(dataset, sample)` that `used` accepts; the
+/// summary's errors and predictions cover every sample.
+fn fit_spec_on(
+    exp: &Experiment,
+    spec: &Spec,
+    used: &dyn Fn(usize, usize) -> bool,
+    max_iterations: Option<usize>,
+) -> Result<(FitSummary, FitResult), String> {
     let scales: Vec<f64> = exp.datasets.iter().map(dataset_scale).collect();
     let values_of = |p: &[f64]| {
         let mut v = spec.fixed.clone();
@@ -217,10 +303,16 @@ fn fit_spec(exp: &Experiment, spec: &Spec) -> Result<(FitSummary, FitResult), St
     let residual = |p: &[f64]| -> Result<Vec<f64>, String> {
         let phys = forward::physical(&values_of(p));
         let mut r = Vec::new();
-        for (ds, s) in exp.datasets.iter().zip(&scales) {
+        for (k, (ds, s)) in exp.datasets.iter().zip(&scales).enumerate() {
             let pred =
                 forward::predict(&phys, ds).map_err(|e| format!("dataset {}: {e}", ds.name))?;
-            r.extend(pred.iter().zip(&ds.data).map(|(m, d)| (m - d) / s));
+            r.extend(
+                pred.iter()
+                    .zip(&ds.data)
+                    .enumerate()
+                    .filter(|(i, _)| used(k, *i))
+                    .map(|(_, (m, d))| (m - d) / s),
+            );
         }
         Ok(r)
     };
@@ -229,7 +321,7 @@ fn fit_spec(exp: &Experiment, spec: &Spec) -> Result<(FitSummary, FitResult), St
         &spec.free,
         &residual,
         if solver { 1e-3 } else { 1e-6 },
-        if solver { 30 } else { 200 },
+        max_iterations.unwrap_or(if solver { 30 } else { 200 }),
     )?;
     let values = values_of(&result.params);
     let phys = forward::physical(&values);
@@ -487,6 +579,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
     }
 
     let mut candidates = Vec::new();
+    let mut specs: BTreeMap<String, Spec> = BTreeMap::new();
     for name in &exp.candidates {
         let mut c = Candidate {
             name: name.clone(),
@@ -506,7 +599,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         match candidate_variants(exp, name, &declared) {
             Err(why) => c.note = why,
             Ok(variants) => {
-                let mut best: Option<FitSummary> = None;
+                let mut best: Option<(FitSummary, Spec)> = None;
                 let mut errors: Vec<String> = Vec::new();
                 for added in variants {
                     let mut s = spec.clone();
@@ -521,8 +614,8 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
                     }
                     match fit_spec(exp, &s) {
                         Ok((f, _)) => {
-                            if best.as_ref().map(|b| f.bic < b.bic).unwrap_or(true) {
-                                best = Some(f);
+                            if best.as_ref().map(|b| f.bic < b.0.bic).unwrap_or(true) {
+                                best = Some((f, s));
                             }
                         }
                         Err(e) => errors.push(e),
@@ -535,7 +628,8 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
                             errors.join("; ")
                         )
                     }
-                    Some(f) => {
+                    Some((f, s)) => {
+                        specs.insert(name.clone(), s);
                         c.tried = true;
                         c.params = f.params.clone();
                         c.rmse = Some(f.rmse);
@@ -631,6 +725,39 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         }
     };
     let improvement = declared.rmse / final_fit.rmse;
+
+    let held = {
+        let before = held_out(exp, &spec, &declared);
+        let after = match &selected {
+            Some(name) => held_out(exp, &specs[name], &final_fit),
+            None => before.clone(),
+        };
+        let note = [("declared", &before), ("final", &after)]
+            .iter()
+            .filter_map(|(w, r)| r.as_ref().err().map(|e| format!("{w}: {e}")))
+            .collect::<Vec<_>>()
+            .join("; ");
+        let (before, after) = (before.ok(), after.ok());
+        let ratio = match (&before, &after) {
+            (Some(b), Some(a)) if a.rmse > 0.0 => Some(b.rmse / a.rmse),
+            _ => None,
+        };
+        HeldOutCheck {
+            declared: before,
+            final_fit: after,
+            improvement: ratio,
+            note,
+        }
+    };
+    match (&held.declared, &held.final_fit) {
+        (Some(b), Some(a)) => story.push(format!(
+            "Held-out check ({HELD_OUT_FOLDS} contiguous blocks of every dataset left out in turn, refitted without them, predicted): RMSE {:.4e} declared, {:.4e} final ({:.2}x).",
+            b.rmse,
+            a.rmse,
+            b.rmse / a.rmse
+        )),
+        _ => story.push(format!("Held-out check not made: {}", held.note)),
+    }
     Ok(Report {
         experiment: exp.path.display().to_string(),
         datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
@@ -641,6 +768,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         final_fit,
         final_residual,
         improvement,
+        held_out: held,
         story,
     })
 }

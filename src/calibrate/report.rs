@@ -268,6 +268,40 @@ pub fn markdown(r: &Report, exp: &Experiment) -> String {
             let _ = writeln!(s, "- {}: {f}", a.dataset);
         }
     }
+    let _ = writeln!(s, "\n## Held-out error\n");
+    match (&r.held_out.declared, &r.held_out.final_fit) {
+        (Some(b), Some(a)) => {
+            let _ = writeln!(
+                s,
+                "Blocked cross-validation: each dataset is cut into {} contiguous blocks; each block (of every \
+                 dataset at once) is left out in turn, the model refitted without it and its prediction of the \
+                 block scored.\n",
+                b.folds
+            );
+            let _ = writeln!(s, "| model | held-out RMSE | per fold |");
+            let _ = writeln!(s, "|---|---:|---|");
+            for (name, h) in [("declared", b), ("final", a)] {
+                let _ = writeln!(
+                    s,
+                    "| {name} | {:.4e} | {} |",
+                    h.rmse,
+                    h.fold_rmse
+                        .iter()
+                        .map(|x| format!("{x:.3e}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+            let _ = writeln!(
+                s,
+                "\nHeld-out improvement (declared / final): **{:.2}**.",
+                b.rmse / a.rmse
+            );
+        }
+        _ => {
+            let _ = writeln!(s, "Not made: {}", r.held_out.note);
+        }
+    }
     let _ = writeln!(s, "\n## Plots\n");
     for p in PLOTS {
         let _ = writeln!(s, "![{p}]({p})\n");
