@@ -193,3 +193,55 @@ patterns = [{ GGP = 0.1 }, { STY = 0.1, HG = 0.05 }, { SL = 0.2 }, { GGA = 0.1, 
         }
     }
 }
+
+/// A sweep of the built-in tongue takes its boundary conditions as `glossa
+/// simulate` does: hyoid, mandible and mylohyoid lines fixed, the rigid
+/// walls, the styloid anchors; each can be switched off, and asking for
+/// walls or anchors on a mesh file that has none is an error naming the key.
+#[test]
+fn sweeps_take_the_default_tongues_boundary_conditions() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = sweep_text(dir.path(), GRID);
+    let sweep = Sweep::from_str(&text, "s.toml", dir.path()).unwrap();
+    let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
+    let reference =
+        glossa::solver::Model::new(&t.mesh, &glossa::solver::ModelConfig::for_tongue(&t)).unwrap();
+    assert_eq!(sweep.model.node_constraint, reference.node_constraint);
+    assert_eq!(sweep.model.obstacles.len(), t.obstacles.len());
+    assert_eq!(sweep.model.anchors, reference.anchors);
+    assert!(!sweep.model.anchors.anchors.is_empty());
+
+    let off = text.replace(
+        "duration_s = 0.004",
+        "duration_s = 0.004\nobstacles = false\nanchors = false\nfixed = [\"hyoid\"]",
+    );
+    let sweep = Sweep::from_str(&off, "s.toml", dir.path()).unwrap();
+    assert!(sweep.model.obstacles.is_empty());
+    assert!(sweep.model.anchors.anchors.is_empty());
+    let hyoid = &t.mesh.node_sets["hyoid"];
+    let fixed = sweep
+        .model
+        .node_constraint
+        .iter()
+        .filter(|c| c.fixed_mask == 7)
+        .count();
+    assert_eq!(fixed, hyoid.len());
+
+    // A mesh file has no walls to ask for.
+    let mesh_path = dir.path().join("block.vtu");
+    glossa::mesh::vtu::write_mesh(&glossa::mesh::block([2, 2, 2], [0.01; 3]), &mesh_path).unwrap();
+    let file = text
+        .replace(
+            "mesh = \"coarse\"",
+            "mesh = \"block.vtu\"\nobstacles = true",
+        )
+        .replace("muscles = [\"GGP\", \"STY\"]", "muscles = []");
+    let err = Sweep::from_str(&file, "s.toml", dir.path())
+        .err()
+        .expect("obstacles on a mesh file")
+        .to_string();
+    assert!(
+        err.contains("model.obstacles") && err.contains("s.toml"),
+        "{err}"
+    );
+}

@@ -1,8 +1,8 @@
 //! `glossa sweep SWEEP.toml [--resume] [--shard K/N] [--backend auto|gpu|cpu] [--out DIR]`
 //! and `glossa sweep merge DIR [--out DIR]`: see [`glossa::sweep`].
 
-use glossa::backend::gpu::{select_backend, BackendChoice, GpuOptions};
-use glossa::sweep::{merge, RunOptions, Shard, Sweep};
+use glossa::backend::gpu::{select_backend, Backend, BackendChoice, GpuError, GpuOptions};
+use glossa::sweep::{merge, RunOptions, Shard, Sweep, SweepError};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -84,13 +84,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         sweep.file.model.duration_s,
         backend.describe()
     );
-    let report = sweep.run(&RunOptions {
+    let options = RunOptions {
         backend,
         shard: args.shard,
         resume: args.resume,
         out_dir: args.out,
         progress: !args.quiet,
-    })?;
+    };
+    let report = match sweep.run(&options) {
+        // The GPU refuses a model before any row is written: under auto,
+        // the sweep runs on the CPU instead.
+        Err(SweepError::Gpu(GpuError::Unsupported(why))) if args.backend == BackendChoice::Auto => {
+            let cpu = RunOptions {
+                backend: Backend::Cpu,
+                ..options
+            };
+            eprintln!(
+                "glossa: falling back to the {}: the GPU backend cannot run this model: {why}",
+                cpu.backend.describe()
+            );
+            sweep.run(&cpu)?
+        }
+        Err(SweepError::Gpu(GpuError::Unsupported(why))) => {
+            anyhow::bail!("--backend gpu: the GPU backend cannot run this model: {why}")
+        }
+        other => other?,
+    };
     eprintln!(
         "{} run ({} already done, {} failed) in {:.1} s: {:.3} pattern-seconds simulated per second; rows in {} and {}",
         report.ran,

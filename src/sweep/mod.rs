@@ -5,9 +5,12 @@
 //! ```toml
 //! [model]
 //! mesh = "coarse"                 # coarse | full | a mesh file
-//! fixed = ["hyoid", "mandible"]   # node sets held fixed (xyz)
+//! fixed = ["hyoid", "mandible"]   # node sets held fixed (xyz); default: those
+//!                                 # of hyoid, mandible, mylohyoid_line the mesh has
 //! duration_s = 0.5
-//! obstacles = false               # the default tongue's rigid walls
+//! obstacles = true                # the default tongue's rigid walls (default:
+//!                                 # true for coarse and full)
+//! anchors = true                  # the default tongue's styloid anchors (idem)
 //!
 //! [activation]                    # how a level becomes a curve
 //! kind = "constant"               # constant | ramp
@@ -96,11 +99,17 @@ pub struct SweepFile {
 pub struct ModelSpec {
     /// coarse | full | a mesh file (relative to the sweep file).
     pub mesh: String,
-    /// Node sets held fixed in x, y and z.
-    pub fixed: Vec<String>,
+    /// Node sets held fixed in x, y and z. Default: those of the default
+    /// tongue's [`tongue::FIXED_SETS`] that the mesh has, as `glossa
+    /// simulate` takes them.
+    pub fixed: Option<Vec<String>>,
     pub duration_s: f64,
-    /// Contact with the default tongue's rigid walls.
-    pub obstacles: bool,
+    /// Contact with the default tongue's rigid walls. Default: true for the
+    /// built-in tongues (a mesh file has none).
+    pub obstacles: Option<bool>,
+    /// The default tongue's styloid anchors. Default: true for the
+    /// built-in tongues (a mesh file has none).
+    pub anchors: Option<bool>,
     pub gravity_m_s2: [f64; 3],
 }
 
@@ -108,9 +117,10 @@ impl Default for ModelSpec {
     fn default() -> Self {
         ModelSpec {
             mesh: "coarse".into(),
-            fixed: vec!["hyoid".into(), "mandible".into()],
+            fixed: None,
             duration_s: 0.5,
-            obstacles: false,
+            obstacles: None,
+            anchors: None,
             gravity_m_s2: [0.0; 3],
         }
     }
@@ -644,19 +654,41 @@ impl Sweep {
         if parsed.output.batch_size == 0 {
             return Err(invalid("output.batch_size must be >= 1".into()));
         }
-        let (mesh, obstacles) = match Resolution::parse(&spec.mesh) {
+        let (mesh, obstacles, anchors) = match Resolution::parse(&spec.mesh) {
             Some(r) => {
                 let t = tongue::try_generate(r).map_err(crate::Error::from)?;
-                (t.mesh, t.obstacles)
+                (t.mesh, t.obstacles, t.anchors)
             }
             None => (
                 crate::mesh::read_mesh(&base.join(&spec.mesh)).map_err(crate::Error::from)?,
                 vec![],
+                vec![],
             ),
         };
+        let builtin = |key: &str, wanted: Option<bool>, has: bool| {
+            if wanted == Some(true) && !has {
+                Err(invalid(format!(
+                    "model.{key} = true, but the mesh '{}' has none (only the built-in tongues do)",
+                    spec.mesh
+                )))
+            } else {
+                Ok(wanted.unwrap_or(true) && has)
+            }
+        };
+        let use_obstacles = builtin("obstacles", spec.obstacles, !obstacles.is_empty())?;
+        let use_anchors = builtin("anchors", spec.anchors, !anchors.is_empty())?;
+        let fixed: Vec<String> = match &spec.fixed {
+            Some(sets) => sets.clone(),
+            None => tongue::FIXED_SETS
+                .iter()
+                .filter(|s| mesh.node_sets.contains_key(**s))
+                .map(|s| s.to_string())
+                .collect(),
+        };
         let config = ModelConfig {
-            fixed_sets: spec.fixed.iter().map(|s| (s.clone(), 7)).collect(),
-            obstacles: if spec.obstacles { obstacles } else { vec![] },
+            fixed_sets: fixed.into_iter().map(|s| (s, 7)).collect(),
+            obstacles: if use_obstacles { obstacles } else { vec![] },
+            anchors: if use_anchors { anchors } else { vec![] },
             gravity_m_s2: spec.gravity_m_s2,
             ..Default::default()
         };
