@@ -53,10 +53,9 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for res in [Resolution::Coarse, Resolution::Full] {
         let t = tongue::generate(res);
-        let config = ModelConfig {
-            fixed_sets: vec![("hyoid".into(), 7), ("mandible".into(), 7)],
-            ..Default::default()
-        };
+        // The default tongue as glossa simulate runs it: fixed insertions,
+        // walls, styloid anchors.
+        let config = ModelConfig::for_tongue(&t);
         let model = Model::new(&t.mesh, &config).unwrap();
         let e = model.n_elements as f64;
         for &b in batches {
@@ -121,5 +120,47 @@ fn main() {
                 );
             }
         }
+    }
+    sweep_throughput(ctx.as_ref(), quick);
+}
+
+/// `glossa sweep` end to end (patterns, runs, rows written): a Latin
+/// hypercube over five muscles on the coarse tongue, 0.1 s each, on the CPU
+/// (both threads) and on the adapter; patterns x simulated seconds per wall
+/// second, one repetition (each is many runs).
+fn sweep_throughput(ctx: Option<&GpuContext>, quick: bool) {
+    use glossa::backend::gpu::Backend;
+    use glossa::sweep::{RunOptions, Sweep};
+    let samples = if quick { 8 } else { 64 };
+    println!();
+    println!("| sweep | patterns | backend | wall s | patterns x simulated s / wall s |");
+    println!("|---|---|---|---|---|");
+    let mut backends = vec![Backend::Cpu];
+    if let Some(c) = ctx {
+        backends.push(Backend::Gpu(c.clone()));
+    }
+    for backend in backends {
+        let dir = tempfile::tempdir().unwrap();
+        let text = format!(
+            "[model]\nmesh = \"coarse\"\nduration_s = 0.1\n\n[patterns]\nkind = \"latin_hypercube\"\n\
+             muscles = [\"GGP\", \"STY\", \"HG\", \"SL\", \"IL\"]\nsamples = {samples}\nseed = 1\nmax = 0.1\n\n\
+             [output]\ndir = \"{}\"\nbatch_size = {samples}\n",
+            dir.path().display()
+        );
+        let sweep = Sweep::from_str(&text, "bench.toml", dir.path()).unwrap();
+        let name = backend.describe();
+        let report = sweep
+            .run(&RunOptions {
+                backend,
+                shard: None,
+                resume: false,
+                out_dir: None,
+                progress: false,
+            })
+            .unwrap();
+        println!(
+            "| coarse, LHS of 5 muscles, 0.1 s | {} ({} failed) | {name} | {:.1} | {:.4} |",
+            report.ran, report.failed, report.wall_s, report.throughput
+        );
     }
 }
