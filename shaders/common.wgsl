@@ -13,7 +13,9 @@
 // and sizes with naga's reflection against std::mem::offset_of!.
 //
 // Batch layout: pattern b of a chunk owns u[(b * n_nodes + n) * 3 + i],
-// forces[((b * n_elements + e) * 8 + a) * 3 + i], status[b]. Invocation
+// forces[((b * n_elements + e) * 8 + a) * 3 + i], status[b], and, in each
+// half h of the ping-pong internal variables,
+// history[((h * batch + b) * n_elements + e) * history_stride + i]. Invocation
 // global_invocation_id.x is the element (or node), .y the pattern.
 
 struct ModelParams {
@@ -23,7 +25,8 @@ struct ModelParams {
     batch: u32,
     n_obstacles: u32,
     n_motions: u32,
-    _pad0: u32,
+    // Floats of Prony internal variables per element (0: elastic tissue).
+    history_stride: u32,
     _pad1: u32,
     c10: f32,
     c20: f32,
@@ -49,7 +52,16 @@ struct ModelParams {
     gravity_x: f32,
     gravity_y: f32,
     gravity_z: f32,
-    _pad3: f32,
+    // 1 + sum g_i: the instantaneous over the equilibrium shear modulus.
+    prony_factor: f32,
+    // The Prony series (g_i, tau_i s; g_i = 0: inactive term).
+    prony_g0: f32,
+    prony_g1: f32,
+    prony_g2: f32,
+    prony_tau0: f32,
+    prony_tau1: f32,
+    prony_tau2: f32,
+    _pad4: f32,
 }
 
 // One step's uniforms, at a dynamic offset (one 256-byte slot per step of a
@@ -66,8 +78,13 @@ struct StepParams {
     step: u32,
     // Index of this step's first entry in `motions`.
     motion_base: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // h = t(n) - t(n-1), s: the time since the internal variables of half
+    // `parity` were written (0 at the first step).
+    dt_previous: f32,
+    // The half of the ping-pong internal-variable arrays (history) that the
+    // previous element pass wrote: this element pass reads it and writes
+    // half 1 - parity; the output pass reads it.
+    parity: u32,
 }
 
 // Static data of one element.
@@ -208,6 +225,9 @@ struct ElementOutput {
 @group(0) @binding(17) var<storage, read_write> dt_min: array<atomic<u32>>;
 @group(0) @binding(18) var<storage, read_write> outputs: array<ElementOutput>;
 @group(0) @binding(19) var<storage, read> anchor_strands: array<AnchorStrand>;
+// Prony internal variables, ping-pong: half h of pattern b, element e owns
+// history[((h * batch + b) * n_elements + e) * history_stride ..][.. history_stride].
+@group(0) @binding(20) var<storage, read_write> history: array<f32>;
 
 const NONE: u32 = 0xffffffffu;
 const WG: u32 = 64u;
@@ -415,8 +435,15 @@ fn invariants(h: mat3x3<f32>) -> Invariants {
 fn yeoh_first_piola(f: mat3x3<f32>, inv: Invariants) -> mat3x3<f32> {
     let j = 1.0 + inv.jm1;
     let f_inv_t = cofactor(f) * (1.0 / j);
+    return yeoh_isochoric_piola(f, inv) + f_inv_t * (model.kappa * inv.ln_j);
+}
+
+// The isochoric part P_iso of the above (material::yeoh::first_piola_isochoric).
+fn yeoh_isochoric_piola(f: mat3x3<f32>, inv: Invariants) -> mat3x3<f32> {
+    let j = 1.0 + inv.jm1;
+    let f_inv_t = cofactor(f) * (1.0 / j);
     let w1 = dw_di1bar(inv.i1m3);
-    var p = (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23) + f_inv_t * (model.kappa * inv.ln_j);
+    var p = (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23);
     if (model.c01 != 0.0) {
         let c = transpose(f) * f;
         let trc2 = dot(c[0], c[0]) + dot(c[1], c[1]) + dot(c[2], c[2]);
@@ -530,4 +557,84 @@ fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invar
         max_stretch = max(max_stretch, stretch);
     }
     return Stress(p, max_stretch);
+}
+
+// ------------------------------------------------------------ Prony series
+
+// First index of the internal variables of element e, pattern b, in half h.
+fn history_index(h: u32, b: u32, e: u32) -> u32 {
+    return ((h * model.batch + b) * model.n_elements + e) * model.history_stride;
+}
+
+// A symmetric tensor stored as [xx, yy, zz, xy, yz, zx] at history[i ..]
+// (material::viscoelastic::sym_from_slice / sym_to_array).
+fn sym_load(i: u32) -> mat3x3<f32> {
+    return mat3x3<f32>(
+        vec3<f32>(history[i], history[i + 3u], history[i + 5u]),
+        vec3<f32>(history[i + 3u], history[i + 1u], history[i + 4u]),
+        vec3<f32>(history[i + 5u], history[i + 4u], history[i + 2u]),
+    );
+}
+
+fn sym_store(i: u32, m: mat3x3<f32>) {
+    history[i] = m[0].x;
+    history[i + 1u] = m[1].y;
+    history[i + 2u] = m[2].z;
+    history[i + 3u] = 0.5 * (m[1].x + m[0].y);
+    history[i + 4u] = 0.5 * (m[2].y + m[1].z);
+    history[i + 5u] = 0.5 * (m[0].z + m[2].x);
+}
+
+fn prony_term(i: u32) -> vec2<f32> {
+    if (i == 0u) {
+        return vec2<f32>(model.prony_g0, model.prony_tau0);
+    } else if (i == 1u) {
+        return vec2<f32>(model.prony_g1, model.prony_tau1);
+    }
+    return vec2<f32>(model.prony_g2, model.prony_tau2);
+}
+
+// The viscous first Piola-Kirchhoff stress F sum_i Q_i(n) of element e,
+// pattern b (backend::cpu::element_forces::viscous_stress and
+// material::viscoelastic::update), with S_iso = F^-1 P_iso and h = step.dt_previous:
+//
+// Q_i(n) = exp(-h/tau_i) Q_i(n-1) + g_i (tau_i/h) (1 - exp(-h/tau_i)) (S_iso(n) - S_iso(n-1)),
+//
+// from the internal variables of half step.parity; S_iso(n) and the Q_i(n)
+// are written to half 1 - step.parity when `store` (the element pass), not
+// otherwise (the output pass's trial update). Zero for an elastic tissue.
+// (1 - e^-x) / x is formed as -expm1(-x) / x, without cancellation in f32.
+fn viscous_stress(e: u32, b: u32, f: mat3x3<f32>, inv: Invariants, store: bool) -> mat3x3<f32> {
+    let zero = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    if (model.history_stride == 0u) {
+        return zero;
+    }
+    let j = 1.0 + inv.jm1;
+    let f_inv = transpose(cofactor(f)) * (1.0 / j);
+    let s_iso = f_inv * yeoh_isochoric_piola(f, inv);
+    let prev = history_index(step.parity, b, e);
+    let next = history_index(1u - step.parity, b, e);
+    let ds = s_iso - sym_load(prev);
+    if (store) {
+        sym_store(next, s_iso);
+    }
+    var total = zero;
+    for (var i = 0u; i < 3u; i++) {
+        let term = prony_term(i);
+        var q = zero;
+        if (term.x > 0.0) {
+            let x = step.dt_previous / term.y;
+            let decay = exp_f(-x);
+            var factor = 1.0 - 0.5 * x;
+            if (x >= 1e-6) {
+                factor = -expm1_f(-x) / x;
+            }
+            q = sym_load(prev + 6u * (i + 1u)) * decay + ds * (term.x * factor);
+        }
+        if (store) {
+            sym_store(next + 6u * (i + 1u), q);
+        }
+        total += q;
+    }
+    return f * total;
 }

@@ -2,11 +2,14 @@
 // element e and pattern b of a chunk:
 //
 // F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
-// P = P_yeoh(F) + sum_fibres (s / lambda) (F a0) (x) a0,
+// P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
 // s = sigma_max (a_c fL(lambda) fV(lambda_dot) + fP(lambda)),
 // f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
 //
-// written to the element's own eight slots (no scatter). An inverted element
+// P_v = F sum_i Q_i the viscous stress of a Prony series (viscous_stress in
+// common.wgsl: reads the internal variables of half step.parity, writes the
+// new ones to the other half), the forces written to the element's own
+// eight slots (no scatter). An inverted element
 // marks its pattern failed at this step (atomicMin of step and element).
 
 @compute @workgroup_size(64)
@@ -29,10 +32,11 @@ fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let stress = element_stress(e, b, f, k.h_dot, inv, step.time);
+    let p = stress.p + viscous_stress(e, b, f, inv, true);
     let v0 = elements[e].volume;
     var out: array<vec3<f32>, 8>;
     for (var a = 0u; a < 8u; a++) {
-        out[a] = stress.p * grad_b(e, a) * (-v0);
+        out[a] = p * grad_b(e, a) * (-v0);
     }
     let kh = hourglass_tensor(e);
     for (var m = 0u; m < 4u; m++) {

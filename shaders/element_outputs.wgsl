@@ -1,6 +1,7 @@
 // Pass element_outputs (twin of src/backend/cpu/element_outputs.rs): the
 // fields written at output times, per element and pattern, at the
-// activation of t = step.time_next.
+// activation of t = step.time_next, with the internal variables of half
+// step.parity (read, never written).
 
 const PI: f32 = 3.14159265358979;
 
@@ -130,7 +131,10 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var vm_stress = bitcast<f32>(0x7fc00000u);
     if (j > 0.0) {
-        let sigma = stress.p * transpose(f) * (1.0 / j);
+        // With the viscous stress of a trial update of the internal
+        // variables (nothing stored), as the CPU's element_output.
+        let p = stress.p + viscous_stress(e, b, f, inv, false);
+        let sigma = p * transpose(f) * (1.0 / j);
         vm_stress = von_mises_stress(sigma);
     }
     var out: ElementOutput;

@@ -25,10 +25,10 @@ fn element_critical_step(e: u32, b: u32) -> f32 {
         bb += dot(g, g);
     }
     let i1m3 = max(inv.i1m3, 0.0);
-    // Tangent shear modulus with the C01 term (the tissue is elastic on the
-    // GPU: 1 + sum g_i = 1).
-    let mu_t = 2.0 * dw_di1bar(i1m3) + 4.0 * (2.0 * model.c20 + 6.0 * model.c30 * i1m3) * i1m3
-        + 2.0 * model.c01 * (1.0 + i1m3);
+    // Tangent shear modulus with the C01 term, times 1 + sum g_i for the
+    // instantaneous response of a viscoelastic tissue (1 when elastic).
+    let mu_t = (2.0 * dw_di1bar(i1m3) + 4.0 * (2.0 * model.c20 + 6.0 * model.c30 * i1m3) * i1m3
+        + 2.0 * model.c01 * (1.0 + i1m3)) * model.prony_factor;
     var modulus = model.kappa + 4.0 / 3.0 * mu_t + model.hourglass_mu;
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;

@@ -20,7 +20,9 @@
 //! ~10^4 steps of a damped system whose errors do not grow (mass damping);
 //! the issue asks 1e-3 of the largest displacement.
 
-use glossa::backend::cpu::element_forces::element_forces;
+use glossa::backend::cpu::element_forces::{
+    element_forces, element_forces_with_internal, Internal, InternalMut,
+};
 use glossa::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use glossa::backend::cpu::node_update::{node_update, NodeStep};
 use glossa::backend::cpu::stable_time_step::stable_time_step;
@@ -106,6 +108,12 @@ fn coarse_config() -> (glossa::mesh::Mesh, ModelConfig) {
 /// a prescribed motion and the styloid anchors: the inputs of the
 /// pass-by-pass tests.
 fn rich_model() -> Model {
+    let (mesh, config) = rich_config();
+    Model::new(&mesh, &config).unwrap()
+}
+
+/// The configuration of [`rich_model`].
+fn rich_config() -> (glossa::mesh::Mesh, ModelConfig) {
     let t = tongue::generate(Resolution::Coarse);
     let config = ModelConfig {
         fixed_sets: vec![("hyoid".into(), 7)],
@@ -146,7 +154,17 @@ fn rich_model() -> Model {
         ],
         ..Default::default()
     };
-    Model::new(&t.mesh, &config).unwrap()
+    (t.mesh, config)
+}
+
+/// A Prony series with three active terms, fast to slow, strong enough
+/// that the viscous stress is a good share of the element forces (the
+/// volumetric stress, kappa = 2500 mu, dominates them otherwise).
+fn three_term_prony() -> glossa::material::viscoelastic::PronySeries {
+    glossa::material::viscoelastic::PronySeries {
+        g: [4.0, 2.0, 1.0],
+        tau_s: [0.004, 0.05, 1.0],
+    }
 }
 
 /// A random valid state: an affine field of gradient ~0.1 with noise, and
@@ -414,6 +432,164 @@ fn stable_time_step_pass_matches_cpu() {
     }
 }
 
+/// The viscoelastic term of `element_forces` (and the trial update of
+/// `element_outputs`) on random Prony histories. The history is that of a
+/// random earlier state (S_iso of that state and the instantaneous Q_i)
+/// with the Q_i then perturbed at random by 30% of the element's stress,
+/// rounded to f32 so that both sides start from the same numbers; h spans
+/// the first step (0), h << tau_1 and h ~ tau_1.
+///
+/// Tolerances, f32 against f64: the forces as in
+/// element_forces_pass_matches_cpu (1e-3 of the element's largest nodal
+/// force; the viscous stress is of the order of the elastic one and is
+/// formed from it, so it adds no worse cancellation). The new internal
+/// variables relative to the element's largest one: S_iso = F^-1 P_iso
+/// carries the deviatoric cancellation of P_iso (~1e-5 relative at these
+/// 10% gradients), and Q_i(n) = decay Q_i(n-1) + g_i factor (S_iso(n) -
+/// S_iso(n-1)) adds a difference of two such numbers: 1e-4. The factors
+/// exp(-x) and (1 - exp(-x)) / x come from the shaders' own polynomials
+/// (relative error ~1e-7).
+#[test]
+fn element_forces_pass_with_prony_history_matches_cpu() {
+    let ctx = gpu_or_skip!("element_forces_pass_with_prony_history_matches_cpu");
+    let (mesh, mut config) = rich_config();
+    config.tissue.prony = three_term_prony();
+    let model = Model::new(&mesh, &config).unwrap();
+    let stride = model.history_stride();
+    assert!(stride > 0);
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    let mut rng = Rng(11);
+    let mut act = Vec::new();
+    for (trial, (time, h)) in [(0.0, 0.0), (0.03, 1e-5), (0.2, 3e-3)]
+        .into_iter()
+        .enumerate()
+    {
+        // The history of an earlier state, perturbed.
+        let (u0, v0) = random_state(&model, &mut rng);
+        model.activations_at(time, &mut act);
+        let rest = vec![0.0; model.n_elements * stride];
+        let mut history = rest.clone();
+        let mut scratch = vec![[[0.0; 3]; 8]; model.n_elements];
+        element_forces_with_internal(
+            &model,
+            &u0,
+            &v0,
+            &act,
+            Internal {
+                h: 0.0,
+                prony: &rest,
+            },
+            InternalMut {
+                prony: &mut history,
+            },
+            &mut scratch,
+        )
+        .unwrap();
+        for el in history.chunks_mut(stride) {
+            let scale = el[..6].iter().fold(0.0f64, |s, x| s.max(x.abs()));
+            for q in el[6..].iter_mut() {
+                *q += 0.3 * scale * rng.next();
+            }
+            for x in el.iter_mut() {
+                *x = *x as f32 as f64;
+            }
+        }
+        let (u, v) = random_state(&model, &mut rng);
+        let v = round_v(&v);
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_internal(0, &history).unwrap();
+        gpu.run_element_forces_after(time, h).unwrap();
+        let got = gpu.forces_of(0).unwrap();
+        let got_next = gpu.internal_next_of(0).unwrap();
+        let mut want = vec![[[0.0; 3]; 8]; model.n_elements];
+        let mut want_next = vec![0.0; history.len()];
+        element_forces_with_internal(
+            &model,
+            &u,
+            &v,
+            &act,
+            Internal { h, prony: &history },
+            InternalMut {
+                prony: &mut want_next,
+            },
+            &mut want,
+        )
+        .unwrap();
+        // The viscous stress must matter for the test to mean anything.
+        let mut elastic = vec![[[0.0; 3]; 8]; model.n_elements];
+        let mut plain = model.clone();
+        plain.tissue.prony = Default::default();
+        element_forces(&plain, &u, &v, &act, &mut elastic).unwrap();
+        let (mut worst, mut viscous_share, mut worst_q) = (0.0f64, 0.0f64, 0.0f64);
+        for e in 0..model.n_elements {
+            let scale = want[e]
+                .iter()
+                .flatten()
+                .fold(0.0f64, |s, x| s.max(x.abs()))
+                .max(1e-30);
+            for a in 0..8 {
+                for i in 0..3 {
+                    worst = worst.max((got[e][a][i] - want[e][a][i]).abs() / scale);
+                    viscous_share =
+                        viscous_share.max((elastic[e][a][i] - want[e][a][i]).abs() / scale);
+                }
+            }
+            let w = &want_next[e * stride..(e + 1) * stride];
+            let g = &got_next[e * stride..(e + 1) * stride];
+            let qscale = w.iter().fold(0.0f64, |s, x| s.max(x.abs())).max(1e-30);
+            for k in 0..stride {
+                worst_q = worst_q.max((g[k] - w[k]).abs() / qscale);
+            }
+        }
+        eprintln!(
+            "element_forces with Prony history, trial {trial} (h = {h:e} s): forces {worst:.2e}, \
+             new internal variables {worst_q:.2e}; viscous share of the forces up to {viscous_share:.2}"
+        );
+        assert!(
+            viscous_share > 0.05,
+            "trial {trial}: the viscous stress is negligible"
+        );
+        assert!(worst < 1e-3, "trial {trial}: forces {worst:e}");
+        assert!(
+            worst_q < 1e-4,
+            "trial {trial}: internal variables {worst_q:e}"
+        );
+
+        // The output pass: a trial update of the same history, nothing stored.
+        let outs = gpu.element_outputs_after(h).unwrap().remove(0);
+        assert_eq!(
+            gpu.internal_of(0).unwrap(),
+            history,
+            "the output pass wrote the history"
+        );
+        let mut act0 = Vec::new();
+        model.activations_at(0.0, &mut act0);
+        let mut want_out = Vec::new();
+        element_outputs(
+            &model,
+            &u,
+            &v,
+            &act0,
+            Internal { h, prony: &history },
+            &mut want_out,
+        );
+        let scale = want_out
+            .iter()
+            .map(|o| o.von_mises_stress)
+            .fold(0.0, f64::max);
+        let diff = outs
+            .iter()
+            .zip(&want_out)
+            .map(|(g, w)| (g.von_mises_stress - w.von_mises_stress).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "element_outputs with Prony history: von Mises stress {:.2e} of the largest",
+            diff / scale
+        );
+        assert!(diff < 1e-3 * scale, "von Mises stress {diff} vs {scale}");
+    }
+}
+
 #[test]
 fn element_outputs_pass_matches_cpu() {
     let ctx = gpu_or_skip!("element_outputs_pass_matches_cpu");
@@ -427,7 +603,7 @@ fn element_outputs_pass_matches_cpu() {
     let mut act = Vec::new();
     model.activations_at(0.0, &mut act);
     let mut want = Vec::new();
-    element_outputs(&model, &u, &v, &act, &mut want);
+    element_outputs(&model, &u, &v, &act, Internal::NONE, &mut want);
     let field = |o: &ElementOutput| {
         [
             o.von_mises_strain,
@@ -507,6 +683,53 @@ fn ggp_500ms_on_the_coarse_tongue_matches_cpu() {
     );
     assert!(scale > 1e-4, "GGP should move the tongue: {scale}");
     assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
+}
+
+/// A viscoelastic tongue (three Prony terms) through a whole run, CPU
+/// against GPU: the ping-pong history, h, and the instantaneous modulus in
+/// the stable step (both backends take the same steps). The run must differ
+/// from the elastic one for the test to mean anything.
+#[test]
+fn viscoelastic_ggp_on_the_coarse_tongue_matches_cpu() {
+    let ctx = gpu_or_skip!("viscoelastic_ggp_on_the_coarse_tongue_matches_cpu");
+    let (mesh, mut config) = coarse_config();
+    config.activations = vec![(m("GGP"), constant(0.1))];
+    config.tissue.prony = three_term_prony();
+    config.muscle.vmax_per_s = 1000.0;
+    let model = Model::new(&mesh, &config).unwrap();
+    let t_end = 0.1;
+    let mut cpu = Simulation::new(model.clone()).unwrap();
+    cpu.advance_to(t_end).unwrap();
+    let mut plain = model.clone();
+    plain.tissue.prony = Default::default();
+    let mut elastic = Simulation::new(plain).unwrap();
+    elastic.advance_to(t_end).unwrap();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    gpu.advance_to(t_end).unwrap();
+    assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+    let gu = gpu.displacements().unwrap().remove(0);
+    let scale = max_norm(&cpu.state.u);
+    let diff = max_difference(&gu, &cpu.state.u);
+    let viscous = max_difference(&elastic.state.u, &cpu.state.u);
+    eprintln!(
+        "viscoelastic GGP 0.1, {t_end} s, coarse: max |u| {:.4} mm, gpu - cpu {:.2e} of max, \
+         elastic - viscoelastic {:.2e} of max; steps cpu {} gpu {}, dt cpu {:.3e} gpu {:.3e}",
+        scale * 1e3,
+        diff / scale,
+        viscous / scale,
+        cpu.state.step,
+        gpu.step_count(),
+        cpu.time_step(),
+        gpu.time_step()
+    );
+    assert!(scale > 1e-4, "GGP should move the tongue: {scale}");
+    assert!(
+        viscous > 1e-2 * scale,
+        "the Prony terms do not change the run"
+    );
+    assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
+    let (a, b) = (cpu.time_step(), gpu.time_step());
+    assert!((a - b).abs() < 1e-5 * a, "dt cpu {a} gpu {b}");
 }
 
 fn eight_patterns() -> Vec<Pattern> {
@@ -755,19 +978,16 @@ fn simulate_with_backend_gpu_says_gpu_in_its_summary() {
 }
 
 /// What the WGSL passes do not cover yet is refused with a typed error,
-/// never run without it: viscoelastic tissue and contact friction.
+/// never run without it: contact friction.
 #[test]
 fn models_the_gpu_cannot_run_are_refused() {
     let ctx = gpu_or_skip!("models_the_gpu_cannot_run_are_refused");
     let t = tongue::generate(Resolution::Coarse);
     let mut config = ModelConfig::for_tongue(&t);
     config.activations = vec![(m("GGP"), constant(0.1))];
-    let mut visco = config.clone();
-    visco.tissue.prony.g[0] = 0.5;
-    visco.tissue.prony.tau_s[0] = 0.01;
     let mut friction = config.clone();
     friction.contact.friction_coefficient = 0.3;
-    for (what, c) in [("Prony", visco), ("friction", friction)] {
+    for (what, c) in [("friction", friction)] {
         let model = Model::new(&t.mesh, &c).unwrap();
         match GpuSimulation::single(ctx, &model) {
             Err(glossa::backend::gpu::GpuError::Unsupported(why)) => {

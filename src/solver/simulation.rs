@@ -3,9 +3,9 @@
 use super::contact::contact_stiffness;
 use super::{Model, SolverError};
 use crate::backend::cpu::element_forces::{
-    element_force_with_history, element_forces_with_history,
+    element_force, element_forces_with_internal, rest_internal, Internal, InternalMut,
 };
-use crate::backend::cpu::element_outputs::{element_outputs_with_history, ElementOutput};
+use crate::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use crate::backend::cpu::node_update::{
     external_force, gather_force, node_update_with_friction, NodeStep,
 };
@@ -121,7 +121,7 @@ impl Simulation {
                 }
             }
         }
-        let history = vec![0.0; model.history_stride() * model.n_elements];
+        let history = rest_internal(&model);
         Ok(Simulation {
             history_next: history.clone(),
             history,
@@ -163,14 +163,18 @@ impl Simulation {
         let state = &mut self.state;
         model.activations_at(state.time, &mut self.activation);
         // The history was written at t(n-1) = t(n) - dt(n-1/2).
-        if let Err(bad) = element_forces_with_history(
+        if let Err(bad) = element_forces_with_internal(
             model,
             &state.u,
             &state.v,
             &self.activation,
-            state.dt_previous,
-            &self.history,
-            &mut self.history_next,
+            Internal {
+                h: state.dt_previous,
+                prony: &self.history,
+            },
+            InternalMut {
+                prony: &mut self.history_next,
+            },
             &mut self.forces,
         ) {
             return Err(SolverError::ElementInverted {
@@ -243,13 +247,12 @@ impl Simulation {
     pub fn element_outputs(&self, out: &mut Vec<ElementOutput>) {
         let mut act = Vec::new();
         self.model.activations_at(self.state.time, &mut act);
-        element_outputs_with_history(
+        element_outputs(
             &self.model,
             &self.state.u,
             &self.state.v,
             &act,
-            self.state.dt_previous,
-            &self.history,
+            self.internal(),
             out,
         );
     }
@@ -264,19 +267,25 @@ impl Simulation {
     /// viscous stress of a trial update of its internal variables (nothing
     /// is stored).
     fn current_element_force(&self, e: usize, act: &[f64]) -> Result<[[f64; 3]; 8], f64> {
-        let stride = self.model.history_stride();
-        let prev = &self.history[e * stride..(e + 1) * stride];
-        let mut scratch = [0.0; crate::material::viscoelastic::HISTORY_STRIDE];
-        element_force_with_history(
+        let prev = self.internal().of(&self.model, e);
+        element_force(
             &self.model,
             e,
             &self.state.u,
             &self.state.v,
             act,
-            self.state.dt_previous,
             prev,
-            &mut scratch[..stride],
+            None,
         )
+    }
+
+    /// The internal variables as the last element pass left them, with
+    /// the time since it ran.
+    fn internal(&self) -> Internal<'_> {
+        Internal {
+            h: self.state.dt_previous,
+            prony: &self.history,
+        }
     }
 
     /// Energies at t(n). The velocity is synchronised to t(n) with the

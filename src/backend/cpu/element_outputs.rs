@@ -2,7 +2,7 @@
 //! fields written at output times, per element.
 
 use super::deformation_gradient;
-use super::element_forces::element_stress;
+use super::element_forces::{element_stress, Internal};
 use crate::element::hex8;
 use crate::material::{measures, muscle, yeoh};
 use crate::solver::Model;
@@ -28,39 +28,31 @@ pub struct ElementOutput {
     pub current_volume: f64,
 }
 
-/// Output fields of element `e`.
+/// Output fields of element `e` with its internal variables `prev` (its
+/// slices, see [`Internal::of`]): the stress includes the viscous part of
+/// a trial update (nothing is stored). The strain energy is the
+/// equilibrium one (the energy held in the Prony terms is not counted).
 pub fn element_output(
     model: &Model,
     e: usize,
     u: &[[f64; 3]],
     v: &[[f64; 3]],
     activation: &[f64],
-) -> ElementOutput {
-    element_output_with_history(model, e, u, v, activation, 0.0, &[])
-}
-
-/// Output fields of element `e` with its viscoelastic internal variables
-/// `prev` (written `h` seconds before; empty: elastic): the stress then
-/// includes the viscous part (a trial update, nothing is stored). The
-/// strain energy is the equilibrium one (the energy held in the Prony
-/// terms is not counted).
-pub fn element_output_with_history(
-    model: &Model,
-    e: usize,
-    u: &[[f64; 3]],
-    v: &[[f64; 3]],
-    activation: &[f64],
-    h: f64,
-    prev: &[f64],
+    prev: Internal,
 ) -> ElementOutput {
     let conn = &model.elements[e];
     let (f, f_dot) = deformation_gradient(conn, &model.gradients[e], u, v);
     let j = f.determinant();
-    let (mut p, max_stretch) = element_stress(model, e, f, f_dot, activation);
-    if !prev.is_empty() && j > 0.0 {
-        let mut scratch = [0.0; crate::material::viscoelastic::HISTORY_STRIDE];
-        p += super::element_forces::viscous_stress(model, f, h, prev, &mut scratch);
-    }
+    // The viscous update needs F^-1: skipped (as the stress is) when J <= 0.
+    let prev = if j > 0.0 {
+        prev
+    } else {
+        Internal {
+            h: prev.h,
+            prony: &[],
+        }
+    };
+    let (p, max_stretch) = element_stress(model, e, f, f_dot, activation, prev, None);
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
     let mut energy = yeoh::strain_energy(&model.tissue, f);
@@ -100,38 +92,19 @@ pub fn element_output_with_history(
     }
 }
 
-/// Runs the pass over all elements.
+/// Runs the pass over all elements with the internal variables `internal`
+/// as the last element pass left them.
 pub fn element_outputs(
     model: &Model,
     u: &[[f64; 3]],
     v: &[[f64; 3]],
     activation: &[f64],
-    out: &mut Vec<ElementOutput>,
-) {
-    element_outputs_with_history(model, u, v, activation, 0.0, &[], out)
-}
-
-/// Runs the pass over all elements with the viscoelastic internal
-/// variables `history` (`Model::history_stride()` floats per element,
-/// written `h` seconds before; empty: elastic).
-pub fn element_outputs_with_history(
-    model: &Model,
-    u: &[[f64; 3]],
-    v: &[[f64; 3]],
-    activation: &[f64],
-    h: f64,
-    history: &[f64],
+    internal: Internal,
     out: &mut Vec<ElementOutput>,
 ) {
     out.resize(model.n_elements, ElementOutput::default());
-    let stride = if history.is_empty() {
-        0
-    } else {
-        model.history_stride()
-    };
     let pass = |(e, o): (usize, &mut ElementOutput)| {
-        let prev = &history[e * stride..(e + 1) * stride];
-        *o = element_output_with_history(model, e, u, v, activation, h, prev)
+        *o = element_output(model, e, u, v, activation, internal.of(model, e))
     };
     if super::parallel(out.len()) {
         out.par_iter_mut()

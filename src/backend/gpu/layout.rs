@@ -20,7 +20,8 @@ pub struct ModelParams {
     pub batch: u32,
     pub n_obstacles: u32,
     pub n_motions: u32,
-    pub _pad0: u32,
+    /// `Model::history_stride()`: floats of Prony internal variables per element.
+    pub history_stride: u32,
     pub _pad1: u32,
     pub c10: f32,
     pub c20: f32,
@@ -49,7 +50,16 @@ pub struct ModelParams {
     pub gravity_x: f32,
     pub gravity_y: f32,
     pub gravity_z: f32,
-    pub _pad3: f32,
+    /// 1 + sum g_i (`PronySeries::instantaneous_factor`).
+    pub prony_factor: f32,
+    /// The Prony series: g_i and tau_i (s).
+    pub prony_g0: f32,
+    pub prony_g1: f32,
+    pub prony_g2: f32,
+    pub prony_tau0: f32,
+    pub prony_tau1: f32,
+    pub prony_tau2: f32,
+    pub _pad4: f32,
 }
 
 /// One step's uniforms (binding 1, at a dynamic offset).
@@ -62,8 +72,11 @@ pub struct StepParams {
     pub dt_velocity: f32,
     pub step: u32,
     pub motion_base: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// h = t(n) - t(n-1), s.
+    pub dt_previous: f32,
+    /// The half of the ping-pong internal variables the previous element
+    /// pass wrote (n mod 2).
+    pub parity: u32,
 }
 
 /// Static data of one element (binding 2).
@@ -225,7 +238,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             batch,
             n_obstacles,
             n_motions,
-            _pad0,
+            history_stride,
             _pad1,
             c10,
             c20,
@@ -250,7 +263,14 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             gravity_x,
             gravity_y,
             gravity_z,
-            _pad3
+            prony_factor,
+            prony_g0,
+            prony_g1,
+            prony_g2,
+            prony_tau0,
+            prony_tau1,
+            prony_tau2,
+            _pad4
         }),
         layout!(StepParams {
             time,
@@ -259,8 +279,8 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             dt_velocity,
             step,
             motion_base,
-            _pad0,
-            _pad1
+            dt_previous,
+            parity
         }),
         layout!(ElementData {
             nodes,

@@ -12,6 +12,12 @@
 //! `stable_time_step`; submits once; and reads back only the per-pattern
 //! status words and the new critical step. Displacements and element
 //! outputs are read back in bulk only when asked for.
+//!
+//! Internal variables (the Prony history of a viscoelastic tissue) live in
+//! ping-pong buffers of two halves, as the CPU's two arrays: the element
+//! pass of step n reads half n mod 2 and writes the other, with
+//! h = t(n) - t(n-1) in the step's uniforms; the output pass reads the
+//! half the last element pass wrote and stores nothing.
 
 use super::layout::{self, ElementData, Fibre, ModelParams, Motion, NodeData, StepParams};
 use super::shaders::Pass;
@@ -34,8 +40,8 @@ const SLOT: u64 = 256;
 const WG: u32 = 64;
 /// The spare slot used by single passes and outputs.
 const SPARE: usize = MAX_BLOCK;
-/// Storage buffers in the bind group (bindings 2-19).
-const STORAGE_BINDINGS: u32 = 18;
+/// Storage buffers in the bind group (bindings 2-20).
+const STORAGE_BINDINGS: u32 = 19;
 
 /// An activation pattern: muscles and their curves, as in
 /// [`crate::solver::ModelConfig::activations`].
@@ -70,6 +76,8 @@ struct Chunk {
     status: wgpu::Buffer,
     dt_min: wgpu::Buffer,
     outputs: wgpu::Buffer,
+    /// Prony internal variables, two halves (ping-pong, see common.wgsl).
+    history: wgpu::Buffer,
     /// Status words then the critical step, for the per-block readback.
     small_readback: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -199,11 +207,6 @@ impl GpuSimulation {
                     model.channels.len()
                 )));
             }
-        }
-        if model.tissue.prony.is_active() {
-            return Err(GpuError::Unsupported(
-                "viscoelastic tissue (a Prony series) is not in the WGSL passes yet: use --backend cpu".into(),
-            ));
         }
         if model.has_friction() {
             return Err(GpuError::Unsupported(
@@ -382,11 +385,17 @@ impl GpuSimulation {
         let pipelines = Pipelines::new(ctx)?;
 
         // Chunks: the largest per-pattern array is the element-local forces.
-        let per_pattern_max = [e * 24 * 4, n * 12, e * size_of::<layout::ElementOutput>()]
-            .into_iter()
-            .max()
-            .unwrap()
-            .max(1) as u64;
+        let stride = model.history_stride();
+        let per_pattern_max = [
+            e * 24 * 4,
+            n * 12,
+            e * size_of::<layout::ElementOutput>(),
+            2 * e * stride * 4,
+        ]
+        .into_iter()
+        .max()
+        .unwrap()
+        .max(1) as u64;
         let binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
         let mut chunk_size = ((binding / per_pattern_max) as usize)
             .min(limits.max_compute_workgroups_per_dimension as usize)
@@ -481,6 +490,8 @@ impl GpuSimulation {
             };
             let forces = zeroed("forces", batch * e * 96);
             let outputs = zeroed("outputs", batch * e * size_of::<layout::ElementOutput>());
+            // Rest internal variables (zero) in both halves.
+            let history = state("history", &vec![0.0; 2 * batch * e * stride]);
             let status = state(
                 "status",
                 bytemuck::cast_slice(&vec![layout::Status::NONE; batch]),
@@ -492,7 +503,7 @@ impl GpuSimulation {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            let buffers: [&wgpu::Buffer; 20] = [
+            let buffers: [&wgpu::Buffer; 21] = [
                 &b_params,
                 &step_params,
                 &b_elements,
@@ -513,6 +524,7 @@ impl GpuSimulation {
                 &dt_min,
                 &outputs,
                 &b_strands,
+                &history,
             ];
             let entries: Vec<wgpu::BindGroupEntry> = buffers
                 .iter()
@@ -546,6 +558,7 @@ impl GpuSimulation {
                 status,
                 dt_min,
                 outputs,
+                history,
                 small_readback,
                 bind_group,
                 _curves: [b_ranges, b_curves, b_points],
@@ -694,7 +707,13 @@ impl GpuSimulation {
         Ok(())
     }
 
-    fn step_uniform(&self, p: &PlannedStep, dt_velocity: f64, slot: usize) -> StepParams {
+    fn step_uniform(
+        &self,
+        p: &PlannedStep,
+        dt_velocity: f64,
+        dt_previous: f64,
+        slot: usize,
+    ) -> StepParams {
         StepParams {
             time: p.time as f32,
             time_next: (p.time + p.dt) as f32,
@@ -702,8 +721,8 @@ impl GpuSimulation {
             dt_velocity: dt_velocity as f32,
             step: p.step.min(u32::MAX as u64 - 1) as u32,
             motion_base: (slot * self.n_motions) as u32,
-            _pad0: 0,
-            _pad1: 0,
+            dt_previous: dt_previous as f32,
+            parity: (p.step % 2) as u32,
         }
     }
 
@@ -777,7 +796,7 @@ impl GpuSimulation {
             } else {
                 0.5 * (dtp + p.dt)
             };
-            uniforms.push((k, self.step_uniform(p, dv, k), p.time + p.dt));
+            uniforms.push((k, self.step_uniform(p, dv, dtp, k), p.time + p.dt));
             dtp = p.dt;
         }
         self.write_steps(&uniforms);
@@ -1012,6 +1031,10 @@ impl GpuSimulation {
     pub fn element_outputs(&mut self) -> Result<Vec<Vec<ElementOutput>>, GpuError> {
         let t = self.time;
         self.run_single(Pass::ElementOutputs, t, t)?;
+        self.read_outputs()
+    }
+
+    fn read_outputs(&mut self) -> Result<Vec<Vec<ElementOutput>>, GpuError> {
         let e = self.model.n_elements;
         let mut out = Vec::with_capacity(self.patterns);
         for k in 0..self.chunks.len() {
@@ -1040,6 +1063,18 @@ impl GpuSimulation {
 
     /// Runs one pass alone on every chunk with the spare uniform slot.
     fn run_single(&mut self, which: Pass, time: f64, time_next: f64) -> Result<(), GpuError> {
+        let h = self.dt_previous;
+        self.run_single_after(which, time, time_next, h)
+    }
+
+    /// As `run_single`, the internal variables having been written `h` s before.
+    fn run_single_after(
+        &mut self,
+        which: Pass,
+        time: f64,
+        time_next: f64,
+        h: f64,
+    ) -> Result<(), GpuError> {
         let params = StepParams {
             time: time as f32,
             time_next: time_next as f32,
@@ -1047,8 +1082,8 @@ impl GpuSimulation {
             dt_velocity: 0.0,
             step: self.step.min(u32::MAX as u64 - 1) as u32,
             motion_base: (SPARE * self.n_motions) as u32,
-            _pad0: 0,
-            _pad1: 0,
+            dt_previous: h as f32,
+            parity: (self.step % 2) as u32,
         };
         self.run_single_with(which, params, time_next)
     }
@@ -1139,6 +1174,76 @@ impl GpuSimulation {
         self.run_single(Pass::ElementForces, time, time)
     }
 
+    /// The `element_forces` pass alone, at activation time `time`, the
+    /// internal variables ([`GpuSimulation::set_internal`]) having been
+    /// written `h` s before. It reads the current half and writes the
+    /// other ([`GpuSimulation::internal_next_of`]); nothing advances.
+    pub fn run_element_forces_after(&mut self, time: f64, h: f64) -> Result<(), GpuError> {
+        self.run_single_after(Pass::ElementForces, time, time, h)
+    }
+
+    /// The `element_outputs` pass alone as [`GpuSimulation::element_outputs`],
+    /// the internal variables having been written `h` s before.
+    pub fn element_outputs_after(&mut self, h: f64) -> Result<Vec<Vec<ElementOutput>>, GpuError> {
+        let t = self.time;
+        self.run_single_after(Pass::ElementOutputs, t, t, h)?;
+        self.read_outputs()
+    }
+
+    /// Overwrites pattern `b`'s current internal variables (the half the
+    /// next element pass reads): the Prony history, `Model::history_stride()`
+    /// floats per element.
+    pub fn set_internal(&mut self, b: usize, prony: &[f64]) -> Result<(), GpuError> {
+        let (k, i) = self.chunk_of(b);
+        let (e, stride) = (self.model.n_elements, self.model.history_stride());
+        assert_eq!(
+            prony.len(),
+            e * stride,
+            "history of {e} x {stride} floats expected"
+        );
+        if prony.is_empty() {
+            return Ok(());
+        }
+        let half = (self.step % 2) as usize;
+        let batch = self.chunks[k].batch;
+        let off = (((half * batch + i) * e) * stride * 4) as u64;
+        let data: Vec<f32> = prony.iter().map(|&x| x as f32).collect();
+        self.ctx
+            .queue
+            .write_buffer(&self.chunks[k].history, off, bytemuck::cast_slice(&data));
+        Ok(())
+    }
+
+    /// Pattern `b`'s internal variables as the last element pass left them
+    /// (what the next one reads), in f64: the Prony history.
+    pub fn internal_of(&mut self, b: usize) -> Result<Vec<f64>, GpuError> {
+        let half = (self.step % 2) as usize;
+        self.internal_half(b, half)
+    }
+
+    /// What the last single `run_element_forces*` wrote (the other half).
+    pub fn internal_next_of(&mut self, b: usize) -> Result<Vec<f64>, GpuError> {
+        let half = ((self.step + 1) % 2) as usize;
+        self.internal_half(b, half)
+    }
+
+    fn internal_half(&mut self, b: usize, half: usize) -> Result<Vec<f64>, GpuError> {
+        let (k, i) = self.chunk_of(b);
+        let (e, stride) = (self.model.n_elements, self.model.history_stride());
+        if stride == 0 {
+            return Ok(vec![]);
+        }
+        let batch = self.chunks[k].batch;
+        let bytes = (e * stride * 4) as u64;
+        let off = ((half * batch + i) * e * stride * 4) as u64;
+        let hb = self.chunks[k].history.clone();
+        let data = self.read_back(&hb, off, bytes)?;
+        Ok(bytemuck::cast_slice::<u8, f32>(&data)
+            .iter()
+            .map(|&x| x as f64)
+            .collect())
+    }
+
     /// The `node_update` pass alone with the given step, numbered `step`.
     pub fn run_node_update(&mut self, s: NodeStep, step: u64) -> Result<(), GpuError> {
         let params = StepParams {
@@ -1148,8 +1253,8 @@ impl GpuSimulation {
             dt_velocity: s.dt_velocity as f32,
             step: step.min(u32::MAX as u64 - 1) as u32,
             motion_base: (SPARE * self.n_motions) as u32,
-            _pad0: 0,
-            _pad1: 0,
+            dt_previous: self.dt_previous as f32,
+            parity: (self.step % 2) as u32,
         };
         self.run_single_with(Pass::NodeUpdate, params, s.time_next)
     }
@@ -1234,6 +1339,14 @@ fn model_params(model: &Model, batch: usize, n_motions: usize) -> ModelParams {
         gravity_x: model.gravity_m_s2[0] as f32,
         gravity_y: model.gravity_m_s2[1] as f32,
         gravity_z: model.gravity_m_s2[2] as f32,
+        history_stride: model.history_stride() as u32,
+        prony_factor: t.prony.instantaneous_factor() as f32,
+        prony_g0: t.prony.g[0] as f32,
+        prony_g1: t.prony.g[1] as f32,
+        prony_g2: t.prony.g[2] as f32,
+        prony_tau0: t.prony.tau_s[0] as f32,
+        prony_tau1: t.prony.tau_s[1] as f32,
+        prony_tau2: t.prony.tau_s[2] as f32,
         ..Default::default()
     }
 }
@@ -1280,6 +1393,11 @@ impl Pipelines {
         entries.push(entry(
             19,
             wgpu::BufferBindingType::Storage { read_only: true },
+            false,
+        ));
+        entries.push(entry(
+            20,
+            wgpu::BufferBindingType::Storage { read_only: false },
             false,
         ));
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
