@@ -27,7 +27,8 @@ struct ModelParams {
     n_motions: u32,
     // Floats of Prony internal variables per element (0: elastic tissue).
     history_stride: u32,
-    _pad1: u32,
+    // Entries of `fibres` (one contractile rate each in `fibre_rate`).
+    n_fibres: u32,
     c10: f32,
     c20: f32,
     c30: f32,
@@ -61,7 +62,13 @@ struct ModelParams {
     prony_tau0: f32,
     prony_tau1: f32,
     prony_tau2: f32,
-    _pad4: f32,
+    // The contractile element's time constant tau = eps_se fV'(0) / (v_max l_opt), s.
+    ce_tau: f32,
+    // sigma_max / eps_se, Pa: the series elastic element's stiffness per unit activation.
+    se_modulus: f32,
+    _pad5: f32,
+    _pad6: f32,
+    _pad7: f32,
 }
 
 // One step's uniforms, at a dynamic offset (one 256-byte slot per step of a
@@ -228,6 +235,9 @@ struct ElementOutput {
 // Prony internal variables, ping-pong: half h of pattern b, element e owns
 // history[((h * batch + b) * n_elements + e) * history_stride ..][.. history_stride].
 @group(0) @binding(20) var<storage, read_write> history: array<f32>;
+// The fibres' contractile rates r (1/s), ping-pong as history: half h of
+// pattern b, fibre k at fibre_rate[(h * batch + b) * n_fibres + k].
+@group(0) @binding(21) var<storage, read_write> fibre_rate: array<f32>;
 
 const NONE: u32 = 0xffffffffu;
 const WG: u32 = 64u;
@@ -514,6 +524,13 @@ fn force_velocity(stretch_rate: f32) -> f32 {
     return 1.0 + (model.f_ecc - 1.0) * x / (x + model.k_e);
 }
 
+// The contractile rate after a step of h from `previous`, the stretch rate
+// held (material::muscle::contractile_rate): r = rate + (previous - rate) exp(-h / tau).
+fn contractile_rate(previous: f32, rate: f32, h: f32) -> f32 {
+    return rate + (previous - rate) * exp_f(-h / model.ce_tau);
+}
+
+// s(lambda, r, a) at the contractile rate r.
 fn fibre_nominal_stress(stretch: f32, rate: f32, a: f32) -> f32 {
     return model.sigma_max * (a * force_length(stretch) * force_velocity(rate) + passive(stretch));
 }
@@ -528,7 +545,8 @@ fn fibre_stiffness_bound(a: f32, stretch: f32) -> f32 {
     }
     let active_part = a * 3.6 / model.optimal_stretch * model.f_ecc;
     let secant = (a * model.f_ecc + passive(l)) / (0.4 * model.optimal_stretch);
-    return model.sigma_max * (active_part + dfp + secant);
+    // The series elastic element, sigma_max a fL / eps_se with fL <= 1.
+    return model.sigma_max * (active_part + dfp + secant) + a * model.se_modulus;
 }
 
 fn fibre_dir(k: u32) -> vec3<f32> {
@@ -536,13 +554,16 @@ fn fibre_dir(k: u32) -> vec3<f32> {
 }
 
 // The total first Piola-Kirchhoff stress of element e (Yeoh + fibres) at
-// activation time t, and the largest fibre stretch.
+// activation time t, and the largest fibre stretch. Each fibre's
+// contractile rate advances from half step.parity of fibre_rate over
+// h = step.dt_previous; the new rate is written to the other half when
+// `store` (the element pass), not otherwise (the output pass).
 struct Stress {
     p: mat3x3<f32>,
     max_stretch: f32,
 }
 
-fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invariants, t: f32) -> Stress {
+fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invariants, t: f32, store: bool) -> Stress {
     var p = yeoh_first_piola(f, inv);
     var max_stretch = 0.0;
     let lo = elements[e].fibre_start;
@@ -552,7 +573,11 @@ fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invar
         let fa = f * a0;
         let stretch = length(fa);
         let rate = dot(fa, f_dot * a0) / stretch;
-        let s = fibre_nominal_stress(stretch, rate, activation(b, fibres[k].channel, t));
+        let r = contractile_rate(fibre_rate[(step.parity * model.batch + b) * model.n_fibres + k], rate, step.dt_previous);
+        if (store) {
+            fibre_rate[((1u - step.parity) * model.batch + b) * model.n_fibres + k] = r;
+        }
+        let s = fibre_nominal_stress(stretch, r, activation(b, fibres[k].channel, t));
         p += outer(fa * (s / stretch), a0);
         max_stretch = max(max_stretch, stretch);
     }

@@ -3,7 +3,8 @@
 //
 // F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
 // P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
-// s = sigma_max (a_c fL(lambda) fV(lambda_dot) + fP(lambda)),
+// s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)), r the fibre's
+//     contractile rate advanced toward lambda_dot (contractile_rate),
 // f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
 //
 // P_v = F sum_i Q_i the viscous stress of a Prony series (viscous_stress in
@@ -31,7 +32,7 @@ fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         atomicMin(&status[b].inverted_element, e);
         return;
     }
-    let stress = element_stress(e, b, f, k.h_dot, inv, step.time);
+    let stress = element_stress(e, b, f, k.h_dot, inv, step.time, true);
     let p = stress.p + viscous_stress(e, b, f, inv, true);
     let v0 = elements[e].volume;
     var out: array<vec3<f32>, 8>;

@@ -102,7 +102,7 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = identity3() + k.h;
     let inv = invariants(k.h);
     let j = 1.0 + inv.jm1;
-    let stress = element_stress(e, b, f, k.h_dot, inv, t);
+    let stress = element_stress(e, b, f, k.h_dot, inv, t, false);
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;
     var energy = yeoh_energy(f, inv);

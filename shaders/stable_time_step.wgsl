@@ -5,6 +5,8 @@
 //
 // omega_max^2 <= 8 c^2 sum_a |F^-T B_a|^2,  dt_crit = 2 / omega_max,
 // rho c^2 = kappa + 4/3 mu_t + alpha_hg mu + sum_fibres E_fibre,
+// E_fibre with the series elastic element's sigma_max a / eps_se
+// (fibre_stiffness_bound),
 //
 // at the displacement u(n+1) and the activation at t(n+1) (step.time_next).
 

@@ -20,9 +20,7 @@
 //! ~10^4 steps of a damped system whose errors do not grow (mass damping);
 //! the issue asks 1e-3 of the largest displacement.
 
-use glossa::backend::cpu::element_forces::{
-    element_forces, element_forces_with_internal, Internal, InternalMut,
-};
+use glossa::backend::cpu::element_forces::{element_forces_with_internal, InternalState};
 use glossa::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use glossa::backend::cpu::node_update::{node_update, NodeStep};
 use glossa::backend::cpu::stable_time_step::stable_time_step;
@@ -197,6 +195,25 @@ fn round_v(v: &[[f64; 3]]) -> Vec<[f64; 3]> {
     v.iter().map(|x| x.map(|c| c as f32 as f64)).collect()
 }
 
+/// Random contractile rates, rounded to f32, of up to 1.2 v_max l_opt in
+/// either direction: every branch of fV (beyond u = -1 too).
+fn random_rates(model: &Model, rng: &mut Rng) -> Vec<f64> {
+    let scale = 1.2 * model.muscle.vmax_per_s * model.muscle.optimal_stretch;
+    (0..model.fibres.len())
+        .map(|_| (scale * rng.next()) as f32 as f64)
+        .collect()
+}
+
+/// The largest difference of two arrays relative to the largest of `want`.
+fn relative_difference(got: &[f64], want: &[f64]) -> f64 {
+    assert_eq!(got.len(), want.len());
+    let scale = want.iter().fold(0.0f64, |s, x| s.max(x.abs())).max(1e-30);
+    got.iter()
+        .zip(want)
+        .map(|(g, w)| (g - w).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn wgsl_struct_layouts_agree_with_rust() {
     let source = glossa::backend::gpu::shaders::COMMON;
@@ -247,15 +264,40 @@ fn element_forces_pass_matches_cpu() {
     let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
     let mut rng = Rng(1);
     let mut act = Vec::new();
-    for (trial, time) in [0.0, 0.03, 0.2].into_iter().enumerate() {
+    // h = 0 (the first step: the rates stay), h << tau and h ~ tau of the
+    // contractile element.
+    for (trial, (time, h)) in [(0.0, 0.0), (0.03, 2e-5), (0.2, 0.01)]
+        .into_iter()
+        .enumerate()
+    {
         let (u, v) = random_state(&model, &mut rng);
         let v = round_v(&v);
+        let prev = InternalState {
+            prony: vec![],
+            rates: random_rates(&model, &mut rng),
+        };
         gpu.set_state(0, &u, &v).unwrap();
-        gpu.run_element_forces(time).unwrap();
+        gpu.set_internal(0, &prev).unwrap();
+        gpu.run_element_forces_after(time, h).unwrap();
         let got = gpu.forces_of(0).unwrap();
+        let got_next = gpu.internal_next_of(0).unwrap();
         model.activations_at(time, &mut act);
         let mut want = vec![[[0.0; 3]; 8]; model.n_elements];
-        element_forces(&model, &u, &v, &act, &mut want).unwrap();
+        let mut want_next = prev.clone();
+        element_forces_with_internal(
+            &model,
+            &u,
+            &v,
+            &act,
+            prev.view(h),
+            want_next.view_mut(),
+            &mut want,
+        )
+        .unwrap();
+        // Contractile rates: a few flops from f32 inputs.
+        let rates = relative_difference(&got_next.rates, &want_next.rates);
+        eprintln!("element_forces trial {trial}: contractile rates {rates:.2e} of the largest");
+        assert!(rates < 1e-5, "trial {trial}: rates {rates:e}");
         let mut worst: f64 = 0.0;
         let mut worst_e = 0;
         for e in 0..model.n_elements {
@@ -467,24 +509,20 @@ fn element_forces_pass_with_prony_history_matches_cpu() {
         // The history of an earlier state, perturbed.
         let (u0, v0) = random_state(&model, &mut rng);
         model.activations_at(time, &mut act);
-        let rest = vec![0.0; model.n_elements * stride];
-        let mut history = rest.clone();
+        let rest = InternalState::rest(&model);
+        let mut earlier = rest.clone();
         let mut scratch = vec![[[0.0; 3]; 8]; model.n_elements];
         element_forces_with_internal(
             &model,
             &u0,
             &v0,
             &act,
-            Internal {
-                h: 0.0,
-                prony: &rest,
-            },
-            InternalMut {
-                prony: &mut history,
-            },
+            rest.view(0.0),
+            earlier.view_mut(),
             &mut scratch,
         )
         .unwrap();
+        let mut history = earlier.prony;
         for el in history.chunks_mut(stride) {
             let scale = el[..6].iter().fold(0.0f64, |s, x| s.max(x.abs()));
             for q in el[6..].iter_mut() {
@@ -496,30 +534,47 @@ fn element_forces_pass_with_prony_history_matches_cpu() {
         }
         let (u, v) = random_state(&model, &mut rng);
         let v = round_v(&v);
+        let prev = InternalState {
+            prony: history,
+            rates: random_rates(&model, &mut rng),
+        };
         gpu.set_state(0, &u, &v).unwrap();
-        gpu.set_internal(0, &history).unwrap();
+        gpu.set_internal(0, &prev).unwrap();
         gpu.run_element_forces_after(time, h).unwrap();
         let got = gpu.forces_of(0).unwrap();
-        let got_next = gpu.internal_next_of(0).unwrap();
+        let got_next = gpu.internal_next_of(0).unwrap().prony;
         let mut want = vec![[[0.0; 3]; 8]; model.n_elements];
-        let mut want_next = vec![0.0; history.len()];
+        let mut next = prev.clone();
         element_forces_with_internal(
             &model,
             &u,
             &v,
             &act,
-            Internal { h, prony: &history },
-            InternalMut {
-                prony: &mut want_next,
-            },
+            prev.view(h),
+            next.view_mut(),
             &mut want,
         )
         .unwrap();
+        let want_next = next.prony;
         // The viscous stress must matter for the test to mean anything.
         let mut elastic = vec![[[0.0; 3]; 8]; model.n_elements];
         let mut plain = model.clone();
         plain.tissue.prony = Default::default();
-        element_forces(&plain, &u, &v, &act, &mut elastic).unwrap();
+        let plain_prev = InternalState {
+            prony: vec![],
+            rates: prev.rates.clone(),
+        };
+        let mut plain_next = plain_prev.clone();
+        element_forces_with_internal(
+            &plain,
+            &u,
+            &v,
+            &act,
+            plain_prev.view(h),
+            plain_next.view_mut(),
+            &mut elastic,
+        )
+        .unwrap();
         let (mut worst, mut viscous_share, mut worst_q) = (0.0f64, 0.0f64, 0.0f64);
         for e in 0..model.n_elements {
             let scale = want[e]
@@ -559,20 +614,13 @@ fn element_forces_pass_with_prony_history_matches_cpu() {
         let outs = gpu.element_outputs_after(h).unwrap().remove(0);
         assert_eq!(
             gpu.internal_of(0).unwrap(),
-            history,
-            "the output pass wrote the history"
+            prev,
+            "the output pass wrote the internal variables"
         );
         let mut act0 = Vec::new();
         model.activations_at(0.0, &mut act0);
         let mut want_out = Vec::new();
-        element_outputs(
-            &model,
-            &u,
-            &v,
-            &act0,
-            Internal { h, prony: &history },
-            &mut want_out,
-        );
+        element_outputs(&model, &u, &v, &act0, prev.view(h), &mut want_out);
         let scale = want_out
             .iter()
             .map(|o| o.von_mises_stress)
@@ -603,7 +651,14 @@ fn element_outputs_pass_matches_cpu() {
     let mut act = Vec::new();
     model.activations_at(0.0, &mut act);
     let mut want = Vec::new();
-    element_outputs(&model, &u, &v, &act, Internal::NONE, &mut want);
+    element_outputs(
+        &model,
+        &u,
+        &v,
+        &act,
+        InternalState::rest(&model).view(0.0),
+        &mut want,
+    );
     let field = |o: &ElementOutput| {
         [
             o.von_mises_strain,
@@ -695,7 +750,6 @@ fn viscoelastic_ggp_on_the_coarse_tongue_matches_cpu() {
     let (mesh, mut config) = coarse_config();
     config.activations = vec![(m("GGP"), constant(0.1))];
     config.tissue.prony = three_term_prony();
-    config.muscle.vmax_per_s = 1000.0;
     let model = Model::new(&mesh, &config).unwrap();
     let t_end = 0.1;
     let mut cpu = Simulation::new(model.clone()).unwrap();
@@ -756,26 +810,15 @@ fn eight_patterns() -> Vec<Pattern> {
 
 /// A batch of 8 patterns against 8 single GPU runs and 8 CPU runs.
 ///
-/// Why v_max = 1000 /s here. With the default v_max (10 /s) the fibres'
-/// force-velocity factor acts, to first order, as a viscosity along the
-/// fibre, eta = sigma_max a fL fV'(0) / v_max = 5 sigma_max a / v_max
-/// (5500 Pa s at a = 0.11), taken explicitly from v(n - 1/2). The
-/// explicit scheme is stable for it only when dt < ~2 rho h^2 / eta (h the
-/// element's length along the fibre): ~1e-6 s for the short vertical and
-/// transverse fibres of the coarse tongue at a = 0.11-0.12, below any
-/// step the solver takes (the stable step ignores this limit). The VERT
-/// and TRANS runs then chatter (velocities ~1 m/s, bounded by the
-/// saturation of fV), which amplifies any rounding difference
-/// exponentially: the CPU against itself with its velocities rounded to
-/// f32 once at t = 1 ms differs by 6e-2 of the largest displacement at
-/// 30 ms, as the GPU did (6e-2 and 8e-3: the old KNOWN DISCREPANCY). No
-/// f32 backend can match f64 there, so the comparison is made where the
-/// problem is well conditioned, v_max = 1000 /s (eta 100 times smaller),
-/// and the test checks that it is: the CPU against its f32-rounded self
-/// must agree to 1e-6 (measured 3e-9 for VERT) before the GPU is held to
-/// 1e-3 (measured 4e-5 for VERT). The shared batch dt is not the cause
-/// (every run takes the same fixed 1e-5 s), nor the curves or channels
-/// (same answers with v_max large). The chatter itself is a solver issue.
+/// The comparison with the CPU is meaningful only where the run is well
+/// conditioned, and the test checks that it is: the CPU against itself
+/// with its velocities rounded to f32 once at 1 ms must agree to 1e-6
+/// before the GPU is held to 1e-3. Before the series elastic element
+/// (`material::muscle`) the VERT and TRANS runs at the default
+/// v_max = 10 /s failed that check (6e-2: the fibre's force-velocity
+/// viscosity, taken explicitly, was unstable at the solver's step), and
+/// this test ran at v_max = 1000 /s; it now runs at the defaults
+/// (measured 8e-9 for VERT, and gpu - cpu 8e-5).
 #[test]
 fn a_batch_of_8_equals_8_single_runs() {
     let ctx = gpu_or_skip!("a_batch_of_8_equals_8_single_runs");
@@ -783,7 +826,6 @@ fn a_batch_of_8_equals_8_single_runs() {
     // One step size for all runs, so that the batch (which shares dt) and
     // the single runs take the same steps.
     config.time_step.fixed_dt_s = Some(1e-5);
-    config.muscle.vmax_per_s = 1000.0;
     let model = Model::new(&mesh, &config).unwrap();
     let patterns = eight_patterns();
     let t_end = 0.03;
@@ -845,10 +887,8 @@ fn styloglossus_with_anchors_on_the_coarse_tongue_matches_cpu() {
     // a_batch_of_8_equals_8_single_runs): with the obstacles the CPU against
     // its f32-rounded self differs by 2e-3 to 5e-3 at 100 ms (contact
     // switching on and off), so they are left out here (the node pass's
-    // contact term is compared alone in node_update_pass_matches_cpu), and
-    // the fibres are fast (v_max = 1000 /s).
+    // contact term is compared alone in node_update_pass_matches_cpu).
     config.obstacles.clear();
-    config.muscle.vmax_per_s = 1000.0;
     let model = Model::new(&t.mesh, &config).unwrap();
     assert!(!model.anchors.is_empty());
     let t_end = 0.1;

@@ -317,3 +317,100 @@ fn damping_work_accounts_for_the_energy_lost() {
         "balance off by {worst:.3e} J against {peak:.3e} J"
     );
 }
+
+/// The active fibres' force-velocity factor no longer makes the explicit
+/// scheme unstable at its default settings (v_max = 10 /s). Evaluated at
+/// the fibre stretch rate of the half-step velocity, fV is a fibre
+/// viscosity eta = sigma_max a fL fV'(0) / (v_max l_opt) (5 kPa s at
+/// a = 0.1), which central differences resolve only for dt ~ 1e-7..1e-6 s:
+/// at the tissue's stable step a step activation of VERT or TRANS on the
+/// coarse tongue then amplifies any perturbation, and one rounding of the
+/// velocities to f32 at 1 ms has grown to 1e-2..6e-2 of the largest
+/// displacement a few ms later (measured). With the series elastic element
+/// (the contractile rate relaxed toward the stretch rate with
+/// tau = eps_se fV'(0) / (v_max l_opt), see `material::muscle`) the same
+/// perturbation stays at the 1e-8 it starts from. The test checks both:
+/// the default model, and the same model with eps_se -> 0 (tau -> 0,
+/// r = lambda_dot: the law without the element), at the default model's
+/// time step.
+///
+/// The peak nodal speed does not tell the two apart: a 10 kPa step of
+/// active stress in this soft tissue (mu = 384 Pa) moves nodes at 1..3 m/s
+/// either way (printed for the record).
+#[test]
+fn active_fibres_are_stable_at_the_default_vmax() {
+    use glossa::mesh::tongue::{self, Resolution};
+    use glossa::muscle_names::MuscleName;
+    let t = tongue::generate(Resolution::Coarse);
+    let max_norm = |u: &[[f64; 3]]| {
+        u.iter()
+            .map(|x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt())
+            .fold(0.0, f64::max)
+    };
+    for muscle in ["VERT", "TRANS"] {
+        let config = ModelConfig {
+            fixed_sets: vec![("hyoid".into(), 7), ("mandible".into(), 7)],
+            activations: vec![(
+                MuscleName::parse(muscle).unwrap(),
+                ActivationCurve::Constant {
+                    level: 0.1,
+                    start_s: 0.0,
+                },
+            )],
+            ..Default::default()
+        };
+        let model = Model::new(&t.mesh, &config).unwrap();
+        let mut growth = [0.0; 2];
+        for (k, with_element) in [true, false].into_iter().enumerate() {
+            let make = || {
+                let mut sim = Simulation::new(model.clone()).unwrap();
+                if !with_element {
+                    sim.model.muscle.series_elastic_strain = 1e-12;
+                    sim.model.time_step.fixed_dt_s = Some(sim.time_step());
+                }
+                sim
+            };
+            let (mut a, mut b) = (make(), make());
+            a.advance_to(0.001).unwrap();
+            b.advance_to(0.001).unwrap();
+            for v in b.state.v.iter_mut() {
+                *v = v.map(|c| c as f32 as f64);
+            }
+            let mut peak: f64 = 0.0;
+            while a.state.time < 0.02 - 1e-12 {
+                a.step().unwrap();
+                peak = peak.max(max_norm(&a.state.v));
+            }
+            b.advance_to(a.state.time).unwrap();
+            let d: Vec<[f64; 3]> = a
+                .state
+                .u
+                .iter()
+                .zip(&b.state.u)
+                .map(|(x, y)| [x[0] - y[0], x[1] - y[1], x[2] - y[2]])
+                .collect();
+            growth[k] = max_norm(&d) / max_norm(&a.state.u);
+            eprintln!(
+                "{muscle} 0.1, coarse tongue, {}: one f32 rounding of v at 1 ms is {:.1e} of max |u| \
+                 at 20 ms; peak nodal speed {peak:.2} m/s, dt {:.3e} s",
+                if with_element {
+                    "series elastic element"
+                } else {
+                    "without it (eps_se -> 0)"
+                },
+                growth[k],
+                a.time_step()
+            );
+        }
+        assert!(
+            growth[0] < 1e-6,
+            "{muscle}: unstable with the series elastic element ({:e})",
+            growth[0]
+        );
+        assert!(
+            growth[1] > 1e-3,
+            "{muscle}: stable without the series elastic element too ({:e}): the test has no teeth",
+            growth[1]
+        );
+    }
+}

@@ -26,6 +26,36 @@
 //!   1 + (f_ecc - 1) u / (u + k_e) with k_e = (f_ecc - 1) k / (1 + k), which
 //!   makes fV continuous with a continuous slope at u = 0 and rise to the
 //!   eccentric plateau f_ecc (Katz 1939).
+//!
+//! # The series elastic element
+//!
+//! fV is not evaluated at the fibre stretch rate lambda_dot itself but at
+//! the rate r of the contractile element, a per-fibre state variable. To
+//! first order the force-velocity factor is a viscosity along the fibre,
+//! eta = sigma_max a fL fV'(0) / (v_max l_opt) (fV'(0) = 1 + 1/k, the slope
+//! of both branches at u = 0), 5 kPa s at a = 0.1 with the defaults; taken
+//! explicitly from the half-step velocity it limits central differences to
+//! dt < ~2 rho h^2 / eta, 1e-7..1e-6 s on the tongue's elements, and a run
+//! at the stable step of the tissue chatters. Physically the contractile
+//! element is in series with the compliance of the tendon and cross-bridges,
+//! which takes a strain eps_se at the maximal isometric force (a few % of
+//! optimal length, Zajac 1989): a stiffness k_se = sigma_max a fL / eps_se.
+//! A viscosity eta in series with a stiffness k_se is a Maxwell branch: its
+//! rate r relaxes toward the imposed rate with the time constant
+//!
+//! tau = eta / k_se = eps_se fV'(0) / (v_max l_opt)
+//!
+//! (independent of the activation: 20 ms with the defaults),
+//!
+//! dr/dt = (lambda_dot - r) / tau,  integrated exactly over a step of h with
+//! lambda_dot held: r(n) = lambda_dot + (r(n-1) - lambda_dot) exp(-h / tau),
+//!
+//! and the active stress is sigma_max a fL(lambda) fV(r(n)). Slower than
+//! tau the fibre is Hill's (r = lambda_dot, fV(lambda_dot) recovered after
+//! a few tau at a constant rate); faster, the branch is the series spring
+//! k_se, which the stable step takes into the fibre's wave speed
+//! ([`fibre_stiffness_bound`]). The series strain is not otherwise added
+//! to the fibre's stretch (the element is rigid in the static response).
 
 use super::{check_range, MaterialError};
 use glam::{DMat3, DVec3};
@@ -56,6 +86,13 @@ pub struct MuscleParams {
     /// Eccentric force plateau f_ecc, in units of the isometric force.
     /// Default 1.8 (Katz 1939).
     pub eccentric_plateau: f64,
+    /// Strain eps_se of the series elastic element (tendon and cross-bridge
+    /// compliance) at the maximal isometric force, dimensionless, in
+    /// [0.005, 0.2]. Default 0.04: a few percent of optimal length at
+    /// maximal isometric force (Zajac 1989, tendon strain 3.3% at F0). Sets
+    /// the contractile element's time constant
+    /// tau = eps_se fV'(0) / (v_max l_opt) (see the module doc).
+    pub series_elastic_strain: f64,
 }
 
 impl Default for MuscleParams {
@@ -69,6 +106,7 @@ impl Default for MuscleParams {
             vmax_per_s: 10.0,
             hill_k: 0.25,
             eccentric_plateau: 1.8,
+            series_elastic_strain: 0.04,
         }
     }
 }
@@ -119,6 +157,13 @@ impl MuscleParams {
             1.0,
             3.0,
             "1 <= f_ecc <= 3",
+        )?;
+        check_range(
+            "series_elastic_strain",
+            self.series_elastic_strain,
+            0.005,
+            0.2,
+            "0.005 <= eps_se <= 0.2",
         )?;
         Ok(())
     }
@@ -193,7 +238,29 @@ pub fn force_velocity(p: &MuscleParams, stretch_rate: f64) -> f64 {
     }
 }
 
-/// Nominal fibre stress s(lambda, lambda_dot, a), Pa.
+/// dfV/du at u = 0 (u = lambda_dot / (v_max l_opt)): 1 + 1/k, the slope of
+/// Hill's hyperbola and, by the choice of k_e, of the eccentric branch.
+pub fn force_velocity_slope(p: &MuscleParams) -> f64 {
+    1.0 + 1.0 / p.hill_k
+}
+
+/// The contractile element's time constant tau = eps_se fV'(0) / (v_max l_opt), s:
+/// the ratio of the fibre's viscosity eta = sigma_max a fL fV'(0) / (v_max l_opt)
+/// to the series element's stiffness sigma_max a fL / eps_se.
+pub fn contractile_time_constant(p: &MuscleParams) -> f64 {
+    p.series_elastic_strain * force_velocity_slope(p) / (p.vmax_per_s * p.optimal_stretch)
+}
+
+/// The contractile rate after a step of `h` s from `previous`, the fibre
+/// stretch rate `stretch_rate` held over the step (exact):
+/// r = lambda_dot + (r_old - lambda_dot) exp(-h / tau), 1/s.
+#[inline]
+pub fn contractile_rate(p: &MuscleParams, previous: f64, stretch_rate: f64, h: f64) -> f64 {
+    stretch_rate + (previous - stretch_rate) * (-h / contractile_time_constant(p)).exp()
+}
+
+/// Nominal fibre stress s(lambda, r, a), Pa, at the fibre stretch lambda
+/// and the contractile rate r (the stretch rate itself in a steady motion).
 pub fn fibre_nominal_stress(
     p: &MuscleParams,
     stretch: f64,
@@ -222,7 +289,8 @@ pub fn fibre_first_piola(f: DMat3, a0: DVec3, nominal_stress: f64, stretch: f64)
 
 /// An upper bound of the fibre's tangent stiffness d s / d lambda + s / lambda
 /// (Pa) over stretches in (0, max_stretch], for the stable time step, at an
-/// activation of at most `max_activation`.
+/// activation of at most `max_activation`, with the series elastic
+/// element's sigma_max a / eps_se.
 pub fn fibre_stiffness_bound(p: &MuscleParams, max_activation: f64, max_stretch: f64) -> f64 {
     // |dfL/dl| <= 3.6 on every branch; fV <= f_ecc; fP' is increasing.
     let l = max_stretch.max(1.0);
@@ -234,7 +302,10 @@ pub fn fibre_stiffness_bound(p: &MuscleParams, max_activation: f64, max_stretch:
     let active = max_activation * 3.6 / p.optimal_stretch * p.eccentric_plateau;
     // s / lambda <= (a f_ecc + fP(l)) / 0.4 where the active part vanishes below 0.4.
     let secant = (max_activation * p.eccentric_plateau + passive(p, l)) / (0.4 * p.optimal_stretch);
-    p.sigma_max_pa * (active + dfp + secant)
+    // The series elastic element's stiffness a fL / eps_se (fL <= 1): the
+    // contractile element's Maxwell branch seen by motions faster than tau.
+    let series = max_activation / p.series_elastic_strain;
+    p.sigma_max_pa * (active + dfp + secant + series)
 }
 
 #[cfg(test)]
@@ -301,6 +372,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A fibre stretched at a constant rate: the contractile rate relaxes
+    /// toward it as 1 - exp(-t / tau) (exactly, whatever the step), so the
+    /// active stress approaches Hill's fV(lambda_dot) within exp(-5) of the
+    /// isometric difference after 5 tau, in shortening and lengthening.
+    #[test]
+    fn constant_rate_stretch_approaches_the_hill_stress_after_a_few_tau() {
+        let p = MuscleParams::default();
+        let tau = contractile_time_constant(&p);
+        assert!((tau - 0.04 * 5.0 / 10.0).abs() < 1e-15, "tau {tau}");
+        let (stretch, a) = (1.05, 0.7);
+        for rate in [-2.0, -0.5, 0.5, 3.0] {
+            let hill = fibre_nominal_stress(&p, stretch, rate, a);
+            let isometric = fibre_nominal_stress(&p, stretch, 0.0, a);
+            for h in [1e-5, 7e-4, 0.013] {
+                let mut r = 0.0;
+                let mut t = 0.0;
+                while t < 5.0 * tau {
+                    r = contractile_rate(&p, r, rate, h);
+                    t += h;
+                }
+                let want = rate * (1.0 - (-t / tau).exp());
+                assert!((r - want).abs() < 1e-12 * rate.abs(), "{r} vs {want}");
+                let s = fibre_nominal_stress(&p, stretch, r, a);
+                let left = (s - hill).abs() / (isometric - hill).abs();
+                assert!(left < 1.05 * (-5.0f64).exp(), "rate {rate}, h {h}: {left}");
+            }
+            // Slower than tau the fibre is Hill's.
+            let mut r = 0.0;
+            for _ in 0..1000 {
+                r = contractile_rate(&p, r, rate, tau / 10.0);
+            }
+            assert!((fibre_nominal_stress(&p, stretch, r, a) - hill).abs() < 1e-9 * hill.abs());
+        }
+        let mut bad = p;
+        bad.series_elastic_strain = 0.001;
+        assert!(bad.validate().is_err());
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use super::contact::contact_stiffness;
 use super::{Model, SolverError};
 use crate::backend::cpu::element_forces::{
-    element_force, element_forces_with_internal, rest_internal, Internal, InternalMut,
+    element_force, element_forces_with_internal, Internal, InternalState,
 };
 use crate::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use crate::backend::cpu::node_update::{
@@ -55,11 +55,12 @@ pub struct Simulation {
     pub model: Model,
     pub state: State,
     forces: Vec<[[f64; 3]; 8]>,
-    /// Viscoelastic internal variables of every element as of the last
-    /// element pass (`Model::history_stride()` floats each; empty when the
-    /// tissue is elastic), and the buffer the next pass writes.
-    history: Vec<f64>,
-    history_next: Vec<f64>,
+    /// The internal variables as of the last element pass (the Prony
+    /// history, `Model::history_stride()` floats per element, empty when
+    /// the tissue is elastic; the fibres' contractile rates), and the
+    /// buffers the next pass writes (swapped after it: ping-pong).
+    internal: InternalState,
+    internal_next: InternalState,
     activation: Vec<f64>,
     contact_k: Vec<f64>,
     /// Coulomb stick anchors, max(1, obstacles) per node (NaN: not in
@@ -121,10 +122,10 @@ impl Simulation {
                 }
             }
         }
-        let history = rest_internal(&model);
+        let internal = InternalState::rest(&model);
         Ok(Simulation {
-            history_next: history.clone(),
-            history,
+            internal_next: internal.clone(),
+            internal,
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
             activation,
             contact_k,
@@ -168,13 +169,8 @@ impl Simulation {
             &state.u,
             &state.v,
             &self.activation,
-            Internal {
-                h: state.dt_previous,
-                prony: &self.history,
-            },
-            InternalMut {
-                prony: &mut self.history_next,
-            },
+            self.internal.view(state.dt_previous),
+            self.internal_next.view_mut(),
             &mut self.forces,
         ) {
             return Err(SolverError::ElementInverted {
@@ -185,7 +181,7 @@ impl Simulation {
                 dt_s: dt,
             });
         }
-        std::mem::swap(&mut self.history, &mut self.history_next);
+        std::mem::swap(&mut self.internal, &mut self.internal_next);
         let dt_velocity = if state.step == 0 {
             0.5 * dt
         } else {
@@ -252,7 +248,7 @@ impl Simulation {
             &self.state.u,
             &self.state.v,
             &act,
-            self.internal(),
+            self.internal_view(),
             out,
         );
     }
@@ -260,14 +256,25 @@ impl Simulation {
     /// The viscoelastic internal variables as of the last element pass
     /// (empty when the tissue is elastic).
     pub fn history(&self) -> &[f64] {
-        &self.history
+        &self.internal.prony
+    }
+
+    /// The fibres' contractile rates as of the last element pass, 1/s (one
+    /// per entry of `Model::fibres`; see [`crate::material::muscle`]).
+    pub fn contractile_rates(&self) -> &[f64] {
+        &self.internal.rates
+    }
+
+    /// Every internal variable as of the last element pass.
+    pub fn internal_state(&self) -> &InternalState {
+        &self.internal
     }
 
     /// Element-local forces of element `e` at the current state, with the
     /// viscous stress of a trial update of its internal variables (nothing
     /// is stored).
     fn current_element_force(&self, e: usize, act: &[f64]) -> Result<[[f64; 3]; 8], f64> {
-        let prev = self.internal().of(&self.model, e);
+        let prev = self.internal_view().of(&self.model, e);
         element_force(
             &self.model,
             e,
@@ -281,11 +288,8 @@ impl Simulation {
 
     /// The internal variables as the last element pass left them, with
     /// the time since it ran.
-    fn internal(&self) -> Internal<'_> {
-        Internal {
-            h: self.state.dt_previous,
-            prony: &self.history,
-        }
+    fn internal_view(&self) -> Internal<'_> {
+        self.internal.view(self.state.dt_previous)
     }
 
     /// Energies at t(n). The velocity is synchronised to t(n) with the

@@ -4,7 +4,7 @@
 //!
 //! F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
 //! P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
-//! s = sigma_max (a_c fL(lambda) fV(lambda_dot) + fP(lambda)),
+//! s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)),
 //! f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
 //!
 //! f_a being the force the element exerts on its node a.
@@ -19,6 +19,12 @@
 //! (ping-pong), so that the pass can be repeated on the same inputs.
 //! The output pass and the energy synchronisation make the same update
 //! as a trial (nothing stored).
+//!
+//! The fibres' contractile rates r (one per fibre, [`Internal::rates`])
+//! are internal variables of the same kind: the Hill-type stress is
+//! s = sigma_max (a_c fL(lambda) fV(r(n)) + fP(lambda)) with
+//! r(n) = lambda_dot + (r(n-1) - lambda_dot) exp(-h / tau), the series
+//! elastic element of [`crate::material::muscle`].
 
 use super::deformation_gradient;
 use crate::material::{muscle, viscoelastic, yeoh};
@@ -35,16 +41,18 @@ pub struct Internal<'a> {
     /// Prony internal variables, `Model::history_stride()` floats per
     /// element (empty when the tissue is elastic).
     pub prony: &'a [f64],
+    /// The contractile rate r of every fibre (one per entry of
+    /// `Model::fibres`), 1/s: see [`crate::material::muscle`].
+    pub rates: &'a [f64],
 }
 
 impl<'a> Internal<'a> {
-    /// No internal variables: valid for an elastic model only.
-    pub const NONE: Internal<'static> = Internal { h: 0.0, prony: &[] };
-
     /// Element `e`'s slices.
     #[inline]
     pub fn of(&self, model: &Model, e: usize) -> Internal<'a> {
         let s = model.history_stride();
+        let lo = model.fibre_offsets[e] as usize;
+        let hi = model.fibre_offsets[e + 1] as usize;
         Internal {
             h: self.h,
             prony: if s == 0 {
@@ -52,6 +60,7 @@ impl<'a> Internal<'a> {
             } else {
                 &self.prony[e * s..(e + 1) * s]
             },
+            rates: &self.rates[lo..hi],
         }
     }
 }
@@ -60,34 +69,71 @@ impl<'a> Internal<'a> {
 #[derive(Debug)]
 pub struct InternalMut<'a> {
     pub prony: &'a mut [f64],
+    pub rates: &'a mut [f64],
 }
 
 impl<'a> InternalMut<'a> {
     /// Each element's slices, in element order.
     fn split(self, model: &Model) -> Vec<InternalMut<'a>> {
         let s = model.history_stride();
-        if s == 0 {
-            (0..model.n_elements)
-                .map(|_| InternalMut { prony: &mut [] })
-                .collect()
-        } else {
-            self.prony
-                .chunks_mut(s)
-                .map(|prony| InternalMut { prony })
-                .collect()
+        let (mut prony, mut rates) = (self.prony, self.rates);
+        let mut out = Vec::with_capacity(model.n_elements);
+        for e in 0..model.n_elements {
+            let (p, rest) = std::mem::take(&mut prony).split_at_mut(s);
+            prony = rest;
+            let nf = (model.fibre_offsets[e + 1] - model.fibre_offsets[e]) as usize;
+            let (r, rest) = std::mem::take(&mut rates).split_at_mut(nf);
+            rates = rest;
+            out.push(InternalMut { prony: p, rates: r });
         }
+        out
     }
 }
 
-/// Rest internal variables of `model`: zero Prony history.
-pub fn rest_internal(model: &Model) -> Vec<f64> {
-    vec![0.0; model.history_stride() * model.n_elements]
+/// The internal variables of a run, owned: what one element pass leaves
+/// for the next (see [`Internal`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InternalState {
+    pub prony: Vec<f64>,
+    pub rates: Vec<f64>,
+}
+
+impl InternalState {
+    /// At rest: zero Prony history, zero contractile rates.
+    pub fn rest(model: &Model) -> InternalState {
+        InternalState {
+            prony: vec![0.0; model.history_stride() * model.n_elements],
+            rates: vec![0.0; model.fibres.len()],
+        }
+    }
+
+    /// As read by an element pass `h` s after they were written.
+    pub fn view(&self, h: f64) -> Internal<'_> {
+        Internal {
+            h,
+            prony: &self.prony,
+            rates: &self.rates,
+        }
+    }
+
+    /// As written by an element pass.
+    pub fn view_mut(&mut self) -> InternalMut<'_> {
+        InternalMut {
+            prony: &mut self.prony,
+            rates: &mut self.rates,
+        }
+    }
 }
 
 /// The total first Piola-Kirchhoff stress of element `e` at F, Fdot, with
 /// its internal variables `prev` (the element's slices, see [`Internal::of`])
 /// and the largest fibre stretch; writes the new internal variables to
 /// `next` (None: a trial, nothing is stored). Shared with the output pass.
+///
+/// Each fibre's contractile rate advances from its previous value toward
+/// the fibre stretch rate lambda_dot (from v(n - 1/2)) over h
+/// ([`muscle::contractile_rate`]) and the active stress takes fV of the
+/// new rate.
 #[inline]
 pub fn element_stress(
     model: &Model,
@@ -102,13 +148,21 @@ pub fn element_stress(
     let mut max_stretch: f64 = 0.0;
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
-    for fibre in &model.fibres[lo..hi] {
+    let (next_prony, mut next_rates) = match next {
+        Some(n) => (Some(n.prony), Some(n.rates)),
+        None => (None, None),
+    };
+    for (k, fibre) in model.fibres[lo..hi].iter().enumerate() {
         let a0 = DVec3::from_array(fibre.direction);
         let (stretch, rate) = muscle::fibre_stretch(f, f_dot, a0);
+        let r = muscle::contractile_rate(&model.muscle, prev.rates[k], rate, prev.h);
+        if let Some(out) = next_rates.as_deref_mut() {
+            out[k] = r;
+        }
         let s = muscle::fibre_nominal_stress(
             &model.muscle,
             stretch,
-            rate,
+            r,
             activation[fibre.channel as usize],
         );
         p += muscle::fibre_first_piola(f, a0, s, stretch);
@@ -116,8 +170,8 @@ pub fn element_stress(
     }
     if !prev.prony.is_empty() {
         let mut scratch = [0.0; viscoelastic::HISTORY_STRIDE];
-        let out = match next {
-            Some(n) => n.prony,
+        let out = match next_prony {
+            Some(n) => n,
             None => &mut scratch[..prev.prony.len()],
         };
         p += viscous_stress(model, f, prev.h, prev.prony, out);
@@ -255,9 +309,10 @@ pub fn element_forces_with_internal(
     }
 }
 
-/// The pass from rest internal variables (see [`rest_internal`]) with
-/// h = 0, the new ones discarded: the forces of a first step. For an
-/// elastic model, simply the element forces of (u, v).
+/// The pass from rest internal variables ([`InternalState::rest`]) with
+/// h = 0, the new ones discarded: the forces of a first step (contractile
+/// rates 0: fV = 1). For an elastic model without active fibres, simply
+/// the element forces of (u, v).
 pub fn element_forces(
     model: &Model,
     u: &[[f64; 3]],
@@ -265,18 +320,15 @@ pub fn element_forces(
     activation: &[f64],
     forces: &mut [[[f64; 3]; 8]],
 ) -> Result<(), InvertedElement> {
-    let prev = rest_internal(model);
+    let prev = InternalState::rest(model);
     let mut next = prev.clone();
     element_forces_with_internal(
         model,
         u,
         v,
         activation,
-        Internal {
-            h: 0.0,
-            prony: &prev,
-        },
-        InternalMut { prony: &mut next },
+        prev.view(0.0),
+        next.view_mut(),
         forces,
     )
 }

@@ -29,8 +29,10 @@ pub struct ElementOutput {
 }
 
 /// Output fields of element `e` with its internal variables `prev` (its
-/// slices, see [`Internal::of`]): the stress includes the viscous part of
-/// a trial update (nothing is stored). The strain energy is the
+/// slices, see [`Internal::of`]): the stress is that of a trial update of
+/// the internal variables (the Prony terms' viscous stress, the fibres'
+/// contractile rates advanced over h), nothing stored: the rates are read,
+/// never advanced. The strain energy is the
 /// equilibrium one (the energy held in the Prony terms is not counted).
 pub fn element_output(
     model: &Model,
@@ -47,10 +49,7 @@ pub fn element_output(
     let prev = if j > 0.0 {
         prev
     } else {
-        Internal {
-            h: prev.h,
-            prony: &[],
-        }
+        Internal { prony: &[], ..prev }
     };
     let (p, max_stretch) = element_stress(model, e, f, f_dot, activation, prev, None);
     let lo = model.fibre_offsets[e] as usize;

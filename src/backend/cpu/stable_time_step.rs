@@ -14,7 +14,9 @@
 //! term, and times 1 + sum g_i for a viscoelastic tissue) and E_fibre the
 //! sum over the element's fibres of an upper bound of their tangent
 //! stiffness at the current stretch and activation (dilatational and active
-//! fibre waves, as the issue asks). By Irons' element eigenvalue theorem the
+//! fibre waves, as the issue asks), the series elastic element's
+//! sigma_max a fL / eps_se included (the stiffness of the contractile
+//! element's Maxwell branch, see [`crate::material::muscle`]). By Irons' element eigenvalue theorem the
 //! mesh's omega_max is at most the largest element's, so the minimum over
 //! elements is a safe step.
 

@@ -22,7 +22,8 @@ pub struct ModelParams {
     pub n_motions: u32,
     /// `Model::history_stride()`: floats of Prony internal variables per element.
     pub history_stride: u32,
-    pub _pad1: u32,
+    /// Entries of `Model::fibres`.
+    pub n_fibres: u32,
     pub c10: f32,
     pub c20: f32,
     pub c30: f32,
@@ -59,7 +60,13 @@ pub struct ModelParams {
     pub prony_tau0: f32,
     pub prony_tau1: f32,
     pub prony_tau2: f32,
-    pub _pad4: f32,
+    /// `muscle::contractile_time_constant`, s.
+    pub ce_tau: f32,
+    /// sigma_max / eps_se, Pa.
+    pub se_modulus: f32,
+    pub _pad5: f32,
+    pub _pad6: f32,
+    pub _pad7: f32,
 }
 
 /// One step's uniforms (binding 1, at a dynamic offset).
@@ -239,7 +246,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             n_obstacles,
             n_motions,
             history_stride,
-            _pad1,
+            n_fibres,
             c10,
             c20,
             c30,
@@ -270,7 +277,11 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             prony_tau0,
             prony_tau1,
             prony_tau2,
-            _pad4
+            ce_tau,
+            se_modulus,
+            _pad5,
+            _pad6,
+            _pad7
         }),
         layout!(StepParams {
             time,

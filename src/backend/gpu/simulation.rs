@@ -13,8 +13,9 @@
 //! status words and the new critical step. Displacements and element
 //! outputs are read back in bulk only when asked for.
 //!
-//! Internal variables (the Prony history of a viscoelastic tissue) live in
-//! ping-pong buffers of two halves, as the CPU's two arrays: the element
+//! Internal variables (the Prony history of a viscoelastic tissue, the
+//! fibres' contractile rates) live in ping-pong buffers of two halves, as
+//! the CPU's two [`InternalState`]s: the element
 //! pass of step n reads half n mod 2 and writes the other, with
 //! h = t(n) - t(n-1) in the step's uniforms; the output pass reads the
 //! half the last element pass wrote and stores nothing.
@@ -22,6 +23,7 @@
 use super::layout::{self, ElementData, Fibre, ModelParams, Motion, NodeData, StepParams};
 use super::shaders::Pass;
 use super::{GpuContext, GpuError};
+use crate::backend::cpu::element_forces::InternalState;
 use crate::backend::cpu::element_outputs::ElementOutput;
 use crate::backend::cpu::node_update::NodeStep;
 use crate::backend::cpu::stable_time_step::stable_time_step;
@@ -40,8 +42,8 @@ const SLOT: u64 = 256;
 const WG: u32 = 64;
 /// The spare slot used by single passes and outputs.
 const SPARE: usize = MAX_BLOCK;
-/// Storage buffers in the bind group (bindings 2-20).
-const STORAGE_BINDINGS: u32 = 19;
+/// Storage buffers in the bind group (bindings 2-21).
+const STORAGE_BINDINGS: u32 = 20;
 
 /// An activation pattern: muscles and their curves, as in
 /// [`crate::solver::ModelConfig::activations`].
@@ -78,6 +80,8 @@ struct Chunk {
     outputs: wgpu::Buffer,
     /// Prony internal variables, two halves (ping-pong, see common.wgsl).
     history: wgpu::Buffer,
+    /// The fibres' contractile rates, two halves as `history`.
+    fibre_rate: wgpu::Buffer,
     /// Status words then the critical step, for the per-block readback.
     small_readback: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -391,6 +395,7 @@ impl GpuSimulation {
             n * 12,
             e * size_of::<layout::ElementOutput>(),
             2 * e * stride * 4,
+            2 * model.fibres.len() * 4,
         ]
         .into_iter()
         .max()
@@ -492,6 +497,7 @@ impl GpuSimulation {
             let outputs = zeroed("outputs", batch * e * size_of::<layout::ElementOutput>());
             // Rest internal variables (zero) in both halves.
             let history = state("history", &vec![0.0; 2 * batch * e * stride]);
+            let fibre_rate = state("fibre_rate", &vec![0.0; 2 * batch * model.fibres.len()]);
             let status = state(
                 "status",
                 bytemuck::cast_slice(&vec![layout::Status::NONE; batch]),
@@ -503,7 +509,7 @@ impl GpuSimulation {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            let buffers: [&wgpu::Buffer; 21] = [
+            let buffers: [&wgpu::Buffer; 22] = [
                 &b_params,
                 &step_params,
                 &b_elements,
@@ -525,6 +531,7 @@ impl GpuSimulation {
                 &outputs,
                 &b_strands,
                 &history,
+                &fibre_rate,
             ];
             let entries: Vec<wgpu::BindGroupEntry> = buffers
                 .iter()
@@ -559,6 +566,7 @@ impl GpuSimulation {
                 dt_min,
                 outputs,
                 history,
+                fibre_rate,
                 small_readback,
                 bind_group,
                 _curves: [b_ranges, b_curves, b_points],
@@ -1191,57 +1199,77 @@ impl GpuSimulation {
     }
 
     /// Overwrites pattern `b`'s current internal variables (the half the
-    /// next element pass reads): the Prony history, `Model::history_stride()`
-    /// floats per element.
-    pub fn set_internal(&mut self, b: usize, prony: &[f64]) -> Result<(), GpuError> {
+    /// next element pass reads): the Prony history and the contractile
+    /// rates, sized as [`InternalState::rest`].
+    pub fn set_internal(&mut self, b: usize, internal: &InternalState) -> Result<(), GpuError> {
         let (k, i) = self.chunk_of(b);
         let (e, stride) = (self.model.n_elements, self.model.history_stride());
+        let nf = self.model.fibres.len();
         assert_eq!(
-            prony.len(),
+            internal.prony.len(),
             e * stride,
             "history of {e} x {stride} floats expected"
         );
-        if prony.is_empty() {
-            return Ok(());
-        }
+        assert_eq!(internal.rates.len(), nf, "{nf} contractile rates expected");
         let half = (self.step % 2) as usize;
         let batch = self.chunks[k].batch;
-        let off = (((half * batch + i) * e) * stride * 4) as u64;
-        let data: Vec<f32> = prony.iter().map(|&x| x as f32).collect();
-        self.ctx
-            .queue
-            .write_buffer(&self.chunks[k].history, off, bytemuck::cast_slice(&data));
+        let q = &self.ctx.queue;
+        let f32s = |x: &[f64]| -> Vec<f32> { x.iter().map(|&x| x as f32).collect() };
+        if stride > 0 {
+            let off = ((half * batch + i) * e * stride * 4) as u64;
+            q.write_buffer(
+                &self.chunks[k].history,
+                off,
+                bytemuck::cast_slice(&f32s(&internal.prony)),
+            );
+        }
+        if nf > 0 {
+            let off = ((half * batch + i) * nf * 4) as u64;
+            q.write_buffer(
+                &self.chunks[k].fibre_rate,
+                off,
+                bytemuck::cast_slice(&f32s(&internal.rates)),
+            );
+        }
         Ok(())
     }
 
     /// Pattern `b`'s internal variables as the last element pass left them
-    /// (what the next one reads), in f64: the Prony history.
-    pub fn internal_of(&mut self, b: usize) -> Result<Vec<f64>, GpuError> {
+    /// (what the next one reads), in f64.
+    pub fn internal_of(&mut self, b: usize) -> Result<InternalState, GpuError> {
         let half = (self.step % 2) as usize;
         self.internal_half(b, half)
     }
 
     /// What the last single `run_element_forces*` wrote (the other half).
-    pub fn internal_next_of(&mut self, b: usize) -> Result<Vec<f64>, GpuError> {
+    pub fn internal_next_of(&mut self, b: usize) -> Result<InternalState, GpuError> {
         let half = ((self.step + 1) % 2) as usize;
         self.internal_half(b, half)
     }
 
-    fn internal_half(&mut self, b: usize, half: usize) -> Result<Vec<f64>, GpuError> {
+    fn internal_half(&mut self, b: usize, half: usize) -> Result<InternalState, GpuError> {
         let (k, i) = self.chunk_of(b);
-        let (e, stride) = (self.model.n_elements, self.model.history_stride());
-        if stride == 0 {
-            return Ok(vec![]);
-        }
         let batch = self.chunks[k].batch;
-        let bytes = (e * stride * 4) as u64;
-        let off = ((half * batch + i) * e * stride * 4) as u64;
-        let hb = self.chunks[k].history.clone();
-        let data = self.read_back(&hb, off, bytes)?;
-        Ok(bytemuck::cast_slice::<u8, f32>(&data)
-            .iter()
-            .map(|&x| x as f64)
-            .collect())
+        let (hb, rb) = (
+            self.chunks[k].history.clone(),
+            self.chunks[k].fibre_rate.clone(),
+        );
+        let per_history = self.model.n_elements * self.model.history_stride();
+        let per_rate = self.model.fibres.len();
+        let mut read = |buffer: wgpu::Buffer, per: usize| -> Result<Vec<f64>, GpuError> {
+            if per == 0 {
+                return Ok(vec![]);
+            }
+            let off = ((half * batch + i) * per * 4) as u64;
+            let data = self.read_back(&buffer, off, (per * 4) as u64)?;
+            Ok(bytemuck::cast_slice::<u8, f32>(&data)
+                .iter()
+                .map(|&x| x as f64)
+                .collect())
+        };
+        let prony = read(hb, per_history)?;
+        let rates = read(rb, per_rate)?;
+        Ok(InternalState { prony, rates })
     }
 
     /// The `node_update` pass alone with the given step, numbered `step`.
@@ -1340,6 +1368,9 @@ fn model_params(model: &Model, batch: usize, n_motions: usize) -> ModelParams {
         gravity_y: model.gravity_m_s2[1] as f32,
         gravity_z: model.gravity_m_s2[2] as f32,
         history_stride: model.history_stride() as u32,
+        n_fibres: model.fibres.len() as u32,
+        ce_tau: crate::material::muscle::contractile_time_constant(m) as f32,
+        se_modulus: (m.sigma_max_pa / m.series_elastic_strain) as f32,
         prony_factor: t.prony.instantaneous_factor() as f32,
         prony_g0: t.prony.g[0] as f32,
         prony_g1: t.prony.g[1] as f32,
@@ -1395,11 +1426,13 @@ impl Pipelines {
             wgpu::BufferBindingType::Storage { read_only: true },
             false,
         ));
-        entries.push(entry(
-            20,
-            wgpu::BufferBindingType::Storage { read_only: false },
-            false,
-        ));
+        for b in 20..=21 {
+            entries.push(entry(
+                b,
+                wgpu::BufferBindingType::Storage { read_only: false },
+                false,
+            ));
+        }
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("glossa"),
             entries: &entries,
