@@ -66,7 +66,9 @@ struct ModelParams {
     ce_tau: f32,
     // sigma_max / eps_se, Pa: the series elastic element's stiffness per unit activation.
     se_modulus: f32,
-    _pad5: f32,
+    // 1 if any obstacle has friction (Model::has_friction): the node pass
+    // then runs the friction law on every obstacle, as the CPU.
+    has_friction: u32,
     _pad6: f32,
     _pad7: f32,
 }
@@ -185,7 +187,8 @@ struct Obstacle {
     dims_z: u32,
     offset: u32,
     thickness: f32,
-    _pad0: u32,
+    // Coulomb friction coefficient mu_f (0: frictionless).
+    friction: f32,
     _pad1: u32,
     _pad2: u32,
 }
@@ -238,6 +241,11 @@ struct ElementOutput {
 // The fibres' contractile rates r (1/s), ping-pong as history: half h of
 // pattern b, fibre k at fibre_rate[(h * batch + b) * n_fibres + k].
 @group(0) @binding(21) var<storage, read_write> fibre_rate: array<f32>;
+// Coulomb stick anchors (solver::contact), max(1, n_obstacles) per node:
+// pattern b, node n, obstacle o at stick[(b * n_nodes + n) * max(1, n_obstacles) + o],
+// the anchor displacement in xyz, w = 1 in contact, 0 not (the CPU's NaN).
+// Written only by the node's own update.
+@group(0) @binding(22) var<storage, read_write> stick: array<vec4<f32>>;
 
 const NONE: u32 = 0xffffffffu;
 const WG: u32 = 64u;

@@ -4,7 +4,9 @@
 // f = sum over (e, a) of n of f_e,a (in the fixed order of the gather table)
 //     + m g + sum_obstacles k_c (-d) grad d / |grad d|
 //     + sum over the anchor strands of n of F_i (A - x) / |A - x|
-//       (anchor_force, twin of src/solver/anchors.rs; activation at t(n)),
+//       (anchor_force, twin of src/solver/anchors.rs; activation at t(n))
+//     + sum_obstacles f_t (Coulomb friction, friction_force, twin of
+//       DistanceGrid::friction_force; updates the node's stick anchors),
 // v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
 // u(n+1)   = u(n) + dt v(n+1/2)   (Kahan-compensated in f32),
 //
@@ -71,6 +73,40 @@ fn penalty_force(o: Obstacle, x: vec3<f32>, k: f32) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
+// The Coulomb friction force on a node at x with displacement un (the
+// compensated u(n)) and contact stiffness k (normal and tangential),
+// updating its stick anchor (DistanceGrid::friction_force in
+// src/solver/contact.rs): with n the unit normal and f_n = k (-d),
+// s = (I - n n)(u - a); stick if k |s| <= mu_f f_n (f_t = -k s), else
+// slide (f_t = -mu_f f_n s / |s|, a <- u - (mu_f f_n / k) s / |s|). Out
+// of contact the anchor is forgotten (w = 0).
+fn friction_force(o: Obstacle, x: vec3<f32>, un: vec3<f32>, k: f32, anchor: ptr<function, vec4<f32>>) -> vec3<f32> {
+    let smp = sample_distance(o, x);
+    var len = 0.0;
+    if (o.friction > 0.0 && smp.inside && smp.d < 0.0 && smp.d > -o.thickness) {
+        len = length(smp.g);
+    }
+    if (!(len > 0.0)) {
+        *anchor = vec4<f32>(0.0);
+        return vec3<f32>(0.0);
+    }
+    let n = smp.g / len;
+    let f_n = -smp.d * k;
+    if ((*anchor).w == 0.0) {
+        *anchor = vec4<f32>(un, 1.0);
+    }
+    let r = un - (*anchor).xyz;
+    let s = r - n * dot(r, n);
+    let slip = length(s);
+    let cap = o.friction * f_n;
+    if (k * slip <= cap) {
+        return s * (-k);
+    }
+    let t = s / slip;
+    *anchor = vec4<f32>(un - t * (cap / k), 1.0);
+    return t * (-cap);
+}
+
 // The pull of the external muscle anchors on a node at x = X + u(n) with
 // half-step velocity v(n - 1/2), activation at t (= t(n), the element
 // pass's time), as anchor_force of src/solver/anchors.rs:
@@ -129,6 +165,18 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     if (nd.anchor_count > 0u) {
         fe += anchor_force(b, nd, x0 + un, vn, step.time);
+    }
+    // Coulomb friction (surface nodes, every obstacle once any has friction:
+    // a frictionless one forgets its anchors, as on the CPU).
+    if (model.has_friction != 0u && (nd.constraint & 0x80u) != 0u) {
+        let x = x0 + un;
+        let uc = un - en;
+        let sbase = (b * model.n_nodes + n) * model.n_obstacles;
+        for (var o = 0u; o < model.n_obstacles; o++) {
+            var a = stick[sbase + o];
+            fe += friction_force(obstacles[o], x, uc, nd.contact_k, &a);
+            stick[sbase + o] = a;
+        }
     }
     let fixed_mask = nd.constraint & 0x7u;
     let motion_mask = (nd.constraint >> 8u) & 0xffu;

@@ -22,7 +22,7 @@
 
 use glossa::backend::cpu::element_forces::{element_forces_with_internal, InternalState};
 use glossa::backend::cpu::element_outputs::{element_outputs, ElementOutput};
-use glossa::backend::cpu::node_update::{node_update, NodeStep};
+use glossa::backend::cpu::node_update::{node_update, node_update_with_friction, NodeStep};
 use glossa::backend::cpu::stable_time_step::stable_time_step;
 use glossa::backend::gpu::{BatchOptions, GpuContext, GpuOptions, GpuSimulation, Pattern};
 use glossa::mesh::tongue::{self, Resolution};
@@ -373,6 +373,158 @@ fn node_update_pass_matches_cpu() {
         eprintln!("node_update trial {trial}: worst relative difference u {du:.2e}, v {dv:.2e}");
         assert!(du < 1e-3 && dv < 1e-5, "trial {trial}: u {du:e}, v {dv:e}");
     }
+}
+
+/// Coulomb friction in the node pass (friction_force, stick anchors per
+/// node and obstacle) against the CPU's node_update_with_friction. The
+/// anchors are random: for each surface node in contact with an obstacle,
+/// none (contact begins: the anchor is set to u), or u plus a tangential
+/// offset of up to twice the stick limit mu_f |d| (sticking and sliding
+/// nodes); for nodes out of contact, none or a stale one (forgotten by the
+/// update). Tolerances: u and v as node_update_pass_matches_cpu; the new
+/// anchors, displacements formed in f32 from f32 u, to 1e-5 of the
+/// largest displacement (f32's 6e-8 with the slide's short sums).
+#[test]
+fn node_update_pass_with_friction_matches_cpu() {
+    let ctx = gpu_or_skip!("node_update_pass_with_friction_matches_cpu");
+    let (mesh, mut config) = rich_config();
+    config.contact.friction_coefficient = 0.3;
+    let mut model = Model::new(&mesh, &config).unwrap();
+    // One obstacle frictionless: it keeps no anchors.
+    let first = model.obstacles[0].name.clone();
+    model.set_obstacle_friction(&first, 0.0).unwrap();
+    assert!(model.has_friction() && model.obstacles.len() > 1);
+    let per = model.obstacles.len();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    let dt = gpu.time_step();
+    let contact_k: Vec<f64> = model
+        .mass
+        .iter()
+        .map(|&mass| contact_stiffness(mass, dt, model.contact.stiffness_factor))
+        .collect();
+    let mut rng = Rng(21);
+    let (mut sticking, mut sliding, mut beginning, mut forgotten) = (0, 0, 0, 0);
+    for trial in 0..3 {
+        let (u, v) = random_state(&model, &mut rng);
+        let mut u: Vec<[f64; 3]> = u.iter().map(|x| x.map(|c| 0.05 * c)).collect();
+        let v = round_v(&v);
+        // Push half of the surface nodes within 1 cm of an obstacle (the
+        // rest posture keeps 4 mm or more from each) into it, by up to 0.5 mm.
+        for n in 0..model.n_nodes {
+            if !model.on_surface[n] || rng.next() < 0.0 {
+                continue;
+            }
+            let x0 = model.reference_positions[n];
+            let x = [0, 1, 2].map(|i| x0[i] + u[n][i]);
+            for grid in &model.obstacles {
+                if let Some((d, g)) = grid.sample(x) {
+                    let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                    if d < 1e-2 && d > -grid.thickness_m && len > 0.0 {
+                        let push = d + 2.5e-4 * (1.0 + rng.next());
+                        for i in 0..3 {
+                            u[n][i] -= push * g[i] / len;
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        // Anchors rounded to f32 (what the GPU holds).
+        let mut stick = vec![[f64::NAN; 3]; model.n_nodes * per];
+        for n in 0..model.n_nodes {
+            if !model.on_surface[n] {
+                continue;
+            }
+            let x0 = model.reference_positions[n];
+            let x = [0, 1, 2].map(|i| x0[i] + u[n][i]);
+            for (o, grid) in model.obstacles.iter().enumerate() {
+                let contact = match grid.sample(x) {
+                    Some((d, _)) if d < 0.0 && d > -grid.thickness_m => Some(-d),
+                    _ => None,
+                };
+                let a = &mut stick[n * per + o];
+                match contact {
+                    Some(depth) if rng.next() > -0.6 => {
+                        let r = 2.0 * 0.3 * depth * (0.5 + 0.5 * rng.next());
+                        let dir = [rng.next(), rng.next(), rng.next()];
+                        let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+                        *a = [0, 1, 2].map(|i| (u[n][i] + r * dir[i] / len) as f32 as f64);
+                    }
+                    None if rng.next() > 0.5 => {
+                        *a = u[n].map(|c| (c + 1e-4) as f32 as f64);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let forces: Vec<[[f64; 3]; 8]> = (0..model.n_elements)
+            .map(|_| [[0.0; 3]; 8].map(|r| r.map(|_: f64| (1e-4 * rng.next()) as f32 as f64)))
+            .collect();
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_forces(0, &forces).unwrap();
+        gpu.set_stick_anchors(0, &stick).unwrap();
+        let step = NodeStep {
+            time_next: 0.02 + dt,
+            dt,
+            dt_velocity: dt,
+        };
+        gpu.run_node_update(step, 7).unwrap();
+        let gu = gpu.displacements_of(0).unwrap();
+        let gv = gpu.velocities_of(0).unwrap();
+        let gs = gpu.stick_anchors_of(0).unwrap();
+        let (mut cu, mut cv, mut cs) = (u.clone(), v.clone(), stick.clone());
+        let mut work = vec![0.0; model.n_nodes];
+        node_update_with_friction(
+            &model, step, &forces, &contact_k, &mut cu, &mut cv, &mut work, &mut cs,
+        )
+        .unwrap();
+        // What the CPU did with each anchor.
+        for (before, after) in stick.iter().zip(&cs) {
+            match (before[0].is_nan(), after[0].is_nan()) {
+                (true, false) => beginning += 1,
+                (false, true) => forgotten += 1,
+                (false, false) if before == after => sticking += 1,
+                (false, false) => sliding += 1,
+                _ => {}
+            }
+        }
+        let vscale = cv.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
+        let uscale = dt * vscale;
+        let big = cu.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
+        let (mut du, mut dv, mut ds) = (0.0f64, 0.0f64, 0.0f64);
+        for n in 0..model.n_nodes {
+            for i in 0..3 {
+                du = du.max((gu[n][i] - cu[n][i]).abs() / uscale);
+                dv = dv.max((gv[n][i] - cv[n][i]).abs() / vscale);
+            }
+        }
+        for (k, (g, c)) in gs.iter().zip(&cs).enumerate() {
+            assert_eq!(
+                g[0].is_nan(),
+                c[0].is_nan(),
+                "trial {trial}: anchor {k} (node {}, obstacle {}): gpu {g:?} cpu {c:?}",
+                k / per,
+                k % per
+            );
+            if !c[0].is_nan() {
+                for i in 0..3 {
+                    ds = ds.max((g[i] - c[i]).abs() / big);
+                }
+            }
+        }
+        eprintln!(
+            "node_update with friction, trial {trial}: u {du:.2e}, v {dv:.2e}, anchors {ds:.2e} of max |u|"
+        );
+        assert!(du < 1e-3 && dv < 1e-5, "trial {trial}: u {du:e}, v {dv:e}");
+        assert!(ds < 1e-5, "trial {trial}: anchors {ds:e}");
+    }
+    eprintln!(
+        "anchors: {beginning} set, {sticking} sticking, {sliding} sliding, {forgotten} forgotten"
+    );
+    assert!(
+        beginning > 0 && sticking > 0 && sliding > 0 && forgotten > 0,
+        "every case of the law must occur"
+    );
 }
 
 /// The anchors' term of the node pass alone: no element forces, so the
@@ -1017,24 +1169,175 @@ fn simulate_with_backend_gpu_says_gpu_in_its_summary() {
     }
 }
 
-/// What the WGSL passes do not cover yet is refused with a typed error,
-/// never run without it: contact friction.
+/// Nothing is refused any more: a model with contact friction and a
+/// viscoelastic tissue (the default tongue with its obstacles and styloid
+/// anchors, supine gravity, SL on: the tip and blade reach the palate and
+/// the teeth within 15 ms) runs on both backends, and they agree.
+///
+/// Contact makes the run less well conditioned than the contact-free ones
+/// (nodes enter and leave contact, and stick or slide, on thresholds that
+/// a rounding can move): the CPU against itself with its velocities
+/// rounded to f32 once at 1 ms is the measure of what an f32 backend can
+/// match, and the GPU is held to 1e-3 of the largest displacement or to 3
+/// times that measure, whichever is larger (both printed; measured 9e-3
+/// and 1e-2 at 100 ms: the tip strikes the palate at ~1 m/s). The block of
+/// `friction_on_a_tilted_floor_matches_cpu` is the well-conditioned check.
 #[test]
-fn models_the_gpu_cannot_run_are_refused() {
-    let ctx = gpu_or_skip!("models_the_gpu_cannot_run_are_refused");
+fn friction_and_viscoelasticity_run_on_both_backends() {
+    let ctx = gpu_or_skip!("friction_and_viscoelasticity_run_on_both_backends");
     let t = tongue::generate(Resolution::Coarse);
     let mut config = ModelConfig::for_tongue(&t);
-    config.activations = vec![(m("GGP"), constant(0.1))];
-    let mut friction = config.clone();
-    friction.contact.friction_coefficient = 0.3;
-    for (what, c) in [("friction", friction)] {
-        let model = Model::new(&t.mesh, &c).unwrap();
-        match GpuSimulation::single(ctx, &model) {
-            Err(glossa::backend::gpu::GpuError::Unsupported(why)) => {
-                eprintln!("{what}: refused: {why}")
-            }
-            Err(e) => panic!("{what}: expected Unsupported, got {e}"),
-            Ok(_) => panic!("{what}: the GPU accepted a model it cannot run"),
+    config.activations = vec![(m("SL"), constant(0.2))];
+    config.gravity_m_s2 = [-9.81, 0.0, 0.0];
+    config.contact.friction_coefficient = 0.3;
+    config.tissue.prony.g[0] = 0.5;
+    config.tissue.prony.tau_s[0] = 0.01;
+    let model = Model::new(&t.mesh, &config).unwrap();
+    assert!(model.has_friction() && model.history_stride() > 0);
+    let t_end = 0.1;
+    let mut cpu = Simulation::new(model.clone()).unwrap();
+    let mut rounded = Simulation::new(model.clone()).unwrap();
+    cpu.advance_to(0.001).unwrap();
+    rounded.advance_to(0.001).unwrap();
+    for v in rounded.state.v.iter_mut() {
+        *v = v.map(|c| c as f32 as f64);
+    }
+    cpu.advance_to(t_end).unwrap();
+    rounded.advance_to(t_end).unwrap();
+    let in_contact = cpu
+        .stick_anchors()
+        .iter()
+        .filter(|a| !a[0].is_nan())
+        .count();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    gpu.advance_to(t_end).unwrap();
+    assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+    let gu = gpu.displacements().unwrap().remove(0);
+    let gpu_contact = gpu
+        .stick_anchors_of(0)
+        .unwrap()
+        .iter()
+        .filter(|a| !a[0].is_nan())
+        .count();
+    let scale = max_norm(&cpu.state.u);
+    let diff = max_difference(&gu, &cpu.state.u) / scale;
+    let self_diff = max_difference(&rounded.state.u, &cpu.state.u) / scale;
+    eprintln!(
+        "SL 0.2, friction 0.3, Prony, gravity, {t_end} s, coarse: max |u| {:.4} mm, \
+         gpu - cpu {diff:.2e} of max, cpu - cpu(f32 v at 1 ms) {self_diff:.2e}; \
+         nodes in contact cpu {in_contact} gpu {gpu_contact}; steps cpu {} gpu {}",
+        scale * 1e3,
+        cpu.state.step,
+        gpu.step_count()
+    );
+    assert!(
+        in_contact > 0,
+        "no node touches an obstacle: friction is not exercised"
+    );
+    assert!(scale > 1e-4, "the tongue should move: {scale}");
+    assert!(
+        diff <= (1e-3f64).max(3.0 * self_diff),
+        "gpu - cpu {diff:e} (cpu against its f32-rounded self {self_diff:e})"
+    );
+}
+
+/// A viscoelastic block on a rigid floor under gravity tilted by theta
+/// (the inclined plane of tests/friction.rs, with mass damping so that the
+/// normal load settles), on both backends: it sticks for tan theta = 0.3 <
+/// mu_f = 0.5 and slides for tan theta = 0.45 > mu_f = 0.25. Every bottom
+/// node is in contact throughout, so the run is well conditioned (the
+/// CPU against its f32-rounded self is checked) and the GPU is held to
+/// 1e-3 of the largest displacement.
+#[test]
+fn friction_on_a_tilted_floor_matches_cpu() {
+    let ctx = gpu_or_skip!("friction_on_a_tilted_floor_matches_cpu");
+    let floor = glossa::mesh::Obstacle {
+        name: "floor".into(),
+        vertices: vec![
+            [-0.1, -0.1, 0.0],
+            [0.1, -0.1, 0.0],
+            [0.1, 0.1, 0.0],
+            [-0.1, 0.1, 0.0],
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        thickness: 0.005,
+    };
+    let mesh = glossa::mesh::block([2, 2, 1], [0.01, 0.01, 0.005]);
+    for (mu, tan_theta) in [(0.5, 0.3), (0.25, 0.45)] {
+        let mut config = ModelConfig {
+            damping_alpha_per_s: 50.0,
+            gravity_m_s2: [tan_theta * 9.81, 0.0, -9.81],
+            obstacles: vec![floor.clone()],
+            ..Default::default()
+        };
+        config.tissue.c10_pa = 2e4;
+        config.tissue.c20_pa = 0.0;
+        config.tissue.prony.g[0] = 0.5;
+        config.tissue.prony.tau_s[0] = 0.01;
+        config.contact.friction_coefficient = mu;
+        let model = Model::new(&mesh, &config).unwrap();
+        let t_end = 0.1;
+        let mut cpu = Simulation::new(model.clone()).unwrap();
+        let mut rounded = Simulation::new(model.clone()).unwrap();
+        cpu.advance_to(0.001).unwrap();
+        rounded.advance_to(0.001).unwrap();
+        for v in rounded.state.v.iter_mut() {
+            *v = v.map(|c| c as f32 as f64);
+        }
+        cpu.advance_to(t_end).unwrap();
+        rounded.advance_to(t_end).unwrap();
+        let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+        gpu.advance_to(t_end).unwrap();
+        assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+        let gu = gpu.displacements().unwrap().remove(0);
+        let total = model.total_mass();
+        let mean_x = |u: &[[f64; 3]]| {
+            u.iter()
+                .zip(&model.mass)
+                .map(|(u, m)| u[0] * m)
+                .sum::<f64>()
+                / total
+        };
+        let in_contact = cpu
+            .stick_anchors()
+            .iter()
+            .filter(|a| !a[0].is_nan())
+            .count();
+        let gpu_contact = gpu
+            .stick_anchors_of(0)
+            .unwrap()
+            .iter()
+            .filter(|a| !a[0].is_nan())
+            .count();
+        let scale = max_norm(&cpu.state.u);
+        let diff = max_difference(&gu, &cpu.state.u) / scale;
+        let self_diff = max_difference(&rounded.state.u, &cpu.state.u) / scale;
+        eprintln!(
+            "block, mu {mu}, tan theta {tan_theta}, {t_end} s: mean x cpu {:.4e} m gpu {:.4e} m \
+             (frictionless {:.4e} m); gpu - cpu {diff:.2e} of max |u|, cpu - cpu(f32 v) \
+             {self_diff:.2e}; nodes in contact cpu {in_contact} gpu {gpu_contact}",
+            mean_x(&cpu.state.u),
+            mean_x(&gu),
+            0.5 * tan_theta * 9.81 * t_end * t_end
+        );
+        assert!(in_contact >= 9, "the bottom nodes must be in contact");
+        assert_eq!(in_contact, gpu_contact);
+        assert!(self_diff < 1e-5, "ill-conditioned: {self_diff:e}");
+        let free = 0.5 * tan_theta * 9.81 * t_end * t_end;
+        let (xc, xg) = (mean_x(&cpu.state.u), mean_x(&gu));
+        if tan_theta < mu {
+            // Both stick. The displacement is then the elastic shear and the
+            // penetration of the penalty springs, ~1e-7 m: below what f32
+            // positions resolve to 1e-3 (the trilinear distance at x ~ 1 cm
+            // is good to ~1e-8 m), so the mean creep is compared to 2%.
+            assert!(xc.abs() < 1e-3 * free && xg.abs() < 1e-3 * free);
+            assert!(
+                (xg - xc).abs() < 2e-2 * xc.abs(),
+                "creep gpu {xg:e} cpu {xc:e}"
+            );
+        } else {
+            assert!(xc > 0.1 * free, "the block should slide: {xc:e}");
+            assert!(diff < 1e-3, "gpu - cpu {diff:e} of max |u|");
         }
     }
 }

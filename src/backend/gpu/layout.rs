@@ -64,7 +64,8 @@ pub struct ModelParams {
     pub ce_tau: f32,
     /// sigma_max / eps_se, Pa.
     pub se_modulus: f32,
-    pub _pad5: f32,
+    /// `Model::has_friction()` as 0 or 1.
+    pub has_friction: u32,
     pub _pad6: f32,
     pub _pad7: f32,
 }
@@ -190,7 +191,8 @@ pub struct Obstacle {
     pub dims_z: u32,
     pub offset: u32,
     pub thickness: f32,
-    pub _pad0: u32,
+    /// Coulomb friction coefficient mu_f.
+    pub friction: f32,
     pub _pad1: u32,
     pub _pad2: u32,
 }
@@ -279,7 +281,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             prony_tau2,
             ce_tau,
             se_modulus,
-            _pad5,
+            has_friction,
             _pad6,
             _pad7
         }),
@@ -356,7 +358,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             dims_z,
             offset,
             thickness,
-            _pad0,
+            friction,
             _pad1,
             _pad2
         }),

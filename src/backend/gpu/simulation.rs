@@ -18,7 +18,9 @@
 //! the CPU's two [`InternalState`]s: the element
 //! pass of step n reads half n mod 2 and writes the other, with
 //! h = t(n) - t(n-1) in the step's uniforms; the output pass reads the
-//! half the last element pass wrote and stores nothing.
+//! half the last element pass wrote and stores nothing. The Coulomb stick
+//! anchors of contact friction (one per node and obstacle, as the CPU's)
+//! are updated in place by each node's own update in the node pass.
 
 use super::layout::{self, ElementData, Fibre, ModelParams, Motion, NodeData, StepParams};
 use super::shaders::Pass;
@@ -42,8 +44,8 @@ const SLOT: u64 = 256;
 const WG: u32 = 64;
 /// The spare slot used by single passes and outputs.
 const SPARE: usize = MAX_BLOCK;
-/// Storage buffers in the bind group (bindings 2-21).
-const STORAGE_BINDINGS: u32 = 20;
+/// Storage buffers in the bind group (bindings 2-22).
+const STORAGE_BINDINGS: u32 = 21;
 
 /// An activation pattern: muscles and their curves, as in
 /// [`crate::solver::ModelConfig::activations`].
@@ -82,6 +84,8 @@ struct Chunk {
     history: wgpu::Buffer,
     /// The fibres' contractile rates, two halves as `history`.
     fibre_rate: wgpu::Buffer,
+    /// Coulomb stick anchors, max(1, obstacles) vec4 per node (w: in contact).
+    stick: wgpu::Buffer,
     /// Status words then the critical step, for the per-block readback.
     small_readback: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -212,11 +216,6 @@ impl GpuSimulation {
                 )));
             }
         }
-        if model.has_friction() {
-            return Err(GpuError::Unsupported(
-                "contact friction (an obstacle with friction_coefficient > 0) is not in the WGSL passes yet: use --backend cpu".into(),
-            ));
-        }
         let limits = &ctx.limits;
         if limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS {
             return Err(GpuError::Limits(format!(
@@ -332,6 +331,7 @@ impl GpuSimulation {
                 dims_z: g.dims[2],
                 offset: distances.len() as u32,
                 thickness: g.thickness_m as f32,
+                friction: g.friction_coefficient as f32,
                 ..Default::default()
             });
             distances.extend(g.distance_m.iter().map(|&d| d as f32));
@@ -396,6 +396,7 @@ impl GpuSimulation {
             e * size_of::<layout::ElementOutput>(),
             2 * e * stride * 4,
             2 * model.fibres.len() * 4,
+            n * model.obstacles.len().max(1) * 16,
         ]
         .into_iter()
         .max()
@@ -498,6 +499,11 @@ impl GpuSimulation {
             // Rest internal variables (zero) in both halves.
             let history = state("history", &vec![0.0; 2 * batch * e * stride]);
             let fibre_rate = state("fibre_rate", &vec![0.0; 2 * batch * model.fibres.len()]);
+            // No node in contact (w = 0).
+            let stick = state(
+                "stick",
+                &vec![0.0; 4 * batch * n * model.obstacles.len().max(1)],
+            );
             let status = state(
                 "status",
                 bytemuck::cast_slice(&vec![layout::Status::NONE; batch]),
@@ -509,7 +515,7 @@ impl GpuSimulation {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            let buffers: [&wgpu::Buffer; 22] = [
+            let buffers: [&wgpu::Buffer; 23] = [
                 &b_params,
                 &step_params,
                 &b_elements,
@@ -532,6 +538,7 @@ impl GpuSimulation {
                 &b_strands,
                 &history,
                 &fibre_rate,
+                &stick,
             ];
             let entries: Vec<wgpu::BindGroupEntry> = buffers
                 .iter()
@@ -567,6 +574,7 @@ impl GpuSimulation {
                 outputs,
                 history,
                 fibre_rate,
+                stick,
                 small_readback,
                 bind_group,
                 _curves: [b_ranges, b_curves, b_points],
@@ -1141,6 +1149,49 @@ impl GpuSimulation {
         Ok(())
     }
 
+    /// Overwrites pattern `b`'s Coulomb stick anchors, max(1, obstacles)
+    /// per node, node-major as `Simulation::stick_anchors` (NaN: not in
+    /// contact).
+    pub fn set_stick_anchors(&mut self, b: usize, stick: &[[f64; 3]]) -> Result<(), GpuError> {
+        let (k, i) = self.chunk_of(b);
+        let per = self.model.n_nodes * self.model.obstacles.len().max(1);
+        assert_eq!(stick.len(), per, "{per} stick anchors expected");
+        let data: Vec<[f32; 4]> = stick
+            .iter()
+            .map(|a| {
+                if a[0].is_nan() {
+                    [0.0; 4]
+                } else {
+                    [a[0] as f32, a[1] as f32, a[2] as f32, 1.0]
+                }
+            })
+            .collect();
+        self.ctx.queue.write_buffer(
+            &self.chunks[k].stick,
+            (i * per * 16) as u64,
+            bytemuck::cast_slice(&data),
+        );
+        Ok(())
+    }
+
+    /// Pattern `b`'s Coulomb stick anchors (as [`GpuSimulation::set_stick_anchors`]).
+    pub fn stick_anchors_of(&mut self, b: usize) -> Result<Vec<[f64; 3]>, GpuError> {
+        let (k, i) = self.chunk_of(b);
+        let per = self.model.n_nodes * self.model.obstacles.len().max(1);
+        let sb = self.chunks[k].stick.clone();
+        let bytes = self.read_back(&sb, (i * per * 16) as u64, (per * 16) as u64)?;
+        Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&bytes)
+            .iter()
+            .map(|a| {
+                if a[3] == 0.0 {
+                    [f64::NAN; 3]
+                } else {
+                    [a[0] as f64, a[1] as f64, a[2] as f64]
+                }
+            })
+            .collect())
+    }
+
     /// Overwrites pattern `b`'s element-local forces.
     pub fn set_forces(&mut self, b: usize, forces: &[[[f64; 3]; 8]]) -> Result<(), GpuError> {
         let (k, i) = self.chunk_of(b);
@@ -1369,6 +1420,7 @@ fn model_params(model: &Model, batch: usize, n_motions: usize) -> ModelParams {
         gravity_z: model.gravity_m_s2[2] as f32,
         history_stride: model.history_stride() as u32,
         n_fibres: model.fibres.len() as u32,
+        has_friction: model.has_friction() as u32,
         ce_tau: crate::material::muscle::contractile_time_constant(m) as f32,
         se_modulus: (m.sigma_max_pa / m.series_elastic_strain) as f32,
         prony_factor: t.prony.instantaneous_factor() as f32,
@@ -1426,7 +1478,7 @@ impl Pipelines {
             wgpu::BufferBindingType::Storage { read_only: true },
             false,
         ));
-        for b in 20..=21 {
+        for b in 20..=22 {
             entries.push(entry(
                 b,
                 wgpu::BufferBindingType::Storage { read_only: false },
