@@ -13,7 +13,9 @@
 // and sizes with naga's reflection against std::mem::offset_of!.
 //
 // Batch layout: pattern b of a chunk owns u[(b * n_nodes + n) * 3 + i],
-// forces[((b * n_elements + e) * 8 + a) * 3 + i], status[b]. Invocation
+// forces[((b * n_elements + e) * 8 + a) * 3 + i], status[b], and, in each
+// half h of the ping-pong internal variables,
+// history[((h * batch + b) * n_elements + e) * history_stride + i]. Invocation
 // global_invocation_id.x is the element (or node), .y the pattern.
 
 struct ModelParams {
@@ -23,8 +25,10 @@ struct ModelParams {
     batch: u32,
     n_obstacles: u32,
     n_motions: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // Floats of Prony internal variables per element (0: elastic tissue).
+    history_stride: u32,
+    // Entries of `fibres` (one contractile rate each in `fibre_rate`).
+    n_fibres: u32,
     c10: f32,
     c20: f32,
     c30: f32,
@@ -49,7 +53,24 @@ struct ModelParams {
     gravity_x: f32,
     gravity_y: f32,
     gravity_z: f32,
-    _pad3: f32,
+    // 1 + sum g_i: the instantaneous over the equilibrium shear modulus.
+    prony_factor: f32,
+    // The Prony series (g_i, tau_i s; g_i = 0: inactive term).
+    prony_g0: f32,
+    prony_g1: f32,
+    prony_g2: f32,
+    prony_tau0: f32,
+    prony_tau1: f32,
+    prony_tau2: f32,
+    // The contractile element's time constant tau = eps_se fV'(0) / (v_max l_opt), s.
+    ce_tau: f32,
+    // sigma_max / eps_se, Pa: the series elastic element's stiffness per unit activation.
+    se_modulus: f32,
+    // 1 if any obstacle has friction (Model::has_friction): the node pass
+    // then runs the friction law on every obstacle, as the CPU.
+    has_friction: u32,
+    _pad6: f32,
+    _pad7: f32,
 }
 
 // One step's uniforms, at a dynamic offset (one 256-byte slot per step of a
@@ -66,8 +87,13 @@ struct StepParams {
     step: u32,
     // Index of this step's first entry in `motions`.
     motion_base: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // h = t(n) - t(n-1), s: the time since the internal variables of half
+    // `parity` were written (0 at the first step).
+    dt_previous: f32,
+    // The half of the ping-pong internal-variable arrays (history) that the
+    // previous element pass wrote: this element pass reads it and writes
+    // half 1 - parity; the output pass reads it.
+    parity: u32,
 }
 
 // Static data of one element.
@@ -161,7 +187,8 @@ struct Obstacle {
     dims_z: u32,
     offset: u32,
     thickness: f32,
-    _pad0: u32,
+    // Coulomb friction coefficient mu_f (0: frictionless).
+    friction: f32,
     _pad1: u32,
     _pad2: u32,
 }
@@ -208,6 +235,17 @@ struct ElementOutput {
 @group(0) @binding(17) var<storage, read_write> dt_min: array<atomic<u32>>;
 @group(0) @binding(18) var<storage, read_write> outputs: array<ElementOutput>;
 @group(0) @binding(19) var<storage, read> anchor_strands: array<AnchorStrand>;
+// Prony internal variables, ping-pong: half h of pattern b, element e owns
+// history[((h * batch + b) * n_elements + e) * history_stride ..][.. history_stride].
+@group(0) @binding(20) var<storage, read_write> history: array<f32>;
+// The fibres' contractile rates r (1/s), ping-pong as history: half h of
+// pattern b, fibre k at fibre_rate[(h * batch + b) * n_fibres + k].
+@group(0) @binding(21) var<storage, read_write> fibre_rate: array<f32>;
+// Coulomb stick anchors (solver::contact), max(1, n_obstacles) per node:
+// pattern b, node n, obstacle o at stick[(b * n_nodes + n) * max(1, n_obstacles) + o],
+// the anchor displacement in xyz, w = 1 in contact, 0 not (the CPU's NaN).
+// Written only by the node's own update.
+@group(0) @binding(22) var<storage, read_write> stick: array<vec4<f32>>;
 
 const NONE: u32 = 0xffffffffu;
 const WG: u32 = 64u;
@@ -415,8 +453,15 @@ fn invariants(h: mat3x3<f32>) -> Invariants {
 fn yeoh_first_piola(f: mat3x3<f32>, inv: Invariants) -> mat3x3<f32> {
     let j = 1.0 + inv.jm1;
     let f_inv_t = cofactor(f) * (1.0 / j);
+    return yeoh_isochoric_piola(f, inv) + f_inv_t * (model.kappa * inv.ln_j);
+}
+
+// The isochoric part P_iso of the above (material::yeoh::first_piola_isochoric).
+fn yeoh_isochoric_piola(f: mat3x3<f32>, inv: Invariants) -> mat3x3<f32> {
+    let j = 1.0 + inv.jm1;
+    let f_inv_t = cofactor(f) * (1.0 / j);
     let w1 = dw_di1bar(inv.i1m3);
-    var p = (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23) + f_inv_t * (model.kappa * inv.ln_j);
+    var p = (f - f_inv_t * (inv.tr_c / 3.0)) * (2.0 * w1 * inv.j23);
     if (model.c01 != 0.0) {
         let c = transpose(f) * f;
         let trc2 = dot(c[0], c[0]) + dot(c[1], c[1]) + dot(c[2], c[2]);
@@ -487,6 +532,13 @@ fn force_velocity(stretch_rate: f32) -> f32 {
     return 1.0 + (model.f_ecc - 1.0) * x / (x + model.k_e);
 }
 
+// The contractile rate after a step of h from `previous`, the stretch rate
+// held (material::muscle::contractile_rate): r = rate + (previous - rate) exp(-h / tau).
+fn contractile_rate(previous: f32, rate: f32, h: f32) -> f32 {
+    return rate + (previous - rate) * exp_f(-h / model.ce_tau);
+}
+
+// s(lambda, r, a) at the contractile rate r.
 fn fibre_nominal_stress(stretch: f32, rate: f32, a: f32) -> f32 {
     return model.sigma_max * (a * force_length(stretch) * force_velocity(rate) + passive(stretch));
 }
@@ -501,7 +553,8 @@ fn fibre_stiffness_bound(a: f32, stretch: f32) -> f32 {
     }
     let active_part = a * 3.6 / model.optimal_stretch * model.f_ecc;
     let secant = (a * model.f_ecc + passive(l)) / (0.4 * model.optimal_stretch);
-    return model.sigma_max * (active_part + dfp + secant);
+    // The series elastic element, sigma_max a fL / eps_se with fL <= 1.
+    return model.sigma_max * (active_part + dfp + secant) + a * model.se_modulus;
 }
 
 fn fibre_dir(k: u32) -> vec3<f32> {
@@ -509,13 +562,16 @@ fn fibre_dir(k: u32) -> vec3<f32> {
 }
 
 // The total first Piola-Kirchhoff stress of element e (Yeoh + fibres) at
-// activation time t, and the largest fibre stretch.
+// activation time t, and the largest fibre stretch. Each fibre's
+// contractile rate advances from half step.parity of fibre_rate over
+// h = step.dt_previous; the new rate is written to the other half when
+// `store` (the element pass), not otherwise (the output pass).
 struct Stress {
     p: mat3x3<f32>,
     max_stretch: f32,
 }
 
-fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invariants, t: f32) -> Stress {
+fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invariants, t: f32, store: bool) -> Stress {
     var p = yeoh_first_piola(f, inv);
     var max_stretch = 0.0;
     let lo = elements[e].fibre_start;
@@ -525,9 +581,93 @@ fn element_stress(e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3x3<f32>, inv: Invar
         let fa = f * a0;
         let stretch = length(fa);
         let rate = dot(fa, f_dot * a0) / stretch;
-        let s = fibre_nominal_stress(stretch, rate, activation(b, fibres[k].channel, t));
+        let r = contractile_rate(fibre_rate[(step.parity * model.batch + b) * model.n_fibres + k], rate, step.dt_previous);
+        if (store) {
+            fibre_rate[((1u - step.parity) * model.batch + b) * model.n_fibres + k] = r;
+        }
+        let s = fibre_nominal_stress(stretch, r, activation(b, fibres[k].channel, t));
         p += outer(fa * (s / stretch), a0);
         max_stretch = max(max_stretch, stretch);
     }
     return Stress(p, max_stretch);
+}
+
+// ------------------------------------------------------------ Prony series
+
+// First index of the internal variables of element e, pattern b, in half h.
+fn history_index(h: u32, b: u32, e: u32) -> u32 {
+    return ((h * model.batch + b) * model.n_elements + e) * model.history_stride;
+}
+
+// A symmetric tensor stored as [xx, yy, zz, xy, yz, zx] at history[i ..]
+// (material::viscoelastic::sym_from_slice / sym_to_array).
+fn sym_load(i: u32) -> mat3x3<f32> {
+    return mat3x3<f32>(
+        vec3<f32>(history[i], history[i + 3u], history[i + 5u]),
+        vec3<f32>(history[i + 3u], history[i + 1u], history[i + 4u]),
+        vec3<f32>(history[i + 5u], history[i + 4u], history[i + 2u]),
+    );
+}
+
+fn sym_store(i: u32, m: mat3x3<f32>) {
+    history[i] = m[0].x;
+    history[i + 1u] = m[1].y;
+    history[i + 2u] = m[2].z;
+    history[i + 3u] = 0.5 * (m[1].x + m[0].y);
+    history[i + 4u] = 0.5 * (m[2].y + m[1].z);
+    history[i + 5u] = 0.5 * (m[0].z + m[2].x);
+}
+
+fn prony_term(i: u32) -> vec2<f32> {
+    if (i == 0u) {
+        return vec2<f32>(model.prony_g0, model.prony_tau0);
+    } else if (i == 1u) {
+        return vec2<f32>(model.prony_g1, model.prony_tau1);
+    }
+    return vec2<f32>(model.prony_g2, model.prony_tau2);
+}
+
+// The viscous first Piola-Kirchhoff stress F sum_i Q_i(n) of element e,
+// pattern b (backend::cpu::element_forces::viscous_stress and
+// material::viscoelastic::update), with S_iso = F^-1 P_iso and h = step.dt_previous:
+//
+// Q_i(n) = exp(-h/tau_i) Q_i(n-1) + g_i (tau_i/h) (1 - exp(-h/tau_i)) (S_iso(n) - S_iso(n-1)),
+//
+// from the internal variables of half step.parity; S_iso(n) and the Q_i(n)
+// are written to half 1 - step.parity when `store` (the element pass), not
+// otherwise (the output pass's trial update). Zero for an elastic tissue.
+// (1 - e^-x) / x is formed as -expm1(-x) / x, without cancellation in f32.
+fn viscous_stress(e: u32, b: u32, f: mat3x3<f32>, inv: Invariants, store: bool) -> mat3x3<f32> {
+    let zero = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    if (model.history_stride == 0u) {
+        return zero;
+    }
+    let j = 1.0 + inv.jm1;
+    let f_inv = transpose(cofactor(f)) * (1.0 / j);
+    let s_iso = f_inv * yeoh_isochoric_piola(f, inv);
+    let prev = history_index(step.parity, b, e);
+    let next = history_index(1u - step.parity, b, e);
+    let ds = s_iso - sym_load(prev);
+    if (store) {
+        sym_store(next, s_iso);
+    }
+    var total = zero;
+    for (var i = 0u; i < 3u; i++) {
+        let term = prony_term(i);
+        var q = zero;
+        if (term.x > 0.0) {
+            let x = step.dt_previous / term.y;
+            let decay = exp_f(-x);
+            var factor = 1.0 - 0.5 * x;
+            if (x >= 1e-6) {
+                factor = -expm1_f(-x) / x;
+            }
+            q = sym_load(prev + 6u * (i + 1u)) * decay + ds * (term.x * factor);
+        }
+        if (store) {
+            sym_store(next + 6u * (i + 1u), q);
+        }
+        total += q;
+    }
+    return f * total;
 }

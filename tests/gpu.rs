@@ -20,9 +20,9 @@
 //! ~10^4 steps of a damped system whose errors do not grow (mass damping);
 //! the issue asks 1e-3 of the largest displacement.
 
-use glossa::backend::cpu::element_forces::element_forces;
+use glossa::backend::cpu::element_forces::{element_forces_with_internal, InternalState};
 use glossa::backend::cpu::element_outputs::{element_outputs, ElementOutput};
-use glossa::backend::cpu::node_update::{node_update, NodeStep};
+use glossa::backend::cpu::node_update::{node_update, node_update_with_friction, NodeStep};
 use glossa::backend::cpu::stable_time_step::stable_time_step;
 use glossa::backend::gpu::{BatchOptions, GpuContext, GpuOptions, GpuSimulation, Pattern};
 use glossa::mesh::tongue::{self, Resolution};
@@ -106,6 +106,12 @@ fn coarse_config() -> (glossa::mesh::Mesh, ModelConfig) {
 /// a prescribed motion and the styloid anchors: the inputs of the
 /// pass-by-pass tests.
 fn rich_model() -> Model {
+    let (mesh, config) = rich_config();
+    Model::new(&mesh, &config).unwrap()
+}
+
+/// The configuration of [`rich_model`].
+fn rich_config() -> (glossa::mesh::Mesh, ModelConfig) {
     let t = tongue::generate(Resolution::Coarse);
     let config = ModelConfig {
         fixed_sets: vec![("hyoid".into(), 7)],
@@ -146,7 +152,17 @@ fn rich_model() -> Model {
         ],
         ..Default::default()
     };
-    Model::new(&t.mesh, &config).unwrap()
+    (t.mesh, config)
+}
+
+/// A Prony series with three active terms, fast to slow, strong enough
+/// that the viscous stress is a good share of the element forces (the
+/// volumetric stress, kappa = 2500 mu, dominates them otherwise).
+fn three_term_prony() -> glossa::material::viscoelastic::PronySeries {
+    glossa::material::viscoelastic::PronySeries {
+        g: [4.0, 2.0, 1.0],
+        tau_s: [0.004, 0.05, 1.0],
+    }
 }
 
 /// A random valid state: an affine field of gradient ~0.1 with noise, and
@@ -177,6 +193,25 @@ fn random_state(model: &Model, rng: &mut Rng) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) 
 /// but v is f32), so that both sides start from the same numbers.
 fn round_v(v: &[[f64; 3]]) -> Vec<[f64; 3]> {
     v.iter().map(|x| x.map(|c| c as f32 as f64)).collect()
+}
+
+/// Random contractile rates, rounded to f32, of up to 1.2 v_max l_opt in
+/// either direction: every branch of fV (beyond u = -1 too).
+fn random_rates(model: &Model, rng: &mut Rng) -> Vec<f64> {
+    let scale = 1.2 * model.muscle.vmax_per_s * model.muscle.optimal_stretch;
+    (0..model.fibres.len())
+        .map(|_| (scale * rng.next()) as f32 as f64)
+        .collect()
+}
+
+/// The largest difference of two arrays relative to the largest of `want`.
+fn relative_difference(got: &[f64], want: &[f64]) -> f64 {
+    assert_eq!(got.len(), want.len());
+    let scale = want.iter().fold(0.0f64, |s, x| s.max(x.abs())).max(1e-30);
+    got.iter()
+        .zip(want)
+        .map(|(g, w)| (g - w).abs() / scale)
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -229,15 +264,40 @@ fn element_forces_pass_matches_cpu() {
     let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
     let mut rng = Rng(1);
     let mut act = Vec::new();
-    for (trial, time) in [0.0, 0.03, 0.2].into_iter().enumerate() {
+    // h = 0 (the first step: the rates stay), h << tau and h ~ tau of the
+    // contractile element.
+    for (trial, (time, h)) in [(0.0, 0.0), (0.03, 2e-5), (0.2, 0.01)]
+        .into_iter()
+        .enumerate()
+    {
         let (u, v) = random_state(&model, &mut rng);
         let v = round_v(&v);
+        let prev = InternalState {
+            prony: vec![],
+            rates: random_rates(&model, &mut rng),
+        };
         gpu.set_state(0, &u, &v).unwrap();
-        gpu.run_element_forces(time).unwrap();
+        gpu.set_internal(0, &prev).unwrap();
+        gpu.run_element_forces_after(time, h).unwrap();
         let got = gpu.forces_of(0).unwrap();
+        let got_next = gpu.internal_next_of(0).unwrap();
         model.activations_at(time, &mut act);
         let mut want = vec![[[0.0; 3]; 8]; model.n_elements];
-        element_forces(&model, &u, &v, &act, &mut want).unwrap();
+        let mut want_next = prev.clone();
+        element_forces_with_internal(
+            &model,
+            &u,
+            &v,
+            &act,
+            prev.view(h),
+            want_next.view_mut(),
+            &mut want,
+        )
+        .unwrap();
+        // Contractile rates: a few flops from f32 inputs.
+        let rates = relative_difference(&got_next.rates, &want_next.rates);
+        eprintln!("element_forces trial {trial}: contractile rates {rates:.2e} of the largest");
+        assert!(rates < 1e-5, "trial {trial}: rates {rates:e}");
         let mut worst: f64 = 0.0;
         let mut worst_e = 0;
         for e in 0..model.n_elements {
@@ -313,6 +373,158 @@ fn node_update_pass_matches_cpu() {
         eprintln!("node_update trial {trial}: worst relative difference u {du:.2e}, v {dv:.2e}");
         assert!(du < 1e-3 && dv < 1e-5, "trial {trial}: u {du:e}, v {dv:e}");
     }
+}
+
+/// Coulomb friction in the node pass (friction_force, stick anchors per
+/// node and obstacle) against the CPU's node_update_with_friction. The
+/// anchors are random: for each surface node in contact with an obstacle,
+/// none (contact begins: the anchor is set to u), or u plus a tangential
+/// offset of up to twice the stick limit mu_f |d| (sticking and sliding
+/// nodes); for nodes out of contact, none or a stale one (forgotten by the
+/// update). Tolerances: u and v as node_update_pass_matches_cpu; the new
+/// anchors, displacements formed in f32 from f32 u, to 1e-5 of the
+/// largest displacement (f32's 6e-8 with the slide's short sums).
+#[test]
+fn node_update_pass_with_friction_matches_cpu() {
+    let ctx = gpu_or_skip!("node_update_pass_with_friction_matches_cpu");
+    let (mesh, mut config) = rich_config();
+    config.contact.friction_coefficient = 0.3;
+    let mut model = Model::new(&mesh, &config).unwrap();
+    // One obstacle frictionless: it keeps no anchors.
+    let first = model.obstacles[0].name.clone();
+    model.set_obstacle_friction(&first, 0.0).unwrap();
+    assert!(model.has_friction() && model.obstacles.len() > 1);
+    let per = model.obstacles.len();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    let dt = gpu.time_step();
+    let contact_k: Vec<f64> = model
+        .mass
+        .iter()
+        .map(|&mass| contact_stiffness(mass, dt, model.contact.stiffness_factor))
+        .collect();
+    let mut rng = Rng(21);
+    let (mut sticking, mut sliding, mut beginning, mut forgotten) = (0, 0, 0, 0);
+    for trial in 0..3 {
+        let (u, v) = random_state(&model, &mut rng);
+        let mut u: Vec<[f64; 3]> = u.iter().map(|x| x.map(|c| 0.05 * c)).collect();
+        let v = round_v(&v);
+        // Push half of the surface nodes within 1 cm of an obstacle (the
+        // rest posture keeps 4 mm or more from each) into it, by up to 0.5 mm.
+        for n in 0..model.n_nodes {
+            if !model.on_surface[n] || rng.next() < 0.0 {
+                continue;
+            }
+            let x0 = model.reference_positions[n];
+            let x = [0, 1, 2].map(|i| x0[i] + u[n][i]);
+            for grid in &model.obstacles {
+                if let Some((d, g)) = grid.sample(x) {
+                    let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                    if d < 1e-2 && d > -grid.thickness_m && len > 0.0 {
+                        let push = d + 2.5e-4 * (1.0 + rng.next());
+                        for i in 0..3 {
+                            u[n][i] -= push * g[i] / len;
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        // Anchors rounded to f32 (what the GPU holds).
+        let mut stick = vec![[f64::NAN; 3]; model.n_nodes * per];
+        for n in 0..model.n_nodes {
+            if !model.on_surface[n] {
+                continue;
+            }
+            let x0 = model.reference_positions[n];
+            let x = [0, 1, 2].map(|i| x0[i] + u[n][i]);
+            for (o, grid) in model.obstacles.iter().enumerate() {
+                let contact = match grid.sample(x) {
+                    Some((d, _)) if d < 0.0 && d > -grid.thickness_m => Some(-d),
+                    _ => None,
+                };
+                let a = &mut stick[n * per + o];
+                match contact {
+                    Some(depth) if rng.next() > -0.6 => {
+                        let r = 2.0 * 0.3 * depth * (0.5 + 0.5 * rng.next());
+                        let dir = [rng.next(), rng.next(), rng.next()];
+                        let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+                        *a = [0, 1, 2].map(|i| (u[n][i] + r * dir[i] / len) as f32 as f64);
+                    }
+                    None if rng.next() > 0.5 => {
+                        *a = u[n].map(|c| (c + 1e-4) as f32 as f64);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let forces: Vec<[[f64; 3]; 8]> = (0..model.n_elements)
+            .map(|_| [[0.0; 3]; 8].map(|r| r.map(|_: f64| (1e-4 * rng.next()) as f32 as f64)))
+            .collect();
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_forces(0, &forces).unwrap();
+        gpu.set_stick_anchors(0, &stick).unwrap();
+        let step = NodeStep {
+            time_next: 0.02 + dt,
+            dt,
+            dt_velocity: dt,
+        };
+        gpu.run_node_update(step, 7).unwrap();
+        let gu = gpu.displacements_of(0).unwrap();
+        let gv = gpu.velocities_of(0).unwrap();
+        let gs = gpu.stick_anchors_of(0).unwrap();
+        let (mut cu, mut cv, mut cs) = (u.clone(), v.clone(), stick.clone());
+        let mut work = vec![0.0; model.n_nodes];
+        node_update_with_friction(
+            &model, step, &forces, &contact_k, &mut cu, &mut cv, &mut work, &mut cs,
+        )
+        .unwrap();
+        // What the CPU did with each anchor.
+        for (before, after) in stick.iter().zip(&cs) {
+            match (before[0].is_nan(), after[0].is_nan()) {
+                (true, false) => beginning += 1,
+                (false, true) => forgotten += 1,
+                (false, false) if before == after => sticking += 1,
+                (false, false) => sliding += 1,
+                _ => {}
+            }
+        }
+        let vscale = cv.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
+        let uscale = dt * vscale;
+        let big = cu.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
+        let (mut du, mut dv, mut ds) = (0.0f64, 0.0f64, 0.0f64);
+        for n in 0..model.n_nodes {
+            for i in 0..3 {
+                du = du.max((gu[n][i] - cu[n][i]).abs() / uscale);
+                dv = dv.max((gv[n][i] - cv[n][i]).abs() / vscale);
+            }
+        }
+        for (k, (g, c)) in gs.iter().zip(&cs).enumerate() {
+            assert_eq!(
+                g[0].is_nan(),
+                c[0].is_nan(),
+                "trial {trial}: anchor {k} (node {}, obstacle {}): gpu {g:?} cpu {c:?}",
+                k / per,
+                k % per
+            );
+            if !c[0].is_nan() {
+                for i in 0..3 {
+                    ds = ds.max((g[i] - c[i]).abs() / big);
+                }
+            }
+        }
+        eprintln!(
+            "node_update with friction, trial {trial}: u {du:.2e}, v {dv:.2e}, anchors {ds:.2e} of max |u|"
+        );
+        assert!(du < 1e-3 && dv < 1e-5, "trial {trial}: u {du:e}, v {dv:e}");
+        assert!(ds < 1e-5, "trial {trial}: anchors {ds:e}");
+    }
+    eprintln!(
+        "anchors: {beginning} set, {sticking} sticking, {sliding} sliding, {forgotten} forgotten"
+    );
+    assert!(
+        beginning > 0 && sticking > 0 && sliding > 0 && forgotten > 0,
+        "every case of the law must occur"
+    );
 }
 
 /// The anchors' term of the node pass alone: no element forces, so the
@@ -414,6 +626,170 @@ fn stable_time_step_pass_matches_cpu() {
     }
 }
 
+/// The viscoelastic term of `element_forces` (and the trial update of
+/// `element_outputs`) on random Prony histories. The history is that of a
+/// random earlier state (S_iso of that state and the instantaneous Q_i)
+/// with the Q_i then perturbed at random by 30% of the element's stress,
+/// rounded to f32 so that both sides start from the same numbers; h spans
+/// the first step (0), h << tau_1 and h ~ tau_1.
+///
+/// Tolerances, f32 against f64: the forces as in
+/// element_forces_pass_matches_cpu (1e-3 of the element's largest nodal
+/// force; the viscous stress is of the order of the elastic one and is
+/// formed from it, so it adds no worse cancellation). The new internal
+/// variables relative to the element's largest one: S_iso = F^-1 P_iso
+/// carries the deviatoric cancellation of P_iso (~1e-5 relative at these
+/// 10% gradients), and Q_i(n) = decay Q_i(n-1) + g_i factor (S_iso(n) -
+/// S_iso(n-1)) adds a difference of two such numbers: 1e-4. The factors
+/// exp(-x) and (1 - exp(-x)) / x come from the shaders' own polynomials
+/// (relative error ~1e-7).
+#[test]
+fn element_forces_pass_with_prony_history_matches_cpu() {
+    let ctx = gpu_or_skip!("element_forces_pass_with_prony_history_matches_cpu");
+    let (mesh, mut config) = rich_config();
+    config.tissue.prony = three_term_prony();
+    let model = Model::new(&mesh, &config).unwrap();
+    let stride = model.history_stride();
+    assert!(stride > 0);
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    let mut rng = Rng(11);
+    let mut act = Vec::new();
+    for (trial, (time, h)) in [(0.0, 0.0), (0.03, 1e-5), (0.2, 3e-3)]
+        .into_iter()
+        .enumerate()
+    {
+        // The history of an earlier state, perturbed.
+        let (u0, v0) = random_state(&model, &mut rng);
+        model.activations_at(time, &mut act);
+        let rest = InternalState::rest(&model);
+        let mut earlier = rest.clone();
+        let mut scratch = vec![[[0.0; 3]; 8]; model.n_elements];
+        element_forces_with_internal(
+            &model,
+            &u0,
+            &v0,
+            &act,
+            rest.view(0.0),
+            earlier.view_mut(),
+            &mut scratch,
+        )
+        .unwrap();
+        let mut history = earlier.prony;
+        for el in history.chunks_mut(stride) {
+            let scale = el[..6].iter().fold(0.0f64, |s, x| s.max(x.abs()));
+            for q in el[6..].iter_mut() {
+                *q += 0.3 * scale * rng.next();
+            }
+            for x in el.iter_mut() {
+                *x = *x as f32 as f64;
+            }
+        }
+        let (u, v) = random_state(&model, &mut rng);
+        let v = round_v(&v);
+        let prev = InternalState {
+            prony: history,
+            rates: random_rates(&model, &mut rng),
+        };
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_internal(0, &prev).unwrap();
+        gpu.run_element_forces_after(time, h).unwrap();
+        let got = gpu.forces_of(0).unwrap();
+        let got_next = gpu.internal_next_of(0).unwrap().prony;
+        let mut want = vec![[[0.0; 3]; 8]; model.n_elements];
+        let mut next = prev.clone();
+        element_forces_with_internal(
+            &model,
+            &u,
+            &v,
+            &act,
+            prev.view(h),
+            next.view_mut(),
+            &mut want,
+        )
+        .unwrap();
+        let want_next = next.prony;
+        // The viscous stress must matter for the test to mean anything.
+        let mut elastic = vec![[[0.0; 3]; 8]; model.n_elements];
+        let mut plain = model.clone();
+        plain.tissue.prony = Default::default();
+        let plain_prev = InternalState {
+            prony: vec![],
+            rates: prev.rates.clone(),
+        };
+        let mut plain_next = plain_prev.clone();
+        element_forces_with_internal(
+            &plain,
+            &u,
+            &v,
+            &act,
+            plain_prev.view(h),
+            plain_next.view_mut(),
+            &mut elastic,
+        )
+        .unwrap();
+        let (mut worst, mut viscous_share, mut worst_q) = (0.0f64, 0.0f64, 0.0f64);
+        for e in 0..model.n_elements {
+            let scale = want[e]
+                .iter()
+                .flatten()
+                .fold(0.0f64, |s, x| s.max(x.abs()))
+                .max(1e-30);
+            for a in 0..8 {
+                for i in 0..3 {
+                    worst = worst.max((got[e][a][i] - want[e][a][i]).abs() / scale);
+                    viscous_share =
+                        viscous_share.max((elastic[e][a][i] - want[e][a][i]).abs() / scale);
+                }
+            }
+            let w = &want_next[e * stride..(e + 1) * stride];
+            let g = &got_next[e * stride..(e + 1) * stride];
+            let qscale = w.iter().fold(0.0f64, |s, x| s.max(x.abs())).max(1e-30);
+            for k in 0..stride {
+                worst_q = worst_q.max((g[k] - w[k]).abs() / qscale);
+            }
+        }
+        eprintln!(
+            "element_forces with Prony history, trial {trial} (h = {h:e} s): forces {worst:.2e}, \
+             new internal variables {worst_q:.2e}; viscous share of the forces up to {viscous_share:.2}"
+        );
+        assert!(
+            viscous_share > 0.05,
+            "trial {trial}: the viscous stress is negligible"
+        );
+        assert!(worst < 1e-3, "trial {trial}: forces {worst:e}");
+        assert!(
+            worst_q < 1e-4,
+            "trial {trial}: internal variables {worst_q:e}"
+        );
+
+        // The output pass: a trial update of the same history, nothing stored.
+        let outs = gpu.element_outputs_after(h).unwrap().remove(0);
+        assert_eq!(
+            gpu.internal_of(0).unwrap(),
+            prev,
+            "the output pass wrote the internal variables"
+        );
+        let mut act0 = Vec::new();
+        model.activations_at(0.0, &mut act0);
+        let mut want_out = Vec::new();
+        element_outputs(&model, &u, &v, &act0, prev.view(h), &mut want_out);
+        let scale = want_out
+            .iter()
+            .map(|o| o.von_mises_stress)
+            .fold(0.0, f64::max);
+        let diff = outs
+            .iter()
+            .zip(&want_out)
+            .map(|(g, w)| (g.von_mises_stress - w.von_mises_stress).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "element_outputs with Prony history: von Mises stress {:.2e} of the largest",
+            diff / scale
+        );
+        assert!(diff < 1e-3 * scale, "von Mises stress {diff} vs {scale}");
+    }
+}
+
 #[test]
 fn element_outputs_pass_matches_cpu() {
     let ctx = gpu_or_skip!("element_outputs_pass_matches_cpu");
@@ -427,7 +803,14 @@ fn element_outputs_pass_matches_cpu() {
     let mut act = Vec::new();
     model.activations_at(0.0, &mut act);
     let mut want = Vec::new();
-    element_outputs(&model, &u, &v, &act, &mut want);
+    element_outputs(
+        &model,
+        &u,
+        &v,
+        &act,
+        InternalState::rest(&model).view(0.0),
+        &mut want,
+    );
     let field = |o: &ElementOutput| {
         [
             o.von_mises_strain,
@@ -509,6 +892,52 @@ fn ggp_500ms_on_the_coarse_tongue_matches_cpu() {
     assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
 }
 
+/// A viscoelastic tongue (three Prony terms) through a whole run, CPU
+/// against GPU: the ping-pong history, h, and the instantaneous modulus in
+/// the stable step (both backends take the same steps). The run must differ
+/// from the elastic one for the test to mean anything.
+#[test]
+fn viscoelastic_ggp_on_the_coarse_tongue_matches_cpu() {
+    let ctx = gpu_or_skip!("viscoelastic_ggp_on_the_coarse_tongue_matches_cpu");
+    let (mesh, mut config) = coarse_config();
+    config.activations = vec![(m("GGP"), constant(0.1))];
+    config.tissue.prony = three_term_prony();
+    let model = Model::new(&mesh, &config).unwrap();
+    let t_end = 0.1;
+    let mut cpu = Simulation::new(model.clone()).unwrap();
+    cpu.advance_to(t_end).unwrap();
+    let mut plain = model.clone();
+    plain.tissue.prony = Default::default();
+    let mut elastic = Simulation::new(plain).unwrap();
+    elastic.advance_to(t_end).unwrap();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    gpu.advance_to(t_end).unwrap();
+    assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+    let gu = gpu.displacements().unwrap().remove(0);
+    let scale = max_norm(&cpu.state.u);
+    let diff = max_difference(&gu, &cpu.state.u);
+    let viscous = max_difference(&elastic.state.u, &cpu.state.u);
+    eprintln!(
+        "viscoelastic GGP 0.1, {t_end} s, coarse: max |u| {:.4} mm, gpu - cpu {:.2e} of max, \
+         elastic - viscoelastic {:.2e} of max; steps cpu {} gpu {}, dt cpu {:.3e} gpu {:.3e}",
+        scale * 1e3,
+        diff / scale,
+        viscous / scale,
+        cpu.state.step,
+        gpu.step_count(),
+        cpu.time_step(),
+        gpu.time_step()
+    );
+    assert!(scale > 1e-4, "GGP should move the tongue: {scale}");
+    assert!(
+        viscous > 1e-2 * scale,
+        "the Prony terms do not change the run"
+    );
+    assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
+    let (a, b) = (cpu.time_step(), gpu.time_step());
+    assert!((a - b).abs() < 1e-5 * a, "dt cpu {a} gpu {b}");
+}
+
 fn eight_patterns() -> Vec<Pattern> {
     let names = ["GGP", "GGA", "STY", "HG", "SL", "IL", "VERT", "TRANS"];
     names
@@ -533,26 +962,15 @@ fn eight_patterns() -> Vec<Pattern> {
 
 /// A batch of 8 patterns against 8 single GPU runs and 8 CPU runs.
 ///
-/// Why v_max = 1000 /s here. With the default v_max (10 /s) the fibres'
-/// force-velocity factor acts, to first order, as a viscosity along the
-/// fibre, eta = sigma_max a fL fV'(0) / v_max = 5 sigma_max a / v_max
-/// (5500 Pa s at a = 0.11), taken explicitly from v(n - 1/2). The
-/// explicit scheme is stable for it only when dt < ~2 rho h^2 / eta (h the
-/// element's length along the fibre): ~1e-6 s for the short vertical and
-/// transverse fibres of the coarse tongue at a = 0.11-0.12, below any
-/// step the solver takes (the stable step ignores this limit). The VERT
-/// and TRANS runs then chatter (velocities ~1 m/s, bounded by the
-/// saturation of fV), which amplifies any rounding difference
-/// exponentially: the CPU against itself with its velocities rounded to
-/// f32 once at t = 1 ms differs by 6e-2 of the largest displacement at
-/// 30 ms, as the GPU did (6e-2 and 8e-3: the old KNOWN DISCREPANCY). No
-/// f32 backend can match f64 there, so the comparison is made where the
-/// problem is well conditioned, v_max = 1000 /s (eta 100 times smaller),
-/// and the test checks that it is: the CPU against its f32-rounded self
-/// must agree to 1e-6 (measured 3e-9 for VERT) before the GPU is held to
-/// 1e-3 (measured 4e-5 for VERT). The shared batch dt is not the cause
-/// (every run takes the same fixed 1e-5 s), nor the curves or channels
-/// (same answers with v_max large). The chatter itself is a solver issue.
+/// The comparison with the CPU is meaningful only where the run is well
+/// conditioned, and the test checks that it is: the CPU against itself
+/// with its velocities rounded to f32 once at 1 ms must agree to 1e-6
+/// before the GPU is held to 1e-3. Before the series elastic element
+/// (`material::muscle`) the VERT and TRANS runs at the default
+/// v_max = 10 /s failed that check (6e-2: the fibre's force-velocity
+/// viscosity, taken explicitly, was unstable at the solver's step), and
+/// this test ran at v_max = 1000 /s; it now runs at the defaults
+/// (measured 8e-9 for VERT, and gpu - cpu 8e-5).
 #[test]
 fn a_batch_of_8_equals_8_single_runs() {
     let ctx = gpu_or_skip!("a_batch_of_8_equals_8_single_runs");
@@ -560,7 +978,6 @@ fn a_batch_of_8_equals_8_single_runs() {
     // One step size for all runs, so that the batch (which shares dt) and
     // the single runs take the same steps.
     config.time_step.fixed_dt_s = Some(1e-5);
-    config.muscle.vmax_per_s = 1000.0;
     let model = Model::new(&mesh, &config).unwrap();
     let patterns = eight_patterns();
     let t_end = 0.03;
@@ -622,10 +1039,8 @@ fn styloglossus_with_anchors_on_the_coarse_tongue_matches_cpu() {
     // a_batch_of_8_equals_8_single_runs): with the obstacles the CPU against
     // its f32-rounded self differs by 2e-3 to 5e-3 at 100 ms (contact
     // switching on and off), so they are left out here (the node pass's
-    // contact term is compared alone in node_update_pass_matches_cpu), and
-    // the fibres are fast (v_max = 1000 /s).
+    // contact term is compared alone in node_update_pass_matches_cpu).
     config.obstacles.clear();
-    config.muscle.vmax_per_s = 1000.0;
     let model = Model::new(&t.mesh, &config).unwrap();
     assert!(!model.anchors.is_empty());
     let t_end = 0.1;
@@ -754,27 +1169,175 @@ fn simulate_with_backend_gpu_says_gpu_in_its_summary() {
     }
 }
 
-/// What the WGSL passes do not cover yet is refused with a typed error,
-/// never run without it: viscoelastic tissue and contact friction.
+/// Nothing is refused any more: a model with contact friction and a
+/// viscoelastic tissue (the default tongue with its obstacles and styloid
+/// anchors, supine gravity, SL on: the tip and blade reach the palate and
+/// the teeth within 15 ms) runs on both backends, and they agree.
+///
+/// Contact makes the run less well conditioned than the contact-free ones
+/// (nodes enter and leave contact, and stick or slide, on thresholds that
+/// a rounding can move): the CPU against itself with its velocities
+/// rounded to f32 once at 1 ms is the measure of what an f32 backend can
+/// match, and the GPU is held to 1e-3 of the largest displacement or to 3
+/// times that measure, whichever is larger (both printed; measured 9e-3
+/// and 1e-2 at 100 ms: the tip strikes the palate at ~1 m/s). The block of
+/// `friction_on_a_tilted_floor_matches_cpu` is the well-conditioned check.
 #[test]
-fn models_the_gpu_cannot_run_are_refused() {
-    let ctx = gpu_or_skip!("models_the_gpu_cannot_run_are_refused");
+fn friction_and_viscoelasticity_run_on_both_backends() {
+    let ctx = gpu_or_skip!("friction_and_viscoelasticity_run_on_both_backends");
     let t = tongue::generate(Resolution::Coarse);
     let mut config = ModelConfig::for_tongue(&t);
-    config.activations = vec![(m("GGP"), constant(0.1))];
-    let mut visco = config.clone();
-    visco.tissue.prony.g[0] = 0.5;
-    visco.tissue.prony.tau_s[0] = 0.01;
-    let mut friction = config.clone();
-    friction.contact.friction_coefficient = 0.3;
-    for (what, c) in [("Prony", visco), ("friction", friction)] {
-        let model = Model::new(&t.mesh, &c).unwrap();
-        match GpuSimulation::single(ctx, &model) {
-            Err(glossa::backend::gpu::GpuError::Unsupported(why)) => {
-                eprintln!("{what}: refused: {why}")
-            }
-            Err(e) => panic!("{what}: expected Unsupported, got {e}"),
-            Ok(_) => panic!("{what}: the GPU accepted a model it cannot run"),
+    config.activations = vec![(m("SL"), constant(0.2))];
+    config.gravity_m_s2 = [-9.81, 0.0, 0.0];
+    config.contact.friction_coefficient = 0.3;
+    config.tissue.prony.g[0] = 0.5;
+    config.tissue.prony.tau_s[0] = 0.01;
+    let model = Model::new(&t.mesh, &config).unwrap();
+    assert!(model.has_friction() && model.history_stride() > 0);
+    let t_end = 0.1;
+    let mut cpu = Simulation::new(model.clone()).unwrap();
+    let mut rounded = Simulation::new(model.clone()).unwrap();
+    cpu.advance_to(0.001).unwrap();
+    rounded.advance_to(0.001).unwrap();
+    for v in rounded.state.v.iter_mut() {
+        *v = v.map(|c| c as f32 as f64);
+    }
+    cpu.advance_to(t_end).unwrap();
+    rounded.advance_to(t_end).unwrap();
+    let in_contact = cpu
+        .stick_anchors()
+        .iter()
+        .filter(|a| !a[0].is_nan())
+        .count();
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    gpu.advance_to(t_end).unwrap();
+    assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+    let gu = gpu.displacements().unwrap().remove(0);
+    let gpu_contact = gpu
+        .stick_anchors_of(0)
+        .unwrap()
+        .iter()
+        .filter(|a| !a[0].is_nan())
+        .count();
+    let scale = max_norm(&cpu.state.u);
+    let diff = max_difference(&gu, &cpu.state.u) / scale;
+    let self_diff = max_difference(&rounded.state.u, &cpu.state.u) / scale;
+    eprintln!(
+        "SL 0.2, friction 0.3, Prony, gravity, {t_end} s, coarse: max |u| {:.4} mm, \
+         gpu - cpu {diff:.2e} of max, cpu - cpu(f32 v at 1 ms) {self_diff:.2e}; \
+         nodes in contact cpu {in_contact} gpu {gpu_contact}; steps cpu {} gpu {}",
+        scale * 1e3,
+        cpu.state.step,
+        gpu.step_count()
+    );
+    assert!(
+        in_contact > 0,
+        "no node touches an obstacle: friction is not exercised"
+    );
+    assert!(scale > 1e-4, "the tongue should move: {scale}");
+    assert!(
+        diff <= (1e-3f64).max(3.0 * self_diff),
+        "gpu - cpu {diff:e} (cpu against its f32-rounded self {self_diff:e})"
+    );
+}
+
+/// A viscoelastic block on a rigid floor under gravity tilted by theta
+/// (the inclined plane of tests/friction.rs, with mass damping so that the
+/// normal load settles), on both backends: it sticks for tan theta = 0.3 <
+/// mu_f = 0.5 and slides for tan theta = 0.45 > mu_f = 0.25. Every bottom
+/// node is in contact throughout, so the run is well conditioned (the
+/// CPU against its f32-rounded self is checked) and the GPU is held to
+/// 1e-3 of the largest displacement.
+#[test]
+fn friction_on_a_tilted_floor_matches_cpu() {
+    let ctx = gpu_or_skip!("friction_on_a_tilted_floor_matches_cpu");
+    let floor = glossa::mesh::Obstacle {
+        name: "floor".into(),
+        vertices: vec![
+            [-0.1, -0.1, 0.0],
+            [0.1, -0.1, 0.0],
+            [0.1, 0.1, 0.0],
+            [-0.1, 0.1, 0.0],
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        thickness: 0.005,
+    };
+    let mesh = glossa::mesh::block([2, 2, 1], [0.01, 0.01, 0.005]);
+    for (mu, tan_theta) in [(0.5, 0.3), (0.25, 0.45)] {
+        let mut config = ModelConfig {
+            damping_alpha_per_s: 50.0,
+            gravity_m_s2: [tan_theta * 9.81, 0.0, -9.81],
+            obstacles: vec![floor.clone()],
+            ..Default::default()
+        };
+        config.tissue.c10_pa = 2e4;
+        config.tissue.c20_pa = 0.0;
+        config.tissue.prony.g[0] = 0.5;
+        config.tissue.prony.tau_s[0] = 0.01;
+        config.contact.friction_coefficient = mu;
+        let model = Model::new(&mesh, &config).unwrap();
+        let t_end = 0.1;
+        let mut cpu = Simulation::new(model.clone()).unwrap();
+        let mut rounded = Simulation::new(model.clone()).unwrap();
+        cpu.advance_to(0.001).unwrap();
+        rounded.advance_to(0.001).unwrap();
+        for v in rounded.state.v.iter_mut() {
+            *v = v.map(|c| c as f32 as f64);
+        }
+        cpu.advance_to(t_end).unwrap();
+        rounded.advance_to(t_end).unwrap();
+        let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+        gpu.advance_to(t_end).unwrap();
+        assert!(gpu.first_error().is_none(), "{:?}", gpu.first_error());
+        let gu = gpu.displacements().unwrap().remove(0);
+        let total = model.total_mass();
+        let mean_x = |u: &[[f64; 3]]| {
+            u.iter()
+                .zip(&model.mass)
+                .map(|(u, m)| u[0] * m)
+                .sum::<f64>()
+                / total
+        };
+        let in_contact = cpu
+            .stick_anchors()
+            .iter()
+            .filter(|a| !a[0].is_nan())
+            .count();
+        let gpu_contact = gpu
+            .stick_anchors_of(0)
+            .unwrap()
+            .iter()
+            .filter(|a| !a[0].is_nan())
+            .count();
+        let scale = max_norm(&cpu.state.u);
+        let diff = max_difference(&gu, &cpu.state.u) / scale;
+        let self_diff = max_difference(&rounded.state.u, &cpu.state.u) / scale;
+        eprintln!(
+            "block, mu {mu}, tan theta {tan_theta}, {t_end} s: mean x cpu {:.4e} m gpu {:.4e} m \
+             (frictionless {:.4e} m); gpu - cpu {diff:.2e} of max |u|, cpu - cpu(f32 v) \
+             {self_diff:.2e}; nodes in contact cpu {in_contact} gpu {gpu_contact}",
+            mean_x(&cpu.state.u),
+            mean_x(&gu),
+            0.5 * tan_theta * 9.81 * t_end * t_end
+        );
+        assert!(in_contact >= 9, "the bottom nodes must be in contact");
+        assert_eq!(in_contact, gpu_contact);
+        assert!(self_diff < 1e-5, "ill-conditioned: {self_diff:e}");
+        let free = 0.5 * tan_theta * 9.81 * t_end * t_end;
+        let (xc, xg) = (mean_x(&cpu.state.u), mean_x(&gu));
+        if tan_theta < mu {
+            // Both stick. The displacement is then the elastic shear and the
+            // penetration of the penalty springs, ~1e-7 m: below what f32
+            // positions resolve to 1e-3 (the trilinear distance at x ~ 1 cm
+            // is good to ~1e-8 m), so the mean creep is compared to 2%.
+            assert!(xc.abs() < 1e-3 * free && xg.abs() < 1e-3 * free);
+            assert!(
+                (xg - xc).abs() < 2e-2 * xc.abs(),
+                "creep gpu {xg:e} cpu {xc:e}"
+            );
+        } else {
+            assert!(xc > 0.1 * free, "the block should slide: {xc:e}");
+            assert!(diff < 1e-3, "gpu - cpu {diff:e} of max |u|");
         }
     }
 }

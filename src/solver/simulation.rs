@@ -3,9 +3,9 @@
 use super::contact::contact_stiffness;
 use super::{Model, SolverError};
 use crate::backend::cpu::element_forces::{
-    element_force_with_history, element_forces_with_history,
+    element_force, element_forces_with_internal, Internal, InternalState,
 };
-use crate::backend::cpu::element_outputs::{element_outputs_with_history, ElementOutput};
+use crate::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use crate::backend::cpu::node_update::{
     external_force, gather_force, node_update_with_friction, NodeStep,
 };
@@ -55,11 +55,12 @@ pub struct Simulation {
     pub model: Model,
     pub state: State,
     forces: Vec<[[f64; 3]; 8]>,
-    /// Viscoelastic internal variables of every element as of the last
-    /// element pass (`Model::history_stride()` floats each; empty when the
-    /// tissue is elastic), and the buffer the next pass writes.
-    history: Vec<f64>,
-    history_next: Vec<f64>,
+    /// The internal variables as of the last element pass (the Prony
+    /// history, `Model::history_stride()` floats per element, empty when
+    /// the tissue is elastic; the fibres' contractile rates), and the
+    /// buffers the next pass writes (swapped after it: ping-pong).
+    internal: InternalState,
+    internal_next: InternalState,
     activation: Vec<f64>,
     contact_k: Vec<f64>,
     /// Coulomb stick anchors, max(1, obstacles) per node (NaN: not in
@@ -121,10 +122,10 @@ impl Simulation {
                 }
             }
         }
-        let history = vec![0.0; model.history_stride() * model.n_elements];
+        let internal = InternalState::rest(&model);
         Ok(Simulation {
-            history_next: history.clone(),
-            history,
+            internal_next: internal.clone(),
+            internal,
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
             activation,
             contact_k,
@@ -163,14 +164,13 @@ impl Simulation {
         let state = &mut self.state;
         model.activations_at(state.time, &mut self.activation);
         // The history was written at t(n-1) = t(n) - dt(n-1/2).
-        if let Err(bad) = element_forces_with_history(
+        if let Err(bad) = element_forces_with_internal(
             model,
             &state.u,
             &state.v,
             &self.activation,
-            state.dt_previous,
-            &self.history,
-            &mut self.history_next,
+            self.internal.view(state.dt_previous),
+            self.internal_next.view_mut(),
             &mut self.forces,
         ) {
             return Err(SolverError::ElementInverted {
@@ -181,7 +181,7 @@ impl Simulation {
                 dt_s: dt,
             });
         }
-        std::mem::swap(&mut self.history, &mut self.history_next);
+        std::mem::swap(&mut self.internal, &mut self.internal_next);
         let dt_velocity = if state.step == 0 {
             0.5 * dt
         } else {
@@ -243,13 +243,12 @@ impl Simulation {
     pub fn element_outputs(&self, out: &mut Vec<ElementOutput>) {
         let mut act = Vec::new();
         self.model.activations_at(self.state.time, &mut act);
-        element_outputs_with_history(
+        element_outputs(
             &self.model,
             &self.state.u,
             &self.state.v,
             &act,
-            self.state.dt_previous,
-            &self.history,
+            self.internal_view(),
             out,
         );
     }
@@ -257,26 +256,40 @@ impl Simulation {
     /// The viscoelastic internal variables as of the last element pass
     /// (empty when the tissue is elastic).
     pub fn history(&self) -> &[f64] {
-        &self.history
+        &self.internal.prony
+    }
+
+    /// The fibres' contractile rates as of the last element pass, 1/s (one
+    /// per entry of `Model::fibres`; see [`crate::material::muscle`]).
+    pub fn contractile_rates(&self) -> &[f64] {
+        &self.internal.rates
+    }
+
+    /// Every internal variable as of the last element pass.
+    pub fn internal_state(&self) -> &InternalState {
+        &self.internal
     }
 
     /// Element-local forces of element `e` at the current state, with the
     /// viscous stress of a trial update of its internal variables (nothing
     /// is stored).
     fn current_element_force(&self, e: usize, act: &[f64]) -> Result<[[f64; 3]; 8], f64> {
-        let stride = self.model.history_stride();
-        let prev = &self.history[e * stride..(e + 1) * stride];
-        let mut scratch = [0.0; crate::material::viscoelastic::HISTORY_STRIDE];
-        element_force_with_history(
+        let prev = self.internal_view().of(&self.model, e);
+        element_force(
             &self.model,
             e,
             &self.state.u,
             &self.state.v,
             act,
-            self.state.dt_previous,
             prev,
-            &mut scratch[..stride],
+            None,
         )
+    }
+
+    /// The internal variables as the last element pass left them, with
+    /// the time since it ran.
+    fn internal_view(&self) -> Internal<'_> {
+        self.internal.view(self.state.dt_previous)
     }
 
     /// Energies at t(n). The velocity is synchronised to t(n) with the

@@ -3,18 +3,28 @@
 //! For element e with reference gradients B_a, volume V0, fibres (a0, c):
 //!
 //! F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
-//! P = P_yeoh(F) + sum_fibres (s / lambda) (F a0) (x) a0,
-//! s = sigma_max (a_c fL(lambda) fV(lambda_dot) + fP(lambda)),
+//! P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
+//! s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)),
 //! f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
 //!
 //! f_a being the force the element exerts on its node a.
 //!
 //! Viscoelastic tissue (a Prony series, [`crate::material::viscoelastic`])
 //! adds P_v = F sum_i Q_i, the Q_i being per-element internal variables:
-//! the pass reads those of the previous step (`history_prev`, the flat
-//! array of `Model::history_stride()` floats per element) and writes the
-//! new ones (`history_next`), with h = t(n) - t(n-1) and
-//! S_iso = F^-1 P_iso(F). Each element writes only its own slots.
+//! the pass reads those of the previous pass ([`Internal::prony`], the
+//! flat array of `Model::history_stride()` floats per element, written
+//! h = t(n) - t(n-1) before) and writes the new ones
+//! ([`InternalMut::prony`]), with S_iso = F^-1 P_iso(F). Each element
+//! writes only its own slots; the two arrays are swapped after the pass
+//! (ping-pong), so that the pass can be repeated on the same inputs.
+//! The output pass and the energy synchronisation make the same update
+//! as a trial (nothing stored).
+//!
+//! The fibres' contractile rates r (one per fibre, [`Internal::rates`])
+//! are internal variables of the same kind: the Hill-type stress is
+//! s = sigma_max (a_c fL(lambda) fV(r(n)) + fP(lambda)) with
+//! r(n) = lambda_dot + (r(n-1) - lambda_dot) exp(-h / tau), the series
+//! elastic element of [`crate::material::muscle`].
 
 use super::deformation_gradient;
 use crate::material::{muscle, viscoelastic, yeoh};
@@ -22,8 +32,108 @@ use crate::solver::Model;
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-/// The total first Piola-Kirchhoff stress of element `e`, with F and the
-/// largest fibre stretch. Shared with the output pass.
+/// The internal variables as the previous element pass left them, flat
+/// over every element, and the time h = t(n) - t(n-1) since it ran.
+#[derive(Clone, Copy, Debug)]
+pub struct Internal<'a> {
+    /// h, s (0 at the first step).
+    pub h: f64,
+    /// Prony internal variables, `Model::history_stride()` floats per
+    /// element (empty when the tissue is elastic).
+    pub prony: &'a [f64],
+    /// The contractile rate r of every fibre (one per entry of
+    /// `Model::fibres`), 1/s: see [`crate::material::muscle`].
+    pub rates: &'a [f64],
+}
+
+impl<'a> Internal<'a> {
+    /// Element `e`'s slices.
+    #[inline]
+    pub fn of(&self, model: &Model, e: usize) -> Internal<'a> {
+        let s = model.history_stride();
+        let lo = model.fibre_offsets[e] as usize;
+        let hi = model.fibre_offsets[e + 1] as usize;
+        Internal {
+            h: self.h,
+            prony: if s == 0 {
+                &[]
+            } else {
+                &self.prony[e * s..(e + 1) * s]
+            },
+            rates: &self.rates[lo..hi],
+        }
+    }
+}
+
+/// Where an element pass writes the new internal variables (as [`Internal`]).
+#[derive(Debug)]
+pub struct InternalMut<'a> {
+    pub prony: &'a mut [f64],
+    pub rates: &'a mut [f64],
+}
+
+impl<'a> InternalMut<'a> {
+    /// Each element's slices, in element order.
+    fn split(self, model: &Model) -> Vec<InternalMut<'a>> {
+        let s = model.history_stride();
+        let (mut prony, mut rates) = (self.prony, self.rates);
+        let mut out = Vec::with_capacity(model.n_elements);
+        for e in 0..model.n_elements {
+            let (p, rest) = std::mem::take(&mut prony).split_at_mut(s);
+            prony = rest;
+            let nf = (model.fibre_offsets[e + 1] - model.fibre_offsets[e]) as usize;
+            let (r, rest) = std::mem::take(&mut rates).split_at_mut(nf);
+            rates = rest;
+            out.push(InternalMut { prony: p, rates: r });
+        }
+        out
+    }
+}
+
+/// The internal variables of a run, owned: what one element pass leaves
+/// for the next (see [`Internal`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InternalState {
+    pub prony: Vec<f64>,
+    pub rates: Vec<f64>,
+}
+
+impl InternalState {
+    /// At rest: zero Prony history, zero contractile rates.
+    pub fn rest(model: &Model) -> InternalState {
+        InternalState {
+            prony: vec![0.0; model.history_stride() * model.n_elements],
+            rates: vec![0.0; model.fibres.len()],
+        }
+    }
+
+    /// As read by an element pass `h` s after they were written.
+    pub fn view(&self, h: f64) -> Internal<'_> {
+        Internal {
+            h,
+            prony: &self.prony,
+            rates: &self.rates,
+        }
+    }
+
+    /// As written by an element pass.
+    pub fn view_mut(&mut self) -> InternalMut<'_> {
+        InternalMut {
+            prony: &mut self.prony,
+            rates: &mut self.rates,
+        }
+    }
+}
+
+/// The total first Piola-Kirchhoff stress of element `e` at F, Fdot, with
+/// its internal variables `prev` (the element's slices, see [`Internal::of`])
+/// and the largest fibre stretch; writes the new internal variables to
+/// `next` (None: a trial, nothing is stored). Shared with the output pass.
+///
+/// Each fibre's contractile rate advances from its previous value toward
+/// the fibre stretch rate lambda_dot (from v(n - 1/2)) over h
+/// ([`muscle::contractile_rate`]) and the active stress takes fV of the
+/// new rate.
 #[inline]
 pub fn element_stress(
     model: &Model,
@@ -31,22 +141,40 @@ pub fn element_stress(
     f: DMat3,
     f_dot: DMat3,
     activation: &[f64],
+    prev: Internal,
+    next: Option<InternalMut>,
 ) -> (DMat3, f64) {
     let mut p = yeoh::first_piola(&model.tissue, f);
     let mut max_stretch: f64 = 0.0;
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
-    for fibre in &model.fibres[lo..hi] {
+    let (next_prony, mut next_rates) = match next {
+        Some(n) => (Some(n.prony), Some(n.rates)),
+        None => (None, None),
+    };
+    for (k, fibre) in model.fibres[lo..hi].iter().enumerate() {
         let a0 = DVec3::from_array(fibre.direction);
         let (stretch, rate) = muscle::fibre_stretch(f, f_dot, a0);
+        let r = muscle::contractile_rate(&model.muscle, prev.rates[k], rate, prev.h);
+        if let Some(out) = next_rates.as_deref_mut() {
+            out[k] = r;
+        }
         let s = muscle::fibre_nominal_stress(
             &model.muscle,
             stretch,
-            rate,
+            r,
             activation[fibre.channel as usize],
         );
         p += muscle::fibre_first_piola(f, a0, s, stretch);
         max_stretch = max_stretch.max(stretch);
+    }
+    if !prev.prony.is_empty() {
+        let mut scratch = [0.0; viscoelastic::HISTORY_STRIDE];
+        let out = match next_prony {
+            Some(n) => n,
+            None => &mut scratch[..prev.prony.len()],
+        };
+        p += viscous_stress(model, f, prev.h, prev.prony, out);
     }
     (p, max_stretch)
 }
@@ -65,8 +193,9 @@ pub fn viscous_stress(model: &Model, f: DMat3, h: f64, prev: &[f64], next: &mut 
 }
 
 /// Element-local nodal forces of element `e`, or its Jacobian when J <= 0
-/// (or not finite). The equilibrium (elastic) response: without the
-/// viscous stresses, see [`element_force_with_history`].
+/// (or not finite), from its internal variables `prev` (its slices, see
+/// [`Internal::of`]); the new ones go to `next` (None: a trial update,
+/// nothing stored, as the energy synchronisation needs).
 #[inline]
 pub fn element_force(
     model: &Model,
@@ -74,25 +203,8 @@ pub fn element_force(
     u: &[[f64; 3]],
     v: &[[f64; 3]],
     activation: &[f64],
-) -> Result<[[f64; 3]; 8], f64> {
-    element_force_with_history(model, e, u, v, activation, 0.0, &[], &mut [])
-}
-
-/// Element-local nodal forces of element `e` including the viscous stress
-/// of its internal variables: `prev` and `next` are the element's slices of
-/// the history arrays (empty for the elastic response), `h` the time since
-/// `prev` was written.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn element_force_with_history(
-    model: &Model,
-    e: usize,
-    u: &[[f64; 3]],
-    v: &[[f64; 3]],
-    activation: &[f64],
-    h: f64,
-    prev: &[f64],
-    next: &mut [f64],
+    prev: Internal,
+    next: Option<InternalMut>,
 ) -> Result<[[f64; 3]; 8], f64> {
     let conn = &model.elements[e];
     let b = &model.gradients[e];
@@ -101,10 +213,7 @@ pub fn element_force_with_history(
     if !(j > 0.0) || !j.is_finite() {
         return Err(j);
     }
-    let (mut p, _) = element_stress(model, e, f, f_dot, activation);
-    if !prev.is_empty() {
-        p += viscous_stress(model, f, h, prev, next);
-    }
+    let (p, _) = element_stress(model, e, f, f_dot, activation, prev, next);
     let v0 = model.volumes[e];
     let mut out = [[0.0; 3]; 8];
     for a in 0..8 {
@@ -146,29 +255,42 @@ pub struct InvertedElement {
     pub jacobian: f64,
 }
 
-/// Runs the pass over all elements in parallel. On inversion, reports the
-/// lowest-numbered inverted element (deterministic whatever the threads).
-pub fn element_forces(
+/// Runs the pass over all elements in parallel: reads the internal
+/// variables `prev`, writes the new ones to `next` (same sizes). On
+/// inversion, reports the lowest-numbered inverted element (deterministic
+/// whatever the threads).
+pub fn element_forces_with_internal(
     model: &Model,
     u: &[[f64; 3]],
     v: &[[f64; 3]],
     activation: &[f64],
+    prev: Internal,
+    next: InternalMut,
     forces: &mut [[[f64; 3]; 8]],
 ) -> Result<(), InvertedElement> {
-    let pass =
-        |(e, out): (usize, &mut [[f64; 3]; 8])| match element_force(model, e, u, v, activation) {
-            Ok(f) => {
-                *out = f;
-                None
-            }
-            Err(j) => Some(InvertedElement {
-                element: e,
-                jacobian: j,
-            }),
-        };
+    let next = next.split(model);
+    let pass = |(e, (out, next)): (usize, (&mut [[f64; 3]; 8], InternalMut))| match element_force(
+        model,
+        e,
+        u,
+        v,
+        activation,
+        prev.of(model, e),
+        Some(next),
+    ) {
+        Ok(f) => {
+            *out = f;
+            None
+        }
+        Err(j) => Some(InvertedElement {
+            element: e,
+            jacobian: j,
+        }),
+    };
     let bad = if super::parallel(forces.len()) {
         forces
             .par_iter_mut()
+            .zip(next.into_par_iter())
             .with_min_len(256)
             .enumerate()
             .filter_map(pass)
@@ -176,6 +298,7 @@ pub fn element_forces(
     } else {
         forces
             .iter_mut()
+            .zip(next)
             .enumerate()
             .filter_map(pass)
             .min_by_key(|b| b.element)
@@ -186,56 +309,26 @@ pub fn element_forces(
     }
 }
 
-/// The pass with viscoelastic internal variables: reads `history_prev`,
-/// writes `history_next` (both `Model::history_stride()` floats per
-/// element), `h` = t(n) - t(n-1). Falls back to [`element_forces`] when
-/// the stride is 0.
-#[allow(clippy::too_many_arguments)]
-pub fn element_forces_with_history(
+/// The pass from rest internal variables ([`InternalState::rest`]) with
+/// h = 0, the new ones discarded: the forces of a first step (contractile
+/// rates 0: fV = 1). For an elastic model without active fibres, simply
+/// the element forces of (u, v).
+pub fn element_forces(
     model: &Model,
     u: &[[f64; 3]],
     v: &[[f64; 3]],
     activation: &[f64],
-    h: f64,
-    history_prev: &[f64],
-    history_next: &mut [f64],
     forces: &mut [[[f64; 3]; 8]],
 ) -> Result<(), InvertedElement> {
-    let stride = model.history_stride();
-    if stride == 0 {
-        return element_forces(model, u, v, activation, forces);
-    }
-    let pass = |(e, (out, next)): (usize, (&mut [[f64; 3]; 8], &mut [f64]))| {
-        let prev = &history_prev[e * stride..(e + 1) * stride];
-        match element_force_with_history(model, e, u, v, activation, h, prev, next) {
-            Ok(f) => {
-                *out = f;
-                None
-            }
-            Err(j) => Some(InvertedElement {
-                element: e,
-                jacobian: j,
-            }),
-        }
-    };
-    let bad = if super::parallel(forces.len()) {
-        forces
-            .par_iter_mut()
-            .zip(history_next.par_chunks_mut(stride))
-            .with_min_len(256)
-            .enumerate()
-            .filter_map(pass)
-            .min_by_key(|b| b.element)
-    } else {
-        forces
-            .iter_mut()
-            .zip(history_next.chunks_mut(stride))
-            .enumerate()
-            .filter_map(pass)
-            .min_by_key(|b| b.element)
-    };
-    match bad {
-        Some(b) => Err(b),
-        None => Ok(()),
-    }
+    let prev = InternalState::rest(model);
+    let mut next = prev.clone();
+    element_forces_with_internal(
+        model,
+        u,
+        v,
+        activation,
+        prev.view(0.0),
+        next.view_mut(),
+        forces,
+    )
 }

@@ -20,8 +20,10 @@ pub struct ModelParams {
     pub batch: u32,
     pub n_obstacles: u32,
     pub n_motions: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// `Model::history_stride()`: floats of Prony internal variables per element.
+    pub history_stride: u32,
+    /// Entries of `Model::fibres`.
+    pub n_fibres: u32,
     pub c10: f32,
     pub c20: f32,
     pub c30: f32,
@@ -49,7 +51,23 @@ pub struct ModelParams {
     pub gravity_x: f32,
     pub gravity_y: f32,
     pub gravity_z: f32,
-    pub _pad3: f32,
+    /// 1 + sum g_i (`PronySeries::instantaneous_factor`).
+    pub prony_factor: f32,
+    /// The Prony series: g_i and tau_i (s).
+    pub prony_g0: f32,
+    pub prony_g1: f32,
+    pub prony_g2: f32,
+    pub prony_tau0: f32,
+    pub prony_tau1: f32,
+    pub prony_tau2: f32,
+    /// `muscle::contractile_time_constant`, s.
+    pub ce_tau: f32,
+    /// sigma_max / eps_se, Pa.
+    pub se_modulus: f32,
+    /// `Model::has_friction()` as 0 or 1.
+    pub has_friction: u32,
+    pub _pad6: f32,
+    pub _pad7: f32,
 }
 
 /// One step's uniforms (binding 1, at a dynamic offset).
@@ -62,8 +80,11 @@ pub struct StepParams {
     pub dt_velocity: f32,
     pub step: u32,
     pub motion_base: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// h = t(n) - t(n-1), s.
+    pub dt_previous: f32,
+    /// The half of the ping-pong internal variables the previous element
+    /// pass wrote (n mod 2).
+    pub parity: u32,
 }
 
 /// Static data of one element (binding 2).
@@ -170,7 +191,8 @@ pub struct Obstacle {
     pub dims_z: u32,
     pub offset: u32,
     pub thickness: f32,
-    pub _pad0: u32,
+    /// Coulomb friction coefficient mu_f.
+    pub friction: f32,
     pub _pad1: u32,
     pub _pad2: u32,
 }
@@ -225,8 +247,8 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             batch,
             n_obstacles,
             n_motions,
-            _pad0,
-            _pad1,
+            history_stride,
+            n_fibres,
             c10,
             c20,
             c30,
@@ -250,7 +272,18 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             gravity_x,
             gravity_y,
             gravity_z,
-            _pad3
+            prony_factor,
+            prony_g0,
+            prony_g1,
+            prony_g2,
+            prony_tau0,
+            prony_tau1,
+            prony_tau2,
+            ce_tau,
+            se_modulus,
+            has_friction,
+            _pad6,
+            _pad7
         }),
         layout!(StepParams {
             time,
@@ -259,8 +292,8 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             dt_velocity,
             step,
             motion_base,
-            _pad0,
-            _pad1
+            dt_previous,
+            parity
         }),
         layout!(ElementData {
             nodes,
@@ -325,7 +358,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
             dims_z,
             offset,
             thickness,
-            _pad0,
+            friction,
             _pad1,
             _pad2
         }),
