@@ -212,6 +212,32 @@ pub fn shear(tissue: &TissueParams, time: &[f64], gamma: &[f64]) -> Vec<f64> {
     out
 }
 
+/// Moves the node columns of a quarter block (`half` = its x and y
+/// lengths, `n` cells) so that a column lies at x = a and one at y = a,
+/// a being the punch radius: uniform spacing inside the punch and outside
+/// it, the cell count inside in proportion to a (at least one). On a
+/// uniform grid the punch's edge falls anywhere within a cell, so its
+/// effective radius (and a flat punch's force, proportional to it) is off
+/// by up to half a cell: 15 to 30% on the default 6 x 6 x 3 quarter mesh.
+fn punch_graded(mesh: &mut crate::mesh::Mesh, n: [usize; 3], half: [f64; 2], a: f64) {
+    for axis in 0..2 {
+        let (cells, len) = (n[axis], half[axis]);
+        if a >= len || cells < 2 {
+            continue;
+        }
+        let inside = ((cells as f64 * a / len).round() as usize).clamp(1, cells - 1);
+        let h = len / cells as f64;
+        for x in mesh.nodes.iter_mut() {
+            let k = (x[axis] / h).round();
+            x[axis] = if k <= inside as f64 {
+                a * k / inside as f64
+            } else {
+                a + (len - a) * (k - inside as f64) / (cells - inside) as f64
+            };
+        }
+    }
+}
+
 /// The solver kinds: compression between plates, flat-punch indentation.
 /// With a friction coefficient > 0 the plate or punch is a rigid contact
 /// obstacle with Coulomb friction ([`solver_with_friction`]); at 0 it is
@@ -237,6 +263,7 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     };
     let mut mesh = crate::mesh::block(ds.mesh, [0.5 * size[0], 0.5 * size[1], size[2]]);
     if let Some(r) = radius {
+        punch_graded(&mut mesh, ds.mesh, [0.5 * size[0], 0.5 * size[1]], r);
         let h = size[2];
         let set: Vec<u32> = (0..mesh.nodes.len() as u32)
             .filter(|&i| {
@@ -429,7 +456,13 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
         }
         Specimen::Indented { size_m, radius_m } => {
             let h = size_m[2];
-            let mesh = crate::mesh::block(ds.mesh, [0.5 * size_m[0], 0.5 * size_m[1], h]);
+            let mut mesh = crate::mesh::block(ds.mesh, [0.5 * size_m[0], 0.5 * size_m[1], h]);
+            punch_graded(
+                &mut mesh,
+                ds.mesh,
+                [0.5 * size_m[0], 0.5 * size_m[1]],
+                radius_m,
+            );
             (mesh, punch_facing_down(h, radius_m, 0.5 * h), 1.0, 7u8, h)
         }
         Specimen::Homogeneous => return Err("not a solver kind".into()),
