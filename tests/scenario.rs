@@ -88,16 +88,27 @@ fn a_short_run_writes_frames_pvd_and_summary() {
     ] {
         assert!(frame.cell_data.contains_key(name), "{name} missing");
     }
-    let (c, d) = &frame.point_data["displacement"];
+    let (c, _) = &frame.point_data["displacement"];
     assert_eq!(*c, 3);
-    let max = d
-        .chunks(3)
-        .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
-        .fold(0.0, f64::max);
-    assert!(
-        (max - summary.max_displacement_m).abs()
-            < 1e-6 * summary.max_displacement_m.max(1e-9) + 1e-9
-    );
+    // The summary's largest displacement is the largest over the observed
+    // states; a step activation can overshoot, so it need not be the
+    // last frame's, but it can be no smaller than any frame's.
+    let frame_max = |f: &glossa::mesh::vtu::Frame| {
+        f.point_data["displacement"]
+            .1
+            .chunks(3)
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .fold(0.0, f64::max)
+    };
+    for (t, path) in &pvd {
+        let m = frame_max(&glossa::mesh::vtu::read_frame(path).unwrap());
+        assert!(
+            m <= summary.max_displacement_m * (1.0 + 1e-6) + 1e-9,
+            "frame at {t} s: {m} > {}",
+            summary.max_displacement_m
+        );
+    }
+    assert!(summary.max_displacement_time_s <= 0.02 + 1e-9);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(s.output.dir.join("summary.json")).unwrap())
             .unwrap();
