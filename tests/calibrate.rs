@@ -822,3 +822,69 @@ fn finds_undeclared_plate_friction() {
         r.final_fit.datasets[1].rmse
     );
 }
+
+/// Indentation, the chapter's experiment (Gerard et al. 2005): a flat
+/// punch of 3 mm radius pressed 2 mm into a 20 x 20 x 10 mm block bonded
+/// to its base, made by the solver on a finer mesh (12 x 12 x 6 elements
+/// in the quarter block) than the fit's default (6 x 6 x 3), with 1% noise.
+/// The declared Yeoh model must recover C10 within 12% (the two meshes'
+/// punch forces differ by 9% at the same C10: the punch edge is a stress
+/// singularity that a quarter mesh of 6 x 6 x 3 resolves coarsely) and add
+/// no candidate: the data hold no missing effect.
+#[test]
+fn indentation_fits_yeoh_from_finer_mesh_data() {
+    let tissue = TissueParams {
+        c10_pa: BASE.c10,
+        c20_pa: BASE.c20,
+        bulk_modulus_pa: 2e5,
+        ..Default::default()
+    };
+    let (t, l) = ramp_hold(0.8, 10.0, 10.0, 10);
+    let depth: Vec<f64> = l.iter().map(|l| (1.0 - l) * 0.01).collect();
+    let fine = Dataset {
+        name: "punch".into(),
+        kind: Kind::Indentation,
+        file: PathBuf::new(),
+        measured: Measured::ForceN,
+        time_s: t.clone(),
+        drive: depth.clone(),
+        data: vec![0.0; t.len()],
+        noise: None,
+        specimen: Specimen::Indented {
+            size_m: [0.02, 0.02, 0.01],
+            radius_m: 0.003,
+        },
+        mesh: [12, 12, 6],
+    };
+    let f = forward::predict(
+        &forward::Physical {
+            tissue,
+            friction: 0.0,
+        },
+        &fine,
+    )
+    .unwrap();
+    let peak = f.iter().fold(0.0f64, |a, b| a.max(*b));
+    assert!(peak > 0.0);
+    let sigma = 0.01 * peak;
+    let f = add_noise(&f, sigma, 61);
+    let mut case = Case::new();
+    case.csv(
+        "punch.csv",
+        "time_s,depth_m,force_n",
+        &columns(&t, &depth, &f),
+    );
+    let toml = format!(
+        "[[dataset]]\nkind = \"indentation\"\nfile = \"punch.csv\"\nnoise = {sigma}\nblock_m = [0.02, 0.02, 0.01]\nindenter_radius_m = 0.003\n\n{}\
+         [candidates]\ntry = [\"yeoh_c30\"]\n",
+        DECLARED.replace("c20 = 50.0", "c20 = 50.0\nbulk_modulus = 2.0e5")
+    );
+    let r = run(&case.write(&toml));
+    assert!(
+        (param(&r, "c10") / BASE.c10 - 1.0).abs() < 0.12,
+        "c10 {}",
+        param(&r, "c10")
+    );
+    assert_eq!(r.selected, None);
+    assert!(r.held_out.declared.is_some(), "{}", r.held_out.note);
+}

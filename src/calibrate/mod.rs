@@ -166,9 +166,9 @@ fn held_out(exp: &Experiment, spec: &Spec, fitted: &FitSummary) -> Result<HeldOu
     for k in 0..HELD_OUT_FOLDS {
         let keep = |d: usize, i: usize| fold_of(i, sizes[d]) != k;
         // Each fold starts at the full fit, a few iterations from its own
-        // optimum: solver-driven folds are capped at 8 (each costs k + 1
+        // optimum: solver-driven folds are capped at 4 (each costs k + 1
         // solver runs).
-        let cap = uses_solver(exp).then_some(8);
+        let cap = uses_solver(exp).then_some(4);
         let (fit, _) = fit_spec_on(exp, &spec, &keep, cap).map_err(|e| format!("fold {k}: {e}"))?;
         let (mut sq, mut n) = (0.0, 0usize);
         for (d, (ds, pred)) in exp.datasets.iter().zip(&fit.predictions).enumerate() {
