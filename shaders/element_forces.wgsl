@@ -23,7 +23,26 @@ fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (pattern_failed(b)) {
         return;
     }
-    let k = kinematics(e, b, true);
+    // The element's nodal displacements and gradients, loaded once for F,
+    // its rate, the nodal forces and the hourglass modes (each a gather
+    // from global memory); the sums are kinematics()'s, in its order.
+    var ua: array<vec3<f32>, 8>;
+    var ba: array<vec3<f32>, 8>;
+    var h = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var hd = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    for (var a = 0u; a < 8u; a++) {
+        let n = elements[e].nodes[a];
+        ua[a] = node_u(b, n);
+        ba[a] = grad_b(e, a);
+        h[0] += ua[a] * ba[a].x;
+        h[1] += ua[a] * ba[a].y;
+        h[2] += ua[a] * ba[a].z;
+        let va = node_v(b, n);
+        hd[0] += va * ba[a].x;
+        hd[1] += va * ba[a].y;
+        hd[2] += va * ba[a].z;
+    }
+    let k = Kinematics(h, hd);
     let f = identity3() + k.h;
     let inv = invariants(k.h);
     let j = 1.0 + inv.jm1;
@@ -37,17 +56,19 @@ fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     let v0 = elements[e].volume;
     var out: array<vec3<f32>, 8>;
     for (var a = 0u; a < 8u; a++) {
-        out[a] = p * grad_b(e, a) * (-v0);
+        out[a] = p * ba[a] * (-v0);
     }
     let kh = hourglass_tensor(e);
     for (var m = 0u; m < 4u; m++) {
+        var g: array<f32, 8>;
         var q = vec3<f32>(0.0);
         for (var a = 0u; a < 8u; a++) {
-            q += node_u(b, elements[e].nodes[a]) * elements[e].gamma[8u * m + a];
+            g[a] = elements[e].gamma[8u * m + a];
+            q += ua[a] * g[a];
         }
         let kq = kh * q;
         for (var a = 0u; a < 8u; a++) {
-            out[a] -= kq * elements[e].gamma[8u * m + a];
+            out[a] -= kq * g[a];
         }
     }
     let base = (b * model.n_elements + e) * 24u;
