@@ -714,7 +714,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
          glossa's default model, whose passive fibre curve (Blemker et al. 2005, P1 = 0.05) adds a fibre modulus \
          sigma_max P1 P2 = 33 kPa, 86 times the soft matrix's shear modulus, and holds the tongue up whichever the \
          matrix. The default keeps it because without it the active muscles have nothing but the 384 Pa matrix to \
-         work against: at a = 0.1 (10 kPa of active stress) SL inverts elements of the coarse tongue within 0.11 s.\n"
+         work against: at a = 0.1 (10 kPa of active stress) SL inverts elements of the coarse tongue within 0.1 s.\n"
     );
     let _ = writeln!(md, "| tissue | max displacement (mm) | distance to the pharynx at rest (mm) | at the end (mm) | touches the pharynx | the chapter |");
     let _ = writeln!(md, "|---|---:|---:|---:|---|---|");
