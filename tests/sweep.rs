@@ -245,3 +245,12 @@ fn sweeps_take_the_default_tongues_boundary_conditions() {
         "{err}"
     );
 }
+
+/// The example sweep (the chapter's directions of motion) parses: one
+/// pattern per muscle.
+#[test]
+fn the_example_sweep_parses() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/directions.toml");
+    let sweep = Sweep::from_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert_eq!(sweep.patterns.len(), 11);
+}

@@ -449,7 +449,7 @@ fn shipped_files_are_what_generate_produces() {
         assert_eq!(
             read.nodes,
             m.mesh.nodes,
-            "{}: nodes differ; regenerate meshes/",
+            "{}: nodes differ; regenerate meshes/ with `glossa mesh tongue --out meshes`",
             path.display()
         );
         assert_eq!(read.elements, m.mesh.elements);
@@ -476,7 +476,7 @@ fn shipped_files_are_what_generate_produces() {
         assert_eq!(
             text,
             o.to_obj(),
-            "{} differs; regenerate meshes/",
+            "{} differs; regenerate meshes/ with `glossa mesh tongue --out meshes`",
             path.display()
         );
     }
@@ -501,72 +501,7 @@ fn write_default_set_writes_every_file() {
         let b = std::fs::read(shipped().join(f)).unwrap();
         assert!(
             a == b,
-            "{f}: meshes/ is stale (rerun `glossa mesh tongue` or write_default_set)"
+            "{f}: meshes/ is stale (rerun `glossa mesh tongue --out meshes`)"
         );
-    }
-}
-
-/// Prints the displacement of the landmarks (mm) after 0.5 s of each muscle
-/// at activation 0.1 with the default boundary conditions (the sets of
-/// `tongue::FIXED_SETS` fixed, the obstacles, the styloid anchors): the
-/// chapter's section 3.4 directions, which `tests/tongue_motion.rs` checks.
-/// A probe for the muscle layout (slow: about a minute on the coarse mesh;
-/// `FULL=1` for the full one, `MUSCLES="GGP STY"` for a subset).
-#[test]
-#[ignore]
-fn muscle_directions_probe() {
-    use glossa::muscle_names::MuscleName;
-    use glossa::solver::control::ActivationCurve;
-    use glossa::solver::{Model, ModelConfig, Simulation};
-    let res = if std::env::var("FULL").is_ok() {
-        Resolution::Full
-    } else {
-        Resolution::Coarse
-    };
-    let m = tongue::generate(res);
-    let l = tongue::landmarks(&m.mesh);
-    let list =
-        std::env::var("MUSCLES").unwrap_or("GGA GGM GGP STY HG VERT TRANS SL IL GH MH".into());
-    for name in list.split_whitespace() {
-        let config = ModelConfig {
-            fixed_sets: tongue::FIXED_SETS
-                .iter()
-                .map(|s| (s.to_string(), 7))
-                .collect(),
-            obstacles: m.obstacles.clone(),
-            activations: vec![(
-                MuscleName::parse(name).unwrap(),
-                ActivationCurve::Constant {
-                    level: 0.1,
-                    start_s: 0.0,
-                },
-            )],
-            ..Default::default()
-        };
-        let mut model = Model::new(&m.mesh, &config).unwrap();
-        model.set_anchors(&m.mesh, &m.anchors).unwrap();
-        let mut sim = Simulation::new(model).unwrap();
-        sim.advance_to(0.5).unwrap();
-        let x = sim.positions();
-        let d = |i: usize| [0, 1, 2].map(|k| ((x[i][k] - m.mesh.nodes[i][k]) * 1e4).round() / 10.0);
-        let w0 = m.mesh.nodes[l.left_side][1] - m.mesh.nodes[l.right_side][1];
-        let w1 = x[l.left_side][1] - x[l.right_side][1];
-        println!(
-            "{name:6} tip {:?} blade {:?} dorsum {:?} root {:?} width {:+.1} mm",
-            d(l.tip),
-            d(l.blade),
-            d(l.dorsum),
-            d(l.root),
-            (w1 - w0) * 1e3
-        );
-    }
-}
-
-/// Rewrites meshes/ (run with `WRITE_MESHES=1 cargo test --test tongue_mesh write_shipped -- --ignored`).
-#[test]
-#[ignore]
-fn write_shipped() {
-    if std::env::var("WRITE_MESHES").is_ok() {
-        tongue::write_default_set(&shipped()).unwrap();
     }
 }

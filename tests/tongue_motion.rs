@@ -6,9 +6,11 @@
 //! sets of [`tongue::FIXED_SETS`] held fixed (hyoid seat, mental spine,
 //! mylohyoid lines), its obstacles in contact, its styloid anchors. The runs
 //! last 0.2 s rather than the chapter's 0.5 s: with the chapter's damping
-//! (alpha = 20 /s) the coarse tongue has settled by then, every landmark
-//! within 0.4 mm of where it is at 0.5 s (see the `probe` test), and a run
-//! costs 2.5 times fewer steps. The nine runs share one pass over the
+//! (alpha = 20 /s) the coarse tongue has nearly settled by then: every
+//! landmark is within 0.3 mm of where it is at 0.5 s except the tips of STY
+//! (1.2 mm), IL (1.1 mm) and SL (0.5 mm), and no displacement larger than
+//! 0.1 mm changes sign (`glossa sweep examples/directions.toml`, with
+//! `duration_s` 0.2 and 0.5), while a run costs 2.5 times fewer steps. The nine runs share one pass over the
 //! muscles (rayon: the CPU passes of a 780-element mesh run on one thread,
 //! so two runs fill two cores).
 
@@ -213,46 +215,5 @@ fn single_muscle_volume_change_is_under_one_percent() {
             "{m}: volume changed by {:.3} %",
             r.max_volume_change * 100.0
         );
-    }
-}
-
-/// Prints the landmark displacements of each muscle (`MUSCLES="GGP STY"`
-/// for a subset, `DUR=0.5` for the chapter's duration).
-#[test]
-#[ignore]
-fn probe() {
-    let (t, l) = tongue();
-    let dur: f64 = std::env::var("DUR")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0.5);
-    let list = std::env::var("MUSCLES").unwrap_or(MUSCLES.join(" "));
-    let names: Vec<&str> = list.split_whitespace().collect();
-    let lines: Vec<String> = names
-        .par_iter()
-        .map(|&name| {
-            let mut sim = simulation(name);
-            let t0 = std::time::Instant::now();
-            sim.advance_to(dur).unwrap();
-            let x = sim.positions();
-            let d = |i: usize| {
-                [0, 1, 2].map(|k| ((x[i][k] - t.mesh.nodes[i][k]) * 1e4).round() / 10.0)
-            };
-            let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];
-            let w1 = x[l.left_side][1] - x[l.right_side][1];
-            format!(
-                "{name:6} tip {:?} blade {:?} dorsum {:?} root {:?} width {:+.1} mm; {} steps, {:.1} s",
-                d(l.tip),
-                d(l.blade),
-                d(l.dorsum),
-                d(l.root),
-                (w1 - w0) * 1e3,
-                sim.state.step,
-                t0.elapsed().as_secs_f64()
-            )
-        })
-        .collect();
-    for l in lines {
-        println!("{l}");
     }
 }
