@@ -283,21 +283,7 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     if dmax <= 0.0 {
         return Err("the displacement history is zero throughout".into());
     }
-    // Time scale: the fastest strain rate takes 600 lowest periods per unit strain.
-    let t1 = {
-        let mu = p.tissue.shear_modulus_pa() * p.tissue.prony.instantaneous_factor();
-        4.0 * height / (mu / p.tissue.density_kg_m3).sqrt()
-    };
-    let rate = t
-        .windows(2)
-        .zip(d.windows(2))
-        .map(|(tw, dw)| (dw[1] - dw[0]).abs() / height / (tw[1] - tw[0]))
-        .fold(0.0, f64::max);
-    let s = (600.0 * rate * t1).max(1e-12);
-    let mut tissue = p.tissue;
-    for tau in tissue.prony.tau_s.iter_mut() {
-        *tau = (*tau * s).max(1e-6);
-    }
+    let (s, t1, tissue) = quasi_static(p, &t, &d, height);
     let t0 = t[0];
     let sim_t: Vec<f64> = t.iter().map(|x| (x - t0) * s).collect();
     let config = ModelConfig {
@@ -322,19 +308,34 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
         )],
         ..Default::default()
     };
-    let mut model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
+    let model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
+    // Quarter model: four times the force the tissue exerts on the plate.
+    record_force(model, &sim_t, &d, dmax, &mesh.node_sets[top], skip, 4.0)
+}
+
+/// Runs `model`, whose prescribed motion 0 follows the data's history
+/// (`d / dmax` at the solver times `sim_t`), and returns `factor` times the
+/// z force the tissue exerts on `nodes` at every sample from `skip` on.
+fn record_force(
+    mut model: Model,
+    sim_t: &[f64],
+    d: &[f64],
+    dmax: f64,
+    nodes: &[u32],
+    skip: usize,
+    factor: f64,
+) -> Result<Vec<f64>, String> {
     model
         .set_progress_history(
             0,
             ProgressHistory {
-                times_s: sim_t.clone(),
+                times_s: sim_t.to_vec(),
                 values: d.iter().map(|x| x / dmax).collect(),
             },
         )
         .map_err(|e| e.to_string())?;
-    let nodes = mesh.node_sets[top].clone();
     let mut sim = Simulation::new(model).map_err(|e| e.to_string())?;
-    let mut out = Vec::with_capacity(ds.time_s.len());
+    let mut out = Vec::with_capacity(sim_t.len());
     let steps_limit = 2_000_000u64;
     for (k, &ts) in sim_t.iter().enumerate() {
         if ts > 0.0 {
@@ -346,8 +347,7 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
             ));
         }
         if k >= skip {
-            // Quarter model: four times the force the tissue exerts on the plate.
-            out.push(4.0 * sim.tissue_force_on(&nodes)[2]);
+            out.push(factor * sim.tissue_force_on(nodes)[2]);
         }
     }
     Ok(out)
@@ -514,33 +514,7 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
         },
         ..Default::default()
     };
-    let mut model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
-    model
-        .set_progress_history(
-            0,
-            ProgressHistory {
-                times_s: sim_t.clone(),
-                values: d.iter().map(|x| x / dmax).collect(),
-            },
-        )
-        .map_err(|e| e.to_string())?;
-    let nodes = mesh.node_sets["z0"].clone();
-    let mut sim = Simulation::new(model).map_err(|e| e.to_string())?;
-    let mut out = Vec::with_capacity(ds.time_s.len());
-    let steps_limit = 2_000_000u64;
-    for (k, &ts) in sim_t.iter().enumerate() {
-        if ts > 0.0 {
-            sim.advance_to(ts).map_err(|e| e.to_string())?;
-        }
-        if sim.state.step > steps_limit {
-            return Err(format!(
-                "more than {steps_limit} solver steps: the run is too long"
-            ));
-        }
-        if k >= skip {
-            // The driven nodes are pushed up; the tissue holds them back.
-            out.push(-4.0 * sim.tissue_force_on(&nodes)[2]);
-        }
-    }
-    Ok(out)
+    let model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
+    // The driven nodes are pushed up; the tissue holds them back.
+    record_force(model, &sim_t, &d, dmax, &mesh.node_sets["z0"], skip, -4.0)
 }
