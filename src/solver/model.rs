@@ -653,6 +653,27 @@ impl Model {
         self.obstacles.iter().any(|g| g.friction_coefficient > 0.0)
     }
 
+    /// The displacements a run starts from: zero, except the prescribed
+    /// components of moved nodes, at their motion's t = 0 position.
+    pub fn initial_displacements(&self) -> Vec<[f64; 3]> {
+        let mut u = vec![[0.0; 3]; self.n_nodes];
+        for (i, c) in self.node_constraint.iter().enumerate() {
+            if c.motion_mask != 0 {
+                let d = self.prescribed_displacement(
+                    c.motion as usize,
+                    self.reference_positions[i],
+                    0.0,
+                );
+                for k in 0..3 {
+                    if c.motion_mask & (1 << k) != 0 {
+                        u[i][k] = d[k];
+                    }
+                }
+            }
+        }
+        u
+    }
+
     /// Displacement of the point with reference position `x` under
     /// prescribed motion `k` at time t.
     #[inline]

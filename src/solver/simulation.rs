@@ -99,29 +99,15 @@ impl Simulation {
             .iter()
             .map(|&m| contact_stiffness(m, dt, model.contact.stiffness_factor))
             .collect();
-        let mut state = State {
+        let state = State {
             time: 0.0,
             step: 0,
-            u: zero,
+            // Prescribed nodes start at their motion's t = 0 position.
+            u: model.initial_displacements(),
             v: vec![[0.0; 3]; n],
             damping_work: vec![0.0; n],
             dt_previous: 0.0,
         };
-        // Prescribed nodes start at their motion's t = 0 position.
-        for (i, c) in model.node_constraint.iter().enumerate() {
-            if c.motion_mask != 0 {
-                let d = model.prescribed_displacement(
-                    c.motion as usize,
-                    model.reference_positions[i],
-                    0.0,
-                );
-                for k in 0..3 {
-                    if c.motion_mask & (1 << k) != 0 {
-                        state.u[i][k] = d[k];
-                    }
-                }
-            }
-        }
         let internal = InternalState::rest(&model);
         Ok(Simulation {
             internal_next: internal.clone(),

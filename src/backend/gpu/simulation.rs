@@ -422,21 +422,7 @@ impl GpuSimulation {
         }
 
         // Initial displacement: prescribed nodes at their t = 0 position.
-        let mut u0 = vec![[0.0; 3]; n];
-        for (i, c) in model.node_constraint.iter().enumerate() {
-            if c.motion_mask != 0 {
-                let d = model.prescribed_displacement(
-                    c.motion as usize,
-                    model.reference_positions[i],
-                    0.0,
-                );
-                for k in 0..3 {
-                    if c.motion_mask & (1 << k) != 0 {
-                        u0[i][k] = d[k];
-                    }
-                }
-            }
-        }
+        let u0 = model.initial_displacements();
         let (u0_f32, u0_err) = split_f32(&u0);
 
         let mut chunks = Vec::new();
