@@ -292,9 +292,9 @@ pub fn contact_stiffness(mass: f64, dt: f64, factor: f64) -> f64 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn grid_reproduces_a_plane() {
-        let o = Obstacle {
+    /// A 2 x 2 cm square in the plane z = 0, facing +z.
+    fn floor() -> Obstacle {
+        Obstacle {
             name: "floor".into(),
             vertices: vec![
                 [-0.01, -0.01, 0.0],
@@ -304,7 +304,12 @@ mod tests {
             ],
             triangles: vec![[0, 1, 2], [0, 2, 3]],
             thickness: 0.005,
-        };
+        }
+    }
+
+    #[test]
+    fn grid_reproduces_a_plane() {
+        let o = floor();
         let g = DistanceGrid::build(&o, 0.001, 0.001);
         let (d, n) = g.sample([0.0012, -0.0031, 0.0023]).unwrap();
         assert!((d - 0.0023).abs() < 1e-9, "{d}");
@@ -318,17 +323,7 @@ mod tests {
 
     #[test]
     fn friction_sticks_below_the_cap_and_slides_above_it() {
-        let o = Obstacle {
-            name: "floor".into(),
-            vertices: vec![
-                [-0.01, -0.01, 0.0],
-                [0.01, -0.01, 0.0],
-                [0.01, 0.01, 0.0],
-                [-0.01, 0.01, 0.0],
-            ],
-            triangles: vec![[0, 1, 2], [0, 2, 3]],
-            thickness: 0.005,
-        };
+        let o = floor();
         let mut g = DistanceGrid::build(&o, 0.001, 0.001);
         let k = 100.0;
         let mut a = [f64::NAN; 3];
