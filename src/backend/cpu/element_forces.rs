@@ -73,22 +73,21 @@ pub struct InternalMut<'a> {
 }
 
 impl<'a> InternalMut<'a> {
-    /// Each element's slices, in element order.
-    fn split(self, model: &Model) -> Vec<InternalMut<'a>> {
-        let s = model.history_stride();
-        let (mut prony, mut rates) = (self.prony, self.rates);
-        let mut out = Vec::with_capacity(model.n_elements);
-        for e in 0..model.n_elements {
-            let (p, rest) = std::mem::take(&mut prony).split_at_mut(s);
-            prony = rest;
-            let nf = (model.fibre_offsets[e + 1] - model.fibre_offsets[e]) as usize;
-            let (r, rest) = std::mem::take(&mut rates).split_at_mut(nf);
-            rates = rest;
-            out.push(InternalMut { prony: p, rates: r });
-        }
-        out
+    /// Splits off the slots of the next `n` elements, the first being `e`
+    /// (whose slots must lead `self`); `self` keeps the rest.
+    fn take_elements(&mut self, model: &Model, e: usize, n: usize) -> InternalMut<'a> {
+        let np = n * model.history_stride();
+        let nf = (model.fibre_offsets[e + n] - model.fibre_offsets[e]) as usize;
+        let (p, prony) = std::mem::take(&mut self.prony).split_at_mut(np);
+        let (r, rates) = std::mem::take(&mut self.rates).split_at_mut(nf);
+        self.prony = prony;
+        self.rates = rates;
+        InternalMut { prony: p, rates: r }
     }
 }
+
+/// Elements per work item of the parallel element pass.
+const CHUNK: usize = 256;
 
 /// The internal variables of a run, owned: what one element pass leaves
 /// for the next (see [`Internal`]).
@@ -268,38 +267,43 @@ pub fn element_forces_with_internal(
     next: InternalMut,
     forces: &mut [[[f64; 3]; 8]],
 ) -> Result<(), InvertedElement> {
-    let next = next.split(model);
-    let pass = |(e, (out, next)): (usize, (&mut [[f64; 3]; 8], InternalMut))| match element_force(
-        model,
-        e,
-        u,
-        v,
-        activation,
-        prev.of(model, e),
-        Some(next),
-    ) {
-        Ok(f) => {
-            *out = f;
-            None
+    // Work items of CHUNK elements, each with its own slots of `next`
+    // (split as it goes: nothing is allocated per element or per step
+    // beyond this list of a few dozen chunks).
+    let n = model.n_elements;
+    let mut rest = next;
+    let chunks: Vec<(usize, InternalMut)> = (0..n)
+        .step_by(CHUNK)
+        .map(|lo| (lo, rest.take_elements(model, lo, CHUNK.min(n - lo))))
+        .collect();
+    let pass = |(out, (lo, mut next)): (&mut [[[f64; 3]; 8]], (usize, InternalMut))| {
+        // The lowest inverted element of the chunk, the others still done.
+        let mut bad = None;
+        for (i, o) in out.iter_mut().enumerate() {
+            let e = lo + i;
+            let slots = next.take_elements(model, e, 1);
+            match element_force(model, e, u, v, activation, prev.of(model, e), Some(slots)) {
+                Ok(f) => *o = f,
+                Err(j) => {
+                    bad = bad.or(Some(InvertedElement {
+                        element: e,
+                        jacobian: j,
+                    }))
+                }
+            }
         }
-        Err(j) => Some(InvertedElement {
-            element: e,
-            jacobian: j,
-        }),
+        bad
     };
     let bad = if super::parallel(forces.len()) {
         forces
-            .par_iter_mut()
-            .zip(next.into_par_iter())
-            .with_min_len(256)
-            .enumerate()
+            .par_chunks_mut(CHUNK)
+            .zip(chunks.into_par_iter())
             .filter_map(pass)
             .min_by_key(|b| b.element)
     } else {
         forces
-            .iter_mut()
-            .zip(next)
-            .enumerate()
+            .chunks_mut(CHUNK)
+            .zip(chunks)
             .filter_map(pass)
             .min_by_key(|b| b.element)
     };
