@@ -101,8 +101,8 @@ struct ElementData {
     nodes: array<u32, 8>,
     // B_a, a-major: b[3 a + i].
     b: array<f32, 24>,
-    // Hourglass vectors gamma_k, k-major: gamma[8 k + a].
-    gamma: array<f32, 32>,
+    // Hourglass moments d_k = (h_k . X) / 8, k-major: hg_moments[3 k + i].
+    hg_moments: array<f32, 12>,
     // K_hg as [xx, yy, zz, xy, yz, zx], N/m.
     k_hg: array<f32, 6>,
     volume: f32,
@@ -360,6 +360,37 @@ fn cofactor(f: mat3x3<f32>) -> mat3x3<f32> {
 
 fn outer(a: vec3<f32>, b: vec3<f32>) -> mat3x3<f32> {
     return mat3x3<f32>(a * b.x, a * b.y, a * b.z);
+}
+
+// The signs h_ka of node a in the four hourglass base vectors h_k, the
+// nodal patterns xi eta, eta zeta, zeta xi and xi eta zeta.
+fn hourglass_signs(a: u32) -> vec4<f32> {
+    let xi = select(-1.0, 1.0, a == 1u || a == 2u || a == 5u || a == 6u);
+    let eta = select(-1.0, 1.0, a == 2u || a == 3u || a == 6u || a == 7u);
+    let zeta = select(-1.0, 1.0, a >= 4u);
+    return vec4<f32>(xi * eta, eta * zeta, zeta * xi, xi * eta * zeta);
+}
+
+fn hg_moment(e: u32, k: u32) -> vec3<f32> {
+    return vec3<f32>(elements[e].hg_moments[3u * k], elements[e].hg_moments[3u * k + 1u], elements[e].hg_moments[3u * k + 2u]);
+}
+
+// The hourglass modes q_k = sum_a gamma_ka u_a = (h_k . u) / 8 - H d_k of
+// element e (H = F - I), without the shape vectors gamma_k themselves.
+fn hourglass_modes(e: u32, ua: array<vec3<f32>, 8>, h: mat3x3<f32>) -> array<vec3<f32>, 4> {
+    var hu = array<vec3<f32>, 4>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    for (var a = 0u; a < 8u; a++) {
+        let s = hourglass_signs(a);
+        hu[0] += ua[a] * s.x;
+        hu[1] += ua[a] * s.y;
+        hu[2] += ua[a] * s.z;
+        hu[3] += ua[a] * s.w;
+    }
+    var q: array<vec3<f32>, 4>;
+    for (var k = 0u; k < 4u; k++) {
+        q[k] = hu[k] * 0.125 - h * hg_moment(e, k);
+    }
+    return q;
 }
 
 fn hourglass_tensor(e: u32) -> mat3x3<f32> {

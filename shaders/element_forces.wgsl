@@ -5,7 +5,8 @@
 // P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
 // s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)), r the fibre's
 //     contractile rate advanced toward lambda_dot (contractile_rate),
-// f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
+// f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b
+//     (through the hourglass moments d_k, as the CPU twin: hourglass_modes),
 //
 // P_v = F sum_i Q_i the viscous stress of a Prony series (viscous_stress in
 // common.wgsl: reads the internal variables of half step.parity, writes the
@@ -55,21 +56,21 @@ fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = stress.p + viscous_stress(e, b, f, inv, true);
     let v0 = elements[e].volume;
     var out: array<vec3<f32>, 8>;
-    for (var a = 0u; a < 8u; a++) {
-        out[a] = p * ba[a] * (-v0);
-    }
+    // With gamma_ka = h_ka / 8 - B_a . d_k: f_a = (M - V0 P) B_a
+    // - sum_k h_ka w_k / 8, w_k = K q_k, M = sum_k w_k (x) d_k.
     let kh = hourglass_tensor(e);
-    for (var m = 0u; m < 4u; m++) {
-        var g: array<f32, 8>;
-        var q = vec3<f32>(0.0);
-        for (var a = 0u; a < 8u; a++) {
-            g[a] = elements[e].gamma[8u * m + a];
-            q += ua[a] * g[a];
-        }
-        let kq = kh * q;
-        for (var a = 0u; a < 8u; a++) {
-            out[a] -= kq * g[a];
-        }
+    let q = hourglass_modes(e, ua, k.h);
+    var m = p * (-v0);
+    var w: array<vec3<f32>, 4>;
+    for (var mode = 0u; mode < 4u; mode++) {
+        let d = hg_moment(e, mode);
+        let wk = kh * q[mode];
+        m += mat3x3<f32>(wk * d.x, wk * d.y, wk * d.z);
+        w[mode] = wk * 0.125;
+    }
+    for (var a = 0u; a < 8u; a++) {
+        let s = hourglass_signs(a);
+        out[a] = m * ba[a] - (w[0] * s.x + w[1] * s.y + w[2] * s.z + w[3] * s.w);
     }
     let base = (b * model.n_elements + e) * 24u;
     for (var a = 0u; a < 8u; a++) {

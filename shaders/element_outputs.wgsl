@@ -113,13 +113,14 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
         act = max(act, activation(b, fibres[q].channel, t));
     }
     let kh = hourglass_tensor(e);
+    var ua: array<vec3<f32>, 8>;
+    for (var a = 0u; a < 8u; a++) {
+        ua[a] = node_u(b, elements[e].nodes[a]);
+    }
+    let modes = hourglass_modes(e, ua, k.h);
     var hg = 0.0;
     for (var m = 0u; m < 4u; m++) {
-        var q = vec3<f32>(0.0);
-        for (var a = 0u; a < 8u; a++) {
-            q += node_u(b, elements[e].nodes[a]) * elements[e].gamma[8u * m + a];
-        }
-        hg += dot(q, kh * q);
+        hg += dot(modes[m], kh * modes[m]);
     }
     var x: array<vec3<f32>, 8>;
     let n0 = elements[e].nodes[0];

@@ -2,7 +2,9 @@
 //! objectivity, mass, no volumetric locking (compression and bending
 //! against analytic answers), energy balance with and without damping.
 
-use glossa::backend::cpu::element_forces::element_forces;
+use glam::{DMat3, DVec3};
+use glossa::backend::cpu::element_forces::{element_forces, hourglass_tensor};
+use glossa::element::hex8;
 use glossa::backend::cpu::node_update::gather_force;
 use glossa::material::{yeoh, TissueParams};
 use glossa::mesh::{block, Mesh};
@@ -52,6 +54,72 @@ fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
     (0..model.n_nodes)
         .map(|n| gather_force(model, &fe, n))
         .collect()
+}
+
+/// The element pass forms the Flanagan-Belytschko hourglass forces
+/// through the elements' hourglass moments; they must equal the textbook
+/// form f_a = -V0 P B_a - sum_k gamma_ka K q_k, q_k = sum_b gamma_kb u_b,
+/// with the shape vectors gamma_k built directly, under a displacement
+/// with large hourglass parts on general hexahedra.
+#[test]
+fn hourglass_forces_equal_the_shape_vector_form() {
+    let mesh = distorted_block();
+    let config = ModelConfig {
+        hourglass_coefficient: 5.0,
+        ..ModelConfig::default()
+    };
+    let model = Model::new(&mesh, &config).unwrap();
+    let u: Vec<[f64; 3]> = (0..model.n_nodes)
+        .map(|n| {
+            let s = (n as f64 * 78.233).sin() * 12345.678;
+            let r = |k: f64| ((s * k).fract() - 0.5) * 6e-4;
+            [r(1.0), r(2.0), r(3.0)]
+        })
+        .collect();
+    let v = vec![[0.0; 3]; model.n_nodes];
+    let mut fe = vec![[[0.0; 3]; 8]; model.n_elements];
+    element_forces(&model, &u, &v, &[], &mut fe).unwrap();
+    let mut hourglass_share: f64 = 0.0;
+    for (e, conn) in mesh.elements.iter().enumerate() {
+        let x = mesh.element_nodes(e);
+        let (b, v0) = hex8::uniform_gradient(&x);
+        let gamma = hex8::hourglass_vectors(&x, &b);
+        let mut f = DMat3::IDENTITY;
+        for a in 0..8 {
+            let ua = DVec3::from_array(u[conn[a] as usize]);
+            f += DMat3::from_cols(ua * b[a][0], ua * b[a][1], ua * b[a][2]);
+        }
+        let p = yeoh::first_piola(&model.tissue, f);
+        let k = hourglass_tensor(&model.hourglass_stiffness[e]);
+        let mut want = [DVec3::ZERO; 8];
+        for a in 0..8 {
+            want[a] = p * DVec3::from_array(b[a]) * -v0;
+        }
+        let mut hourglass = [DVec3::ZERO; 8];
+        for g in &gamma {
+            let q: DVec3 = (0..8)
+                .map(|a| DVec3::from_array(u[conn[a] as usize]) * g[a])
+                .sum();
+            for a in 0..8 {
+                hourglass[a] -= k * q * g[a];
+            }
+        }
+        let scale = (0..8)
+            .map(|a| (want[a] + hourglass[a]).length())
+            .fold(0.0, f64::max);
+        for a in 0..8 {
+            let got = DVec3::from_array(fe[e][a]);
+            let err = (got - (want[a] + hourglass[a])).length();
+            assert!(
+                err < 1e-10 * scale,
+                "element {e} node {a}: {got} vs {}",
+                want[a] + hourglass[a]
+            );
+            hourglass_share = hourglass_share.max(hourglass[a].length() / scale);
+        }
+    }
+    // The displacement has hourglass parts that matter.
+    assert!(hourglass_share > 0.1, "hourglass share {hourglass_share}");
 }
 
 #[test]

@@ -137,20 +137,48 @@ pub fn inverse3(m: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
     ]
 }
 
+/// The hourglass moments d_k = (h_k . x) / 8 of the nodal positions `x`:
+/// per base vector h_k, the 3-vector sum_a h_ka x_a / 8. Zero for a
+/// parallelepiped, whose positions are linear in the natural coordinates.
+pub fn hourglass_moments(x: &[[f64; 3]; 8]) -> [[f64; 3]; 4] {
+    let mut d = [[0.0; 3]; 4];
+    for (dk, h) in d.iter_mut().zip(&HOURGLASS_BASE) {
+        for a in 0..8 {
+            for i in 0..3 {
+                dk[i] += 0.125 * h[a] * x[a][i];
+            }
+        }
+    }
+    d
+}
+
+/// The sums h_k . u = sum_a h_ka u_a of eight nodal vectors for the four
+/// hourglass base vectors (signed sums: every h_ka is +-1).
+#[inline]
+pub fn hourglass_sums(u: &[glam::DVec3; 8]) -> [glam::DVec3; 4] {
+    // Shared partial sums of the sign patterns of HOURGLASS_BASE.
+    let (s01, d01) = (u[0] + u[1], u[0] - u[1]);
+    let (s23, d23) = (u[2] + u[3], u[2] - u[3]);
+    let (s45, d45) = (u[4] + u[5], u[4] - u[5]);
+    let (s67, d67) = (u[6] + u[7], u[6] - u[7]);
+    [
+        (d01 + d23) + (d45 + d67),
+        (s01 - s23) - (s45 - s67),
+        (d01 - d23) - (d45 - d67),
+        -(d01 + d23) + (d45 + d67),
+    ]
+}
+
 /// Flanagan-Belytschko hourglass shape vectors gamma_k = (h_k - (h_k . x_i) B_i) / 8
 /// in the reference configuration: they are orthogonal to every linear field,
 /// so they measure only the hourglass part of a displacement.
+/// gamma_ka = h_ka / 8 - B_a . d_k with d_k the [`hourglass_moments`].
 pub fn hourglass_vectors(x: &[[f64; 3]; 8], b: &[[f64; 3]; 8]) -> [[f64; 8]; 4] {
     let mut gamma = [[0.0; 8]; 4];
+    let d = hourglass_moments(x);
     for (k, h) in HOURGLASS_BASE.iter().enumerate() {
-        let mut hx = [0.0; 3];
         for a in 0..8 {
-            for i in 0..3 {
-                hx[i] += h[a] * x[a][i];
-            }
-        }
-        for a in 0..8 {
-            gamma[k][a] = 0.125 * (h[a] - (hx[0] * b[a][0] + hx[1] * b[a][1] + hx[2] * b[a][2]));
+            gamma[k][a] = 0.125 * h[a] - (d[k][0] * b[a][0] + d[k][1] * b[a][1] + d[k][2] * b[a][2]);
         }
     }
     gamma
@@ -232,6 +260,27 @@ mod tests {
                 assert!(s.abs() < 1e-12);
             }
             assert!(gk.iter().sum::<f64>().abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn hourglass_sums_are_the_base_vectors_dot_the_nodal_vectors() {
+        let u: [glam::DVec3; 8] = std::array::from_fn(|a| {
+            let s = (a as f64 + 0.3).sin() * 1000.0;
+            glam::DVec3::new(s.fract(), (2.0 * s).fract(), (3.0 * s).fract())
+        });
+        let sums = hourglass_sums(&u);
+        for (k, h) in HOURGLASS_BASE.iter().enumerate() {
+            let want: glam::DVec3 = (0..8).map(|a| u[a] * h[a]).sum();
+            assert!((sums[k] - want).length() < 1e-14, "mode {k}");
+        }
+        // The moments of a parallelepiped vanish.
+        let mut x = unit_cube(1.0);
+        for p in x.iter_mut() {
+            *p = [p[0] + 0.3 * p[1], p[1] + 0.2 * p[2], p[2] - 0.1 * p[0]];
+        }
+        for d in hourglass_moments(&x) {
+            assert!(d.iter().all(|v| v.abs() < 1e-15), "{d:?}");
         }
     }
 

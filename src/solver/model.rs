@@ -295,8 +295,11 @@ pub struct Model {
     pub elements: Vec<[u32; 8]>,
     /// Uniform-strain gradients B_a per element.
     pub gradients: Vec<[[f64; 3]; 8]>,
-    /// Hourglass shape vectors gamma_k per element.
-    pub hourglass: Vec<[[f64; 8]; 4]>,
+    /// Hourglass moments d_k = (h_k . X) / 8 of the reference positions
+    /// per element ([`hex8::hourglass_moments`]): they give the
+    /// Flanagan-Belytschko shape vectors gamma_ka = h_ka / 8 - B_a . d_k,
+    /// which the passes use without forming them.
+    pub hourglass_moments: Vec<[[f64; 3]; 4]>,
     /// Reference volumes, m^3.
     pub volumes: Vec<f64>,
     /// Hourglass stiffness tensor K_hg per element (N/m), symmetric, stored
@@ -411,18 +414,17 @@ impl Model {
         let mu = config.tissue.shear_modulus_pa();
         let mut mass = vec![0.0; n_nodes];
         let mut gradients = Vec::with_capacity(n_elements);
-        let mut hourglass = Vec::with_capacity(n_elements);
+        let mut hourglass_moments = Vec::with_capacity(n_elements);
         let mut volumes = Vec::with_capacity(n_elements);
         let mut hourglass_stiffness = Vec::with_capacity(n_elements);
         for e in 0..n_elements {
             let x = mesh.element_nodes(e);
             let (b, v) = hex8::uniform_gradient(&x);
-            let g = hex8::hourglass_vectors(&x, &b);
             for &n in &mesh.elements[e] {
                 mass[n as usize] += rho * v / 8.0;
             }
             gradients.push(b);
-            hourglass.push(g);
+            hourglass_moments.push(hex8::hourglass_moments(&x));
             volumes.push(v);
             let mut k = [0.0; 6];
             for ba in &b {
@@ -578,7 +580,7 @@ impl Model {
             mass,
             elements: mesh.elements.clone(),
             gradients,
-            hourglass,
+            hourglass_moments,
             volumes,
             hourglass_stiffness,
             fibre_offsets,

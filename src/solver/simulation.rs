@@ -261,6 +261,7 @@ impl Simulation {
     /// is stored).
     fn current_element_force(&self, e: usize, act: &[f64]) -> Result<[[f64; 3]; 8], f64> {
         let prev = self.internal_view().of(&self.model, e);
+        let mut out = [[0.0; 3]; 8];
         element_force(
             &self.model,
             e,
@@ -269,7 +270,9 @@ impl Simulation {
             act,
             prev,
             None,
-        )
+            &mut out,
+        )?;
+        Ok(out)
     }
 
     /// The internal variables as the last element pass left them, with

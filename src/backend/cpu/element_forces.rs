@@ -5,7 +5,8 @@
 //! F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
 //! P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
 //! s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)),
-//! f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b,
+//! f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b
+//! (evaluated through the hourglass moments, see [`element_force`]),
 //!
 //! f_a being the force the element exerts on its node a.
 //!
@@ -29,6 +30,7 @@
 //! ([`Internal::decay`]).
 
 use super::deformation_gradient;
+use crate::element::hex8;
 use crate::material::{muscle, viscoelastic, yeoh};
 use crate::solver::Model;
 use glam::{DMat3, DVec3};
@@ -199,11 +201,24 @@ pub fn viscous_stress(model: &Model, f: DMat3, h: f64, prev: &[f64], next: &mut 
     f * viscoelastic::update(&model.tissue.prony, s_iso, h, prev, next)
 }
 
-/// Element-local nodal forces of element `e`, or its Jacobian when J <= 0
-/// (or not finite), from its internal variables `prev` (its slices, see
+/// Writes the element-local nodal forces of element `e` to `out`, or
+/// returns its Jacobian when J <= 0 (or not finite; `out` is then left as
+/// it was), from its internal variables `prev` (its slices, see
 /// [`Internal::of`]); the new ones go to `next` (None: a trial update,
-/// nothing stored, as the energy synchronisation needs).
+/// nothing stored, as the energy synchronisation needs). The forces are
+/// written in place: returning the 192-byte array cost a copy per element.
+///
+/// The hourglass forces are evaluated without the shape vectors gamma_k
+/// themselves. With gamma_ka = h_ka / 8 - B_a . d_k, d_k = (h_k . X) / 8
+/// (the element's hourglass moments, [`Model::hourglass_moments`]):
+///
+/// q_k = (h_k . u) / 8 - (F - I) d_k,   w_k = K q_k,
+/// f_a = (M - V0 P) B_a - sum_k h_ka w_k / 8,   M = sum_k w_k (x) d_k,
+///
+/// the same forces as -sum_k gamma_ka w_k, but the h_ka are +-1 constants:
+/// adds instead of multiplies, and the gradient term joins the stress's.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn element_force(
     model: &Model,
     e: usize,
@@ -212,7 +227,8 @@ pub fn element_force(
     activation: &[f64],
     prev: Internal,
     next: Option<InternalMut>,
-) -> Result<[[f64; 3]; 8], f64> {
+    out: &mut [[f64; 3]; 8],
+) -> Result<(), f64> {
     let conn = &model.elements[e];
     let b = &model.gradients[e];
     let (f, f_dot) = deformation_gradient(conn, b, u, v);
@@ -222,27 +238,42 @@ pub fn element_force(
     }
     let (p, _) = element_stress(model, e, f, f_dot, activation, prev, next);
     let v0 = model.volumes[e];
-    let mut out = [[0.0; 3]; 8];
-    for a in 0..8 {
-        let fa = p * DVec3::from_array(b[a]) * (-v0);
-        out[a] = fa.to_array();
-    }
     let k = hourglass_tensor(&model.hourglass_stiffness[e]);
     let ua = conn.map(|n| DVec3::from_array(u[n as usize]));
-    for g in &model.hourglass[e] {
-        let mut q = DVec3::ZERO;
-        for a in 0..8 {
-            q += ua[a] * g[a];
-        }
-        let kq = k * q;
-        for a in 0..8 {
-            let h = kq * (-g[a]);
-            out[a][0] += h.x;
-            out[a][1] += h.y;
-            out[a][2] += h.z;
-        }
+    let moments = &model.hourglass_moments[e];
+    let q = hourglass_modes(&ua, f - DMat3::IDENTITY, moments);
+    let mut m = p * -v0;
+    let mut w = [DVec3::ZERO; 4];
+    for mode in 0..4 {
+        let d = DVec3::from_array(moments[mode]);
+        let wk = k * q[mode];
+        // M += w_k (x) d_k: column j is w_k d_kj.
+        m += DMat3::from_cols(wk * d.x, wk * d.y, wk * d.z);
+        w[mode] = wk * 0.125;
     }
-    Ok(out)
+    for (a, fa) in out.iter_mut().enumerate() {
+        let mut f_a = m * DVec3::from_array(b[a]);
+        for (mode, h) in hex8::HOURGLASS_BASE.iter().enumerate() {
+            f_a -= w[mode] * h[a];
+        }
+        *fa = f_a.to_array();
+    }
+    Ok(())
+}
+
+/// The hourglass modes q_k = sum_a gamma_ka u_a of an element with nodal
+/// displacements `ua`, displacement gradient F - I and hourglass moments
+/// d_k: q_k = (h_k . u) / 8 - (F - I) d_k (see [`element_force`]).
+#[inline]
+pub fn hourglass_modes(
+    ua: &[DVec3; 8],
+    displacement_gradient: DMat3,
+    moments: &[[f64; 3]; 4],
+) -> [DVec3; 4] {
+    let h_dot_u = hex8::hourglass_sums(ua);
+    std::array::from_fn(|k| {
+        h_dot_u[k] * 0.125 - displacement_gradient * DVec3::from_array(moments[k])
+    })
 }
 
 /// The symmetric hourglass stiffness [xx, yy, zz, xy, yz, zx] as a matrix.
@@ -290,8 +321,8 @@ pub fn element_forces_with_internal(
         for (i, o) in out.iter_mut().enumerate() {
             let e = lo + i;
             let slots = next.take_elements(model, e, 1);
-            match element_force(model, e, u, v, activation, prev.of(model, e), Some(slots)) {
-                Ok(f) => *o = f,
+            match element_force(model, e, u, v, activation, prev.of(model, e), Some(slots), o) {
+                Ok(()) => {}
                 Err(j) => {
                     bad = bad.or(Some(InvertedElement {
                         element: e,

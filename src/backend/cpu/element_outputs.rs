@@ -6,7 +6,7 @@ use super::element_forces::{element_stress, Internal};
 use crate::element::hex8;
 use crate::material::{measures, muscle, yeoh};
 use crate::solver::Model;
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
 /// Output fields of one element.
@@ -62,14 +62,13 @@ pub fn element_output(
         act = act.max(activation[fibre.channel as usize]);
     }
     let k = super::element_forces::hourglass_tensor(&model.hourglass_stiffness[e]);
-    let mut hg = 0.0;
-    for g in &model.hourglass[e] {
-        let mut q = DVec3::ZERO;
-        for a in 0..8 {
-            q += DVec3::from_array(u[conn[a] as usize]) * g[a];
-        }
-        hg += q.dot(k * q);
-    }
+    let ua = conn.map(|n| DVec3::from_array(u[n as usize]));
+    let modes = super::element_forces::hourglass_modes(
+        &ua,
+        f - DMat3::IDENTITY,
+        &model.hourglass_moments[e],
+    );
+    let hg: f64 = modes.iter().map(|q| q.dot(k * *q)).sum();
     let mut x = [[0.0; 3]; 8];
     for a in 0..8 {
         let n = conn[a] as usize;

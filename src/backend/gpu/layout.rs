@@ -93,7 +93,7 @@ pub struct StepParams {
 pub struct ElementData {
     pub nodes: [u32; 8],
     pub b: [f32; 24],
-    pub gamma: [f32; 32],
+    pub hg_moments: [f32; 12],
     pub k_hg: [f32; 6],
     pub volume: f32,
     pub fibre_start: u32,
@@ -298,7 +298,7 @@ pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         layout!(ElementData {
             nodes,
             b,
-            gamma,
+            hg_moments,
             k_hg,
             volume,
             fibre_start,

@@ -255,8 +255,8 @@ impl GpuSimulation {
                     }
                 }
                 for m in 0..4 {
-                    for a in 0..8 {
-                        d.gamma[8 * m + a] = model.hourglass[k][m][a] as f32;
+                    for i in 0..3 {
+                        d.hg_moments[3 * m + i] = model.hourglass_moments[k][m][i] as f32;
                     }
                 }
                 d.k_hg = model.hourglass_stiffness[k].map(|x| x as f32);
