@@ -7,7 +7,8 @@
 //       (anchor_force, twin of src/solver/anchors.rs; activation at t(n))
 //     + sum_obstacles f_t (Coulomb friction, friction_force, twin of
 //       DistanceGrid::friction_force; updates the node's stick anchors),
-// v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
+// v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2)
+//          = keep v(n-1/2) + gain f / m,
 // u(n+1)   = u(n) + dt v(n+1/2)   (Kahan-compensated in f32),
 //
 // fixed components keep u = 0, v = 0; prescribed components take their
@@ -189,6 +190,9 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
     let alpha = model.alpha;
     let d = step.dt_velocity;
     let inv_m = 1.0 / m;
+    // keep and gain as in the CPU twin: v(n+1/2) = keep v(n-1/2) + gain f / m.
+    let keep = (1.0 - 0.5 * alpha * d) / (1.0 + 0.5 * alpha * d);
+    let gain = d / (1.0 + 0.5 * alpha * d);
     let f = fi + fe;
     for (var i = 0u; i < 3u; i++) {
         let bit = 1u << i;
@@ -201,7 +205,7 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
             en[i] = 0.0;
             vn[i] = 0.0;
         } else {
-            let new_v = ((1.0 - 0.5 * alpha * d) * vn[i] + d * f[i] * inv_m) / (1.0 + 0.5 * alpha * d);
+            let new_v = keep * vn[i] + gain * (f[i] * inv_m);
             vn[i] = new_v;
             // Kahan: the sum is u - e; e holds what the rounded additions added too much.
             let y = step.dt * new_v - en[i];

@@ -7,7 +7,8 @@
 //!        (`anchor_force`, see [`crate::solver::anchors`]; activation at t(n))
 //!     +  sum_obstacles f_t  (Coulomb friction, `friction_force`, see
 //!        [`crate::solver::contact`]; updates the node's stick anchors)
-//! v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2),
+//! v(n+1/2) = [(1 - alpha D/2) v(n-1/2) + D f / m] / (1 + alpha D/2)
+//!          = keep v(n-1/2) + gain f / m,
 //! u(n+1)   = u(n) + dt v(n+1/2),
 //!
 //! with dt = t(n+1) - t(n) and D = (dt(n-1/2) + dt) / 2 the step between
@@ -143,6 +144,10 @@ pub fn node_update_with_friction(
 ) -> Result<(), DivergedNode> {
     let alpha = model.damping_alpha_per_s;
     let d = step.dt_velocity;
+    // v(n+1/2) = keep v(n-1/2) + gain f / m: the update's two factors,
+    // the same for every node (one division per pass, not three per node).
+    let keep = (1.0 - 0.5 * alpha * d) / (1.0 + 0.5 * alpha * d);
+    let gain = d / (1.0 + 0.5 * alpha * d);
     let per = model.obstacles.len().max(1);
     assert_eq!(
         stick.len(),
@@ -188,8 +193,7 @@ pub fn node_update_with_friction(
                 vn[i] = 0.0;
             } else {
                 let old = vn[i];
-                let new = ((1.0 - 0.5 * alpha * d) * old + d * (fi[i] + fe[i]) * inv_m)
-                    / (1.0 + 0.5 * alpha * d);
+                let new = keep * old + gain * ((fi[i] + fe[i]) * inv_m);
                 let mean = 0.5 * (old + new);
                 v2 += mean * mean;
                 vn[i] = new;
