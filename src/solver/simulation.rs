@@ -217,12 +217,24 @@ impl Simulation {
     }
 
     /// Steps until t = `time` exactly (the last step is shortened).
+    ///
+    /// The steps run on a thread of the pool (the caller waits): each
+    /// pass's parallel loop then starts from inside the pool, where
+    /// handing work to the other threads costs far less than waking them
+    /// from outside twice per step.
     pub fn advance_to(&mut self, time: f64) -> Result<(), SolverError> {
-        while self.state.time < time - 1e-12 * time.abs().max(1e-9) {
-            let remaining = time - self.state.time;
-            self.step_at_most(remaining)?;
+        let run = |sim: &mut Simulation| {
+            while sim.state.time < time - 1e-12 * time.abs().max(1e-9) {
+                let remaining = time - sim.state.time;
+                sim.step_at_most(remaining)?;
+            }
+            Ok(())
+        };
+        if rayon::current_thread_index().is_some() || rayon::current_num_threads() == 1 {
+            run(self)
+        } else {
+            rayon::scope(|_| run(self))
         }
-        Ok(())
     }
 
     /// Element output fields at the current state.
