@@ -3,7 +3,11 @@
 //! the one `glossa simulate` runs: the default tongue's boundary conditions
 //! (`ModelConfig::for_tongue`: fixed sets, obstacles, styloid anchors) and
 //! GGP at 10%. Run with `cargo bench --bench step`; set
-//! GLOSSA_BENCH_THREADS to pin the thread count.
+//! GLOSSA_BENCH_THREADS to pin the thread count. A step is timed on a
+//! thread of the pool, as `glossa simulate` steps; the passes alone are
+//! called from outside it.
+
+use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use glossa::backend::cpu::element_forces::element_forces;
@@ -52,7 +56,18 @@ fn bench_steps(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("{}_{}threads", res.name(), threads));
         group.throughput(Throughput::Elements(n));
         group.sample_size(20);
-        group.bench_function("step", |b| b.iter(|| sim.step().unwrap()));
+        // On a thread of the pool, as `Simulation::advance_to` steps.
+        group.bench_function("step", |b| {
+            b.iter_custom(|iters| {
+                rayon::scope(|_| {
+                    let start = Instant::now();
+                    for _ in 0..iters {
+                        sim.step().unwrap();
+                    }
+                    start.elapsed()
+                })
+            })
+        });
         let u = sim.state.u.clone();
         let v = sim.state.v.clone();
         let act = sim.activations().to_vec();
