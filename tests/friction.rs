@@ -6,25 +6,14 @@
 //! slides freely.
 
 use glossa::material::TissueParams;
-use glossa::mesh::{block, Obstacle};
+use glossa::mesh::block;
 use glossa::solver::model::ContactParams;
 use glossa::solver::{Model, ModelConfig, Simulation};
 
-const G_N: f64 = 9.81;
+mod common;
+use common::{floor, mean_x_displacement};
 
-fn floor() -> Obstacle {
-    Obstacle {
-        name: "floor".into(),
-        vertices: vec![
-            [-0.1, -0.1, 0.0],
-            [0.1, -0.1, 0.0],
-            [0.1, 0.1, 0.0],
-            [-0.1, 0.1, 0.0],
-        ],
-        triangles: vec![[0, 1, 2], [0, 2, 3]],
-        thickness: 0.005,
-    }
-}
+const G_N: f64 = 9.81;
 
 /// Mass-weighted mean x displacement of the block at the times `at` after
 /// the tangential load is applied, for tangential gravity
@@ -51,20 +40,11 @@ fn slide(mu: f64, tan_theta: f64, at: &[f64]) -> Vec<f64> {
     };
     let model = Model::new(&mesh, &config).unwrap();
     let mut sim = Simulation::new(model).unwrap();
-    let total = sim.model.total_mass();
     let settle = 0.05;
     sim.advance_to(settle).unwrap();
     sim.model.damping_alpha_per_s = 0.0;
     sim.model.gravity_m_s2 = [tan_theta * G_N, 0.0, -G_N];
-    let mean_x = |sim: &Simulation| {
-        sim.state
-            .u
-            .iter()
-            .zip(&sim.model.mass)
-            .map(|(u, m)| u[0] * m)
-            .sum::<f64>()
-            / total
-    };
+    let mean_x = |sim: &Simulation| mean_x_displacement(&sim.model, &sim.state.u);
     let x0 = mean_x(&sim);
     at.iter()
         .map(|&t| {

@@ -20,6 +20,8 @@
 //! ~10^4 steps of a damped system whose errors do not grow (mass damping);
 //! the issue asks 1e-3 of the largest displacement.
 
+mod common;
+
 use glossa::backend::cpu::element_forces::{element_forces_with_internal, InternalState};
 use glossa::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use glossa::backend::cpu::node_update::{node_update, node_update_with_friction, NodeStep};
@@ -1247,17 +1249,7 @@ fn friction_and_viscoelasticity_run_on_both_backends() {
 #[test]
 fn friction_on_a_tilted_floor_matches_cpu() {
     let ctx = gpu_or_skip!("friction_on_a_tilted_floor_matches_cpu");
-    let floor = glossa::mesh::Obstacle {
-        name: "floor".into(),
-        vertices: vec![
-            [-0.1, -0.1, 0.0],
-            [0.1, -0.1, 0.0],
-            [0.1, 0.1, 0.0],
-            [-0.1, 0.1, 0.0],
-        ],
-        triangles: vec![[0, 1, 2], [0, 2, 3]],
-        thickness: 0.005,
-    };
+    let floor = common::floor();
     let mesh = glossa::mesh::block([2, 2, 1], [0.01, 0.01, 0.005]);
     for (mu, tan_theta) in [(0.5, 0.3), (0.25, 0.45)] {
         let mut config = ModelConfig {
@@ -1275,14 +1267,7 @@ fn friction_on_a_tilted_floor_matches_cpu() {
         let t_end = 0.1;
         let (cpu, self_diff) = cpu_run_with_conditioning(&model, t_end);
         let (mut gpu, gu) = gpu_run(ctx, &model, t_end);
-        let total = model.total_mass();
-        let mean_x = |u: &[[f64; 3]]| {
-            u.iter()
-                .zip(&model.mass)
-                .map(|(u, m)| u[0] * m)
-                .sum::<f64>()
-                / total
-        };
+        let mean_x = |u: &[[f64; 3]]| common::mean_x_displacement(&model, u);
         let in_contact = cpu
             .stick_anchors()
             .iter()
