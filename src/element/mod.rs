@@ -20,6 +20,15 @@
 //! - Hourglass modes are isochoric to first order, so stabilising them with
 //!   the shear modulus (not the bulk modulus) adds no volumetric stiffness.
 //!
+//! The passes never form the hourglass shape vectors gamma_k = h_k / 8 -
+//! B (h_k . X) / 8. They keep each element's hourglass moments
+//! d_k = (h_k . X) / 8 ([`hex8::hourglass_moments`]) and write the modes
+//! as q_k = (h_k . u) / 8 - (F - I) d_k. The h_k are +-1 patterns, so the
+//! modes and their forces become signed sums of nodal vectors, the part
+//! along B joins the stress term, and an element stores 12 numbers for its
+//! hourglass modes instead of 32 (the test
+//! `hourglass_forces_equal_the_shape_vector_form` checks the two forms).
+//!
 //! Node order is that of VTK and Abaqus C3D8: nodes 0-3 on the face
 //! zeta = -1, counter-clockwise seen from +zeta, nodes 4-7 above them.
 
