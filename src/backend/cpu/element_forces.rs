@@ -205,8 +205,8 @@ pub fn viscous_stress(model: &Model, f: DMat3, h: f64, prev: &[f64], next: &mut 
 /// returns its Jacobian when J <= 0 (or not finite; `out` is then left as
 /// it was), from its internal variables `prev` (its slices, see
 /// [`Internal::of`]); the new ones go to `next` (None: a trial update,
-/// nothing stored, as the energy synchronisation needs). The forces are
-/// written in place: returning the 192-byte array cost a copy per element.
+/// nothing stored, as the energy synchronisation needs). Writing in place
+/// spares a copy of the 192-byte array per element.
 ///
 /// The hourglass forces are evaluated without the shape vectors gamma_k
 /// themselves. With gamma_ka = h_ka / 8 - B_a . d_k, d_k = (h_k . X) / 8
@@ -215,8 +215,9 @@ pub fn viscous_stress(model: &Model, f: DMat3, h: f64, prev: &[f64], next: &mut 
 /// q_k = (h_k . u) / 8 - (F - I) d_k,   w_k = K q_k,
 /// f_a = (M - V0 P) B_a - sum_k h_ka w_k / 8,   M = sum_k w_k (x) d_k,
 ///
-/// the same forces as -sum_k gamma_ka w_k, but the h_ka are +-1 constants:
-/// adds instead of multiplies, and the gradient term joins the stress's.
+/// the same forces as -V0 P B_a - sum_k gamma_ka w_k, but the h_ka are +-1
+/// constants: adds instead of multiplies, and the gradient term joins the
+/// stress's.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn element_force(
