@@ -4,8 +4,8 @@
 
 use glam::{DMat3, DVec3};
 use glossa::backend::cpu::element_forces::{element_forces, hourglass_tensor};
-use glossa::element::hex8;
 use glossa::backend::cpu::node_update::gather_force;
+use glossa::element::hex8;
 use glossa::material::{yeoh, TissueParams};
 use glossa::mesh::{block, Mesh};
 use glossa::solver::boundary::RigidMotion;

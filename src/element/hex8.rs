@@ -178,7 +178,8 @@ pub fn hourglass_vectors(x: &[[f64; 3]; 8], b: &[[f64; 3]; 8]) -> [[f64; 8]; 4] 
     let d = hourglass_moments(x);
     for (k, h) in HOURGLASS_BASE.iter().enumerate() {
         for a in 0..8 {
-            gamma[k][a] = 0.125 * h[a] - (d[k][0] * b[a][0] + d[k][1] * b[a][1] + d[k][2] * b[a][2]);
+            gamma[k][a] =
+                0.125 * h[a] - (d[k][0] * b[a][0] + d[k][1] * b[a][1] + d[k][2] * b[a][2]);
         }
     }
     gamma

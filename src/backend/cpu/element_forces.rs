@@ -322,7 +322,16 @@ pub fn element_forces_with_internal(
         for (i, o) in out.iter_mut().enumerate() {
             let e = lo + i;
             let slots = next.take_elements(model, e, 1);
-            match element_force(model, e, u, v, activation, prev.of(model, e), Some(slots), o) {
+            match element_force(
+                model,
+                e,
+                u,
+                v,
+                activation,
+                prev.of(model, e),
+                Some(slots),
+                o,
+            ) {
                 Ok(()) => {}
                 Err(j) => {
                     bad = bad.or(Some(InvertedElement {
