@@ -170,6 +170,7 @@ impl MuscleParams {
 }
 
 /// Active force-length factor fL, dimensionless, in [0, 1].
+#[inline(always)]
 pub fn force_length(p: &MuscleParams, stretch: f64) -> f64 {
     let l = stretch / p.optimal_stretch;
     if (0.4..0.6).contains(&l) {
@@ -184,6 +185,7 @@ pub fn force_length(p: &MuscleParams, stretch: f64) -> f64 {
 }
 
 /// Passive fibre factor fP, in units of sigma_max.
+#[inline(always)]
 pub fn passive(p: &MuscleParams, stretch: f64) -> f64 {
     let ls = p.passive_linear_stretch;
     if stretch <= 1.0 {
@@ -222,6 +224,7 @@ pub fn passive_energy(p: &MuscleParams, stretch: f64) -> f64 {
 
 /// Force-velocity factor fV for a fibre stretch rate `stretch_rate` (1/s),
 /// <= 1 in shortening.
+#[inline(always)]
 pub fn force_velocity(p: &MuscleParams, stretch_rate: f64) -> f64 {
     let u = stretch_rate / (p.vmax_per_s * p.optimal_stretch);
     if u <= -1.0 {
@@ -275,6 +278,7 @@ pub fn relax_toward(previous: f64, stretch_rate: f64, decay: f64) -> f64 {
 
 /// Nominal fibre stress s(lambda, r, a), Pa, at the fibre stretch lambda
 /// and the contractile rate r (the stretch rate itself in a steady motion).
+#[inline(always)]
 pub fn fibre_nominal_stress(
     p: &MuscleParams,
     stretch: f64,
@@ -287,6 +291,7 @@ pub fn fibre_nominal_stress(
 }
 
 /// Fibre stretch lambda = |F a0| and its rate lambda_dot = (F a0) . (Fdot a0) / lambda.
+#[inline(always)]
 pub fn fibre_stretch(f: DMat3, f_dot: DMat3, a0: DVec3) -> (f64, f64) {
     let fa = f * a0;
     let stretch = fa.length();
@@ -295,6 +300,7 @@ pub fn fibre_stretch(f: DMat3, f_dot: DMat3, a0: DVec3) -> (f64, f64) {
 }
 
 /// The fibre's first Piola-Kirchhoff stress P_f = (s / lambda) (F a0) (x) a0.
+#[inline(always)]
 pub fn fibre_first_piola(f: DMat3, a0: DVec3, nominal_stress: f64, stretch: f64) -> DMat3 {
     let fa = f * a0 * (nominal_stress / stretch);
     // outer(fa, a0): column j is fa * a0[j].

@@ -141,6 +141,7 @@ pub fn trace_ftf(f: DMat3) -> f64 {
 
 /// First Piola-Kirchhoff stress P = dW/dF, Pa (the equilibrium response:
 /// without the viscous stresses of the Prony series).
+#[inline(always)]
 pub fn first_piola(p: &TissueParams, f: DMat3) -> DMat3 {
     let (f_inv_t, j) = inverse_transpose_and_det(f);
     let ln_j = j.ln();
@@ -149,7 +150,7 @@ pub fn first_piola(p: &TissueParams, f: DMat3) -> DMat3 {
 
 /// F^-T and J = det F from the cofactor matrix cof F = J F^-T, whose columns
 /// are cross products of the columns of F (cheaper than det plus inverse).
-#[inline]
+#[inline(always)]
 pub fn inverse_transpose_and_det(f: DMat3) -> (DMat3, f64) {
     let cof = DMat3::from_cols(
         f.y_axis.cross(f.z_axis),
@@ -169,7 +170,7 @@ pub fn first_piola_isochoric(p: &TissueParams, f: DMat3) -> DMat3 {
 
 /// P_iso given F^-T and ln J (J^(-2/3) = exp(-2/3 ln J), which reuses the
 /// logarithm the volumetric part needs).
-#[inline]
+#[inline(always)]
 fn isochoric_from(p: &TissueParams, f: DMat3, f_inv_t: DMat3, ln_j: f64) -> DMat3 {
     let i1 = trace_ftf(f);
     let j23 = (-2.0 / 3.0 * ln_j).exp();

@@ -237,7 +237,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// The force of the anchors on node `n` at displacement `u_n` and half-step
 /// velocity `v_n`, at time `t` (the time of the element pass, t(n)), N.
 /// Term `anchor_force` of the pass `node_update`.
-#[inline]
+#[inline(always)]
 pub fn anchor_force(model: &Model, n: usize, u_n: [f64; 3], v_n: [f64; 3], t: f64) -> [f64; 3] {
     let mut f = [0.0; 3];
     let entries = model.anchors.node_entries(n);

@@ -143,7 +143,7 @@ impl InternalState {
 /// the fibre stretch rate lambda_dot (from v(n - 1/2)) over h
 /// ([`muscle::contractile_rate`]) and the active stress takes fV of the
 /// new rate.
-#[inline]
+#[inline(always)]
 pub fn element_stress(
     model: &Model,
     e: usize,

@@ -13,6 +13,17 @@
 //! Every `check_interval` steps [`stable_time_step`] re-evaluates the
 //! critical step on the current geometry and activation; at output times
 //! [`element_outputs`] evaluates the stress and strain fields and energies.
+//!
+//! # Inlining
+//!
+//! The per-element and per-node helpers that return a stress (a 72-byte
+//! `DMat3`) or a force (`[f64; 3]`) are `#[inline(always)]`. Returned
+//! through memory, such a value is written with 8-byte stores and read
+//! back with 16-byte loads, and each of those loads waits for the stores
+//! to retire (a failed store-to-load forward); inlined, it stays in
+//! registers. On the full tongue this took the element pass from 1.2 to
+//! 1.0 ms and the node pass from 365 to 268 us on one thread, with
+//! bit-identical results (BENCHMARKS.md).
 
 pub mod element_forces;
 pub mod element_outputs;

@@ -39,7 +39,7 @@ pub struct DivergedNode {
 }
 
 /// Gathered element force on node `n`.
-#[inline]
+#[inline(always)]
 pub fn gather_force(model: &Model, forces: &[[[f64; 3]; 8]], n: usize) -> [f64; 3] {
     let mut f = [0.0; 3];
     let lo = model.node_offsets[n] as usize;
@@ -55,7 +55,7 @@ pub fn gather_force(model: &Model, forces: &[[[f64; 3]; 8]], n: usize) -> [f64; 
 
 /// External (gravity and contact) force on node `n` at displacement `u_n`,
 /// and its contact penalty energy. Only surface nodes are tested for contact.
-#[inline]
+#[inline(always)]
 pub fn external_force(
     model: &Model,
     contact_stiffness: &[f64],
