@@ -55,6 +55,18 @@ pub struct Internal<'a> {
 }
 
 impl<'a> Internal<'a> {
+    /// The whole-model buffers `prony` and `rates` (as [`InternalState`]
+    /// holds them), read by an element pass of `model` `h` s after they
+    /// were written.
+    pub fn new(model: &Model, h: f64, prony: &'a [f64], rates: &'a [f64]) -> Internal<'a> {
+        Internal {
+            h,
+            decay: muscle::contractile_decay(&model.muscle, h),
+            prony,
+            rates,
+        }
+    }
+
     /// Element `e`'s slices.
     #[inline]
     pub fn of(&self, model: &Model, e: usize) -> Internal<'a> {
@@ -117,12 +129,7 @@ impl InternalState {
 
     /// As read by an element pass of `model` `h` s after they were written.
     pub fn view(&self, model: &Model, h: f64) -> Internal<'_> {
-        Internal {
-            h,
-            decay: muscle::contractile_decay(&model.muscle, h),
-            prony: &self.prony,
-            rates: &self.rates,
-        }
+        Internal::new(model, h, &self.prony, &self.rates)
     }
 
     /// As written by an element pass.
@@ -294,6 +301,46 @@ pub struct InvertedElement {
     pub jacobian: f64,
 }
 
+/// The pass over the elements `lo .. lo + out.len()`: element `lo + i`
+/// writes `out[i]`, and its new internal variables to its slots of `next`
+/// (which must start at element `lo`'s: [`InternalMut::elements`]).
+/// Returns the lowest-numbered inverted element of the range, the others
+/// still done. The work item of both the thread-pool pass below and the
+/// stepping team ([`super::team`]).
+#[allow(clippy::too_many_arguments)]
+pub fn element_forces_range(
+    model: &Model,
+    lo: usize,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    prev: Internal,
+    mut next: InternalMut,
+    out: &mut [[[f64; 3]; 8]],
+) -> Option<InvertedElement> {
+    let mut bad = None;
+    for (i, o) in out.iter_mut().enumerate() {
+        let e = lo + i;
+        let slots = next.take_elements(model, e, 1);
+        if let Err(j) = element_force(
+            model,
+            e,
+            u,
+            v,
+            activation,
+            prev.of(model, e),
+            Some(slots),
+            o,
+        ) {
+            bad = bad.or(Some(InvertedElement {
+                element: e,
+                jacobian: j,
+            }));
+        }
+    }
+    bad
+}
+
 /// Runs the pass over all elements in parallel: reads the internal
 /// variables `prev`, writes the new ones to `next` (same sizes). On
 /// inversion, reports the lowest-numbered inverted element (deterministic
@@ -316,32 +363,8 @@ pub fn element_forces_with_internal(
         .step_by(CHUNK)
         .map(|lo| (lo, rest.take_elements(model, lo, CHUNK.min(n - lo))))
         .collect();
-    let pass = |(out, (lo, mut next)): (&mut [[[f64; 3]; 8]], (usize, InternalMut))| {
-        // The lowest inverted element of the chunk, the others still done.
-        let mut bad = None;
-        for (i, o) in out.iter_mut().enumerate() {
-            let e = lo + i;
-            let slots = next.take_elements(model, e, 1);
-            match element_force(
-                model,
-                e,
-                u,
-                v,
-                activation,
-                prev.of(model, e),
-                Some(slots),
-                o,
-            ) {
-                Ok(()) => {}
-                Err(j) => {
-                    bad = bad.or(Some(InvertedElement {
-                        element: e,
-                        jacobian: j,
-                    }))
-                }
-            }
-        }
-        bad
+    let pass = |(out, (lo, next)): (&mut [[[f64; 3]; 8]], (usize, InternalMut))| {
+        element_forces_range(model, lo, u, v, activation, prev, next, out)
     };
     let bad = if super::parallel(forces.len()) {
         forces

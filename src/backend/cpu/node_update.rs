@@ -128,6 +128,127 @@ pub fn node_update(
     )
 }
 
+/// The update's constants over one pass: the step and the two factors
+/// of v(n+1/2) = keep v(n-1/2) + gain f / m, the same for every node (one
+/// division per pass, not three per node).
+#[derive(Clone, Copy, Debug)]
+pub struct NodeFactors {
+    pub step: NodeStep,
+    /// (1 - alpha D/2) / (1 + alpha D/2).
+    pub keep: f64,
+    /// D / (1 + alpha D/2), s.
+    pub gain: f64,
+    /// alpha, 1/s.
+    pub alpha: f64,
+    /// Whether any obstacle has friction.
+    pub friction: bool,
+}
+
+impl NodeFactors {
+    pub fn new(model: &Model, step: NodeStep) -> NodeFactors {
+        let alpha = model.damping_alpha_per_s;
+        let d = step.dt_velocity;
+        NodeFactors {
+            step,
+            keep: (1.0 - 0.5 * alpha * d) / (1.0 + 0.5 * alpha * d),
+            gain: d / (1.0 + 0.5 * alpha * d),
+            alpha,
+            friction: model.has_friction(),
+        }
+    }
+}
+
+/// The update of node `n`: its displacement `un`, velocity `vn`, damping
+/// tally `wn` and stick anchors `an` (max(1, obstacles) of them), from the
+/// element forces `forces`. Returns false when the new state is not finite.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn update_node(
+    model: &Model,
+    k: &NodeFactors,
+    forces: &[[[f64; 3]; 8]],
+    contact_stiffness: &[f64],
+    n: usize,
+    un: &mut [f64; 3],
+    vn: &mut [f64; 3],
+    wn: &mut f64,
+    an: &mut [[f64; 3]],
+) -> bool {
+    let step = k.step;
+    let c = model.node_constraint[n];
+    let fi = gather_force(model, forces, n);
+    let (mut fe, _) = external_force(model, contact_stiffness, n, *un);
+    let fa = anchor_force(model, n, *un, *vn, step.time_next - step.dt);
+    fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
+    if k.friction {
+        let ff = friction_force(model, contact_stiffness, n, *un, an);
+        fe = [fe[0] + ff[0], fe[1] + ff[1], fe[2] + ff[2]];
+    }
+    let prescribed = if c.motion_mask != 0 {
+        model.prescribed_displacement(
+            c.motion as usize,
+            model.reference_positions[n],
+            step.time_next,
+        )
+    } else {
+        [0.0; 3]
+    };
+    let inv_m = 1.0 / model.mass[n];
+    let mut v2 = 0.0;
+    for i in 0..3 {
+        let bit = 1u8 << i;
+        if c.motion_mask & bit != 0 {
+            vn[i] = (prescribed[i] - un[i]) / step.dt;
+            un[i] = prescribed[i];
+        } else if c.fixed_mask & bit != 0 {
+            un[i] = 0.0;
+            vn[i] = 0.0;
+        } else {
+            let old = vn[i];
+            let new = k.keep * old + k.gain * ((fi[i] + fe[i]) * inv_m);
+            let mean = 0.5 * (old + new);
+            v2 += mean * mean;
+            vn[i] = new;
+            un[i] += step.dt * new;
+        }
+    }
+    *wn += k.alpha * model.mass[n] * v2 * step.dt_velocity;
+    un.iter().chain(vn.iter()).all(|x| x.is_finite())
+}
+
+/// The pass over the nodes `lo .. lo + u.len()` (`v`, `damping_work` the
+/// same range, `stick` its anchors): the lowest node whose state stopped
+/// being finite, the others still updated. The work item of the stepping
+/// team ([`super::team`]).
+#[allow(clippy::too_many_arguments)]
+pub fn node_update_range(
+    model: &Model,
+    k: &NodeFactors,
+    forces: &[[[f64; 3]; 8]],
+    contact_stiffness: &[f64],
+    lo: usize,
+    u: &mut [[f64; 3]],
+    v: &mut [[f64; 3]],
+    damping_work: &mut [f64],
+    stick: &mut [[f64; 3]],
+) -> Option<DivergedNode> {
+    let per = model.obstacles.len().max(1);
+    let mut bad = None;
+    for (i, (((un, vn), wn), an)) in u
+        .iter_mut()
+        .zip(v.iter_mut())
+        .zip(damping_work.iter_mut())
+        .zip(stick.chunks_mut(per))
+        .enumerate()
+    {
+        let n = lo + i;
+        if !update_node(model, k, forces, contact_stiffness, n, un, vn, wn, an) && bad.is_none() {
+            bad = Some(DivergedNode { node: n });
+        }
+    }
+    bad
+}
+
 /// Runs the pass over all nodes in parallel; `stick` holds the stick
 /// anchors, max(1, obstacles) per node (NaN: not in contact), and is
 /// updated by each node's own update.
@@ -142,19 +263,13 @@ pub fn node_update_with_friction(
     damping_work: &mut [f64],
     stick: &mut [[f64; 3]],
 ) -> Result<(), DivergedNode> {
-    let alpha = model.damping_alpha_per_s;
-    let d = step.dt_velocity;
-    // v(n+1/2) = keep v(n-1/2) + gain f / m: the update's two factors,
-    // the same for every node (one division per pass, not three per node).
-    let keep = (1.0 - 0.5 * alpha * d) / (1.0 + 0.5 * alpha * d);
-    let gain = d / (1.0 + 0.5 * alpha * d);
+    let k = NodeFactors::new(model, step);
     let per = model.obstacles.len().max(1);
     assert_eq!(
         stick.len(),
         u.len() * per,
         "stick anchors: max(1, obstacles) per node"
     );
-    let friction = model.has_friction();
     type Item<'a> = (
         usize,
         (
@@ -163,48 +278,8 @@ pub fn node_update_with_friction(
         ),
     );
     let pass = |(n, (((un, vn), wn), an)): Item| {
-        let c = model.node_constraint[n];
-        let fi = gather_force(model, forces, n);
-        let (mut fe, _) = external_force(model, contact_stiffness, n, *un);
-        let fa = anchor_force(model, n, *un, *vn, step.time_next - step.dt);
-        fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
-        if friction {
-            let ff = friction_force(model, contact_stiffness, n, *un, an);
-            fe = [fe[0] + ff[0], fe[1] + ff[1], fe[2] + ff[2]];
-        }
-        let prescribed = if c.motion_mask != 0 {
-            model.prescribed_displacement(
-                c.motion as usize,
-                model.reference_positions[n],
-                step.time_next,
-            )
-        } else {
-            [0.0; 3]
-        };
-        let inv_m = 1.0 / model.mass[n];
-        let mut v2 = 0.0;
-        for i in 0..3 {
-            let bit = 1u8 << i;
-            if c.motion_mask & bit != 0 {
-                vn[i] = (prescribed[i] - un[i]) / step.dt;
-                un[i] = prescribed[i];
-            } else if c.fixed_mask & bit != 0 {
-                un[i] = 0.0;
-                vn[i] = 0.0;
-            } else {
-                let old = vn[i];
-                let new = keep * old + gain * ((fi[i] + fe[i]) * inv_m);
-                let mean = 0.5 * (old + new);
-                v2 += mean * mean;
-                vn[i] = new;
-                un[i] += step.dt * new;
-            }
-        }
-        *wn += alpha * model.mass[n] * v2 * d;
-        if !(un.iter().chain(vn.iter()).all(|x| x.is_finite())) {
-            return Some(DivergedNode { node: n });
-        }
-        None
+        (!update_node(model, &k, forces, contact_stiffness, n, un, vn, wn, an))
+            .then_some(DivergedNode { node: n })
     };
     let bad = if super::parallel(u.len()) {
         u.par_iter_mut()

@@ -67,15 +67,19 @@ pub fn element_critical_step(model: &Model, e: usize, u: &[[f64; 3]], activation
     2.0 / omega
 }
 
+/// The smaller of two (critical step, element) pairs, the lower element on
+/// a tie: the reduction of [`stable_time_step`], whatever the order.
+#[inline]
+pub fn smaller(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
+    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+        b
+    } else {
+        a
+    }
+}
+
 /// The smallest critical step over all elements, s, and the element that sets it.
 pub fn stable_time_step(model: &Model, u: &[[f64; 3]], activation: &[f64]) -> (f64, usize) {
-    let smaller = |a: (f64, usize), b: (f64, usize)| {
-        if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
-            b
-        } else {
-            a
-        }
-    };
     let step = |e: usize| (element_critical_step(model, e, u, activation), e);
     if super::parallel(model.n_elements) {
         (0..model.n_elements)
