@@ -11,6 +11,24 @@ use crate::backend::cpu::node_update::{
 };
 use crate::backend::cpu::stable_time_step::stable_time_step;
 
+mod team;
+
+/// The node update's timing for the step from t(n) = `time` (step `step`,
+/// the previous one `dt_previous` long) to t(n) + `dt`: D = dt / 2 at the
+/// first step (from rest), (dt(n-1/2) + dt) / 2 after.
+pub(crate) fn node_step(time: f64, step: u64, dt_previous: f64, dt: f64) -> NodeStep {
+    let dt_velocity = if step == 0 {
+        0.5 * dt
+    } else {
+        0.5 * (dt_previous + dt)
+    };
+    NodeStep {
+        time_next: time + dt,
+        dt,
+        dt_velocity,
+    }
+}
+
 /// The evolving state: u(n), v(n - 1/2) and the damping tally.
 #[derive(Clone, Debug)]
 pub struct State {
@@ -168,16 +186,7 @@ impl Simulation {
             });
         }
         std::mem::swap(&mut self.internal, &mut self.internal_next);
-        let dt_velocity = if state.step == 0 {
-            0.5 * dt
-        } else {
-            0.5 * (state.dt_previous + dt)
-        };
-        let step = NodeStep {
-            time_next: state.time + dt,
-            dt,
-            dt_velocity,
-        };
+        let step = node_step(state.time, state.step, state.dt_previous, dt);
         if let Err(bad) = node_update_with_friction(
             model,
             step,
@@ -218,23 +227,25 @@ impl Simulation {
 
     /// Steps until t = `time` exactly (the last step is shortened).
     ///
-    /// The steps run on a thread of the pool (the caller waits): each
-    /// pass's parallel loop then starts from inside the pool, where
-    /// handing work to the other threads costs far less than waking them
-    /// from outside twice per step.
+    /// Called from outside the thread pool on a model large enough for
+    /// parallel passes ([`crate::backend::cpu::parallel`]), the steps run
+    /// on a stepping team of as many threads as the pool has (see
+    /// [`crate::backend::cpu::team`]): the same results to the bit as
+    /// [`Simulation::step`] repeated, without waking the pool twice per
+    /// step. Inside the pool (a sweep's patterns, say) each step's passes
+    /// use the pool as [`Simulation::step`] does.
     pub fn advance_to(&mut self, time: f64) -> Result<(), SolverError> {
-        let run = |sim: &mut Simulation| {
-            while sim.state.time < time - 1e-12 * time.abs().max(1e-9) {
-                let remaining = time - sim.state.time;
-                sim.step_at_most(remaining)?;
-            }
-            Ok(())
-        };
-        if rayon::current_thread_index().is_some() || rayon::current_num_threads() == 1 {
-            run(self)
-        } else {
-            rayon::scope(|_| run(self))
+        let threads = rayon::current_num_threads();
+        if rayon::current_thread_index().is_none()
+            && crate::backend::cpu::parallel(self.model.n_elements)
+        {
+            return self.advance_to_with_threads(time, threads);
         }
+        while self.state.time < time - 1e-12 * time.abs().max(1e-9) {
+            let remaining = time - self.state.time;
+            self.step_at_most(remaining)?;
+        }
+        Ok(())
     }
 
     /// Element output fields at the current state.

@@ -14,6 +14,14 @@
 //! critical step on the current geometry and activation; at output times
 //! [`element_outputs`] evaluates the stress and strain fields and energies.
 //!
+//! Each pass runs on the thread pool as one parallel loop
+//! (`Simulation::step`), or, for many steps at once
+//! (`Simulation::advance_to`), on a [`team`] of threads that claim its work
+//! items and meet at a barrier between passes. Both call the same
+//! per-range functions ([`element_forces::element_forces_range`],
+//! [`node_update::node_update_range`]), so the results are the same to the
+//! bit.
+//!
 //! # Inlining
 //!
 //! The per-element and per-node helpers that return a stress (a 72-byte
@@ -29,6 +37,7 @@ pub mod element_forces;
 pub mod element_outputs;
 pub mod node_update;
 pub mod stable_time_step;
+pub mod team;
 
 use glam::{DMat3, DVec3};
 

@@ -1,0 +1,124 @@
+//! The stepping team (`Simulation::advance_to_with_threads`) against the
+//! step loop (`Simulation::step_at_most` repeated): the same state to the
+//! bit for any number of threads, and the same error, at the same step,
+//! when an element inverts.
+
+use glossa::mesh::tongue::{generate, Resolution};
+use glossa::muscle_names::MuscleName;
+use glossa::solver::control::ActivationCurve;
+use glossa::solver::{Model, ModelConfig, Simulation, SolverError};
+
+/// The coarse default tongue as `glossa simulate` builds it, with GGP and
+/// the styloglossus (its fibres and its styloid anchors) switched on, and
+/// friction on the obstacles so that the stick anchors take part.
+fn model(gravity_m_s2: [f64; 3]) -> Model {
+    let tongue = generate(Resolution::Coarse);
+    let on = |name: &str, level: f64| {
+        (
+            MuscleName::parse(name).unwrap(),
+            ActivationCurve::Ramp {
+                level,
+                start_s: 0.0,
+                rise_s: 0.01,
+            },
+        )
+    };
+    let mut config = ModelConfig {
+        activations: vec![on("GGP", 0.3), on("STY", 0.3)],
+        ..ModelConfig::for_tongue(&tongue)
+    };
+    config.gravity_m_s2 = gravity_m_s2;
+    config.contact.friction_coefficient = 0.3;
+    let mut model = Model::new(&tongue.mesh, &config).unwrap();
+    model.set_anchors(&tongue.mesh, &tongue.anchors).unwrap();
+    model
+}
+
+/// Every number of the state, as bits (NaN stick anchors included).
+fn fingerprint(sim: &Simulation) -> Vec<u64> {
+    let mut bits = vec![
+        sim.state.time.to_bits(),
+        sim.state.step,
+        sim.state.dt_previous.to_bits(),
+        sim.time_step().to_bits(),
+        sim.time_step_stats().min_s.to_bits(),
+        sim.time_step_stats().max_s.to_bits(),
+    ];
+    let vectors = [&sim.state.u, &sim.state.v, &sim.stick_anchors().to_vec()];
+    for v in vectors {
+        bits.extend(v.iter().flatten().map(|x| x.to_bits()));
+    }
+    bits.extend(sim.state.damping_work.iter().map(|x| x.to_bits()));
+    let internal = sim.internal_state();
+    bits.extend(internal.prony.iter().map(|x| x.to_bits()));
+    bits.extend(internal.rates.iter().map(|x| x.to_bits()));
+    bits.extend(sim.activations().iter().map(|x| x.to_bits()));
+    bits
+}
+
+/// Steps one at a time until `time`, as `advance_to` does without a team.
+fn step_loop(sim: &mut Simulation, time: f64) -> Result<(), SolverError> {
+    while sim.state.time < time - 1e-12 * time.abs().max(1e-9) {
+        let remaining = time - sim.state.time;
+        sim.step_at_most(remaining)?;
+    }
+    Ok(())
+}
+
+#[test]
+fn team_steps_equal_the_step_loop_to_the_bit() {
+    let reference_model = model([0.0, 0.0, -9.81]);
+    let mut reference = Simulation::new(reference_model.clone()).unwrap();
+    let dt = reference.time_step();
+    // Two calls that end between steps (the last step of each shortened)
+    // and cross several time-step checks (every 25 steps by default).
+    let stops = [40.5 * dt, 97.25 * dt];
+    let mut want = Vec::new();
+    for &t in &stops {
+        step_loop(&mut reference, t).unwrap();
+        want.push(fingerprint(&reference));
+    }
+    assert!(reference.state.u.iter().flatten().any(|x| x.abs() > 1e-6));
+    for threads in [1, 2, 3] {
+        let mut sim = Simulation::new(reference_model.clone()).unwrap();
+        for (&t, want) in stops.iter().zip(&want) {
+            sim.advance_to_with_threads(t, threads).unwrap();
+            let got = fingerprint(&sim);
+            assert_eq!(got.len(), want.len());
+            let first = got.iter().zip(want).position(|(a, b)| a != b);
+            assert_eq!(
+                first, None,
+                "{threads} threads at t = {t}: first difference at entry {first:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn team_stops_on_an_inverted_element_as_the_step_loop_does() {
+    // A thousand-fold gravity crushes the tongue onto its insertions.
+    let crushing = model([0.0, 0.0, -1.0e5]);
+    let mut reference = Simulation::new(crushing.clone()).unwrap();
+    let long = 2000.0 * reference.time_step();
+    let want_error = step_loop(&mut reference, long).expect_err("the tongue should invert");
+    assert!(
+        matches!(want_error, SolverError::ElementInverted { .. }),
+        "{want_error}"
+    );
+    let want = fingerprint(&reference);
+    for threads in [2, 3] {
+        let mut sim = Simulation::new(crushing.clone()).unwrap();
+        let error = sim
+            .advance_to_with_threads(long, threads)
+            .expect_err("the tongue should invert");
+        assert_eq!(
+            error.to_string(),
+            want_error.to_string(),
+            "{threads} threads"
+        );
+        assert!(
+            fingerprint(&sim) == want,
+            "{threads} threads: the state at the error differs"
+        );
+    }
+}
