@@ -3,9 +3,12 @@
 //! the one `glossa simulate` runs: the default tongue's boundary conditions
 //! (`ModelConfig::for_tongue`: fixed sets, obstacles, styloid anchors) and
 //! GGP at 10%. Run with `cargo bench --bench step`; set
-//! GLOSSA_BENCH_THREADS to pin the thread count. A step is timed on a
-//! thread of the pool, as `glossa simulate` steps; the passes alone are
-//! called from outside it.
+//! GLOSSA_BENCH_THREADS to pin the thread count. `step` is one
+//! `Simulation::step` on a thread of the pool (its passes on the pool, as
+//! a sweep's patterns step); `team_step` is a step of
+//! `Simulation::advance_to_with_threads` (the stepping team, as
+//! `glossa simulate` steps); the passes alone are called from outside the
+//! pool.
 
 use std::time::Instant;
 
@@ -66,6 +69,20 @@ fn bench_steps(c: &mut Criterion) {
                     }
                     start.elapsed()
                 })
+            })
+        });
+        // Many steps per call on the stepping team, as `glossa simulate`
+        // runs them: criterion's `iters` steps' worth of time, the duration
+        // scaled to the steps actually taken (the step adapts).
+        group.bench_function("team_step", |b| {
+            b.iter_custom(|iters| {
+                let (t0, n0) = (sim.state.time, sim.state.step);
+                let start = Instant::now();
+                sim.advance_to_with_threads(t0 + iters as f64 * sim.time_step(), threads)
+                    .unwrap();
+                let elapsed = start.elapsed();
+                let steps = (sim.state.step - n0).max(1);
+                elapsed.mul_f64(iters as f64 / steps as f64)
             })
         });
         let u = sim.state.u.clone();

@@ -7,8 +7,9 @@
 //! next loop must wake it (a system call for the waker, tens of
 //! microseconds before the sleeper takes its share), and the thread that
 //! finishes its half first waits on the other's last work item (256
-//! elements, about 40 us). On 2 cores that made a 2-thread step 1.35 to
-//! 1.6 times faster than a 1-thread step instead of twice.
+//! elements, about 40 us). On 2 cores that made a 2-thread step only 1.1
+//! to 1.5 times faster than a 1-thread step (BENCHMARKS.md), though two
+//! 1-thread passes run side by side as fast as one alone.
 //!
 //! The team keeps its threads busy for a whole [`Simulation::advance_to`]:
 //! each pass is cut into small work items that the threads claim from a
