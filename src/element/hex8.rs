@@ -154,7 +154,7 @@ pub fn hourglass_moments(x: &[[f64; 3]; 8]) -> [[f64; 3]; 4] {
 
 /// The sums h_k . u = sum_a h_ka u_a of eight nodal vectors for the four
 /// hourglass base vectors (signed sums: every h_ka is +-1).
-#[inline]
+#[inline(always)]
 pub fn hourglass_sums(u: &[glam::DVec3; 8]) -> [glam::DVec3; 4] {
     // Shared partial sums of the sign patterns of HOURGLASS_BASE.
     let (s01, d01) = (u[0] + u[1], u[0] - u[1]);

@@ -177,11 +177,12 @@ impl DistanceGrid {
 
     /// As [`DistanceGrid::sample`], but `None` also where the grid proves
     /// the point at least a cell diagonal away from the surface (no contact).
+    #[inline(always)]
     pub fn sample_near(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
         self.sample_impl(p, true)
     }
 
-    #[inline]
+    #[inline(always)]
     fn sample_impl(&self, p: [f64; 3], near_only: bool) -> Option<(f64, [f64; 3])> {
         let mut cell = [0u32; 3];
         let mut w = [0.0; 3];
@@ -226,6 +227,7 @@ impl DistanceGrid {
 
     /// The penalty force on a node at `p` with contact stiffness `k` (N/m),
     /// and the penalty energy 1/2 k d^2. Zero when not penetrating.
+    #[inline(always)]
     pub fn penalty_force(&self, p: [f64; 3], k: f64) -> ([f64; 3], f64) {
         match self.sample_near(p) {
             Some((d, g)) if d < 0.0 && d > -self.thickness_m => {

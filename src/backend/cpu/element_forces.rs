@@ -247,7 +247,10 @@ pub fn element_force(
     let (p, _) = element_stress(model, e, f, f_dot, activation, prev, next);
     let v0 = model.volumes[e];
     let k = hourglass_tensor(&model.hourglass_stiffness[e]);
-    let ua = conn.map(|n| DVec3::from_array(u[n as usize]));
+    let mut ua = [DVec3::ZERO; 8];
+    for (x, &n) in ua.iter_mut().zip(conn) {
+        *x = DVec3::from_array(u[n as usize]);
+    }
     let moments = &model.hourglass_moments[e];
     let q = hourglass_modes(&ua, f - DMat3::IDENTITY, moments);
     let mut m = p * -v0;
@@ -272,20 +275,24 @@ pub fn element_force(
 /// The hourglass modes q_k = sum_a gamma_ka u_a of an element with nodal
 /// displacements `ua`, displacement gradient F - I and hourglass moments
 /// d_k: q_k = (h_k . u) / 8 - (F - I) d_k (see [`element_force`]).
-#[inline]
+#[inline(always)]
 pub fn hourglass_modes(
     ua: &[DVec3; 8],
     displacement_gradient: DMat3,
     moments: &[[f64; 3]; 4],
 ) -> [DVec3; 4] {
     let h_dot_u = hex8::hourglass_sums(ua);
-    std::array::from_fn(|k| {
-        h_dot_u[k] * 0.125 - displacement_gradient * DVec3::from_array(moments[k])
-    })
+    // A loop, not `array::from_fn`: the latter stayed out of line and read
+    // the gradient back from memory (a store-forwarding stall per mode).
+    let mut q = [DVec3::ZERO; 4];
+    for (k, qk) in q.iter_mut().enumerate() {
+        *qk = h_dot_u[k] * 0.125 - displacement_gradient * DVec3::from_array(moments[k]);
+    }
+    q
 }
 
 /// The symmetric hourglass stiffness [xx, yy, zz, xy, yz, zx] as a matrix.
-#[inline]
+#[inline(always)]
 pub fn hourglass_tensor(k: &[f64; 6]) -> DMat3 {
     DMat3::from_cols(
         DVec3::new(k[0], k[3], k[5]),

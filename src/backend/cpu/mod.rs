@@ -53,7 +53,7 @@ pub fn parallel(n: usize) -> bool {
 
 /// The mean deformation gradient F = I + sum_a u_a (x) B_a of element `e`
 /// and its rate Fdot = sum_a v_a (x) B_a.
-#[inline]
+#[inline(always)]
 pub fn deformation_gradient(
     conn: &[u32; 8],
     b: &[[f64; 3]; 8],
