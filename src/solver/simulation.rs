@@ -3,11 +3,11 @@
 use super::contact::contact_stiffness;
 use super::{Model, SolverError};
 use crate::backend::cpu::element_forces::{
-    element_force, element_forces_with_internal, Internal, InternalState,
+    element_force, element_forces_with_internal, Internal, InternalState, InvertedElement,
 };
 use crate::backend::cpu::element_outputs::{element_outputs, ElementOutput};
 use crate::backend::cpu::node_update::{
-    external_force, gather_force, node_update_with_friction, NodeStep,
+    external_force, gather_force, node_update_with_friction, DivergedNode, NodeStep,
 };
 use crate::backend::cpu::stable_time_step::stable_time_step;
 
@@ -26,6 +26,47 @@ pub(crate) fn node_step(time: f64, step: u64, dt_previous: f64, dt: f64) -> Node
         time_next: time + dt,
         dt,
         dt_velocity,
+    }
+}
+
+/// Whether a run at t = `time` is still short of `target` (by more than
+/// the rounding of the times summed so far): the step loops' condition.
+fn short_of(time: f64, target: f64) -> bool {
+    time < target - 1e-12 * target.abs().max(1e-9)
+}
+
+/// Counts a finished step toward the next check of the stable step
+/// (every `check_interval` steps, none with a fixed dt): true, and the
+/// count restarted, when one is due.
+fn check_due(model: &Model, steps_since_check: &mut u32) -> bool {
+    *steps_since_check += 1;
+    let due = *steps_since_check >= model.time_step.check_interval
+        && model.time_step.fixed_dt_s.is_none();
+    if due {
+        *steps_since_check = 0;
+    }
+    due
+}
+
+/// The error of an element pass that found `bad` inverted in the step
+/// from t(n) = `time` (step `step`, `dt` long).
+fn inverted(model: &Model, bad: InvertedElement, time: f64, step: u64, dt: f64) -> SolverError {
+    SolverError::ElementInverted {
+        element: model.element_ids[bad.element],
+        time_s: time,
+        step,
+        jacobian: bad.jacobian,
+        dt_s: dt,
+    }
+}
+
+/// The error of a node update whose node `bad` diverged in the step from
+/// t(n) = `time` (step `step`).
+fn diverged(model: &Model, bad: DivergedNode, time: f64, step: u64) -> SolverError {
+    SolverError::Diverged {
+        node: model.node_ids[bad.node],
+        time_s: time,
+        step,
     }
 }
 
@@ -177,13 +218,7 @@ impl Simulation {
             self.internal_next.view_mut(),
             &mut self.forces,
         ) {
-            return Err(SolverError::ElementInverted {
-                element: model.element_ids[bad.element],
-                time_s: state.time,
-                step: state.step,
-                jacobian: bad.jacobian,
-                dt_s: dt,
-            });
+            return Err(inverted(model, bad, state.time, state.step, dt));
         }
         std::mem::swap(&mut self.internal, &mut self.internal_next);
         let step = node_step(state.time, state.step, state.dt_previous, dt);
@@ -197,20 +232,12 @@ impl Simulation {
             &mut state.damping_work,
             &mut self.stick,
         ) {
-            return Err(SolverError::Diverged {
-                node: model.node_ids[bad.node],
-                time_s: state.time,
-                step: state.step,
-            });
+            return Err(diverged(model, bad, state.time, state.step));
         }
         state.time += dt;
         state.step += 1;
         state.dt_previous = dt;
-        self.steps_since_check += 1;
-        if self.steps_since_check >= model.time_step.check_interval
-            && model.time_step.fixed_dt_s.is_none()
-        {
-            self.steps_since_check = 0;
+        if check_due(model, &mut self.steps_since_check) {
             model.activations_at(state.time, &mut self.activation);
             let (critical, _) = stable_time_step(model, &state.u, &self.activation);
             self.dt = model.time_step.safety * critical;
@@ -235,13 +262,16 @@ impl Simulation {
     /// step. Inside the pool (a sweep's patterns, say) each step's passes
     /// use the pool as [`Simulation::step`] does.
     pub fn advance_to(&mut self, time: f64) -> Result<(), SolverError> {
+        if !short_of(self.state.time, time) {
+            return Ok(());
+        }
         let threads = rayon::current_num_threads();
         if rayon::current_thread_index().is_none()
             && crate::backend::cpu::parallel(self.model.n_elements)
         {
             return self.advance_to_with_threads(time, threads);
         }
-        while self.state.time < time - 1e-12 * time.abs().max(1e-9) {
+        while short_of(self.state.time, time) {
             let remaining = time - self.state.time;
             self.step_at_most(remaining)?;
         }

@@ -310,7 +310,7 @@ pub struct InvertedElement {
 
 /// The pass over the elements `lo .. lo + out.len()`: element `lo + i`
 /// writes `out[i]`, and its new internal variables to its slots of `next`
-/// (which must start at element `lo`'s: [`InternalMut::elements`]).
+/// (which must start at element `lo`'s slots).
 /// Returns the lowest-numbered inverted element of the range, the others
 /// still done. The work item of both the thread-pool pass below and the
 /// stepping team ([`super::team`]).

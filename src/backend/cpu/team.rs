@@ -145,14 +145,6 @@ impl<'a, T> SharedSlice<'a, T> {
         SharedSlice { cells }
     }
 
-    pub fn len(&self) -> usize {
-        self.cells.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.cells.is_empty()
-    }
-
     /// Elements `lo .. hi`, to write.
     ///
     /// # Safety

@@ -15,9 +15,10 @@
 //! simulation. An inverted element or a diverged node is recorded before
 //! the barrier that ends its pass, and every thread stops after it.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
-use super::{node_step, Simulation};
+use super::{check_due, diverged, inverted, node_step, short_of, Simulation};
 use crate::backend::cpu::element_forces::{
     element_forces_range, Internal, InternalMut, InvertedElement,
 };
@@ -32,16 +33,39 @@ pub const ELEMENTS_PER_ITEM: usize = 64;
 /// Nodes per work item of the node pass.
 pub const NODES_PER_ITEM: usize = 256;
 
-/// The lower of two optional reports, by index.
-fn lower<T: Copy>(slot: &Mutex<Option<T>>, new: T, index: impl Fn(&T) -> usize) {
-    let mut s = slot.lock().unwrap_or_else(|p| p.into_inner());
-    if s.as_ref().is_none_or(|old| index(&new) < index(old)) {
-        *s = Some(new);
-    }
+/// The lowest-numbered failure of a pass (an inverted element, a diverged
+/// node) that any thread found. Read after every pass by every thread, so
+/// the common answer, none, is one atomic load; the lock is taken only
+/// when something failed.
+struct Failure<T> {
+    any: AtomicBool,
+    lowest: Mutex<Option<T>>,
 }
 
-fn read<T: Copy>(slot: &Mutex<T>) -> T {
-    *slot.lock().unwrap_or_else(|p| p.into_inner())
+impl<T: Copy> Failure<T> {
+    fn new() -> Failure<T> {
+        Failure {
+            any: AtomicBool::new(false),
+            lowest: Mutex::new(None),
+        }
+    }
+
+    /// Keeps `new` if it is the lowest so far by `index`.
+    fn record(&self, new: T, index: impl Fn(&T) -> usize) {
+        let mut lowest = self.lowest.lock().unwrap_or_else(|p| p.into_inner());
+        if lowest.as_ref().is_none_or(|old| index(&new) < index(old)) {
+            *lowest = Some(new);
+        }
+        self.any.store(true, Ordering::Relaxed);
+    }
+
+    /// The lowest failure recorded before the last barrier.
+    fn get(&self) -> Option<T> {
+        if !self.any.load(Ordering::Relaxed) {
+            return None;
+        }
+        *self.lowest.lock().unwrap_or_else(|p| p.into_inner())
+    }
 }
 
 impl Simulation {
@@ -63,8 +87,6 @@ impl Simulation {
         let per = model.obstacles.len().max(1);
         let element_items = n_elements.div_ceil(ELEMENTS_PER_ITEM);
         let node_items = n_nodes.div_ceil(NODES_PER_ITEM);
-        let check_interval = model.time_step.check_interval;
-        let adaptive = model.time_step.fixed_dt_s.is_none();
         let safety = model.time_step.safety;
 
         // The two internal-variable buffers: a pass reads `cur` and
@@ -91,8 +113,8 @@ impl Simulation {
             WorkItems::default(),
             WorkItems::default(),
         );
-        let inverted: Mutex<Option<InvertedElement>> = Mutex::new(None);
-        let diverged: Mutex<Option<DivergedNode>> = Mutex::new(None);
+        let inverted_at: Failure<InvertedElement> = Failure::new();
+        let diverged_at: Failure<DivergedNode> = Failure::new();
         let critical: Mutex<(f64, usize)> = Mutex::new((f64::INFINITY, usize::MAX));
 
         /// What a thread knows of the run when it stops; the first
@@ -124,7 +146,7 @@ impl Simulation {
         let run = |leader: bool, activation: &mut Vec<f64>| -> (Clock, Result<(), SolverError>) {
             let _guard = PoisonOnPanic(&barrier);
             let mut c = start;
-            while c.time < time - 1e-12 * time.abs().max(1e-9) {
+            while short_of(c.time, time) {
                 let dt = c.dt.min(time - c.time);
                 model.activations_at(c.time, activation);
                 // 1. Element forces.
@@ -159,7 +181,7 @@ impl Simulation {
                         if let Some(bad) = element_forces_range(
                             model, lo, u_all, v_all, activation, prev, next, out,
                         ) {
-                            lower(&inverted, bad, |b| b.element);
+                            inverted_at.record(bad, |b| b.element);
                         }
                     }
                 }
@@ -172,15 +194,8 @@ impl Simulation {
                     *critical.lock().unwrap_or_else(|p| p.into_inner()) =
                         (f64::INFINITY, usize::MAX);
                 }
-                if let Some(bad) = read(&inverted) {
-                    let error = SolverError::ElementInverted {
-                        element: model.element_ids[bad.element],
-                        time_s: c.time,
-                        step: c.step,
-                        jacobian: bad.jacobian,
-                        dt_s: dt,
-                    };
-                    return (c, Err(error));
+                if let Some(bad) = inverted_at.get() {
+                    return (c, Err(inverted(model, bad, c.time, c.step, dt)));
                 }
                 c.cur = 1 - c.cur;
                 // 2. Node update.
@@ -206,7 +221,7 @@ impl Simulation {
                         if let Some(bad) =
                             node_update_range(model, &k, forces_all, contact_k, lo, un, vn, wn, an)
                         {
-                            lower(&diverged, bad, |b| b.node);
+                            diverged_at.record(bad, |b| b.node);
                         }
                     }
                 }
@@ -216,21 +231,14 @@ impl Simulation {
                     // element pass's barrier.
                     node_work.reset();
                 }
-                if let Some(bad) = read(&diverged) {
-                    let error = SolverError::Diverged {
-                        node: model.node_ids[bad.node],
-                        time_s: c.time,
-                        step: c.step,
-                    };
-                    return (c, Err(error));
+                if let Some(bad) = diverged_at.get() {
+                    return (c, Err(diverged(model, bad, c.time, c.step)));
                 }
                 c.time += dt;
                 c.step += 1;
                 c.dt_previous = dt;
-                c.steps_since_check += 1;
                 // 3. The stable time step, on check steps.
-                if c.steps_since_check >= check_interval && adaptive {
-                    c.steps_since_check = 0;
+                if check_due(model, &mut c.steps_since_check) {
                     model.activations_at(c.time, activation);
                     // SAFETY: nobody writes u until the next node pass.
                     let u_all = unsafe { u.get() };
@@ -248,7 +256,7 @@ impl Simulation {
                         *all = smaller(*all, mine);
                     }
                     barrier.wait();
-                    c.dt = safety * read(&critical).0;
+                    c.dt = safety * critical.lock().unwrap_or_else(|p| p.into_inner()).0;
                     c.min_dt = c.min_dt.min(c.dt);
                     c.max_dt = c.max_dt.max(c.dt);
                 }
