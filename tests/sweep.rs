@@ -287,3 +287,64 @@ fn activation_dynamics_turn_a_sweeps_levels_into_excitations() {
         "{e}"
     );
 }
+
+/// `vtu = true` leaves each pattern's final frame, with the fields of a
+/// simulation's frames, and the frame agrees with the pattern's row.
+#[test]
+fn a_sweep_writes_each_patterns_final_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = sweep_text(
+        tmp.path(),
+        "kind = \"list\"\npatterns = [{ GGP = 0.0 }, { GGP = 0.1 }]",
+    )
+    .replace("batch_size = 4", "batch_size = 4\nvtu = true");
+    let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
+    assert_eq!(sweep.run(&cpu(None, false)).unwrap().ran, 2);
+    let mut rows = read_rows(&tmp.path().join("rows.jsonl")).unwrap();
+    rows.sort_by_key(|r| r.pattern);
+    for (id, level) in [(0usize, 0.0), (1, 0.1)] {
+        let path = tmp.path().join(format!("frames/pattern_{id:06}.vtu"));
+        let frame = glossa::mesh::vtu::read_frame(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(frame.cells.len(), 780);
+        let (nc, u) = &frame.point_data["displacement"];
+        assert_eq!((*nc, u.len()), (3, 3 * frame.points.len()));
+        for name in [
+            "von_mises_strain",
+            "von_mises_stress",
+            "fibre_stretch",
+            "activation",
+        ] {
+            let (nc, values) = &frame.cell_data[name];
+            assert_eq!((*nc, values.len()), (1, 780), "{name}");
+        }
+        let max_u_mm = u
+            .chunks(3)
+            .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+            .fold(0.0, f64::max)
+            * 1e3;
+        let row = &rows[id];
+        assert_eq!(row.pattern, id);
+        assert!(
+            (max_u_mm - row.max_displacement_mm).abs() <= 1e-6 * row.max_displacement_mm.max(1e-3),
+            "pattern {id}: frame {max_u_mm} mm, row {} mm",
+            row.max_displacement_mm
+        );
+        let max_of = |name: &str| {
+            frame.cell_data[name]
+                .1
+                .iter()
+                .copied()
+                .fold(f64::MIN, f64::max)
+        };
+        // Fields are written as Float32.
+        assert_eq!(max_of("activation"), level as f32 as f64, "pattern {id}");
+        let stretch = &frame.cell_data["fibre_stretch"].1;
+        let moved = stretch.iter().any(|&l| (l - 1.0).abs() > 1e-6);
+        assert_eq!(
+            moved,
+            level > 0.0,
+            "pattern {id}: fibres stretched only when active"
+        );
+    }
+}

@@ -35,7 +35,7 @@
 //!
 //! [output]
 //! dir = "out/sweep"
-//! vtu = false                     # final frame of every pattern
+//! vtu = false                     # frames/pattern_NNNNNN.vtu: each pattern's final frame
 //! batch_size = 64                 # patterns per GPU batch
 //! ```
 //!
@@ -183,6 +183,8 @@ fn default_max() -> f64 {
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
     pub dir: PathBuf,
+    /// Write each pattern's final state as `frames/pattern_NNNNNN.vtu`, with
+    /// the fields of a simulation's frames ([`crate::output::write_frame_of`]).
     pub vtu: bool,
     pub batch_size: usize,
 }
@@ -979,40 +981,8 @@ impl Sweep {
         let frames = dir.join("frames");
         std::fs::create_dir_all(&frames).map_err(io(&frames))?;
         let path = frames.join(format!("pattern_{id:06}.vtu"));
-        let positions: Vec<[f64; 3]> = self
-            .mesh
-            .nodes
-            .iter()
-            .zip(u)
-            .map(|(x, d)| [x[0] + d[0], x[1] + d[1], x[2] + d[2]])
-            .collect();
-        let disp: Vec<f64> = u.iter().flatten().copied().collect();
-        let strain: Vec<f64> = outputs.iter().map(|o| o.von_mises_strain).collect();
-        let stress: Vec<f64> = outputs.iter().map(|o| o.von_mises_stress).collect();
-        use crate::mesh::vtu::{write_frame, Field};
-        write_frame(
-            &path,
-            &self.mesh,
-            &positions,
-            &[Field {
-                name: "displacement",
-                components: 3,
-                values: &disp,
-            }],
-            &[
-                Field {
-                    name: "von_mises_strain",
-                    components: 1,
-                    values: &strain,
-                },
-                Field {
-                    name: "von_mises_stress",
-                    components: 1,
-                    values: &stress,
-                },
-            ],
-        )
-        .map_err(io(&path))
+        crate::output::write_frame_of(&path, &self.mesh, &self.mesh.nodes, u, outputs)
+            .map_err(io(&path))
     }
 }
 
