@@ -12,6 +12,36 @@ pub const NODE_NATURAL: [[f64; 3]; 8] = [
     [-1.0, 1.0, 1.0],
 ];
 
+/// The six faces of the hexahedron (VTK cell type 12 order of nodes), each
+/// ordered so that its right-hand normal points out of a positively
+/// oriented element: zeta = -1, zeta = +1, eta = -1, xi = +1, eta = +1,
+/// xi = -1.
+pub const FACES: [[usize; 4]; 6] = [
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [1, 2, 6, 5],
+    [2, 3, 7, 6],
+    [3, 0, 4, 7],
+];
+
+/// The element (i, j, k) of a structured grid whose node (i, j, k) is
+/// `node(i, j, k)`, in this element's node order (the order of
+/// [`NODE_NATURAL`], i along xi, j along eta, k along zeta).
+pub fn grid_cell(
+    i: usize,
+    j: usize,
+    k: usize,
+    node: impl Fn(usize, usize, usize) -> u32,
+) -> [u32; 8] {
+    let mut cell = [0; 8];
+    for (c, xi) in cell.iter_mut().zip(NODE_NATURAL) {
+        let step = |x: f64| usize::from(x > 0.0);
+        *c = node(i + step(xi[0]), j + step(xi[1]), k + step(xi[2]));
+    }
+    cell
+}
+
 /// The four hourglass base vectors h_k (Flanagan & Belytschko 1981): the
 /// nodal patterns xi*eta, eta*zeta, zeta*xi and xi*eta*zeta, which one-point
 /// integration cannot see.

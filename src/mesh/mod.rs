@@ -455,16 +455,8 @@ pub fn block(n: [usize; 3], l: [f64; 3]) -> Mesh {
     for k in 0..n[2] {
         for j in 0..n[1] {
             for i in 0..n[0] {
-                mesh.elements.push([
-                    idx(i, j, k),
-                    idx(i + 1, j, k),
-                    idx(i + 1, j + 1, k),
-                    idx(i, j + 1, k),
-                    idx(i, j, k + 1),
-                    idx(i + 1, j, k + 1),
-                    idx(i + 1, j + 1, k + 1),
-                    idx(i, j + 1, k + 1),
-                ]);
+                mesh.elements
+                    .push(crate::element::hex8::grid_cell(i, j, k, &idx));
             }
         }
     }

@@ -724,16 +724,8 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
     for k in 0..nk {
         for j in 0..nj {
             for i in 0..ni {
-                mesh.elements.push([
-                    node(i, j, k),
-                    node(i + 1, j, k),
-                    node(i + 1, j + 1, k),
-                    node(i, j + 1, k),
-                    node(i, j, k + 1),
-                    node(i + 1, j, k + 1),
-                    node(i + 1, j + 1, k + 1),
-                    node(i, j + 1, k + 1),
-                ]);
+                mesh.elements
+                    .push(crate::element::hex8::grid_cell(i, j, k, &node));
                 params.push([
                     (i as f64 + 0.5) / ni as f64,
                     (2 * j as isize + 1 - nj as isize) as f64 / nj as f64,
@@ -1185,18 +1177,9 @@ fn pharynx(samples: &[[f64; 3]]) -> Obstacle {
 
 /// Boundary nodes with their outward (area-weighted) normals.
 fn boundary_normals(mesh: &Mesh) -> BTreeMap<u32, [f64; 3]> {
-    // Faces of the hex8, ordered so that the normal points out of the element.
-    const FACES: [[usize; 4]; 6] = [
-        [0, 3, 2, 1],
-        [4, 5, 6, 7],
-        [0, 1, 5, 4],
-        [2, 3, 7, 6],
-        [1, 2, 6, 5],
-        [0, 4, 7, 3],
-    ];
     let mut count: BTreeMap<[u32; 4], (u32, [u32; 4])> = BTreeMap::new();
     for conn in &mesh.elements {
-        for f in FACES {
+        for f in crate::element::hex8::FACES {
             let face = [conn[f[0]], conn[f[1]], conn[f[2]], conn[f[3]]];
             let mut key = face;
             key.sort_unstable();

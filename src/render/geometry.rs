@@ -5,17 +5,6 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// The six faces of a VTK hexahedron (cell type 12), each ordered so that
-/// its right-hand normal points out of a positively oriented element.
-pub const HEX_FACES: [[usize; 4]; 6] = [
-    [0, 3, 2, 1],
-    [4, 5, 6, 7],
-    [0, 1, 5, 4],
-    [1, 2, 6, 5],
-    [2, 3, 7, 6],
-    [3, 0, 4, 7],
-];
-
 /// Six tetrahedra around the 0-6 diagonal that fill a hexahedron; used to
 /// slice an element with a plane into exact (piecewise linear) polygons.
 const HEX_TETS: [[usize; 4]; 6] = [
@@ -154,7 +143,7 @@ pub fn boundary_faces(cells: &[[u32; 8]], subset: Option<&[bool]>) -> Vec<(usize
         if !inside(e) {
             continue;
         }
-        for f in HEX_FACES {
+        for f in crate::element::hex8::FACES {
             let q = [c[f[0]], c[f[1]], c[f[2]], c[f[3]]];
             let mut key = q;
             key.sort_unstable();

@@ -723,17 +723,9 @@ impl Model {
 /// Marks the nodes of boundary faces: the quadrilateral faces that belong to
 /// exactly one hexahedron.
 pub fn surface_nodes(mesh: &Mesh) -> Vec<bool> {
-    const FACES: [[usize; 4]; 6] = [
-        [0, 3, 2, 1],
-        [4, 5, 6, 7],
-        [0, 1, 5, 4],
-        [1, 2, 6, 5],
-        [2, 3, 7, 6],
-        [3, 0, 4, 7],
-    ];
     let mut count: std::collections::HashMap<[u32; 4], u32> = std::collections::HashMap::new();
     for conn in &mesh.elements {
-        for f in FACES {
+        for f in crate::element::hex8::FACES {
             let mut key = f.map(|a| conn[a]);
             key.sort_unstable();
             *count.entry(key).or_insert(0) += 1;
