@@ -203,6 +203,18 @@
 //! whole base is fixed and the incisors block the tip at once, which breaks
 //! VERT. The imported ArtiSynth tongue drops its front in the same way, with
 //! or without a wall before its tip.
+//!
+//! What the front rides on is the column of passive tissue over the fixed
+//! spine (the blade landmark, x = 2.5 cm, stands on it): under GGP it is
+//! sheared forward 5 to 6 mm at the top and shortens 2 to 3 mm. The GGP's
+//! force converges on the spine, so its elements within 1.5 cm of the
+//! origin are stretched (fibre stretch 1.26 and 1.16) while its distal ones
+//! shorten to 0.62 to 0.75, and the base just behind the spine is pulled
+//! back. Holding the front from below (a support 0.3 mm under it, an
+//! incisor wall 0.5 mm before the tip) lifts the tip but not the blade
+//! (-1.9 mm); removing the passive fibre curve halves the drop (-1.7 mm);
+//! a stiff tendon in the GGP near the spine (-3.7 mm) or a GGP matrix five
+//! times stiffer (-2.4 mm) do not lift it (coarse mesh, 0.2 s, blade z).
 
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
 use crate::muscle_names::{Muscle, MuscleName, Side};
