@@ -147,13 +147,43 @@ fn bad_input_is_a_clear_error_and_exit_code_one() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown muscle 'XYZ'"));
+    // The quick form names the flag, not a line of a file the user never wrote.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--muscle XYZ: unknown muscle 'XYZ'") && !err.contains("command line"),
+        "{err}"
+    );
+    for (flag, value, says) in [
+        (
+            "--activation",
+            "1.5",
+            "--activation 1.5: level 1.5 is outside [0, 1]",
+        ),
+        ("--activation", "nan", "--activation NaN: not a number"),
+        (
+            "--duration",
+            "-1",
+            "--duration -1: -1 must be in (0, 1000] s",
+        ),
+    ] {
+        let out = glossa()
+            .args(["simulate", "--mesh", "coarse", "--quiet"])
+            .arg(format!("{flag}={value}"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{flag} {value}: {err}");
+    }
     let out = glossa()
         .args(["mesh", "info", "/does/not/exist.inp"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/does/not/exist.inp"));
+    // The file once, its cause once.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/does/not/exist.inp: cannot read"), "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
 }
 
 #[test]

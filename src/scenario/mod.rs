@@ -82,6 +82,13 @@ pub enum ScenarioError {
     },
     #[error("{file}: {message}")]
     Invalid { file: String, message: String },
+    /// A bad value given to the quick form of `glossa simulate` (no file).
+    #[error("{flag} {value}: {message}")]
+    QuickForm {
+        flag: &'static str,
+        value: String,
+        message: String,
+    },
 }
 
 /// The file as written.
@@ -713,6 +720,16 @@ impl Scenario {
         activation: f64,
         duration_s: f64,
     ) -> Result<Scenario, crate::Error> {
+        for (flag, value) in [("--activation", activation), ("--duration", duration_s)] {
+            if value.is_nan() {
+                return Err(ScenarioError::QuickForm {
+                    flag,
+                    value: format!("{value}"),
+                    message: "not a number".into(),
+                }
+                .into());
+            }
+        }
         let mut text = String::new();
         let mesh_line = match mesh_choice {
             "coarse" | "full" | "artisynth" => format!("builtin = \"{mesh_choice}\""),
@@ -725,7 +742,29 @@ impl Scenario {
         ));
         text.push_str(&format!("[solver]\nduration_s = {duration_s:?}\n"));
         let name = format!("{}_{}", muscle.to_ascii_uppercase(), activation);
-        Scenario::from_str(&text, "command line", Path::new("."), &name)
+        Scenario::from_str(&text, "command line", Path::new("."), &name).map_err(|e| {
+            // Name the flag the value came from, not a line of the text above.
+            let crate::Error::Scenario(ScenarioError::Value { key, message, .. }) = &e else {
+                return e;
+            };
+            let (flag, value) = if key.starts_with("mesh") {
+                ("--mesh", mesh_choice.to_string())
+            } else if key.ends_with(".muscle") {
+                ("--muscle", muscle.to_string())
+            } else if key.starts_with("activation") {
+                ("--activation", format!("{activation}"))
+            } else if key.starts_with("solver.duration") {
+                ("--duration", format!("{duration_s}"))
+            } else {
+                return e;
+            };
+            ScenarioError::QuickForm {
+                flag,
+                value,
+                message: message.clone(),
+            }
+            .into()
+        })
     }
 }
 
