@@ -137,7 +137,7 @@ fn sweep_throughput(ctx: Option<&GpuContext>, quick: bool) {
     println!("|---|---|---|---|---|");
     let mut backends = vec![Backend::Cpu];
     if let Some(c) = ctx {
-        backends.push(Backend::Gpu(c.clone()));
+        backends.push(Backend::Gpu(Box::new(c.clone())));
     }
     for backend in backends {
         let dir = tempfile::tempdir().unwrap();

@@ -23,6 +23,10 @@
 //! Units are SI throughout (m, kg, s, N, Pa). The head frame has x forward,
 //! y to the subject's left and z up; the mid-sagittal plane is y = 0.
 
+// Checks are written `!(x > 0.0)` on purpose: unlike `x <= 0.0`, they also
+// refuse NaN, which is what user input and diverging states must not pass.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod backend;
 pub mod calibrate;
 pub mod element;

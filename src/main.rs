@@ -1,5 +1,8 @@
 //! The glossa command line.
 
+// As in the library: `!(x > 0.0)` refuses NaN on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod cli;
 
 use clap::Parser;

@@ -1021,8 +1021,13 @@ fn a_batch_of_8_equals_8_single_runs() {
     batch.advance_to(t_end).unwrap();
     let all = batch.displacements().unwrap();
     for (k, p) in patterns.iter().enumerate() {
-        let mut single =
-            GpuSimulation::new(ctx, &model, &[p.clone()], &BatchOptions::default()).unwrap();
+        let mut single = GpuSimulation::new(
+            ctx,
+            &model,
+            std::slice::from_ref(p),
+            &BatchOptions::default(),
+        )
+        .unwrap();
         single.advance_to(t_end).unwrap();
         let su = single.displacements().unwrap().remove(0);
         let scale = max_norm(&su);

@@ -162,7 +162,7 @@ patterns = [{ GGP = 0.1 }, { STY = 0.1, HG = 0.05 }, { SL = 0.2 }, { GGA = 0.1, 
         .unwrap();
     let r = sweep
         .run(&RunOptions {
-            backend: Backend::Gpu(ctx),
+            backend: Backend::Gpu(Box::new(ctx)),
             out_dir: Some(gpu_dir.clone()),
             ..cpu(None, false)
         })

@@ -555,12 +555,11 @@ impl Experiment {
     }
 }
 
+/// A dataset's columns: the measured quantity, time (s), drive and data.
+pub type Columns = (Measured, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// Parses a dataset's CSV for `kind`: (measured quantity, time, drive, data).
-pub fn parse_csv(
-    text: &str,
-    path: &Path,
-    kind: Kind,
-) -> Result<(Measured, Vec<f64>, Vec<f64>, Vec<f64>), CalibrateError> {
+pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, CalibrateError> {
     let file = path.display().to_string();
     let err = |line: usize, column: usize, key: &str, message: String| CalibrateError::Data {
         file: file.clone(),

@@ -67,12 +67,16 @@ pub struct FitResult {
     pub at_bounds: Vec<String>,
 }
 
+/// A forward model's weighted residual vector at parameters p, or a message
+/// when it fails.
+pub type Residual<'a> = dyn Fn(&[f64]) -> Result<Vec<f64>, String> + 'a;
+
 /// Minimises |r(p)|^2. `residual` returns the weighted residual vector or
 /// a message when the forward model fails; `rel_step` is the relative
 /// finite-difference step of the Jacobian.
 pub fn levenberg_marquardt(
     params: &[FreeParam],
-    residual: &dyn Fn(&[f64]) -> Result<Vec<f64>, String>,
+    residual: &Residual,
     rel_step: f64,
     max_iterations: usize,
 ) -> Result<FitResult, String> {

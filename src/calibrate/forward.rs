@@ -510,7 +510,6 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
             // 4 m / dt^2): stable, and the penetration, force / k_c, is 2.5
             // times smaller than at the default 0.2.
             stiffness_factor: 0.5,
-            ..Default::default()
         },
         ..Default::default()
     };

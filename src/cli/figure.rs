@@ -254,7 +254,7 @@ fn max_over(frame: &Frame, name: &str, mask: Option<&[bool]>) -> f64 {
     frame.cell_data.get(name).map_or(f64::NAN, |(_, v)| {
         v.iter()
             .enumerate()
-            .filter(|(e, _)| mask.map_or(true, |m| m[*e]))
+            .filter(|(e, _)| mask.is_none_or(|m| m[*e]))
             .map(|(_, x)| *x)
             .fold(0.0, f64::max)
     })

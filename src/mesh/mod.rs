@@ -456,7 +456,7 @@ pub fn block(n: [usize; 3], l: [f64; 3]) -> Mesh {
         for j in 0..n[1] {
             for i in 0..n[0] {
                 mesh.elements
-                    .push(crate::element::hex8::grid_cell(i, j, k, &idx));
+                    .push(crate::element::hex8::grid_cell(i, j, k, idx));
             }
         }
     }

@@ -224,11 +224,8 @@ impl Obstacle {
                     }
                 }
                 Some("#") => {
-                    if it.next() == Some("thickness_m") {
-                        if let Some(t) = it.next() {
-                            thickness =
-                                t.parse().map_err(|e| err(format!("bad thickness: {e}")))?;
-                        }
+                    if let (Some("thickness_m"), Some(t)) = (it.next(), it.next()) {
+                        thickness = t.parse().map_err(|e| err(format!("bad thickness: {e}")))?;
                     }
                 }
                 _ => {}

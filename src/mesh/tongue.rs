@@ -737,7 +737,7 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
         for j in 0..nj {
             for i in 0..ni {
                 mesh.elements
-                    .push(crate::element::hex8::grid_cell(i, j, k, &node));
+                    .push(crate::element::hex8::grid_cell(i, j, k, node));
                 params.push([
                     (i as f64 + 0.5) / ni as f64,
                     (2 * j as isize + 1 - nj as isize) as f64 / nj as f64,
@@ -894,7 +894,7 @@ fn build_muscles(shape: &Shape, mesh: &Mesh, params: &[[f64; 3]]) -> Vec<MuscleS
         }
         // Inferior longitudinalis: low, lateral to GG; the lower free tip.
         if r > 0.08 && r < 0.42 && s > 0.1 {
-            let lateral = ay >= GG_HALF_WIDTH_CM && ay < 1.9;
+            let lateral = (GG_HALF_WIDTH_CM..1.9).contains(&ay);
             let free_tip = c[0] > spine[0] + 0.5 && ay < 1.9;
             if lateral || free_tip {
                 add(Muscle::IL, e, along);

@@ -137,7 +137,7 @@ impl Scalar {
 /// outward order, sorted by element then face for determinism.
 pub fn boundary_faces(cells: &[[u32; 8]], subset: Option<&[bool]>) -> Vec<(usize, [u32; 4])> {
     use std::collections::HashMap;
-    let inside = |e: usize| subset.map_or(true, |s| s.get(e).copied().unwrap_or(false));
+    let inside = |e: usize| subset.is_none_or(|s| s.get(e).copied().unwrap_or(false));
     let mut count: HashMap<[u32; 4], (u32, usize, [u32; 4])> = HashMap::new();
     for (e, c) in cells.iter().enumerate() {
         if !inside(e) {
@@ -181,7 +181,7 @@ pub fn cut_triangles(
 ) -> Vec<CutTriangle> {
     let mut out = Vec::new();
     for (e, c) in cells.iter().enumerate() {
-        if !subset.map_or(true, |s| s.get(e).copied().unwrap_or(false)) {
+        if !subset.is_none_or(|s| s.get(e).copied().unwrap_or(false)) {
             continue;
         }
         let d: Vec<f64> = c

@@ -401,7 +401,7 @@ pub fn active_muscle(frame: &Frame) -> Option<(String, f64)> {
             continue;
         }
         let mean = sum / count as f64;
-        if mean > 1e-6 && best.as_ref().map_or(true, |b| mean > b.1) {
+        if mean > 1e-6 && best.as_ref().is_none_or(|b| mean > b.1) {
             best = Some((name.to_string(), mean));
         }
     }
@@ -634,7 +634,7 @@ pub fn render_frame(
     // Camera fitted to the tongue, deformed and at rest (the kept half
     // when cut), with the obstacles inside the depth range.
     let camera = opts.camera.unwrap_or_else(|| opts.view.camera());
-    let keep = |p: &&[f64; 3]| clip.map_or(true, |c| c.distance(**p) >= -1e-3);
+    let keep = |p: &&[f64; 3]| clip.is_none_or(|c| c.distance(**p) >= -1e-3);
     let frame_pts: Vec<[f64; 3]> = frame
         .points
         .iter()

@@ -70,8 +70,8 @@ pub fn draw(img: &mut RgbaImage, text: &str, x: f32, y: f32, px: f32, rgb: [u8; 
             }
             let c = c.clamp(0.0, 1.0);
             let p = img.get_pixel_mut(px_x as u32, px_y as u32);
-            for k in 0..3 {
-                p.0[k] = (p.0[k] as f32 * (1.0 - c) + rgb[k] as f32 * c).round() as u8;
+            for (channel, &target) in p.0.iter_mut().zip(rgb.iter()).take(3) {
+                *channel = (*channel as f32 * (1.0 - c) + target as f32 * c).round() as u8;
             }
         });
     }

@@ -260,7 +260,8 @@ impl std::fmt::Display for BackendChoice {
 #[derive(Clone, Debug)]
 pub enum Backend {
     Cpu,
-    Gpu(GpuContext),
+    /// Boxed: the context is large and the CPU variant empty.
+    Gpu(Box<GpuContext>),
 }
 
 impl Backend {
@@ -282,9 +283,9 @@ pub fn select_backend(
 ) -> Result<(Backend, Option<String>), GpuError> {
     match choice {
         BackendChoice::Cpu => Ok((Backend::Cpu, None)),
-        BackendChoice::Gpu => GpuContext::new(options).map(|c| (Backend::Gpu(c), None)),
+        BackendChoice::Gpu => GpuContext::new(options).map(|c| (Backend::Gpu(Box::new(c)), None)),
         BackendChoice::Auto => match GpuContext::new(options) {
-            Ok(c) => Ok((Backend::Gpu(c), None)),
+            Ok(c) => Ok((Backend::Gpu(Box::new(c)), None)),
             Err(e) => Ok((Backend::Cpu, Some(format!("using the CPU backend: {e}")))),
         },
     }

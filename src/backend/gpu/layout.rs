@@ -230,9 +230,12 @@ pub struct ElementOutput {
     pub _pad0: f32,
 }
 
+/// A shared struct's WGSL name, size in bytes and (member, offset) pairs.
+pub type StructLayout = (&'static str, usize, Vec<(&'static str, usize)>);
+
 /// Every shared struct with its WGSL name, size and member offsets, for
 /// the layout test.
-pub fn reflection() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+pub fn reflection() -> Vec<StructLayout> {
     use std::mem::{offset_of, size_of};
     macro_rules! layout {
         ($t:ident { $($f:ident),* $(,)? }) => {

@@ -353,9 +353,7 @@ impl GpuSimulation {
             })
         };
         let check_size = |what: &str, bytes: u64| -> Result<(), GpuError> {
-            if bytes > limits.max_storage_buffer_binding_size as u64
-                || bytes > limits.max_buffer_size
-            {
+            if bytes > limits.max_storage_buffer_binding_size || bytes > limits.max_buffer_size {
                 Err(GpuError::Limits(format!(
                     "{what} needs {bytes} bytes, above the adapter's binding limit {}",
                     limits.max_storage_buffer_binding_size
@@ -419,7 +417,9 @@ impl GpuSimulation {
         .max()
         .unwrap()
         .max(1) as u64;
-        let binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+        let binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
         let mut chunk_size = ((binding / per_pattern_max) as usize)
             .min(limits.max_compute_workgroups_per_dimension as usize)
             .min(patterns);
