@@ -16,10 +16,27 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    quiet_headless_vulkan();
     let args = cli::Cli::parse();
     if let Err(err) = cli::run(args) {
         eprintln!("error: {}", message(&err));
         std::process::exit(1);
+    }
+}
+
+/// On a machine without a desktop session (no XDG_RUNTIME_DIR: servers, CI),
+/// Mesa's Vulkan device-select layer cannot ask the display which GPU it
+/// uses, and prints "error: XDG_RUNTIME_DIR is invalid or not set" for
+/// every wgpu instance, which reads like one of glossa's errors. There the
+/// layer has nothing to choose by, so it is turned off (NODEVICE_SELECT=1)
+/// unless the user set that variable; glossa picks its adapter itself.
+fn quiet_headless_vulkan() {
+    let runtime_dir_ok = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(|d| std::path::Path::new(&d).is_dir())
+        .unwrap_or(false);
+    if !runtime_dir_ok && std::env::var_os("NODEVICE_SELECT").is_none() {
+        // Called first thing in main, before any thread exists.
+        std::env::set_var("NODEVICE_SELECT", "1");
     }
 }
 

@@ -77,6 +77,23 @@ fn quick_simulate_writes_its_outputs() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("max displacement"));
 }
 
+/// On a machine without a desktop session, Mesa's Vulkan device-select
+/// layer would print "error: XDG_RUNTIME_DIR is invalid or not set" while
+/// the backend is chosen (where lavapipe or a GPU driver is installed, as
+/// in CI); glossa turns the layer off there, so stderr has none of it.
+#[test]
+fn a_headless_run_prints_no_device_select_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = quick("SL", &dir.path().join("run"))
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
+}
+
 #[test]
 fn quick_simulate_with_dynamics_takes_the_level_as_an_excitation() {
     let dir = tempfile::tempdir().unwrap();
