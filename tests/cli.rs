@@ -94,6 +94,54 @@ fn a_headless_run_prints_no_device_select_noise() {
     assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
 }
 
+/// A shorter run into the folder of a longer one leaves only its own
+/// frames, so that frames/ and result.pvd tell the same story; files that
+/// are not frames stay.
+#[test]
+fn a_rerun_replaces_the_earlier_runs_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let frames = |d: &std::path::Path| {
+        let mut names: Vec<String> = std::fs::read_dir(d.join("frames"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    };
+    let long = quick("SL", &out_dir)
+        .args(["--frame-interval", "0.001"])
+        .output()
+        .unwrap();
+    assert!(
+        long.status.success(),
+        "{}",
+        String::from_utf8_lossy(&long.stderr)
+    );
+    assert_eq!(frames(&out_dir).len(), 6, "{:?}", frames(&out_dir));
+    std::fs::write(out_dir.join("frames/notes.txt"), "mine").unwrap();
+    let short = quick("GGP", &out_dir)
+        .args(["--frame-interval", "0.0025"])
+        .output()
+        .unwrap();
+    assert!(
+        short.status.success(),
+        "{}",
+        String::from_utf8_lossy(&short.stderr)
+    );
+    assert_eq!(
+        frames(&out_dir),
+        [
+            "frame_0000.vtu",
+            "frame_0001.vtu",
+            "frame_0002.vtu",
+            "notes.txt"
+        ]
+    );
+    let pvd = glossa::mesh::vtu::read_pvd(&out_dir.join("result.pvd")).unwrap();
+    assert_eq!(pvd.len(), 3);
+}
+
 #[test]
 fn quick_simulate_with_dynamics_takes_the_level_as_an_excitation() {
     let dir = tempfile::tempdir().unwrap();

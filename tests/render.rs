@@ -657,6 +657,12 @@ fn png_writes_are_atomic_and_gif_animations_have_every_frame() {
     let entries = glossa::mesh::vtu::read_pvd(&pvd).unwrap();
     let renderer = Renderer::new(&gpu, 4).unwrap();
     let frames = dir.path().join("frames");
+    // Pictures of an earlier, longer series, and a file that is not one.
+    std::fs::create_dir_all(&frames).unwrap();
+    for k in 0..5 {
+        std::fs::write(frames.join(format!("frame_{k:04}.png")), b"old").unwrap();
+    }
+    std::fs::write(frames.join("keep.png"), b"mine").unwrap();
     let gif = dir.path().join("run.gif");
     let opts = RenderOptions {
         width: 200,
@@ -680,6 +686,21 @@ fn png_writes_are_atomic_and_gif_animations_have_every_frame() {
         let img = image::open(p).unwrap();
         assert_eq!((img.width(), img.height()), (200, 150));
     }
+    // The earlier series' frame_0003 and frame_0004 are gone, keep.png stays.
+    let mut names: Vec<String> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "frame_0000.png",
+            "frame_0001.png",
+            "frame_0002.png",
+            "keep.png"
+        ]
+    );
     use image::AnimationDecoder;
     let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
         std::fs::File::open(&gif).unwrap(),

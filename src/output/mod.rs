@@ -331,6 +331,9 @@ pub fn run<D: RunDriver + ?Sized>(
     mkdir(dir)?;
     if scenario.output.frames {
         mkdir(&frames_dir)?;
+        // This run's frames replace an earlier run's: none of those may stay
+        // among them (frame_0000.vtu on is rewritten as the run goes).
+        remove_stale_frames(&frames_dir, "vtu", 0).map_err(crate::error::io_error(&frames_dir))?;
     }
     let mesh = &scenario.mesh;
     let reference_volume = mesh.volume();
@@ -583,6 +586,38 @@ pub fn write_frame_of(
             },
         ],
     )
+}
+
+/// Removes the files `frame_NNNN.EXT` (four or more digits) of `dir` whose
+/// index is `from` or more: the frames an earlier, longer run left in the
+/// same folder, which would otherwise sit among the new ones. Other files
+/// are left alone. Returns how many were removed.
+pub fn remove_stale_frames(dir: &Path, ext: &str, from: usize) -> std::io::Result<usize> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(e),
+    };
+    let suffix = format!(".{ext}");
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry?;
+        let name = entry.file_name();
+        let Some(index) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix("frame_"))
+            .and_then(|n| n.strip_suffix(suffix.as_str()))
+            .filter(|d| d.len() >= 4 && d.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|d| d.parse::<usize>().ok())
+        else {
+            continue;
+        };
+        if index >= from && entry.file_type()?.is_file() {
+            std::fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 /// The default output folder for a quick run: `out/<name>`.

@@ -76,6 +76,8 @@ pub fn render_series(
             write_png(img, &p)?;
             written.push(p);
         }
+        // Pictures of an earlier, longer series beyond this one's.
+        crate::output::remove_stale_frames(dir, "png", images.len()).map_err(super::io_err(dir))?;
     }
     if let Some(gif) = &out.gif {
         let delay = if out.gif_delay_ms > 0 {
