@@ -47,6 +47,29 @@ fn bad_activation_entries_are_refused() {
 }
 
 #[test]
+fn out_of_range_prescribed_motions_are_refused() {
+    let motion = |extra: &str| {
+        format!(
+            "[mesh]\nbuiltin = \"coarse\"\n\n[[boundary.prescribed]]\nset = \"mandible\"\nduration_s = 0.01\n{extra}\n"
+        )
+    };
+    assert!(parse(&motion("translation_m = [0.0, 0.0, -0.01]")).is_ok());
+    for (extra, says) in [
+        (
+            "translation_m = [0.0, 0.0, -1e300]",
+            "translation_m must be at most 1 m",
+        ),
+        ("angle_deg = 1e6", "angle_deg must be within [-360, 360]"),
+    ] {
+        let e = parse(&motion(extra)).unwrap_err().to_string();
+        assert!(
+            e.contains("test.toml:5") && e.contains("boundary.prescribed[1]") && e.contains(says),
+            "{extra}: {e}"
+        );
+    }
+}
+
+#[test]
 fn bad_mesh_and_sets_are_refused() {
     let e = parse("[mesh]\nbuiltin = \"medium\"\n")
         .unwrap_err()
@@ -145,6 +168,30 @@ fn the_example_scenarios_parse() {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
         Scenario::from_file(&p).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
+}
+
+/// The scenario module's documented example (every table a file may hold)
+/// parses, and a model builds from it.
+#[test]
+fn the_documented_scenario_example_parses_and_builds() {
+    let source = include_str!("../src/scenario/mod.rs");
+    let start = source
+        .find("//! ```toml\n")
+        .expect("the module doc has a TOML example");
+    let body = &source[start + "//! ```toml\n".len()..];
+    let end = body.find("//! ```\n").expect("the example ends");
+    let text: String = body[..end]
+        .lines()
+        .map(|l| {
+            l.strip_prefix("//! ")
+                .unwrap_or(l.trim_start_matches("//!"))
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let s = parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(s.config.prescribed.len(), 1);
+    assert_eq!(s.config.contact.stiffness_factor, 0.2);
+    glossa::solver::Model::new(&s.mesh, &s.config).unwrap();
 }
 
 #[test]

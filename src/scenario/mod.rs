@@ -28,6 +28,16 @@
 //! set = "mandible"
 //! components = "xyz"
 //!
+//! [[boundary.prescribed]]         # a node set moved rigidly, e.g. the jaw opening
+//! set = "mandible"                # (where a node is also fixed, the motion wins)
+//! components = "xyz"
+//! centre_m = [-0.08, 0.0, 0.03]   # rotation about an axis through centre_m
+//! axis = [0.0, 1.0, 0.0]
+//! angle_deg = 5.0                 # |angle_deg| <= 360
+//! translation_m = [0.0, 0.0, 0.0] # then a translation, <= 1 m on each axis
+//! start_s = 0.0                   # both grow linearly over duration_s, then hold
+//! duration_s = 0.1
+//!
 //! [[anchor]]                      # default: the styloid anchors of the default tongue
 //! muscle = "STY_L"
 //! position_m = [-0.068, 0.035, 0.05]
@@ -37,7 +47,19 @@
 //! [solver]
 //! duration_s = 0.5
 //! damping_alpha_per_s = 20.0
+//! hourglass_coefficient = 1.0
 //! gravity_m_s2 = [0.0, 0.0, 0.0]
+//!
+//! [solver.time_step]
+//! safety = 0.9                    # dt = safety x the critical step
+//! check_interval = 25             # steps between re-evaluations of it
+//! # fixed_dt_s = 1e-5             # a fixed step instead (refused above the critical one)
+//!
+//! [contact]                       # penalty contact with the obstacles
+//! enabled = true
+//! stiffness_factor = 0.2          # k_c = factor x m / dt^2, in (0, 1]
+//! grid_spacing_m = 0.002          # of the signed-distance grids
+//! friction_coefficient = 0.0      # Coulomb, in [0, 10]
 //!
 //! [output]
 //! dir = "out/ggp"

@@ -2,6 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The largest translation of a prescribed motion along each axis, m.
+pub const MAX_TRANSLATION_M: f64 = 1.0;
+
 /// A prescribed rigid motion x(t) = c + R(t) (X - c) + d(t) of a node set:
 /// a rotation by angle(t) about an axis through `centre_m`, then a
 /// translation (jaw rotation, hyoid translation). Angle and translation
@@ -97,7 +100,10 @@ impl RigidMotion {
         out
     }
 
-    /// Checks that the motion is well formed; returns a message naming the fault.
+    /// Checks that the motion is well formed (finite, start and duration
+    /// >= 0, |translation| <= [`MAX_TRANSLATION_M`] per axis, |angle| <= 360
+    /// degrees, an axis when there is an angle); returns a message naming
+    /// the fault.
     pub fn validate(&self) -> Result<(), String> {
         let scalars = [self.angle_deg, self.start_s, self.duration_s];
         let mut all = self
@@ -111,6 +117,20 @@ impl RigidMotion {
         }
         if self.duration_s < 0.0 || self.start_s < 0.0 {
             return Err("start_s and duration_s must be >= 0".into());
+        }
+        // Bounds far beyond any jaw or hyoid motion, so that a slip of the
+        // exponent is refused here rather than met as a diverged solution.
+        if self
+            .translation_m
+            .iter()
+            .any(|t| t.abs() > MAX_TRANSLATION_M)
+        {
+            return Err(format!(
+                "translation_m must be at most {MAX_TRANSLATION_M} m along each axis (a head is 0.2 m)"
+            ));
+        }
+        if self.angle_deg.abs() > 360.0 {
+            return Err("angle_deg must be within [-360, 360]".into());
         }
         if self.angle_deg != 0.0 && self.axis.iter().all(|&v| v == 0.0) {
             return Err("axis must be non-zero when angle_deg is set".into());
