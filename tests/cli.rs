@@ -251,6 +251,41 @@ fn bad_input_is_a_clear_error_and_exit_code_one() {
     assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
 }
 
+/// Bad render flags are refused by name before any device is opened or any
+/// file read.
+#[test]
+fn render_refuses_bad_flags_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let frame = dir.path().join("f.vtu");
+    glossa::mesh::vtu::write_mesh(&glossa::mesh::block([1, 1, 1], [0.01; 3]), &frame).unwrap();
+    let png = dir.path().join("f.png");
+    for (flag, value, says) in [
+        ("--range", "5:1", "--range '5:1': MIN must be below MAX"),
+        ("--range", "a:b", "--range 'a:b' is not MIN:MAX"),
+        ("--range", "nan:1", "--range 'nan:1' is not MIN:MAX"),
+        ("--azimuth", "nan", "--azimuth NaN: not a finite number"),
+        ("--elevation", "inf", "--elevation inf: not a finite number"),
+        ("--time", "nan", "--time NaN: not a finite number"),
+        ("--zoom", "inf", "--zoom inf: must be a finite number > 0"),
+        ("--background", "#gggggg", "colour '#gggggg' is not #rrggbb"),
+        ("--size", "10x10", "--size 10x10: 64x48 to 8192x8192"),
+    ] {
+        let out = glossa()
+            .arg("render")
+            .arg(&frame)
+            .arg("--out")
+            .arg(&png)
+            .args(["--obstacles", "none"])
+            .arg(format!("{flag}={value}"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{flag} {value}: {err}");
+        assert!(!png.exists(), "{flag} {value}: wrote a picture");
+    }
+}
+
 #[test]
 fn simulate_png_renders_every_frame() {
     let dir = tempfile::tempdir().unwrap();

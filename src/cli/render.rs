@@ -99,12 +99,30 @@ pub fn parse_colour(s: &str) -> anyhow::Result<[u8; 3]> {
         _ => {}
     }
     let hex = s.trim().trim_start_matches('#');
+    let bad = || format!("colour '{s}' is not #rrggbb, white or black");
     anyhow::ensure!(
-        hex.len() == 6,
-        "colour '{s}' is not #rrggbb, white or black"
+        hex.len() == 6 && hex.bytes().all(|b| b.is_ascii_hexdigit()),
+        bad()
     );
-    let c = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16);
+    let c = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).with_context(bad);
     Ok([c(0)?, c(2)?, c(4)?])
+}
+
+/// `--range MIN:MAX`, both finite (the renderer refuses an empty range).
+pub fn parse_range(r: &str) -> anyhow::Result<(f64, f64)> {
+    let bad = || format!("--range '{r}' is not MIN:MAX with two finite numbers");
+    let (a, b) = r.split_once(':').with_context(bad)?;
+    let a: f64 = a.trim().parse().with_context(bad)?;
+    let b: f64 = b.trim().parse().with_context(bad)?;
+    anyhow::ensure!(a.is_finite() && b.is_finite(), bad());
+    anyhow::ensure!(a < b, "--range '{r}': MIN must be below MAX");
+    Ok((a, b))
+}
+
+/// A finite value of `flag`.
+fn finite(flag: &str, v: f64) -> anyhow::Result<f64> {
+    anyhow::ensure!(v.is_finite(), "{flag} {v}: not a finite number");
+    Ok(v)
 }
 
 /// The obstacles of a folder: every `*.obj` in it, by file name order.
@@ -150,25 +168,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         is_pvd || (args.frames.is_none() && args.gif.is_none()),
         "--frames and --gif need a .pvd run"
     );
-    let range = match &args.range {
-        None => None,
-        Some(r) => {
-            let (a, b) = r
-                .split_once(':')
-                .with_context(|| format!("--range '{r}' is not MIN:MAX"))?;
-            Some((a.trim().parse::<f64>()?, b.trim().parse::<f64>()?))
-        }
-    };
+    let range = args.range.as_deref().map(parse_range).transpose()?;
     let mut camera: Camera = args.view.camera();
     if let Some(a) = args.azimuth {
-        camera.azimuth_deg = a;
+        camera.azimuth_deg = finite("--azimuth", a)?;
     }
     if let Some(e) = args.elevation {
-        camera.elevation_deg = e;
+        camera.elevation_deg = finite("--elevation", e)?;
     }
     if let Some(z) = args.zoom {
-        anyhow::ensure!(z > 0.0, "--zoom must be > 0");
+        anyhow::ensure!(
+            z > 0.0 && z.is_finite(),
+            "--zoom {z}: must be a finite number > 0"
+        );
         camera.zoom = z;
+    }
+    if let Some(t) = args.time {
+        finite("--time", t)?;
     }
     let highlight = match args.muscle.to_ascii_lowercase().as_str() {
         "auto" => Highlight::Auto,
