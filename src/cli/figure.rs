@@ -239,7 +239,7 @@ fn run_or_reuse(
 }
 
 fn panel_size(s: &str) -> anyhow::Result<(u32, u32)> {
-    super::render::parse_size(s)
+    super::render::parse_size("--panel", s)
 }
 
 fn flags(frame: &Frame, muscle: Muscle) -> Vec<bool> {

@@ -73,21 +73,22 @@ pub struct Args {
     pub flat: bool,
 }
 
-pub fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
+/// An image size WIDTHxHEIGHT given to `flag` (64x48 to 8192x8192).
+pub fn parse_size(flag: &str, s: &str) -> anyhow::Result<(u32, u32)> {
     let (w, h) = s
         .split_once(['x', 'X'])
-        .with_context(|| format!("--size '{s}' is not WIDTHxHEIGHT"))?;
+        .with_context(|| format!("{flag} '{s}' is not WIDTHxHEIGHT"))?;
     let w: u32 = w
         .trim()
         .parse()
-        .with_context(|| format!("--size '{s}': width"))?;
+        .with_context(|| format!("{flag} '{s}': width"))?;
     let h: u32 = h
         .trim()
         .parse()
-        .with_context(|| format!("--size '{s}': height"))?;
+        .with_context(|| format!("{flag} '{s}': height"))?;
     anyhow::ensure!(
         (64..=8192).contains(&w) && (48..=8192).contains(&h),
-        "--size {w}x{h}: 64x48 to 8192x8192"
+        "{flag} {w}x{h}: 64x48 to 8192x8192"
     );
     Ok((w, h))
 }
@@ -155,7 +156,7 @@ pub fn load_obstacles(dir: &Path) -> anyhow::Result<Vec<Obstacle>> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (width, height) = parse_size(&args.size)?;
+    let (width, height) = parse_size("--size", &args.size)?;
     let is_pvd = args
         .result
         .extension()
