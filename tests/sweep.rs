@@ -64,6 +64,42 @@ fn grid_list_and_latin_hypercube_expand_deterministically() {
 }
 
 #[test]
+fn bad_patterns_are_refused_before_anything_is_allocated_or_run() {
+    for (spec, says) in [
+        ("kind = \"list\"\npatterns = []", "the list has no pattern"),
+        (
+            "kind = \"grid\"\nmuscles = [\"GGP\", \"ggp\"]\nlevels = [0.1]",
+            "muscle 'ggp' is named twice",
+        ),
+        (
+            "kind = \"list\"\npatterns = [{ GGP = 0.1, ggp = 0.2 }]",
+            "muscle 'ggp' is named twice",
+        ),
+        (
+            "kind = \"latin_hypercube\"\nmuscles = []\nsamples = 3",
+            "the patterns name no muscle",
+        ),
+        // Would need 800 GB: refused, not an allocation failure.
+        (
+            "kind = \"latin_hypercube\"\nmuscles = [\"GGP\"]\nsamples = 100000000000",
+            "1 <= samples <= 10000000",
+        ),
+        (
+            "kind = \"grid\"\nmuscles = [\"GGP\", \"GGM\", \"GGA\", \"SL\", \"IL\", \"HG\", \"STY\", \"TRANS\", \"VERT\"]\nlevels = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]",
+            "more than 10000000 patterns",
+        ),
+    ] {
+        let p: PatternSpec = toml::from_str(spec).unwrap();
+        let e = p.expand().unwrap_err().to_string();
+        assert!(e.contains(says), "{spec}: {e}");
+    }
+    // An empty pattern in a list is the tongue at rest.
+    let rest: PatternSpec =
+        toml::from_str("kind = \"list\"\npatterns = [{}, { GGP = 0.1 }]").unwrap();
+    assert_eq!(rest.expand().unwrap().len(), 2);
+}
+
+#[test]
 fn shards_partition_the_patterns_and_merge_joins_them() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = Sweep::from_str(&sweep_text(tmp.path(), GRID), "test.toml", tmp.path()).unwrap();

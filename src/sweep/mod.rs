@@ -231,6 +231,27 @@ fn check_muscle(name: &str) -> Result<MuscleName, SweepError> {
     })
 }
 
+/// The most patterns one sweep file may expand to.
+pub const MAX_PATTERNS: usize = 10_000_000;
+
+/// Each muscle once: a pattern gives a muscle one level.
+fn check_muscles(muscles: &[String]) -> Result<(), SweepError> {
+    if muscles.is_empty() {
+        return Err(SweepError::Invalid("the patterns name no muscle".into()));
+    }
+    let mut seen: Vec<MuscleName> = Vec::new();
+    for m in muscles {
+        let name = check_muscle(m)?;
+        if seen.contains(&name) {
+            return Err(SweepError::Invalid(format!(
+                "muscle '{m}' is named twice: a pattern gives each muscle one level"
+            )));
+        }
+        seen.push(name);
+    }
+    Ok(())
+}
+
 fn check_level(l: f64) -> Result<(), SweepError> {
     if l.is_finite() && (0.0..=1.0).contains(&l) {
         Ok(())
@@ -247,23 +268,21 @@ impl PatternSpec {
         let mut out = Vec::new();
         match self {
             PatternSpec::Grid { muscles, levels } => {
-                for m in muscles {
-                    check_muscle(m)?;
-                }
+                check_muscles(muscles)?;
                 for &l in levels {
                     check_level(l)?;
                 }
-                if muscles.is_empty() || levels.is_empty() {
-                    return Err(SweepError::Invalid(
-                        "a grid needs muscles and levels".into(),
-                    ));
+                if levels.is_empty() {
+                    return Err(SweepError::Invalid("a grid needs levels".into()));
                 }
-                let total = levels
-                    .len()
-                    .checked_pow(muscles.len() as u32)
-                    .filter(|&t| t <= 10_000_000)
+                let total = u32::try_from(muscles.len())
+                    .ok()
+                    .and_then(|n| levels.len().checked_pow(n))
+                    .filter(|&t| t <= MAX_PATTERNS)
                     .ok_or_else(|| {
-                        SweepError::Invalid("the grid has more than 10^7 patterns".into())
+                        SweepError::Invalid(format!(
+                            "the grid has more than {MAX_PATTERNS} patterns"
+                        ))
                     })?;
                 for id in 0..total {
                     let mut k = id;
@@ -281,10 +300,16 @@ impl PatternSpec {
                 }
             }
             PatternSpec::List { patterns } => {
+                if patterns.is_empty() {
+                    return Err(SweepError::Invalid("the list has no pattern".into()));
+                }
                 for (id, p) in patterns.iter().enumerate() {
                     let mut lv = Vec::new();
+                    if !p.is_empty() {
+                        // (An empty pattern is the tongue at rest.)
+                        check_muscles(&p.keys().cloned().collect::<Vec<_>>())?;
+                    }
                     for (m, &l) in p {
-                        check_muscle(m)?;
                         check_level(l)?;
                         lv.push((m.to_ascii_uppercase(), l));
                     }
@@ -298,15 +323,13 @@ impl PatternSpec {
                 min,
                 max,
             } => {
-                for m in muscles {
-                    check_muscle(m)?;
-                }
+                check_muscles(muscles)?;
                 check_level(*min)?;
                 check_level(*max)?;
-                if !(max >= min) || *samples == 0 {
-                    return Err(SweepError::Invalid(
-                        "latin_hypercube needs samples >= 1 and min <= max".into(),
-                    ));
+                if !(max >= min) || *samples == 0 || *samples > MAX_PATTERNS {
+                    return Err(SweepError::Invalid(format!(
+                        "latin_hypercube needs 1 <= samples <= {MAX_PATTERNS} and min <= max"
+                    )));
                 }
                 // One stratum per sample along each muscle, strata permuted
                 // independently (Fisher-Yates), a uniform point in each.
