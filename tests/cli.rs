@@ -230,6 +230,11 @@ fn bad_input_is_a_clear_error_and_exit_code_one() {
             "-1",
             "--duration -1: -1 must be in (0, 1000] s",
         ),
+        (
+            "--frame-interval",
+            "1e-9",
+            "--frame-interval 0.000000001: a frame every",
+        ),
     ] {
         let out = glossa()
             .args(["simulate", "--mesh", "coarse", "--quiet"])

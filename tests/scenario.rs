@@ -69,6 +69,25 @@ fn out_of_range_prescribed_motions_are_refused() {
     }
 }
 
+/// A frame interval that would write millions of frames is refused with
+/// its key and line, before the run starts filling the disk.
+#[test]
+fn a_frame_interval_that_would_fill_the_disk_is_refused() {
+    let text = |interval: &str| {
+        format!("[mesh]\nbuiltin = \"coarse\"\n[solver]\nduration_s = 1.0\n[output]\nframe_interval_s = {interval}\n")
+    };
+    assert!(parse(&text("0.001")).is_ok());
+    let e = parse(&text("1e-6")).unwrap_err().to_string();
+    assert!(
+        e.contains("test.toml:6")
+            && e.contains("output.frame_interval_s")
+            && e.contains("at most 100000"),
+        "{e}"
+    );
+    // Without frames there is nothing to refuse.
+    assert!(parse(&(text("1e-6") + "frames = false\n")).is_ok());
+}
+
 #[test]
 fn bad_mesh_and_sets_are_refused() {
     let e = parse("[mesh]\nbuiltin = \"medium\"\n")

@@ -91,6 +91,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     if let Some(dt) = args.frame_interval {
         anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
+        if scenario.output.frames {
+            glossa::scenario::check_frame_count(scenario.duration_s, dt)
+                .map_err(|m| anyhow::anyhow!("--frame-interval {dt}: {m}"))?;
+        }
         scenario.output.frame_interval_s = dt;
     }
     if let Some(t) = args.threads {

@@ -522,6 +522,10 @@ impl Scenario {
                 format!("{} must be > 0", o.frame_interval_s),
             ));
         }
+        if o.frames {
+            check_frame_count(raw.solver.duration_s, o.frame_interval_s)
+                .map_err(|m| value_err("output.frame_interval_s", m))?;
+        }
 
         let mut activations = Vec::new();
         for (i, a) in raw.activation.iter().enumerate() {
@@ -787,6 +791,22 @@ impl Scenario {
             }
             .into()
         })
+    }
+}
+
+/// The most .vtu frames one run may write.
+pub const MAX_FRAMES: f64 = 100_000.0;
+
+/// Refuses a frame interval that would write more than [`MAX_FRAMES`]
+/// frames over `duration_s` (a slip of the exponent would fill the disk).
+pub fn check_frame_count(duration_s: f64, interval_s: f64) -> Result<(), String> {
+    let frames = (duration_s / interval_s).ceil() + 1.0;
+    if frames <= MAX_FRAMES {
+        Ok(())
+    } else {
+        Err(format!(
+            "a frame every {interval_s} s over {duration_s} s is {frames:.3e} frames (at most {MAX_FRAMES})"
+        ))
     }
 }
 

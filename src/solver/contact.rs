@@ -42,7 +42,12 @@
 //! the bit.
 
 use crate::mesh::obstacle::{cross, dot, sub};
-use crate::mesh::Obstacle;
+use crate::mesh::{MeshError, Obstacle};
+
+/// The most points a distance grid may hold (512 MB of f64; the default
+/// tongue's largest obstacle at the default 2 mm spacing has 1.6 x 10^5).
+/// Below 2^32, so that a point's index fits the grids' u32 arithmetic.
+pub const MAX_GRID_POINTS: usize = 64_000_000;
 
 /// A signed-distance field sampled on a regular grid.
 #[derive(Clone, Debug)]
@@ -68,7 +73,12 @@ impl DistanceGrid {
     /// that band of some triangle are computed (each triangle visits the
     /// points of its own grown box and keeps the nearest); points farther
     /// than the band from every triangle hold +band, which is never contact.
-    pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> DistanceGrid {
+    ///
+    /// Refused, before anything is allocated, when the grid would hold more
+    /// than [`MAX_GRID_POINTS`] points (an obstacle written in millimetres
+    /// read as metres, or a tiny spacing): the message names the obstacle,
+    /// its size and the spacing.
+    pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> Result<DistanceGrid, MeshError> {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for v in &obstacle.vertices {
@@ -78,10 +88,29 @@ impl DistanceGrid {
             }
         }
         let pad = obstacle.thickness + margin;
-        let mut dims = [0u32; 3];
+        let mut points = 1.0;
         for i in 0..3 {
             lo[i] -= pad;
             hi[i] += pad;
+            points *= ((hi[i] - lo[i]) / h).ceil().max(1.0) + 1.0;
+        }
+        if !(points <= MAX_GRID_POINTS as f64) {
+            return Err(MeshError::Invalid {
+                file: obstacle.name.clone(),
+                message: format!(
+                    "obstacle '{}' spans {:.3} x {:.3} x {:.3} m: its distance grid at {} m spacing \
+                     would hold {points:.2e} points (at most {MAX_GRID_POINTS:.0e}); are its \
+                     coordinates in metres? (or raise contact.grid_spacing_m)",
+                    obstacle.name,
+                    hi[0] - lo[0] - 2.0 * pad,
+                    hi[1] - lo[1] - 2.0 * pad,
+                    hi[2] - lo[2] - 2.0 * pad,
+                    h
+                ),
+            });
+        }
+        let mut dims = [0u32; 3];
+        for i in 0..3 {
             dims[i] = (((hi[i] - lo[i]) / h).ceil() as u32).max(1) + 1;
         }
         // Triangles with their unit normals and the grid ranges they touch.
@@ -155,7 +184,7 @@ impl DistanceGrid {
                     }
                 }
             });
-        DistanceGrid {
+        Ok(DistanceGrid {
             name: obstacle.name.clone(),
             origin_m: lo,
             spacing_m: h,
@@ -163,7 +192,7 @@ impl DistanceGrid {
             distance_m,
             thickness_m: obstacle.thickness,
             friction_coefficient: 0.0,
-        }
+        })
     }
 
     fn at(&self, i: u32, j: u32, k: u32) -> f64 {
@@ -311,9 +340,28 @@ mod tests {
     }
 
     #[test]
+    fn an_obstacle_in_millimetres_is_refused_before_its_grid_is_allocated() {
+        let mut o = floor();
+        for v in &mut o.vertices {
+            for c in v.iter_mut() {
+                *c *= 1000.0;
+            }
+        }
+        let e = DistanceGrid::build(&o, 0.002, 0.004)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("obstacle 'floor' spans 20.000 x 20.000 x 0.000 m")
+                && e.contains("in metres")
+                && e.contains("contact.grid_spacing_m"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn grid_reproduces_a_plane() {
         let o = floor();
-        let g = DistanceGrid::build(&o, 0.001, 0.001);
+        let g = DistanceGrid::build(&o, 0.001, 0.001).unwrap();
         let (d, n) = g.sample([0.0012, -0.0031, 0.0023]).unwrap();
         assert!((d - 0.0023).abs() < 1e-9, "{d}");
         assert!((n[2] - 1.0).abs() < 1e-6 && n[0].abs() < 1e-6);
@@ -327,7 +375,7 @@ mod tests {
     #[test]
     fn friction_sticks_below_the_cap_and_slides_above_it() {
         let o = floor();
-        let mut g = DistanceGrid::build(&o, 0.001, 0.001);
+        let mut g = DistanceGrid::build(&o, 0.001, 0.001).unwrap();
         let k = 100.0;
         let mut a = [f64::NAN; 3];
         // Frictionless: nothing, and no anchor.

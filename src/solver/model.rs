@@ -564,7 +564,7 @@ impl Model {
             .iter()
             .map(|o| {
                 o.validate(&o.name)?;
-                let mut grid = DistanceGrid::build(o, c.grid_spacing_m, 2.0 * c.grid_spacing_m);
+                let mut grid = DistanceGrid::build(o, c.grid_spacing_m, 2.0 * c.grid_spacing_m)?;
                 grid.friction_coefficient = c.friction_coefficient;
                 Ok(grid)
             })
