@@ -1,6 +1,6 @@
 //! No panic on user input: every reader of user files (Abaqus, VTK XML and
-//! its collections, OBJ obstacles, scenario, sweep and experiment files,
-//! the datasets' CSV) is fed seeded mutations of a valid file (lines
+//! its collections, OBJ obstacles, the ArtiSynth/ANSYS folder, scenario,
+//! sweep and experiment files, the datasets' CSV) is fed seeded mutations of a valid file (lines
 //! deleted, repeated, cut short or swapped; numbers replaced by 0, -1,
 //! +-1e300, NaN, +-inf, a huge integer, nothing or a string) and must answer
 //! each with a value or an error, never a panic. The seeds are fixed, so a
@@ -204,5 +204,47 @@ fn experiment_files_and_datasets_never_panic() {
         no_panic(kind.name(), seed, MUTATIONS, csv, &|t| {
             let _ = parse_csv(t, Path::new("d.csv"), kind);
         });
+    }
+}
+
+#[test]
+fn the_artisynth_reader_never_panics() {
+    let source = glossa::scenario::artisynth_dir();
+    if !source.join("tongue.node").exists() {
+        println!(
+            "SKIPPED: ../shared/data/artisynth-tongue not found ({}): the ArtiSynth reader was not mutated",
+            source.display()
+        );
+        return;
+    }
+    // A working copy in a temporary folder, one file mutated at a time.
+    let dir = tempfile::tempdir().unwrap();
+    let names = [
+        "tongue.node",
+        "tongue.elem",
+        "CreateMuscles.mac",
+        "Fibers.mac",
+        "jawAttachments.txt",
+        "hyoidAttachments.txt",
+    ];
+    for entry in std::fs::read_dir(&source).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
+    }
+    for (seed, name) in (20..).zip(names) {
+        // (Some of these files are not UTF-8: they are mutated as read lossily.)
+        let original = std::fs::read(source.join(name)).unwrap();
+        let path = dir.path().join(name);
+        no_panic(
+            name,
+            seed,
+            MUTATIONS / 3,
+            &String::from_utf8_lossy(&original),
+            &|t| {
+                std::fs::write(&path, t).unwrap();
+                let _ = glossa::mesh::artisynth::read_artisynth(dir.path());
+            },
+        );
+        std::fs::write(&path, &original).unwrap();
     }
 }
