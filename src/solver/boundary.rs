@@ -100,10 +100,10 @@ impl RigidMotion {
         out
     }
 
-    /// Checks that the motion is well formed (finite, start and duration
-    /// >= 0, |translation| <= [`MAX_TRANSLATION_M`] per axis, |angle| <= 360
-    /// degrees, an axis when there is an angle); returns a message naming
-    /// the fault.
+    /// Checks that the motion is well formed: every value finite, start
+    /// and duration not negative, each translation component at most
+    /// [`MAX_TRANSLATION_M`], the angle within 360 degrees, an axis when
+    /// there is an angle. Returns a message naming the fault.
     pub fn validate(&self) -> Result<(), String> {
         let scalars = [self.angle_deg, self.start_s, self.duration_s];
         let mut all = self
