@@ -3,8 +3,9 @@
 //! sweep and experiment files, the datasets' CSV) is fed seeded mutations of a valid file (lines
 //! deleted, repeated, cut short or swapped; numbers replaced by 0, -1,
 //! +-1e300, NaN, +-inf, a huge integer, nothing or a string) and must answer
-//! each with a value or an error, never a panic. The seeds are fixed, so a
-//! failure is reproducible; its message holds the mutated text.
+//! each with a value or an error, never a panic. Mutated scenarios that
+//! still parse are also run, briefly, on the coarse tongue. The seeds are
+//! fixed, so a failure is reproducible; its message holds the mutated text.
 
 use glossa::calibrate::experiment::{parse_csv, Experiment, Kind};
 use glossa::mesh::{abaqus, vtu, Obstacle};
@@ -247,4 +248,79 @@ fn the_artisynth_reader_never_panics() {
         );
         std::fs::write(&path, &original).unwrap();
     }
+}
+
+/// A scenario that uses every table (on the coarse tongue, 4 ms), whose
+/// mutations are run, not only parsed.
+const RICH_SCENARIO: &str = r#"[mesh]
+builtin = "coarse"
+obstacles = "builtin"
+[material]
+c10_pa = 192.0
+c20_pa = 90.0
+[muscle]
+sigma_max_pa = 1.0e5
+passive_p1 = 0.05
+[[activation]]
+muscle = "GGP"
+kind = "constant"
+level = 0.1
+[[activation]]
+muscle = "STY_L"
+kind = "ramp"
+level = 0.3
+start_s = 0.001
+rise_s = 0.002
+[[activation]]
+muscle = "SL"
+kind = "piecewise"
+points = [[0.0, 0.0], [0.002, 0.5], [0.004, 0.1]]
+[[boundary.fixed]]
+set = "hyoid"
+[[boundary.fixed]]
+set = "mylohyoid_line"
+components = "z"
+[[boundary.prescribed]]
+set = "mandible"
+axis = [0.0, 1.0, 0.0]
+angle_deg = 2.0
+translation_m = [0.0, 0.0, -0.001]
+duration_s = 0.003
+[solver]
+duration_s = 0.004
+gravity_m_s2 = [0.0, 0.0, -9.81]
+[solver.time_step]
+safety = 0.9
+check_interval = 25
+[contact]
+friction_coefficient = 0.2
+[output]
+frame_interval_s = 0.002
+"#;
+
+/// Mutated scenarios that parse are run (kept short: at most 4 ms, frames
+/// at most every 2 ms, a time step safety of at least 0.3): a run may stop
+/// with an error (an element inverts under a 100-degree jaw rotation), never
+/// with a panic.
+#[test]
+fn mutated_scenarios_run_without_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        "{RICH_SCENARIO}dir = \"{}\"\n",
+        dir.path().join("run").display()
+    );
+    let base = root().join("examples");
+    let run = |t: &str| {
+        if let Ok(mut s) = glossa::scenario::Scenario::from_str(t, "s.toml", &base, "s") {
+            s.duration_s = s.duration_s.min(0.004);
+            s.output.frame_interval_s = s.output.frame_interval_s.max(0.002);
+            s.config.time_step.safety = s.config.time_step.safety.max(0.3);
+            s.config.time_step.fixed_dt_s = None;
+            let _ = glossa::output::run_scenario(&s, &mut |_| {});
+        }
+    };
+    // The unmutated scenario runs to its end.
+    let s = glossa::scenario::Scenario::from_str(&text, "s.toml", &base, "s").unwrap();
+    glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    no_panic("scenario run", 30, MUTATIONS / 5, &text, &run);
 }
