@@ -171,14 +171,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     let ts = summary.time_step;
     println!(
-        "done: {} steps in {:.2} s wall ({:.0} steps/s, {:.3e} element updates/s), dt {:.3e} s (min {:.3e}, set by element {})",
+        "done: {} steps in {:.2} s wall ({:.0} steps/s, {:.3e} element updates/s), dt {:.3e} s at the start (set by element {}), min {:.3e} s",
         summary.steps,
         summary.wall_time_s,
         summary.steps_per_s,
         summary.element_updates_per_s,
         ts.initial_s,
-        ts.min_s,
-        ts.critical_element
+        ts.critical_element,
+        ts.min_s
     );
     println!(
         "max displacement {:.2} mm, volume change {:+.3}%",
