@@ -211,7 +211,7 @@ struct ElementOutput {
     jacobian: f32,
     strain_energy: f32,
     current_volume: f32,
-    _pad0: f32,
+    hourglass_energy: f32,
 }
 
 @group(0) @binding(0) var<uniform> model: ModelParams;

@@ -146,5 +146,6 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     out.jacobian = j;
     out.strain_energy = elements[e].volume * energy + 0.5 * hg;
     out.current_volume = hex_volume(x);
+    out.hourglass_energy = 0.5 * hg;
     outputs[b * model.n_elements + e] = out;
 }

@@ -831,6 +831,7 @@ fn element_outputs_pass_matches_cpu() {
             o.jacobian,
             o.strain_energy,
             o.current_volume,
+            o.hourglass_energy,
         ]
     };
     let names = [
@@ -841,6 +842,7 @@ fn element_outputs_pass_matches_cpu() {
         "jacobian",
         "strain_energy",
         "current_volume",
+        "hourglass_energy",
     ];
     for k in 0..names.len() {
         let scale = want

@@ -3,7 +3,8 @@
 //! against analytic answers), energy balance with and without damping.
 
 use glam::{DMat3, DVec3};
-use glossa::backend::cpu::element_forces::{element_forces, hourglass_tensor};
+use glossa::backend::cpu::element_forces::{element_forces, hourglass_tensor, InternalState};
+use glossa::backend::cpu::element_outputs::element_outputs;
 use glossa::backend::cpu::node_update::gather_force;
 use glossa::element::hex8;
 use glossa::material::{yeoh, TissueParams};
@@ -120,6 +121,77 @@ fn hourglass_forces_equal_the_shape_vector_form() {
     }
     // The displacement has hourglass parts that matter.
     assert!(hourglass_share > 0.1, "hourglass share {hourglass_share}");
+}
+
+/// The hourglass energy each element reports is the potential of its
+/// hourglass forces, 1/2 sum_k q_k . K q_k with q_k = sum_a gamma_ka u_a
+/// (shape vectors built directly), and it is zero under any affine
+/// displacement, which has no hourglass part on any hexahedron.
+#[test]
+fn hourglass_energy_is_the_potential_of_the_hourglass_forces() {
+    let mesh = distorted_block();
+    let config = ModelConfig {
+        hourglass_coefficient: 5.0,
+        ..ModelConfig::default()
+    };
+    let model = Model::new(&mesh, &config).unwrap();
+    let rest = InternalState::rest(&model);
+    let v = vec![[0.0; 3]; model.n_nodes];
+    let random: Vec<[f64; 3]> = (0..model.n_nodes)
+        .map(|n| {
+            let s = (n as f64 * 78.233).sin() * 12345.678;
+            let r = |k: f64| ((s * k).fract() - 0.5) * 6e-4;
+            [r(1.0), r(2.0), r(3.0)]
+        })
+        .collect();
+    let mut out = Vec::new();
+    element_outputs(&model, &random, &v, &[], rest.view(&model, 0.0), &mut out);
+    let mut share: f64 = 0.0;
+    for (e, conn) in mesh.elements.iter().enumerate() {
+        let x = mesh.element_nodes(e);
+        let (b, _) = hex8::uniform_gradient(&x);
+        let k = hourglass_tensor(&model.hourglass_stiffness[e]);
+        let want: f64 = hex8::hourglass_vectors(&x, &b)
+            .iter()
+            .map(|g| {
+                let q: DVec3 = (0..8)
+                    .map(|a| DVec3::from_array(random[conn[a] as usize]) * g[a])
+                    .sum();
+                0.5 * q.dot(k * q)
+            })
+            .sum();
+        let got = out[e].hourglass_energy;
+        assert!(
+            (got - want).abs() <= 1e-10 * want,
+            "element {e}: hourglass energy {got:e} J, want {want:e} J"
+        );
+        assert!(
+            got <= out[e].strain_energy,
+            "element {e}: part above the whole"
+        );
+        share = share.max(got / out[e].strain_energy);
+    }
+    // The displacement has hourglass parts that matter.
+    assert!(share > 0.1, "largest hourglass share {share}");
+
+    let f = [[1.1, 0.05, -0.02], [0.03, 0.95, 0.04], [-0.01, 0.02, 1.0]];
+    let affine: Vec<[f64; 3]> = model
+        .reference_positions
+        .iter()
+        .map(|&x| {
+            let y = apply(f, x);
+            [y[0] - x[0], y[1] - x[1], y[2] - x[2]]
+        })
+        .collect();
+    element_outputs(&model, &affine, &v, &[], rest.view(&model, 0.0), &mut out);
+    for (e, o) in out.iter().enumerate() {
+        assert!(
+            o.hourglass_energy <= 1e-12 * o.strain_energy,
+            "element {e}: {:e} J of hourglass energy under an affine displacement ({:e} J in all)",
+            o.hourglass_energy,
+            o.strain_energy
+        );
+    }
 }
 
 #[test]

@@ -50,6 +50,8 @@ struct Run {
     checkerboard: f64,
     /// The same for the Jacobian J (the pressure kappa ln J / J).
     pressure_checkerboard: f64,
+    /// The hourglass springs' share of the strain energy at the end.
+    hourglass_share: f64,
 }
 
 fn tongue() -> &'static (TongueModel, Landmarks) {
@@ -102,6 +104,8 @@ fn run(muscle: &str) -> Run {
         checkerboard_of(|o| o.von_mises_stress),
         checkerboard_of(|o| o.jacobian),
     );
+    let hourglass_share = out.iter().map(|o| o.hourglass_energy).sum::<f64>()
+        / out.iter().map(|o| o.strain_energy).sum::<f64>();
     let x = sim.positions();
     let d = |i: usize| [0, 1, 2].map(|k| x[i][k] - t.mesh.nodes[i][k]);
     let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];
@@ -115,6 +119,7 @@ fn run(muscle: &str) -> Run {
         max_volume_change: max_dv,
         checkerboard,
         pressure_checkerboard,
+        hourglass_share,
     }
 }
 
@@ -158,7 +163,7 @@ fn runs() -> &'static BTreeMap<&'static str, Run> {
         let mm = |v: [f64; 3]| v.map(|c| (c * 1e4).round() / 10.0);
         for (m, r) in &r {
             println!(
-                "{m:6} tip {:?} blade {:?} dorsum {:?} root {:?} width {:+.1} mm, |dV| <= {:.3} %, checkerboard {:+.3} (J {:+.3})",
+                "{m:6} tip {:?} blade {:?} dorsum {:?} root {:?} width {:+.1} mm, |dV| <= {:.3} %, checkerboard {:+.3} (J {:+.3}), hourglass {:.1} %",
                 mm(r.tip),
                 mm(r.blade),
                 mm(r.dorsum),
@@ -166,7 +171,8 @@ fn runs() -> &'static BTreeMap<&'static str, Run> {
                 r.width * 1e3,
                 r.max_volume_change * 100.0,
                 r.checkerboard,
-                r.pressure_checkerboard
+                r.pressure_checkerboard,
+                r.hourglass_share * 100.0
             );
         }
         println!(
@@ -301,4 +307,45 @@ fn the_stress_and_pressure_fields_have_no_checkerboard() {
             r.pressure_checkerboard
         );
     }
+}
+
+/// The hourglass control holds a small part of the README's main job
+/// (GGP at 0.1 on the full tongue): the summary's largest hourglass share
+/// of the strain energy, sampled every 5 ms over the first 0.1 s, stays
+/// under a tenth, the usual rule for one-point hexahedra (measured: 8.4 %
+/// at 15 ms, 4.6 % at 0.1 s). Not every muscle meets it from the first
+/// step: HG's step activation holds 11 to 13 % during its first 50 ms
+/// (8.2 % at 0.1 s), and the coarse tongue of the runs above goes to
+/// 16.6 % (GGA; printed with the runs). See the README.
+#[test]
+fn hourglass_share_of_the_main_job_stays_under_a_tenth() {
+    let out = tempfile::tempdir().unwrap();
+    let mut s = glossa::scenario::Scenario::single_muscle("full", "GGP", LEVEL, 0.1).unwrap();
+    s.output.dir = out.path().join("GGP_0.1");
+    s.output.frames = false;
+    s.output.frame_interval_s = 0.005;
+    let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    let hg = &summary.hourglass;
+    println!(
+        "GGP on the full tongue: hourglass share at most {:.1} % (t = {:.3} s), {:.1} % at 0.1 s",
+        100.0 * hg.max_share,
+        hg.max_share_time_s,
+        100.0 * hg.final_share
+    );
+    // The share was sampled after the first step, and it is the summary's
+    // end value at the end.
+    assert!(hg.max_share_time_s > 0.0 && hg.final_share > 0.0);
+    let e = &summary.energies;
+    assert!(
+        (hg.final_share - e.hourglass_j / e.strain_j).abs() < 1e-9,
+        "final share {} against the energies' {}",
+        hg.final_share,
+        e.hourglass_j / e.strain_j
+    );
+    assert!(
+        hg.max_share < glossa::output::HOURGLASS_SHARE_RULE,
+        "the hourglass energy reaches {:.1} % of the strain energy at t = {} s",
+        100.0 * hg.max_share,
+        hg.max_share_time_s
+    );
 }

@@ -185,6 +185,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         1e3 * summary.max_displacement_m,
         100.0 * summary.volume.final_change
     );
+    let hg = &summary.hourglass;
+    println!(
+        "hourglass energy at most {:.1}% of the strain energy (t = {:.3} s), {:.1}% at the end{}",
+        100.0 * hg.max_share,
+        hg.max_share_time_s,
+        100.0 * hg.final_share,
+        if hg.max_share > glossa::output::HOURGLASS_SHARE_RULE {
+            ": above the usual tenth, the hourglass control holds part of the shape (a finer mesh holds less)"
+        } else {
+            ""
+        }
+    );
     for (name, m) in &summary.muscles {
         if m.max_von_mises_strain > 0.0 {
             println!(

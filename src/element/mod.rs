@@ -20,6 +20,13 @@
 //! - Hourglass modes are isochoric to first order, so stabilising them with
 //!   the shear modulus (not the bulk modulus) adds no volumetric stiffness.
 //!
+//! The price is that the stabilisation, not the material, holds whatever
+//! part of the shape lies in the hourglass modes. Each element reports the
+//! energy of its hourglass springs, 1/2 sum_k q_k . K_hg q_k
+//! (`ElementOutput::hourglass_energy`), and a run reports that energy's
+//! share of the strain energy (`Summary::hourglass`); one-point elements
+//! are usually trusted while the share stays under a tenth.
+//!
 //! The passes never form the hourglass shape vectors gamma_k = h_k / 8 -
 //! B (h_k . X) / 8. They keep each element's hourglass moments
 //! d_k = (h_k . X) / 8 ([`hex8::hourglass_moments`]) and write the modes

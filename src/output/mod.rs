@@ -37,6 +37,21 @@ pub struct VolumeSummary {
     pub max_abs_change: f64,
 }
 
+/// How much of the strain energy the hourglass control held, over the
+/// frames: the share sum_e E_hg / sum_e E_strain at each frame, and its
+/// largest value. One-point hexahedra are usually trusted while it stays
+/// under [`HOURGLASS_SHARE_RULE`].
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct HourglassSummary {
+    pub max_share: f64,
+    pub max_share_time_s: f64,
+    pub final_share: f64,
+}
+
+/// The usual limit of the hourglass energy's share of the strain energy
+/// for one-point elements (a tenth).
+pub const HOURGLASS_SHARE_RULE: f64 = 0.1;
+
 /// The run's summary, written to summary.json.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -65,7 +80,10 @@ pub struct Summary {
     pub max_displacement_time_s: f64,
     pub muscles: BTreeMap<String, MuscleSummary>,
     pub volume: VolumeSummary,
-    /// Energies at the end: kinetic, strain, contact, gravity potential, damping work.
+    /// The hourglass springs' share of the strain energy over the frames.
+    pub hourglass: HourglassSummary,
+    /// Energies at the end: kinetic, strain (with its hourglass part),
+    /// contact, gravity potential, damping work.
     pub energies: Energies,
     /// Final displacement of the tongue's landmarks (tip, blade, dorsum, root), m.
     pub landmarks: BTreeMap<String, [f64; 3]>,
@@ -376,6 +394,7 @@ pub fn run<D: RunDriver + ?Sized>(
             final_m3: reference_volume,
             ..Default::default()
         },
+        hourglass: HourglassSummary::default(),
         energies: Energies::default(),
         landmarks: BTreeMap::new(),
         frames: vec![],
@@ -513,6 +532,15 @@ fn observe(
     summary.volume.final_m3 = volume;
     summary.volume.final_change = change;
     summary.volume.max_abs_change = summary.volume.max_abs_change.max(change.abs());
+    let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
+    if strain > 0.0 {
+        let share = outputs.iter().map(|o| o.hourglass_energy).sum::<f64>() / strain;
+        summary.hourglass.final_share = share;
+        if share > summary.hourglass.max_share {
+            summary.hourglass.max_share = share;
+            summary.hourglass.max_share_time_s = time;
+        }
+    }
     for (name, n) in landmarks {
         summary.landmarks.insert(name.clone(), u[*n]);
     }

@@ -91,7 +91,14 @@ pub struct State {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Energies {
     pub kinetic_j: f64,
+    /// Stored energy of the tissue and the passive fibres, hourglass
+    /// springs included.
     pub strain_j: f64,
+    /// The hourglass springs' part of `strain_j`. One-point elements are
+    /// usually trusted while it stays under about a tenth of the strain
+    /// energy; a larger share means the stabilisation, not the material,
+    /// is holding the shape (refine the mesh).
+    pub hourglass_j: f64,
     pub contact_j: f64,
     /// -sum m g . u.
     pub gravity_potential_j: f64,
@@ -345,6 +352,7 @@ impl Simulation {
         let mut outputs = Vec::new();
         self.element_outputs(&mut outputs);
         let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
+        let hourglass: f64 = outputs.iter().map(|o| o.hourglass_energy).sum();
         let mut forces = vec![[[0.0; 3]; 8]; model.n_elements];
         for (e, f) in forces.iter_mut().enumerate() {
             if let Ok(fe) = self.current_element_force(e, &act) {
@@ -384,6 +392,7 @@ impl Simulation {
         Energies {
             kinetic_j: kinetic,
             strain_j: strain,
+            hourglass_j: hourglass,
             contact_j: contact,
             gravity_potential_j: gravity,
             damping_work_j: state.damping_work.iter().sum(),

@@ -26,6 +26,11 @@ pub struct ElementOutput {
     pub strain_energy: f64,
     /// Exact current volume of the deformed trilinear hexahedron, m^3.
     pub current_volume: f64,
+    /// The part of `strain_energy` held by the hourglass springs,
+    /// 1/2 sum_k q_k . K q_k (J): the energy of the modes the one-point
+    /// gradient does not see. Its share of the strain energy says how much
+    /// of the answer the stabilisation, not the material, carries.
+    pub hourglass_energy: f64,
 }
 
 /// Output fields of element `e` with its internal variables `prev` (its
@@ -68,7 +73,7 @@ pub fn element_output(
         f - DMat3::IDENTITY,
         &model.hourglass_moments[e],
     );
-    let hg: f64 = modes.iter().map(|q| q.dot(k * *q)).sum();
+    let hg: f64 = 0.5 * modes.iter().map(|q| q.dot(k * *q)).sum::<f64>();
     let mut x = [[0.0; 3]; 8];
     for a in 0..8 {
         let n = conn[a] as usize;
@@ -85,8 +90,9 @@ pub fn element_output(
         fibre_stretch: if hi > lo { max_stretch } else { 1.0 },
         activation: act,
         jacobian: j,
-        strain_energy: model.volumes[e] * energy + 0.5 * hg,
+        strain_energy: model.volumes[e] * energy + hg,
         current_volume: hex8::volume(&x),
+        hourglass_energy: hg,
     }
 }
 

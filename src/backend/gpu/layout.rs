@@ -227,7 +227,7 @@ pub struct ElementOutput {
     pub jacobian: f32,
     pub strain_energy: f32,
     pub current_volume: f32,
-    pub _pad0: f32,
+    pub hourglass_energy: f32,
 }
 
 /// A shared struct's WGSL name, size in bytes and (member, offset) pairs.
@@ -379,7 +379,7 @@ pub fn reflection() -> Vec<StructLayout> {
             jacobian,
             strain_energy,
             current_volume,
-            _pad0
+            hourglass_energy
         }),
     ]
 }

@@ -1072,6 +1072,7 @@ impl GpuSimulation {
                             jacobian: x.jacobian as f64,
                             strain_energy: x.strain_energy as f64,
                             current_volume: x.current_volume as f64,
+                            hourglass_energy: x.hourglass_energy as f64,
                         })
                         .collect(),
                 );
