@@ -209,8 +209,63 @@ fn the_documented_scenario_example_parses_and_builds() {
         .collect();
     let s = parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(s.config.prescribed.len(), 1);
-    assert_eq!(s.config.contact.stiffness_factor, 0.2);
     glossa::solver::Model::new(&s.mesh, &s.config).unwrap();
+
+    // Many of the example's values are the defaults, so reading them back
+    // would not show that they were read. Each is changed in the text in
+    // turn, and the new value must arrive in the scenario.
+    type Read = fn(&Scenario) -> f64;
+    let edits: [(&str, &str, f64, Read); 8] = [
+        (
+            "stiffness_factor = 0.2",
+            "stiffness_factor = 0.35",
+            0.35,
+            |s| s.config.contact.stiffness_factor,
+        ),
+        (
+            "grid_spacing_m = 0.002",
+            "grid_spacing_m = 0.0015",
+            0.0015,
+            |s| s.config.contact.grid_spacing_m,
+        ),
+        (
+            "friction_coefficient = 0.0",
+            "friction_coefficient = 0.4",
+            0.4,
+            |s| s.config.contact.friction_coefficient,
+        ),
+        ("enabled = true", "enabled = false", 0.0, |s| {
+            s.config.obstacles.len() as f64
+        }),
+        ("safety = 0.9", "safety = 0.7", 0.7, |s| {
+            s.config.time_step.safety
+        }),
+        ("check_interval = 25", "check_interval = 40", 40.0, |s| {
+            s.config.time_step.check_interval as f64
+        }),
+        (
+            "damping_alpha_per_s = 20.0",
+            "damping_alpha_per_s = 35.0",
+            35.0,
+            |s| s.config.damping_alpha_per_s,
+        ),
+        (
+            "hourglass_coefficient = 1.0",
+            "hourglass_coefficient = 2.5",
+            2.5,
+            |s| s.config.hourglass_coefficient,
+        ),
+    ];
+    for (from, to, want, read) in edits {
+        assert_eq!(
+            text.matches(from).count(),
+            1,
+            "the example has one {from:?}"
+        );
+        let edited = text.replace(from, to);
+        let s = parse(&edited).unwrap_or_else(|e| panic!("{to}: {e}"));
+        assert_eq!(read(&s), want, "{to}");
+    }
 }
 
 #[test]
