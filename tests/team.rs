@@ -5,6 +5,7 @@
 
 use glossa::mesh::tongue::{generate, Resolution};
 use glossa::muscle_names::MuscleName;
+use glossa::solver::boundary::RigidMotion;
 use glossa::solver::control::ActivationCurve;
 use glossa::solver::{Model, ModelConfig, Simulation, SolverError};
 
@@ -43,6 +44,7 @@ fn fingerprint(sim: &Simulation) -> Vec<u64> {
         sim.time_step().to_bits(),
         sim.time_step_stats().min_s.to_bits(),
         sim.time_step_stats().max_s.to_bits(),
+        sim.time_step_stats().min_element.unwrap_or(u64::MAX),
     ];
     let vectors = [&sim.state.u, &sim.state.v, &sim.stick_anchors().to_vec()];
     for v in vectors {
@@ -121,4 +123,53 @@ fn team_stops_on_an_inverted_element_as_the_step_loop_does() {
             "{threads} threads: the state at the error differs"
         );
     }
+}
+
+/// The smallest step is named by its element, on the step loop and on the
+/// team alike. Two plates in a row along x, 4 cm wide and tall, so that
+/// their thickness sets their critical steps: the first (0.9 cm thick)
+/// sets the initial step; the second (1.1 cm) is then crushed to half
+/// between its fixed left face and its moving right face, so its critical
+/// step becomes the smallest.
+#[test]
+fn the_smallest_step_is_named_by_its_element() {
+    let mut mesh = glossa::mesh::block([2, 1, 1], [0.02, 0.04, 0.04]);
+    let mut middle = Vec::new();
+    for (n, p) in mesh.nodes.iter_mut().enumerate() {
+        if (p[0] - 0.01).abs() < 1e-9 {
+            p[0] = 0.009;
+            middle.push(n as u32);
+        }
+    }
+    mesh.node_sets.insert("middle".into(), middle);
+    let config = ModelConfig {
+        fixed_sets: vec![("x0".into(), 7), ("middle".into(), 7)],
+        prescribed: vec![(
+            "x1".into(),
+            1,
+            RigidMotion {
+                centre_m: [0.0; 3],
+                axis: [0.0, 0.0, 1.0],
+                angle_deg: 0.0,
+                translation_m: [-0.0055, 0.0, 0.0],
+                start_s: 0.0,
+                duration_s: 0.02,
+            },
+        )],
+        ..Default::default()
+    };
+    let model = Model::new(&mesh, &config).unwrap();
+    let [first, second] = [model.element_ids[0], model.element_ids[1]];
+    let mut loop_sim = Simulation::new(model.clone()).unwrap();
+    let start = loop_sim.time_step_stats();
+    assert_eq!(start.critical_element, first);
+    assert_eq!(start.min_element, Some(first));
+    step_loop(&mut loop_sim, 0.02).unwrap();
+    let end = loop_sim.time_step_stats();
+    assert!(end.min_s < 0.8 * start.initial_s, "{end:?}");
+    assert_eq!(end.critical_element, first, "the initial element stays");
+    assert_eq!(end.min_element, Some(second), "{end:?}");
+    let mut team_sim = Simulation::new(model).unwrap();
+    team_sim.advance_to_with_threads(0.02, 2).unwrap();
+    assert_eq!(team_sim.time_step_stats(), end);
 }

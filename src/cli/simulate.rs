@@ -171,14 +171,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     let ts = summary.time_step;
     println!(
-        "done: {} steps in {:.2} s wall ({:.0} steps/s, {:.3e} element updates/s), dt {:.3e} s at the start (set by element {}), min {:.3e} s",
+        "done: {} steps in {:.2} s wall ({:.0} steps/s, {:.3e} element updates/s), dt {:.3e} s at the start (set by element {}), min {:.3e} s{}",
         summary.steps,
         summary.wall_time_s,
         summary.steps_per_s,
         summary.element_updates_per_s,
         ts.initial_s,
         ts.critical_element,
-        ts.min_s
+        ts.min_s,
+        match ts.min_element {
+            Some(e) => format!(" (element {e})"),
+            None => String::new(),
+        }
     );
     println!(
         "max displacement {:.2} mm, volume change {:+.3}%",

@@ -114,6 +114,11 @@ pub struct TimeStepStats {
     pub max_s: f64,
     /// Element (file id) that set the initial critical step.
     pub critical_element: u64,
+    /// Element (file id) whose critical step set the smallest step, `min_s`
+    /// (the initial one's while the step has not gone below it). None
+    /// once the GPU has taken a smaller step: its reduction returns the
+    /// step only.
+    pub min_element: Option<u64>,
 }
 
 /// A model with its state, advanced by explicit central differences.
@@ -189,6 +194,7 @@ impl Simulation {
                 min_s: dt,
                 max_s: dt,
                 critical_element: model.element_ids[element],
+                min_element: Some(model.element_ids[element]),
             },
             model,
             state,
@@ -246,9 +252,12 @@ impl Simulation {
         state.dt_previous = dt;
         if check_due(model, &mut self.steps_since_check) {
             model.activations_at(state.time, &mut self.activation);
-            let (critical, _) = stable_time_step(model, &state.u, &self.activation);
+            let (critical, element) = stable_time_step(model, &state.u, &self.activation);
             self.dt = model.time_step.safety * critical;
-            self.stats.min_s = self.stats.min_s.min(self.dt);
+            if self.dt < self.stats.min_s {
+                self.stats.min_s = self.dt;
+                self.stats.min_element = Some(model.element_ids[element]);
+            }
             self.stats.max_s = self.stats.max_s.max(self.dt);
         }
         Ok(())

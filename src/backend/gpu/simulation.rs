@@ -614,6 +614,7 @@ impl GpuSimulation {
                 min_s: dt,
                 max_s: dt,
                 critical_element: model.element_ids[element],
+                min_element: Some(model.element_ids[element]),
             },
             errors: (0..patterns).map(|_| None).collect(),
         })
@@ -718,7 +719,11 @@ impl GpuSimulation {
             if let Some(c) = critical {
                 if c.is_finite() && c > 0.0 {
                     self.dt = self.model.time_step.safety * c;
-                    self.stats.min_s = self.stats.min_s.min(self.dt);
+                    if self.dt < self.stats.min_s {
+                        // The reduction gives the step, not its element.
+                        self.stats.min_s = self.dt;
+                        self.stats.min_element = None;
+                    }
                     self.stats.max_s = self.stats.max_s.max(self.dt);
                 }
             }

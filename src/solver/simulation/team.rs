@@ -127,6 +127,8 @@ impl Simulation {
             dt: f64,
             steps_since_check: u32,
             min_dt: f64,
+            /// The element whose critical step set `min_dt`.
+            min_element: Option<u64>,
             max_dt: f64,
             /// Whether the buffers were swapped an odd number of times.
             cur: usize,
@@ -138,6 +140,7 @@ impl Simulation {
             dt: self.dt,
             steps_since_check: self.steps_since_check,
             min_dt: self.stats.min_s,
+            min_element: self.stats.min_element,
             max_dt: self.stats.max_s,
             cur: 0,
         };
@@ -256,8 +259,12 @@ impl Simulation {
                         *all = smaller(*all, mine);
                     }
                     barrier.wait();
-                    c.dt = safety * critical.lock().unwrap_or_else(|p| p.into_inner()).0;
-                    c.min_dt = c.min_dt.min(c.dt);
+                    let (step, element) = *critical.lock().unwrap_or_else(|p| p.into_inner());
+                    c.dt = safety * step;
+                    if c.dt < c.min_dt {
+                        c.min_dt = c.dt;
+                        c.min_element = Some(model.element_ids[element]);
+                    }
                     c.max_dt = c.max_dt.max(c.dt);
                 }
             }
@@ -286,6 +293,7 @@ impl Simulation {
         self.dt = clock.dt;
         self.steps_since_check = clock.steps_since_check;
         self.stats.min_s = clock.min_dt;
+        self.stats.min_element = clock.min_element;
         self.stats.max_s = clock.max_dt;
         if clock.cur == 1 {
             std::mem::swap(&mut self.internal, &mut self.internal_next);
