@@ -215,6 +215,14 @@
 //! (-1.9 mm); removing the passive fibre curve halves the drop (-1.7 mm);
 //! a stiff tendon in the GGP near the spine (-3.7 mm) or a GGP matrix five
 //! times stiffer (-2.4 mm) do not lift it (coarse mesh, 0.2 s, blade z).
+//! Nor does carrying each GG fibre's force undiminished to the spine: the
+//! uniform active stress of a converging fan pushes the tissue near the
+//! origin outward (div(T a (x) a) = T a / r in a planar fan), and scaling
+//! the GG's active stress by the fan's fibre density R(phi) / r (capped
+//! at 3 or 10) removes that push but lowers the blade further (-4.1 and
+//! -4.3 mm), and the base behind the spine still slides back 6 to 12 mm.
+//! The full tongue drops the blade 2.0 mm and the tip 3.9 mm (coarse: 3.1
+//! and 3.9), so the drop is not the coarse mesh's.
 
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
 use crate::muscle_names::{Muscle, MuscleName, Side};
