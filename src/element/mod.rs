@@ -20,12 +20,18 @@
 //! - Hourglass modes are isochoric to first order, so stabilising them with
 //!   the shear modulus (not the bulk modulus) adds no volumetric stiffness.
 //!
-//! The price is that the stabilisation, not the material, holds whatever
-//! part of the shape lies in the hourglass modes. Each element reports the
-//! energy of its hourglass springs, 1/2 sum_k q_k . K_hg q_k
+//! The price is that the stabilisation, not the material law, holds
+//! whatever part of the shape lies in the hourglass modes. Each element
+//! reports the energy of its hourglass springs, 1/2 sum_k q_k . K_hg q_k
 //! (`ElementOutput::hourglass_energy`), and a run reports that energy's
 //! share of the strain energy (`Summary::hourglass`); one-point elements
-//! are usually trusted while the share stays under a tenth.
+//! are usually trusted while the share stays under a tenth. With this
+//! stiffness the share is not all error: an element bent within itself
+//! stores its bending energy in these springs, rightly for a rectangle of
+//! linear material in pure bending. But the springs are linear, with the
+//! shear modulus at rest, so where the share is large the answer rests on
+//! that calibration rather than on the Yeoh and fibre laws, and a finer
+//! mesh, which bends across elements instead, is the check.
 //!
 //! The passes never form the hourglass shape vectors gamma_k = h_k / 8 -
 //! B (h_k . X) / 8. They keep each element's hourglass moments
