@@ -782,3 +782,42 @@ fn the_cli_renders_a_frame_with_the_shipped_obstacles() {
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (320, 240));
 }
+
+/// A run's frame carries the hourglass share, and `render` draws it.
+#[test]
+fn the_cli_renders_the_hourglass_share_of_a_run() {
+    let Some(_gpu) = gpu("the_cli_renders_the_hourglass_share_of_a_run") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = glossa::scenario::Scenario::single_muscle("coarse", "GGA", 0.1, 0.01).unwrap();
+    s.output.dir = dir.path().join("run");
+    s.output.frame_interval_s = 0.01;
+    glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    let vtu = s.output.dir.join("frames/frame_0001.vtu");
+    let frame = glossa::mesh::vtu::read_frame(&vtu).unwrap();
+    let share = FieldKind::HourglassShare.extract(&frame).unwrap();
+    let glossa::render::Scalar::Cell(values) = share else {
+        panic!("the hourglass share is a cell field");
+    };
+    assert!(values.iter().all(|v| (0.0..=100.0).contains(v)));
+    assert!(values.iter().any(|&v| v > 1.0), "no element above 1 %");
+    let png = dir.path().join("share.png");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glossa"))
+        .args([
+            "render",
+            vtu.to_str().unwrap(),
+            "--field",
+            "hourglass_share",
+        ])
+        .args(["--size", "320x240", "--out", png.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (320, 240));
+}

@@ -127,9 +127,13 @@ fn a_short_run_writes_frames_pvd_and_summary() {
         "von_mises_stress",
         "fibre_stretch",
         "activation",
+        "hourglass_share",
     ] {
         assert!(frame.cell_data.contains_key(name), "{name} missing");
     }
+    let (_, share) = &frame.cell_data["hourglass_share"];
+    assert!(share.iter().all(|s| (0.0..=1.0).contains(s)), "{share:?}");
+    assert!(share.iter().any(|&s| s > 0.0));
     let (c, _) = &frame.point_data["displacement"];
     assert_eq!(*c, 3);
     // The summary's largest displacement is the largest over the observed

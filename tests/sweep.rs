@@ -350,6 +350,7 @@ fn a_sweep_writes_each_patterns_final_frame() {
             "von_mises_stress",
             "fibre_stretch",
             "activation",
+            "hourglass_share",
         ] {
             let (nc, values) = &frame.cell_data[name];
             assert_eq!((*nc, values.len()), (1, 780), "{name}");

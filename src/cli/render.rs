@@ -16,7 +16,7 @@ use glossa::render::{
 pub struct Args {
     /// A result frame (.vtu) or a run's collection (.pvd).
     pub result: PathBuf,
-    /// displacement, displacement_x|y|z, von_mises_strain, von_mises_stress, fibre_stretch, activation.
+    /// displacement, displacement_x|y|z, von_mises_strain, von_mises_stress, fibre_stretch, activation, hourglass_share.
     #[arg(long, default_value = "displacement")]
     pub field: FieldKind,
     /// sagittal (mid-sagittal cut), front, lateral, top, oblique.

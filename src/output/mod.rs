@@ -582,6 +582,7 @@ pub fn write_frame_of(
     let stress = take(|o| o.von_mises_stress);
     let stretch = take(|o| o.fibre_stretch);
     let activation = take(|o| o.activation);
+    let hourglass = take(hourglass_share);
     vtu::write_frame(
         path,
         mesh,
@@ -612,8 +613,23 @@ pub fn write_frame_of(
                 components: 1,
                 values: &activation,
             },
+            Field {
+                name: "hourglass_share",
+                components: 1,
+                values: &hourglass,
+            },
         ],
     )
+}
+
+/// The share of an element's strain energy held by its hourglass springs,
+/// in [0, 1]; 0 for an element that stores no energy.
+pub fn hourglass_share(o: &ElementOutput) -> f64 {
+    if o.strain_energy > 0.0 {
+        o.hourglass_energy / o.strain_energy
+    } else {
+        0.0
+    }
 }
 
 /// Removes the files `frame_NNNN.EXT` (four or more digits) of `dir` whose

@@ -98,10 +98,13 @@ pub enum FieldKind {
     FibreStretch,
     /// Muscle activation a, 1 (cell field `activation`).
     Activation,
+    /// The hourglass springs' share of the element's strain energy, %
+    /// (cell field `hourglass_share`, 0 to 1).
+    HourglassShare,
 }
 
 impl FieldKind {
-    pub const ALL: [FieldKind; 8] = [
+    pub const ALL: [FieldKind; 9] = [
         FieldKind::Displacement,
         FieldKind::DisplacementX,
         FieldKind::DisplacementY,
@@ -110,6 +113,7 @@ impl FieldKind {
         FieldKind::VonMisesStress,
         FieldKind::FibreStretch,
         FieldKind::Activation,
+        FieldKind::HourglassShare,
     ];
 
     /// The command-line name.
@@ -123,6 +127,7 @@ impl FieldKind {
             FieldKind::VonMisesStress => "von_mises_stress",
             FieldKind::FibreStretch => "fibre_stretch",
             FieldKind::Activation => "activation",
+            FieldKind::HourglassShare => "hourglass_share",
         }
     }
 
@@ -143,6 +148,7 @@ impl FieldKind {
             FieldKind::VonMisesStress => "von Mises stress",
             FieldKind::FibreStretch => "fibre stretch",
             FieldKind::Activation => "activation",
+            FieldKind::HourglassShare => "hourglass share of the strain energy",
         }
     }
 
@@ -153,7 +159,7 @@ impl FieldKind {
             | FieldKind::DisplacementX
             | FieldKind::DisplacementY
             | FieldKind::DisplacementZ => "mm",
-            FieldKind::VonMisesStrain => "%",
+            FieldKind::VonMisesStrain | FieldKind::HourglassShare => "%",
             FieldKind::VonMisesStress => "kPa",
             FieldKind::FibreStretch | FieldKind::Activation => "1",
         }
@@ -166,7 +172,7 @@ impl FieldKind {
             | FieldKind::DisplacementX
             | FieldKind::DisplacementY
             | FieldKind::DisplacementZ => 1e3,
-            FieldKind::VonMisesStrain => 100.0,
+            FieldKind::VonMisesStrain | FieldKind::HourglassShare => 100.0,
             FieldKind::VonMisesStress => 1e-3,
             FieldKind::FibreStretch | FieldKind::Activation => 1.0,
         }
