@@ -222,7 +222,14 @@
 //! at 3 or 10) removes that push but lowers the blade further (-4.1 and
 //! -4.3 mm), and the base behind the spine still slides back 6 to 12 mm.
 //! The full tongue drops the blade 2.0 mm and the tip 3.9 mm (coarse: 3.1
-//! and 3.9), so the drop is not the coarse mesh's.
+//! and 3.9), so the drop is not the coarse mesh's. Read literally, the
+//! chapter's muscle has no passive fibre curve (along the fibres, "this
+//! passive behaviour", the isotropic one, plus the active); on the full
+//! tongue without it (`passive_p1 = 0`) the upper surface rises as far
+//! forward as x = 0.6 cm and the blade drops 1.1 mm, the tip 2.9 mm (with
+//! the support and incisor wall above: -0.6 and +0.2 mm). But without the
+//! curve SL, STY and IL invert elements within 0.2 s on the coarse tongue,
+//! with the matrix's C10 = 192 Pa alone to hold them, so the curve stays.
 
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
 use crate::muscle_names::{Muscle, MuscleName, Side};
