@@ -230,6 +230,18 @@
 //! the support and incisor wall above: -0.6 and +0.2 mm). But without the
 //! curve SL, STY and IL invert elements within 0.2 s on the coarse tongue,
 //! with the matrix's C10 = 192 Pa alone to hold them, so the curve stays.
+//!
+//! The drop does not need the GGP at all: pushing the root's posterior
+//! face (the nodes within 8 mm of its back, outside `hyoid`) 5 mm forward,
+//! with no muscle active, drops the tip 4.3 mm and the blade 0.6 mm. The
+//! front is a lever hinged at the fixed spine: the body moving forward over
+//! the spine turns the section there forward at the top, which turns the
+//! 3 cm in front of it down. Holding that section in place as well, a
+//! column over the spine (x = 1.3 to 2.7 cm, |y| < 1.5 cm, up to 0.8 or
+//! 1.2 cm above the base, as the genial tubercles and the symphysis's
+//! inner face might), with the support and the wall above, keeps the tip
+//! level (-0.2 mm) and lifts the palatal surface as far forward as
+//! x = 1.4 cm (+0.8 mm), but the blade still goes down 0.3 to 0.4 mm.
 
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
 use crate::muscle_names::{Muscle, MuscleName, Side};
