@@ -122,8 +122,27 @@ fn shards_partition_the_patterns_and_merge_joins_them() {
     assert!(rows[0].max_displacement_mm < 1e-9);
     assert!(rows[4].max_displacement_mm > 0.0);
     assert!(rows[4].muscles["GGP"].max_von_mises_stress_pa > 0.0);
+    // The hourglass share: none where nothing is strained, a fraction where
+    // the tongue moved.
+    assert_eq!(rows[0].hourglass_share, None);
+    let share = rows[4].hourglass_share.unwrap();
+    assert!(share > 0.0 && share < 1.0, "{share}");
+    // A row written before the share was recorded still reads, without it.
+    let mut old: serde_json::Value = serde_json::to_value(&rows[4]).unwrap();
+    old.as_object_mut().unwrap().remove("hourglass_share");
+    let old: glossa::sweep::Row = serde_json::from_value(old).unwrap();
+    assert_eq!((old.pattern, old.hourglass_share), (4, None));
     let csv = std::fs::read_to_string(tmp.path().join("rows.csv")).unwrap();
     assert_eq!(csv.lines().count(), 10);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|&h| h == "hourglass_share").unwrap();
+    let fifth: Vec<&str> = csv.lines().nth(5).unwrap().split(',').collect();
+    // Written with seven significant digits.
+    let written: f64 = fifth[column].parse().unwrap();
+    assert!(
+        (written - share).abs() <= 1e-6 * share,
+        "{written} against {share}"
+    );
     assert!(csv
         .lines()
         .next()

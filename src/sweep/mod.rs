@@ -424,6 +424,11 @@ pub struct Row {
     pub muscles: BTreeMap<String, MuscleSummary>,
     /// Relative change of the tongue's volume.
     pub volume_change: f64,
+    /// The hourglass springs' share of the strain energy in the final
+    /// state ([`crate::output::HOURGLASS_SHARE_RULE`]); None in rows
+    /// written before it was recorded, or when the state stores no energy.
+    #[serde(default)]
+    pub hourglass_share: Option<f64>,
     pub simulated_s: f64,
     pub backend: String,
 }
@@ -483,6 +488,11 @@ pub fn summarize(
         max_displacement_mm: max_u * 1e3,
         muscles,
         volume_change: v1 / v0 - 1.0,
+        hourglass_share: {
+            let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
+            let hourglass: f64 = outputs.iter().map(|o| o.hourglass_energy).sum();
+            (strain > 0.0).then(|| hourglass / strain)
+        },
         simulated_s,
         backend: backend.into(),
     }
@@ -500,6 +510,7 @@ fn csv_header(activation_names: &[String], muscles: &[String]) -> String {
     }
     h.push("max_displacement_mm".into());
     h.push("volume_change".into());
+    h.push("hourglass_share".into());
     for m in muscles {
         h.push(format!("{m}_max_vm_strain"));
         h.push(format!("{m}_max_vm_stress_pa"));
@@ -529,6 +540,11 @@ fn csv_line(row: &Row, activation_names: &[String], muscles: &[String]) -> Strin
     }
     v.push(format!("{:.6e}", row.max_displacement_mm));
     v.push(format!("{:.6e}", row.volume_change));
+    v.push(
+        row.hourglass_share
+            .map(|s| format!("{s:.6e}"))
+            .unwrap_or_default(),
+    );
     for m in muscles {
         match row.muscles.get(m) {
             Some(s) => {
@@ -844,6 +860,7 @@ impl Sweep {
                 })
                 .collect(),
             volume_change: 0.0,
+            hourglass_share: None,
             simulated_s: 0.0,
             backend: String::new(),
         });
