@@ -202,7 +202,10 @@
 //! change its sign either; the front rises (by under 1 mm) only when the
 //! whole base is fixed and the incisors block the tip at once, which breaks
 //! VERT. The imported ArtiSynth tongue drops its front in the same way, with
-//! or without a wall before its tip.
+//! or without a wall before its tip (tip -7.0 mm at 0.3 s), although its
+//! jaw attachments hold, on the mid-line, a column 1.9 cm tall at the
+//! symphysis (`jawAttachments.txt`: z = 5.7 to 7.6 cm at x = 7.6 to 8.1 cm
+//! in its own frame).
 //!
 //! What the front rides on is the column of passive tissue over the fixed
 //! spine (the blade landmark, x = 2.5 cm, stands on it): under GGP it is
