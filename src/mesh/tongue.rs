@@ -245,6 +245,8 @@
 //! inner face might), with the support and the wall above, keeps the tip
 //! level (-0.2 mm) and lifts the palatal surface as far forward as
 //! x = 1.4 cm (+0.8 mm), but the blade still goes down 0.3 to 0.4 mm.
+//! Friction on the obstacles (mu = 2, so the underside sticks to the
+//! support) changes the blade by 0.1 mm.
 
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
 use crate::muscle_names::{Muscle, MuscleName, Side};
