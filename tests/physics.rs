@@ -57,6 +57,28 @@ fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The distorted block with a strong hourglass control, so that the
+/// hourglass terms weigh in the checks below.
+fn hourglass_model(mesh: &Mesh) -> Model {
+    let config = ModelConfig {
+        hourglass_coefficient: 5.0,
+        ..ModelConfig::default()
+    };
+    Model::new(mesh, &config).unwrap()
+}
+
+/// A deterministic pseudo-random displacement of up to 0.3 mm per
+/// component: rough from node to node, so it has large hourglass parts.
+fn rough_displacement(n_nodes: usize) -> Vec<[f64; 3]> {
+    (0..n_nodes)
+        .map(|n| {
+            let s = (n as f64 * 78.233).sin() * 12345.678;
+            let r = |k: f64| ((s * k).fract() - 0.5) * 6e-4;
+            [r(1.0), r(2.0), r(3.0)]
+        })
+        .collect()
+}
+
 /// The element pass forms the Flanagan-Belytschko hourglass forces
 /// through the elements' hourglass moments; they must equal the textbook
 /// form f_a = -V0 P B_a - sum_k gamma_ka K q_k, q_k = sum_b gamma_kb u_b,
@@ -65,18 +87,8 @@ fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
 #[test]
 fn hourglass_forces_equal_the_shape_vector_form() {
     let mesh = distorted_block();
-    let config = ModelConfig {
-        hourglass_coefficient: 5.0,
-        ..ModelConfig::default()
-    };
-    let model = Model::new(&mesh, &config).unwrap();
-    let u: Vec<[f64; 3]> = (0..model.n_nodes)
-        .map(|n| {
-            let s = (n as f64 * 78.233).sin() * 12345.678;
-            let r = |k: f64| ((s * k).fract() - 0.5) * 6e-4;
-            [r(1.0), r(2.0), r(3.0)]
-        })
-        .collect();
+    let model = hourglass_model(&mesh);
+    let u = rough_displacement(model.n_nodes);
     let v = vec![[0.0; 3]; model.n_nodes];
     let mut fe = vec![[[0.0; 3]; 8]; model.n_elements];
     element_forces(&model, &u, &v, &[], &mut fe).unwrap();
@@ -130,20 +142,10 @@ fn hourglass_forces_equal_the_shape_vector_form() {
 #[test]
 fn hourglass_energy_is_the_potential_of_the_hourglass_forces() {
     let mesh = distorted_block();
-    let config = ModelConfig {
-        hourglass_coefficient: 5.0,
-        ..ModelConfig::default()
-    };
-    let model = Model::new(&mesh, &config).unwrap();
+    let model = hourglass_model(&mesh);
     let rest = InternalState::rest(&model);
     let v = vec![[0.0; 3]; model.n_nodes];
-    let random: Vec<[f64; 3]> = (0..model.n_nodes)
-        .map(|n| {
-            let s = (n as f64 * 78.233).sin() * 12345.678;
-            let r = |k: f64| ((s * k).fract() - 0.5) * 6e-4;
-            [r(1.0), r(2.0), r(3.0)]
-        })
-        .collect();
+    let random = rough_displacement(model.n_nodes);
     let mut out = Vec::new();
     element_outputs(&model, &random, &v, &[], rest.view(&model, 0.0), &mut out);
     let mut share: f64 = 0.0;

@@ -752,26 +752,29 @@ fn the_cli_renders_a_frame_with_the_shipped_obstacles() {
         &[],
     )
     .unwrap();
-    let png = dir.path().join("out.png");
     let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
+    let png = dir.path().join("out.png");
+    let args = [
+        "--field",
+        "displacement_z",
+        "--view",
+        "oblique",
+        "--muscle",
+        "SL",
+        "--obstacles",
+        meshes.to_str().unwrap(),
+    ];
+    cli_render_320x240(&vtu, &args, &png);
+}
+
+/// `glossa render VTU ARGS... --size 320x240 --out PNG` must succeed and
+/// write a 320 x 240 picture.
+fn cli_render_320x240(vtu: &Path, args: &[&str], png: &Path) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_glossa"))
-        .args([
-            "render",
-            vtu.to_str().unwrap(),
-            "--field",
-            "displacement_z",
-            "--view",
-            "oblique",
-        ])
-        .args([
-            "--size",
-            "320x240",
-            "--muscle",
-            "SL",
-            "--obstacles",
-            meshes.to_str().unwrap(),
-        ])
-        .args(["--out", png.to_str().unwrap()])
+        .arg("render")
+        .arg(vtu)
+        .args(args)
+        .args(["--size", "320x240", "--out", png.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(
@@ -779,7 +782,7 @@ fn the_cli_renders_a_frame_with_the_shipped_obstacles() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let img = image::open(&png).unwrap();
+    let img = image::open(png).unwrap();
     assert_eq!((img.width(), img.height()), (320, 240));
 }
 
@@ -803,21 +806,5 @@ fn the_cli_renders_the_hourglass_share_of_a_run() {
     assert!(values.iter().all(|v| (0.0..=100.0).contains(v)));
     assert!(values.iter().any(|&v| v > 1.0), "no element above 1 %");
     let png = dir.path().join("share.png");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glossa"))
-        .args([
-            "render",
-            vtu.to_str().unwrap(),
-            "--field",
-            "hourglass_share",
-        ])
-        .args(["--size", "320x240", "--out", png.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let img = image::open(&png).unwrap();
-    assert_eq!((img.width(), img.height()), (320, 240));
+    cli_render_320x240(&vtu, &["--field", "hourglass_share"], &png);
 }

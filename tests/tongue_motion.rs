@@ -104,8 +104,7 @@ fn run(muscle: &str) -> Run {
         checkerboard_of(|o| o.von_mises_stress),
         checkerboard_of(|o| o.jacobian),
     );
-    let hourglass_share = out.iter().map(|o| o.hourglass_energy).sum::<f64>()
-        / out.iter().map(|o| o.strain_energy).sum::<f64>();
+    let hourglass_share = glossa::output::total_hourglass_share(&out).unwrap();
     let x = sim.positions();
     let d = |i: usize| [0, 1, 2].map(|k| x[i][k] - t.mesh.nodes[i][k]);
     let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];

@@ -532,9 +532,7 @@ fn observe(
     summary.volume.final_m3 = volume;
     summary.volume.final_change = change;
     summary.volume.max_abs_change = summary.volume.max_abs_change.max(change.abs());
-    let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
-    if strain > 0.0 {
-        let share = outputs.iter().map(|o| o.hourglass_energy).sum::<f64>() / strain;
+    if let Some(share) = total_hourglass_share(outputs) {
         summary.hourglass.final_share = share;
         if share > summary.hourglass.max_share {
             summary.hourglass.max_share = share;
@@ -620,6 +618,13 @@ pub fn write_frame_of(
             },
         ],
     )
+}
+
+/// The share of the strain energy of all `outputs` held by their hourglass
+/// springs, sum_e E_hg / sum_e E_strain; None when they store no energy.
+pub fn total_hourglass_share(outputs: &[ElementOutput]) -> Option<f64> {
+    let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
+    (strain > 0.0).then(|| outputs.iter().map(|o| o.hourglass_energy).sum::<f64>() / strain)
 }
 
 /// The share of an element's strain energy held by its hourglass springs,

@@ -488,11 +488,7 @@ pub fn summarize(
         max_displacement_mm: max_u * 1e3,
         muscles,
         volume_change: v1 / v0 - 1.0,
-        hourglass_share: {
-            let strain: f64 = outputs.iter().map(|o| o.strain_energy).sum();
-            let hourglass: f64 = outputs.iter().map(|o| o.hourglass_energy).sum();
-            (strain > 0.0).then(|| hourglass / strain)
-        },
+        hourglass_share: crate::output::total_hourglass_share(outputs),
         simulated_s,
         backend: backend.into(),
     }
