@@ -1,6 +1,7 @@
 //! The ArtiSynth tongue (../shared/data/artisynth-tongue) driven by GGP:
 //! the genioglossus posterior pulls the tongue body forward and lifts the
-//! dorsum, as on glossa's own tongue (the chapter, section 3.4). Skipped,
+//! dorsum and the outline of its anterior part, as on glossa's own tongue
+//! (the chapter, section 3.4). Skipped,
 //! loudly, when the data folder is absent.
 
 use glossa::scenario::Scenario;
@@ -31,6 +32,13 @@ fn ggp_moves_the_artisynth_tongue_forward_and_up() {
     assert!(l["dorsum"][0] > 1e-3, "dorsum x {}", l["dorsum"][0]);
     // ... and the dorsum rises.
     assert!(l["dorsum"][2] > 0.5e-3, "dorsum z {}", l["dorsum"][2]);
+    // The outline stands higher over the palatal region, the blade and the
+    // front (the anterior part, as the chapter has it), though the blade
+    // and tip points themselves go down.
+    for k in ["palatal", "blade", "front"] {
+        let c = summary.outline[k].change_m.unwrap();
+        assert!(c > 0.5e-3, "outline over the {k}: {:.2} mm", c * 1e3);
+    }
     assert!(
         summary.volume.max_abs_change < 0.01,
         "volume change {}",

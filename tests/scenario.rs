@@ -167,8 +167,21 @@ fn a_short_run_writes_frames_pvd_and_summary() {
         "steps",
         "wall_time_s",
         "landmarks",
+        "outline",
     ] {
         assert!(json.get(key).is_some(), "summary.json lacks {key}");
+    }
+    // The outline's four stations, from the back of the dorsum to the front.
+    let x = |k: &str| json["outline"][k]["x_m"].as_f64().unwrap();
+    assert!(x("dorsum") < x("palatal") && x("palatal") < x("blade") && x("blade") < x("front"));
+    for (name, st) in &summary.outline {
+        let (z, c) = (st.z_m.unwrap(), st.change_m.unwrap());
+        assert!((c - (z - st.rest_z_m)).abs() < 1e-15, "{name}");
+        let written = json["outline"][name]["change_m"].as_f64().unwrap();
+        assert!(
+            (written - c).abs() <= 1e-15 * c.abs(),
+            "{name}: {written} vs {c}"
+        );
     }
     assert!(
         json["muscles"]["GGP"]["max_von_mises_strain"]

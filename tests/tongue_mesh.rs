@@ -428,6 +428,34 @@ fn landmarks_are_where_they_should_be() {
     }
 }
 
+/// The summary's outline stations lie on the dorsal surface at rest, in
+/// order from the top of the dorsum to the front, and the rest outline
+/// passes through the landmark nodes it is measured over.
+#[test]
+fn outline_stations_lie_on_the_dorsal_surface() {
+    for res in Resolution::ALL {
+        let mesh = &model(res).mesh;
+        let l = tongue::landmarks(mesh);
+        let p = |i: usize| mesh.nodes[i];
+        let st = glossa::output::outline_stations(mesh);
+        let names: Vec<&str> = st.iter().map(|s| s.0.as_str()).collect();
+        assert_eq!(names, ["dorsum", "palatal", "blade", "front"]);
+        assert!(
+            st.windows(2).all(|w| w[0].1 < w[1].1),
+            "stations in x order"
+        );
+        let (_, xd, zd) = st[0];
+        let (_, xb, zb) = st[2];
+        assert_eq!((xd, xb), (p(l.dorsum)[0], p(l.blade)[0]));
+        assert!((zd - p(l.dorsum)[2]).abs() < 1e-12, "{zd} at the dorsum");
+        assert!((zb - p(l.blade)[2]).abs() < 1e-12, "{zb} at the blade");
+        let (_, _, zp) = st[1];
+        let (_, _, zf) = st[3];
+        assert!(zp < zd && zp > zb, "palatal {zp}");
+        assert!(zf < zb && zf > p(l.tip)[2], "front {zf}");
+    }
+}
+
 #[test]
 fn resolution_names() {
     assert_eq!(Resolution::parse("FULL"), Some(Resolution::Full));

@@ -15,6 +15,7 @@
 //! so two runs fill two cores).
 
 use glossa::backend::cpu::element_outputs::ElementOutput;
+use glossa::mesh::outline::SagittalOutline;
 use glossa::mesh::tongue::{self, Landmarks, Resolution, TongueModel};
 use glossa::muscle_names::MuscleName;
 use glossa::solver::control::ActivationCurve;
@@ -52,6 +53,10 @@ struct Run {
     pressure_checkerboard: f64,
     /// The hourglass springs' share of the strain energy at the end.
     hourglass_share: f64,
+    /// Change of the mid-sagittal upper outline's height over each station
+    /// of `glossa::output::outline_stations` (dorsum, palatal, blade,
+    /// front), m.
+    outline: BTreeMap<String, f64>,
 }
 
 fn tongue() -> &'static (TongueModel, Landmarks) {
@@ -106,6 +111,14 @@ fn run(muscle: &str) -> Run {
     );
     let hourglass_share = glossa::output::total_hourglass_share(&out).unwrap();
     let x = sim.positions();
+    let now = SagittalOutline::of_mesh(&t.mesh, &x, 0.0);
+    let outline = glossa::output::outline_stations(&t.mesh)
+        .into_iter()
+        .map(|(name, at, rest)| {
+            let z = now.upper(at).expect("the section reaches every station");
+            (name, z - rest)
+        })
+        .collect();
     let d = |i: usize| [0, 1, 2].map(|k| x[i][k] - t.mesh.nodes[i][k]);
     let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];
     let w1 = x[l.left_side][1] - x[l.right_side][1];
@@ -119,6 +132,7 @@ fn run(muscle: &str) -> Run {
         checkerboard,
         pressure_checkerboard,
         hourglass_share,
+        outline,
     }
 }
 
@@ -173,6 +187,12 @@ fn runs() -> &'static BTreeMap<&'static str, Run> {
                 r.pressure_checkerboard,
                 r.hourglass_share * 100.0
             );
+            let o: Vec<String> = r
+                .outline
+                .iter()
+                .map(|(k, v)| format!("{k} {:+.1}", v * 1e3))
+                .collect();
+            println!("{m:6} outline (mm): {}", o.join(", "));
         }
         println!(
             "{} runs of {DURATION_S} s in {:.1} s",
@@ -197,15 +217,25 @@ fn more(v: f64, than: f64, what: &str) {
 }
 
 #[test]
-fn ggp_moves_the_body_forward_and_raises_the_dorsum() {
+fn ggp_moves_the_body_forward_and_raises_its_anterior_part() {
     let r = get("GGP");
     // The root toward the mental spine, the body forward.
     more(r.root[0], 5.0 * CLEAR_M, "GGP root forward");
     more(r.dorsum[0], 5.0 * CLEAR_M, "GGP dorsum forward");
-    // The top of the dorsum (x = -2.2 cm) rises. The chapter also has the
-    // front (blade and tip) rise; here they go down 3 to 4 mm, which is not
-    // asserted: see the known limits in src/mesh/tongue.rs and the README.
+    // The top of the dorsum (x = -2.2 cm) rises.
     more(r.dorsum[2], CLEAR_M, "GGP dorsum up");
+    // "An elevation in its anterior part", as the chapter's pictures show
+    // it: the outline stands higher over the palatal region and over the
+    // blade. The material points of the blade and the tip go down, and so
+    // does the outline over the front station (half way from the blade to
+    // the tip); neither is asserted: see the known limits in
+    // src/mesh/tongue.rs and the README.
+    more(
+        r.outline["palatal"],
+        CLEAR_M,
+        "GGP outline up over the palatal region",
+    );
+    more(r.outline["blade"], CLEAR_M, "GGP outline up over the blade");
 }
 
 #[test]
@@ -218,6 +248,11 @@ fn ggm_lowers_the_mid_dorsum() {
 fn gga_lowers_the_blade() {
     let r = get("GGA");
     more(-r.blade[2], CLEAR_M, "GGA blade down");
+    more(
+        -r.outline["blade"],
+        CLEAR_M,
+        "GGA outline down over the blade",
+    );
 }
 
 #[test]
@@ -237,6 +272,11 @@ fn il_lowers_and_retracts_the_tip() {
 fn sty_raises_the_dorsum_and_pulls_it_back() {
     let r = get("STY");
     more(r.dorsum[2], CLEAR_M, "STY dorsum up");
+    more(
+        r.outline["dorsum"],
+        CLEAR_M,
+        "STY outline up over the dorsum",
+    );
     more(-r.dorsum[0], CLEAR_M, "STY dorsum back");
 }
 

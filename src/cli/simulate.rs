@@ -201,6 +201,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ""
         }
     );
+    let outline: Vec<String> = ["dorsum", "palatal", "blade", "front"]
+        .iter()
+        .filter_map(|k| {
+            let s = summary.outline.get(*k)?;
+            let c = s.change_m?;
+            Some(format!(
+                "{k} {:+.2} mm (x = {:.1} cm)",
+                1e3 * c,
+                1e2 * s.x_m
+            ))
+        })
+        .collect();
+    if !outline.is_empty() {
+        println!(
+            "mid-sagittal outline height over fixed points: {}",
+            outline.join(", ")
+        );
+    }
     for (name, m) in &summary.muscles {
         if m.max_von_mises_strain > 0.0 {
             println!(

@@ -13,6 +13,7 @@
 pub mod abaqus;
 pub mod artisynth;
 pub mod obstacle;
+pub mod outline;
 pub mod tongue;
 pub mod vtu;
 
@@ -429,6 +430,34 @@ impl Mesh {
             }
         }
     }
+}
+
+/// The faces used by exactly one element of the elements flagged in
+/// `subset` (all elements when `None`): `(element, four node indices)` in
+/// outward order, sorted by element then face for determinism.
+pub fn boundary_faces(cells: &[[u32; 8]], subset: Option<&[bool]>) -> Vec<(usize, [u32; 4])> {
+    use std::collections::HashMap;
+    let inside = |e: usize| subset.is_none_or(|s| s.get(e).copied().unwrap_or(false));
+    let mut count: HashMap<[u32; 4], (u32, usize, [u32; 4])> = HashMap::new();
+    for (e, c) in cells.iter().enumerate() {
+        if !inside(e) {
+            continue;
+        }
+        for f in crate::element::hex8::FACES {
+            let q = [c[f[0]], c[f[1]], c[f[2]], c[f[3]]];
+            let mut key = q;
+            key.sort_unstable();
+            let entry = count.entry(key).or_insert((0, e, q));
+            entry.0 += 1;
+        }
+    }
+    let mut faces: Vec<(usize, [u32; 4])> = count
+        .into_values()
+        .filter(|(n, _, _)| *n == 1)
+        .map(|(_, e, q)| (e, q))
+        .collect();
+    faces.sort_unstable();
+    faces
 }
 
 /// A structured block of `n[0] x n[1] x n[2]` hexahedra spanning `[0, l]` on each

@@ -185,13 +185,17 @@
 //! With [`FIXED_SETS`] fixed, the obstacles in contact, the styloid anchors
 //! and a = 0.1, the coarse mesh reproduces the chapter's section 3.4 for
 //! every muscle that `tests/tongue_motion.rs` checks: GGP moves the root and
-//! body forward and raises the top of the dorsum, GGM lowers the
-//! mid-dorsum and GGA the blade, SL raises the tip, IL lowers and retracts
-//! it, STY raises the dorsum and pulls it back, HG pulls it back and down,
-//! TRANS narrows the tongue and VERT lowers the front. Two departures
-//! remain: under GGP the blade and the tip go down by about 3 mm (onto the
-//! anterior floor) instead of up, and most muscles lower the tip by a few
-//! millimetres. The front in front of the mental spine is a slab that the
+//! body forward, raises the top of the dorsum and raises the mid-sagittal
+//! outline (`crate::mesh::outline`) over the palatal region and the blade
+//! (+3.2 and +0.8 mm), GGM lowers the mid-dorsum and GGA the blade, SL
+//! raises the tip, IL lowers and retracts it, STY raises the dorsum and
+//! pulls it back, HG pulls it back and down, TRANS narrows the tongue and
+//! VERT lowers the front. Two departures remain: under GGP the blade and
+//! tip points go down by about 3 mm (onto the anterior floor), and with
+//! them the outline over the front (half way from the blade to the tip,
+//! -2.7 mm), where the chapter has the anterior part rise; and most muscles
+//! lower the tip by a few millimetres. (The imported ArtiSynth tongue's
+//! outline rises over its front, +1.8 mm, though its tip point drops too.) The front in front of the mental spine is a slab that the
 //! body, moving forward over the fixed spine, rotates down about it (under
 //! GGP the base behind the spine slides back 3 to 8 mm while everything in
 //! front of x = 2.2 cm drops 2 to 4 mm as a block). It is not a numerical

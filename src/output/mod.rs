@@ -48,6 +48,24 @@ pub struct HourglassSummary {
     pub final_share: f64,
 }
 
+/// The height of the tongue's mid-sagittal upper outline over one point
+/// of the head (a station), at rest and now: see
+/// [`crate::mesh::outline`]. Unlike a landmark's displacement, which
+/// follows one material point, this says how much higher the surface
+/// stands over a fixed place, as a picture or an MRI contour shows it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct OutlineStation {
+    /// The station's x in the head frame (fixed in space), m.
+    pub x_m: f64,
+    /// Height of the upper outline over it at rest, m.
+    pub rest_z_m: f64,
+    /// Height now (at the end of the run), m; null where the section no
+    /// longer reaches the station.
+    pub z_m: Option<f64>,
+    /// z_m - rest_z_m, m (positive: the surface stands higher).
+    pub change_m: Option<f64>,
+}
+
 /// The usual limit of the hourglass energy's share of the strain energy
 /// for one-point elements (a tenth).
 pub const HOURGLASS_SHARE_RULE: f64 = 0.1;
@@ -87,6 +105,10 @@ pub struct Summary {
     pub energies: Energies,
     /// Final displacement of the tongue's landmarks (tip, blade, dorsum, root), m.
     pub landmarks: BTreeMap<String, [f64; 3]>,
+    /// The mid-sagittal upper outline at fixed stations under the palate
+    /// (see [`outline_stations`]): the dorsum, palatal, blade and front
+    /// stations. Empty when the plane y = 0 does not cut the mesh.
+    pub outline: BTreeMap<String, OutlineStation>,
     pub frames: Vec<String>,
 }
 
@@ -356,6 +378,10 @@ pub fn run<D: RunDriver + ?Sized>(
     let mesh = &scenario.mesh;
     let reference_volume = mesh.volume();
     let landmarks = landmark_nodes(mesh);
+    let surface: Vec<[u32; 4]> = crate::mesh::boundary_faces(&mesh.elements, None)
+        .into_iter()
+        .map(|(_, f)| f)
+        .collect();
     let mut summary = Summary {
         scenario: scenario.name.clone(),
         activation_dynamics: scenario.activation_dynamics,
@@ -397,6 +423,18 @@ pub fn run<D: RunDriver + ?Sized>(
         hourglass: HourglassSummary::default(),
         energies: Energies::default(),
         landmarks: BTreeMap::new(),
+        outline: outline_stations(mesh)
+            .into_iter()
+            .map(|(name, x, z)| {
+                let station = OutlineStation {
+                    x_m: x,
+                    rest_z_m: z,
+                    z_m: Some(z),
+                    change_m: Some(0.0),
+                };
+                (name, station)
+            })
+            .collect(),
         frames: vec![],
     };
     let start = std::time::Instant::now();
@@ -426,6 +464,7 @@ pub fn run<D: RunDriver + ?Sized>(
             &node_ids,
             &muscle_sets,
         );
+        observe_outline(&surface, &reference, u, &mut summary.outline);
         if scenario.output.frames {
             let name = format!("frame_{index:04}.vtu");
             let path = frames_dir.join(&name);
@@ -496,6 +535,49 @@ fn landmark_nodes(mesh: &crate::mesh::Mesh) -> Vec<(String, usize)> {
         ("dorsum".into(), l.dorsum),
         ("root".into(), l.root),
     ]
+}
+
+/// The stations of [`Summary::outline`], from the tongue's landmarks at
+/// rest: `dorsum` (over the top of the dorsum), `palatal` (half way from
+/// there to the blade: the middle of the palatal region), `blade` and
+/// `front` (half way from the blade to the tip). Each with its x and the
+/// upper outline's height there at rest, m.
+pub fn outline_stations(mesh: &crate::mesh::Mesh) -> Vec<(String, f64, f64)> {
+    let l = crate::mesh::tongue::landmarks(mesh);
+    let x = |n: usize| mesh.nodes[n][0];
+    let rest = crate::mesh::outline::SagittalOutline::of_mesh(mesh, &mesh.nodes, 0.0);
+    [
+        ("dorsum", x(l.dorsum)),
+        ("palatal", 0.5 * (x(l.dorsum) + x(l.blade))),
+        ("blade", x(l.blade)),
+        ("front", 0.5 * (x(l.blade) + x(l.tip))),
+    ]
+    .into_iter()
+    .filter_map(|(name, x)| rest.upper(x).map(|z| (name.to_string(), x, z)))
+    .collect()
+}
+
+/// Reads the upper outline of the current shape (`reference` + `u`, its
+/// boundary quadrilaterals `surface`) at each station.
+fn observe_outline(
+    surface: &[[u32; 4]],
+    reference: &[[f64; 3]],
+    u: &[[f64; 3]],
+    stations: &mut BTreeMap<String, OutlineStation>,
+) {
+    if stations.is_empty() {
+        return;
+    }
+    let x: Vec<[f64; 3]> = reference
+        .iter()
+        .zip(u)
+        .map(|(p, d)| [p[0] + d[0], p[1] + d[1], p[2] + d[2]])
+        .collect();
+    let now = crate::mesh::outline::SagittalOutline::new(surface, &x, 0.0);
+    for s in stations.values_mut() {
+        s.z_m = now.upper(s.x_m);
+        s.change_m = s.z_m.map(|z| z - s.rest_z_m);
+    }
 }
 
 /// Updates the running extremes from the current state (displacements

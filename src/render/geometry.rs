@@ -3,6 +3,7 @@
 //! where a clipping plane cuts the elements, their smooth normals and the
 //! scalar each vertex carries, as triangle soups ready for the GPU.
 
+pub use crate::mesh::boundary_faces;
 use bytemuck::{Pod, Zeroable};
 
 /// Six tetrahedra around the 0-6 diagonal that fill a hexahedron; used to
@@ -130,34 +131,6 @@ impl Scalar {
         }
         r
     }
-}
-
-/// The faces used by exactly one element of the elements flagged in
-/// `subset` (all elements when `None`): `(element, four node indices)` in
-/// outward order, sorted by element then face for determinism.
-pub fn boundary_faces(cells: &[[u32; 8]], subset: Option<&[bool]>) -> Vec<(usize, [u32; 4])> {
-    use std::collections::HashMap;
-    let inside = |e: usize| subset.is_none_or(|s| s.get(e).copied().unwrap_or(false));
-    let mut count: HashMap<[u32; 4], (u32, usize, [u32; 4])> = HashMap::new();
-    for (e, c) in cells.iter().enumerate() {
-        if !inside(e) {
-            continue;
-        }
-        for f in crate::element::hex8::FACES {
-            let q = [c[f[0]], c[f[1]], c[f[2]], c[f[3]]];
-            let mut key = q;
-            key.sort_unstable();
-            let entry = count.entry(key).or_insert((0, e, q));
-            entry.0 += 1;
-        }
-    }
-    let mut faces: Vec<(usize, [u32; 4])> = count
-        .into_values()
-        .filter(|(n, _, _)| *n == 1)
-        .map(|(_, e, q)| (e, q))
-        .collect();
-    faces.sort_unstable();
-    faces
 }
 
 /// One triangle of a cut polygon: the element it lies in, its corners, and
