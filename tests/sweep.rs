@@ -148,6 +148,27 @@ fn shards_partition_the_patterns_and_merge_joins_them() {
         .next()
         .unwrap()
         .starts_with("pattern,status,a_GGP,a_STY,tip_dx_mm"));
+    // The outline: unchanged where nothing moved, changed where the tongue
+    // moved, its four columns as in the JSON.
+    assert_eq!(rows[0].outline_mm.len(), 4);
+    assert!(rows[0].outline_mm.values().all(|c| c.abs() < 1e-9));
+    assert!(rows[4].outline_mm.values().any(|c| c.abs() > 1e-6));
+    for station in ["dorsum", "palatal", "blade", "front"] {
+        let column = header
+            .iter()
+            .position(|&h| h == format!("outline_{station}_mm"))
+            .unwrap();
+        let written: f64 = fifth[column].parse().unwrap();
+        let c = rows[4].outline_mm[station];
+        assert!(
+            (written - c).abs() <= 1e-6 * c.abs(),
+            "{station}: {written} against {c}"
+        );
+    }
+    let mut old: serde_json::Value = serde_json::to_value(&rows[4]).unwrap();
+    old.as_object_mut().unwrap().remove("outline_mm");
+    let old: glossa::sweep::Row = serde_json::from_value(old).unwrap();
+    assert!(old.outline_mm.is_empty());
     assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
 }
 
@@ -245,6 +266,13 @@ patterns = [{ GGP = 0.1 }, { STY = 0.1, HG = 0.05 }, { SL = 0.2 }, { GGA = 0.1, 
         );
         for k in 0..3 {
             assert!((x.tip_mm[k] - y.tip_mm[k]).abs() <= 3e-2 * scale);
+        }
+        assert_eq!(x.outline_mm.len(), y.outline_mm.len());
+        for (station, c) in &x.outline_mm {
+            assert!(
+                (c - y.outline_mm[station]).abs() <= 3e-2 * scale,
+                "{station}"
+            );
         }
     }
 }

@@ -378,10 +378,7 @@ pub fn run<D: RunDriver + ?Sized>(
     let mesh = &scenario.mesh;
     let reference_volume = mesh.volume();
     let landmarks = landmark_nodes(mesh);
-    let surface: Vec<[u32; 4]> = crate::mesh::boundary_faces(&mesh.elements, None)
-        .into_iter()
-        .map(|(_, f)| f)
-        .collect();
+    let outline = OutlineProbe::new(mesh);
     let mut summary = Summary {
         scenario: scenario.name.clone(),
         activation_dynamics: scenario.activation_dynamics,
@@ -423,16 +420,17 @@ pub fn run<D: RunDriver + ?Sized>(
         hourglass: HourglassSummary::default(),
         energies: Energies::default(),
         landmarks: BTreeMap::new(),
-        outline: outline_stations(mesh)
-            .into_iter()
+        outline: outline
+            .stations
+            .iter()
             .map(|(name, x, z)| {
                 let station = OutlineStation {
-                    x_m: x,
-                    rest_z_m: z,
-                    z_m: Some(z),
+                    x_m: *x,
+                    rest_z_m: *z,
+                    z_m: Some(*z),
                     change_m: Some(0.0),
                 };
-                (name, station)
+                (name.clone(), station)
             })
             .collect(),
         frames: vec![],
@@ -464,7 +462,12 @@ pub fn run<D: RunDriver + ?Sized>(
             &node_ids,
             &muscle_sets,
         );
-        observe_outline(&surface, &reference, u, &mut summary.outline);
+        for ((name, _, rest), z) in outline.stations.iter().zip(outline.heights(&reference, u)) {
+            if let Some(s) = summary.outline.get_mut(name) {
+                s.z_m = z;
+                s.change_m = z.map(|z| z - rest);
+            }
+        }
         if scenario.output.frames {
             let name = format!("frame_{index:04}.vtu");
             let path = frames_dir.join(&name);
@@ -557,26 +560,41 @@ pub fn outline_stations(mesh: &crate::mesh::Mesh) -> Vec<(String, f64, f64)> {
     .collect()
 }
 
-/// Reads the upper outline of the current shape (`reference` + `u`, its
-/// boundary quadrilaterals `surface`) at each station.
-fn observe_outline(
-    surface: &[[u32; 4]],
-    reference: &[[f64; 3]],
-    u: &[[f64; 3]],
-    stations: &mut BTreeMap<String, OutlineStation>,
-) {
-    if stations.is_empty() {
-        return;
+/// What it takes to read the outline at the stations of
+/// [`outline_stations`] from a displacement field: the mesh's boundary
+/// quadrilaterals and the stations.
+#[derive(Clone, Debug)]
+pub struct OutlineProbe {
+    surface: Vec<[u32; 4]>,
+    /// (name, x, rest height), m.
+    pub stations: Vec<(String, f64, f64)>,
+}
+
+impl OutlineProbe {
+    pub fn new(mesh: &crate::mesh::Mesh) -> OutlineProbe {
+        OutlineProbe {
+            surface: crate::mesh::boundary_faces(&mesh.elements, None)
+                .into_iter()
+                .map(|(_, f)| f)
+                .collect(),
+            stations: outline_stations(mesh),
+        }
     }
-    let x: Vec<[f64; 3]> = reference
-        .iter()
-        .zip(u)
-        .map(|(p, d)| [p[0] + d[0], p[1] + d[1], p[2] + d[2]])
-        .collect();
-    let now = crate::mesh::outline::SagittalOutline::new(surface, &x, 0.0);
-    for s in stations.values_mut() {
-        s.z_m = now.upper(s.x_m);
-        s.change_m = s.z_m.map(|z| z - s.rest_z_m);
+
+    /// The upper outline's height (m) over each station for the shape
+    /// `reference` + `u`, in the order of [`OutlineProbe::stations`]; None
+    /// where the section no longer reaches a station.
+    pub fn heights(&self, reference: &[[f64; 3]], u: &[[f64; 3]]) -> Vec<Option<f64>> {
+        if self.stations.is_empty() {
+            return Vec::new();
+        }
+        let x: Vec<[f64; 3]> = reference
+            .iter()
+            .zip(u)
+            .map(|(p, d)| [p[0] + d[0], p[1] + d[1], p[2] + d[2]])
+            .collect();
+        let now = crate::mesh::outline::SagittalOutline::new(&self.surface, &x, 0.0);
+        self.stations.iter().map(|s| now.upper(s.1)).collect()
     }
 }
 

@@ -419,6 +419,12 @@ pub struct Row {
     pub blade_mm: [f64; 3],
     pub dorsum_mm: [f64; 3],
     pub root_mm: [f64; 3],
+    /// Change of the mid-sagittal upper outline's height over the stations
+    /// of [`crate::output::outline_stations`] (dorsum, palatal, blade,
+    /// front), mm; a station the section no longer reaches is left out.
+    /// Empty in rows written before it was recorded.
+    #[serde(default)]
+    pub outline_mm: BTreeMap<String, f64>,
     pub max_displacement_mm: f64,
     /// By mesh muscle set.
     pub muscles: BTreeMap<String, MuscleSummary>,
@@ -438,6 +444,7 @@ pub struct Row {
 pub fn summarize(
     model: &Model,
     landmarks: &Landmarks,
+    outline: &crate::output::OutlineProbe,
     pattern: &PatternLevels,
     u: &[[f64; 3]],
     outputs: &[ElementOutput],
@@ -485,6 +492,12 @@ pub fn summarize(
         blade_mm: mm(landmarks.blade),
         dorsum_mm: mm(landmarks.dorsum),
         root_mm: mm(landmarks.root),
+        outline_mm: outline
+            .stations
+            .iter()
+            .zip(outline.heights(&model.reference_positions, u))
+            .filter_map(|((name, _, rest), z)| Some((name.clone(), (z? - rest) * 1e3)))
+            .collect(),
         max_displacement_mm: max_u * 1e3,
         muscles,
         volume_change: v1 / v0 - 1.0,
@@ -493,6 +506,9 @@ pub fn summarize(
         backend: backend.into(),
     }
 }
+
+/// The outline stations' names, in the CSV's column order.
+const OUTLINE_STATIONS: [&str; 4] = ["dorsum", "palatal", "blade", "front"];
 
 fn csv_header(activation_names: &[String], muscles: &[String]) -> String {
     let mut h = vec!["pattern".to_string(), "status".into()];
@@ -503,6 +519,9 @@ fn csv_header(activation_names: &[String], muscles: &[String]) -> String {
         for c in ["x", "y", "z"] {
             h.push(format!("{l}_d{c}_mm"));
         }
+    }
+    for s in OUTLINE_STATIONS {
+        h.push(format!("outline_{s}_mm"));
     }
     h.push("max_displacement_mm".into());
     h.push("volume_change".into());
@@ -533,6 +552,14 @@ fn csv_line(row: &Row, activation_names: &[String], muscles: &[String]) -> Strin
         for c in d {
             v.push(format!("{c:.6e}"));
         }
+    }
+    for s in OUTLINE_STATIONS {
+        v.push(
+            row.outline_mm
+                .get(s)
+                .map(|c| format!("{c:.6e}"))
+                .unwrap_or_default(),
+        );
     }
     v.push(format!("{:.6e}", row.max_displacement_mm));
     v.push(format!("{:.6e}", row.volume_change));
@@ -662,6 +689,8 @@ pub struct Sweep {
     pub mesh: Mesh,
     pub model: Model,
     pub landmarks: Landmarks,
+    /// Where the rows read the outline.
+    pub outline: crate::output::OutlineProbe,
     pub patterns: Vec<PatternLevels>,
 }
 
@@ -750,6 +779,7 @@ impl Sweep {
         // Every pattern must resolve on this mesh.
         let sweep = Sweep {
             landmarks: tongue::landmarks(&mesh),
+            outline: crate::output::OutlineProbe::new(&mesh),
             name: file.into(),
             base: base.to_path_buf(),
             file: parsed,
@@ -840,6 +870,7 @@ impl Sweep {
             blade_mm: [0.0; 3],
             dorsum_mm: [0.0; 3],
             root_mm: [0.0; 3],
+            outline_mm: BTreeMap::new(),
             max_displacement_mm: 0.0,
             muscles: self
                 .model
@@ -923,6 +954,7 @@ impl Sweep {
             let row = summarize(
                 &self.model,
                 &self.landmarks,
+                &self.outline,
                 p,
                 u,
                 outputs,
