@@ -310,6 +310,57 @@ fn node_sets_at_the_insertions() {
     }
 }
 
+/// The sublingual underside: base nodes from the mental spine forward to
+/// where the free tongue begins (1.6 cm behind the tip), across the whole
+/// width, outside the spine's set, and no landmark among them; every base
+/// node in that band belongs to it.
+#[test]
+fn the_sublingual_underside_is_held_back_from_the_free_tongue() {
+    for res in Resolution::ALL {
+        let mesh = &model(res).mesh;
+        let l = tongue::landmarks(mesh);
+        let set: HashSet<u32> = mesh.node_sets["sublingual"].iter().copied().collect();
+        let spine: HashSet<u32> = mesh.node_sets["mandible"].iter().copied().collect();
+        let spine_x = tongue::MENTAL_SPINE_X_CM * 0.01;
+        let free_x = mesh.nodes[l.tip][0] - tongue::FREE_TONGUE_CM * 0.01;
+        assert!((free_x - 0.0335).abs() < 1e-9, "{free_x}");
+        let (lo, hi) = mesh.bounding_box();
+        let mut width = (f64::MAX, f64::MIN);
+        for &n in &set {
+            let p = mesh.nodes[n as usize];
+            assert!(!spine.contains(&n), "{res}: node {n} is also the spine's");
+            assert!(p[0] > spine_x && p[0] <= free_x + 1e-12, "{res}: {p:?}");
+            assert!(
+                p[2] < lo[2] + 0.3 * (hi[2] - lo[2]),
+                "{res}: {p:?} is not low"
+            );
+            width = (width.0.min(p[1]), width.1.max(p[1]));
+        }
+        assert!(set.len() >= 10, "{res}: {} nodes", set.len());
+        // Both lateral edges of the base.
+        assert_eq!(width.0, lo[1].max(-width.1));
+        assert_eq!(width.0, -width.1);
+        for lm in [l.tip, l.blade, l.dorsum, l.root] {
+            assert!(!set.contains(&(lm as u32)));
+        }
+        // Nothing in the band on the base is left out: every mid-sagittal
+        // node on the lower outline between the spine and the free tongue.
+        let outline = glossa::mesh::outline::SagittalOutline::of_mesh(mesh, &mesh.nodes, 0.0);
+        let mut on_base = 0;
+        for (n, p) in mesh.nodes.iter().enumerate() {
+            if p[1] == 0.0 && p[0] > spine_x && p[0] <= free_x {
+                if (outline.lower(p[0]).unwrap() - p[2]).abs() < 1e-9 {
+                    on_base += 1;
+                    let n = n as u32;
+                    assert!(set.contains(&n) || spine.contains(&n), "{res}: {p:?}");
+                }
+            }
+        }
+        assert!(on_base >= 2, "{res}: {on_base} mid-sagittal base nodes");
+        assert!(tongue::FIXED_SETS.contains(&"sublingual"));
+    }
+}
+
 #[test]
 fn mylohyoid_lines_and_styloglossus_insertions() {
     for res in Resolution::ALL {

@@ -55,7 +55,7 @@ struct Run {
     hourglass_share: f64,
     /// Change of the mid-sagittal upper outline's height over each station
     /// of `glossa::output::outline_stations` (dorsum, palatal, blade,
-    /// front), m.
+    /// front) that the section still reaches, m.
     outline: BTreeMap<String, f64>,
 }
 
@@ -114,10 +114,7 @@ fn run(muscle: &str) -> Run {
     let now = SagittalOutline::of_mesh(&t.mesh, &x, 0.0);
     let outline = glossa::output::outline_stations(&t.mesh)
         .into_iter()
-        .map(|(name, at, rest)| {
-            let z = now.upper(at).expect("the section reaches every station");
-            (name, z - rest)
-        })
+        .filter_map(|(name, at, rest)| Some((name, now.upper(at)? - rest)))
         .collect();
     let d = |i: usize| [0, 1, 2].map(|k| x[i][k] - t.mesh.nodes[i][k]);
     let w0 = t.mesh.nodes[l.left_side][1] - t.mesh.nodes[l.right_side][1];
@@ -207,6 +204,12 @@ fn get(m: &str) -> &'static Run {
     &runs()[m]
 }
 
+/// The outline's change over a station, m (NaN, which no comparison
+/// passes, where the section no longer reaches it).
+fn station(r: &Run, name: &str) -> f64 {
+    r.outline.get(name).copied().unwrap_or(f64::NAN)
+}
+
 fn more(v: f64, than: f64, what: &str) {
     assert!(
         v > than,
@@ -231,11 +234,15 @@ fn ggp_moves_the_body_forward_and_raises_its_anterior_part() {
     // the tip); neither is asserted: see the known limits in
     // src/mesh/tongue.rs and the README.
     more(
-        r.outline["palatal"],
+        station(r, "palatal"),
         CLEAR_M,
         "GGP outline up over the palatal region",
     );
-    more(r.outline["blade"], CLEAR_M, "GGP outline up over the blade");
+    more(
+        station(r, "blade"),
+        CLEAR_M,
+        "GGP outline up over the blade",
+    );
 }
 
 #[test]
@@ -249,7 +256,7 @@ fn gga_lowers_the_blade() {
     let r = get("GGA");
     more(-r.blade[2], CLEAR_M, "GGA blade down");
     more(
-        -r.outline["blade"],
+        -station(r, "blade"),
         CLEAR_M,
         "GGA outline down over the blade",
     );
@@ -273,7 +280,7 @@ fn sty_raises_the_dorsum_and_pulls_it_back() {
     let r = get("STY");
     more(r.dorsum[2], CLEAR_M, "STY dorsum up");
     more(
-        r.outline["dorsum"],
+        station(r, "dorsum"),
         CLEAR_M,
         "STY outline up over the dorsum",
     );
@@ -348,25 +355,69 @@ fn the_stress_and_pressure_fields_have_no_checkerboard() {
     }
 }
 
-/// The hourglass control holds a small part of the README's main job
-/// (GGP at 0.1 on the full tongue): the summary's largest hourglass share
-/// of the strain energy, sampled every 5 ms over the first 0.1 s, stays
-/// under a tenth, the usual rule for one-point hexahedra (measured: 8.4 %
-/// at 15 ms, 4.6 % at 0.1 s). Not every muscle meets it from the first
-/// step: HG's step activation holds 11 to 13 % during its first 50 ms
-/// (8.2 % at 0.1 s), and the coarse tongue of the runs above goes to
-/// 16.6 % (GGA; printed with the runs). See the README.
+/// Duration of the full-tongue run below, s.
+const MAIN_JOB_S: f64 = 0.2;
+
+/// The README's main job (GGP at 0.1 on the full tongue) for its first
+/// 0.2 s, sampled every 5 ms.
+fn main_job() -> &'static glossa::output::Summary {
+    static S: OnceLock<glossa::output::Summary> = OnceLock::new();
+    S.get_or_init(|| {
+        let out = tempfile::tempdir().unwrap();
+        let mut s =
+            glossa::scenario::Scenario::single_muscle("full", "GGP", LEVEL, MAIN_JOB_S).unwrap();
+        s.output.dir = out.path().join("GGP_0.1");
+        s.output.frames = false;
+        s.output.frame_interval_s = 0.005;
+        let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+        let o: Vec<String> = summary
+            .outline
+            .iter()
+            .map(|(k, v)| format!("{k} {:+.2}", v.change_m.unwrap_or(f64::NAN) * 1e3))
+            .collect();
+        println!(
+            "GGP on the full tongue at {MAIN_JOB_S} s, outline (mm): {}",
+            o.join(", ")
+        );
+        summary
+    })
+}
+
+/// On the full tongue GGP raises the outline over all four stations, the
+/// front's included: "an elevation in its anterior part". (The coarse
+/// tongue's front station, above, does not resolve the free tongue: its
+/// elements there are 7 mm long.)
+#[test]
+fn ggp_raises_the_whole_anterior_outline_of_the_full_tongue() {
+    let s = main_job();
+    for k in ["palatal", "blade", "front"] {
+        let c = s.outline[k].change_m.unwrap_or(f64::NAN);
+        more(
+            c,
+            CLEAR_M,
+            &format!("GGP outline over the {k} (full tongue)"),
+        );
+    }
+    more(
+        s.landmarks["root"][0],
+        5.0 * CLEAR_M,
+        "GGP root forward (full tongue)",
+    );
+}
+
+/// The hourglass control holds a small part of the README's main job:
+/// the summary's largest hourglass share of the strain energy, sampled
+/// every 5 ms over the first 0.2 s, stays under a tenth, the usual rule
+/// for one-point hexahedra (measured: 8.4 % at 15 ms, 3.3 % at 0.2 s). Not every muscle
+/// meets it from the first step: HG's step activation holds 11 to 13 %
+/// during its first 50 ms (8.2 % at 0.1 s), and the coarse tongue of the
+/// runs above goes to 16.6 % (GGA; printed with the runs). See the README.
 #[test]
 fn hourglass_share_of_the_main_job_stays_under_a_tenth() {
-    let out = tempfile::tempdir().unwrap();
-    let mut s = glossa::scenario::Scenario::single_muscle("full", "GGP", LEVEL, 0.1).unwrap();
-    s.output.dir = out.path().join("GGP_0.1");
-    s.output.frames = false;
-    s.output.frame_interval_s = 0.005;
-    let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    let summary = main_job();
     let hg = &summary.hourglass;
     println!(
-        "GGP on the full tongue: hourglass share at most {:.1} % (t = {:.3} s), {:.1} % at 0.1 s",
+        "GGP on the full tongue: hourglass share at most {:.1} % (t = {:.3} s), {:.1} % at {MAIN_JOB_S} s",
         100.0 * hg.max_share,
         hg.max_share_time_s,
         100.0 * hg.final_share

@@ -3,7 +3,7 @@
 //! beside the chapter's statements.
 //!
 //! Fig. 6, 7, 8: each of the eleven muscles at a = 0.1 for 500 ms (hyoid,
-//! mandible and mylohyoid-line insertions fixed, styloid anchors, obstacles
+//! mandible, mylohyoid-line and sublingual insertions fixed, styloid anchors, obstacles
 //! in contact, no gravity, as the chapter's section 3.3), mid-sagittal cut (TRANS: front view), coloured by
 //! displacement (mm), von Mises strain (%) and von Mises stress (kPa); the
 //! muscle opaque, the rest of the tongue translucent, the rest shape as an
@@ -70,7 +70,7 @@ struct Run {
 }
 
 /// The default tongue's boundary conditions, as `glossa simulate` takes
-/// them: the hyoid, mandible and mylohyoid-line insertions fixed, the
+/// them: the hyoid, mandible, mylohyoid-line and sublingual insertions fixed, the
 /// styloid anchors, contact with the obstacles.
 fn config(model: &TongueModel) -> ModelConfig {
     ModelConfig::for_tongue(model)
@@ -507,7 +507,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     args.activation,
                     args.duration * 1e3
                 ),
-                "hyoid, mandible, mylohyoid line fixed.".into(),
+                "hyoid, mandible, mylohyoid lines and".into(),
+                "sublingual underside fixed.".into(),
                 "Mid-sagittal cut, seen from the right".into(),
                 "(anterior to the right); (g): front view.".into(),
                 "Muscle opaque, rest of the tongue".into(),
@@ -633,11 +634,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let _ = writeln!(
         md,
         "Made by `glossa figure chapter --mesh {}` on the {} tongue ({} hexahedra): each muscle alone at a = {} for {} ms, \
-         hyoid, mandible and mylohyoid-line insertions fixed, styloid anchors, contact with the obstacles, no gravity \
-         (the chapter's section 3.3). \
+         hyoid, mandible, mylohyoid-line and sublingual insertions fixed, styloid anchors, contact with the obstacles, \
+         no gravity (the chapter's section 3.3). \
          Strain is the von Mises equivalent logarithmic strain, stress the von Mises Cauchy stress, both the maximum \
          over the activated muscle's elements at the end of the run; displacement the maximum over all nodes. \
          Tip and dorsum: displacement (x forward, z up) of the most anterior and the highest mid-sagittal node. \
+         Outline: how much higher (+) or lower the mid-sagittal upper outline stands at the end over the palatal, \
+         blade and front stations (fixed points of the head; `summary.json`'s `outline`). \
          Renderer: {}.\n",
         args.mesh,
         args.mesh,
@@ -650,9 +653,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let _ = writeln!(md, "## Figures 6 to 8: one muscle at a time\n");
     let _ = writeln!(
         md,
-        "| muscle | max displacement (mm) | max von Mises strain (%) | max von Mises stress (kPa) | tip dx, dz (mm) | dorsum dx, dz (mm) | the chapter (section 3.4) |"
+        "| muscle | max displacement (mm) | max von Mises strain (%) | max von Mises stress (kPa) | tip dx, dz (mm) | dorsum dx, dz (mm) | outline palatal, blade, front (mm) | the chapter (section 3.4) |"
     );
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---|");
+    let probe = glossa::output::OutlineProbe::new(&tongue.mesh);
     let mut strain_range = (f64::INFINITY, 0.0f64);
     let mut stress_max = (0.0f64, "");
     for r in &runs {
@@ -673,9 +677,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 })
         };
         let (tip, dorsum) = (u(lm.tip), u(lm.dorsum));
+        let u_m: Vec<[f64; 3]> = (0..tongue.mesh.nodes.len())
+            .map(|n| u(n).map(|c| 1e-3 * c))
+            .collect();
+        let outline: Vec<String> = probe
+            .stations
+            .iter()
+            .zip(probe.heights(&tongue.mesh.nodes, &u_m))
+            .filter(|((name, _, _), _)| name != "dorsum")
+            .map(|((_, _, rest), z)| match z {
+                Some(z) => format!("{:+.1}", 1e3 * (z - rest)),
+                None => "-".into(),
+            })
+            .collect();
         let _ = writeln!(
             md,
-            "| {}{} | {:.1} | {:.0} | {:.1} | {:+.1}, {:+.1} | {:+.1}, {:+.1} | {} |",
+            "| {}{} | {:.1} | {:.0} | {:.1} | {:+.1}, {:+.1} | {:+.1}, {:+.1} | {} | {} |",
             m.abbreviation(),
             match &r.failure {
                 Some(why) => format!(
@@ -691,6 +708,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             tip[2],
             dorsum[0],
             dorsum[2],
+            outline.join(", "),
             chapter_statement(m)
         );
     }

@@ -77,6 +77,17 @@
 //!   the greater horns of the U-shaped bone).
 //! - `mandible`: the insertion on the mental spine: base nodes within 0.7 cm
 //!   of x = 2.0 cm and within 1.5 cm of the midline.
+//! - `sublingual`: the underside of the tongue in front of the spine, bound
+//!   to the floor of the mouth (the sublingual folds over the sublingual
+//!   glands, the mylohyoid and the symphysis) back from where the free
+//!   tongue begins, [`FREE_TONGUE_CM`] behind the tip: the base nodes from
+//!   the spine (x > 2.0 cm, outside `mandible`) to x = 3.35 cm, across the
+//!   whole width. Section 3.3 of the chapter holds "the tongue on its
+//!   inferior base ... in its front on its insertion on the mandible"; a
+//!   free underside from the spine to the tip (2.95 cm) would be a lever
+//!   hinged at the spine, which the body moving forward turns down (see
+//!   Known limits). ArtiSynth's tongue likewise meets the floor 1.5 to 2 cm
+//!   behind its tip.
 //! - `mylohyoid_line`: the lateral origin of the mylohyoid on the inner
 //!   surface of the mandible's body: the two lateral edges of the base
 //!   (t = +-1) from the end of the hyoid seat forward to the mental spine
@@ -91,7 +102,7 @@
 //!   styloid reach the sides of the root; see Anchors.
 //!
 //! [`FIXED_SETS`] lists the sets the default boundary conditions hold
-//! fixed: `hyoid`, `mandible` and `mylohyoid_line`.
+//! fixed: `hyoid`, `mandible`, `mylohyoid_line` and `sublingual`.
 //!
 //! # Anchors
 //!
@@ -187,15 +198,23 @@
 //! every muscle that `tests/tongue_motion.rs` checks: GGP moves the root and
 //! body forward, raises the top of the dorsum and raises the mid-sagittal
 //! outline (`crate::mesh::outline`) over the palatal region and the blade
-//! (+3.2 and +0.8 mm), GGM lowers the mid-dorsum and GGA the blade, SL
-//! raises the tip, IL lowers and retracts it, STY raises the dorsum and
+//! (+3.2 and +0.9 mm at 0.2 s), GGM lowers the mid-dorsum and GGA the blade,
+//! SL raises the tip, IL lowers and retracts it, STY raises the dorsum and
 //! pulls it back, HG pulls it back and down, TRANS narrows the tongue and
-//! VERT lowers the front. Two departures remain: under GGP the blade and
-//! tip points go down by about 3 mm (onto the anterior floor), and with
-//! them the outline over the front (half way from the blade to the tip,
-//! -2.7 mm), where the chapter has the anterior part rise; and most muscles
-//! lower the tip by a few millimetres. (The imported ArtiSynth tongue's
-//! outline rises over its front, +1.8 mm, though its tip point drops too.) The front in front of the mental spine is a slab that the
+//! VERT lowers the front. On the full tongue GGP raises the outline over
+//! the front station too (half way from the blade to the tip: +0.8 mm;
+//! palatal +2.5, blade +1.1 mm), the coarse one's is 1.3 mm lower (its
+//! elements there are 7 mm long, the free tongue 1.6 cm). Two departures
+//! remain: under GGP the blade and tip points go down (full tongue: -1.0
+//! and -4.7 mm), as the imported ArtiSynth tongue's do (tip -7.0 mm, while
+//! its outline rises over its front, +1.8 mm); and most muscles lower the
+//! tip point by a few millimetres.
+//!
+//! Before the `sublingual` set, the underside was free from the spine to
+//! the tip, and the outline over the front station went down too (full
+//! -1.3 mm, coarse -2.7 mm). What follows was measured then, on the blade
+//! and tip points (coarse mesh, 0.2 s, unless said).
+//! The front in front of the mental spine is a slab that the
 //! body, moving forward over the fixed spine, rotates down about it (under
 //! GGP the base behind the spine slides back 3 to 8 mm while everything in
 //! front of x = 2.2 cm drops 2 to 4 mm as a block). It is not a numerical
@@ -309,6 +328,13 @@ pub const WIDTH_CM: [[f64; 2]; 6] = [
 /// x of the mental spine (the genioglossus origin) on the base, cm.
 pub const MENTAL_SPINE_X_CM: f64 = 2.0;
 
+/// Length of the free tongue, from the front of the tip back to where the
+/// lingual frenulum binds the underside to the floor of the mouth, cm:
+/// 1.6 cm, the lower end of the clinically normal range (Kotlow 1999,
+/// "Ankyloglossia (tongue-tie): a diagnostic and treatment quandary",
+/// Quintessence Int. 30: free tongue over 16 mm is normal).
+pub const FREE_TONGUE_CM: f64 = 1.6;
+
 /// Half-width of the genioglossus about the midline, cm.
 const GG_HALF_WIDTH_CM: f64 = 0.9;
 
@@ -396,9 +422,9 @@ pub struct TongueModel {
 }
 
 /// The node sets of the default tongue that its boundary conditions hold
-/// fixed (all components): the hyoid seat, the mental spine and the
-/// mylohyoid lines.
-pub const FIXED_SETS: [&str; 3] = ["hyoid", "mandible", "mylohyoid_line"];
+/// fixed (all components): the hyoid seat, the mental spine, the mylohyoid
+/// lines and the sublingual underside.
+pub const FIXED_SETS: [&str; 4] = ["hyoid", "mandible", "mylohyoid_line", "sublingual"];
 
 /// The anchors of the default tongue: each styloid process pulling the
 /// insertion of its styloglossus (`STY_L_insertion`, `STY_R_insertion`).
@@ -789,6 +815,8 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
     let mut hyoid = Vec::new();
     let mut mandible = Vec::new();
     let mut mylohyoid = Vec::new();
+    let mut sublingual = Vec::new();
+    let x_free = DORSUM_CM[DORSUM_CM.len() - 1][0] - FREE_TONGUE_CM;
     for k in 0..=nk {
         for j in 0..=nj {
             for i in 0..=ni {
@@ -805,6 +833,11 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
                 if spine {
                     mandible.push(n);
                 }
+                // The underside bound to the floor of the mouth, from the
+                // spine forward to where the free tongue begins.
+                if on_base && !spine && x > MENTAL_SPINE_X_CM && x <= x_free {
+                    sublingual.push(n);
+                }
                 // The mylohyoid's lateral origin on the mandible: the base's
                 // lateral edges from the hyoid seat to the mental spine.
                 let lateral = j == 0 || j == nj;
@@ -820,6 +853,7 @@ fn build_mesh(shape: &Shape, resolution: Resolution) -> Mesh {
         ("hyoid".to_string(), hyoid),
         ("mandible".to_string(), mandible),
         ("mylohyoid_line".to_string(), mylohyoid),
+        ("sublingual".to_string(), sublingual),
     ]);
 
     mesh.muscles = build_muscles(shape, &mesh, &params);

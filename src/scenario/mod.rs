@@ -22,7 +22,7 @@
 //! activation_time_constant_s = 0.015    # excitations, and the muscles'
 //! deactivation_time_constant_s = 0.05   # activations follow them (Zajac 1989)
 //!
-//! [[boundary.fixed]]              # default: hyoid, mandible, mylohyoid_line
+//! [[boundary.fixed]]              # default: hyoid, mandible, mylohyoid_line, sublingual
 //! set = "hyoid"
 //! [[boundary.fixed]]
 //! set = "mandible"
@@ -185,7 +185,7 @@ pub struct ActivationSpec {
 }
 
 /// Boundary conditions. Without `fixed`, the default tongue's insertions
-/// ([`tongue::FIXED_SETS`]: hyoid, mandible, mylohyoid_line) are fixed, those
+/// ([`tongue::FIXED_SETS`]: hyoid, mandible, mylohyoid_line, sublingual) are fixed, those
 /// of them that the mesh has.
 #[derive(Clone, Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]

@@ -6,7 +6,8 @@
 //! [model]
 //! mesh = "coarse"                 # coarse | full | a mesh file
 //! fixed = ["hyoid", "mandible"]   # node sets held fixed (xyz); default: those
-//!                                 # of hyoid, mandible, mylohyoid_line the mesh has
+//!                                 # of hyoid, mandible, mylohyoid_line, sublingual
+//!                                 # the mesh has
 //! duration_s = 0.5
 //! obstacles = true                # the default tongue's rigid walls (default:
 //!                                 # true for coarse and full)
