@@ -172,6 +172,31 @@ fn shards_partition_the_patterns_and_merge_joins_them() {
     assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
 }
 
+/// A pattern the solver stops (SL at full activation inverts an element of
+/// the coarse tongue within 20 ms) leaves a row that says why and reads
+/// back like the others, beside the pattern that ran to the end.
+#[test]
+fn a_failed_pattern_leaves_a_row_that_reads_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let list = r#"kind = "list"
+patterns = [{ SL = 1.0 }, { GGP = 0.1 }]"#;
+    let text = sweep_text(tmp.path(), list).replace("duration_s = 0.004", "duration_s = 0.03");
+    let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
+    let r = sweep.run(&cpu(None, false)).unwrap();
+    assert_eq!((r.ran, r.failed), (2, 1));
+    let mut rows = read_rows(&tmp.path().join("rows.jsonl")).unwrap();
+    rows.sort_by_key(|r| r.pattern);
+    assert!(rows[0].status.contains("inverted"), "{}", rows[0].status);
+    assert_eq!(rows[1].status, "ok");
+    for row in &rows {
+        assert!(row.tip_mm.iter().all(|c| c.is_finite()));
+        assert!(row.outline_mm.values().all(|c| c.is_finite()));
+        assert!(!row.outline_mm.is_empty(), "pattern {}", row.pattern);
+    }
+    let csv = std::fs::read_to_string(tmp.path().join("rows.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+}
+
 #[test]
 fn a_stopped_sweep_keeps_its_rows_and_resume_redoes_none() {
     let tmp = tempfile::tempdir().unwrap();

@@ -422,7 +422,8 @@ pub struct Row {
     pub root_mm: [f64; 3],
     /// Change of the mid-sagittal upper outline's height over the stations
     /// of [`crate::output::outline_stations`] (dorsum, palatal, blade,
-    /// front), mm; a station the section no longer reaches is left out.
+    /// front), mm; a station the section no longer reaches (or a state
+    /// that is not finite) is left out.
     /// Empty in rows written before it was recorded.
     #[serde(default)]
     pub outline_mm: BTreeMap<String, f64>,
@@ -498,6 +499,8 @@ pub fn summarize(
             .iter()
             .zip(outline.heights(&model.reference_positions, u))
             .filter_map(|((name, _, rest), z)| Some((name.clone(), (z? - rest) * 1e3)))
+            // A row must read back: JSON has no NaN for a diverged state.
+            .filter(|(_, c)| c.is_finite())
             .collect(),
         max_displacement_mm: max_u * 1e3,
         muscles,
