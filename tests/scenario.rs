@@ -204,6 +204,12 @@ fn the_example_scenarios_parse() {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
         Scenario::from_file(&p).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
+    // The GGP example spells out the default tongue's insertions: the same
+    // as the quick form's.
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/ggp.toml");
+    let example = Scenario::from_file(&p).unwrap();
+    let quick = Scenario::single_muscle("full", "GGP", 0.1, 0.5).unwrap();
+    assert_eq!(example.config.fixed_sets, quick.config.fixed_sets);
 }
 
 /// The scenario module's documented example (every table a file may hold)
