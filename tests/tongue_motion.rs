@@ -31,8 +31,10 @@ const LEVEL: f64 = 0.1;
 /// Smallest displacement that counts as a motion, m.
 const CLEAR_M: f64 = 0.5e-3;
 
-const MUSCLES: [&str; 9] = [
-    "GGP", "GGM", "GGA", "SL", "IL", "STY", "HG", "TRANS", "VERT",
+/// The nine muscles whose directions section 3.4 gives, and the two of the
+/// mouth floor, which it does not describe but which must run as well.
+const MUSCLES: [&str; 11] = [
+    "GGP", "GGM", "GGA", "SL", "IL", "STY", "HG", "TRANS", "VERT", "GH", "MH",
 ];
 
 /// What one run leaves: landmark displacements (m), the change of the
@@ -243,6 +245,22 @@ fn ggp_moves_the_body_forward_and_raises_its_anterior_part() {
         CLEAR_M,
         "GGP outline up over the blade",
     );
+}
+
+/// GH and MH, which section 3.4 does not describe, run their 0.2 s without
+/// an inverted element (MH used to invert one at 0.164 s, pushed by a
+/// spurious contact past the open back edge of the anterior floor; see
+/// `glossa::mesh::obstacle`) and move the tongue.
+#[test]
+fn the_mouth_floor_muscles_run_and_move_the_tongue() {
+    for m in ["GH", "MH"] {
+        let r = get(m);
+        let moved = [r.tip, r.blade, r.dorsum, r.root]
+            .iter()
+            .flat_map(|v| v.iter())
+            .fold(0.0f64, |a, c| a.max(c.abs()));
+        more(moved, CLEAR_M, &format!("{m} moves a landmark"));
+    }
 }
 
 #[test]

@@ -7,6 +7,16 @@
 //! triangle, measured along that side, is negative and within the
 //! obstacle's `thickness` (so that a point far behind an open surface is not
 //! pulled through it).
+//!
+//! Most obstacles are open sheets (a wall, a floor). A point whose nearest
+//! point on the sheet lies on its open border (an edge of one triangle
+//! only) is beside the sheet, not behind it: its distance is taken as
+//! positive whichever side of the nearest triangle's plane it is on.
+//! Otherwise the plane's sign, extended past the border, would turn the
+//! free space beyond it into a thickness-deep "penetration" (a node passing
+//! 1.5 cm from the anterior floor's back edge was pushed by 15 mm of
+//! penalty), and the sign's jump there would leak into every grid cell
+//! that straddles that plane.
 
 use super::MeshError;
 
@@ -37,6 +47,29 @@ pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
+}
+
+/// Whether the point `q` of triangle (a, b, c) lies on one of the edges
+/// flagged in `open`, in the order (a, b), (b, c), (c, a): its barycentric
+/// coordinate opposite that edge is zero (to 1e-9).
+pub fn on_open_edge(q: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64; 3], open: [bool; 3]) -> bool {
+    if !(open[0] || open[1] || open[2]) {
+        return false;
+    }
+    let ab = sub(b, a);
+    let ac = sub(c, a);
+    let aq = sub(q, a);
+    let (d00, d01, d11) = (dot(ab, ab), dot(ab, ac), dot(ac, ac));
+    let (d20, d21) = (dot(aq, ab), dot(aq, ac));
+    let denom = d00 * d11 - d01 * d01;
+    if !(denom > 0.0) {
+        return false;
+    }
+    let v = (d11 * d20 - d01 * d21) / denom;
+    let w = (d00 * d21 - d01 * d20) / denom;
+    let u = 1.0 - v - w;
+    const EPS: f64 = 1e-9;
+    (open[0] && w <= EPS) || (open[1] && u <= EPS) || (open[2] && v <= EPS)
 }
 
 /// Closest point to `p` on triangle (a, b, c) (Ericson, Real-Time Collision
@@ -92,13 +125,31 @@ pub fn closest_point_on_triangle(p: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64;
 }
 
 impl Obstacle {
-    /// Signed distance of `p` to the surface (positive on the free side), and
-    /// the unit direction in which a penetrating point must move to leave
-    /// (the nearest triangle's normal). Brute force over all triangles: used
-    /// to build the solver's distance grids once, never per step.
-    pub fn signed_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
-        let mut best = (f64::INFINITY, 0.0, [0.0, 0.0, 1.0]);
+    /// For each triangle, which of its edges (a, b), (b, c), (c, a) are open:
+    /// used by no other triangle (the border of the sheet).
+    pub fn open_edges(&self) -> Vec<[bool; 3]> {
+        let mut count: std::collections::HashMap<(u32, u32), u32> =
+            std::collections::HashMap::new();
+        let key = |a: u32, b: u32| (a.min(b), a.max(b));
         for t in &self.triangles {
+            for e in 0..3 {
+                *count.entry(key(t[e], t[(e + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        self.triangles
+            .iter()
+            .map(|t| [0, 1, 2].map(|e| count[&key(t[e], t[(e + 1) % 3])] == 1))
+            .collect()
+    }
+
+    /// Signed distance of `p` to the surface (positive on the free side, and
+    /// beside an open border), and the unit direction in which a penetrating
+    /// point must move to leave (the nearest triangle's normal). Brute force
+    /// over all triangles: used by tests and tools, never per step.
+    pub fn signed_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        let open = self.open_edges();
+        let mut best = (f64::INFINITY, 0.0, [0.0, 0.0, 1.0]);
+        for (t, open) in self.triangles.iter().zip(open) {
             let a = self.vertices[t[0] as usize];
             let b = self.vertices[t[1] as usize];
             let c = self.vertices[t[2] as usize];
@@ -113,8 +164,10 @@ impl Obstacle {
                 }
                 let n = [n[0] / len, n[1] / len, n[2] / len];
                 let dist = dist2.sqrt();
-                // Sign by the side of the nearest triangle's plane.
-                let s = if dot(d, n) >= 0.0 { 1.0 } else { -1.0 };
+                // Sign by the side of the nearest triangle's plane, unless
+                // the nearest point is on the open border.
+                let behind = dot(d, n) < 0.0 && !on_open_edge(q, a, b, c, open);
+                let s = if behind { -1.0 } else { 1.0 };
                 best = (dist2, s * dist, n);
             }
         }
@@ -267,5 +320,19 @@ mod tests {
         let back = Obstacle::from_obj(&o.to_obj(), "mem", "floor", 1.0).unwrap();
         assert_eq!(back.triangles, o.triangles);
         assert_eq!(back.thickness, 0.1);
+        // The shared diagonal (0, 2) is not open; the four borders are.
+        assert_eq!(
+            o.open_edges(),
+            vec![[true, true, false], [false, true, true]]
+        );
+        // Beside the open border, below the plane: outside, at the
+        // distance to the border.
+        let (d, _) = o.signed_distance([1.05, 0.1, -0.05]);
+        assert!((d - 0.05 * 2f64.sqrt()).abs() < 1e-12, "{d}");
+        let (d, _) = o.signed_distance([1.2, 1.2, -0.01]);
+        assert!(d > 0.0, "beside a corner: {d}");
+        // Behind the sheet just inside its border: behind.
+        let (d, _) = o.signed_distance([0.99, 0.1, -0.05]);
+        assert!((d + 0.05).abs() < 1e-12, "{d}");
     }
 }

@@ -119,10 +119,13 @@ impl DistanceGrid {
             b: [f64; 3],
             c: [f64; 3],
             normal: [f64; 3],
+            /// Its edges on the sheet's open border (see
+            /// [`crate::mesh::obstacle`]: beside the border is outside).
+            open: [bool; 3],
             range: [[u32; 2]; 3],
         }
         let mut tris = Vec::with_capacity(obstacle.triangles.len());
-        for t in &obstacle.triangles {
+        for (t, open) in obstacle.triangles.iter().zip(obstacle.open_edges()) {
             let a = obstacle.vertices[t[0] as usize];
             let b = obstacle.vertices[t[1] as usize];
             let c = obstacle.vertices[t[2] as usize];
@@ -145,6 +148,7 @@ impl DistanceGrid {
                 b,
                 c,
                 normal: [normal[0] / len, normal[1] / len, normal[2] / len],
+                open,
                 range,
             });
         }
@@ -177,7 +181,11 @@ impl DistanceGrid {
                             let idx = (i + dims[0] * j) as usize;
                             if d2 < best2[idx] && d2 <= pad * pad {
                                 best2[idx] = d2;
-                                let sign = if dot(d, t.normal) >= 0.0 { 1.0 } else { -1.0 };
+                                let behind = dot(d, t.normal) < 0.0
+                                    && !crate::mesh::obstacle::on_open_edge(
+                                        q, t.a, t.b, t.c, t.open,
+                                    );
+                                let sign = if behind { -1.0 } else { 1.0 };
                                 out[idx] = sign * d2.sqrt();
                             }
                         }
@@ -370,6 +378,37 @@ mod tests {
         let (f, _) = g.penalty_force([0.0, 0.0, 0.001], 100.0);
         assert_eq!(f, [0.0; 3]);
         assert!(g.sample([1.0, 0.0, 0.0]).is_none());
+    }
+
+    /// Past the open border of a sheet, on either side of its plane, is
+    /// outside: no grid cell there reads a penetration (before, the plane's
+    /// sign, extended past the border, read up to a thickness deep, and the
+    /// cells straddling that plane interpolated between the two signs).
+    #[test]
+    fn beside_an_open_border_is_outside() {
+        let o = floor();
+        let g = DistanceGrid::build(&o, 0.002, 0.004).unwrap();
+        let mut seen = 0;
+        for i in 0..40 {
+            for k in 0..40 {
+                // x from just past the border (x = 0.01) out to the band,
+                // z from 8 mm below the plane to 8 mm above.
+                let p = [
+                    0.0101 + 0.0001 * i as f64 * 1.7,
+                    0.003,
+                    -0.008 + 0.0004 * k as f64,
+                ];
+                if let Some((d, _)) = g.sample(p) {
+                    seen += 1;
+                    assert!(d > 0.0, "{p:?}: {d}");
+                    assert_eq!(g.penalty_force(p, 100.0).0, [0.0; 3]);
+                }
+            }
+        }
+        assert!(seen > 1000, "{seen}");
+        // Behind the sheet, well inside the border, is still contact.
+        let (d, _) = g.sample([0.0, 0.0, -0.002]).unwrap();
+        assert!((d + 0.002).abs() < 1e-9, "{d}");
     }
 
     #[test]
