@@ -7,12 +7,14 @@
 //! mylohyoid lines), its obstacles in contact, its styloid anchors. The runs
 //! last 0.2 s rather than the chapter's 0.5 s: with the chapter's damping
 //! (alpha = 20 /s) the coarse tongue has nearly settled by then: every
-//! landmark is within 0.3 mm of where it is at 0.5 s except the tips of STY
-//! (1.2 mm), IL (1.1 mm) and SL (0.5 mm), and no displacement larger than
-//! 0.1 mm changes sign (`glossa sweep examples/directions.toml`, with
-//! `duration_s` 0.2 and 0.5), while a run costs 2.5 times fewer steps. The nine runs share one pass over the
-//! muscles (rayon: the CPU passes of a 780-element mesh run on one thread,
-//! so two runs fill two cores).
+//! landmark is within 0.4 mm of where it is at 0.5 s except the tips of SL
+//! (1.0 mm) and HG (0.5 mm), the outline within 0.6 mm (SL's front), and no
+//! displacement larger than 0.1 mm changes sign (`glossa sweep
+//! examples/directions.toml`, with `duration_s` 0.2 and 0.5; measured
+//! 2026-12-14 with the sublingual set), while a run costs 2.5 times fewer
+//! steps. The eleven runs share one pass over the muscles (rayon: the CPU
+//! passes of a 780-element mesh run on one thread, so two runs fill two
+//! cores).
 
 use glossa::backend::cpu::element_outputs::ElementOutput;
 use glossa::mesh::outline::SagittalOutline;
