@@ -172,14 +172,14 @@ fn shards_partition_the_patterns_and_merge_joins_them() {
     assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
 }
 
-/// A pattern the solver stops (SL at full activation inverts an element of
-/// the coarse tongue within 20 ms) leaves a row that says why and reads
-/// back like the others, beside the pattern that ran to the end.
+/// A pattern the solver stops (IL at full activation inverts an element of
+/// the coarse tongue at 14 ms) leaves a row that says why and reads back
+/// like the others, beside the pattern that ran to the end.
 #[test]
 fn a_failed_pattern_leaves_a_row_that_reads_back() {
     let tmp = tempfile::tempdir().unwrap();
     let list = r#"kind = "list"
-patterns = [{ SL = 1.0 }, { GGP = 0.1 }]"#;
+patterns = [{ IL = 1.0 }, { GGP = 0.1 }]"#;
     let text = sweep_text(tmp.path(), list).replace("duration_s = 0.004", "duration_s = 0.03");
     let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
     let r = sweep.run(&cpu(None, false)).unwrap();
