@@ -12,11 +12,13 @@
 //! point on the sheet lies on its open border (an edge of one triangle
 //! only) is beside the sheet, not behind it: its distance is taken as
 //! positive whichever side of the nearest triangle's plane it is on.
-//! Otherwise the plane's sign, extended past the border, would turn the
-//! free space beyond it into a thickness-deep "penetration" (a node passing
-//! 1.5 cm from the anterior floor's back edge was pushed by 15 mm of
-//! penalty), and the sign's jump there would leak into every grid cell
-//! that straddles that plane.
+//! Otherwise the plane's sign, extended past the border, turns the free
+//! space beyond it, on the far side of that plane, into a "penetration" as
+//! deep as the distance to the border (up to the thickness), and the
+//! distance grid interpolates across the sign's jump there: a node 1.5 cm
+//! past the anterior floor's back edge, just on the near side of the
+//! plane (exact distance +15 mm), read -1 to -5 mm from the grid and was
+//! kicked by the penalty until an element inverted.
 
 use super::MeshError;
 
