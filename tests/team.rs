@@ -107,6 +107,23 @@ fn team_stops_on_an_inverted_element_as_the_step_loop_does() {
         matches!(want_error, SolverError::ElementInverted { .. }),
         "{want_error}"
     );
+    // With the step checked after every step, the check sees the inverted
+    // element first (it has no critical step): the error still names the
+    // step that led to the inversion, in the step loop and in the team.
+    let mut every_step = crushing.clone();
+    every_step.time_step.check_interval = 1;
+    let mut a = Simulation::new(every_step.clone()).unwrap();
+    let mut b = Simulation::new(every_step).unwrap();
+    for e in [
+        step_loop(&mut a, long).expect_err("the tongue should invert"),
+        b.advance_to_with_threads(long, 2)
+            .expect_err("the tongue should invert"),
+    ] {
+        match e {
+            SolverError::ElementInverted { dt_s, .. } => assert!(dt_s > 0.0, "{e}"),
+            other => panic!("{other}"),
+        }
+    }
     let want = fingerprint(&reference);
     for threads in [2, 3] {
         let mut sim = Simulation::new(crushing.clone()).unwrap();

@@ -253,12 +253,17 @@ impl Simulation {
         if check_due(model, &mut self.steps_since_check) {
             model.activations_at(state.time, &mut self.activation);
             let (critical, element) = stable_time_step(model, &state.u, &self.activation);
-            self.dt = model.time_step.safety * critical;
-            if self.dt < self.stats.min_s {
-                self.stats.min_s = self.dt;
-                self.stats.min_element = Some(model.element_ids[element]);
+            // An inverted element has no critical step (0): keep the step,
+            // and let the next element pass report the inversion with the
+            // step that led to it, as the GPU does.
+            if critical.is_finite() && critical > 0.0 {
+                self.dt = model.time_step.safety * critical;
+                if self.dt < self.stats.min_s {
+                    self.stats.min_s = self.dt;
+                    self.stats.min_element = Some(model.element_ids[element]);
+                }
+                self.stats.max_s = self.stats.max_s.max(self.dt);
             }
-            self.stats.max_s = self.stats.max_s.max(self.dt);
         }
         Ok(())
     }

@@ -260,12 +260,16 @@ impl Simulation {
                     }
                     barrier.wait();
                     let (step, element) = *critical.lock().unwrap_or_else(|p| p.into_inner());
-                    c.dt = safety * step;
-                    if c.dt < c.min_dt {
-                        c.min_dt = c.dt;
-                        c.min_element = Some(model.element_ids[element]);
+                    // As the step loop: an inverted element (no critical
+                    // step) keeps the step, for the element pass to report.
+                    if step.is_finite() && step > 0.0 {
+                        c.dt = safety * step;
+                        if c.dt < c.min_dt {
+                            c.min_dt = c.dt;
+                            c.min_element = Some(model.element_ids[element]);
+                        }
+                        c.max_dt = c.max_dt.max(c.dt);
                     }
-                    c.max_dt = c.max_dt.max(c.dt);
                 }
             }
             (c, Ok(()))
