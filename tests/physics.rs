@@ -40,15 +40,20 @@ fn apply(f: [[f64; 3]; 3], x: [f64; 3]) -> [f64; 3] {
     y
 }
 
-fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
-    let u: Vec<[f64; 3]> = model
+/// The displacement u = (F - I) X of the homogeneous deformation F.
+fn affine_displacement(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
+    model
         .reference_positions
         .iter()
         .map(|&x| {
             let y = apply(f, x);
             [y[0] - x[0], y[1] - x[1], y[2] - x[2]]
         })
-        .collect();
+        .collect()
+}
+
+fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
+    let u = affine_displacement(model, f);
     let v = vec![[0.0; 3]; model.n_nodes];
     let mut fe = vec![[[0.0; 3]; 8]; model.n_elements];
     element_forces(model, &u, &v, &[], &mut fe).unwrap();
@@ -177,14 +182,7 @@ fn hourglass_energy_is_the_potential_of_the_hourglass_forces() {
     assert!(share > 0.1, "largest hourglass share {share}");
 
     let f = [[1.1, 0.05, -0.02], [0.03, 0.95, 0.04], [-0.01, 0.02, 1.0]];
-    let affine: Vec<[f64; 3]> = model
-        .reference_positions
-        .iter()
-        .map(|&x| {
-            let y = apply(f, x);
-            [y[0] - x[0], y[1] - x[1], y[2] - x[2]]
-        })
-        .collect();
+    let affine = affine_displacement(&model, f);
     element_outputs(&model, &affine, &v, &[], rest.view(&model, 0.0), &mut out);
     for (e, o) in out.iter().enumerate() {
         assert!(
