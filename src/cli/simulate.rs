@@ -201,7 +201,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ""
         }
     );
-    let outline: Vec<String> = ["dorsum", "palatal", "blade", "front"]
+    let outline: Vec<String> = glossa::output::OUTLINE_STATIONS
         .iter()
         .filter_map(|k| {
             let s = summary.outline.get(*k)?;

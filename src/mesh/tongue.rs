@@ -1259,20 +1259,8 @@ fn pharynx(samples: &[[f64; 3]]) -> Obstacle {
 
 /// Boundary nodes with their outward (area-weighted) normals.
 fn boundary_normals(mesh: &Mesh) -> BTreeMap<u32, [f64; 3]> {
-    let mut count: BTreeMap<[u32; 4], (u32, [u32; 4])> = BTreeMap::new();
-    for conn in &mesh.elements {
-        for f in crate::element::hex8::FACES {
-            let face = [conn[f[0]], conn[f[1]], conn[f[2]], conn[f[3]]];
-            let mut key = face;
-            key.sort_unstable();
-            count.entry(key).or_insert((0, face)).0 += 1;
-        }
-    }
     let mut normals: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
-    for (_, (n, face)) in count {
-        if n != 1 {
-            continue;
-        }
+    for (_, face) in crate::mesh::boundary_faces(&mesh.elements, None) {
         let p = |i: usize| mesh.nodes[face[i] as usize];
         let nrm = cross3(sub3(p(2), p(0)), sub3(p(3), p(1)));
         for v in face {

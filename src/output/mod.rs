@@ -549,16 +549,22 @@ pub fn outline_stations(mesh: &crate::mesh::Mesh) -> Vec<(String, f64, f64)> {
     let l = crate::mesh::tongue::landmarks(mesh);
     let x = |n: usize| mesh.nodes[n][0];
     let rest = crate::mesh::outline::SagittalOutline::of_mesh(mesh, &mesh.nodes, 0.0);
-    [
-        ("dorsum", x(l.dorsum)),
-        ("palatal", 0.5 * (x(l.dorsum) + x(l.blade))),
-        ("blade", x(l.blade)),
-        ("front", 0.5 * (x(l.blade) + x(l.tip))),
-    ]
-    .into_iter()
-    .filter_map(|(name, x)| rest.upper(x).map(|z| (name.to_string(), x, z)))
-    .collect()
+    let at = [
+        x(l.dorsum),
+        0.5 * (x(l.dorsum) + x(l.blade)),
+        x(l.blade),
+        0.5 * (x(l.blade) + x(l.tip)),
+    ];
+    OUTLINE_STATIONS
+        .into_iter()
+        .zip(at)
+        .filter_map(|(name, x)| rest.upper(x).map(|z| (name.to_string(), x, z)))
+        .collect()
 }
+
+/// The names of the outline stations, from the back: the order of
+/// [`outline_stations`], of the run's printed line and of the sweep CSV.
+pub const OUTLINE_STATIONS: [&str; 4] = ["dorsum", "palatal", "blade", "front"];
 
 /// What it takes to read the outline at the stations of
 /// [`outline_stations`] from a displacement field: the mesh's boundary

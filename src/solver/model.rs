@@ -723,20 +723,10 @@ impl Model {
 /// Marks the nodes of boundary faces: the quadrilateral faces that belong to
 /// exactly one hexahedron.
 pub fn surface_nodes(mesh: &Mesh) -> Vec<bool> {
-    let mut count: std::collections::HashMap<[u32; 4], u32> = std::collections::HashMap::new();
-    for conn in &mesh.elements {
-        for f in crate::element::hex8::FACES {
-            let mut key = f.map(|a| conn[a]);
-            key.sort_unstable();
-            *count.entry(key).or_insert(0) += 1;
-        }
-    }
     let mut on = vec![false; mesh.nodes.len()];
-    for (key, c) in count {
-        if c == 1 {
-            for n in key {
-                on[n as usize] = true;
-            }
+    for (_, face) in crate::mesh::boundary_faces(&mesh.elements, None) {
+        for n in face {
+            on[n as usize] = true;
         }
     }
     on

@@ -511,9 +511,6 @@ pub fn summarize(
     }
 }
 
-/// The outline stations' names, in the CSV's column order.
-const OUTLINE_STATIONS: [&str; 4] = ["dorsum", "palatal", "blade", "front"];
-
 fn csv_header(activation_names: &[String], muscles: &[String]) -> String {
     let mut h = vec!["pattern".to_string(), "status".into()];
     for m in activation_names {
@@ -524,7 +521,7 @@ fn csv_header(activation_names: &[String], muscles: &[String]) -> String {
             h.push(format!("{l}_d{c}_mm"));
         }
     }
-    for s in OUTLINE_STATIONS {
+    for s in crate::output::OUTLINE_STATIONS {
         h.push(format!("outline_{s}_mm"));
     }
     h.push("max_displacement_mm".into());
@@ -557,7 +554,7 @@ fn csv_line(row: &Row, activation_names: &[String], muscles: &[String]) -> Strin
             v.push(format!("{c:.6e}"));
         }
     }
-    for s in OUTLINE_STATIONS {
+    for s in crate::output::OUTLINE_STATIONS {
         v.push(
             row.outline_mm
                 .get(s)
