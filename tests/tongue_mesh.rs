@@ -337,8 +337,26 @@ fn the_sublingual_underside_is_held_back_from_the_free_tongue() {
             width = (width.0.min(p[1]), width.1.max(p[1]));
         }
         assert!(set.len() >= 10, "{res}: {} nodes", set.len());
-        // Both lateral edges of the base.
-        assert_eq!(width.0, lo[1].max(-width.1));
+        // Across the whole width: mirror-symmetric, and out to the base's
+        // lateral edges (the base is 87% of the section's width; 80% of
+        // the widest node in the same band is asked).
+        for &n in &set {
+            let p = mesh.nodes[n as usize];
+            let mirror = mesh
+                .nodes
+                .iter()
+                .position(|q| q[0] == p[0] && q[1] == -p[1] && q[2] == p[2]);
+            assert!(
+                mirror.is_some_and(|m| set.contains(&(m as u32))),
+                "{res}: {p:?}"
+            );
+        }
+        let band = mesh
+            .nodes
+            .iter()
+            .filter(|p| p[0] > spine_x && p[0] <= free_x)
+            .fold(0.0f64, |w, p| w.max(p[1]));
+        assert!(width.1 >= 0.8 * band, "{res}: {} of {band}", width.1);
         assert_eq!(width.0, -width.1);
         for lm in [l.tip, l.blade, l.dorsum, l.root] {
             assert!(!set.contains(&(lm as u32)));
