@@ -366,12 +366,11 @@ fn the_sublingual_underside_is_held_back_from_the_free_tongue() {
         let outline = glossa::mesh::outline::SagittalOutline::of_mesh(mesh, &mesh.nodes, 0.0);
         let mut on_base = 0;
         for (n, p) in mesh.nodes.iter().enumerate() {
-            if p[1] == 0.0 && p[0] > spine_x && p[0] <= free_x {
-                if (outline.lower(p[0]).unwrap() - p[2]).abs() < 1e-9 {
-                    on_base += 1;
-                    let n = n as u32;
-                    assert!(set.contains(&n) || spine.contains(&n), "{res}: {p:?}");
-                }
+            let in_band = p[1] == 0.0 && p[0] > spine_x && p[0] <= free_x;
+            if in_band && (outline.lower(p[0]).unwrap() - p[2]).abs() < 1e-9 {
+                on_base += 1;
+                let n = n as u32;
+                assert!(set.contains(&n) || spine.contains(&n), "{res}: {p:?}");
             }
         }
         assert!(on_base >= 2, "{res}: {on_base} mid-sagittal base nodes");
