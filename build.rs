@@ -1,83 +1,169 @@
 //! Validates every WGSL shader under shaders/ with naga, so that a broken
-//! shader fails the build (with naga's annotated message) instead of the
-//! first run.
+//! shader fails the build (with naga's annotated message, at the file and
+//! line it comes from) instead of the first run; and embeds the shader
+//! files for the GPU backend.
 //!
-//! The compute passes (`element_forces`, `node_update`, `stable_time_step`,
-//! `element_outputs`) are validated as the GPU backend loads them: each
-//! with `shaders/common.wgsl` in front (see `src/backend/gpu/shaders.rs`).
-//! Every other `*.wgsl` (the renderer's `render_*.wgsl`) is validated as a
-//! module of its own.
+//! The compute passes are assembled from the files that
+//! `shaders/passes.txt` lists for each (read here and by the GPU backend
+//! through the same parser, `src/backend/gpu/manifest.rs`), and each
+//! assembly is validated. Every file of `shaders/common/`, `shaders/terms/`
+//! and `shaders/passes/` must be used by a pass, and a binding number
+//! names one variable in every pass. The renderer's `shaders/render/*.wgsl`
+//! are validated as modules of their own.
+//!
+//! Output: `$OUT_DIR/shader_files.rs`, the (path, text) of every `.wgsl`
+//! file, which `src/backend/gpu/shaders.rs` includes.
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
-/// The passes that are concatenated after common.wgsl (keep in sync with
-/// src/backend/gpu/shaders.rs).
-const PASSES: [&str; 4] = [
-    "element_forces",
-    "node_update",
-    "stable_time_step",
-    "element_outputs",
-];
-const COMMON: &str = "common";
+#[path = "src/backend/gpu/manifest.rs"]
+#[allow(dead_code)]
+mod manifest;
 
-fn validate(label: &str, source: &str) -> Result<(), String> {
-    let module = naga::front::wgsl::parse_str(source)
-        .map_err(|e| e.emit_to_string_with_path(source, label))?;
+/// Validates `source`; on failure, the message with the location mapped
+/// through `starts` to the file and line it comes from.
+fn validate(label: &str, source: &str, starts: &[(String, usize)]) -> Result<naga::Module, String> {
+    let located = |line: Option<usize>, message: String| -> String {
+        match line.and_then(|l| manifest::locate(starts, l)) {
+            Some((file, l)) => format!("{file}:{l} (in {label}):\n{message}"),
+            None => message,
+        }
+    };
+    let module = naga::front::wgsl::parse_str(source).map_err(|e| {
+        let line = e.location(source).map(|l| l.line_number as usize);
+        located(line, e.emit_to_string_with_path(source, label))
+    })?;
     naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::empty(),
     )
     .validate(&module)
-    .map_err(|e| e.emit_to_string_with_path(source, label))?;
-    Ok(())
+    .map_err(|e| {
+        let line = e
+            .spans()
+            .next()
+            .map(|(span, _)| span.location(source).line_number as usize);
+        located(line, e.emit_to_string_with_path(source, label))
+    })?;
+    Ok(module)
+}
+
+/// Every `.wgsl` file under `dir`, as (path under shaders/ without
+/// `.wgsl`, absolute path).
+fn wgsl_files(dir: &Path, prefix: &str, out: &mut Vec<(String, PathBuf)>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut entries: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).collect();
+    entries.sort();
+    for path in entries {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if path.is_dir() {
+            wgsl_files(&path, &format!("{prefix}{name}/"), out);
+        } else if let Some(stem) = name.strip_suffix(".wgsl") {
+            out.push((format!("{prefix}{stem}"), path));
+        }
+    }
 }
 
 fn main() {
-    let dir = Path::new("shaders");
+    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let dir = root.join("shaders");
     println!("cargo:rerun-if-changed=shaders");
     println!("cargo:rerun-if-changed=build.rs");
-    let common_path = dir.join(format!("{COMMON}.wgsl"));
-    let common = std::fs::read_to_string(&common_path)
-        .unwrap_or_else(|e| panic!("{}: {e}", common_path.display()));
+    println!("cargo:rerun-if-changed=src/backend/gpu/manifest.rs");
+    let mut files = Vec::new();
+    wgsl_files(&dir, "", &mut files);
     let mut failures = Vec::new();
-    let mut entries: Vec<_> = std::fs::read_dir(dir)
-        .expect("shaders/ is readable")
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "wgsl"))
-        .collect();
-    entries.sort();
-    for path in entries {
+    let mut text: BTreeMap<String, String> = BTreeMap::new();
+    for (name, path) in &files {
         println!("cargo:rerun-if-changed={}", path.display());
-        let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
-        if stem == COMMON {
-            continue;
+        match std::fs::read_to_string(path) {
+            Ok(t) => {
+                text.insert(name.clone(), t);
+            }
+            Err(e) => failures.push(format!("{}: {e}", path.display())),
         }
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
+    }
+    let manifest_text = std::fs::read_to_string(dir.join("passes.txt"))
+        .unwrap_or_else(|e| panic!("shaders/passes.txt: {e}"));
+    let passes = manifest::parse(&manifest_text).unwrap_or_else(|e| panic!("{e}"));
+
+    // Each pass's assembly, and the binding numbers of every pass.
+    let mut bindings: BTreeMap<(u32, u32), (String, String)> = BTreeMap::new();
+    let mut used = std::collections::BTreeSet::new();
+    for p in &passes {
+        used.extend(p.files.iter().cloned());
+        let (source, starts) = match manifest::assemble(&p.files, |f| text.get(f).cloned()) {
+            Ok(a) => a,
             Err(e) => {
-                failures.push(format!("{}: {e}", path.display()));
+                failures.push(format!("pass {}: {e}", p.pass));
                 continue;
             }
         };
-        let (label, source) = if PASSES.contains(&stem.as_str()) {
-            (
-                format!("shaders/{COMMON}.wgsl + {}", path.display()),
-                format!("{common}\n{text}"),
-            )
-        } else {
-            (path.display().to_string(), text)
+        let label = format!("pass {} (shaders/passes.txt)", p.pass);
+        let module = match validate(&label, &source, &starts) {
+            Ok(m) => m,
+            Err(e) => {
+                failures.push(e);
+                continue;
+            }
         };
-        if let Err(msg) = validate(&label, &source) {
-            failures.push(msg);
+        let mut seen: BTreeMap<(u32, u32), String> = BTreeMap::new();
+        for (_, var) in module.global_variables.iter() {
+            let (Some(b), Some(name)) = (&var.binding, &var.name) else {
+                continue;
+            };
+            let key = (b.group, b.binding);
+            if let Some(other) = seen.insert(key, name.clone()) {
+                failures.push(format!(
+                    "pass {}: @group({}) @binding({}) is both {other} and {name}",
+                    p.pass, b.group, b.binding
+                ));
+            }
+            match bindings.get(&key) {
+                Some((other, in_pass)) if other != name => failures.push(format!(
+                    "@group({}) @binding({}) is {other} in pass {in_pass} and {name} in pass {}",
+                    b.group, b.binding, p.pass
+                )),
+                _ => {
+                    bindings.insert(key, (name.clone(), p.pass.clone()));
+                }
+            }
         }
     }
-    for pass in PASSES {
-        if !dir.join(format!("{pass}.wgsl")).exists() {
-            failures.push(format!("shaders/{pass}.wgsl is missing"));
+    for name in text.keys() {
+        let compute = ["common/", "terms/", "passes/"]
+            .iter()
+            .any(|d| name.starts_with(d));
+        if compute && !used.contains(name) {
+            failures.push(format!(
+                "shaders/{name}.wgsl is used by no pass of shaders/passes.txt"
+            ));
+        }
+        if name.starts_with("render/") {
+            if let Err(e) = validate(&format!("shaders/{name}.wgsl"), &text[name], &[]) {
+                failures.push(e);
+            }
         }
     }
     if !failures.is_empty() {
         panic!("WGSL validation failed:\n{}", failures.join("\n"));
     }
+
+    let mut out = String::from(
+        "/// Every `.wgsl` file under shaders/: (path under shaders/ without `.wgsl`, text).\n\
+         pub const SHADER_FILES: &[(&str, &str)] = &[\n",
+    );
+    for (name, path) in &files {
+        out.push_str(&format!(
+            "    ({name:?}, include_str!({:?})),\n",
+            path.display().to_string()
+        ));
+    }
+    out.push_str("];\n");
+    let dest =
+        PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it")).join("shader_files.rs");
+    std::fs::write(&dest, out).unwrap_or_else(|e| panic!("{}: {e}", dest.display()));
 }

@@ -7,11 +7,12 @@
 //!
 //! `cargo bench --bench gpu` (GLOSSA_BENCH_QUICK=1: batches 1 and 8 only).
 
+use glossa::backend::cpu::Simulation;
 use glossa::backend::gpu::{BatchOptions, GpuContext, GpuOptions, GpuSimulation, Pattern};
 use glossa::mesh::tongue::{self, Resolution};
+use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::MuscleName;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::terms::activation::ActivationCurve;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -129,7 +130,7 @@ fn main() {
 /// (both threads) and on the adapter; patterns x simulated seconds per wall
 /// second, one repetition (each is many runs).
 fn sweep_throughput(ctx: Option<&GpuContext>, quick: bool) {
-    use glossa::backend::gpu::Backend;
+    use glossa::run::Backend;
     use glossa::sweep::{RunOptions, Sweep};
     let samples = if quick { 8 } else { 64 };
     println!();
@@ -142,9 +143,9 @@ fn sweep_throughput(ctx: Option<&GpuContext>, quick: bool) {
     for backend in backends {
         let dir = tempfile::tempdir().unwrap();
         let text = format!(
-            "[model]\nmesh = \"coarse\"\nduration_s = 0.1\n\n[patterns]\nkind = \"latin_hypercube\"\n\
+            "[mesh]\nbuiltin = \"coarse\"\n[solver]\nduration_s = 0.1\n\n[patterns]\nkind = \"latin_hypercube\"\n\
              muscles = [\"GGP\", \"STY\", \"HG\", \"SL\", \"IL\"]\nsamples = {samples}\nseed = 1\nmax = 0.1\n\n\
-             [output]\ndir = \"{}\"\nbatch_size = {samples}\n",
+             [sweep]\ndir = \"{}\"\nbatch_size = {samples}\n",
             dir.path().display()
         );
         let sweep = Sweep::from_str(&text, "bench.toml", dir.path()).unwrap();

@@ -21,7 +21,9 @@ fn main() {
         let start = std::time::Instant::now();
         let mut s = Scenario::single_muscle(&mesh, "GGP", 0.1, 0.5).expect("the default scenario");
         s.output.dir = out.clone();
-        let summary = glossa::output::run_scenario(&s, &mut |_| {}).expect("the run");
+        let summary =
+            glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {})
+                .expect("the run");
         walls.push(start.elapsed().as_secs_f64());
         last = Some(summary);
     }

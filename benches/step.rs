@@ -13,13 +13,14 @@
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use glossa::backend::cpu::element_forces::element_forces;
-use glossa::backend::cpu::node_update::{node_update_with_friction, NodeStep};
+use glossa::backend::cpu::passes::element_forces::element_forces;
+use glossa::backend::cpu::passes::node_update::{node_update_with_friction, NodeStep};
+use glossa::backend::cpu::Simulation;
 use glossa::mesh::tongue::{generate, Resolution, TongueModel};
+use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::MuscleName;
-use glossa::solver::contact::contact_stiffness;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::terms::activation::ActivationCurve;
+use glossa::terms::contact::contact_stiffness;
 
 fn model(tongue: &TongueModel) -> Model {
     let config = ModelConfig {

@@ -9,11 +9,11 @@ pub enum Error {
     #[error(transparent)]
     Mesh(#[from] crate::mesh::MeshError),
     #[error(transparent)]
-    Material(#[from] crate::material::MaterialError),
+    Param(#[from] crate::params::ParamError),
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
     #[error(transparent)]
-    Solver(#[from] crate::solver::SolverError),
+    Solver(#[from] crate::model::SolverError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

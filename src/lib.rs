@@ -6,19 +6,21 @@
 //! Rayleigh mass damping, fixed hyoid and mandible insertions, contact with
 //! rigid obstacles and gravity.
 //!
-//! Layout:
-//! - [`mesh`]: hexahedral meshes, their node and element sets, readers,
-//!   writers, validation and the tongue generator.
-//! - [`material`]: the constitutive laws (Yeoh, Hill-type muscle), in f64.
-//! - [`element`]: the Total Lagrangian hex8 element (one-point integration with
-//!   hourglass control) and its precomputed reference data.
-//! - [`solver`]: the explicit central-difference solver, organised as passes
-//!   over flat arrays; [`backend::cpu`] runs those passes on all cores.
-//! - [`calibrate`]: fitting to measured data, residual analysis and the
-//!   candidate effects the model may lack (`glossa calibrate`).
-//! - [`scenario`]: TOML scenario files.
-//! - [`output`]: VTK frames and the run summary.
-//! - [`render`]: off-screen wgpu rendering of frames to PNG and GIF.
+//! Layout, in layers that import downward only:
+//!
+//! 1. Physics: [`params`] (the parameter registry), [`muscle_names`],
+//!    [`mesh`] (meshes, readers, writers, validation, the tongue
+//!    generator), [`element`] (the hex8 element and its kinematics),
+//!    [`terms`] (each law with its parameters, beside its WGSL twin),
+//!    [`model`] (the precomputed model built from a mesh and a
+//!    configuration).
+//! 2. Backends: [`backend::cpu`] (the passes on all cores, in f64) and
+//!    [`backend::gpu`] (the same passes as WGSL compute shaders, in f32,
+//!    for a batch of patterns).
+//! 3. Drivers: [`scenario`] (scenario files), [`output`] (frames and
+//!    summaries), [`run`] (the one run driver: backend choice, fall-back,
+//!    checkpoints), [`sweep`], [`calibrate`], [`render`].
+//! 4. The command line (`src/cli/`, the binary).
 //!
 //! Units are SI throughout (m, kg, s, N, Pa). The head frame has x forward,
 //! y to the subject's left and z up; the mid-sagittal plane is y = 0.
@@ -31,13 +33,15 @@ pub mod backend;
 pub mod calibrate;
 pub mod element;
 pub mod error;
-pub mod material;
 pub mod mesh;
+pub mod model;
 pub mod muscle_names;
 pub mod output;
+pub mod params;
 pub mod render;
+pub mod run;
 pub mod scenario;
-pub mod solver;
 pub mod sweep;
+pub mod terms;
 
 pub use error::{Error, Result};

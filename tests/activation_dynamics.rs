@@ -1,15 +1,16 @@
-//! Excitation-activation dynamics ([`glossa::solver::activation_dynamics`]):
+//! Excitation-activation dynamics ([`glossa::terms::activation::dynamics`]):
 //! what a scenario's `[activation_dynamics]` table does to its curves, the
 //! errors it gives, and its effect on a run: the active stress builds up
 //! over tens of milliseconds, so a step of excitation no longer sets the
 //! tongue ringing.
 
+use glossa::backend::cpu::Simulation;
 use glossa::mesh::tongue::{self, Resolution};
+use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::MuscleName;
 use glossa::scenario::Scenario;
-use glossa::solver::activation_dynamics::ActivationDynamics;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::terms::activation::dynamics::ActivationDynamics;
+use glossa::terms::activation::ActivationCurve;
 
 const GGP_STEP: &str = r#"
 [mesh]

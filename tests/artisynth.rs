@@ -4,13 +4,15 @@
 //! (the chapter, section 3.4). Skipped,
 //! loudly, when the data folder is absent.
 
+mod common;
+
 use glossa::scenario::Scenario;
 
 #[test]
 fn ggp_moves_the_artisynth_tongue_forward_and_up() {
     let dir = glossa::scenario::artisynth_dir();
     if !dir.join("tongue.node").exists() {
-        println!("SKIPPED: ../shared/data/artisynth-tongue not found ({}): the ArtiSynth GGP test did not run", dir.display());
+        common::skip_without_data("ggp_moves_the_artisynth_tongue_forward_and_up", &dir);
         return;
     }
     let out = tempfile::tempdir().unwrap();
@@ -19,7 +21,8 @@ fn ggp_moves_the_artisynth_tongue_forward_and_up() {
     assert_eq!(s.mesh.muscles.len(), 21);
     s.output.dir = out.path().join("artisynth_ggp");
     s.output.frames = false;
-    let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    let summary =
+        glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {}).unwrap();
     let l = &summary.landmarks;
     println!(
         "ArtiSynth GGP landmarks (mm): {:?}",

@@ -8,9 +8,11 @@
 //! principal-stretch equations solved by bisection), never by the fit's own
 //! forward model, with Gaussian noise of a stated level.
 
+mod common;
+
 use glossa::calibrate::experiment::{Dataset, Experiment, Kind, Measured, Plates, Specimen};
 use glossa::calibrate::{calibrate, forward, report, Report};
-use glossa::material::TissueParams;
+use glossa::model::TissueParams;
 use std::path::{Path, PathBuf};
 
 /// Deterministic standard normal deviates (splitmix64 + Box-Muller).
@@ -283,10 +285,13 @@ fn assert_found(r: &Report, effect: &str, noise: f64) {
 #[test]
 fn homogeneous_closed_form_agrees_with_the_solver() {
     let mut tissue = TissueParams {
-        c10_pa: 400.0,
-        c20_pa: 150.0,
-        c30_pa: 30.0,
-        c01_pa: 60.0,
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: 400.0,
+            c20_pa: 150.0,
+            c30_pa: 30.0,
+            c01_pa: 60.0,
+            ..Default::default()
+        },
         ..Default::default()
     };
     tissue.prony.g = [0.6, 0.0, 0.0];
@@ -344,10 +349,13 @@ fn closed_form_matches_the_independent_incompressible_solution() {
     let (t, l) = ramp_hold(0.7, 10.0, 60.0, 31);
     let truth = uniaxial_truth(&m, &t, &l, true);
     let mut tissue = TissueParams {
-        c10_pa: m.c10,
-        c20_pa: m.c20,
-        c30_pa: m.c30,
-        c01_pa: m.c01,
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: m.c10,
+            c20_pa: m.c20,
+            c30_pa: m.c30,
+            c01_pa: m.c01,
+            ..Default::default()
+        },
         ..Default::default()
     };
     tissue.prony.g = [0.5, 0.3, 0.0];
@@ -677,8 +685,7 @@ fn real_muscle_compression_data() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let data = root.join("../shared/data/muscle-compression");
     if !data.exists() {
-        println!("SKIPPED: ../shared/data/muscle-compression not found");
-        eprintln!("SKIPPED: ../shared/data/muscle-compression not found");
+        common::skip_without_data("real_muscle_compression_data", &data);
         return;
     }
     let exp = Experiment::load(&root.join("experiments/muscle_compression.toml")).unwrap();
@@ -721,9 +728,14 @@ fn compression_dataset(size: [f64; 3], mesh: [usize; 3], strain: f64, n: usize) 
 #[test]
 fn contact_plates_without_friction_agree_with_prescribed_plates() {
     let tissue = TissueParams {
-        c10_pa: 400.0,
-        c20_pa: 150.0,
-        bulk_modulus_pa: 2e5,
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: 400.0,
+            c20_pa: 150.0,
+            ..Default::default()
+        },
+        volumetric: glossa::terms::volumetric::VolumetricParams {
+            bulk_modulus_pa: 2e5,
+        },
         ..Default::default()
     };
     let ds = compression_dataset([0.02, 0.02, 0.01], [3, 3, 2], 0.2, 8);
@@ -765,9 +777,14 @@ fn contact_plates_without_friction_agree_with_prescribed_plates() {
 #[test]
 fn finds_undeclared_plate_friction() {
     let tissue = TissueParams {
-        c10_pa: BASE.c10,
-        c20_pa: BASE.c20,
-        bulk_modulus_pa: 2e5,
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: BASE.c10,
+            c20_pa: BASE.c20,
+            ..Default::default()
+        },
+        volumetric: glossa::terms::volumetric::VolumetricParams {
+            bulk_modulus_pa: 2e5,
+        },
         ..Default::default()
     };
     let mu = 0.3;
@@ -834,9 +851,14 @@ fn finds_undeclared_plate_friction() {
 #[test]
 fn indentation_fits_yeoh_from_finer_mesh_data() {
     let tissue = TissueParams {
-        c10_pa: BASE.c10,
-        c20_pa: BASE.c20,
-        bulk_modulus_pa: 2e5,
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: BASE.c10,
+            c20_pa: BASE.c20,
+            ..Default::default()
+        },
+        volumetric: glossa::terms::volumetric::VolumetricParams {
+            bulk_modulus_pa: 2e5,
+        },
         ..Default::default()
     };
     let (t, l) = ramp_hold(0.8, 10.0, 10.0, 10);

@@ -1,5 +1,7 @@
 //! The command line, run as a user runs it.
 
+mod common;
+
 use std::process::Command;
 
 fn glossa() -> Command {
@@ -318,7 +320,7 @@ fn simulate_png_renders_every_frame() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() && err.contains("mesa-vulkan-drivers") {
-        println!("SKIPPED (no wgpu adapter): simulate_png_renders_every_frame: {err}");
+        common::skip_without_adapter("simulate_png_renders_every_frame", &err);
         return;
     }
     assert!(out.status.success(), "{err}");
@@ -361,9 +363,7 @@ fn figure_chapter_writes_every_figure_and_the_table() {
     let out = run(false);
     let err = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() && err.contains("mesa-vulkan-drivers") {
-        println!(
-            "SKIPPED (no wgpu adapter): figure_chapter_writes_every_figure_and_the_table: {err}"
-        );
+        common::skip_without_adapter("figure_chapter_writes_every_figure_and_the_table", &err);
         return;
     }
     assert!(out.status.success(), "{err}");
@@ -413,4 +413,22 @@ fn figure_chapter_writes_every_figure_and_the_table() {
     assert!(again.status.success(), "{err}");
     assert!(!err.contains("simulating"), "{err}");
     assert!(err.contains("reusing"), "{err}");
+}
+
+/// docs/parameters.md is what `glossa params` prints: the registry's own
+/// table, kept current.
+#[test]
+fn the_parameter_table_in_docs_is_current() {
+    let out = glossa().arg("params").output().unwrap();
+    assert!(out.status.success());
+    let printed = String::from_utf8(out.stdout).unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/parameters.md");
+    let written = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        printed == written,
+        "docs/parameters.md is not what `glossa params` prints: run `glossa params > docs/parameters.md`"
+    );
+    for key in ["material.c10_pa", "muscle.sigma_max_pa", "solver.time_step.safety", "sweep.batch_size"] {
+        assert!(printed.contains(key), "{key} is not in the table");
+    }
 }

@@ -5,10 +5,11 @@
 //! g (sin theta - mu_f cos theta) when tan theta > mu_f; with mu_f = 0 it
 //! slides freely.
 
-use glossa::material::TissueParams;
+use glossa::backend::cpu::Simulation;
 use glossa::mesh::block;
-use glossa::solver::model::ContactParams;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::model::TissueParams;
+use glossa::model::{Model, ModelConfig};
+use glossa::terms::contact::ContactParams;
 
 mod common;
 use common::{floor, mean_x_displacement};
@@ -24,13 +25,19 @@ const G_N: f64 = 9.81;
 fn slide(mu: f64, tan_theta: f64, at: &[f64]) -> Vec<f64> {
     let mesh = block([2, 2, 1], [0.01, 0.01, 0.005]);
     let config = ModelConfig {
-        tissue: TissueParams {
-            c10_pa: 2e4,
-            c20_pa: 0.0,
+        solver: glossa::model::SolverParams {
+            damping_alpha_per_s: 400.0,
+            gravity_m_s2: [0.0, 0.0, -G_N],
             ..Default::default()
         },
-        damping_alpha_per_s: 400.0,
-        gravity_m_s2: [0.0, 0.0, -G_N],
+        tissue: TissueParams {
+            yeoh: glossa::terms::yeoh::YeohParams {
+                c10_pa: 2e4,
+                c20_pa: 0.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
         obstacles: vec![floor()],
         contact: ContactParams {
             friction_coefficient: mu,
@@ -42,8 +49,8 @@ fn slide(mu: f64, tan_theta: f64, at: &[f64]) -> Vec<f64> {
     let mut sim = Simulation::new(model).unwrap();
     let settle = 0.05;
     sim.advance_to(settle).unwrap();
-    sim.model.damping_alpha_per_s = 0.0;
-    sim.model.gravity_m_s2 = [tan_theta * G_N, 0.0, -G_N];
+    sim.model.solver.damping_alpha_per_s = 0.0;
+    sim.model.solver.gravity_m_s2 = [tan_theta * G_N, 0.0, -G_N];
     let mean_x = |sim: &Simulation| mean_x_displacement(&sim.model, &sim.state.u);
     let x0 = mean_x(&sim);
     at.iter()

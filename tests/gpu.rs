@@ -22,18 +22,19 @@
 
 mod common;
 
-use glossa::backend::cpu::element_forces::{element_forces_with_internal, InternalState};
-use glossa::backend::cpu::element_outputs::{element_outputs, ElementOutput};
-use glossa::backend::cpu::node_update::{node_update, node_update_with_friction, NodeStep};
-use glossa::backend::cpu::stable_time_step::stable_time_step;
+use glossa::backend::cpu::passes::element_forces::{element_forces_with_internal, InternalState};
+use glossa::backend::cpu::passes::element_outputs::{element_outputs, ElementOutput};
+use glossa::backend::cpu::passes::node_update::{node_update, node_update_with_friction, NodeStep};
+use glossa::backend::cpu::passes::stable_time_step::stable_time_step;
+use glossa::backend::cpu::Simulation;
 use glossa::backend::gpu::{BatchOptions, GpuContext, GpuOptions, GpuSimulation, Pattern};
 use glossa::mesh::tongue::{self, Resolution};
+use glossa::model::boundary::RigidMotion;
+use glossa::model::{Model, ModelConfig, SolverError};
 use glossa::muscle_names::MuscleName;
-use glossa::solver::activation_dynamics::ActivationDynamics;
-use glossa::solver::boundary::RigidMotion;
-use glossa::solver::contact::contact_stiffness;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation, SolverError};
+use glossa::terms::activation::dynamics::ActivationDynamics;
+use glossa::terms::activation::ActivationCurve;
+use glossa::terms::contact::contact_stiffness;
 use std::sync::OnceLock;
 
 /// A deterministic generator (SplitMix64), uniform in [-1, 1).
@@ -77,8 +78,7 @@ macro_rules! gpu_or_skip {
         match context() {
             Some(c) => c,
             None => {
-                eprintln!("SKIPPED (no wgpu adapter): {}", $name);
-                println!("SKIPPED (no wgpu adapter): {}", $name);
+                common::skip_without_adapter($name, "no adapter found");
                 return;
             }
         }
@@ -117,6 +117,10 @@ fn rich_model() -> Model {
 fn rich_config() -> (glossa::mesh::Mesh, ModelConfig) {
     let t = tongue::generate(Resolution::Coarse);
     let config = ModelConfig {
+        solver: glossa::model::SolverParams {
+            gravity_m_s2: [-9.81, 0.0, 0.0],
+            ..Default::default()
+        },
         fixed_sets: vec![("hyoid".into(), 7)],
         prescribed: vec![(
             "mandible".into(),
@@ -130,7 +134,6 @@ fn rich_config() -> (glossa::mesh::Mesh, ModelConfig) {
                 duration_s: 0.1,
             },
         )],
-        gravity_m_s2: [-9.81, 0.0, 0.0],
         obstacles: t.obstacles.clone(),
         // The styloid anchors of the default tongue (node pass: anchor_force).
         anchors: t.anchors.clone(),
@@ -166,8 +169,8 @@ fn rich_config() -> (glossa::mesh::Mesh, ModelConfig) {
 /// A Prony series with three active terms, fast to slow, strong enough
 /// that the viscous stress is a good share of the element forces (the
 /// volumetric stress, kappa = 2500 mu, dominates them otherwise).
-fn three_term_prony() -> glossa::material::viscoelastic::PronySeries {
-    glossa::material::viscoelastic::PronySeries {
+fn three_term_prony() -> glossa::terms::prony::PronySeries {
+    glossa::terms::prony::PronySeries {
         g: [4.0, 2.0, 1.0],
         tau_s: [0.004, 0.05, 1.0],
     }
@@ -206,7 +209,7 @@ fn round_v(v: &[[f64; 3]]) -> Vec<[f64; 3]> {
 /// Random contractile rates, rounded to f32, of up to 1.2 v_max l_opt in
 /// either direction: every branch of fV (beyond u = -1 too).
 fn random_rates(model: &Model, rng: &mut Rng) -> Vec<f64> {
-    let scale = 1.2 * model.muscle.vmax_per_s * model.muscle.optimal_stretch;
+    let scale = 1.2 * model.fibre.vmax_per_s * model.fibre.optimal_stretch;
     (0..model.fibres.len())
         .map(|_| (scale * rng.next()) as f32 as f64)
         .collect()
@@ -229,39 +232,44 @@ fn relative_difference(got: &[f64], want: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-#[test]
-fn wgsl_struct_layouts_agree_with_rust() {
-    let source = glossa::backend::gpu::shaders::COMMON;
-    let module = naga::front::wgsl::parse_str(source).expect("common.wgsl parses");
+/// Checks every struct of `layouts` against its WGSL twin in `module`:
+/// size, array stride, and each non-padding member's offset.
+fn check_layouts(module: &naga::Module, layouts: &[(&str, usize, Vec<(&str, usize)>)]) {
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).unwrap();
-    for (name, size, fields) in glossa::backend::gpu::layout::reflection() {
+    for (name, size, fields) in layouts {
         let (handle, ty) = module
             .types
             .iter()
-            .find(|(_, t)| t.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("struct {name} is not in common.wgsl"));
+            .find(|(_, t)| t.name.as_deref() == Some(*name))
+            .unwrap_or_else(|| panic!("struct {name} is in no pass's WGSL"));
         let naga::TypeInner::Struct { members, span } = &ty.inner else {
             panic!("{name} is not a struct in WGSL");
         };
         assert_eq!(
-            *span as usize, size,
+            *span as usize, *size,
             "{name}: WGSL size {span}, Rust size_of {size}"
         );
         // The array stride (size rounded to the alignment) is what a runtime array uses.
         let stride = layouter[handle].to_stride() as usize;
         assert_eq!(
-            stride, size,
+            stride, *size,
             "{name}: WGSL array stride {stride}, Rust {size}"
         );
+        let named: Vec<&naga::StructMember> = members
+            .iter()
+            .filter(|m| !m.name.as_deref().unwrap_or("_").starts_with('_'))
+            .collect();
+        let fields: Vec<&(&str, usize)> =
+            fields.iter().filter(|(f, _)| !f.starts_with('_')).collect();
         assert_eq!(
-            members.len(),
+            named.len(),
             fields.len(),
             "{name}: {} WGSL members, {} Rust fields",
-            members.len(),
+            named.len(),
             fields.len()
         );
-        for (mem, (field, offset)) in members.iter().zip(&fields) {
+        for (mem, (field, offset)) in named.iter().zip(&fields) {
             assert_eq!(mem.name.as_deref(), Some(*field), "{name}: member order");
             assert_eq!(
                 mem.offset as usize, *offset,
@@ -269,6 +277,48 @@ fn wgsl_struct_layouts_agree_with_rust() {
                 mem.offset
             );
         }
+    }
+}
+
+#[test]
+fn wgsl_struct_layouts_agree_with_rust() {
+    use glossa::backend::gpu::shaders::Pass;
+    // The element outputs pass and the node pass between them hold every struct.
+    let mut layouts = glossa::backend::gpu::layout::reflection();
+    let model = Model::new(
+        &glossa::mesh::block([1, 1, 1], [0.01; 3]),
+        &ModelConfig::default(),
+    )
+    .unwrap();
+    for t in glossa::backend::gpu::pack::term_uniforms(&model) {
+        layouts.push((t.wgsl_struct, t.bytes.len(), t.members));
+    }
+    for pass in Pass::ALL {
+        let module = naga::front::wgsl::parse_str(&pass.source()).expect("the pass parses");
+        let here: Vec<_> = layouts
+            .iter()
+            .filter(|(name, _, _)| {
+                module
+                    .types
+                    .iter()
+                    .any(|(_, t)| t.name.as_deref() == Some(*name))
+            })
+            .cloned()
+            .collect();
+        check_layouts(&module, &here);
+    }
+    for (name, _, _) in &layouts {
+        assert!(
+            Pass::ALL.iter().any(|p| {
+                let m = naga::front::wgsl::parse_str(&p.source()).unwrap();
+                let found = m
+                    .types
+                    .iter()
+                    .any(|(_, t)| t.name.as_deref() == Some(*name));
+                found
+            }),
+            "{name} is in no pass"
+        );
     }
 }
 
@@ -1205,7 +1255,7 @@ fn friction_and_viscoelasticity_run_on_both_backends() {
     let t = tongue::generate(Resolution::Coarse);
     let mut config = ModelConfig::for_tongue(&t);
     config.activations = vec![(m("SL"), constant(0.2))];
-    config.gravity_m_s2 = [-9.81, 0.0, 0.0];
+    config.solver.gravity_m_s2 = [-9.81, 0.0, 0.0];
     config.contact.friction_coefficient = 0.3;
     config.tissue.prony.g[0] = 0.5;
     config.tissue.prony.tau_s[0] = 0.01;
@@ -1260,13 +1310,16 @@ fn friction_on_a_tilted_floor_matches_cpu() {
     let mesh = glossa::mesh::block([2, 2, 1], [0.01, 0.01, 0.005]);
     for (mu, tan_theta) in [(0.5, 0.3), (0.25, 0.45)] {
         let mut config = ModelConfig {
-            damping_alpha_per_s: 50.0,
-            gravity_m_s2: [tan_theta * 9.81, 0.0, -9.81],
+            solver: glossa::model::SolverParams {
+                damping_alpha_per_s: 50.0,
+                gravity_m_s2: [tan_theta * 9.81, 0.0, -9.81],
+                ..Default::default()
+            },
             obstacles: vec![floor.clone()],
             ..Default::default()
         };
-        config.tissue.c10_pa = 2e4;
-        config.tissue.c20_pa = 0.0;
+        config.tissue.yeoh.c10_pa = 2e4;
+        config.tissue.yeoh.c20_pa = 0.0;
         config.tissue.prony.g[0] = 0.5;
         config.tissue.prony.tau_s[0] = 0.01;
         config.contact.friction_coefficient = mu;

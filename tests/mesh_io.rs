@@ -2,6 +2,8 @@
 //! against Python's meshio as an independent reader), and the ArtiSynth
 //! tongue.
 
+mod common;
+
 use glossa::mesh::vtu::{self, Field};
 use glossa::mesh::{abaqus, artisynth, block, Mesh, MeshError, MuscleSet};
 use glossa::muscle_names::MuscleName;
@@ -767,11 +769,7 @@ print("{}")
 fn artisynth_tongue_imports() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/artisynth-tongue");
     if !dir.join("tongue.node").exists() {
-        println!(
-            "SKIPPED: ../shared/data/artisynth-tongue not found ({}): the ArtiSynth import is \
-             NOT tested",
-            dir.display()
-        );
+        common::skip_without_data("artisynth_tongue_imports", &dir);
         return;
     }
     let m = artisynth::read_artisynth(&dir).unwrap();

@@ -3,15 +3,18 @@
 //! against analytic answers), energy balance with and without damping.
 
 use glam::{DMat3, DVec3};
-use glossa::backend::cpu::element_forces::{element_forces, hourglass_tensor, InternalState};
-use glossa::backend::cpu::element_outputs::element_outputs;
-use glossa::backend::cpu::node_update::gather_force;
+use glossa::backend::cpu::passes::element_forces::{element_forces, InternalState};
+use glossa::backend::cpu::passes::element_outputs::element_outputs;
+use glossa::backend::cpu::passes::node_update::gather_force;
+use glossa::backend::cpu::Simulation;
 use glossa::element::hex8;
-use glossa::material::{yeoh, TissueParams};
 use glossa::mesh::{block, Mesh};
-use glossa::solver::boundary::RigidMotion;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::model::boundary::RigidMotion;
+use glossa::model::TissueParams;
+use glossa::model::{Model, ModelConfig};
+use glossa::terms::activation::ActivationCurve;
+use glossa::terms::hourglass::tensor as hourglass_tensor;
+use glossa::terms::yeoh;
 
 /// A block with its interior nodes moved pseudo-randomly (deterministic),
 /// so that elements are general hexahedra.
@@ -66,7 +69,9 @@ fn forces_for(model: &Model, f: [[f64; 3]; 3]) -> Vec<[f64; 3]> {
 /// hourglass terms weigh in the checks below.
 fn hourglass_model(mesh: &Mesh) -> Model {
     let config = ModelConfig {
-        hourglass_coefficient: 5.0,
+        hourglass: glossa::terms::hourglass::HourglassParams {
+            hourglass_coefficient: 5.0,
+        },
         ..ModelConfig::default()
     };
     Model::new(mesh, &config).unwrap()
@@ -107,7 +112,7 @@ fn hourglass_forces_equal_the_shape_vector_form() {
             let ua = DVec3::from_array(u[conn[a] as usize]);
             f += DMat3::from_cols(ua * b[a][0], ua * b[a][1], ua * b[a][2]);
         }
-        let p = yeoh::first_piola(&model.tissue, f);
+        let p = model.tissue.first_piola(f);
         let k = hourglass_tensor(&model.hourglass_stiffness[e]);
         let mut want = [DVec3::ZERO; 8];
         for a in 0..8 {
@@ -272,13 +277,18 @@ fn no_locking_in_compression() {
     let l = 0.01;
     let mesh = block([4, 4, 4], [l, l, l]);
     let tissue = TissueParams {
-        bulk_modulus_pa: 1e4 * 384.0,
+        volumetric: glossa::terms::volumetric::VolumetricParams {
+            bulk_modulus_pa: 1e4 * 384.0,
+        },
         ..Default::default()
     };
     let stretch = 0.8;
     let config = ModelConfig {
+        solver: glossa::model::SolverParams {
+            damping_alpha_per_s: 300.0,
+            ..Default::default()
+        },
         tissue,
-        damping_alpha_per_s: 300.0,
         fixed_sets: vec![("x0".into(), 1), ("y0".into(), 2), ("z0".into(), 4)],
         prescribed: vec![(
             "z1".into(),
@@ -300,7 +310,7 @@ fn no_locking_in_compression() {
     let top = mesh.node_sets["z1"].clone();
     let f = sim.tissue_force_on(&top);
     // The tissue pushes the plate up with P * A0 (P < 0 in compression).
-    let exact = -yeoh::uniaxial_nominal_stress(&tissue, stretch) * l * l;
+    let exact = -yeoh::uniaxial_nominal_stress(&tissue.yeoh, stretch) * l * l;
     let err = (f[2] - exact).abs() / exact.abs();
     assert!(
         err < 0.02,
@@ -333,8 +343,13 @@ fn bending_moment(cells: [usize; 3], size: [f64; 3]) {
     let [len, b, h] = size;
     let mesh = block(cells, size);
     let tissue = TissueParams {
-        c20_pa: 0.0,
-        bulk_modulus_pa: 1000.0 * 384.0,
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c20_pa: 0.0,
+            ..Default::default()
+        },
+        volumetric: glossa::terms::volumetric::VolumetricParams {
+            bulk_modulus_pa: 1000.0 * 384.0,
+        },
         ..Default::default()
     };
     let mu = tissue.shear_modulus_pa();
@@ -342,8 +357,11 @@ fn bending_moment(cells: [usize; 3], size: [f64; 3]) {
     let theta: f64 = 0.004 * len / h;
     let centre = [len, 0.5 * b, 0.5 * h];
     let config = ModelConfig {
+        solver: glossa::model::SolverParams {
+            damping_alpha_per_s: 30.0,
+            ..Default::default()
+        },
         tissue,
-        damping_alpha_per_s: 30.0,
         fixed_sets: vec![("x0".into(), 1)],
         prescribed: vec![(
             "x1".into(),
@@ -387,13 +405,18 @@ fn bending_moment(cells: [usize; 3], size: [f64; 3]) {
 fn released_cantilever(damping: f64) -> (Simulation, f64) {
     let mesh = block([10, 2, 2], [0.05, 0.01, 0.01]);
     let tissue = TissueParams {
-        bulk_modulus_pa: 100.0 * 384.0,
+        volumetric: glossa::terms::volumetric::VolumetricParams {
+            bulk_modulus_pa: 100.0 * 384.0,
+        },
         ..Default::default()
     };
     let config = ModelConfig {
+        solver: glossa::model::SolverParams {
+            damping_alpha_per_s: damping,
+            gravity_m_s2: [0.0, 0.0, -2.0],
+            ..Default::default()
+        },
         tissue,
-        damping_alpha_per_s: damping,
-        gravity_m_s2: [0.0, 0.0, -2.0],
         fixed_sets: vec![("x0".into(), 7)],
         activations: vec![],
         ..Default::default()
@@ -505,7 +528,7 @@ fn active_fibres_are_stable_at_the_default_vmax() {
             let make = || {
                 let mut sim = Simulation::new(model.clone()).unwrap();
                 if !with_element {
-                    sim.model.muscle.series_elastic_strain = 1e-12;
+                    sim.model.fibre.series_elastic_strain = 1e-12;
                     sim.model.time_step.fixed_dt_s = Some(sim.time_step());
                 }
                 sim

@@ -3,9 +3,12 @@
 //!
 //! Tests that find no wgpu adapter print `SKIPPED (no wgpu adapter): NAME`
 //! and return: a skipped test is not a pass. CI installs lavapipe
-//! (`apt-get install mesa-vulkan-drivers libvulkan1`) so that they run.
+//! (`apt-get install mesa-vulkan-drivers libvulkan1`) and sets
+//! `GLOSSA_REQUIRE_ADAPTER=1`, under which a missing adapter fails them.
 //! `GLOSSA_BLESS=1 cargo test --test render` rewrites the golden images in
 //! tests/golden/ with the adapter that made them.
+
+mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -22,8 +25,7 @@ fn gpu(name: &str) -> Option<Gpu> {
     match Gpu::new() {
         Ok(g) => Some(g),
         Err(e) => {
-            eprintln!("SKIPPED (no wgpu adapter): {name}: {e}");
-            println!("SKIPPED (no wgpu adapter): {name}");
+            common::skip_without_adapter(name, &e.to_string());
             None
         }
     }
@@ -796,7 +798,7 @@ fn the_cli_renders_the_hourglass_share_of_a_run() {
     let mut s = glossa::scenario::Scenario::single_muscle("coarse", "GGA", 0.1, 0.01).unwrap();
     s.output.dir = dir.path().join("run");
     s.output.frame_interval_s = 0.01;
-    glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {}).unwrap();
     let vtu = s.output.dir.join("frames/frame_0001.vtu");
     let frame = glossa::mesh::vtu::read_frame(&vtu).unwrap();
     let share = FieldKind::HourglassShare.extract(&frame).unwrap();

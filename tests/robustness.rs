@@ -7,6 +7,8 @@
 //! still parse are also run, briefly, on the coarse tongue. The seeds are
 //! fixed, so a failure is reproducible; its message holds the mutated text.
 
+mod common;
+
 use glossa::calibrate::experiment::{parse_csv, Experiment, Kind};
 use glossa::mesh::{abaqus, vtu, Obstacle};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -212,10 +214,7 @@ fn experiment_files_and_datasets_never_panic() {
 fn the_artisynth_reader_never_panics() {
     let source = glossa::scenario::artisynth_dir();
     if !source.join("tongue.node").exists() {
-        println!(
-            "SKIPPED: ../shared/data/artisynth-tongue not found ({}): the ArtiSynth reader was not mutated",
-            source.display()
-        );
+        common::skip_without_data("the_artisynth_reader_never_panics", &source);
         return;
     }
     // A working copy in a temporary folder, one file mutated at a time.
@@ -316,11 +315,12 @@ fn mutated_scenarios_run_without_panics() {
             s.output.frame_interval_s = s.output.frame_interval_s.max(0.002);
             s.config.time_step.safety = s.config.time_step.safety.max(0.3);
             s.config.time_step.fixed_dt_s = None;
-            let _ = glossa::output::run_scenario(&s, &mut |_| {});
+            let _ =
+                glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {});
         }
     };
     // The unmutated scenario runs to its end.
     let s = glossa::scenario::Scenario::from_str(&text, "s.toml", &base, "s").unwrap();
-    glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {}).unwrap();
     no_panic("scenario run", 30, MUTATIONS / 5, &text, &run);
 }

@@ -100,7 +100,7 @@ fn bad_mesh_and_sets_are_refused() {
     assert!(e.contains("does/not/exist.vtu"), "{e}");
     // A fixed set the mesh does not have is refused when the model is built.
     let s = parse("[mesh]\nbuiltin = \"coarse\"\n[[boundary.fixed]]\nset = \"jaw\"\n").unwrap();
-    let e = glossa::solver::Model::new(&s.mesh, &s.config)
+    let e = glossa::model::Model::new(&s.mesh, &s.config)
         .unwrap_err()
         .to_string();
     assert!(e.contains("'jaw'") && e.contains("hyoid"), "{e}");
@@ -112,7 +112,8 @@ fn a_short_run_writes_frames_pvd_and_summary() {
     let mut s = Scenario::single_muscle("coarse", "GGP", 0.1, 0.02).unwrap();
     s.output.dir = dir.path().join("run");
     s.output.frame_interval_s = 0.01;
-    let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+    let summary =
+        glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {}).unwrap();
     assert_eq!(summary.status, "completed");
     assert!(summary.steps > 10);
     assert!(summary.max_displacement_m > 0.0);
@@ -232,7 +233,7 @@ fn the_documented_scenario_example_parses_and_builds() {
         .collect();
     let s = parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(s.config.prescribed.len(), 1);
-    glossa::solver::Model::new(&s.mesh, &s.config).unwrap();
+    glossa::model::Model::new(&s.mesh, &s.config).unwrap();
 
     // Many of the example's values are the defaults, so reading them back
     // would not show that they were read. Each is changed in the text in
@@ -258,7 +259,11 @@ fn the_documented_scenario_example_parses_and_builds() {
             |s| s.config.contact.friction_coefficient,
         ),
         ("enabled = true", "enabled = false", 0.0, |s| {
-            s.config.obstacles.len() as f64
+            // The obstacles stay in the configuration; the model has none.
+            glossa::model::Model::new(&s.mesh, &s.config)
+                .unwrap()
+                .obstacles
+                .len() as f64
         }),
         ("safety = 0.9", "safety = 0.7", 0.7, |s| {
             s.config.time_step.safety
@@ -270,13 +275,13 @@ fn the_documented_scenario_example_parses_and_builds() {
             "damping_alpha_per_s = 20.0",
             "damping_alpha_per_s = 35.0",
             35.0,
-            |s| s.config.damping_alpha_per_s,
+            |s| s.config.solver.damping_alpha_per_s,
         ),
         (
             "hourglass_coefficient = 1.0",
             "hourglass_coefficient = 2.5",
             2.5,
-            |s| s.config.hourglass_coefficient,
+            |s| s.config.hourglass.hourglass_coefficient,
         ),
     ];
     for (from, to, want, read) in edits {
@@ -293,8 +298,8 @@ fn the_documented_scenario_example_parses_and_builds() {
 
 #[test]
 fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
-    use glossa::solver::boundary::RigidMotion;
-    use glossa::solver::ModelConfig;
+    use glossa::model::boundary::RigidMotion;
+    use glossa::model::ModelConfig;
     // Crush a block to beyond zero height: an element must invert.
     let mesh = glossa::mesh::block([2, 2, 2], [0.01, 0.01, 0.01]);
     let config = ModelConfig {
@@ -326,7 +331,7 @@ fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
         },
         activation_dynamics: None,
     };
-    let e = glossa::output::run_scenario(&s, &mut |_| {})
+    let e = glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {})
         .unwrap_err()
         .to_string();
     assert!(

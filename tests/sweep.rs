@@ -1,21 +1,26 @@
 //! Sweeps: pattern expansion, shards, rows kept across a stop, --resume,
 //! merge; the CPU backend always, the GPU backend where an adapter exists.
 
-use glossa::backend::gpu::{Backend, GpuContext, GpuOptions};
+mod common;
+
+use glossa::backend::gpu::{GpuContext, GpuOptions};
+use glossa::run::Backend;
 use glossa::sweep::{merge, read_rows, PatternSpec, RunOptions, Shard, Sweep};
 use std::path::Path;
 
 fn sweep_text(dir: &Path, patterns: &str) -> String {
     format!(
         r#"
-[model]
-mesh = "coarse"
+[mesh]
+builtin = "coarse"
+
+[solver]
 duration_s = 0.004
 
 [patterns]
 {patterns}
 
-[output]
+[sweep]
 dir = "{}"
 batch_size = 4
 "#,
@@ -244,8 +249,7 @@ fn the_gpu_backend_gives_the_cpu_rows() {
     }) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("SKIPPED (no wgpu adapter): the_gpu_backend_gives_the_cpu_rows ({e})");
-            println!("SKIPPED (no wgpu adapter): the_gpu_backend_gives_the_cpu_rows");
+            common::skip_without_adapter("the_gpu_backend_gives_the_cpu_rows", &e.to_string());
             return;
         }
     };
@@ -302,10 +306,11 @@ patterns = [{ GGP = 0.1 }, { STY = 0.1, HG = 0.05 }, { SL = 0.2 }, { GGA = 0.1, 
     }
 }
 
-/// A sweep of the built-in tongue takes its boundary conditions as `glossa
-/// simulate` does: hyoid, mandible and mylohyoid lines fixed, the rigid
-/// walls, the styloid anchors; each can be switched off, and asking for
-/// walls or anchors on a mesh file that has none is an error naming the key.
+/// A sweep file is a scenario: a sweep of the built-in tongue takes its
+/// boundary conditions as `glossa simulate` does (hyoid, mandible and
+/// mylohyoid lines fixed, the rigid walls, the styloid anchors), each
+/// changed with the scenario's own keys; a mesh file has no walls and no
+/// anchors unless the file gives them.
 #[test]
 fn sweeps_take_the_default_tongues_boundary_conditions() {
     let dir = tempfile::tempdir().unwrap();
@@ -313,15 +318,18 @@ fn sweeps_take_the_default_tongues_boundary_conditions() {
     let sweep = Sweep::from_str(&text, "s.toml", dir.path()).unwrap();
     let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
     let reference =
-        glossa::solver::Model::new(&t.mesh, &glossa::solver::ModelConfig::for_tongue(&t)).unwrap();
+        glossa::model::Model::new(&t.mesh, &glossa::model::ModelConfig::for_tongue(&t)).unwrap();
     assert_eq!(sweep.model.node_constraint, reference.node_constraint);
     assert_eq!(sweep.model.obstacles.len(), t.obstacles.len());
     assert_eq!(sweep.model.anchors, reference.anchors);
     assert!(!sweep.model.anchors.anchors.is_empty());
 
-    let off = text.replace(
-        "duration_s = 0.004",
-        "duration_s = 0.004\nobstacles = false\nanchors = false\nfixed = [\"hyoid\"]",
+    let off = format!(
+        "anchor = []\n{}\n[[boundary.fixed]]\nset = \"hyoid\"\n",
+        text.replace(
+            "builtin = \"coarse\"",
+            "builtin = \"coarse\"\nobstacles = \"none\""
+        )
     );
     let sweep = Sweep::from_str(&off, "s.toml", dir.path()).unwrap();
     assert!(sweep.model.obstacles.is_empty());
@@ -335,21 +343,51 @@ fn sweeps_take_the_default_tongues_boundary_conditions() {
         .count();
     assert_eq!(fixed, hyoid.len());
 
-    // A mesh file has no walls to ask for.
+    // Every scenario key works in a sweep: here a material key, out of
+    // range, is refused with its line, as in a scenario.
+    let bad = text.replace("[solver]", "[material]\nc10_pa = -1.0\n\n[solver]");
+    let err = Sweep::from_str(&bad, "s.toml", dir.path())
+        .err()
+        .expect("C10 < 0")
+        .to_string();
+    assert!(
+        err.contains("s.toml:") && err.contains("material.c10_pa"),
+        "{err}"
+    );
+
+    // A mesh file has no walls and no anchors of its own.
     let mesh_path = dir.path().join("block.vtu");
     glossa::mesh::vtu::write_mesh(&glossa::mesh::block([2, 2, 2], [0.01; 3]), &mesh_path).unwrap();
     let file = text
+        .replace("builtin = \"coarse\"", "path = \"block.vtu\"")
         .replace(
-            "mesh = \"coarse\"",
-            "mesh = \"block.vtu\"\nobstacles = true",
-        )
-        .replace("muscles = [\"GGP\", \"STY\"]", "muscles = []");
-    let err = Sweep::from_str(&file, "s.toml", dir.path())
+            "kind = \"grid\"\nmuscles = [\"GGP\", \"STY\"]\nlevels = [0.0, 0.1, 0.2]",
+            "kind = \"list\"\npatterns = [{}]",
+        );
+    let sweep = Sweep::from_str(&file, "s.toml", dir.path()).unwrap();
+    assert!(sweep.model.obstacles.is_empty() && sweep.model.anchors.anchors.is_empty());
+}
+
+/// A scenario refuses a sweep's tables, and a sweep needs its patterns.
+#[test]
+fn scenarios_and_sweeps_keep_their_own_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = sweep_text(dir.path(), GRID);
+    let err = glossa::scenario::Scenario::from_str(&text, "s.toml", dir.path(), "s")
         .err()
-        .expect("obstacles on a mesh file")
+        .expect("a scenario with [patterns]")
         .to_string();
     assert!(
-        err.contains("model.obstacles") && err.contains("s.toml"),
+        err.contains("glossa sweep") && err.contains("patterns"),
+        "{err}"
+    );
+    let no_patterns = "[mesh]\nbuiltin = \"coarse\"\n";
+    let err = Sweep::from_str(no_patterns, "n.toml", dir.path())
+        .err()
+        .expect("a sweep without [patterns]")
+        .to_string();
+    assert!(
+        err.contains("n.toml") && err.contains("[patterns]"),
         "{err}"
     );
 }

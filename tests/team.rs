@@ -3,11 +3,12 @@
 //! bit for any number of threads, and the same error, at the same step,
 //! when an element inverts.
 
+use glossa::backend::cpu::Simulation;
 use glossa::mesh::tongue::{generate, Resolution};
+use glossa::model::boundary::RigidMotion;
+use glossa::model::{Model, ModelConfig, SolverError};
 use glossa::muscle_names::MuscleName;
-use glossa::solver::boundary::RigidMotion;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation, SolverError};
+use glossa::terms::activation::ActivationCurve;
 
 /// The coarse default tongue as `glossa simulate` builds it, with GGP and
 /// the styloglossus (its fibres and its styloid anchors) switched on, and
@@ -28,9 +29,11 @@ fn model(gravity_m_s2: [f64; 3]) -> Model {
         activations: vec![on("GGP", 0.3), on("STY", 0.3)],
         ..ModelConfig::for_tongue(&tongue)
     };
-    config.gravity_m_s2 = gravity_m_s2;
     config.contact.friction_coefficient = 0.3;
     let mut model = Model::new(&tongue.mesh, &config).unwrap();
+    // Set after the checks: the inversion test crushes the tongue with a
+    // gravity far beyond the valid range of a scenario's.
+    model.solver.gravity_m_s2 = gravity_m_s2;
     model.set_anchors(&tongue.mesh, &tongue.anchors).unwrap();
     model
 }

@@ -16,12 +16,13 @@
 //! passes of a 780-element mesh run on one thread, so two runs fill two
 //! cores).
 
-use glossa::backend::cpu::element_outputs::ElementOutput;
+use glossa::backend::cpu::passes::element_outputs::ElementOutput;
+use glossa::backend::cpu::Simulation;
 use glossa::mesh::outline::SagittalOutline;
 use glossa::mesh::tongue::{self, Landmarks, Resolution, TongueModel};
+use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::MuscleName;
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::terms::activation::ActivationCurve;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
@@ -389,7 +390,9 @@ fn main_job() -> &'static glossa::output::Summary {
         s.output.dir = out.path().join("GGP_0.1");
         s.output.frames = false;
         s.output.frame_interval_s = 0.005;
-        let summary = glossa::output::run_scenario(&s, &mut |_| {}).unwrap();
+        let summary =
+            glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {})
+                .unwrap();
         let o: Vec<String> = summary
             .outline
             .iter()

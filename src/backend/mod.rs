@@ -1,6 +1,6 @@
 //! Backends that run the solver's passes. [`cpu`] runs every pass on all
 //! cores in f64; each pass is a plain function over the flat arrays of
-//! [`crate::solver::Model`] and [`crate::solver::State`]. [`gpu`] runs the
+//! [`crate::model::Model`] and [`cpu::State`]. [`gpu`] runs the
 //! same passes as WGSL compute shaders through wgpu, in f32, for a batch of
 //! activation patterns at once.
 

@@ -135,22 +135,44 @@ impl Dataset {
     }
 }
 
-/// Every parameter the calibration knows, with its unit and valid range.
-pub const PARAMETERS: &[(&str, &str, f64, f64)] = &[
-    ("c10", "Pa", 1e-3, 1e8),
-    ("c20", "Pa", 0.0, 1e8),
-    ("c30", "Pa", 0.0, 1e8),
-    ("c01", "Pa", 0.0, 1e8),
-    ("bulk_modulus", "Pa", 1.0, 1e12),
-    ("density", "kg/m^3", 1.0, 1e5),
-    ("g1", "-", 0.0, 100.0),
-    ("tau1", "s", 1e-4, 1e7),
-    ("g2", "-", 0.0, 100.0),
-    ("tau2", "s", 1e-4, 1e7),
-    ("g3", "-", 0.0, 100.0),
-    ("tau3", "s", 1e-4, 1e7),
-    ("friction", "-", 0.0, 5.0),
-];
+/// The parameters a calibration may fit or hold: the tissue's
+/// (`[material]`, `[material.prony]`) and the plates' and punches'
+/// friction (`contact.friction_coefficient`), by the short names of the
+/// registry ([`crate::params`]; `c10`, `g1`, ...) or their dotted keys.
+pub fn parameter_names() -> Vec<String> {
+    crate::model::ModelConfig::default()
+        .param_names()
+        .into_iter()
+        .filter(|n| !n.contains('.'))
+        .filter(|n| calibrated(n))
+        .collect()
+}
+
+/// Whether `name` is a parameter a calibration may fit or hold.
+fn calibrated(name: &str) -> bool {
+    match crate::model::ModelConfig::default().param_key(name) {
+        Some(key) => key.starts_with("material.") || key == "contact.friction_coefficient",
+        None => false,
+    }
+}
+
+/// The unit of a parameter, or None for a name the calibration does not know.
+pub fn parameter_unit(name: &str) -> Option<&'static str> {
+    if !calibrated(name) {
+        return None;
+    }
+    crate::model::ModelConfig::default()
+        .param(name)
+        .map(|(spec, _)| spec.unit)
+}
+
+/// The valid range of a parameter (the registry's), the default bounds of a fit.
+pub fn parameter_range(name: &str) -> (f64, f64) {
+    crate::model::ModelConfig::default()
+        .param(name)
+        .map(|(spec, _)| (spec.range.min, spec.range.max))
+        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+}
 
 /// The candidate effects.
 pub const CANDIDATES: &[&str] = &[
@@ -160,20 +182,6 @@ pub const CANDIDATES: &[&str] = &[
     "compressible",
     "friction",
 ];
-
-/// The unit of a parameter, or None for an unknown name.
-pub fn parameter_unit(name: &str) -> Option<&'static str> {
-    PARAMETERS.iter().find(|p| p.0 == name).map(|p| p.1)
-}
-
-/// Default bounds of a parameter.
-pub fn parameter_range(name: &str) -> (f64, f64) {
-    PARAMETERS
-        .iter()
-        .find(|p| p.0 == name)
-        .map(|p| (p.2, p.3))
-        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
-}
 
 /// The declared model.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -444,11 +452,7 @@ impl Experiment {
                     key,
                     format!(
                         "unknown parameter '{n}' (known: {})",
-                        PARAMETERS
-                            .iter()
-                            .map(|p| p.0)
-                            .collect::<Vec<_>>()
-                            .join(", ")
+                        parameter_names().join(", ")
                     ),
                 ));
             }

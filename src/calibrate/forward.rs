@@ -1,8 +1,8 @@
 //! Forward models: the predicted measurement of a dataset for a parameter set.
 //!
 //! - `uniaxial`, `shear`: the homogeneous deformation of the same 3D
-//!   material law the element uses ([`yeoh::first_piola`] plus the Prony
-//!   recursion of [`viscoelastic::update`]), integrated along the data's
+//!   material law the element uses ([`TissueParams::first_piola`] plus the Prony
+//!   recursion of [`prony::update`]), integrated along the data's
 //!   piecewise-linear time history with sub-steps. In uniaxial stress the
 //!   lateral stretch is solved at every sub-step so that the total lateral
 //!   stress (viscous part included) vanishes: it is one hexahedron of the
@@ -22,10 +22,10 @@
 //! from the undeformed state at the first interval's rate.
 
 use super::experiment::{Dataset, Kind, Measured, Plates, Specimen};
-use crate::material::viscoelastic::{self, HISTORY_STRIDE, MAX_PRONY_TERMS};
-use crate::material::{yeoh, TissueParams};
-use crate::solver::boundary::{ProgressHistory, RigidMotion};
-use crate::solver::{Model, ModelConfig, Simulation};
+use crate::backend::cpu::Simulation;
+use crate::model::boundary::{ProgressHistory, RigidMotion};
+use crate::model::{Model, ModelConfig, SolverParams, TissueParams};
+use crate::terms::prony::{self, HISTORY_STRIDE};
 use glam::{DMat3, DVec3};
 use std::collections::BTreeMap;
 
@@ -37,36 +37,18 @@ pub struct Physical {
     pub friction: f64,
 }
 
-/// Builds the physical parameters from named values (missing names take
-/// the defaults of [`TissueParams`], no Prony terms, no friction).
-pub fn physical(values: &BTreeMap<String, f64>) -> Physical {
-    let mut t = TissueParams::default();
-    let mut friction = 0.0;
+/// Builds the physical parameters from named values: registry names
+/// ([`crate::params`]; missing names take their defaults: no Prony terms,
+/// no friction). A value outside its parameter's range is refused.
+pub fn physical(values: &BTreeMap<String, f64>) -> Result<Physical, String> {
+    let mut config = ModelConfig::default();
     for (k, &v) in values {
-        match k.as_str() {
-            "c10" => t.c10_pa = v,
-            "c20" => t.c20_pa = v,
-            "c30" => t.c30_pa = v,
-            "c01" => t.c01_pa = v,
-            "bulk_modulus" => t.bulk_modulus_pa = v,
-            "density" => t.density_kg_m3 = v,
-            "friction" => friction = v,
-            _ => {
-                for i in 0..MAX_PRONY_TERMS {
-                    if k == &format!("g{}", i + 1) {
-                        t.prony.g[i] = v;
-                    }
-                    if k == &format!("tau{}", i + 1) {
-                        t.prony.tau_s[i] = v;
-                    }
-                }
-            }
-        }
+        config.set_param(k, v).map_err(|e| e.to_string())?;
     }
-    Physical {
-        tissue: t,
-        friction,
-    }
+    Ok(Physical {
+        tissue: config.tissue,
+        friction: config.contact.friction_coefficient,
+    })
 }
 
 /// The predicted measured quantity at every sample of `ds`.
@@ -114,10 +96,9 @@ fn substeps(tissue: &TissueParams, dt: f64) -> usize {
 
 /// Total first Piola-Kirchhoff stress at F with the viscous update.
 fn total_stress(tissue: &TissueParams, f: DMat3, h: f64, prev: &[f64], next: &mut [f64]) -> DMat3 {
-    let mut p = yeoh::first_piola(tissue, f);
+    let mut p = tissue.first_piola(f);
     if tissue.prony.is_active() {
-        let s_iso = f.inverse() * yeoh::first_piola_isochoric(tissue, f);
-        p += f * viscoelastic::update(&tissue.prony, s_iso, h, prev, next);
+        p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
     }
     p
 }
@@ -288,7 +269,10 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     let sim_t: Vec<f64> = t.iter().map(|x| (x - t0) * s).collect();
     let config = ModelConfig {
         tissue,
-        damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
+        solver: SolverParams {
+            damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
+            ..Default::default()
+        },
         fixed_sets: vec![
             ("x0".into(), 1),
             ("y0".into(), 2),
@@ -360,7 +344,7 @@ fn record_force(
 fn quasi_static(p: &Physical, t: &[f64], d: &[f64], height: f64) -> (f64, f64, TissueParams) {
     let t1 = {
         let mu = p.tissue.shear_modulus_pa() * p.tissue.prony.instantaneous_factor();
-        4.0 * height / (mu / p.tissue.density_kg_m3).sqrt()
+        4.0 * height / (mu / p.tissue.mass.density_kg_m3).sqrt()
     };
     let rate = t
         .windows(2)
@@ -417,7 +401,7 @@ fn punch_facing_down(z: f64, r: f64, thickness: f64) -> crate::mesh::Obstacle {
 /// Compression between plates with Coulomb friction, and flat-punch
 /// indentation with a frictional punch: the plate or punch is a static
 /// rigid obstacle (penalty contact with friction coefficient `p.friction`,
-/// [`crate::solver::contact`]) and the specimen is driven into it from the
+/// [`crate::terms::contact`]) and the specimen is driven into it from the
 /// other side, which is the same relative motion (the response is
 /// quasi-static and there is no gravity).
 ///
@@ -487,7 +471,10 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
     };
     let config = ModelConfig {
         tissue,
-        damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
+        solver: SolverParams {
+            damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
+            ..Default::default()
+        },
         fixed_sets: vec![("x0".into(), 1), ("y0".into(), 2)],
         prescribed: vec![(
             "z0".into(),
@@ -502,7 +489,7 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
             },
         )],
         obstacles: vec![obstacle],
-        contact: crate::solver::model::ContactParams {
+        contact: crate::terms::contact::ContactParams {
             friction_coefficient: p.friction,
             // A plane is exact on any grid: a spacing of about a cell.
             grid_spacing_m: min_cell.clamp(2e-5, 0.04),
@@ -510,6 +497,7 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
             // 4 m / dt^2): stable, and the penetration, force / k_c, is 2.5
             // times smaller than at the default 0.2.
             stiffness_factor: 0.5,
+            enabled: true,
         },
         ..Default::default()
     };

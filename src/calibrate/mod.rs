@@ -301,7 +301,7 @@ fn fit_spec_on(
         v
     };
     let residual = |p: &[f64]| -> Result<Vec<f64>, String> {
-        let phys = forward::physical(&values_of(p));
+        let phys = forward::physical(&values_of(p))?;
         let mut r = Vec::new();
         for (k, (ds, s)) in exp.datasets.iter().zip(&scales).enumerate() {
             let pred =
@@ -324,7 +324,7 @@ fn fit_spec_on(
         max_iterations.unwrap_or(if solver { 30 } else { 200 }),
     )?;
     let values = values_of(&result.params);
-    let phys = forward::physical(&values);
+    let phys = forward::physical(&values)?;
     let mut predictions = Vec::new();
     let mut datasets = Vec::new();
     let mut sq = 0.0;

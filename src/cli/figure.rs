@@ -19,13 +19,14 @@ use anyhow::Context;
 use glossa::mesh::tongue::{generate, landmarks, Resolution, TongueModel};
 use glossa::mesh::vtu::{read_frame, Frame};
 use glossa::mesh::Obstacle;
+use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::{Muscle, MuscleName};
 use glossa::render::{
     grid, render_frame, rest_points, text, write_atomic, write_png, FieldKind, Gpu, Highlight,
     RenderOptions, Renderer, Title, View,
 };
-use glossa::solver::control::ActivationCurve;
-use glossa::solver::{Model, ModelConfig, Simulation};
+use glossa::run::{drive, Backend, Run};
+use glossa::terms::activation::ActivationCurve;
 use image::RgbaImage;
 
 #[derive(clap::Args, Debug)]
@@ -60,7 +61,7 @@ pub struct Args {
 }
 
 /// What one run gave.
-struct Run {
+struct FigureRun {
     muscle: Option<Muscle>,
     frame: Frame,
     time_s: f64,
@@ -74,20 +75,6 @@ struct Run {
 /// styloid anchors, contact with the obstacles.
 fn config(model: &TongueModel) -> ModelConfig {
     ModelConfig::for_tongue(model)
-}
-
-/// Writes the current state as a frame, as `glossa simulate` writes them.
-fn write_state(model: &TongueModel, sim: &Simulation, path: &Path) -> anyhow::Result<()> {
-    let mut out = Vec::new();
-    sim.element_outputs(&mut out);
-    glossa::output::write_frame_of(
-        path,
-        &model.mesh,
-        &sim.model.reference_positions,
-        &sim.state.u,
-        &out,
-    )
-    .with_context(|| format!("writing {}", path.display()))
 }
 
 /// What a run ended with: its last frame, the time of that frame, and why
@@ -117,8 +104,8 @@ fn simulate(
     series: Option<(&Path, f64)>,
 ) -> anyhow::Result<Outcome> {
     let m = Model::new(&model.mesh, &config)?;
-    let mut sim = Simulation::new(m)?;
-    let mut entries = Vec::new();
+    let mut run = Run::start(m, &Backend::Cpu)?;
+    let reference = run.model().reference_positions.clone();
     let (dir, stem, frame_dt) = match series {
         Some((pvd, dt)) => {
             let dir = pvd.with_extension("");
@@ -132,41 +119,40 @@ fn simulate(
         }
         None => (None, String::new(), duration),
     };
+    // Checkpoints every CHECKPOINT_S or less, landing on every frame time.
     let n_frames = (duration / frame_dt).round().max(1.0) as usize;
     let chunks_per_frame = ((duration / n_frames as f64) / CHECKPOINT_S)
         .ceil()
         .max(1.0) as usize;
+    let times: Vec<f64> = std::iter::once(0.0)
+        .chain((1..=n_frames * chunks_per_frame).map(|i| {
+            let (k, c) = ((i - 1) / chunks_per_frame, (i - 1) % chunks_per_frame + 1);
+            duration * (k as f64 + c as f64 / chunks_per_frame as f64) / n_frames as f64
+        }))
+        .collect();
+    let mut entries = Vec::new();
     let mut out = Vec::new();
-    sim.element_outputs(&mut out);
-    let mut good = (0.0, sim.state.u.clone(), out.clone());
-    let mut failure = None;
-    if let Some(dir) = &dir {
-        write_state(model, &sim, &dir.join("frame_0000.vtu"))?;
-        entries.push((0.0, format!("{stem}/frame_0000.vtu")));
-    }
-    'frames: for k in 1..=n_frames {
-        for c in 1..=chunks_per_frame {
-            let t =
-                duration * ((k - 1) as f64 + c as f64 / chunks_per_frame as f64) / n_frames as f64;
-            if let Err(e) = sim.advance_to(t) {
-                failure = Some(e.to_string());
-                break 'frames;
-            }
-            sim.element_outputs(&mut out);
-            good = (t, sim.state.u.clone(), out.clone());
-        }
-        if let Some(dir) = &dir {
+    let mut good = (0.0, Vec::new(), Vec::new());
+    let failure = drive(&mut run, &times, duration, &mut |_| {}, &mut |i, run| {
+        run.element_outputs(&mut out)?;
+        good = (times[i], run.displacements()?.to_vec(), out.clone());
+        let frame = (i % chunks_per_frame == 0).then_some(i / chunks_per_frame);
+        if let (Some(dir), Some(k)) = (&dir, frame) {
             let name = format!("frame_{k:04}.vtu");
-            write_state(model, &sim, &dir.join(&name))?;
+            let p = dir.join(&name);
+            glossa::output::write_frame_of(&p, &model.mesh, &reference, &good.1, &out)
+                .map_err(glossa::error::io_error(&p))?;
             entries.push((good.0, format!("{stem}/{name}")));
         }
-    }
+        Ok(())
+    })?
+    .map(|e| e.to_string());
     if let Some((pvd, _)) = series {
         glossa::mesh::vtu::write_pvd(pvd, &entries)
             .with_context(|| format!("writing {}", pvd.display()))?;
     }
     let (time_s, u, out) = good;
-    glossa::output::write_frame_of(path, &model.mesh, &sim.model.reference_positions, &u, &out)
+    glossa::output::write_frame_of(path, &model.mesh, &reference, &u, &out)
         .with_context(|| format!("writing {}", path.display()))?;
     let note = stopped_note(path);
     match &failure {
@@ -380,7 +366,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let (o, wall) = run_or_reuse(reuse, &path, m.abbreviation(), args.duration, || {
             simulate(&tongue, cfg, args.duration, &path, series)
         })?;
-        runs.push(Run {
+        runs.push(FigureRun {
             muscle: Some(m),
             frame: o.frame,
             time_s: o.time_s,
@@ -395,25 +381,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (
             "soft_matrix",
             "C10/C20 = 192/90 Pa, matrix only",
-            glossa::material::TissueParams::default(),
+            glossa::model::TissueParams::default(),
             false,
         ),
         (
             "tone_matrix",
             "C10/C20 = 1037/486 Pa, matrix only",
-            glossa::material::TissueParams::muscle_tone(),
+            glossa::model::TissueParams::muscle_tone(),
             false,
         ),
         (
             "soft",
             "C10/C20 = 192/90 Pa, with passive fibres",
-            glossa::material::TissueParams::default(),
+            glossa::model::TissueParams::default(),
             true,
         ),
         (
             "tone",
             "C10/C20 = 1037/486 Pa, with passive fibres",
-            glossa::material::TissueParams::muscle_tone(),
+            glossa::model::TissueParams::muscle_tone(),
             true,
         ),
     ];
@@ -423,14 +409,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut cfg = config(&tongue);
         cfg.tissue = *tissue;
         if !passive_fibres {
-            cfg.muscle.passive_p1 = 0.0;
+            cfg.fibre.passive_p1 = 0.0;
         }
-        cfg.gravity_m_s2 = [-9.81, 0.0, 0.0];
+        cfg.solver.gravity_m_s2 = [-9.81, 0.0, 0.0];
         let label = format!("supine {key}");
         let (o, wall) = run_or_reuse(args.reuse, &path, &label, args.gravity_duration, || {
             simulate(&tongue, cfg, args.gravity_duration, &path, None)
         })?;
-        gravity.push(Run {
+        gravity.push(FigureRun {
             muscle: None,
             frame: o.frame,
             time_s: o.time_s,

@@ -4,6 +4,7 @@
 pub mod calibrate;
 pub mod figure;
 pub mod mesh;
+pub mod params;
 pub mod render;
 pub mod simulate;
 pub mod sweep;
@@ -33,6 +34,8 @@ pub enum Command {
     Figure(figure::Args),
     /// Fit the model to measured data, find what it lacks, add it.
     Calibrate(calibrate::Args),
+    /// Every parameter: unit, valid range, default and source (markdown).
+    Params(params::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -43,5 +46,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Figure(a) => figure::run(a),
         Command::Calibrate(a) => calibrate::run(a),
+        Command::Params(a) => params::run(a),
     }
 }

@@ -1,8 +1,9 @@
 //! `glossa simulate`: a scenario file, or one muscle on the default tongue.
 
 use anyhow::Context;
-use glossa::backend::gpu::{select_backend, Backend, BackendChoice, GpuError, GpuOptions};
-use glossa::output::{self, Progress, RunError};
+use glossa::backend::gpu::GpuOptions;
+use glossa::output;
+use glossa::run::{self, Backend, BackendChoice, Progress};
 use glossa::scenario::Scenario;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -39,10 +40,8 @@ pub struct Args {
     #[arg(long)]
     pub threads: Option<usize>,
     /// auto: a hardware GPU when there is one, else the CPU (a software
-    /// adapter such as lavapipe only with GLOSSA_ALLOW_SOFTWARE_GPU=1);
-    /// gpu: a GPU or an error; cpu: the CPU. A model the GPU passes do not
-    /// cover runs on the CPU under auto (said in the log), and is an error
-    /// under gpu.
+    /// adapter such as lavapipe only with GLOSSA_ALLOW_SOFTWARE_GPU=1; the
+    /// log says why the CPU was taken); gpu: a GPU or an error; cpu: the CPU.
     #[arg(long, default_value = "auto")]
     pub backend: BackendChoice,
     /// No progress bar.
@@ -108,11 +107,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "glossa: scenario and mesh ready in {:.2} s",
         clock.elapsed().as_secs_f64()
     );
-    let (backend, note) = select_backend(args.backend, &GpuOptions::default())
-        .context("--backend gpu: no usable GPU")?;
-    if let Some(n) = note {
-        eprintln!("glossa: {n}");
-    }
+    let backend = run::select_logged(args.backend, &GpuOptions::default(), &mut |note| {
+        eprintln!("glossa: {note}")
+    })
+    .context("--backend gpu: no usable GPU")?;
     let describe = |b: &Backend| match b {
         Backend::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
         gpu => gpu.describe(),
@@ -147,21 +145,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.steps as f64 / p.wall_s.max(1e-9)
         ));
     };
-    let mut result = output::run_scenario_on(&scenario, &backend, &mut on_progress);
-    if let Err(RunError::Gpu(GpuError::Unsupported(why))) = &result {
-        if args.backend == BackendChoice::Auto {
-            bar.suspend(|| {
-                eprintln!(
-                    "glossa: falling back to the CPU backend ({} threads): the GPU backend cannot run this model: {why}",
-                    rayon::current_num_threads()
-                )
-            });
-            result = output::run_scenario_on(&scenario, &Backend::Cpu, &mut on_progress);
-        } else {
-            bar.finish_and_clear();
-            anyhow::bail!("--backend gpu: the GPU backend cannot run this model: {why}");
-        }
-    }
+    let result = run::simulate::run_scenario(&scenario, &backend, &mut on_progress);
     bar.finish_and_clear();
     let summary = result.with_context(|| {
         format!(

@@ -1,8 +1,9 @@
 //! `glossa sweep SWEEP.toml [--resume] [--shard K/N] [--backend auto|gpu|cpu] [--out DIR]`
 //! and `glossa sweep merge DIR [--out DIR]`: see [`glossa::sweep`].
 
-use glossa::backend::gpu::{select_backend, Backend, BackendChoice, GpuError, GpuOptions};
-use glossa::sweep::{merge, RunOptions, Shard, Sweep, SweepError};
+use glossa::backend::gpu::GpuOptions;
+use glossa::run::{self, BackendChoice};
+use glossa::sweep::{merge, RunOptions, Shard, Sweep};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -10,7 +11,7 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(subcommand)]
     pub command: Option<SweepCommand>,
-    /// The sweep file (TOML: [model], [activation], [patterns], [output]).
+    /// The sweep file (TOML: a scenario's tables, with [patterns] and [sweep]).
     pub file: Option<PathBuf>,
     /// Carry on from the rows already written, without redoing any.
     #[arg(long)]
@@ -22,7 +23,7 @@ pub struct Args {
     /// Software GPU adapters (lavapipe, llvmpipe) need GLOSSA_ALLOW_SOFTWARE_GPU=1.
     #[arg(long, default_value = "auto")]
     pub backend: BackendChoice,
-    /// Output folder (overrides [output] dir).
+    /// Output folder (overrides [sweep] dir).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// No progress bar.
@@ -70,10 +71,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("glossa sweep needs a sweep file (or `glossa sweep merge DIR`)");
     };
     let sweep = Sweep::from_file(&file)?;
-    let (backend, note) = select_backend(args.backend, &GpuOptions::default())?;
-    if let Some(n) = note {
-        eprintln!("{n}");
-    }
+    let backend = run::select_logged(args.backend, &GpuOptions::default(), &mut |note| {
+        eprintln!("glossa: {note}")
+    })?;
     eprintln!(
         "sweep {}: {} patterns{}, {} s each, backend {}",
         file.display(),
@@ -81,7 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.shard
             .map(|s| format!(" (shard {}/{})", s.k, s.n))
             .unwrap_or_default(),
-        sweep.file.model.duration_s,
+        sweep.duration_s(),
         backend.describe()
     );
     let options = RunOptions {
@@ -91,25 +91,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out_dir: args.out,
         progress: !args.quiet,
     };
-    let report = match sweep.run(&options) {
-        // The GPU refuses a model before any row is written: under auto,
-        // the sweep runs on the CPU instead.
-        Err(SweepError::Gpu(GpuError::Unsupported(why))) if args.backend == BackendChoice::Auto => {
-            let cpu = RunOptions {
-                backend: Backend::Cpu,
-                ..options
-            };
-            eprintln!(
-                "glossa: falling back to the {}: the GPU backend cannot run this model: {why}",
-                cpu.backend.describe()
-            );
-            sweep.run(&cpu)?
-        }
-        Err(SweepError::Gpu(GpuError::Unsupported(why))) => {
-            anyhow::bail!("--backend gpu: the GPU backend cannot run this model: {why}")
-        }
-        other => other?,
-    };
+    let report = sweep.run(&options)?;
     eprintln!(
         "{} run ({} already done, {} failed) in {:.1} s: {:.3} pattern-seconds simulated per second; rows in {} and {}",
         report.ran,

@@ -7,7 +7,7 @@
 //! hourglass stiffness is a tensor, K_hg = (32/5) mu V sum_a B_a (x) B_a,
 //! which makes a rectangular element of any aspect ratio exact in pure
 //! bending of an incompressible beam (the derivation is at
-//! [`crate::solver::model::HOURGLASS_BENDING_FACTOR`]); a scalar stiffness
+//! [`crate::terms::hourglass`]); a scalar stiffness
 //! would be exact for one aspect ratio only. Why this element and not full
 //! 2x2x2 integration:
 //!
@@ -46,3 +46,52 @@
 //! zeta = -1, counter-clockwise seen from +zeta, nodes 4-7 above them.
 
 pub mod hex8;
+
+use glam::{DMat3, DVec3};
+
+/// The mean deformation gradient F = I + sum_a u_a (x) B_a of an element
+/// with nodes `conn` and uniform-strain gradients `b`, and its rate
+/// Fdot = sum_a v_a (x) B_a.
+#[inline(always)]
+pub fn deformation_gradient(
+    conn: &[u32; 8],
+    b: &[[f64; 3]; 8],
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+) -> (DMat3, DMat3) {
+    let mut f = DMat3::IDENTITY;
+    let mut f_dot = DMat3::ZERO;
+    for a in 0..8 {
+        let n = conn[a] as usize;
+        let ua = DVec3::from_array(u[n]);
+        let va = DVec3::from_array(v[n]);
+        let ba = b[a];
+        // outer(ua, ba): column j is ua * ba[j].
+        f.x_axis += ua * ba[0];
+        f.y_axis += ua * ba[1];
+        f.z_axis += ua * ba[2];
+        f_dot.x_axis += va * ba[0];
+        f_dot.y_axis += va * ba[1];
+        f_dot.z_axis += va * ba[2];
+    }
+    (f, f_dot)
+}
+
+/// F^-T and J = det F from the cofactor matrix cof F = J F^-T, whose columns
+/// are cross products of the columns of F (cheaper than det plus inverse).
+#[inline(always)]
+pub fn inverse_transpose_and_det(f: DMat3) -> (DMat3, f64) {
+    let cof = DMat3::from_cols(
+        f.y_axis.cross(f.z_axis),
+        f.z_axis.cross(f.x_axis),
+        f.x_axis.cross(f.y_axis),
+    );
+    let j = f.x_axis.dot(cof.x_axis);
+    (cof * (1.0 / j), j)
+}
+
+/// tr(F^T F).
+#[inline]
+pub fn trace_ftf(f: DMat3) -> f64 {
+    f.x_axis.length_squared() + f.y_axis.length_squared() + f.z_axis.length_squared()
+}

@@ -13,11 +13,13 @@
 pub mod abaqus;
 pub mod artisynth;
 pub mod obstacle;
+pub mod origin;
 pub mod outline;
 pub mod tongue;
 pub mod vtu;
 
 pub use obstacle::Obstacle;
+pub use origin::AnchorSpec;
 
 use crate::element::hex8;
 use crate::muscle_names::MuscleName;

@@ -109,7 +109,7 @@
 //! The styloglossus comes from outside the tongue: element fibre stress
 //! pulls tissue toward tissue and cannot pull the tongue toward the styloid.
 //! [`TongueModel::anchors`] ([`default_anchors`]) gives each styloid process
-//! as an external origin ([`crate::solver::anchors`]): a Hill-type
+//! as an external origin ([`crate::terms::anchors`]): a Hill-type
 //! point-to-point actuator from the styloid of each side to that side's
 //! insertion set, driven by STY_L / STY_R, with F_max =
 //! [`STY_MAX_FORCE_PER_SIDE_N`] (12 N: ArtiSynth's 24 N for STY taken as
@@ -191,89 +191,17 @@
 //! Smallest gaps at rest (both resolutions): palate 5.6 mm, mandible 3.5 mm,
 //! pharynx 7.2 mm, upper teeth 6.4 mm.
 //!
-//! # Known limits
+//! # What it reproduces
 //!
-//! With [`FIXED_SETS`] fixed, the obstacles in contact, the styloid anchors
-//! and a = 0.1, the coarse mesh reproduces the chapter's section 3.4 for
-//! every muscle that `tests/tongue_motion.rs` checks: GGP moves the root and
-//! body forward, raises the top of the dorsum and raises the mid-sagittal
-//! outline (`crate::mesh::outline`) over the palatal region and the blade
-//! (+3.2 and +0.9 mm at 0.2 s), GGM lowers the mid-dorsum and GGA the blade,
-//! SL raises the tip, IL lowers and retracts it, STY raises the dorsum and
-//! pulls it back, HG pulls it back and down, TRANS narrows the tongue and
-//! VERT lowers the front. On the full tongue GGP raises the outline over
-//! the front station too (half way from the blade to the tip: +0.8 mm;
-//! palatal +2.5, blade +1.1 mm), the coarse one's is 1.3 mm lower (its
-//! elements there are 7 mm long, the free tongue 1.6 cm). Two departures
-//! remain: under GGP the blade and tip points go down (full tongue: -1.0
-//! and -4.7 mm), as the imported ArtiSynth tongue's do (tip -7.0 mm, while
-//! its outline rises over its front, +1.8 mm); and most muscles lower the
-//! tip point by a few millimetres.
-//!
-//! Before the `sublingual` set, the underside was free from the spine to
-//! the tip, and the outline over the front station went down too (full
-//! -1.3 mm, coarse -2.7 mm). What follows was measured then, on the blade
-//! and tip points (coarse mesh, 0.2 s, unless said).
-//! The front in front of the mental spine is a slab that the
-//! body, moving forward over the fixed spine, rotates down about it (under
-//! GGP the base behind the spine slides back 3 to 8 mm while everything in
-//! front of x = 2.2 cm drops 2 to 4 mm as a block). It is not a numerical
-//! artefact: the hourglass coefficient (1 to 10), the tissue (the tone set,
-//! a compressible kappa), the fan (parallel horizontal GGP fibres) leave it
-//! as it is. Moving the spine forward, a front standing over a rising
-//! symphysis, a longer fixed floor or an incisor wall within 1 mm do not
-//! change its sign either; the front rises (by under 1 mm) only when the
-//! whole base is fixed and the incisors block the tip at once, which breaks
-//! VERT. The imported ArtiSynth tongue drops its front in the same way, with
-//! or without a wall before its tip (tip -7.0 mm at 0.3 s), although its
-//! jaw attachments hold, on the mid-line, a column 1.9 cm tall at the
-//! symphysis (`jawAttachments.txt`: z = 5.7 to 7.6 cm at x = 7.6 to 8.1 cm
-//! in its own frame).
-//!
-//! What the front rides on is the column of passive tissue over the fixed
-//! spine (the blade landmark, x = 2.5 cm, stands on it): under GGP it is
-//! sheared forward 5 to 6 mm at the top and shortens 2 to 3 mm. The GGP's
-//! force converges on the spine, so its elements within 1.5 cm of the
-//! origin are stretched (fibre stretch 1.26 and 1.16) while its distal ones
-//! shorten to 0.62 to 0.75, and the base just behind the spine is pulled
-//! back. Holding the front from below (a support 0.3 mm under it, an
-//! incisor wall 0.5 mm before the tip) lifts the tip but not the blade
-//! (-1.9 mm); removing the passive fibre curve halves the drop (-1.7 mm);
-//! a stiff tendon in the GGP near the spine (-3.7 mm) or a GGP matrix five
-//! times stiffer (-2.4 mm) do not lift it (coarse mesh, 0.2 s, blade z).
-//! Nor does carrying each GG fibre's force undiminished to the spine: the
-//! uniform active stress of a converging fan pushes the tissue near the
-//! origin outward (div(T a (x) a) = T a / r in a planar fan), and scaling
-//! the GG's active stress by the fan's fibre density R(phi) / r (capped
-//! at 3 or 10) removes that push but lowers the blade further (-4.1 and
-//! -4.3 mm), and the base behind the spine still slides back 6 to 12 mm.
-//! The full tongue drops the blade 2.0 mm and the tip 3.9 mm (coarse: 3.1
-//! and 3.9), so the drop is not the coarse mesh's. Read literally, the
-//! chapter's muscle has no passive fibre curve (along the fibres, "this
-//! passive behaviour", the isotropic one, plus the active); on the full
-//! tongue without it (`passive_p1 = 0`) the upper surface rises as far
-//! forward as x = 0.6 cm and the blade drops 1.1 mm, the tip 2.9 mm (with
-//! the support and incisor wall above: -0.6 and +0.2 mm). But without the
-//! curve SL, STY and IL invert elements within 0.2 s on the coarse tongue,
-//! with the matrix's C10 = 192 Pa alone to hold them, so the curve stays.
-//!
-//! The drop does not need the GGP at all: pushing the root's posterior
-//! face (the nodes within 8 mm of its back, outside `hyoid`) 5 mm forward,
-//! with no muscle active, drops the tip 4.3 mm and the blade 0.6 mm. The
-//! front is a lever hinged at the fixed spine: the body moving forward over
-//! the spine turns the section there forward at the top, which turns the
-//! 3 cm in front of it down. Holding that section in place as well, a
-//! column over the spine (x = 1.3 to 2.7 cm, |y| < 1.5 cm, up to 0.8 or
-//! 1.2 cm above the base, as the genial tubercles and the symphysis's
-//! inner face might), with the support and the wall above, keeps the tip
-//! level (-0.2 mm) and lifts the palatal surface as far forward as
-//! x = 1.4 cm (+0.8 mm), but the blade still goes down 0.3 to 0.4 mm.
-//! Friction on the obstacles (mu = 2, so the underside sticks to the
-//! support) changes the blade by 0.1 mm.
+//! With [`FIXED_SETS`] fixed, the obstacles in contact and the styloid
+//! anchors, each muscle at a = 0.1 moves the tongue in the chapter's
+//! direction (section 3.4; `tests/tongue_motion.rs` checks them). What it
+//! does not reproduce, and the probes behind that, are in
+//! `docs/validation.md` (Known limits, and The tongue generator's probes).
 
+use crate::mesh::AnchorSpec;
 use crate::mesh::{Mesh, MeshError, MuscleSet, Obstacle};
 use crate::muscle_names::{Muscle, MuscleName, Side};
-use crate::solver::anchors::AnchorSpec;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -417,7 +345,7 @@ pub struct TongueModel {
     /// In the order of [`OBSTACLE_NAMES`].
     pub obstacles: Vec<Obstacle>,
     /// External muscle origins (the styloid processes), for
-    /// [`crate::solver::Model::set_anchors`]; their node sets are in the mesh.
+    /// [`crate::model::Model::set_anchors`]; their node sets are in the mesh.
     pub anchors: Vec<AnchorSpec>,
 }
 

@@ -10,7 +10,7 @@
 //! entries) and the colour bar is drawn from it, so the bar's ends are
 //! exactly the colours of the field's extremes.
 
-/// Entries of the table shared with the shader (`lut` in render_mesh.wgsl).
+/// Entries of the table shared with the shader (`lut` in shaders/render/mesh.wgsl).
 pub const LUT_SIZE: usize = 256;
 
 const C: [[f64; 3]; 7] = [

@@ -23,7 +23,7 @@ pub const FLAG_FIELD: u32 = 1;
 pub const FLAG_UNLIT: u32 = 2;
 
 /// One vertex as the GPU reads it. Keep in sync with `VertexIn` in
-/// `shaders/render_mesh.wgsl`.
+/// `shaders/render/mesh.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct Vertex {

@@ -103,7 +103,7 @@ impl Gpu {
     }
 }
 
-/// The uniform block. Keep in sync with `Uniforms` in shaders/render_mesh.wgsl.
+/// The uniform block. Keep in sync with `Uniforms` in shaders/render/mesh.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 pub struct Uniforms {
@@ -157,8 +157,8 @@ impl<'g> Renderer<'g> {
         let device = &gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("render_mesh.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/render_mesh.wgsl").into()),
+            label: Some("render/mesh.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/render/mesh.wgsl").into()),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render uniforms"),

@@ -5,7 +5,7 @@
 //! boundary faces of the mesh (faces used by one element), the boundary of
 //! the highlighted muscle, and, for the sagittal view, the polygons where
 //! the mid-sagittal plane y = 0 cuts the elements. They are drawn by a wgpu
-//! render pipeline ([`gpu`], `shaders/render_mesh.wgsl`) into a 4x
+//! render pipeline ([`gpu`], `shaders/render/mesh.wgsl`) into a 4x
 //! multisampled texture, resolved, copied to a buffer (rows padded to 256
 //! bytes and stripped) and read back. The colour bar, its ticks, units and
 //! the title are then drawn on the CPU ([`text`], DejaVu Sans via ab_glyph).

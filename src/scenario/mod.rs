@@ -66,18 +66,23 @@
 //! frame_interval_s = 0.05
 //! ```
 //!
-//! Unknown keys are refused with their line; values out of range are
-//! refused with the key and its line.
+//! Every numeric key of `[material]`, `[material.prony]`, `[muscle]`,
+//! `[activation_dynamics]`, `[solver]`, `[solver.time_step]`, `[contact]`
+//! and `[output]` is a parameter of the registry ([`crate::params`]; the
+//! list with units, ranges, defaults and sources is `glossa params` and
+//! `docs/parameters.md`). Unknown keys are refused with their line; values
+//! out of range are refused with the key and its line.
 
-use crate::material::{MuscleParams, TissueParams};
+pub mod file;
+
 use crate::mesh::tongue::{self, Resolution};
-use crate::mesh::{Mesh, Obstacle};
+use crate::mesh::{AnchorSpec, Mesh, Obstacle};
+use crate::model::{component_mask, ModelConfig};
 use crate::muscle_names::MuscleName;
-use crate::solver::activation_dynamics::ActivationDynamics;
-use crate::solver::boundary::RigidMotion;
-use crate::solver::control::ActivationCurve;
-use crate::solver::model::{component_mask, ContactParams, ModelConfig, TimeStepParams};
-use serde::Deserialize;
+use crate::params::{apply_table, ParamSet, Range, TableError};
+use crate::terms::activation::dynamics::ActivationDynamics;
+use crate::terms::activation::ActivationCurve;
+use file::{entry_line, key_line, line_of, MeshSpec, ObstacleSpec, ScenarioFile};
 use std::path::{Path, PathBuf};
 
 /// Why a scenario was refused.
@@ -113,165 +118,29 @@ pub enum ScenarioError {
     },
 }
 
-/// The file as written.
-#[derive(Clone, Debug, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct ScenarioFile {
-    #[serde(default)]
-    pub mesh: MeshSpec,
-    #[serde(default)]
-    pub material: TissueParams,
-    #[serde(default)]
-    pub muscle: MuscleParams,
-    #[serde(default)]
-    pub activation: Vec<ActivationSpec>,
-    #[serde(default)]
-    pub boundary: BoundarySpec,
-    #[serde(default)]
-    pub solver: SolverSpec,
-    #[serde(default)]
-    pub contact: ContactSpec,
-    #[serde(default)]
-    pub output: OutputSpec,
-    pub anchor: Option<Vec<AnchorToml>>,
-    /// When present, the `[[activation]]` curves are excitations and each
-    /// muscle's activation follows them with these time constants.
-    pub activation_dynamics: Option<ActivationDynamics>,
-}
-
-/// Which mesh, and which obstacles.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MeshSpec {
-    /// coarse | full | artisynth.
-    pub builtin: Option<String>,
-    /// A mesh file (.vtu, .inp, or an ArtiSynth folder), relative to the scenario.
-    pub path: Option<PathBuf>,
-    /// "builtin" (the default tongue's obstacles; none for other meshes),
-    /// "none", or a list of .obj files.
-    #[serde(default)]
-    pub obstacles: ObstacleSpec,
-}
-
-impl Default for MeshSpec {
-    fn default() -> Self {
-        MeshSpec {
-            builtin: Some("full".into()),
-            path: None,
-            obstacles: ObstacleSpec::default(),
-        }
+crate::parameters! {
+    /// The run's length (scenario section `[solver]`).
+    pub struct RunParams {
+        /// Simulated time, s.
+        duration_s: f64 = 0.5, unit "s", range Range::open_closed(0.0, 1e3),
+            source "the chapter's runs: 500 ms";
     }
 }
 
-#[derive(Clone, Debug, Deserialize)]
-#[serde(untagged)]
-pub enum ObstacleSpec {
-    Named(String),
-    Files(Vec<PathBuf>),
-}
-
-impl Default for ObstacleSpec {
-    fn default() -> Self {
-        ObstacleSpec::Named("builtin".into())
+crate::parameters! {
+    /// What a run writes (scenario section `[output]`, besides its `dir`).
+    pub struct OutputParams {
+        /// Time between .vtu frames, s (a frame is also written at t = 0
+        /// and at the end; at most [`MAX_FRAMES`] frames).
+        frame_interval_s: f64 = 0.05, unit "s", range Range::open(0.0, 1e3),
+            source "glossa's choice: 11 frames over the chapter's 500 ms";
+        /// Write .vtu/.pvd frames at all.
+        frames: bool = true, unit "", range Range::FINITE, source "on";
     }
 }
 
-/// One activation entry: a muscle and its curve.
-#[derive(Clone, Debug, Deserialize)]
-pub struct ActivationSpec {
-    pub muscle: String,
-    #[serde(flatten)]
-    pub curve: ActivationCurve,
-}
-
-/// Boundary conditions. Without `fixed`, the default tongue's insertions
-/// ([`tongue::FIXED_SETS`]: hyoid, mandible, mylohyoid_line, sublingual) are fixed, those
-/// of them that the mesh has.
-#[derive(Clone, Debug, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct BoundarySpec {
-    pub fixed: Option<Vec<FixedSpec>>,
-    #[serde(default)]
-    pub prescribed: Vec<PrescribedSpec>,
-}
-
-/// An external muscle origin (`[[anchor]]`): a fixed point pulling a node
-/// set with a Hill-type force driven by the muscle's activation. Without any
-/// `[[anchor]]`, a mesh that has the default tongue's insertion sets
-/// (`STY_L_insertion`, `STY_R_insertion`) gets the styloid anchors.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AnchorToml {
-    pub muscle: String,
-    pub position_m: [f64; 3],
-    pub node_set: String,
-    pub max_force_n: f64,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FixedSpec {
-    pub set: String,
-    #[serde(default = "xyz")]
-    pub components: String,
-}
-
-fn xyz() -> String {
-    "xyz".into()
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PrescribedSpec {
-    pub set: String,
-    #[serde(default = "xyz")]
-    pub components: String,
-    #[serde(flatten)]
-    pub motion: RigidMotion,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SolverSpec {
-    pub duration_s: f64,
-    pub damping_alpha_per_s: f64,
-    pub hourglass_coefficient: f64,
-    pub gravity_m_s2: [f64; 3],
-    pub time_step: TimeStepParams,
-}
-
-impl Default for SolverSpec {
-    fn default() -> Self {
-        let c = ModelConfig::default();
-        SolverSpec {
-            duration_s: 0.5,
-            damping_alpha_per_s: c.damping_alpha_per_s,
-            hourglass_coefficient: c.hourglass_coefficient,
-            gravity_m_s2: c.gravity_m_s2,
-            time_step: c.time_step,
-        }
-    }
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ContactSpec {
-    pub enabled: bool,
-    #[serde(flatten)]
-    pub params: ContactParams,
-}
-
-impl Default for ContactSpec {
-    fn default() -> Self {
-        ContactSpec {
-            enabled: true,
-            params: ContactParams::default(),
-        }
-    }
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// Where and what a run writes.
+#[derive(Clone, Debug)]
 pub struct OutputSpec {
     /// Output folder, relative to the working directory.
     pub dir: PathBuf,
@@ -283,10 +152,11 @@ pub struct OutputSpec {
 
 impl Default for OutputSpec {
     fn default() -> Self {
+        let p = OutputParams::default();
         OutputSpec {
             dir: PathBuf::from("out"),
-            frame_interval_s: 0.05,
-            frames: true,
+            frame_interval_s: p.frame_interval_s,
+            frames: p.frames,
         }
     }
 }
@@ -303,37 +173,6 @@ pub struct Scenario {
     /// The activation dynamics the activations of `config` went through
     /// (None: the curves are applied as written).
     pub activation_dynamics: Option<ActivationDynamics>,
-}
-
-/// Line (1-based) of a byte offset.
-fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())]
-        .bytes()
-        .filter(|&b| b == b'\n')
-        .count()
-        + 1
-}
-
-/// Line of a dotted key (`material.c10_pa`, `activation.0.level`) in the file, if found.
-fn key_line(text: &str, key: &str) -> Option<usize> {
-    let doc = toml_edit::ImDocument::parse(text).ok()?;
-    let mut item: &toml_edit::Item = doc.as_item();
-    for part in key.split('.') {
-        item = match part.parse::<usize>() {
-            Ok(i) => match item {
-                toml_edit::Item::ArrayOfTables(a) => {
-                    let t = a.get(i)?;
-                    return t
-                        .span()
-                        .map(|s| line_of(text, s.start))
-                        .or_else(|| Some(line_of(text, 0)));
-                }
-                _ => item.get(i)?,
-            },
-            Err(_) => item.get(part)?,
-        };
-    }
-    item.span().map(|s| line_of(text, s.start))
 }
 
 /// Each muscle's activation driven by its entries' summed excitation
@@ -363,30 +202,57 @@ fn with_dynamics(
         .collect()
 }
 
-/// The number of the array-of-tables entry, for finding its line.
-fn entry_line(text: &str, table: &str, index: usize) -> usize {
-    let doc = match toml_edit::ImDocument::parse(text) {
-        Ok(d) => d,
-        Err(_) => return 1,
-    };
-    let mut item = doc.as_item();
-    for part in table.split('.') {
-        match item.get(part) {
-            Some(i) => item = i,
-            None => return 1,
+/// Reads a file's scenario tables: `text` is the file (for lines), `file`
+/// names it in messages.
+pub struct Reader<'a> {
+    pub text: &'a str,
+    pub file: &'a str,
+}
+
+impl Reader<'_> {
+    /// The error of key `key`, at its line.
+    pub fn value_err(&self, key: &str, message: String) -> crate::Error {
+        ScenarioError::Value {
+            file: self.file.into(),
+            line: key_line(self.text, key).unwrap_or(1),
+            key: key.into(),
+            message,
         }
+        .into()
     }
-    match item {
-        toml_edit::Item::ArrayOfTables(a) => a
-            .get(index)
-            .and_then(|t| {
-                t.iter()
-                    .next()
-                    .and_then(|(k, _)| t.key(k).and_then(|k| k.span()))
-            })
-            .map(|s| line_of(text, s.start))
-            .unwrap_or(1),
-        _ => key_line(text, table).unwrap_or(1),
+
+    /// Applies `table` (section `section`) to `sets`, leaving the keys of
+    /// `skip` alone.
+    pub fn apply(
+        &self,
+        section: &str,
+        table: Option<&toml::Table>,
+        sets: &mut [&mut dyn ParamSet],
+        skip: &[&str],
+    ) -> Result<(), crate::Error> {
+        let Some(t) = table else { return Ok(()) };
+        apply_table(section, t, sets, skip)
+            .map_err(|TableError { key, message }| self.value_err(&key, message))
+    }
+
+    /// The sub-table `key` of `table`, or an error if `key` is not a table.
+    pub fn sub_table<'t>(
+        &self,
+        table: Option<&'t toml::Table>,
+        section: &str,
+        key: &str,
+    ) -> Result<Option<&'t toml::Table>, crate::Error> {
+        match table.and_then(|t| t.get(key)) {
+            None => Ok(None),
+            Some(toml::Value::Table(t)) => Ok(Some(t)),
+            Some(other) => Err(self.value_err(
+                &format!("{section}.{key}"),
+                format!(
+                    "expected a table [{section}.{key}], found {}",
+                    other.type_str()
+                ),
+            )),
+        }
     }
 }
 
@@ -414,298 +280,75 @@ impl Scenario {
         base: &Path,
         name: &str,
     ) -> Result<Scenario, crate::Error> {
-        let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(1);
-            ScenarioError::Syntax {
-                file: file.into(),
-                line,
-                message: e.message().to_string(),
-            }
-        })?;
-        let value_err = |key: &str, message: String| -> crate::Error {
-            ScenarioError::Value {
-                file: file.into(),
-                line: key_line(text, key).unwrap_or(1),
-                key: key.into(),
-                message,
-            }
-            .into()
-        };
-        if let Err(crate::material::MaterialError::OutOfRange { name, value, rule }) =
-            raw.material.validate()
-        {
-            return Err(value_err(
-                &format!("material.{name}"),
-                format!("{value} is out of range: {rule}"),
-            ));
-        }
-        if let Err(crate::material::MaterialError::OutOfRange { name, value, rule }) =
-            raw.muscle.validate()
-        {
-            return Err(value_err(
-                &format!("muscle.{name}"),
-                format!("{value} is out of range: {rule}"),
-            ));
-        }
-        let s = &raw.solver;
-        if !(s.duration_s > 0.0 && s.duration_s <= 1e3) {
-            return Err(value_err(
-                "solver.duration_s",
-                format!("{} must be in (0, 1000] s", s.duration_s),
-            ));
-        }
-        if !(s.damping_alpha_per_s >= 0.0 && s.damping_alpha_per_s <= 1e5) {
-            return Err(value_err(
-                "solver.damping_alpha_per_s",
-                format!("{} must be in [0, 1e5] 1/s", s.damping_alpha_per_s),
-            ));
-        }
-        if !(s.hourglass_coefficient >= 0.0 && s.hourglass_coefficient <= 10.0) {
-            return Err(value_err(
-                "solver.hourglass_coefficient",
-                format!("{} must be in [0, 10]", s.hourglass_coefficient),
-            ));
-        }
-        if s.gravity_m_s2
-            .iter()
-            .any(|g| !g.is_finite() || g.abs() > 1e3)
-        {
-            return Err(value_err(
-                "solver.gravity_m_s2",
-                "each component must be finite, |g| <= 1000 m/s^2".into(),
-            ));
-        }
-        let ts = &s.time_step;
-        if !(ts.safety > 0.0 && ts.safety <= 1.0) {
-            return Err(value_err(
-                "solver.time_step.safety",
-                format!("{} must be in (0, 1]", ts.safety),
-            ));
-        }
-        if ts.check_interval == 0 {
-            return Err(value_err(
-                "solver.time_step.check_interval",
-                "must be >= 1".into(),
-            ));
-        }
-        if let Some(dt) = ts.fixed_dt_s {
-            if !(dt > 0.0 && dt < 1.0) {
-                return Err(value_err(
-                    "solver.time_step.fixed_dt_s",
-                    format!("{dt} must be in (0, 1) s"),
+        let raw = parse_file(text, file)?;
+        let reader = Reader { text, file };
+        for (key, value) in [("patterns", &raw.patterns), ("sweep", &raw.sweep)] {
+            if value.is_some() {
+                return Err(reader.value_err(
+                    key,
+                    format!("[{key}] belongs to a sweep file: run it with `glossa sweep {file}`"),
                 ));
             }
         }
-        let c = &raw.contact.params;
-        if !(c.stiffness_factor > 0.0 && c.stiffness_factor <= 1.0) {
-            return Err(value_err(
-                "contact.stiffness_factor",
-                format!("{} must be in (0, 1]", c.stiffness_factor),
-            ));
-        }
-        if !(c.grid_spacing_m > 1e-5 && c.grid_spacing_m < 0.05) {
-            return Err(value_err(
-                "contact.grid_spacing_m",
-                format!("{} must be in (1e-5, 0.05) m", c.grid_spacing_m),
-            ));
-        }
-        if !(c.friction_coefficient >= 0.0 && c.friction_coefficient <= 10.0) {
-            return Err(value_err(
-                "contact.friction_coefficient",
-                format!("{} must be in [0, 10]", c.friction_coefficient),
-            ));
-        }
-        let o = &raw.output;
-        if !(o.frame_interval_s > 0.0) {
-            return Err(value_err(
-                "output.frame_interval_s",
-                format!("{} must be > 0", o.frame_interval_s),
-            ));
-        }
-        if o.frames {
-            check_frame_count(raw.solver.duration_s, o.frame_interval_s)
-                .map_err(|m| value_err("output.frame_interval_s", m))?;
-        }
+        Scenario::from_parsed(&raw, &reader, base, name)
+    }
 
-        let mut activations = Vec::new();
-        for (i, a) in raw.activation.iter().enumerate() {
-            let name = MuscleName::parse(&a.muscle).ok_or_else(|| -> crate::Error {
-                ScenarioError::Value {
-                    file: file.into(),
-                    line: entry_line(text, "activation", i),
-                    key: format!("activation[{}].muscle", i + 1),
-                    message: format!(
-                        "unknown muscle '{}' (expected GGA GGM GGP STY HG VERT TRANS SL IL GH MH, optionally _L or _R)",
-                        a.muscle
-                    ),
-                }
-                .into()
-            })?;
-            a.curve.validate().map_err(|m| -> crate::Error {
-                ScenarioError::Value {
-                    file: file.into(),
-                    line: entry_line(text, "activation", i),
-                    key: format!("activation[{}]", i + 1),
-                    message: m,
-                }
-                .into()
-            })?;
-            activations.push((name, a.curve.clone()));
+    /// The scenario of a parsed file (a scenario or a sweep file).
+    pub(crate) fn from_parsed(
+        raw: &ScenarioFile,
+        reader: &Reader,
+        base: &Path,
+        name: &str,
+    ) -> Result<Scenario, crate::Error> {
+        let mut config = ModelConfig::default();
+        let mut run = RunParams::default();
+        let mut out = OutputParams::default();
+        let mut dynamics = raw
+            .activation_dynamics
+            .as_ref()
+            .map(|_| ActivationDynamics::default());
+        apply_sections(raw, reader, &mut config, &mut run, &mut out, &mut dynamics)?;
+        if out.frames {
+            check_frame_count(run.duration_s, out.frame_interval_s)
+                .map_err(|m| reader.value_err("output.frame_interval_s", m))?;
         }
-        if let Some(d) = &raw.activation_dynamics {
-            d.validate().map_err(|(key, message)| {
-                value_err(&format!("activation_dynamics.{key}"), message)
-            })?;
-            activations = with_dynamics(d, activations, s.duration_s);
-        }
-        let mut fixed_sets = Vec::new();
-        for (i, f) in raw.boundary.fixed.iter().flatten().enumerate() {
-            let mask = component_mask(&f.components).ok_or_else(|| -> crate::Error {
-                ScenarioError::Value {
-                    file: file.into(),
-                    line: entry_line(text, "boundary.fixed", i),
-                    key: format!("boundary.fixed[{}].components", i + 1),
-                    message: format!("'{}' is not a set of x, y, z", f.components),
-                }
-                .into()
-            })?;
-            fixed_sets.push((f.set.clone(), mask));
-        }
-        let mut prescribed = Vec::new();
-        for (i, p) in raw.boundary.prescribed.iter().enumerate() {
-            let line = entry_line(text, "boundary.prescribed", i);
-            let mask = component_mask(&p.components).ok_or_else(|| -> crate::Error {
-                ScenarioError::Value {
-                    file: file.into(),
-                    line,
-                    key: format!("boundary.prescribed[{}].components", i + 1),
-                    message: format!("'{}' is not a set of x, y, z", p.components),
-                }
-                .into()
-            })?;
-            p.motion.validate().map_err(|m| -> crate::Error {
-                ScenarioError::Value {
-                    file: file.into(),
-                    line,
-                    key: format!("boundary.prescribed[{}]", i + 1),
-                    message: m,
-                }
-                .into()
-            })?;
-            prescribed.push((p.set.clone(), mask, p.motion.clone()));
-        }
-
-        let (mesh, builtin_obstacles) = load_mesh(&raw.mesh, base, file)?;
-        if raw.boundary.fixed.is_none() {
-            for set in tongue::FIXED_SETS {
-                if mesh.node_sets.contains_key(set) {
-                    fixed_sets.push((set.to_string(), 7));
-                }
-            }
-        }
-        let anchors = match &raw.anchor {
-            Some(list) => {
-                let mut v = Vec::new();
-                for (i, a) in list.iter().enumerate() {
-                    let line = entry_line(text, "anchor", i);
-                    let bad = |key: &str, message: String| -> crate::Error {
-                        ScenarioError::Value {
-                            file: file.into(),
-                            line,
-                            key: format!("anchor[{}].{key}", i + 1),
-                            message,
-                        }
-                        .into()
-                    };
-                    let muscle = MuscleName::parse(&a.muscle)
-                        .ok_or_else(|| bad("muscle", format!("unknown muscle '{}'", a.muscle)))?;
-                    if !(a.max_force_n >= 0.0 && a.max_force_n <= 1e4) {
-                        return Err(bad(
-                            "max_force_n",
-                            format!("{} must be in [0, 10000] N", a.max_force_n),
-                        ));
-                    }
-                    if a.position_m.iter().any(|x| !x.is_finite()) {
-                        return Err(bad("position_m", "must be finite".into()));
-                    }
-                    v.push(crate::solver::anchors::AnchorSpec {
-                        muscle,
-                        position_m: a.position_m,
-                        node_set: a.node_set.clone(),
-                        max_force_n: a.max_force_n,
-                    });
-                }
-                v
-            }
-            None => {
-                let defaults = tongue::default_anchors();
-                if defaults
-                    .iter()
-                    .all(|a| mesh.node_sets.contains_key(&a.node_set))
-                {
-                    defaults
-                } else {
-                    vec![]
-                }
+        let dir = match raw.output.as_ref().and_then(|o| o.get("dir")) {
+            None => OutputSpec::default().dir,
+            Some(toml::Value::String(s)) => PathBuf::from(s),
+            Some(other) => {
+                return Err(reader.value_err(
+                    "output.dir",
+                    format!("expected a folder name, found {}", other.type_str()),
+                ))
             }
         };
-        let obstacles = if !raw.contact.enabled {
-            vec![]
-        } else {
-            match &raw.mesh.obstacles {
-                ObstacleSpec::Named(n) if n == "builtin" => builtin_obstacles,
-                ObstacleSpec::Named(n) if n == "none" => vec![],
-                ObstacleSpec::Named(n) => {
-                    return Err(value_err(
-                        "mesh.obstacles",
-                        format!("'{n}': expected \"builtin\", \"none\" or a list of .obj files"),
-                    ))
-                }
-                ObstacleSpec::Files(files) => {
-                    let mut v = Vec::new();
-                    for f in files {
-                        let p = base.join(f);
-                        let text =
-                            std::fs::read_to_string(&p).map_err(|source| ScenarioError::Io {
-                                file: p.display().to_string(),
-                                source,
-                            })?;
-                        let name = p
-                            .file_stem()
-                            .map(|s| s.to_string_lossy().into_owned())
-                            .unwrap_or_default();
-                        v.push(Obstacle::from_obj(
-                            &text,
-                            &p.display().to_string(),
-                            &name,
-                            tongue::OBSTACLE_THICKNESS,
-                        )?);
-                    }
-                    v
-                }
-            }
+        config.activations = activations(raw, reader)?;
+        if let Some(d) = &dynamics {
+            config.activations =
+                with_dynamics(d, std::mem::take(&mut config.activations), run.duration_s);
+        }
+        let (mesh, builtin_obstacles) = load_mesh(&raw.mesh, base, reader.file)?;
+        config.fixed_sets = match &raw.boundary.fixed {
+            Some(_) => fixed_sets(raw, reader)?,
+            None => default_fixed_sets(&mesh),
         };
-        let config = ModelConfig {
-            tissue: raw.material,
-            muscle: raw.muscle,
-            damping_alpha_per_s: s.damping_alpha_per_s,
-            hourglass_coefficient: s.hourglass_coefficient,
-            gravity_m_s2: s.gravity_m_s2,
-            fixed_sets,
-            prescribed,
-            obstacles,
-            contact: raw.contact.params,
-            time_step: s.time_step,
-            activations,
-            anchors,
+        config.prescribed = prescribed(raw, reader)?;
+        config.anchors = match &raw.anchor {
+            Some(_) => anchors(raw, reader)?,
+            None => default_anchors(&mesh),
         };
+        config.obstacles = obstacles(&raw.mesh.obstacles, base, builtin_obstacles, reader)?;
         Ok(Scenario {
             name: name.into(),
             mesh,
             config,
-            duration_s: s.duration_s,
-            output: raw.output,
-            activation_dynamics: raw.activation_dynamics,
+            duration_s: run.duration_s,
+            output: OutputSpec {
+                dir,
+                frame_interval_s: out.frame_interval_s,
+                frames: out.frames,
+            },
+            activation_dynamics: dynamics,
         })
     }
 
@@ -731,7 +374,7 @@ impl Scenario {
         }
         dynamics
             .validate()
-            .map_err(|(key, m)| invalid(format!("activation_dynamics.{key} = {m}")))?;
+            .map_err(|e| invalid(e.in_section("activation_dynamics").to_string()))?;
         let excitations = std::mem::take(&mut self.config.activations);
         self.config.activations = with_dynamics(&dynamics, excitations, self.duration_s);
         self.activation_dynamics = Some(dynamics);
@@ -739,58 +382,330 @@ impl Scenario {
     }
 
     /// The quick form: one muscle at a constant level on a mesh, with the
-    /// default boundary conditions (hyoid and mandible fixed) and obstacles.
+    /// default boundary conditions, anchors and obstacles of a scenario
+    /// file that names only the mesh. Each bad value names its flag.
     pub fn single_muscle(
         mesh_choice: &str,
         muscle: &str,
         activation: f64,
         duration_s: f64,
     ) -> Result<Scenario, crate::Error> {
-        for (flag, value) in [("--activation", activation), ("--duration", duration_s)] {
-            if value.is_nan() {
-                return Err(ScenarioError::QuickForm {
-                    flag,
-                    value: format!("{value}"),
-                    message: "not a number".into(),
-                }
-                .into());
-            }
-        }
-        let mut text = String::new();
-        let mesh_line = match mesh_choice {
-            "coarse" | "full" | "artisynth" => format!("builtin = \"{mesh_choice}\""),
-            path => format!("path = {}", toml_string(path)),
-        };
-        text.push_str(&format!("[mesh]\n{mesh_line}\n\n"));
-        text.push_str(&format!(
-            "[[activation]]\nmuscle = {}\nkind = \"constant\"\nlevel = {activation:?}\n\n",
-            toml_string(muscle)
-        ));
-        text.push_str(&format!("[solver]\nduration_s = {duration_s:?}\n"));
-        let name = format!("{}_{}", muscle.to_ascii_uppercase(), activation);
-        Scenario::from_str(&text, "command line", Path::new("."), &name).map_err(|e| {
-            // Name the flag the value came from, not a line of the text above.
-            let crate::Error::Scenario(ScenarioError::Value { key, message, .. }) = &e else {
-                return e;
-            };
-            let (flag, value) = if key.starts_with("mesh") {
-                ("--mesh", mesh_choice.to_string())
-            } else if key.ends_with(".muscle") {
-                ("--muscle", muscle.to_string())
-            } else if key.starts_with("activation") {
-                ("--activation", format!("{activation}"))
-            } else if key.starts_with("solver.duration") {
-                ("--duration", format!("{duration_s}"))
-            } else {
-                return e;
-            };
+        let flag = |flag: &'static str, value: String, message: String| -> crate::Error {
             ScenarioError::QuickForm {
                 flag,
                 value,
-                message: message.clone(),
+                message,
             }
             .into()
-        })
+        };
+        for (f, value) in [("--activation", activation), ("--duration", duration_s)] {
+            if value.is_nan() {
+                return Err(flag(f, format!("{value}"), "not a number".into()));
+            }
+        }
+        let name = MuscleName::parse(muscle).ok_or_else(|| {
+            flag(
+                "--muscle",
+                muscle.into(),
+                format!("unknown muscle '{muscle}' ({MUSCLES_EXPECTED})"),
+            )
+        })?;
+        let curve = ActivationCurve::Constant {
+            level: activation,
+            start_s: 0.0,
+        };
+        curve
+            .validate()
+            .map_err(|m| flag("--activation", format!("{activation}"), m))?;
+        let mut run = RunParams::default();
+        run.set("duration_s", &[duration_s]).map_err(|e| {
+            let message = match e {
+                crate::params::ParamError::OutOfRange { rule, .. } => {
+                    format!("{duration_s} must be {rule}")
+                }
+                other => other.to_string(),
+            };
+            flag("--duration", format!("{duration_s}"), message)
+        })?;
+        let mesh = match mesh_choice {
+            "coarse" | "full" | "artisynth" => MeshSpec {
+                builtin: Some(mesh_choice.into()),
+                ..Default::default()
+            },
+            path => MeshSpec {
+                builtin: None,
+                path: Some(PathBuf::from(path)),
+                ..Default::default()
+            },
+        };
+        let raw = ScenarioFile {
+            mesh,
+            ..Default::default()
+        };
+        let reader = Reader {
+            text: "",
+            file: "command line",
+        };
+        let label = format!("{}_{}", muscle.to_ascii_uppercase(), activation);
+        let mut s =
+            Scenario::from_parsed(&raw, &reader, Path::new("."), &label).map_err(|e| match e {
+                crate::Error::Scenario(ScenarioError::Invalid { message, .. }) => {
+                    flag("--mesh", mesh_choice.into(), message)
+                }
+                other => other,
+            })?;
+        s.config.activations = vec![(name, curve)];
+        s.duration_s = run.duration_s;
+        Ok(s)
+    }
+}
+
+/// What a muscle name may be, for messages.
+const MUSCLES_EXPECTED: &str =
+    "expected GGA GGM GGP STY HG VERT TRANS SL IL GH MH, optionally _L or _R";
+
+/// Parses the file's text, naming the line of a syntax error or an unknown
+/// table.
+fn parse_file(text: &str, file: &str) -> Result<ScenarioFile, crate::Error> {
+    toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(1);
+        ScenarioError::Syntax {
+            file: file.into(),
+            line,
+            message: e.message().to_string(),
+        }
+        .into()
+    })
+}
+
+/// Parses a sweep file's scenario part and keeps the file for the sweep's
+/// own tables.
+pub(crate) fn parse_sweep_file(
+    text: &str,
+    file: &str,
+    base: &Path,
+    name: &str,
+) -> Result<(Scenario, ScenarioFile), crate::Error> {
+    let raw = parse_file(text, file)?;
+    let reader = Reader { text, file };
+    let scenario = Scenario::from_parsed(&raw, &reader, base, name)?;
+    Ok((scenario, raw))
+}
+
+/// Applies the numeric tables of `raw` through the registry: the model's
+/// sections ([`ModelConfig::sections`]), the run's length, the outputs and
+/// the activation dynamics.
+fn apply_sections<'a>(
+    raw: &ScenarioFile,
+    reader: &Reader,
+    config: &'a mut ModelConfig,
+    run: &'a mut RunParams,
+    out: &mut OutputParams,
+    dynamics: &mut Option<ActivationDynamics>,
+) -> Result<(), crate::Error> {
+    let prony = reader.sub_table(raw.material.as_ref(), "material", "prony")?;
+    let time_step = reader.sub_table(raw.solver.as_ref(), "solver", "time_step")?;
+    // The run's length is read with the model's [solver] keys.
+    let mut run = Some(run as &'a mut dyn ParamSet);
+    for (section, mut sets) in config.sections() {
+        let (table, skip): (Option<&toml::Table>, &[&str]) = match section {
+            "material" => (raw.material.as_ref(), &["prony"]),
+            "material.prony" => (prony, &[]),
+            "muscle" => (raw.muscle.as_ref(), &[]),
+            "solver" => {
+                sets.extend(run.take());
+                (raw.solver.as_ref(), &["time_step"])
+            }
+            "solver.time_step" => (time_step, &[]),
+            "contact" => (raw.contact.as_ref(), &[]),
+            other => unreachable!("no table for section {other}"),
+        };
+        reader.apply(section, table, &mut sets, skip)?;
+    }
+    reader.apply("output", raw.output.as_ref(), &mut [out], &["dir"])?;
+    if let Some(d) = dynamics {
+        reader.apply(
+            "activation_dynamics",
+            raw.activation_dynamics.as_ref(),
+            &mut [d],
+            &[],
+        )?;
+    }
+    Ok(())
+}
+
+/// The `[[activation]]` entries, each muscle named and each curve checked.
+fn activations(
+    raw: &ScenarioFile,
+    reader: &Reader,
+) -> Result<Vec<(MuscleName, ActivationCurve)>, crate::Error> {
+    let mut out = Vec::new();
+    for (i, a) in raw.activation.iter().enumerate() {
+        let bad = |key: String, message: String| -> crate::Error {
+            ScenarioError::Value {
+                file: reader.file.into(),
+                line: entry_line(reader.text, "activation", i),
+                key,
+                message,
+            }
+            .into()
+        };
+        let name = MuscleName::parse(&a.muscle).ok_or_else(|| {
+            bad(
+                format!("activation[{}].muscle", i + 1),
+                format!("unknown muscle '{}' ({MUSCLES_EXPECTED})", a.muscle),
+            )
+        })?;
+        a.curve
+            .validate()
+            .map_err(|m| bad(format!("activation[{}]", i + 1), m))?;
+        out.push((name, a.curve.clone()));
+    }
+    Ok(out)
+}
+
+/// The `[[boundary.fixed]]` entries.
+fn fixed_sets(raw: &ScenarioFile, reader: &Reader) -> Result<Vec<(String, u8)>, crate::Error> {
+    let mut out = Vec::new();
+    for (i, f) in raw.boundary.fixed.iter().flatten().enumerate() {
+        let mask = component_mask(&f.components).ok_or_else(|| -> crate::Error {
+            ScenarioError::Value {
+                file: reader.file.into(),
+                line: entry_line(reader.text, "boundary.fixed", i),
+                key: format!("boundary.fixed[{}].components", i + 1),
+                message: format!("'{}' is not a set of x, y, z", f.components),
+            }
+            .into()
+        })?;
+        out.push((f.set.clone(), mask));
+    }
+    Ok(out)
+}
+
+/// The default tongue's insertions ([`tongue::FIXED_SETS`]) that `mesh` has,
+/// fixed in x, y and z.
+pub fn default_fixed_sets(mesh: &Mesh) -> Vec<(String, u8)> {
+    tongue::FIXED_SETS
+        .iter()
+        .filter(|s| mesh.node_sets.contains_key(**s))
+        .map(|s| (s.to_string(), 7))
+        .collect()
+}
+
+/// The `[[boundary.prescribed]]` entries.
+fn prescribed(
+    raw: &ScenarioFile,
+    reader: &Reader,
+) -> Result<Vec<(String, u8, crate::model::boundary::RigidMotion)>, crate::Error> {
+    let mut out = Vec::new();
+    for (i, p) in raw.boundary.prescribed.iter().enumerate() {
+        let bad = |key: String, message: String| -> crate::Error {
+            ScenarioError::Value {
+                file: reader.file.into(),
+                line: entry_line(reader.text, "boundary.prescribed", i),
+                key,
+                message,
+            }
+            .into()
+        };
+        let mask = component_mask(&p.components).ok_or_else(|| {
+            bad(
+                format!("boundary.prescribed[{}].components", i + 1),
+                format!("'{}' is not a set of x, y, z", p.components),
+            )
+        })?;
+        p.motion
+            .validate()
+            .map_err(|m| bad(format!("boundary.prescribed[{}]", i + 1), m))?;
+        out.push((p.set.clone(), mask, p.motion.clone()));
+    }
+    Ok(out)
+}
+
+/// The `[[anchor]]` entries.
+fn anchors(raw: &ScenarioFile, reader: &Reader) -> Result<Vec<AnchorSpec>, crate::Error> {
+    let mut v = Vec::new();
+    for (i, a) in raw.anchor.iter().flatten().enumerate() {
+        let bad = |key: &str, message: String| -> crate::Error {
+            ScenarioError::Value {
+                file: reader.file.into(),
+                line: entry_line(reader.text, "anchor", i),
+                key: format!("anchor[{}].{key}", i + 1),
+                message,
+            }
+            .into()
+        };
+        let muscle = MuscleName::parse(&a.muscle)
+            .ok_or_else(|| bad("muscle", format!("unknown muscle '{}'", a.muscle)))?;
+        let range = file::ANCHOR_FORCE_RANGE_N;
+        if !range.contains(a.max_force_n) {
+            return Err(bad(
+                "max_force_n",
+                format!("{} must be {} N", a.max_force_n, range.describe()),
+            ));
+        }
+        if a.position_m.iter().any(|x| !x.is_finite()) {
+            return Err(bad("position_m", "must be finite".into()));
+        }
+        v.push(AnchorSpec {
+            muscle,
+            position_m: a.position_m,
+            node_set: a.node_set.clone(),
+            max_force_n: a.max_force_n,
+        });
+    }
+    Ok(v)
+}
+
+/// The default tongue's styloid anchors, when `mesh` has their insertion
+/// sets; none otherwise.
+pub fn default_anchors(mesh: &Mesh) -> Vec<AnchorSpec> {
+    let defaults = tongue::default_anchors();
+    if defaults
+        .iter()
+        .all(|a| mesh.node_sets.contains_key(&a.node_set))
+    {
+        defaults
+    } else {
+        vec![]
+    }
+}
+
+/// The obstacles of `[mesh] obstacles`.
+fn obstacles(
+    spec: &ObstacleSpec,
+    base: &Path,
+    builtin: Vec<Obstacle>,
+    reader: &Reader,
+) -> Result<Vec<Obstacle>, crate::Error> {
+    match spec {
+        ObstacleSpec::Named(n) if n == "builtin" => Ok(builtin),
+        ObstacleSpec::Named(n) if n == "none" => Ok(vec![]),
+        ObstacleSpec::Named(n) => Err(reader.value_err(
+            "mesh.obstacles",
+            format!("'{n}': expected \"builtin\", \"none\" or a list of .obj files"),
+        )),
+        ObstacleSpec::Files(files) => {
+            let mut v = Vec::new();
+            for f in files {
+                let p = base.join(f);
+                let text = std::fs::read_to_string(&p).map_err(|source| ScenarioError::Io {
+                    file: p.display().to_string(),
+                    source,
+                })?;
+                let name = p
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                v.push(Obstacle::from_obj(
+                    &text,
+                    &p.display().to_string(),
+                    &name,
+                    tongue::OBSTACLE_THICKNESS,
+                )?);
+            }
+            Ok(v)
+        }
     }
 }
 
@@ -810,19 +725,6 @@ pub fn check_frame_count(duration_s: f64, interval_s: f64) -> Result<(), String>
     }
 }
 
-fn toml_string(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
-}
-
 /// Where the ArtiSynth tongue is looked for: `$GLOSSA_DATA/artisynth-tongue`,
 /// else `../shared/data/artisynth-tongue` from the working directory or
 /// from the crate.
@@ -837,6 +739,8 @@ pub fn artisynth_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/artisynth-tongue")
 }
 
+/// The mesh of `[mesh]`, and the built-in obstacles that go with it (the
+/// default tongue's; none for other meshes).
 fn load_mesh(
     spec: &MeshSpec,
     base: &Path,
@@ -872,4 +776,35 @@ fn load_mesh(
             Ok((t.mesh, t.obstacles))
         }
     }
+}
+
+/// Every parameter set a scenario file reads, by section (the model's,
+/// the run's length, the outputs, the activation dynamics), each at its
+/// default, for the registry's documentation.
+pub fn parameter_sets() -> Vec<(&'static str, Vec<Box<dyn ParamSet>>)> {
+    let c = ModelConfig::default();
+    let t = c.tissue;
+    vec![
+        (
+            "material",
+            vec![Box::new(t.yeoh), Box::new(t.volumetric), Box::new(t.mass)],
+        ),
+        ("material.prony", vec![Box::new(t.prony)]),
+        ("muscle", vec![Box::new(c.fibre)]),
+        (
+            "activation_dynamics",
+            vec![Box::new(ActivationDynamics::default())],
+        ),
+        (
+            "solver",
+            vec![
+                Box::new(RunParams::default()),
+                Box::new(c.solver),
+                Box::new(c.hourglass),
+            ],
+        ),
+        ("solver.time_step", vec![Box::new(c.time_step)]),
+        ("contact", vec![Box::new(c.contact)]),
+        ("output", vec![Box::new(OutputParams::default())]),
+    ]
 }

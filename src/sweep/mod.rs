@@ -1,25 +1,13 @@
 //! Activation sweeps: many patterns on one model, a summary row each.
 //!
-//! A sweep file (TOML):
+//! A sweep file is a scenario file ([`crate::scenario`]: every scenario
+//! key works in it, and means what it means there) with two more tables:
 //!
 //! ```toml
-//! [model]
-//! mesh = "coarse"                 # coarse | full | a mesh file
-//! fixed = ["hyoid", "mandible"]   # node sets held fixed (xyz); default: those
-//!                                 # of hyoid, mandible, mylohyoid_line, sublingual
-//!                                 # the mesh has
-//! duration_s = 0.5
-//! obstacles = true                # the default tongue's rigid walls (default:
-//!                                 # true for coarse and full)
-//! anchors = true                  # the default tongue's styloid anchors (idem)
-//!
-//! [activation]                    # how a level becomes a curve
-//! kind = "constant"               # constant | ramp
-//! rise_s = 0.05                   # ramp only
-//!
-//! [activation_dynamics]           # optional: levels are excitations, as in
-//! activation_time_constant_s = 0.015    # a scenario (see
-//! deactivation_time_constant_s = 0.05   # solver::activation_dynamics)
+//! [mesh]
+//! builtin = "coarse"              # the scenario's tables: mesh, material,
+//! [solver]                        # muscle, boundary, anchors, contact,
+//! duration_s = 0.5                # solver, activation_dynamics ...
 //!
 //! [patterns]                      # one of:
 //! kind = "grid"                   # every combination of levels
@@ -33,12 +21,19 @@
 //! # seed = 1
 //! # min = 0.0
 //! # max = 0.2
+//! curve = "constant"              # how a level becomes a curve: constant | ramp
+//! rise_s = 0.05                   # ramp only
 //!
-//! [output]
-//! dir = "out/sweep"
+//! [sweep]
+//! dir = "out/sweep"               # the rows' folder (default: [output] dir, or out/sweep)
 //! vtu = false                     # frames/pattern_NNNNNN.vtu: each pattern's final frame
 //! batch_size = 64                 # patterns per GPU batch
 //! ```
+//!
+//! A pattern's levels are constant (or ramped) activations from t = 0; with
+//! `[activation_dynamics]` they are excitations, as in a scenario. The
+//! scenario's own `[[activation]]` entries, if any, are added to every
+//! pattern.
 //!
 //! Rows are appended to `rows.jsonl` and `rows.csv` (with `--shard K/N`:
 //! `rows.part-K-of-N.*`) and flushed as each pattern finishes, so a stopped
@@ -47,15 +42,16 @@
 //! rewritten from it, which also drops a half-written last line).
 //! [`merge`] joins the parts.
 
-use crate::backend::cpu::element_outputs::ElementOutput;
-use crate::backend::gpu::{Backend, BatchOptions, GpuSimulation, Pattern};
+use crate::backend::cpu::passes::element_outputs::ElementOutput;
+use crate::backend::gpu::Pattern;
 use crate::element::hex8;
-use crate::mesh::tongue::{self, Landmarks, Resolution};
-use crate::mesh::Mesh;
+use crate::mesh::tongue::{self, Landmarks};
+use crate::model::{Model, SolverError};
 use crate::muscle_names::MuscleName;
-use crate::solver::activation_dynamics::ActivationDynamics;
-use crate::solver::control::ActivationCurve;
-use crate::solver::{Model, ModelConfig, Simulation, SolverError};
+use crate::params::Range;
+use crate::run::{batch, Backend, RunError};
+use crate::scenario::Scenario;
+use crate::terms::activation::ActivationCurve;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -80,6 +76,15 @@ pub enum SweepError {
     Invalid(String),
 }
 
+impl From<RunError> for SweepError {
+    fn from(e: RunError) -> SweepError {
+        match e {
+            RunError::Glossa(e) => SweepError::Model(e),
+            RunError::Gpu(e) => SweepError::Gpu(e),
+        }
+    }
+}
+
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     move |source| SweepError::Io {
         path: path.to_path_buf(),
@@ -87,71 +92,38 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     }
 }
 
-/// The sweep file as written.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+crate::parameters! {
+    /// A sweep's own settings (table `[sweep]`, besides its `dir`).
+    pub struct SweepParams {
+        /// Write each pattern's final state as `frames/pattern_NNNNNN.vtu`,
+        /// with the fields of a simulation's frames.
+        vtu: bool = false, unit "", range Range::FINITE, source "off";
+        /// Patterns per GPU batch.
+        batch_size: u32 = 64, unit "patterns", range Range::closed(1.0, 1e6),
+            source "glossa's choice: a few batches fill a GPU";
+    }
+}
+
+crate::parameters! {
+    /// How a pattern's level becomes an activation curve (table
+    /// `[patterns]`, with `curve = "constant" | "ramp"`).
+    pub struct CurveParams {
+        /// The rise time of a ramp, s.
+        rise_s: f64 = 0.05, unit "s", range Range::closed(0.0, 1e3),
+            source "glossa's choice";
+    }
+}
+
+/// The sweep's tables, as read from its file.
+#[derive(Clone, Debug, Serialize)]
 pub struct SweepFile {
-    #[serde(default)]
-    pub model: ModelSpec,
-    #[serde(default)]
-    pub activation: CurveSpec,
     pub patterns: PatternSpec,
-    #[serde(default)]
-    pub output: OutputSpec,
-    /// When present, each pattern's curves are excitations and the
-    /// activations follow them with these time constants.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub activation_dynamics: Option<ActivationDynamics>,
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ModelSpec {
-    /// coarse | full | a mesh file (relative to the sweep file).
-    pub mesh: String,
-    /// Node sets held fixed in x, y and z. Default: those of the default
-    /// tongue's [`tongue::FIXED_SETS`] that the mesh has, as `glossa
-    /// simulate` takes them.
-    pub fixed: Option<Vec<String>>,
-    pub duration_s: f64,
-    /// Contact with the default tongue's rigid walls. Default: true for the
-    /// built-in tongues (a mesh file has none).
-    pub obstacles: Option<bool>,
-    /// The default tongue's styloid anchors. Default: true for the
-    /// built-in tongues (a mesh file has none).
-    pub anchors: Option<bool>,
-    pub gravity_m_s2: [f64; 3],
-}
-
-impl Default for ModelSpec {
-    fn default() -> Self {
-        ModelSpec {
-            mesh: "coarse".into(),
-            fixed: None,
-            duration_s: 0.5,
-            obstacles: None,
-            anchors: None,
-            gravity_m_s2: [0.0; 3],
-        }
-    }
-}
-
-/// How a pattern's level becomes an activation curve.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CurveSpec {
     /// constant | ramp.
-    pub kind: String,
-    pub rise_s: f64,
-}
-
-impl Default for CurveSpec {
-    fn default() -> Self {
-        CurveSpec {
-            kind: "constant".into(),
-            rise_s: 0.05,
-        }
-    }
+    pub curve: String,
+    pub curve_params: CurveParams,
+    /// The rows' folder.
+    pub dir: PathBuf,
+    pub settings: SweepParams,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -178,26 +150,6 @@ pub enum PatternSpec {
 
 fn default_max() -> f64 {
     0.2
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct OutputSpec {
-    pub dir: PathBuf,
-    /// Write each pattern's final state as `frames/pattern_NNNNNN.vtu`, with
-    /// the fields of a simulation's frames ([`crate::output::write_frame_of`]).
-    pub vtu: bool,
-    pub batch_size: usize,
-}
-
-impl Default for OutputSpec {
-    fn default() -> Self {
-        OutputSpec {
-            dir: PathBuf::from("out/sweep"),
-            vtu: false,
-            batch_size: 64,
-        }
-    }
 }
 
 /// One pattern: its id (its index in the full, unsharded list) and levels.
@@ -660,7 +612,7 @@ pub struct RunOptions {
     pub backend: Backend,
     pub shard: Option<Shard>,
     pub resume: bool,
-    /// Overrides `[output] dir`.
+    /// Overrides `[sweep] dir`.
     pub out_dir: Option<PathBuf>,
     pub progress: bool,
 }
@@ -682,12 +634,90 @@ pub struct SweepReport {
     pub rows_csv: PathBuf,
 }
 
+/// Reads the sweep's own tables, `[patterns]` and `[sweep]`, of a sweep
+/// file whose scenario is `scenario`.
+fn sweep_tables(
+    raw: &crate::scenario::file::ScenarioFile,
+    scenario: &Scenario,
+    text: &str,
+    file: &str,
+) -> Result<SweepFile, SweepError> {
+    let reader = crate::scenario::Reader { text, file };
+    let at = |key: &str, message: String| -> SweepError { reader.value_err(key, message).into() };
+    let mut table = match &raw.patterns {
+        Some(toml::Value::Table(t)) => t.clone(),
+        Some(other) => {
+            return Err(at(
+                "patterns",
+                format!("expected a table [patterns], found {}", other.type_str()),
+            ))
+        }
+        None => {
+            return Err(at(
+                "patterns",
+                "a sweep file needs a [patterns] table".into(),
+            ))
+        }
+    };
+    let curve = match table.remove("curve") {
+        None => "constant".to_string(),
+        Some(toml::Value::String(c)) if c == "constant" || c == "ramp" => c,
+        Some(other) => {
+            return Err(at(
+                "patterns.curve",
+                format!("{other}: expected \"constant\" or \"ramp\""),
+            ))
+        }
+    };
+    let mut curve_params = CurveParams::default();
+    if let Some(r) = table.remove("rise_s") {
+        let one: toml::Table = [("rise_s".to_string(), r)].into_iter().collect();
+        reader.apply("patterns", Some(&one), &mut [&mut curve_params], &[])?;
+    }
+    let patterns: PatternSpec = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| at("patterns", e.message().to_string()))?;
+    let mut settings = SweepParams::default();
+    let sweep = match &raw.sweep {
+        None => None,
+        Some(toml::Value::Table(t)) => Some(t),
+        Some(other) => {
+            return Err(at(
+                "sweep",
+                format!("expected a table [sweep], found {}", other.type_str()),
+            ))
+        }
+    };
+    reader.apply("sweep", sweep, &mut [&mut settings], &["dir"])?;
+    let output_dir = raw.output.as_ref().and_then(|o| o.get("dir")).is_some();
+    let dir = match sweep.and_then(|t| t.get("dir")) {
+        None if output_dir => scenario.output.dir.clone(),
+        None => PathBuf::from("out/sweep"),
+        Some(toml::Value::String(d)) => PathBuf::from(d),
+        Some(other) => {
+            return Err(at(
+                "sweep.dir",
+                format!("expected a folder name, found {}", other.type_str()),
+            ))
+        }
+    };
+    Ok(SweepFile {
+        patterns,
+        curve,
+        curve_params,
+        dir,
+        settings,
+    })
+}
+
 /// A parsed sweep, ready to run.
 pub struct Sweep {
     pub file: SweepFile,
     pub base: PathBuf,
     pub name: String,
-    pub mesh: Mesh,
+    /// The scenario every pattern runs (its duration, mesh and model
+    /// configuration; its own activations are added to each pattern's).
+    pub scenario: Scenario,
     pub model: Model,
     pub landmarks: Landmarks,
     /// Where the rows read the outline.
@@ -706,88 +736,32 @@ impl Sweep {
     }
 
     pub fn from_str(text: &str, file: &str, base: &Path) -> Result<Sweep, SweepError> {
-        let parsed: SweepFile = toml::from_str(text).map_err(|e| SweepError::File {
-            file: file.into(),
-            message: e.to_string(),
-        })?;
+        let name = Path::new(file)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "sweep".into());
+        let (scenario, raw) = crate::scenario::parse_sweep_file(text, file, base, &name)?;
         let invalid = |m: String| SweepError::File {
             file: file.into(),
             message: m,
         };
-        let spec = &parsed.model;
-        if !(spec.duration_s > 0.0 && spec.duration_s <= 1e3) {
-            return Err(invalid(format!(
-                "model.duration_s = {} must be in (0, 1000]",
-                spec.duration_s
-            )));
-        }
-        if !matches!(parsed.activation.kind.as_str(), "constant" | "ramp") {
-            return Err(invalid(format!(
-                "activation.kind = '{}': expected constant or ramp",
-                parsed.activation.kind
-            )));
-        }
-        if let Some(d) = &parsed.activation_dynamics {
-            d.validate()
-                .map_err(|(key, m)| invalid(format!("activation_dynamics.{key} = {m}")))?;
-        }
-        if parsed.output.batch_size == 0 {
-            return Err(invalid("output.batch_size must be >= 1".into()));
-        }
-        let (mesh, obstacles, anchors) = match Resolution::parse(&spec.mesh) {
-            Some(r) => {
-                let t = tongue::try_generate(r).map_err(crate::Error::from)?;
-                (t.mesh, t.obstacles, t.anchors)
-            }
-            None => (
-                crate::mesh::read_mesh(&base.join(&spec.mesh)).map_err(crate::Error::from)?,
-                vec![],
-                vec![],
-            ),
-        };
-        let builtin = |key: &str, wanted: Option<bool>, has: bool| {
-            if wanted == Some(true) && !has {
-                Err(invalid(format!(
-                    "model.{key} = true, but the mesh '{}' has none (only the built-in tongues do)",
-                    spec.mesh
-                )))
-            } else {
-                Ok(wanted.unwrap_or(true) && has)
-            }
-        };
-        let use_obstacles = builtin("obstacles", spec.obstacles, !obstacles.is_empty())?;
-        let use_anchors = builtin("anchors", spec.anchors, !anchors.is_empty())?;
-        let fixed: Vec<String> = match &spec.fixed {
-            Some(sets) => sets.clone(),
-            None => tongue::FIXED_SETS
-                .iter()
-                .filter(|s| mesh.node_sets.contains_key(**s))
-                .map(|s| s.to_string())
-                .collect(),
-        };
-        let config = ModelConfig {
-            fixed_sets: fixed.into_iter().map(|s| (s, 7)).collect(),
-            obstacles: if use_obstacles { obstacles } else { vec![] },
-            anchors: if use_anchors { anchors } else { vec![] },
-            gravity_m_s2: spec.gravity_m_s2,
-            ..Default::default()
-        };
-        let model = Model::new(&mesh, &config)?;
+        let parsed = sweep_tables(&raw, &scenario, text, file)?;
+        let model = Model::new(&scenario.mesh, &scenario.config).map_err(crate::Error::from)?;
         let patterns = parsed
             .patterns
             .expand()
             .map_err(|e| invalid(e.to_string()))?;
-        // Every pattern must resolve on this mesh.
         let sweep = Sweep {
-            landmarks: tongue::landmarks(&mesh),
-            outline: crate::output::OutlineProbe::new(&mesh),
+            landmarks: tongue::landmarks(&scenario.mesh),
+            outline: crate::output::OutlineProbe::new(&scenario.mesh),
             name: file.into(),
             base: base.to_path_buf(),
             file: parsed,
-            mesh,
+            scenario,
             model,
             patterns,
         };
+        // Every pattern must resolve on this mesh.
         for p in &sweep.patterns {
             sweep
                 .model
@@ -797,29 +771,35 @@ impl Sweep {
         Ok(sweep)
     }
 
+    /// The simulated time of every pattern, s.
+    pub fn duration_s(&self) -> f64 {
+        self.scenario.duration_s
+    }
+
     /// A pattern's activation curves.
     pub fn pattern(&self, p: &PatternLevels) -> Pattern {
         p.levels
             .iter()
             .filter(|(_, l)| *l > 0.0)
             .map(|(m, l)| {
-                let curve = match self.file.activation.kind.as_str() {
+                let curve = match self.file.curve.as_str() {
                     "ramp" => ActivationCurve::Ramp {
                         level: *l,
                         start_s: 0.0,
-                        rise_s: self.file.activation.rise_s,
+                        rise_s: self.file.curve_params.rise_s,
                     },
                     _ => ActivationCurve::Constant {
                         level: *l,
                         start_s: 0.0,
                     },
                 };
-                let curve = match &self.file.activation_dynamics {
-                    Some(d) => d.activation_curve(&[curve], self.file.model.duration_s),
+                let curve = match &self.scenario.activation_dynamics {
+                    Some(d) => d.activation_curve(&[curve], self.duration_s()),
                     None => curve,
                 };
                 (MuscleName::parse(m).expect("checked"), curve)
             })
+            .chain(self.scenario.config.activations.iter().cloned())
             .collect()
     }
 
@@ -828,7 +808,7 @@ impl Sweep {
         let dir = options
             .out_dir
             .clone()
-            .unwrap_or_else(|| self.base.join(&self.file.output.dir));
+            .unwrap_or_else(|| self.base.join(&self.file.dir));
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
         let stem = format!(
             "rows{}",
@@ -917,7 +897,7 @@ impl Sweep {
             "total_patterns": self.patterns.len(),
             "shard": options.shard.map(|s| format!("{}/{}", s.k, s.n)),
             "patterns_in_shard": in_shard.len(),
-            "duration_s": self.file.model.duration_s,
+            "duration_s": self.duration_s(),
         });
         let mpath = dir.join(format!(
             "manifest{}.json",
@@ -942,7 +922,7 @@ impl Sweep {
             )
             .unwrap(),
         );
-        let duration = self.file.model.duration_s;
+        let duration = self.duration_s();
         let start = std::time::Instant::now();
         let failed = std::sync::atomic::AtomicUsize::new(0);
         let emit = |p: &PatternLevels,
@@ -966,7 +946,7 @@ impl Sweep {
             if err.is_some() {
                 failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
-            if self.file.output.vtu {
+            if self.file.settings.vtu {
                 self.write_vtu(&dir, p.id, u, outputs)?;
             }
             writer
@@ -977,51 +957,24 @@ impl Sweep {
             Ok(())
         };
         let backend = options.backend.describe();
-        match &options.backend {
-            Backend::Gpu(ctx) => {
-                for batch in todo.chunks(self.file.output.batch_size) {
-                    let patterns: Vec<Pattern> = batch.iter().map(|p| self.pattern(p)).collect();
-                    let mut sim =
-                        GpuSimulation::new(ctx, &self.model, &patterns, &BatchOptions::default())?;
-                    sim.advance_to(duration)?;
-                    let us = sim.displacements()?;
-                    let outs = sim.element_outputs()?;
-                    for (k, p) in batch.iter().enumerate() {
-                        let err = sim.pattern_error(k);
-                        let simulated = match err {
-                            Some(SolverError::ElementInverted { time_s, .. })
-                            | Some(SolverError::Diverged { time_s, .. }) => *time_s,
-                            _ => duration,
-                        };
-                        emit(p, &us[k], &outs[k], err, simulated, &backend)?;
-                    }
-                }
-            }
-            Backend::Cpu => {
-                use rayon::prelude::*;
-                todo.par_iter()
-                    .with_max_len(1)
-                    .try_for_each(|p| -> Result<(), SweepError> {
-                        let model = self
-                            .model
-                            .with_activations(&self.pattern(p))
-                            .map_err(crate::Error::from)?;
-                        let mut sim = Simulation::new(model).map_err(crate::Error::from)?;
-                        let result = sim.advance_to(duration);
-                        let mut outs = Vec::new();
-                        sim.element_outputs(&mut outs);
-                        let err = result.err();
-                        emit(
-                            p,
-                            &sim.state.u,
-                            &outs,
-                            err.as_ref(),
-                            sim.state.time,
-                            &backend,
-                        )
-                    })?;
-            }
-        }
+        let patterns: Vec<Pattern> = todo.iter().map(|p| self.pattern(p)).collect();
+        batch::run_patterns(
+            &self.model,
+            &patterns,
+            &options.backend,
+            duration,
+            self.file.settings.batch_size as usize,
+            &|end: batch::PatternEnd| -> Result<(), SweepError> {
+                emit(
+                    todo[end.index],
+                    end.u,
+                    end.outputs,
+                    end.error,
+                    end.simulated_s,
+                    &backend,
+                )
+            },
+        )?;
         bar.finish_and_clear();
         let wall = start.elapsed().as_secs_f64();
         let ran = todo.len();
@@ -1050,8 +1003,8 @@ impl Sweep {
         let frames = dir.join("frames");
         std::fs::create_dir_all(&frames).map_err(io(&frames))?;
         let path = frames.join(format!("pattern_{id:06}.vtu"));
-        crate::output::write_frame_of(&path, &self.mesh, &self.mesh.nodes, u, outputs)
-            .map_err(io(&path))
+        let mesh = &self.scenario.mesh;
+        crate::output::write_frame_of(&path, mesh, &mesh.nodes, u, outputs).map_err(io(&path))
     }
 }
 
@@ -1115,4 +1068,13 @@ pub fn merge(dir: &Path, out: &Path) -> Result<MergeReport, SweepError> {
         rows_jsonl: out.join("rows.jsonl"),
         rows_csv: out.join("rows.csv"),
     })
+}
+
+/// The parameter sets of a sweep file's own tables, by section, for the
+/// registry's documentation.
+pub fn parameter_sets() -> Vec<(&'static str, Vec<Box<dyn crate::params::ParamSet>>)> {
+    vec![
+        ("patterns", vec![Box::new(CurveParams::default())]),
+        ("sweep", vec![Box::new(SweepParams::default())]),
+    ]
 }

@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use glossa::mesh::Obstacle;
-use glossa::solver::Model;
+use glossa::model::Model;
 
 /// A rigid square floor 20 cm wide in the plane z = 0, its normal +z
 /// (a block resting on it at z >= 0 is outside), 5 mm thick.
@@ -30,4 +30,42 @@ pub fn mean_x_displacement(model: &Model, u: &[[f64; 3]]) -> f64 {
         .map(|(u, m)| u[0] * m)
         .sum::<f64>()
         / model.total_mass()
+}
+
+/// Set (to 1) where every test must run: CI installs a software Vulkan
+/// driver, so a test that finds no wgpu adapter there is a failure, not a
+/// skip.
+pub const REQUIRE_ADAPTER_ENV: &str = "GLOSSA_REQUIRE_ADAPTER";
+
+/// Set (to 1) where the shared data must be present: CI has
+/// ../shared/data, so a test that finds it missing there is a failure.
+pub const REQUIRE_DATA_ENV: &str = "GLOSSA_REQUIRE_DATA";
+
+fn required(var: &str) -> bool {
+    std::env::var(var).is_ok_and(|v| v.trim() == "1")
+}
+
+/// A test that cannot run without a wgpu adapter: prints
+/// `SKIPPED (no wgpu adapter): NAME` and returns, or, with
+/// `GLOSSA_REQUIRE_ADAPTER=1`, fails naming the test and why.
+pub fn skip_without_adapter(name: &str, why: &str) {
+    if required(REQUIRE_ADAPTER_ENV) {
+        panic!("{name} needs a wgpu adapter and found none ({REQUIRE_ADAPTER_ENV}=1): {why}");
+    }
+    eprintln!("SKIPPED (no wgpu adapter): {name}: {why}");
+    println!("SKIPPED (no wgpu adapter): {name}");
+}
+
+/// A test that cannot run without the shared data at `path`: prints
+/// `SKIPPED (no data): NAME` and returns, or, with `GLOSSA_REQUIRE_DATA=1`,
+/// fails naming the test and the missing path.
+pub fn skip_without_data(name: &str, path: &std::path::Path) {
+    if required(REQUIRE_DATA_ENV) {
+        panic!(
+            "{name} needs {} and it is missing ({REQUIRE_DATA_ENV}=1)",
+            path.display()
+        );
+    }
+    eprintln!("SKIPPED (no data): {name}: {} not found", path.display());
+    println!("SKIPPED (no data): {name}: {} not found", path.display());
 }

@@ -1,5 +1,6 @@
-//! The CPU backend: one module per pass, each named as the WGSL pass it
-//! mirrors (`shaders/<pass>.wgsl`).
+//! The CPU backend: one module per pass ([`passes`]), each named as the
+//! WGSL pass it mirrors (`shaders/passes/<pass>.wgsl`), and the
+//! [`Simulation`] that owns a state and steps it with them.
 //!
 //! A step is:
 //! 1. [`element_forces`]: per element, the deformation gradient, the Yeoh and
@@ -15,8 +16,8 @@
 //! [`element_outputs`] evaluates the stress and strain fields and energies.
 //!
 //! Each pass runs on the thread pool as one parallel loop
-//! (`Simulation::step`), or, for many steps at once
-//! (`Simulation::advance_to`), on a [`team`] of threads that claim its work
+//! ([`Simulation::step`]), or, for many steps at once
+//! ([`Simulation::advance_to`]), on a [`team`] of threads that claim its work
 //! items and meet at a barrier between passes. Both call the same
 //! per-range functions ([`element_forces::element_forces_range`],
 //! [`node_update::node_update_range`]), so the results are the same to the
@@ -33,13 +34,11 @@
 //! 1.0 ms and the node pass from 365 to 268 us on one thread, with
 //! bit-identical results (BENCHMARKS.md).
 
-pub mod element_forces;
-pub mod element_outputs;
-pub mod node_update;
-pub mod stable_time_step;
+pub mod passes;
+pub mod simulation;
 pub mod team;
 
-use glam::{DMat3, DVec3};
+pub use simulation::{Simulation, State};
 
 /// Below this many items a pass runs on the calling thread: waking the
 /// thread pool costs more than a few thousand items of work.
@@ -49,31 +48,4 @@ pub const PARALLEL_THRESHOLD: usize = 4096;
 #[inline]
 pub fn parallel(n: usize) -> bool {
     n >= PARALLEL_THRESHOLD && rayon::current_num_threads() > 1
-}
-
-/// The mean deformation gradient F = I + sum_a u_a (x) B_a of element `e`
-/// and its rate Fdot = sum_a v_a (x) B_a.
-#[inline(always)]
-pub fn deformation_gradient(
-    conn: &[u32; 8],
-    b: &[[f64; 3]; 8],
-    u: &[[f64; 3]],
-    v: &[[f64; 3]],
-) -> (DMat3, DMat3) {
-    let mut f = DMat3::IDENTITY;
-    let mut f_dot = DMat3::ZERO;
-    for a in 0..8 {
-        let n = conn[a] as usize;
-        let ua = DVec3::from_array(u[n]);
-        let va = DVec3::from_array(v[n]);
-        let ba = b[a];
-        // outer(ua, ba): column j is ua * ba[j].
-        f.x_axis += ua * ba[0];
-        f.y_axis += ua * ba[1];
-        f.z_axis += ua * ba[2];
-        f_dot.x_axis += va * ba[0];
-        f_dot.y_axis += va * ba[1];
-        f_dot.z_axis += va * ba[2];
-    }
-    (f, f_dot)
 }

@@ -21,7 +21,7 @@
 //! [`super::node_update::node_update_range`]), each exactly once, so the
 //! results are the same to the bit whatever the number of threads.
 //!
-//! [`Simulation::advance_to`]: crate::solver::Simulation::advance_to
+//! [`Simulation::advance_to`]: crate::backend::cpu::Simulation::advance_to
 
 use std::cell::UnsafeCell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};

@@ -1,15 +1,18 @@
 //! The structs shared with WGSL: `#[repr(C)]` plain old data, each the twin
-//! of the struct of the same name in `shaders/common.wgsl`.
+//! of the struct of the same name in `shaders/common/structs.wgsl` or in a
+//! term's `shaders/terms/<term>.wgsl` (the terms' parameter twins are in
+//! their own modules, `src/terms/<term>.rs`).
 //!
-//! KEEP IN SYNC with shaders/common.wgsl: `tests/gpu.rs` checks every
+//! KEEP IN SYNC with the WGSL: `tests/gpu.rs` checks every
 //! member's offset and every struct's size against naga's reflection of the
 //! WGSL. Only 4-byte scalars and `vec4<f32>` members are used, so the WGSL
 //! layout rules (alignment of vec4 is 16) and C's agree once the structs are
 //! padded to 16 bytes.
 
+use crate::backend::cpu::passes::element_outputs::ElementOutputGpu;
 use bytemuck::{Pod, Zeroable};
 
-/// The uniforms of the whole run (binding 0).
+/// The counts of the model and the chunk, and the loads (`model`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct ModelParams {
@@ -24,53 +27,18 @@ pub struct ModelParams {
     pub history_stride: u32,
     /// Entries of `Model::fibres`.
     pub n_fibres: u32,
-    pub c10: f32,
-    pub c20: f32,
-    pub c30: f32,
-    pub kappa: f32,
-    pub density: f32,
-    /// `Model::hourglass_coefficient_mu`, Pa.
-    pub hourglass_mu: f32,
-    pub alpha: f32,
-    pub safety: f32,
-    pub sigma_max: f32,
-    pub optimal_stretch: f32,
-    pub p1: f32,
-    pub p2: f32,
-    pub linear_stretch: f32,
-    /// Slope and intercept of the passive curve's linear part.
-    pub p3: f32,
-    pub p4: f32,
-    pub vmax: f32,
-    pub hill_k: f32,
-    pub f_ecc: f32,
-    /// k_e = (f_ecc - 1) k / (1 + k).
-    pub k_e: f32,
-    /// Mooney-Rivlin C01, Pa.
-    pub c01: f32,
+    /// `Model::has_friction()` as 0 or 1.
+    pub has_friction: u32,
+    pub density_kg_m3: f32,
+    pub damping_alpha_per_s: f32,
+    pub _pad0: u32,
     pub gravity_x: f32,
     pub gravity_y: f32,
     pub gravity_z: f32,
-    /// 1 + sum g_i (`PronySeries::instantaneous_factor`).
-    pub prony_factor: f32,
-    /// The Prony series: g_i and tau_i (s).
-    pub prony_g0: f32,
-    pub prony_g1: f32,
-    pub prony_g2: f32,
-    pub prony_tau0: f32,
-    pub prony_tau1: f32,
-    pub prony_tau2: f32,
-    /// `muscle::contractile_time_constant`, s.
-    pub ce_tau: f32,
-    /// sigma_max / eps_se, Pa.
-    pub se_modulus: f32,
-    /// `Model::has_friction()` as 0 or 1.
-    pub has_friction: u32,
-    pub _pad6: f32,
-    pub _pad7: f32,
+    pub _pad1: u32,
 }
 
-/// One step's uniforms (binding 1, at a dynamic offset).
+/// One step's uniforms (`step`, at a dynamic offset).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct StepParams {
@@ -87,7 +55,7 @@ pub struct StepParams {
     pub parity: u32,
 }
 
-/// Static data of one element (binding 2).
+/// Static data of one element (`elements`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct ElementData {
@@ -103,7 +71,7 @@ pub struct ElementData {
     pub _pad2: u32,
 }
 
-/// One fibre of an element (binding 3).
+/// One fibre of an element (`fibres`, shaders/terms/fibre.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Fibre {
@@ -113,7 +81,7 @@ pub struct Fibre {
     pub channel: u32,
 }
 
-/// Static data of one node (binding 7).
+/// Static data of one node (`nodes`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct NodeData {
@@ -133,8 +101,8 @@ pub struct NodeData {
     pub _pad1: u32,
 }
 
-/// One strand of an external muscle anchor on one node (binding 19): the
-/// resolved [`crate::solver::anchors::AnchorEntry`] with its anchor's
+/// One strand of an external muscle anchor on one node (`anchor_strands`, shaders/terms/anchors.wgsl): the
+/// resolved [`crate::terms::anchors::AnchorEntry`] with its anchor's
 /// point and channel copied in, so that the node pass reads one record.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -153,7 +121,7 @@ pub struct AnchorStrand {
     pub _pad1: u32,
 }
 
-/// An activation curve (binding 5): kind 0 constant, 1 ramp, 2 piecewise.
+/// An activation curve (`curves`, shaders/terms/activation.wgsl): kind 0 constant, 1 ramp, 2 piecewise.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Curve {
@@ -167,7 +135,7 @@ pub struct Curve {
     pub _pad1: u32,
 }
 
-/// A prescribed motion at one step (binding 11): rows of R - I with the
+/// A prescribed motion at one step (`motions`): rows of R - I with the
 /// translation in the fourth column, and the centre.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -178,7 +146,7 @@ pub struct Motion {
     pub centre: [f32; 4],
 }
 
-/// A signed-distance grid header (binding 9).
+/// A signed-distance grid header (`obstacles`, shaders/terms/contact.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Obstacle {
@@ -197,7 +165,7 @@ pub struct Obstacle {
     pub _pad2: u32,
 }
 
-/// A pattern's first failure (binding 16); `u32::MAX` is none.
+/// A pattern's first failure (`status`); `u32::MAX` is none.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Pod, Zeroable)]
 pub struct Status {
@@ -214,20 +182,6 @@ impl Status {
         diverged_step: u32::MAX,
         diverged_node: u32::MAX,
     };
-}
-
-/// Output fields of one element (binding 18).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct ElementOutput {
-    pub von_mises_strain: f32,
-    pub von_mises_stress: f32,
-    pub fibre_stretch: f32,
-    pub activation: f32,
-    pub jacobian: f32,
-    pub strain_energy: f32,
-    pub current_volume: f32,
-    pub hourglass_energy: f32,
 }
 
 /// A shared struct's WGSL name, size in bytes and (member, offset) pairs.
@@ -252,41 +206,14 @@ pub fn reflection() -> Vec<StructLayout> {
             n_motions,
             history_stride,
             n_fibres,
-            c10,
-            c20,
-            c30,
-            kappa,
-            density,
-            hourglass_mu,
-            alpha,
-            safety,
-            sigma_max,
-            optimal_stretch,
-            p1,
-            p2,
-            linear_stretch,
-            p3,
-            p4,
-            vmax,
-            hill_k,
-            f_ecc,
-            k_e,
-            c01,
+            has_friction,
+            density_kg_m3,
+            damping_alpha_per_s,
+            _pad0,
             gravity_x,
             gravity_y,
             gravity_z,
-            prony_factor,
-            prony_g0,
-            prony_g1,
-            prony_g2,
-            prony_tau0,
-            prony_tau1,
-            prony_tau2,
-            ce_tau,
-            se_modulus,
-            has_friction,
-            _pad6,
-            _pad7
+            _pad1
         }),
         layout!(StepParams {
             time,
@@ -371,15 +298,10 @@ pub fn reflection() -> Vec<StructLayout> {
             diverged_step,
             diverged_node
         }),
-        layout!(ElementOutput {
-            von_mises_strain,
-            von_mises_stress,
-            fibre_stretch,
-            activation,
-            jacobian,
-            strain_energy,
-            current_volume,
-            hourglass_energy
-        }),
+        (
+            "ElementOutput",
+            size_of::<ElementOutputGpu>(),
+            ElementOutputGpu::members(),
+        ),
     ]
 }

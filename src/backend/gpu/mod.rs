@@ -1,12 +1,18 @@
 //! The GPU backend: the solver's passes as WGSL compute shaders run through
 //! wgpu, in f32, for a batch of activation patterns at once.
 //!
-//! - [`context`]: adapter and device ([`GpuContext`]), `--backend
-//!   auto|gpu|cpu` ([`BackendChoice`], [`select_backend`]). Software
-//!   adapters (lavapipe, llvmpipe) only when asked for.
-//! - [`simulation`]: [`GpuSimulation`], B patterns advanced together.
+//! - [`context`]: adapter and device ([`GpuContext`]). Software adapters
+//!   (lavapipe, llvmpipe) only when asked for (the choice of a run's
+//!   backend is the driver's: [`crate::run::backend`]).
+//! - [`simulation`]: [`GpuSimulation`], B patterns advanced together:
+//!   the stepping, the readbacks, the single passes the tests compare.
+//! - [`buffers`]: the pipelines, the buffers and their bind groups.
+//! - [`pack`]: the model, the terms' parameters and the activation curves
+//!   as the records the WGSL reads.
 //! - [`layout`]: the `#[repr(C)]` twins of the WGSL structs.
-//! - [`shaders`]: the WGSL sources, `shaders/<pass>.wgsl` after `shaders/common.wgsl`.
+//! - [`shaders`], [`manifest`]: the WGSL sources, each pass assembled from
+//!   the files `shaders/passes.txt` lists; [`reflect`]: its bindings, read
+//!   from the WGSL with naga.
 //!
 //! Each pass is the twin of the CPU function of the same name in
 //! [`crate::backend::cpu`]; `tests/gpu.rs` compares them pass by pass.
@@ -16,14 +22,16 @@
 //! accuracy), and the volumetric and isochoric measures (J - 1, ln J,
 //! J^(-2/3) - 1, I1bar - 3) are formed from H = du/dX without cancellation.
 
+pub mod buffers;
 pub mod context;
 pub mod layout;
+pub mod manifest;
+pub mod pack;
+pub mod reflect;
 pub mod shaders;
 pub mod simulation;
 
-pub use context::{
-    select_backend, Backend, BackendChoice, GpuContext, GpuOptions, ALLOW_SOFTWARE_ENV,
-};
+pub use context::{GpuContext, GpuOptions, ALLOW_SOFTWARE_ENV};
 pub use simulation::{BatchOptions, GpuSimulation, Pattern};
 
 use std::time::Duration;
@@ -47,10 +55,8 @@ pub enum GpuError {
     Wgpu(String),
     #[error("the adapter's limits are too small: {0}")]
     Limits(String),
-    #[error("not supported by the GPU backend: {0}")]
-    Unsupported(String),
     #[error("invalid batch: {0}")]
     Config(String),
     #[error(transparent)]
-    Solver(#[from] crate::solver::SolverError),
+    Solver(#[from] crate::model::SolverError),
 }

@@ -1,10 +1,16 @@
-//! The WGSL sources of the compute passes, each assembled as the GPU backend
-//! and build.rs see it: `shaders/common.wgsl` followed by the pass.
+//! The WGSL sources of the compute passes, each assembled from the files
+//! that `shaders/passes.txt` lists for it, as build.rs assembles and
+//! validates them (the same parser, [`super::manifest`]).
 
-/// Shared structs, bindings, Yeoh and Hill-type laws, mat3 helpers.
-pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
+use super::manifest::{self, PassFiles};
 
-/// A compute pass: its name (= WGSL file stem = entry point = CPU twin module).
+include!(concat!(env!("OUT_DIR"), "/shader_files.rs"));
+
+/// The manifest of the passes, `shaders/passes.txt`.
+pub const MANIFEST: &str = include_str!("../../../shaders/passes.txt");
+
+/// A compute pass: its name (= its WGSL file `shaders/passes/<name>.wgsl`,
+/// its entry point and its CPU twin's module).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Pass {
     ElementForces,
@@ -31,18 +37,33 @@ impl Pass {
         }
     }
 
-    /// The pass's own WGSL.
-    pub fn pass_source(self) -> &'static str {
-        match self {
-            Pass::ElementForces => include_str!("../../../shaders/element_forces.wgsl"),
-            Pass::NodeUpdate => include_str!("../../../shaders/node_update.wgsl"),
-            Pass::StableTimeStep => include_str!("../../../shaders/stable_time_step.wgsl"),
-            Pass::ElementOutputs => include_str!("../../../shaders/element_outputs.wgsl"),
-        }
+    /// The files the pass is assembled from, in order (paths under
+    /// `shaders/` without `.wgsl`).
+    pub fn files(self) -> Vec<String> {
+        passes()
+            .into_iter()
+            .find(|p| p.pass == self.name())
+            .map(|p| p.files)
+            .unwrap_or_else(|| panic!("shaders/passes.txt lists no pass {}", self.name()))
     }
 
-    /// The module as compiled: common.wgsl, then the pass.
+    /// The module as compiled: its files in order.
     pub fn source(self) -> String {
-        format!("{COMMON}\n{}", self.pass_source())
+        manifest::assemble(&self.files(), |f| file(f).map(str::to_string))
+            .expect("build.rs checked every file of the manifest")
+            .0
     }
+}
+
+/// Every pass of the manifest (build.rs checked that it parses).
+pub fn passes() -> Vec<PassFiles> {
+    manifest::parse(MANIFEST).expect("build.rs checked the manifest")
+}
+
+/// The text of shader file `name` (a path under `shaders/` without `.wgsl`).
+pub fn file(name: &str) -> Option<&'static str> {
+    SHADER_FILES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
 }

@@ -1,0 +1,473 @@
+//! Penalty contact of tongue nodes with rigid obstacles.
+//!
+//! Each obstacle's signed distance is sampled once on a regular grid around
+//! it ([`DistanceGrid`]); a step then costs one trilinear lookup per node and
+//! obstacle, the same on the CPU and the GPU. A node at signed distance
+//! d < 0 (and d > -thickness) feels the force k_c (-d) n, n the grid's
+//! normalised distance gradient, with a per-node stiffness
+//! k_c = factor * m_a / dt^2 (see [`contact_stiffness`]): a fixed fraction
+//! of the node's own explicit stability limit 4 m / dt^2, so contact never
+//! sets the time step and penetrations recover within a few steps.
+//!
+//! # Coulomb friction
+//!
+//! Each obstacle has a friction coefficient mu_f ([`DistanceGrid::friction_coefficient`],
+//! set for all obstacles by [`ContactParams::friction_coefficient`],
+//! per obstacle by [`crate::model::Model::set_obstacle_friction`]; default 0,
+//! frictionless). The law is the regularised (penalty) Coulomb law with a
+//! stick/slip return map, the standard one of explicit codes. A node in
+//! contact with an obstacle carries a stick anchor a (a displacement, m),
+//! set to its displacement u when contact begins and forgotten when it ends.
+//! With n = grad d / |grad d| the unit normal, f_n = k_c (-d) >= 0 the
+//! normal force and k_t the tangential stiffness:
+//!
+//! ```text
+//! s       = (I - n n) (u - a)              tangential slip since sticking
+//! f_trial = -k_t s
+//! stick:  |f_trial| <= mu_f f_n  ->  f_t = f_trial                (a unchanged)
+//! slip:   |f_trial| >  mu_f f_n  ->  f_t = -mu_f f_n s / |s|,
+//!                                    a  <- u - (mu_f f_n / k_t) s / |s|
+//! ```
+//!
+//! so |f_t| <= mu_f f_n always, a sticking node creeps at most
+//! mu_f f_n / k_t (the regularisation), and a sliding one is opposed by
+//! mu_f f_n along its slip. The tangential stiffness is the normal one,
+//! k_t = k_c = factor * m / dt^2: it acts in the tangent plane, orthogonal
+//! to the normal spring, so the node's largest contact eigenvalue stays
+//! factor * m / dt^2, the same fraction of the explicit limit 4 m / dt^2 as
+//! frictionless contact (the time step is unchanged). The anchors are a
+//! flat array of one [f64; 3] per node and obstacle (NaN: not in contact),
+//! written only by the node's own update in the node pass (no atomics). With
+//! mu_f = 0 nothing is computed and the frictionless result is unchanged to
+//! the bit.
+//!
+//! The WGSL twin is `shaders/terms/contact.wgsl`.
+
+use crate::mesh::obstacle::{cross, dot, sub};
+use crate::mesh::{MeshError, Obstacle};
+use crate::params::Range;
+
+crate::parameters! {
+    /// Contact settings (scenario section `[contact]`).
+    pub struct ContactParams {
+        /// Whether the obstacles are in contact at all.
+        enabled: bool = true, unit "", range Range::FINITE,
+            source "on: the chapter's model has contact";
+        /// k_c = stiffness_factor * m / dt^2, dimensionless.
+        stiffness_factor: f64 = 0.2, unit "-", range Range::open_closed(0.0, 1.0),
+            source "glossa's choice: a fifth of a node's explicit limit 4 m / dt^2 (contact never sets the step)";
+        /// Spacing of the distance grids, m (trilinear interpolation is
+        /// exact for flat walls; the error on a wall of curvature radius R
+        /// is about h^2 / (8 R), 0.05 mm for R = 1 cm).
+        grid_spacing_m: f64 = 2e-3, unit "m", range Range::open(1e-5, 0.05),
+            source "glossa's choice: 0.05 mm of error on a 1 cm radius";
+        /// Coulomb friction coefficient mu_f of every obstacle (per
+        /// obstacle: [`crate::model::Model::set_obstacle_friction`]). The
+        /// law: this module's doc.
+        friction_coefficient: f64 = 0.0, unit "-", range Range::closed(0.0, 10.0),
+            source "0: frictionless, as the chapter", short "friction";
+    }
+}
+
+/// The most points a distance grid may hold (512 MB of f64; the default
+/// tongue's largest obstacle at the default 2 mm spacing has 1.6 x 10^5).
+/// Below 2^32, so that a point's index fits the grids' u32 arithmetic.
+pub const MAX_GRID_POINTS: usize = 64_000_000;
+
+/// A signed-distance field sampled on a regular grid.
+#[derive(Clone, Debug)]
+pub struct DistanceGrid {
+    pub name: String,
+    /// Position of grid point (0, 0, 0), m.
+    pub origin_m: [f64; 3],
+    /// Grid spacing, m.
+    pub spacing_m: f64,
+    /// Points per axis.
+    pub dims: [u32; 3],
+    /// Signed distances, m, x fastest.
+    pub distance_m: Vec<f64>,
+    /// Penetration depth beyond which a point is taken to be behind the surface.
+    pub thickness_m: f64,
+    /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
+    pub friction_coefficient: f64,
+}
+
+impl DistanceGrid {
+    /// Samples `obstacle` with spacing `h` over its bounding box grown by
+    /// its thickness plus `margin` on every side. Only grid points within
+    /// that band of some triangle are computed (each triangle visits the
+    /// points of its own grown box and keeps the nearest); points farther
+    /// than the band from every triangle hold +band, which is never contact.
+    ///
+    /// Refused, before anything is allocated, when the grid would hold more
+    /// than [`MAX_GRID_POINTS`] points (an obstacle written in millimetres
+    /// read as metres, or a tiny spacing): the message names the obstacle,
+    /// its size and the spacing.
+    pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> Result<DistanceGrid, MeshError> {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for v in &obstacle.vertices {
+            for i in 0..3 {
+                lo[i] = lo[i].min(v[i]);
+                hi[i] = hi[i].max(v[i]);
+            }
+        }
+        let pad = obstacle.thickness + margin;
+        let mut points = 1.0;
+        for i in 0..3 {
+            lo[i] -= pad;
+            hi[i] += pad;
+            points *= ((hi[i] - lo[i]) / h).ceil().max(1.0) + 1.0;
+        }
+        if !(points <= MAX_GRID_POINTS as f64) {
+            return Err(MeshError::Invalid {
+                file: obstacle.name.clone(),
+                message: format!(
+                    "obstacle '{}' spans {:.3} x {:.3} x {:.3} m: its distance grid at {} m spacing \
+                     would hold {points:.2e} points (at most {MAX_GRID_POINTS:.0e}); are its \
+                     coordinates in metres? (or raise contact.grid_spacing_m)",
+                    obstacle.name,
+                    hi[0] - lo[0] - 2.0 * pad,
+                    hi[1] - lo[1] - 2.0 * pad,
+                    hi[2] - lo[2] - 2.0 * pad,
+                    h
+                ),
+            });
+        }
+        let mut dims = [0u32; 3];
+        for i in 0..3 {
+            dims[i] = (((hi[i] - lo[i]) / h).ceil() as u32).max(1) + 1;
+        }
+        // Triangles with their unit normals and the grid ranges they touch.
+        struct Tri {
+            a: [f64; 3],
+            b: [f64; 3],
+            c: [f64; 3],
+            normal: [f64; 3],
+            /// Its edges on the sheet's open border (see
+            /// [`crate::mesh::obstacle`]: beside the border is outside).
+            open: [bool; 3],
+            range: [[u32; 2]; 3],
+        }
+        let mut tris = Vec::with_capacity(obstacle.triangles.len());
+        for (t, open) in obstacle.triangles.iter().zip(obstacle.open_edges()) {
+            let a = obstacle.vertices[t[0] as usize];
+            let b = obstacle.vertices[t[1] as usize];
+            let c = obstacle.vertices[t[2] as usize];
+            let normal = cross(sub(b, a), sub(c, a));
+            let len = dot(normal, normal).sqrt();
+            if len == 0.0 {
+                continue;
+            }
+            let mut range = [[0u32; 2]; 3];
+            for i in 0..3 {
+                let tmin = a[i].min(b[i]).min(c[i]) - pad;
+                let tmax = a[i].max(b[i]).max(c[i]) + pad;
+                range[i] = [
+                    ((tmin - lo[i]) / h).floor().max(0.0) as u32,
+                    (((tmax - lo[i]) / h).ceil().max(0.0) as u32).min(dims[i] - 1),
+                ];
+            }
+            tris.push(Tri {
+                a,
+                b,
+                c,
+                normal: [normal[0] / len, normal[1] / len, normal[2] / len],
+                open,
+                range,
+            });
+        }
+        // One z-slice of the grid per task: each keeps, per point, the
+        // signed distance of its nearest triangle within the band.
+        use rayon::prelude::*;
+        let slice = (dims[0] * dims[1]) as usize;
+        let mut distance_m = vec![pad; slice * dims[2] as usize];
+        distance_m
+            .par_chunks_mut(slice)
+            .enumerate()
+            .for_each(|(k, out)| {
+                let k = k as u32;
+                let mut best2 = vec![f64::INFINITY; slice];
+                for t in tris
+                    .iter()
+                    .filter(|t| t.range[2][0] <= k && k <= t.range[2][1])
+                {
+                    for j in t.range[1][0]..=t.range[1][1] {
+                        for i in t.range[0][0]..=t.range[0][1] {
+                            let p = [
+                                lo[0] + h * i as f64,
+                                lo[1] + h * j as f64,
+                                lo[2] + h * k as f64,
+                            ];
+                            let q =
+                                crate::mesh::obstacle::closest_point_on_triangle(p, t.a, t.b, t.c);
+                            let d = sub(p, q);
+                            let d2 = dot(d, d);
+                            let idx = (i + dims[0] * j) as usize;
+                            if d2 < best2[idx] && d2 <= pad * pad {
+                                best2[idx] = d2;
+                                let behind = dot(d, t.normal) < 0.0
+                                    && !crate::mesh::obstacle::on_open_edge(
+                                        q, t.a, t.b, t.c, t.open,
+                                    );
+                                let sign = if behind { -1.0 } else { 1.0 };
+                                out[idx] = sign * d2.sqrt();
+                            }
+                        }
+                    }
+                }
+            });
+        Ok(DistanceGrid {
+            name: obstacle.name.clone(),
+            origin_m: lo,
+            spacing_m: h,
+            dims,
+            distance_m,
+            thickness_m: obstacle.thickness,
+            friction_coefficient: 0.0,
+        })
+    }
+
+    fn at(&self, i: u32, j: u32, k: u32) -> f64 {
+        self.distance_m[(i + self.dims[0] * (j + self.dims[1] * k)) as usize]
+    }
+
+    /// Trilinear signed distance and its gradient at `p`; `None` outside the grid.
+    pub fn sample(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        self.sample_impl(p, false)
+    }
+
+    /// As [`DistanceGrid::sample`], but `None` also where the grid proves
+    /// the point at least a cell diagonal away from the surface (no contact).
+    #[inline(always)]
+    pub fn sample_near(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        self.sample_impl(p, true)
+    }
+
+    #[inline(always)]
+    fn sample_impl(&self, p: [f64; 3], near_only: bool) -> Option<(f64, [f64; 3])> {
+        let mut cell = [0u32; 3];
+        let mut w = [0.0; 3];
+        for a in 0..3 {
+            let s = (p[a] - self.origin_m[a]) / self.spacing_m;
+            if !(s >= 0.0) || s >= (self.dims[a] - 1) as f64 {
+                return None;
+            }
+            // s >= 0 here, so truncation is floor (without a libm call).
+            let c = (s as u32).min(self.dims[a] - 2);
+            cell[a] = c;
+            w[a] = s - c as f64;
+        }
+        let [i, j, k] = cell;
+        // The signed distance is 1-Lipschitz, so a corner farther than the
+        // cell diagonal from the surface proves the whole cell free: no
+        // contact, and no need of the other seven corners (most samples).
+        if near_only && self.at(i, j, k) > 1.8 * self.spacing_m {
+            return None;
+        }
+        let c = |di: u32, dj: u32, dk: u32| self.at(i + di, j + dj, k + dk);
+        let (wx, wy, wz) = (w[0], w[1], w[2]);
+        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+        let c00 = lerp(c(0, 0, 0), c(1, 0, 0), wx);
+        let c10 = lerp(c(0, 1, 0), c(1, 1, 0), wx);
+        let c01 = lerp(c(0, 0, 1), c(1, 0, 1), wx);
+        let c11 = lerp(c(0, 1, 1), c(1, 1, 1), wx);
+        let c0 = lerp(c00, c10, wy);
+        let c1 = lerp(c01, c11, wy);
+        let d = lerp(c0, c1, wz);
+        // Gradient of the trilinear interpolant.
+        let gx = lerp(
+            lerp(c(1, 0, 0) - c(0, 0, 0), c(1, 1, 0) - c(0, 1, 0), wy),
+            lerp(c(1, 0, 1) - c(0, 0, 1), c(1, 1, 1) - c(0, 1, 1), wy),
+            wz,
+        );
+        let gy = lerp(c10 - c00, c11 - c01, wz);
+        let gz = c1 - c0;
+        let inv_h = 1.0 / self.spacing_m;
+        Some((d, [gx * inv_h, gy * inv_h, gz * inv_h]))
+    }
+
+    /// The penalty force on a node at `p` with contact stiffness `k` (N/m),
+    /// and the penalty energy 1/2 k d^2. Zero when not penetrating.
+    #[inline(always)]
+    pub fn penalty_force(&self, p: [f64; 3], k: f64) -> ([f64; 3], f64) {
+        match self.sample_near(p) {
+            Some((d, g)) if d < 0.0 && d > -self.thickness_m => {
+                let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                if len == 0.0 {
+                    return ([0.0; 3], 0.0);
+                }
+                let s = -d * k / len;
+                ([g[0] * s, g[1] * s, g[2] * s], 0.5 * k * d * d)
+            }
+            _ => ([0.0; 3], 0.0),
+        }
+    }
+}
+
+impl DistanceGrid {
+    /// The Coulomb friction force on a node at position `p` with
+    /// displacement `u` and contact stiffness `k` (normal and tangential),
+    /// updating its stick anchor `anchor` (NaN when not in contact; see the
+    /// module doc for the law). Zero, and the anchor forgotten, when the node
+    /// does not penetrate or the obstacle is frictionless.
+    pub fn friction_force(
+        &self,
+        p: [f64; 3],
+        u: [f64; 3],
+        k: f64,
+        anchor: &mut [f64; 3],
+    ) -> [f64; 3] {
+        let mu = self.friction_coefficient;
+        let contact = match self.sample_near(p) {
+            Some((d, g)) if mu > 0.0 && d < 0.0 && d > -self.thickness_m => {
+                let len = dot(g, g).sqrt();
+                (len > 0.0).then(|| (-d * k, [g[0] / len, g[1] / len, g[2] / len]))
+            }
+            _ => None,
+        };
+        let Some((f_n, n)) = contact else {
+            *anchor = [f64::NAN; 3];
+            return [0.0; 3];
+        };
+        if anchor[0].is_nan() {
+            *anchor = u;
+        }
+        let r = sub(u, *anchor);
+        let rn = dot(r, n);
+        let s = [r[0] - rn * n[0], r[1] - rn * n[1], r[2] - rn * n[2]];
+        let slip = dot(s, s).sqrt();
+        let cap = mu * f_n;
+        if k * slip <= cap {
+            return [-k * s[0], -k * s[1], -k * s[2]];
+        }
+        let t = [s[0] / slip, s[1] / slip, s[2] / slip];
+        let back = cap / k;
+        *anchor = [u[0] - back * t[0], u[1] - back * t[1], u[2] - back * t[2]];
+        [-cap * t[0], -cap * t[1], -cap * t[2]]
+    }
+}
+
+/// Per-node contact stiffness k_c = factor * m / dt^2, N/m.
+pub fn contact_stiffness(mass: f64, dt: f64, factor: f64) -> f64 {
+    factor * mass / (dt * dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2 x 2 cm square in the plane z = 0, facing +z.
+    fn floor() -> Obstacle {
+        Obstacle {
+            name: "floor".into(),
+            vertices: vec![
+                [-0.01, -0.01, 0.0],
+                [0.01, -0.01, 0.0],
+                [0.01, 0.01, 0.0],
+                [-0.01, 0.01, 0.0],
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            thickness: 0.005,
+        }
+    }
+
+    #[test]
+    fn an_obstacle_in_millimetres_is_refused_before_its_grid_is_allocated() {
+        let mut o = floor();
+        for v in &mut o.vertices {
+            for c in v.iter_mut() {
+                *c *= 1000.0;
+            }
+        }
+        let e = DistanceGrid::build(&o, 0.002, 0.004)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("obstacle 'floor' spans 20.000 x 20.000 x 0.000 m")
+                && e.contains("in metres")
+                && e.contains("contact.grid_spacing_m"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn grid_reproduces_a_plane() {
+        let o = floor();
+        let g = DistanceGrid::build(&o, 0.001, 0.001).unwrap();
+        let (d, n) = g.sample([0.0012, -0.0031, 0.0023]).unwrap();
+        assert!((d - 0.0023).abs() < 1e-9, "{d}");
+        assert!((n[2] - 1.0).abs() < 1e-6 && n[0].abs() < 1e-6);
+        let (f, e) = g.penalty_force([0.0, 0.0, -0.001], 100.0);
+        assert!((f[2] - 0.1).abs() < 1e-9 && e > 0.0);
+        let (f, _) = g.penalty_force([0.0, 0.0, 0.001], 100.0);
+        assert_eq!(f, [0.0; 3]);
+        assert!(g.sample([1.0, 0.0, 0.0]).is_none());
+    }
+
+    /// Past the open border of a sheet, on either side of its plane, is
+    /// outside: no grid cell there reads a penetration (before, the plane's
+    /// sign, extended past the border, read up to a thickness deep, and the
+    /// cells straddling that plane interpolated between the two signs).
+    #[test]
+    fn beside_an_open_border_is_outside() {
+        let o = floor();
+        let g = DistanceGrid::build(&o, 0.002, 0.004).unwrap();
+        let mut seen = 0;
+        for i in 0..40 {
+            for k in 0..40 {
+                // x from just past the border (x = 0.01) out to the band,
+                // z from 8 mm below the plane to 8 mm above.
+                let p = [
+                    0.0101 + 0.0001 * i as f64 * 1.7,
+                    0.003,
+                    -0.008 + 0.0004 * k as f64,
+                ];
+                if let Some((d, _)) = g.sample(p) {
+                    seen += 1;
+                    assert!(d > 0.0, "{p:?}: {d}");
+                    assert_eq!(g.penalty_force(p, 100.0).0, [0.0; 3]);
+                }
+            }
+        }
+        assert!(seen > 1000, "{seen}");
+        // Behind the sheet, well inside the border, is still contact.
+        let (d, _) = g.sample([0.0, 0.0, -0.002]).unwrap();
+        assert!((d + 0.002).abs() < 1e-9, "{d}");
+    }
+
+    #[test]
+    fn friction_sticks_below_the_cap_and_slides_above_it() {
+        let o = floor();
+        let mut g = DistanceGrid::build(&o, 0.001, 0.001).unwrap();
+        let k = 100.0;
+        let mut a = [f64::NAN; 3];
+        // Frictionless: nothing, and no anchor.
+        let f = g.friction_force([0.0, 0.0, -0.001], [0.0, 0.0, -0.001], k, &mut a);
+        assert_eq!(f, [0.0; 3]);
+        assert!(a[0].is_nan());
+        g.friction_coefficient = 0.5;
+        // Contact begins at u = (0, 0, -1 mm): f_n = 0.1 N, cap 0.05 N.
+        let u0 = [0.0, 0.0, -0.001];
+        assert_eq!(g.friction_force(u0, u0, k, &mut a), [0.0; 3]);
+        assert_eq!(a, u0);
+        // Slip of 0.3 mm in x: trial 0.03 N < cap, stick (spring force).
+        let u1 = [0.0003, 0.0, -0.001];
+        let f = g.friction_force(u1, u1, k, &mut a);
+        assert!(
+            (f[0] + 0.03).abs() < 1e-12 && f[1] == 0.0 && f[2].abs() < 1e-12,
+            "{f:?}"
+        );
+        assert_eq!(a, u0);
+        // 2 mm: trial 0.2 N > cap: slides, force -cap along the slip, anchor
+        // dragged to 0.5 mm behind the node.
+        let u2 = [0.002, 0.0, -0.001];
+        let f = g.friction_force(u2, u2, k, &mut a);
+        assert!((f[0] + 0.05).abs() < 1e-12, "{f:?}");
+        assert!((a[0] - 0.0015).abs() < 1e-12);
+        // Out of contact: the anchor is forgotten.
+        let u3 = [0.002, 0.0, 0.001];
+        assert_eq!(g.friction_force(u3, u3, k, &mut a), [0.0; 3]);
+        assert!(a[0].is_nan());
+    }
+}

@@ -1,0 +1,95 @@
+//! Stress and strain measures for output: Cauchy stress, von Mises stress,
+//! and the von Mises equivalent of the logarithmic (Hencky) strain. The
+//! WGSL twin is `shaders/terms/measures.wgsl`.
+
+use glam::DMat3;
+
+/// Cauchy stress sigma = P F^T / J.
+pub fn cauchy(first_piola: DMat3, f: DMat3) -> DMat3 {
+    first_piola * f.transpose() * (1.0 / f.determinant())
+}
+
+/// Von Mises stress sqrt(3/2 s:s) of a symmetric stress with deviator s, Pa.
+pub fn von_mises_stress(sigma: DMat3) -> f64 {
+    let s = symmetric_part(sigma);
+    let (xx, yy, zz) = (s.x_axis.x, s.y_axis.y, s.z_axis.z);
+    let (xy, yz, zx) = (s.y_axis.x, s.z_axis.y, s.x_axis.z);
+    (0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
+        + 3.0 * (xy * xy + yz * yz + zx * zx))
+        .max(0.0)
+        .sqrt()
+}
+
+fn symmetric_part(m: DMat3) -> DMat3 {
+    (m + m.transpose()) * 0.5
+}
+
+/// Eigenvalues of a symmetric 3x3 matrix, ascending (Smith 1961, the
+/// trigonometric closed form).
+pub fn symmetric_eigenvalues(m: DMat3) -> [f64; 3] {
+    let m = symmetric_part(m);
+    let (a11, a22, a33) = (m.x_axis.x, m.y_axis.y, m.z_axis.z);
+    let (a12, a23, a13) = (m.y_axis.x, m.z_axis.y, m.z_axis.x);
+    let p1 = a12 * a12 + a13 * a13 + a23 * a23;
+    let q = (a11 + a22 + a33) / 3.0;
+    let p2 = (a11 - q).powi(2) + (a22 - q).powi(2) + (a33 - q).powi(2) + 2.0 * p1;
+    if p2 <= 1e-300 {
+        return [a11, a22, a33].map(|v| v).into_sorted();
+    }
+    let p = (p2 / 6.0).sqrt();
+    let b = (m - DMat3::IDENTITY * q) * (1.0 / p);
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let e1 = q + 2.0 * p * phi.cos();
+    let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let e2 = 3.0 * q - e1 - e3;
+    [e3, e2, e1]
+}
+
+trait IntoSorted {
+    fn into_sorted(self) -> Self;
+}
+impl IntoSorted for [f64; 3] {
+    fn into_sorted(mut self) -> Self {
+        self.sort_by(|a, b| a.total_cmp(b));
+        self
+    }
+}
+
+/// Von Mises equivalent strain of the principal logarithmic strains
+/// e_i = ln(lambda_i) (lambda_i^2 the eigenvalues of C = F^T F), with the
+/// effective Poisson ratio 1/2 of an incompressible solid, as ANSYS reports it:
+/// e_eq = (2/3) sqrt(((e1 - e2)^2 + (e2 - e3)^2 + (e3 - e1)^2) / 2).
+/// In uniaxial incompressible stretch it equals |ln lambda|.
+pub fn von_mises_strain(f: DMat3) -> f64 {
+    let c = f.transpose() * f;
+    let ev = symmetric_eigenvalues(c);
+    let e = ev.map(|v| 0.5 * v.max(1e-300).ln());
+    (2.0 / 3.0)
+        * (0.5 * ((e[0] - e[1]).powi(2) + (e[1] - e[2]).powi(2) + (e[2] - e[0]).powi(2))).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn uniaxial_measures() {
+        let l: f64 = 1.5;
+        let f = DMat3::from_diagonal(DVec3::new(l, 1.0 / l.sqrt(), 1.0 / l.sqrt()));
+        assert!((von_mises_strain(f) - l.ln()).abs() < 1e-12);
+        let sigma = DMat3::from_diagonal(DVec3::new(100.0, 0.0, 0.0));
+        assert!((von_mises_stress(sigma) - 100.0).abs() < 1e-12);
+        let ev = symmetric_eigenvalues(DMat3::from_cols(
+            DVec3::new(2.0, 1.0, 0.0),
+            DVec3::new(1.0, 2.0, 0.0),
+            DVec3::new(0.0, 0.0, 5.0),
+        ));
+        assert!(
+            (ev[0] - 1.0).abs() < 1e-12
+                && (ev[1] - 3.0).abs() < 1e-12
+                && (ev[2] - 5.0).abs() < 1e-12
+        );
+    }
+}
