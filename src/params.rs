@@ -559,7 +559,6 @@ pub fn markdown_table(section: &str, sets: &[&dyn ParamSet], out: &mut String) {
 /// `#[repr(C)]` f32 twin of the set that the term's WGSL declares under
 /// the same field names (padded to 16 bytes with `_pad` words, as the
 /// uniform layout wants), and `fn gpu(&self) -> NAME`.
-#[macro_export]
 macro_rules! parameters {
     (
         $(#[$meta:meta])*
@@ -573,7 +572,7 @@ macro_rules! parameters {
         }
         gpu $gpu:ident;
     ) => {
-        $crate::parameters! {
+        $crate::params::parameters! {
             $(#[$meta])*
             $vis struct $name {
                 $(
@@ -584,7 +583,7 @@ macro_rules! parameters {
                 )*
             }
         }
-        $crate::parameters!(@gpu $name, $gpu, $($field),*);
+        $crate::params::parameters!(@gpu $name, $gpu, $($field),*);
     };
     (
         $(#[$meta:meta])*
@@ -621,7 +620,7 @@ macro_rules! parameters {
                     $(
                         $crate::params::ParamSpec {
                             key: stringify!($field),
-                            short: $crate::parameters!(@short $($short)?),
+                            short: $crate::params::parameters!(@short $($short)?),
                             unit: $unit,
                             range: $range,
                             kind: <$ty as $crate::params::ParamValue>::KIND,
@@ -657,7 +656,7 @@ macro_rules! parameters {
         pub struct $gpu {
             $(pub $field: f32,)*
             /// Padding to a multiple of 16 bytes (the uniform layout).
-            pub _pad: [u32; $crate::parameters!(@pad $($field),*)],
+            pub _pad: [u32; $crate::params::parameters!(@pad $($field),*)],
         }
 
         impl $name {
@@ -682,11 +681,14 @@ macro_rules! parameters {
     };
 }
 
+/// The macro, at its module's path (`crate::params::parameters!`).
+pub(crate) use parameters;
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    crate::parameters! {
+    crate::params::parameters! {
         /// A set for the tests.
         pub struct Sample {
             /// A stiffness.
@@ -703,7 +705,7 @@ mod tests {
         }
     }
 
-    crate::parameters! {
+    crate::params::parameters! {
         /// A set with a GPU twin.
         pub struct Twin {
             /// a.

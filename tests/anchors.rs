@@ -5,10 +5,10 @@
 use glossa::backend::cpu::passes::node_update::model_anchor_force as anchor_force;
 use glossa::backend::cpu::Simulation;
 use glossa::mesh::{AnchorSpec, Mesh, MuscleSet};
+use glossa::model::SolverParams;
 use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::{Muscle, MuscleName};
 use glossa::terms::activation::ActivationCurve;
-use glossa::model::SolverParams;
 use glossa::terms::fibre::{self as muscle, FibreParams as MuscleParams};
 use std::collections::BTreeMap;
 

@@ -428,7 +428,12 @@ fn the_parameter_table_in_docs_is_current() {
         printed == written,
         "docs/parameters.md is not what `glossa params` prints: run `glossa params > docs/parameters.md`"
     );
-    for key in ["material.c10_pa", "muscle.sigma_max_pa", "solver.time_step.safety", "sweep.batch_size"] {
+    for key in [
+        "material.c10_pa",
+        "muscle.sigma_max_pa",
+        "solver.time_step.safety",
+        "sweep.batch_size",
+    ] {
         assert!(printed.contains(key), "{key} is not in the table");
     }
 }

@@ -70,27 +70,33 @@ fn every_pass_has_its_cpu_twin_and_its_wgsl_twin() {
         .collect();
     assert_eq!(rust, listed, "src/backend/cpu/passes/ and PASSES differ");
     assert_eq!(wgsl, listed, "shaders/passes/ and the CPU passes differ");
-    assert_eq!(manifest, listed, "shaders/passes.txt and the CPU passes differ");
+    assert_eq!(
+        manifest, listed,
+        "shaders/passes.txt and the CPU passes differ"
+    );
     assert_eq!(gpu, listed, "the GPU's Pass and the CPU passes differ");
 }
 
 #[test]
 fn each_pass_file_says_whose_twin_it_is() {
     for pass in glossa::backend::cpu::passes::PASSES {
-        let wgsl = std::fs::read_to_string(root().join(format!("shaders/passes/{pass}.wgsl"))).unwrap();
+        let wgsl =
+            std::fs::read_to_string(root().join(format!("shaders/passes/{pass}.wgsl"))).unwrap();
         assert!(
             wgsl.contains(&format!("src/backend/cpu/passes/{pass}.rs")),
             "shaders/passes/{pass}.wgsl does not name its CPU twin"
         );
         let rust =
-            std::fs::read_to_string(root().join(format!("src/backend/cpu/passes/{pass}.rs"))).unwrap();
+            std::fs::read_to_string(root().join(format!("src/backend/cpu/passes/{pass}.rs")))
+                .unwrap();
         assert!(
             rust.contains(&format!("shaders/passes/{pass}.wgsl")),
             "src/backend/cpu/passes/{pass}.rs does not name its WGSL twin"
         );
     }
     for term in glossa::terms::TERMS {
-        let wgsl = std::fs::read_to_string(root().join(format!("shaders/terms/{term}.wgsl"))).unwrap();
+        let wgsl =
+            std::fs::read_to_string(root().join(format!("shaders/terms/{term}.wgsl"))).unwrap();
         assert!(
             wgsl.contains("src/terms/"),
             "shaders/terms/{term}.wgsl does not name its Rust twin"

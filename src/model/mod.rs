@@ -34,7 +34,7 @@ use crate::terms::fibre::FibreParams;
 use crate::terms::hourglass::{self, HourglassParams};
 use boundary::{ProgressHistory, RigidMotion};
 
-crate::parameters! {
+crate::params::parameters! {
     /// The model's loads and damping (scenario section `[solver]`).
     pub struct SolverParams {
         /// Rayleigh mass-proportional damping alpha, 1/s (C = alpha M).
@@ -46,7 +46,7 @@ crate::parameters! {
     }
 }
 
-crate::parameters! {
+crate::params::parameters! {
     /// Time-step control (scenario section `[solver.time_step]`).
     pub struct TimeStepParams {
         /// dt = safety * (critical step): the critical step is the

@@ -13,7 +13,7 @@ use crate::terms::volumetric::{self, VolumetricParams};
 use crate::terms::yeoh::{self, YeohParams};
 use glam::DMat3;
 
-crate::parameters! {
+crate::params::parameters! {
     /// The tissue's mass (scenario section `[material]`).
     pub struct MassParams {
         /// Density, kg/m^3.

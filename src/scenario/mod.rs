@@ -118,7 +118,7 @@ pub enum ScenarioError {
     },
 }
 
-crate::parameters! {
+crate::params::parameters! {
     /// The run's length (scenario section `[solver]`).
     pub struct RunParams {
         /// Simulated time, s.
@@ -127,7 +127,7 @@ crate::parameters! {
     }
 }
 
-crate::parameters! {
+crate::params::parameters! {
     /// What a run writes (scenario section `[output]`, besides its `dir`).
     pub struct OutputParams {
         /// Time between .vtu frames, s (a frame is also written at t = 0

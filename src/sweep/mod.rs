@@ -92,7 +92,7 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     }
 }
 
-crate::parameters! {
+crate::params::parameters! {
     /// A sweep's own settings (table `[sweep]`, besides its `dir`).
     pub struct SweepParams {
         /// Write each pattern's final state as `frames/pattern_NNNNNN.vtu`,
@@ -104,7 +104,7 @@ crate::parameters! {
     }
 }
 
-crate::parameters! {
+crate::params::parameters! {
     /// How a pattern's level becomes an activation curve (table
     /// `[patterns]`, with `curve = "constant" | "ramp"`).
     pub struct CurveParams {

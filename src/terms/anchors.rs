@@ -35,7 +35,7 @@
 //!
 //! [`AnchorSpec`] is the mesh-level description (which muscle, where the
 //! anchor is, which node set it pulls, F_max; [`crate::mesh::AnchorSpec`]);
-//! [`crate::model::Model::set_anchors`]
+//! `model::Model::set_anchors`
 //! resolves a list of them into an [`AnchorTable`]: the anchors, and a flat
 //! per-node table of (anchor index, force share, rest length) entries that
 //! the node pass reads (`node_update`, the term `anchor_force`).
@@ -52,7 +52,7 @@ use crate::muscle_names::MuscleName;
 pub struct Anchor {
     pub muscle: MuscleName,
     pub position_m: [f64; 3],
-    /// The activation channel (index into [`crate::model::Model::channels`]).
+    /// The activation channel (index into the model's channels).
     pub channel: u32,
     pub max_force_n: f64,
 }

@@ -13,7 +13,7 @@
 //!
 //! Each obstacle has a friction coefficient mu_f ([`DistanceGrid::friction_coefficient`],
 //! set for all obstacles by [`ContactParams::friction_coefficient`],
-//! per obstacle by [`crate::model::Model::set_obstacle_friction`]; default 0,
+//! per obstacle by `model::Model::set_obstacle_friction`; default 0,
 //! frictionless). The law is the regularised (penalty) Coulomb law with a
 //! stick/slip return map, the standard one of explicit codes. A node in
 //! contact with an obstacle carries a stick anchor a (a displacement, m),
@@ -47,7 +47,7 @@ use crate::mesh::obstacle::{cross, dot, sub};
 use crate::mesh::{MeshError, Obstacle};
 use crate::params::Range;
 
-crate::parameters! {
+crate::params::parameters! {
     /// Contact settings (scenario section `[contact]`).
     pub struct ContactParams {
         /// Whether the obstacles are in contact at all.
@@ -62,7 +62,7 @@ crate::parameters! {
         grid_spacing_m: f64 = 2e-3, unit "m", range Range::open(1e-5, 0.05),
             source "glossa's choice: 0.05 mm of error on a 1 cm radius";
         /// Coulomb friction coefficient mu_f of every obstacle (per
-        /// obstacle: [`crate::model::Model::set_obstacle_friction`]). The
+        /// obstacle: `model::Model::set_obstacle_friction`). The
         /// law: this module's doc.
         friction_coefficient: f64 = 0.0, unit "-", range Range::closed(0.0, 10.0),
             source "0: frictionless, as the chapter", short "friction";

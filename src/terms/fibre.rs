@@ -61,7 +61,7 @@
 use crate::params::Range;
 use glam::{DMat3, DVec3};
 
-crate::parameters! {
+crate::params::parameters! {
     /// Parameters of the Hill-type fibre (scenario section `[muscle]`).
     pub struct FibreParams {
         /// Maximal isometric stress sigma_max, Pa: the maximum active

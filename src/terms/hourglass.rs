@@ -30,7 +30,7 @@ use glam::{DMat3, DVec3};
 /// The bending factor 32/5 of the stiffness (see the module doc).
 pub const HOURGLASS_BENDING_FACTOR: f64 = 32.0 / 5.0;
 
-crate::parameters! {
+crate::params::parameters! {
     /// The hourglass stiffness (scenario section `[solver]`).
     pub struct HourglassParams {
         /// c_hg: the stiffness as a fraction of the value that makes a

@@ -1,5 +1,5 @@
 //! The physics terms: each law of the model in one module, with its
-//! parameters ([`crate::parameters!`]: unit, range, default and source) and
+//! parameters (`params::parameters!`: unit, range, default and source) and
 //! its f64 law, beside its f32 WGSL twin `shaders/terms/<term>.wgsl`.
 //!
 //! - [`yeoh`]: the isochoric passive tissue, Yeoh with a Mooney C01 term
@@ -16,7 +16,7 @@
 //!   dynamics;
 //! - [`measures`]: the stress and strain measures of the outputs.
 //!
-//! The passes (`crate::backend::cpu::passes` and `shaders/passes/`) call
+//! The passes (`src/backend/cpu/passes/` and `shaders/passes/`) call
 //! these laws; a term has no knowledge of the model or of a backend.
 
 pub mod activation;

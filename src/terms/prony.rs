@@ -33,7 +33,7 @@ pub const MAX_PRONY_TERMS: usize = 3;
 /// Floats of internal variables per material point: S_iso and each Q_i.
 pub const HISTORY_STRIDE: usize = 6 * (1 + MAX_PRONY_TERMS);
 
-crate::parameters! {
+crate::params::parameters! {
     /// A Prony series (scenario section `[material.prony]`): relative
     /// moduli g_i and relaxation times tau_i. Terms with g_i = 0 are
     /// inactive; by default there are none (purely elastic tissue).

@@ -14,7 +14,7 @@
 use crate::params::Range;
 use glam::DMat3;
 
-crate::parameters! {
+crate::params::parameters! {
     /// The bulk modulus of the volumetric penalty (scenario section
     /// `[material]`).
     pub struct VolumetricParams {

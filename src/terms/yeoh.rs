@@ -23,7 +23,7 @@ use crate::element::{inverse_transpose_and_det, trace_ftf};
 use crate::params::Range;
 use glam::DMat3;
 
-crate::parameters! {
+crate::params::parameters! {
     /// The Yeoh (and Mooney C01) coefficients of the passive tissue
     /// (scenario section `[material]`).
     pub struct YeohParams {

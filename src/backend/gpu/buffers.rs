@@ -8,11 +8,11 @@
 //! at a dynamic offset, one 256-byte slot per step of a submitted block.
 
 use super::layout::{self, StepParams};
-use crate::backend::cpu::passes::element_outputs::ElementOutputGpu;
 use super::pack::{self, CurveTables, StaticData};
 use super::reflect::{self, Binding, BindingKind};
 use super::shaders::Pass;
 use super::{GpuContext, GpuError};
+use crate::backend::cpu::passes::element_outputs::ElementOutputGpu;
 use crate::model::Model;
 use crate::terms::activation::ActivationCurve;
 use wgpu::util::DeviceExt;
@@ -386,11 +386,7 @@ impl Chunk {
             u_err: state(device, "u_err", &tile(&u0_err)),
             v: state(device, "v", &vec![0.0; batch * n * 3]),
             forces: zeroed(device, "forces", batch * e * 96),
-            outputs: zeroed(
-                device,
-                "outputs",
-                batch * e * size_of::<ElementOutputGpu>(),
-            ),
+            outputs: zeroed(device, "outputs", batch * e * size_of::<ElementOutputGpu>()),
             // Rest internal variables (zero) in both halves.
             history: state(device, "history", &vec![0.0; 2 * batch * e * stride]),
             fibre_rate: state(

@@ -3,7 +3,7 @@
 //!
 //! - [`context`]: adapter and device ([`GpuContext`]). Software adapters
 //!   (lavapipe, llvmpipe) only when asked for (the choice of a run's
-//!   backend is the driver's: [`crate::run::backend`]).
+//!   backend is the driver's: `run::backend`).
 //! - [`simulation`]: [`GpuSimulation`], B patterns advanced together:
 //!   the stepping, the readbacks, the single passes the tests compare.
 //! - [`buffers`]: the pipelines, the buffers and their bind groups.

@@ -586,7 +586,8 @@ impl GpuSimulation {
         let mut out = Vec::with_capacity(self.patterns);
         for k in 0..self.chunks.len() {
             let (ob, batch) = (self.chunks[k].outputs.clone(), self.chunks[k].batch);
-            let bytes = self.read_back(&ob, 0, (batch * e * size_of::<ElementOutputGpu>()) as u64)?;
+            let bytes =
+                self.read_back(&ob, 0, (batch * e * size_of::<ElementOutputGpu>()) as u64)?;
             let o: &[ElementOutputGpu] = bytemuck::cast_slice(&bytes);
             for b in 0..batch {
                 out.push(o[b * e..(b + 1) * e].iter().map(|x| x.to_f64()).collect());

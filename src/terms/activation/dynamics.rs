@@ -42,7 +42,7 @@ pub const SUBSTEP_S: f64 = KNOT_SPACING_S / 8.0;
 /// Range of both time constants, s: from 0.1 ms (a near step) to 1 s.
 pub const TIME_CONSTANT_RANGE_S: (f64, f64) = (1e-4, 1.0);
 
-crate::parameters! {
+crate::params::parameters! {
     /// The two time constants of the first-order law (scenario section
     /// `[activation_dynamics]`).
     pub struct ActivationDynamics {
