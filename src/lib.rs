@@ -9,6 +9,7 @@
 //! Layout, in layers that import downward only:
 //!
 //! 1. Physics: [`params`] (the parameter registry), [`muscle_names`],
+//!    [`geometry`] (rigid poses),
 //!    [`mesh`] (meshes, readers, writers, validation, the tongue
 //!    generator), [`element`] (the hex8 element and its kinematics),
 //!    [`terms`] (each law with its parameters, beside its WGSL twin),
@@ -33,6 +34,7 @@ pub mod backend;
 pub mod calibrate;
 pub mod element;
 pub mod error;
+pub mod geometry;
 pub mod mesh;
 pub mod model;
 pub mod muscle_names;

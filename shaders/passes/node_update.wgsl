@@ -43,7 +43,7 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (model.n_obstacles > 0u && (nd.constraint & 0x80u) != 0u) {
         let x = x0 + un;
         for (var o = 0u; o < model.n_obstacles; o++) {
-            fe += penalty_force(obstacles[o], x, nd.contact_k);
+            fe += penalty_force_at(obstacles[o], obstacle_pose(obstacles[o]), x, nd.contact_k);
         }
     }
     if (nd.anchor_count > 0u) {
@@ -57,7 +57,7 @@ fn node_update(@builtin(global_invocation_id) gid: vec3<u32>) {
         let sbase = (b * model.n_nodes + n) * model.n_obstacles;
         for (var o = 0u; o < model.n_obstacles; o++) {
             var a = stick[sbase + o];
-            fe += friction_force(obstacles[o], x, uc, nd.contact_k, &a);
+            fe += friction_force_at(obstacles[o], obstacle_pose(obstacles[o]), x, x0, uc, nd.contact_k, &a);
             stick[sbase + o] = a;
         }
     }

@@ -15,7 +15,8 @@ struct Obstacle {
     thickness: f32,
     // Coulomb friction coefficient mu_f (0: frictionless).
     friction: f32,
-    _pad1: u32,
+    // The prescribed motion the obstacle moves with (NONE: it stands still).
+    motion: u32,
     _pad2: u32,
 }
 
@@ -118,4 +119,49 @@ fn friction_force(o: Obstacle, x: vec3<f32>, un: vec3<f32>, k: f32, anchor: ptr<
     let t = s / slip;
     *anchor = vec4<f32>(un - t * (cap / k), 1.0);
     return t * (-cap);
+}
+
+// Where a moving obstacle stands during the step: its motion at t(n+1),
+// the slot of `motions` the prescribed nodes read (as the CPU's
+// NodeFactors::poses). A point at rest X is at x = c + R (X - c) + d.
+struct Pose {
+    moving: bool,
+    // R, by columns.
+    r: mat3x3<f32>,
+    c: vec3<f32>,
+    d: vec3<f32>,
+}
+
+fn obstacle_pose(o: Obstacle) -> Pose {
+    if (o.motion == NONE) {
+        return Pose(false, identity3(), vec3<f32>(0.0), vec3<f32>(0.0));
+    }
+    let mo = motions[step.motion_base + o.motion];
+    // The rows of R - I are r0, r1, r2 (xyz), the translation in w.
+    let rows = transpose(mat3x3<f32>(mo.r0.xyz, mo.r1.xyz, mo.r2.xyz)) + identity3();
+    return Pose(true, rows, mo.centre.xyz, vec3<f32>(mo.r0.w, mo.r1.w, mo.r2.w));
+}
+
+// The rest-frame position of x: X = c + R^T (x - c - d).
+fn pose_to_rest(p: Pose, x: vec3<f32>) -> vec3<f32> {
+    return p.c + transpose(p.r) * (x - p.c - p.d);
+}
+
+// penalty_force with the obstacle at its pose (DistanceGrid::penalty_force_at).
+fn penalty_force_at(o: Obstacle, p: Pose, x: vec3<f32>, k: f32) -> vec3<f32> {
+    if (!p.moving) {
+        return penalty_force(o, x, k);
+    }
+    return p.r * penalty_force(o, pose_to_rest(p, x), k);
+}
+
+// friction_force with the obstacle at its pose, for a node at x with
+// reference position x0 and displacement un (DistanceGrid::friction_force_at):
+// the displacement is taken in the obstacle's frame, u_o = X_o - x0.
+fn friction_force_at(o: Obstacle, p: Pose, x: vec3<f32>, x0: vec3<f32>, un: vec3<f32>, k: f32, anchor: ptr<function, vec4<f32>>) -> vec3<f32> {
+    if (!p.moving) {
+        return friction_force(o, x, un, k, anchor);
+    }
+    let rest = pose_to_rest(p, x);
+    return p.r * friction_force(o, rest, rest - x0, k, anchor);
 }

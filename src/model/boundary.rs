@@ -1,5 +1,10 @@
-//! Boundary conditions on node sets: fixed, or moved rigidly.
+//! Boundary conditions on node sets: fixed, or moved rigidly, by a ramp
+//! ([`RigidMotion`], its progress optionally driven by a
+//! [`ProgressHistory`]) or along a measured path ([`RigidTrajectory`]: the
+//! jaw of an articulography recording). A moving obstacle follows one of
+//! these motions ([`RigidPose`]).
 
+pub use crate::geometry::{rotation_matrix, RigidPose};
 use serde::{Deserialize, Serialize};
 
 /// The largest translation of a prescribed motion along each axis, m.
@@ -32,7 +37,7 @@ fn default_axis() -> [f64; 3] {
 
 impl RigidMotion {
     /// Fraction of the motion done at time t.
-    fn progress(&self, t: f64) -> f64 {
+    pub fn progress(&self, t: f64) -> f64 {
         if self.duration_s <= 0.0 {
             return if t >= self.start_s { 1.0 } else { 0.0 };
         }
@@ -196,6 +201,149 @@ impl ProgressHistory {
     }
 }
 
+/// A rigid motion given along a path, as a measured jaw moves: at time
+/// `times_s[i]` the body has turned by the rotation vector `rotation_rad[i]`
+/// (axis times angle) about `centre_m` and moved by `translation_m[i]`;
+/// linear between the knots (in the rotation vector, exact for a fixed
+/// axis), held before the first and after the last.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigidTrajectory {
+    #[serde(default)]
+    pub centre_m: [f64; 3],
+    pub times_s: Vec<f64>,
+    pub rotation_rad: Vec<[f64; 3]>,
+    pub translation_m: Vec<[f64; 3]>,
+}
+
+impl RigidTrajectory {
+    /// The pose at time t.
+    pub fn at(&self, t: f64) -> RigidPose {
+        let ts = &self.times_s;
+        let (w, d) = if ts.is_empty() {
+            ([0.0; 3], [0.0; 3])
+        } else if t <= ts[0] {
+            (self.rotation_rad[0], self.translation_m[0])
+        } else if t >= ts[ts.len() - 1] {
+            let n = ts.len() - 1;
+            (self.rotation_rad[n], self.translation_m[n])
+        } else {
+            let k = ts.partition_point(|&x| x <= t);
+            let (t0, t1) = (ts[k - 1], ts[k]);
+            let f = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+            let lerp = |a: [f64; 3], b: [f64; 3]| {
+                [
+                    a[0] + f * (b[0] - a[0]),
+                    a[1] + f * (b[1] - a[1]),
+                    a[2] + f * (b[2] - a[2]),
+                ]
+            };
+            (
+                lerp(self.rotation_rad[k - 1], self.rotation_rad[k]),
+                lerp(self.translation_m[k - 1], self.translation_m[k]),
+            )
+        };
+        RigidPose {
+            rotation: rotation_matrix(w),
+            centre_m: self.centre_m,
+            translation_m: d,
+        }
+    }
+
+    /// Checks lengths, finiteness, increasing times and the bounds of a
+    /// [`RigidMotion`] (each translation at most [`MAX_TRANSLATION_M`], each
+    /// rotation at most 2 pi); the message names the fault.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.times_s.len();
+        if n == 0 || self.rotation_rad.len() != n || self.translation_m.len() != n {
+            return Err(format!(
+                "times_s, rotation_rad and translation_m must have the same, non-zero length ({}, {}, {})",
+                n,
+                self.rotation_rad.len(),
+                self.translation_m.len()
+            ));
+        }
+        let values = self
+            .times_s
+            .iter()
+            .chain(self.centre_m.iter())
+            .chain(self.rotation_rad.iter().flatten())
+            .chain(self.translation_m.iter().flatten());
+        if values.clone().any(|v| !v.is_finite()) {
+            return Err("every value must be finite".into());
+        }
+        if let Some(k) = (1..n).find(|&k| self.times_s[k] <= self.times_s[k - 1]) {
+            return Err(format!(
+                "times_s must increase: {} after {} at knot {}",
+                self.times_s[k],
+                self.times_s[k - 1],
+                k + 1
+            ));
+        }
+        if self
+            .translation_m
+            .iter()
+            .flatten()
+            .any(|t| t.abs() > MAX_TRANSLATION_M)
+        {
+            return Err(format!(
+                "translation_m must be at most {MAX_TRANSLATION_M} m along each axis"
+            ));
+        }
+        if self
+            .rotation_rad
+            .iter()
+            .any(|w| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() > std::f64::consts::TAU)
+        {
+            return Err("each rotation must be at most 2 pi rad".into());
+        }
+        Ok(())
+    }
+}
+
+/// How a node set (and the obstacles that go with it) is moved.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Motion {
+    /// A ramp to a final pose ([`RigidMotion`]), its progress optionally
+    /// driven by a [`ProgressHistory`].
+    Ramp(RigidMotion, Option<ProgressHistory>),
+    /// A path of poses ([`RigidTrajectory`]).
+    Path(RigidTrajectory),
+}
+
+impl Motion {
+    /// The pose at time t.
+    pub fn pose(&self, t: f64) -> RigidPose {
+        match self {
+            Motion::Ramp(m, progress) => {
+                let (rotation, translation_m) = match progress {
+                    Some(h) => m.at_progress(h.at(t)),
+                    None => m.at(t),
+                };
+                RigidPose {
+                    rotation,
+                    centre_m: m.centre_m,
+                    translation_m,
+                }
+            }
+            Motion::Path(p) => p.at(t),
+        }
+    }
+
+    /// The displacement at time t of the point at rest position `x`.
+    #[inline]
+    pub fn displacement(&self, x: [f64; 3], t: f64) -> [f64; 3] {
+        match self {
+            Motion::Ramp(m, Some(h)) => m.displacement_at_progress(x, h.at(t)),
+            Motion::Ramp(m, None) => m.displacement(x, t),
+            Motion::Path(p) => {
+                let y = p.at(t).apply(x);
+                [y[0] - x[0], y[1] - x[1], y[2] - x[2]]
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -220,6 +368,44 @@ mod tests {
             duration_s: 1.0,
         };
         assert!((m.displacement_at_progress([0.0; 3], -0.5)[2] + 0.001).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_trajectory_interpolates_its_poses_and_inverts_them() {
+        let t = RigidTrajectory {
+            centre_m: [0.1, 0.0, 0.05],
+            times_s: vec![0.0, 1.0],
+            rotation_rad: vec![[0.0; 3], [0.0, 0.2, 0.0]],
+            translation_m: vec![[0.0; 3], [0.002, 0.0, -0.004]],
+        };
+        assert!(t.validate().is_ok());
+        let half = t.at(0.5);
+        let x = [0.03, 0.01, 0.02];
+        let moved = half.apply(x);
+        let back = half.to_rest(moved);
+        for i in 0..3 {
+            assert!((back[i] - x[i]).abs() < 1e-15, "{back:?}");
+        }
+        // Half way: half the angle about y, half the translation.
+        let m = RigidMotion {
+            centre_m: t.centre_m,
+            axis: [0.0, 1.0, 0.0],
+            angle_deg: 0.1f64.to_degrees(),
+            translation_m: [0.001, 0.0, -0.002],
+            start_s: 0.0,
+            duration_s: 1.0,
+        };
+        let d = m.displacement(x, 1.0);
+        for i in 0..3 {
+            assert!((moved[i] - x[i] - d[i]).abs() < 1e-15);
+        }
+        assert_eq!(t.at(-1.0).translation_m, [0.0; 3]);
+        assert_eq!(t.at(5.0).translation_m, [0.002, 0.0, -0.004]);
+        let bad = RigidTrajectory {
+            times_s: vec![0.0, 0.0],
+            ..t
+        };
+        assert!(bad.validate().unwrap_err().contains("increase"));
     }
 
     #[test]

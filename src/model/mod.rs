@@ -32,7 +32,7 @@ use crate::terms::anchors::AnchorTable;
 use crate::terms::contact::{ContactParams, DistanceGrid};
 use crate::terms::fibre::FibreParams;
 use crate::terms::hourglass::{self, HourglassParams};
-use boundary::{ProgressHistory, RigidMotion};
+use boundary::{Motion, ProgressHistory, RigidMotion, RigidPose, RigidTrajectory};
 
 crate::params::parameters! {
     /// The model's loads and damping (scenario section `[solver]`).
@@ -84,6 +84,14 @@ pub struct ModelConfig {
     pub fixed_sets: Vec<(String, u8)>,
     /// Node sets moved rigidly, with the components that follow the motion.
     pub prescribed: Vec<(String, u8, RigidMotion)>,
+    /// Node sets moved along a path of poses (a measured jaw), with the
+    /// components that follow it; their motions are numbered after those of
+    /// `prescribed`.
+    pub trajectories: Vec<(String, u8, RigidTrajectory)>,
+    /// Obstacles that move with a motion: (obstacle name, the motion's
+    /// index in the order `prescribed` then `trajectories`), e.g. the
+    /// mandible's wall and floor with the jaw.
+    pub moving_obstacles: Vec<(String, usize)>,
     /// Rigid obstacles for contact.
     pub obstacles: Vec<Obstacle>,
     /// Activation histories, by muscle name (`GGP`, `STY_L`, ...).
@@ -428,11 +436,9 @@ pub struct Model {
     pub node_offsets: Vec<u32>,
     pub node_entries: Vec<u32>,
     pub node_constraint: Vec<NodeConstraint>,
-    pub prescribed: Vec<RigidMotion>,
-    /// Optional piecewise-linear progress of each prescribed motion, in
-    /// place of its linear ramp (None: the ramp). Set with
-    /// [`Model::set_progress_history`].
-    pub prescribed_progress: Vec<Option<ProgressHistory>>,
+    /// The motions of the moved node sets and obstacles, in the order of
+    /// `ModelConfig::prescribed` then `ModelConfig::trajectories`.
+    pub prescribed: Vec<Motion>,
     pub channels: Vec<Channel>,
     /// External muscle anchors (empty unless set with [`Model::set_anchors`]).
     pub anchors: AnchorTable,
@@ -584,7 +590,7 @@ fn gather_table(mesh: &Mesh) -> (Vec<u32>, Vec<u32>) {
 fn constraints(
     mesh: &Mesh,
     config: &ModelConfig,
-) -> Result<(Vec<NodeConstraint>, Vec<RigidMotion>), SolverError> {
+) -> Result<(Vec<NodeConstraint>, Vec<Motion>), SolverError> {
     let invalid = SolverError::Config;
     let mut node_constraint = vec![NodeConstraint::default(); mesh.nodes.len()];
     let set = |name: &str| {
@@ -602,10 +608,19 @@ fn constraints(
         }
     }
     let mut prescribed = Vec::new();
-    for (k, (name, mask, motion)) in config.prescribed.iter().enumerate() {
-        motion
-            .validate()
-            .map_err(|m| invalid(format!("motion of node set '{name}': {m}")))?;
+    let ramps = config.prescribed.iter().map(|(name, mask, m)| {
+        (
+            name,
+            *mask,
+            m.validate().map(|()| Motion::Ramp(m.clone(), None)),
+        )
+    });
+    let paths = config
+        .trajectories
+        .iter()
+        .map(|(name, mask, p)| (name, *mask, p.validate().map(|()| Motion::Path(p.clone()))));
+    for (k, (name, mask, motion)) in ramps.chain(paths).enumerate() {
+        let motion = motion.map_err(|m| invalid(format!("motion of node set '{name}': {m}")))?;
         for &n in set(name)? {
             let c = &mut node_constraint[n as usize];
             if c.motion_mask != 0 && c.motion != k as u32 {
@@ -617,7 +632,7 @@ fn constraints(
             c.motion_mask |= mask & 7;
             c.motion = k as u32;
         }
-        prescribed.push(motion.clone());
+        prescribed.push(motion);
     }
     Ok((node_constraint, prescribed))
 }
@@ -672,7 +687,6 @@ impl Model {
             vec![]
         };
         let mut model = Model {
-            prescribed_progress: vec![None; prescribed.len()],
             anchors: Default::default(),
             n_nodes: mesh.nodes.len(),
             n_elements: mesh.elements.len(),
@@ -709,6 +723,9 @@ impl Model {
         if !config.anchors.is_empty() {
             model.set_anchors(mesh, &config.anchors)?;
         }
+        for (name, k) in &config.moving_obstacles {
+            model.set_obstacle_motion(name, *k)?;
+        }
         Ok(model)
     }
 
@@ -719,17 +736,81 @@ impl Model {
         k: usize,
         history: ProgressHistory,
     ) -> Result<(), SolverError> {
-        if k >= self.prescribed.len() {
-            return Err(SolverError::Config(format!(
-                "prescribed motion {k} does not exist (the model has {})",
-                self.prescribed.len()
-            )));
-        }
         history
             .validate()
             .map_err(|m| SolverError::Config(format!("progress history of motion {k}: {m}")))?;
-        self.prescribed_progress[k] = Some(history);
-        Ok(())
+        match self.prescribed.get_mut(k) {
+            Some(Motion::Ramp(_, progress)) => {
+                *progress = Some(history);
+                Ok(())
+            }
+            Some(Motion::Path(_)) => Err(SolverError::Config(format!(
+                "prescribed motion {k} follows a path: a progress history drives a ramp"
+            ))),
+            None => Err(SolverError::Config(format!(
+                "prescribed motion {k} does not exist (the model has {})",
+                self.prescribed.len()
+            ))),
+        }
+    }
+
+    /// Replaces the path of prescribed motion `k` (a motion of
+    /// `ModelConfig::trajectories`), e.g. as a tracking extends it window by
+    /// window.
+    pub fn set_trajectory(&mut self, k: usize, path: RigidTrajectory) -> Result<(), SolverError> {
+        path.validate()
+            .map_err(|m| SolverError::Config(format!("path of motion {k}: {m}")))?;
+        match self.prescribed.get_mut(k) {
+            Some(Motion::Path(p)) => {
+                *p = path;
+                Ok(())
+            }
+            Some(Motion::Ramp(..)) => Err(SolverError::Config(format!(
+                "prescribed motion {k} is a ramp, not a path"
+            ))),
+            None => Err(SolverError::Config(format!(
+                "prescribed motion {k} does not exist (the model has {})",
+                self.prescribed.len()
+            ))),
+        }
+    }
+
+    /// Moves the obstacle named `name` with prescribed motion `k`.
+    pub fn set_obstacle_motion(&mut self, name: &str, k: usize) -> Result<(), SolverError> {
+        if k >= self.prescribed.len() {
+            return Err(SolverError::Config(format!(
+                "obstacle {name} moves with motion {k}, and the model has {} motions",
+                self.prescribed.len()
+            )));
+        }
+        match self.obstacles.iter_mut().find(|g| g.name == name) {
+            Some(g) => {
+                g.motion = Some(k as u32);
+                Ok(())
+            }
+            None => Err(SolverError::Config(format!(
+                "no obstacle named {name} to move (the model has: {})",
+                self.obstacles
+                    .iter()
+                    .map(|g| g.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ))),
+        }
+    }
+
+    /// The pose of prescribed motion `k` at time t.
+    #[inline]
+    pub fn pose(&self, k: usize, t: f64) -> RigidPose {
+        self.prescribed[k].pose(t)
+    }
+
+    /// The pose of each obstacle at time t (None: it does not move).
+    pub fn obstacle_poses(&self, t: f64) -> Vec<Option<RigidPose>> {
+        self.obstacles
+            .iter()
+            .map(|g| g.motion.map(|k| self.pose(k as usize, t)))
+            .collect()
     }
 
     /// Sets the Coulomb friction coefficient of the obstacle named `name`
@@ -779,10 +860,7 @@ impl Model {
     /// prescribed motion `k` at time t.
     #[inline]
     pub fn prescribed_displacement(&self, k: usize, x: [f64; 3], t: f64) -> [f64; 3] {
-        match &self.prescribed_progress[k] {
-            Some(h) => self.prescribed[k].displacement_at_progress(x, h.at(t)),
-            None => self.prescribed[k].displacement(x, t),
-        }
+        self.prescribed[k].displacement(x, t)
     }
 
     /// Floats of viscoelastic internal variables per element (0 when the

@@ -124,14 +124,143 @@ fn xyz() -> String {
     "xyz".into()
 }
 
+/// A moved node set (`[[boundary.prescribed]]`): a ramp to a pose (a
+/// rotation of `angle_deg` about `axis` through `centre_m`, then
+/// `translation_m`, over `duration_s` from `start_s`), or a path of poses
+/// (`trajectory`, inline, or `trajectory_csv`, a file of rows
+/// `t_s,rx_rad,ry_rad,rz_rad,dx_m,dy_m,dz_m` about `centre_m`). The
+/// obstacles named in `obstacles` move with it (the mandible's wall and
+/// floor with the jaw).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PrescribedSpec {
     pub set: String,
     #[serde(default = "xyz")]
     pub components: String,
-    #[serde(flatten)]
-    pub motion: RigidMotion,
+    #[serde(default)]
+    pub obstacles: Vec<String>,
+    pub centre_m: Option<[f64; 3]>,
+    pub axis: Option<[f64; 3]>,
+    pub angle_deg: Option<f64>,
+    pub translation_m: Option<[f64; 3]>,
+    pub start_s: Option<f64>,
+    pub duration_s: Option<f64>,
+    pub trajectory: Option<TrajectorySpec>,
+    pub trajectory_csv: Option<PathBuf>,
+}
+
+/// An inline path of poses (see [`crate::model::boundary::RigidTrajectory`]).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectorySpec {
+    pub times_s: Vec<f64>,
+    pub rotation_rad: Vec<[f64; 3]>,
+    pub translation_m: Vec<[f64; 3]>,
+}
+
+/// How a [`PrescribedSpec`] moves its set.
+pub enum PrescribedForm {
+    Ramp(RigidMotion),
+    Path(crate::model::boundary::RigidTrajectory),
+}
+
+impl PrescribedSpec {
+    /// The motion it describes, with `base` to resolve `trajectory_csv`;
+    /// the message says what is wrong.
+    pub fn form(&self, base: &std::path::Path) -> Result<PrescribedForm, String> {
+        let ramp_keys = [
+            ("axis", self.axis.is_some()),
+            ("angle_deg", self.angle_deg.is_some()),
+            ("translation_m", self.translation_m.is_some()),
+            ("start_s", self.start_s.is_some()),
+            ("duration_s", self.duration_s.is_some()),
+        ];
+        let path = match (&self.trajectory, &self.trajectory_csv) {
+            (Some(_), Some(_)) => {
+                return Err("give trajectory or trajectory_csv, not both".into());
+            }
+            (Some(t), None) => Some(crate::model::boundary::RigidTrajectory {
+                centre_m: self.centre_m.unwrap_or_default(),
+                times_s: t.times_s.clone(),
+                rotation_rad: t.rotation_rad.clone(),
+                translation_m: t.translation_m.clone(),
+            }),
+            (None, Some(f)) => Some(read_trajectory_csv(
+                &base.join(f),
+                self.centre_m.unwrap_or_default(),
+            )?),
+            (None, None) => None,
+        };
+        match path {
+            Some(p) => {
+                if let Some((key, _)) = ramp_keys.iter().find(|(_, given)| *given) {
+                    return Err(format!(
+                        "{key} belongs to a ramp; a path gives its poses itself"
+                    ));
+                }
+                Ok(PrescribedForm::Path(p))
+            }
+            None => Ok(PrescribedForm::Ramp(RigidMotion {
+                centre_m: self.centre_m.unwrap_or_default(),
+                axis: self.axis.unwrap_or([0.0, 1.0, 0.0]),
+                angle_deg: self.angle_deg.unwrap_or(0.0),
+                translation_m: self.translation_m.unwrap_or_default(),
+                start_s: self.start_s.unwrap_or(0.0),
+                duration_s: self
+                    .duration_s
+                    .ok_or("a ramp needs duration_s (or give a trajectory)")?,
+            })),
+        }
+    }
+}
+
+/// Reads a path of poses from a CSV file of rows
+/// `t_s,rx_rad,ry_rad,rz_rad,dx_m,dy_m,dz_m` (a header line first); the
+/// message names the file and the line.
+pub fn read_trajectory_csv(
+    path: &std::path::Path,
+    centre_m: [f64; 3],
+) -> Result<crate::model::boundary::RigidTrajectory, String> {
+    let file = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let expected = ["t_s", "rx_rad", "ry_rad", "rz_rad", "dx_m", "dy_m", "dz_m"];
+    match lines.next() {
+        Some((_, h)) if h.split(',').map(str::trim).eq(expected) => {}
+        Some((i, h)) => {
+            return Err(format!(
+                "{file}:{}: header '{}': expected {}",
+                i + 1,
+                h.trim(),
+                expected.join(",")
+            ))
+        }
+        None => return Err(format!("{file}: the file is empty (it needs a header)")),
+    }
+    let mut t = crate::model::boundary::RigidTrajectory {
+        centre_m,
+        times_s: vec![],
+        rotation_rad: vec![],
+        translation_m: vec![],
+    };
+    for (i, line) in lines {
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("{file}:{}: {e}", i + 1))?;
+        if v.len() != 7 {
+            return Err(format!("{file}:{}: {} fields, expected 7", i + 1, v.len()));
+        }
+        t.times_s.push(v[0]);
+        t.rotation_rad.push([v[1], v[2], v[3]]);
+        t.translation_m.push([v[4], v[5], v[6]]);
+    }
+    t.validate().map_err(|m| format!("{file}: {m}"))?;
+    Ok(t)
 }
 
 /// Line (1-based) of a byte offset.

@@ -332,7 +332,10 @@ impl Scenario {
             Some(_) => fixed_sets(raw, reader)?,
             None => default_fixed_sets(&mesh),
         };
-        config.prescribed = prescribed(raw, reader)?;
+        let moved = prescribed(raw, reader, base)?;
+        config.prescribed = moved.ramps;
+        config.trajectories = moved.paths;
+        config.moving_obstacles = moved.obstacles;
         config.anchors = match &raw.anchor {
             Some(_) => anchors(raw, reader)?,
             None => default_anchors(&mesh),
@@ -592,12 +595,24 @@ pub fn default_fixed_sets(mesh: &Mesh) -> Vec<(String, u8)> {
         .collect()
 }
 
+/// The moved node sets of `[[boundary.prescribed]]`, by their form:
+/// the ramps and the paths (numbered after the ramps), each with its set
+/// and components, and the obstacles that move with each.
+struct Moved {
+    ramps: Vec<(String, u8, crate::model::boundary::RigidMotion)>,
+    paths: Vec<(String, u8, crate::model::boundary::RigidTrajectory)>,
+    obstacles: Vec<(String, usize)>,
+}
+
 /// The `[[boundary.prescribed]]` entries.
-fn prescribed(
-    raw: &ScenarioFile,
-    reader: &Reader,
-) -> Result<Vec<(String, u8, crate::model::boundary::RigidMotion)>, crate::Error> {
-    let mut out = Vec::new();
+fn prescribed(raw: &ScenarioFile, reader: &Reader, base: &Path) -> Result<Moved, crate::Error> {
+    let mut out = Moved {
+        ramps: vec![],
+        paths: vec![],
+        obstacles: vec![],
+    };
+    // Each entry's obstacles, with the entry's index among ramps or paths.
+    let mut moving: Vec<(String, bool, usize)> = Vec::new();
     for (i, p) in raw.boundary.prescribed.iter().enumerate() {
         let bad = |key: String, message: String| -> crate::Error {
             ScenarioError::Value {
@@ -614,11 +629,34 @@ fn prescribed(
                 format!("'{}' is not a set of x, y, z", p.components),
             )
         })?;
-        p.motion
-            .validate()
-            .map_err(|m| bad(format!("boundary.prescribed[{}]", i + 1), m))?;
-        out.push((p.set.clone(), mask, p.motion.clone()));
+        let key = format!("boundary.prescribed[{}]", i + 1);
+        let form = p.form(base).map_err(|m| bad(key.clone(), m))?;
+        match form {
+            file::PrescribedForm::Ramp(m) => {
+                m.validate().map_err(|e| bad(key.clone(), e))?;
+                moving.extend(
+                    p.obstacles
+                        .iter()
+                        .map(|o| (o.clone(), false, out.ramps.len())),
+                );
+                out.ramps.push((p.set.clone(), mask, m));
+            }
+            file::PrescribedForm::Path(t) => {
+                t.validate().map_err(|e| bad(key.clone(), e))?;
+                moving.extend(
+                    p.obstacles
+                        .iter()
+                        .map(|o| (o.clone(), true, out.paths.len())),
+                );
+                out.paths.push((p.set.clone(), mask, t));
+            }
+        }
     }
+    let ramps = out.ramps.len();
+    out.obstacles = moving
+        .into_iter()
+        .map(|(o, path, k)| (o, if path { ramps + k } else { k }))
+        .collect();
     Ok(out)
 }
 

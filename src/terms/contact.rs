@@ -43,6 +43,7 @@
 //!
 //! The WGSL twin is `shaders/terms/contact.wgsl`.
 
+use crate::geometry::RigidPose;
 use crate::mesh::obstacle::{cross, dot, sub};
 use crate::mesh::{MeshError, Obstacle};
 use crate::params::Range;
@@ -90,6 +91,9 @@ pub struct DistanceGrid {
     pub thickness_m: f64,
     /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
     pub friction_coefficient: f64,
+    /// The prescribed motion the obstacle moves with (None: it stands
+    /// still); its grid is sampled in its rest frame.
+    pub motion: Option<u32>,
 }
 
 impl DistanceGrid {
@@ -225,6 +229,7 @@ impl DistanceGrid {
             distance_m,
             thickness_m: obstacle.thickness,
             friction_coefficient: 0.0,
+            motion: None,
         })
     }
 
@@ -345,6 +350,54 @@ impl DistanceGrid {
         let back = cap / k;
         *anchor = [u[0] - back * t[0], u[1] - back * t[1], u[2] - back * t[2]];
         [-cap * t[0], -cap * t[1], -cap * t[2]]
+    }
+}
+
+/// An obstacle's forces where it stands now: at its rest position
+/// (`pose` None), or moved by the rigid `pose`, its grid then sampled at
+/// the node's rest-frame position X_o = R^T (x - c - d) + c and the forces
+/// turned back with R. For friction the node's displacement is taken in the
+/// obstacle's frame too, u_o = X_o - X (X its reference position), so that
+/// the stick anchors follow the obstacle: a node that moves with it does
+/// not slip.
+impl DistanceGrid {
+    /// [`DistanceGrid::penalty_force`] with the obstacle at `pose`.
+    #[inline(always)]
+    pub fn penalty_force_at(
+        &self,
+        pose: Option<&RigidPose>,
+        p: [f64; 3],
+        k: f64,
+    ) -> ([f64; 3], f64) {
+        match pose {
+            None => self.penalty_force(p, k),
+            Some(pose) => {
+                let (f, e) = self.penalty_force(pose.to_rest(p), k);
+                (pose.rotate(f), e)
+            }
+        }
+    }
+
+    /// [`DistanceGrid::friction_force`] with the obstacle at `pose`, for a
+    /// node at `p` with reference position `x0` and displacement `u`.
+    #[inline]
+    pub fn friction_force_at(
+        &self,
+        pose: Option<&RigidPose>,
+        p: [f64; 3],
+        x0: [f64; 3],
+        u: [f64; 3],
+        k: f64,
+        anchor: &mut [f64; 3],
+    ) -> [f64; 3] {
+        match pose {
+            None => self.friction_force(p, u, k, anchor),
+            Some(pose) => {
+                let rest = pose.to_rest(p);
+                let u_o = [rest[0] - x0[0], rest[1] - x0[1], rest[2] - x0[2]];
+                pose.rotate(self.friction_force(rest, u_o, k, anchor))
+            }
+        }
     }
 }
 

@@ -352,12 +352,13 @@ impl Simulation {
         let half = 0.5 * state.dt_previous;
         let alpha = model.solver.damping_alpha_per_s;
         let g = model.solver.gravity_m_s2;
+        let poses = model.obstacle_poses(state.time);
         let mut kinetic = 0.0;
         let mut contact = 0.0;
         let mut gravity = 0.0;
         for n in 0..model.n_nodes {
             let m = model.mass[n];
-            let (fe, ec) = external_force(model, &self.contact_k, n, state.u[n]);
+            let (fe, ec) = external_force(model, &self.contact_k, &poses, n, state.u[n]);
             contact += ec;
             gravity -= m * (g[0] * state.u[n][0] + g[1] * state.u[n][1] + g[2] * state.u[n][2]);
             let c = model.node_constraint[n];

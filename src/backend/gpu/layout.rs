@@ -161,7 +161,8 @@ pub struct Obstacle {
     pub thickness: f32,
     /// Coulomb friction coefficient mu_f.
     pub friction: f32,
-    pub _pad1: u32,
+    /// The prescribed motion the obstacle moves with (`u32::MAX`: none).
+    pub motion: u32,
     pub _pad2: u32,
 }
 
@@ -289,7 +290,7 @@ pub fn reflection() -> Vec<StructLayout> {
             offset,
             thickness,
             friction,
-            _pad1,
+            motion,
             _pad2
         }),
         layout!(Status {

@@ -136,6 +136,7 @@ impl StaticData {
                 offset: distances.len() as u32,
                 thickness: g.thickness_m as f32,
                 friction: g.friction_coefficient as f32,
+                motion: g.motion.unwrap_or(u32::MAX),
                 ..Default::default()
             });
             distances.extend(g.distance_m.iter().map(|&d| d as f32));
@@ -301,13 +302,9 @@ pub fn motions_at(model: &Model, time_next: f64) -> Vec<Motion> {
     model
         .prescribed
         .iter()
-        .enumerate()
-        .map(|(k, rm)| {
-            let (r, d) = match &model.prescribed_progress[k] {
-                Some(h) => rm.at_progress(h.at(time_next)),
-                None => rm.at(time_next),
-            };
-            let c = rm.centre_m;
+        .map(|m| {
+            let pose = m.pose(time_next);
+            let (r, d, c) = (pose.rotation, pose.translation_m, pose.centre_m);
             let row = |i: usize| {
                 let mut x = [0.0f32; 4];
                 for j in 0..3 {

@@ -17,6 +17,7 @@
 //! motion's displacement at t(n+1), v = (u(n+1) - u(n)) / dt. The damping work alpha m |v(n)|^2 D, with v(n)
 //! the mean of the half-step velocities, is added to the node's tally.
 
+use crate::geometry::RigidPose;
 use crate::model::Model;
 use crate::terms::anchors::anchor_force;
 use rayon::prelude::*;
@@ -76,11 +77,14 @@ pub fn model_anchor_force(
 }
 
 /// External (gravity and contact) force on node `n` at displacement `u_n`,
-/// and its contact penalty energy. Only surface nodes are tested for contact.
+/// and its contact penalty energy, the obstacles at `poses` (one per
+/// obstacle, None where it stands still; empty: none moves). Only surface
+/// nodes are tested for contact.
 #[inline(always)]
 pub fn external_force(
     model: &Model,
     contact_stiffness: &[f64],
+    poses: &[Option<RigidPose>],
     n: usize,
     u_n: [f64; 3],
 ) -> ([f64; 3], f64) {
@@ -91,8 +95,9 @@ pub fn external_force(
     if model.on_surface[n] && !model.obstacles.is_empty() {
         let x0 = model.reference_positions[n];
         let x = [x0[0] + u_n[0], x0[1] + u_n[1], x0[2] + u_n[2]];
-        for grid in &model.obstacles {
-            let (fc, ec) = grid.penalty_force(x, contact_stiffness[n]);
+        for (o, grid) in model.obstacles.iter().enumerate() {
+            let pose = poses.get(o).and_then(|p| p.as_ref());
+            let (fc, ec) = grid.penalty_force_at(pose, x, contact_stiffness[n]);
             f[0] += fc[0];
             f[1] += fc[1];
             f[2] += fc[2];
@@ -103,12 +108,14 @@ pub fn external_force(
 }
 
 /// Coulomb friction force on node `n` at displacement `u_n`, summed over
-/// the frictional obstacles, updating the node's stick anchors `stick` (one
-/// per obstacle). Only surface nodes are tested.
+/// the frictional obstacles at `poses` (as [`external_force`]), updating
+/// the node's stick anchors `stick` (one per obstacle). Only surface nodes
+/// are tested.
 #[inline]
 pub fn friction_force(
     model: &Model,
     contact_stiffness: &[f64],
+    poses: &[Option<RigidPose>],
     n: usize,
     u_n: [f64; 3],
     stick: &mut [[f64; 3]],
@@ -117,8 +124,9 @@ pub fn friction_force(
     if model.on_surface[n] {
         let x0 = model.reference_positions[n];
         let x = [x0[0] + u_n[0], x0[1] + u_n[1], x0[2] + u_n[2]];
-        for (grid, a) in model.obstacles.iter().zip(stick.iter_mut()) {
-            let ft = grid.friction_force(x, u_n, contact_stiffness[n], a);
+        for (o, (grid, a)) in model.obstacles.iter().zip(stick.iter_mut()).enumerate() {
+            let pose = poses.get(o).and_then(|p| p.as_ref());
+            let ft = grid.friction_force_at(pose, x, x0, u_n, contact_stiffness[n], a);
             f = [f[0] + ft[0], f[1] + ft[1], f[2] + ft[2]];
         }
     }
@@ -153,7 +161,7 @@ pub fn node_update(
 /// The update's constants over one pass: the step and the two factors
 /// of v(n+1/2) = keep v(n-1/2) + gain f / m, the same for every node (one
 /// division per pass, not three per node).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct NodeFactors {
     pub step: NodeStep,
     /// (1 - alpha D/2) / (1 + alpha D/2).
@@ -164,6 +172,9 @@ pub struct NodeFactors {
     pub alpha: f64,
     /// Whether any obstacle has friction.
     pub friction: bool,
+    /// Where each moving obstacle stands during the step (at t(n+1), as the
+    /// prescribed nodes); empty when none moves.
+    pub poses: Vec<Option<RigidPose>>,
 }
 
 impl NodeFactors {
@@ -176,6 +187,11 @@ impl NodeFactors {
             gain: d / (1.0 + 0.5 * alpha * d),
             alpha,
             friction: model.has_friction(),
+            poses: if model.obstacles.iter().any(|g| g.motion.is_some()) {
+                model.obstacle_poses(step.time_next)
+            } else {
+                Vec::new()
+            },
         }
     }
 }
@@ -199,11 +215,11 @@ pub fn update_node(
     let step = k.step;
     let c = model.node_constraint[n];
     let fi = gather_force(model, forces, n);
-    let (mut fe, _) = external_force(model, contact_stiffness, n, *un);
+    let (mut fe, _) = external_force(model, contact_stiffness, &k.poses, n, *un);
     let fa = model_anchor_force(model, n, *un, *vn, step.time_next - step.dt);
     fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
     if k.friction {
-        let ff = friction_force(model, contact_stiffness, n, *un, an);
+        let ff = friction_force(model, contact_stiffness, &k.poses, n, *un, an);
         fe = [fe[0] + ff[0], fe[1] + ff[1], fe[2] + ff[2]];
     }
     let prescribed = if c.motion_mask != 0 {
