@@ -38,6 +38,71 @@ pub struct ScenarioFile {
     pub patterns: Option<toml::Value>,
     /// A sweep's `[sweep]` (refused in a scenario).
     pub sweep: Option<toml::Value>,
+    /// A tracking file's tables (refused in a scenario or a sweep).
+    pub recording: Option<toml::Value>,
+    pub sensor: Option<toml::Value>,
+    pub registration: Option<toml::Value>,
+    pub tracking: Option<toml::Value>,
+    pub effects: Option<toml::Value>,
+    pub jaw: Option<toml::Value>,
+    pub hyoid: Option<toml::Value>,
+}
+
+/// The kinds of file that share the scenario's tables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    Scenario,
+    Sweep,
+    Tracking,
+}
+
+impl FileKind {
+    fn command(self) -> &'static str {
+        match self {
+            FileKind::Scenario => "glossa simulate",
+            FileKind::Sweep => "glossa sweep",
+            FileKind::Tracking => "glossa track",
+        }
+    }
+}
+
+impl ScenarioFile {
+    /// The first table of another kind of file: (its key, the kind it
+    /// belongs to).
+    pub fn foreign_table(&self, kind: FileKind) -> Option<(&'static str, FileKind)> {
+        let tables = [
+            ("patterns", self.patterns.is_some(), FileKind::Sweep),
+            ("sweep", self.sweep.is_some(), FileKind::Sweep),
+            ("recording", self.recording.is_some(), FileKind::Tracking),
+            ("sensor", self.sensor.is_some(), FileKind::Tracking),
+            (
+                "registration",
+                self.registration.is_some(),
+                FileKind::Tracking,
+            ),
+            ("tracking", self.tracking.is_some(), FileKind::Tracking),
+            ("effects", self.effects.is_some(), FileKind::Tracking),
+            ("jaw", self.jaw.is_some(), FileKind::Tracking),
+            ("hyoid", self.hyoid.is_some(), FileKind::Tracking),
+        ];
+        tables
+            .into_iter()
+            .find(|(_, given, of)| *given && *of != kind)
+            .map(|(key, _, of)| (key, of))
+    }
+
+    /// The message for a table of another kind of file, run as `file`.
+    pub fn foreign_message(key: &str, of: FileKind, file: &str) -> String {
+        let what = match of {
+            FileKind::Scenario => "a scenario",
+            FileKind::Sweep => "a sweep file",
+            FileKind::Tracking => "a tracking file",
+        };
+        format!(
+            "[{key}] belongs to {what}: run it with `{} {file}`",
+            of.command()
+        )
+    }
 }
 
 /// Which mesh, and which obstacles.

@@ -82,7 +82,7 @@ use crate::muscle_names::MuscleName;
 use crate::params::{apply_table, ParamSet, Range, TableError};
 use crate::terms::activation::dynamics::ActivationDynamics;
 use crate::terms::activation::ActivationCurve;
-use file::{entry_line, key_line, line_of, MeshSpec, ObstacleSpec, ScenarioFile};
+use file::{entry_line, key_line, line_of, FileKind, MeshSpec, ObstacleSpec, ScenarioFile};
 use std::path::{Path, PathBuf};
 
 /// Why a scenario was refused.
@@ -282,13 +282,8 @@ impl Scenario {
     ) -> Result<Scenario, crate::Error> {
         let raw = parse_file(text, file)?;
         let reader = Reader { text, file };
-        for (key, value) in [("patterns", &raw.patterns), ("sweep", &raw.sweep)] {
-            if value.is_some() {
-                return Err(reader.value_err(
-                    key,
-                    format!("[{key}] belongs to a sweep file: run it with `glossa sweep {file}`"),
-                ));
-            }
+        if let Some((key, of)) = raw.foreign_table(FileKind::Scenario) {
+            return Err(reader.value_err(key, ScenarioFile::foreign_message(key, of, file)));
         }
         Scenario::from_parsed(&raw, &reader, base, name)
     }
@@ -481,16 +476,21 @@ fn parse_file(text: &str, file: &str) -> Result<ScenarioFile, crate::Error> {
     })
 }
 
-/// Parses a sweep file's scenario part and keeps the file for the sweep's
-/// own tables.
-pub(crate) fn parse_sweep_file(
+/// Parses a sweep or a tracking file (`kind`): its scenario part, and the
+/// file kept for its own tables; a table of another kind of file is
+/// refused.
+pub(crate) fn parse_with_scenario(
     text: &str,
     file: &str,
     base: &Path,
     name: &str,
+    kind: FileKind,
 ) -> Result<(Scenario, ScenarioFile), crate::Error> {
     let raw = parse_file(text, file)?;
     let reader = Reader { text, file };
+    if let Some((key, of)) = raw.foreign_table(kind) {
+        return Err(reader.value_err(key, ScenarioFile::foreign_message(key, of, file)));
+    }
     let scenario = Scenario::from_parsed(&raw, &reader, base, name)?;
     Ok((scenario, raw))
 }

@@ -740,7 +740,13 @@ impl Sweep {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "sweep".into());
-        let (scenario, raw) = crate::scenario::parse_sweep_file(text, file, base, &name)?;
+        let (scenario, raw) = crate::scenario::parse_with_scenario(
+            text,
+            file,
+            base,
+            &name,
+            crate::scenario::file::FileKind::Sweep,
+        )?;
         let invalid = |m: String| SweepError::File {
             file: file.into(),
             message: m,
