@@ -623,9 +623,17 @@ fn constraints(
         let motion = motion.map_err(|m| invalid(format!("motion of node set '{name}': {m}")))?;
         for &n in set(name)? {
             let c = &mut node_constraint[n as usize];
+            // Sets that overlap (the mandible's and the mylohyoid lines')
+            // may share a node when they move along the same motion: the
+            // node follows the earlier one, the same path.
+            if c.motion_mask != 0 && c.motion != k as u32 && prescribed[c.motion as usize] == motion
+            {
+                c.motion_mask |= mask & 7;
+                continue;
+            }
             if c.motion_mask != 0 && c.motion != k as u32 {
                 return Err(invalid(format!(
-                    "node {} is moved by two prescribed motions (node set '{name}' and an earlier one)",
+                    "node {} is moved by two different prescribed motions (node set '{name}' and an earlier one)",
                     mesh.node_ids[n as usize]
                 )));
             }
