@@ -88,7 +88,10 @@ pub struct State {
     pub dt_previous: f64,
 }
 
-/// A model with its state, advanced by explicit central differences.
+/// A model with its state, advanced by explicit central differences. A
+/// clone continues from the same state to the bit (the tracking's
+/// perturbed runs branch from one state).
+#[derive(Clone)]
 pub struct Simulation {
     pub model: Model,
     pub state: State,
