@@ -38,9 +38,11 @@ pub struct Analysis {
     pub findings: Vec<String>,
 }
 
-const Z: f64 = 2.33;
+/// The one-sided 1 % point of the standard normal: the tests' threshold.
+pub const Z: f64 = 2.33;
 
-fn correlation(a: &[f64], b: &[f64]) -> f64 {
+/// Pearson's correlation of `a` and `b` (0 when either is constant).
+pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len() as f64;
     let ma = a.iter().sum::<f64>() / n;
     let mb = b.iter().sum::<f64>() / n;
@@ -54,6 +56,39 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
         0.0
     } else {
         sab / (saa * sbb).sqrt()
+    }
+}
+
+/// The Wald-Wolfowitz runs test of the residual's signs: the number of
+/// runs, the number noise would give, and the z score (below -Z: too few
+/// runs, a systematic pattern; -10 when every sign is the same).
+pub fn runs_test(r: &[f64]) -> (usize, f64, f64) {
+    let n = r.len();
+    let signs: Vec<bool> = r.iter().map(|&v| v >= 0.0).collect();
+    let np = signs.iter().filter(|&&s| s).count() as f64;
+    let nm = n as f64 - np;
+    let runs = 1 + signs.windows(2).filter(|w| w[0] != w[1]).count();
+    let mu = 2.0 * np * nm / (np + nm) + 1.0;
+    let var = 2.0 * np * nm * (2.0 * np * nm - np - nm) / ((np + nm).powi(2) * (np + nm - 1.0));
+    let z = if var > 0.0 {
+        (runs as f64 - mu) / var.sqrt()
+    } else {
+        -10.0
+    };
+    (runs, mu, z)
+}
+
+/// The lag-1 autocorrelation of the residual (white noise: within
+/// Z / sqrt(n) of 0).
+pub fn lag1_autocorrelation(r: &[f64]) -> f64 {
+    let n = r.len();
+    let mean = r.iter().sum::<f64>() / n as f64;
+    let c0: f64 = r.iter().map(|v| (v - mean) * (v - mean)).sum();
+    let c1: f64 = r.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum();
+    if c0 > 0.0 {
+        c1 / c0
+    } else {
+        0.0
     }
 }
 
@@ -80,22 +115,8 @@ pub fn analyse(
 ) -> Analysis {
     let n = r.len();
     let rmse = (r.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
-    // Runs test.
-    let signs: Vec<bool> = r.iter().map(|&v| v >= 0.0).collect();
-    let np = signs.iter().filter(|&&s| s).count() as f64;
-    let nm = n as f64 - np;
-    let runs = 1 + signs.windows(2).filter(|w| w[0] != w[1]).count();
-    let mu = 2.0 * np * nm / (np + nm) + 1.0;
-    let var = 2.0 * np * nm * (2.0 * np * nm - np - nm) / ((np + nm).powi(2) * (np + nm - 1.0));
-    let runs_z = if var > 0.0 {
-        (runs as f64 - mu) / var.sqrt()
-    } else {
-        -10.0
-    };
-    let mean = r.iter().sum::<f64>() / n as f64;
-    let c0: f64 = r.iter().map(|v| (v - mean) * (v - mean)).sum();
-    let c1: f64 = r.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum();
-    let r1 = if c0 > 0.0 { c1 / c0 } else { 0.0 };
+    let (runs, mu, runs_z) = runs_test(r);
+    let r1 = lag1_autocorrelation(r);
     let dof = (n as f64 - k_per_dataset).max(1.0);
     let (chi2, chi2_threshold) = match noise {
         Some(s) => (
