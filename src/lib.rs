@@ -20,7 +20,7 @@
 //!    for a batch of patterns).
 //! 3. Drivers: [`scenario`] (scenario files), [`output`] (frames and
 //!    summaries), [`run`] (the one run driver: backend choice, fall-back,
-//!    checkpoints), [`sweep`], [`calibrate`], [`render`].
+//!    checkpoints), [`sweep`], [`calibrate`], [`track`], [`render`].
 //! 4. The command line (`src/cli/`, the binary).
 //!
 //! Units are SI throughout (m, kg, s, N, Pa). The head frame has x forward,
@@ -45,5 +45,6 @@ pub mod run;
 pub mod scenario;
 pub mod sweep;
 pub mod terms;
+pub mod track;
 
 pub use error::{Error, Result};

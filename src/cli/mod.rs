@@ -8,6 +8,7 @@ pub mod params;
 pub mod render;
 pub mod simulate;
 pub mod sweep;
+pub mod track;
 
 use clap::{Parser, Subcommand};
 
@@ -34,6 +35,8 @@ pub enum Command {
     Figure(figure::Args),
     /// Fit the model to measured data, find what it lacks, add it.
     Calibrate(calibrate::Args),
+    /// Make the model follow a measured articulography recording, find what it lacks.
+    Track(track::Args),
     /// Every parameter: unit, valid range, default and source (markdown).
     Params(params::Args),
 }
@@ -46,6 +49,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Figure(a) => figure::run(a),
         Command::Calibrate(a) => calibrate::run(a),
+        Command::Track(a) => track::run(a),
         Command::Params(a) => params::run(a),
     }
 }

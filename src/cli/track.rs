@@ -1,0 +1,104 @@
+//! `glossa track TRACKING.toml --out DIR`: make the model follow a measured
+//! articulography recording, analyse what remains, try the candidate
+//! effects, keep the ones the held-out error demands, and write DIR/report.md,
+//! DIR/report.json, the activations, the replay scenario and the plots (see
+//! [`glossa::track`]).
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The tracking file (TOML): recording, sensors, registration, the
+    /// inverse's settings, the effects, and any scenario key.
+    pub tracking: PathBuf,
+    /// Directory for report.md, report.json, sensors.csv, activations.csv,
+    /// replay.toml and the plots.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Threads of the CPU backend (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    use glossa::track::{file::Tracking, prepare, report, select};
+    if let Some(t) = args.threads {
+        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("setting the thread count")?;
+    }
+    let tracking = Tracking::from_file(&args.tracking)?;
+    let prepared = prepare::prepare(&tracking)?;
+    let rec = &prepared.recording;
+    eprintln!(
+        "glossa: {} samples ({:.3} to {:.3} s) of {} sensors from {}",
+        rec.times_s.len(),
+        rec.times_s[0],
+        rec.times_s.last().copied().unwrap_or(0.0),
+        tracking.sensors.len(),
+        tracking.recording_file.display()
+    );
+    for g in &prepared.filled {
+        eprintln!(
+            "glossa: {}: {} missing samples from {:.3} to {:.3} s filled by linear interpolation",
+            g.sensor, g.samples, g.from_s, g.to_s
+        );
+    }
+    for p in &prepared.placements {
+        eprintln!(
+            "glossa: sensor {} attached {:.2} mm from its registered position",
+            p.name, p.distance_mm
+        );
+    }
+    eprintln!(
+        "glossa: tracking on {} ({} hexahedra), {} free muscles, windows of {} s, cpu ({} threads); declared effects: {}; candidates: {}",
+        tracking.scenario.mesh.source,
+        tracking.scenario.mesh.elements.len(),
+        tracking.muscles.len(),
+        tracking.track.window_s,
+        rayon::current_num_threads(),
+        select::label(&tracking.declared),
+        select::label(&tracking.candidates),
+    );
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} windows, {msg} [{elapsed_precise} < {eta_precise}]",
+        )
+        .expect("a valid template"),
+    );
+    let progress = |label: &str, done: usize, total: usize| {
+        if done == 1 {
+            bar.reset();
+            bar.set_length(total as u64);
+            bar.set_message(label.to_string());
+        }
+        bar.set_position(done as u64);
+    };
+    let outcome = select::select(&tracking, &prepared, &progress);
+    bar.finish_and_clear();
+    let outcome = outcome?;
+    for line in &outcome.story {
+        println!("{line}");
+    }
+    let deviation = report::write_all(&tracking, &prepared, &outcome, &args.out)
+        .with_context(|| format!("writing the report into {}", args.out.display()))?;
+    println!(
+        "Wrote {0}/report.md, report.json, sensors.csv, activations.csv, replay.toml and {1} plots (the replay follows the tracked sensors within {2:.1e} mm).",
+        args.out.display(),
+        report::PLOTS.len(),
+        deviation
+    );
+    Ok(())
+}

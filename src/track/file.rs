@@ -1,0 +1,764 @@
+//! The tracking file (TOML): a scenario file (every scenario key works:
+//! `[mesh]`, `[material]`, `[muscle]`, `[solver]`, `[contact]`,
+//! `[[boundary.fixed]]`, `[[anchor]]` ...) with the tables below.
+//!
+//! ```toml
+//! [recording]
+//! file = "../shared/data/ema-haskins/F01_B01_S01_R01_N_sensors.csv"
+//! time_column = "t_s"
+//! unit = "mm"                  # mm | cm | m: the unit of the position columns
+//! noise_mm = 0.3               # optional: the sensors' noise (standard deviation)
+//! max_gap_s = 0.05             # longest gap interpolated (longer ones are refused)
+//! window_s = [0.0, 2.61]       # optional: the part of the recording tracked
+//!
+//! [[sensor]]                   # one per sensor used
+//! name = "TT"
+//! columns = ["TT_c1", "TT_c2", "TT_c3"]
+//! role = "target"              # target (on the tongue) | jaw | reference
+//! # attach_m = [0.044, 0.0, 0.017]  # where on the model; default: the nearest
+//!                                   # point of its upper surface at the first sample
+//!
+//! [registration]
+//! # incisor_m = [0.0555, 0.0, 0.024] # default: the model's upper incisor
+//! scale = 1.0                  # from the speaker to the model
+//! targets = "displacement"     # displacement (from the first sample) | position
+//! reference_s = 0.0            # displacements from the mean of the first samples over this span
+//! max_distance_m = 0.02        # a sensor farther from the surface is refused
+//!
+//! [tracking]
+//! window_s = 0.02              # the inverse's window (a multiple of the sampling)
+//! # muscles = ["GGA", "GGM", "GGP", "STY", "HG", "VERT", "TRANS", "SL", "IL", "GH", "MH"]
+//! paired = true                # false: left and right sides apart (GGP_L, GGP_R ...)
+//! perturbation = 0.02          # of each activation, for the sensitivities
+//! size_weight_mm2 = 0.01       # regularisation of the activations' size
+//! change_weight_mm2 = 1.0      # and of their change from window to window
+//! velocity_weight_s = 0.01     # the sensors' velocity matched too, times this
+//! lookahead_s = 0.02           # the batch's runs go on this long, controls held
+//! settle_s = 0.0               # settling at rest before the first sample
+//!
+//! [effects]
+//! declared = []                # effects the model is declared with
+//! candidates = ["jaw", "hyoid", "activation_dynamics"]
+//! held_out = true              # judge by leave-one-target-out folds (false: in-sample)
+//! held_out_margin = 0.1        # a candidate must lower the held-out error by this share
+//!
+//! [jaw]                        # the `jaw` effect: the mandible follows the jaw sensors
+//! hinge_mm = [-85.0, 0.0, 25.0]  # its rotation centre, in the recording's frame
+//! translation_weight = 1.0     # how much a translation costs beside the rotation
+//! smoothing_s = 0.01           # Gaussian smoothing of the estimated pose
+//! # sets = ["mandible", "mylohyoid_line", "sublingual"]  # the nodes that ride on it
+//! # obstacles = ["mandible"]   # the obstacles that ride on it
+//!
+//! [hyoid]                      # the `hyoid` effect: the hyoid seat translates
+//! # set = "hyoid"
+//! max_mm = 10.0                # its largest translation along x and z
+//! change_weight_mm2 = 1.0      # regularisation of its change per window (per mm)
+//! ```
+//!
+//! Every numeric key is a parameter of the registry (`glossa params`);
+//! unknown keys and values out of range are refused with the file, the line
+//! and the key.
+
+use super::TrackError;
+use crate::params::{ParamSet, Range};
+use crate::scenario::file::{FileKind, ScenarioFile};
+use crate::scenario::{Reader, Scenario};
+use std::path::{Path, PathBuf};
+
+crate::params::parameters! {
+    /// How the recording is read (table `[recording]`).
+    pub struct RecordingParams {
+        /// The sensors' noise (standard deviation), mm; absent: not declared.
+        noise_mm: Option<f64> = None, unit "mm", range Range::open(0.0, 100.0),
+            source "none: the recording's own";
+        /// The longest gap (missing samples) filled by linear interpolation, s.
+        max_gap_s: f64 = 0.05, unit "s", range Range::closed(0.0, 10.0),
+            source "glossa's choice: five samples at 100 Hz";
+    }
+}
+
+crate::params::parameters! {
+    /// The recording's frame to the model's (table `[registration]`).
+    pub struct RegistrationParams {
+        /// The uniform scale from the speaker to the model.
+        scale: f64 = 1.0, unit "-", range Range::closed(0.2, 5.0),
+            source "1: the model's size";
+        /// The largest distance from a target sensor to the model's upper
+        /// surface at the first sample, m.
+        max_distance_m: f64 = 0.02, unit "m", range Range::open_closed(0.0, 0.1),
+            source "glossa's choice: 2 cm, the tongue's half height";
+        /// With displacement targets, the span from the first sample over
+        /// which the measured positions are averaged for the reference the
+        /// displacements are taken from (0: the first sample alone), s. A
+        /// recording that starts at rest averages the reference's noise
+        /// away; one that starts in motion should keep 0.
+        reference_s: f64 = 0.0, unit "s", range Range::closed(0.0, 1.0),
+            source "0: the first sample";
+    }
+}
+
+crate::params::parameters! {
+    /// The inverse (table `[tracking]`).
+    pub struct TrackParams {
+        /// The window of each least-squares solve, s.
+        window_s: f64 = 0.02, unit "s", range Range::closed(1e-4, 1.0),
+            source "measured: 20 ms with the 20 ms look-ahead tracks best (docs/tracking/method.md)";
+        /// Left and right sides of a paired muscle together.
+        paired: bool = true, unit "", range Range::FINITE, source "together";
+        /// The step of each activation for the sensitivities.
+        perturbation: f64 = 0.02, unit "-", range Range::closed(1e-4, 0.5),
+            source "glossa's choice: small against the activations, large against round-off";
+        /// The regularisation of the activations' size: the cost of an
+        /// activation of 1, mm^2 of sensor error.
+        size_weight_mm2: f64 = 0.01, unit "mm^2", range Range::closed(0.0, 1e6),
+            source "glossa's choice";
+        /// The regularisation of the activations' change from a window to
+        /// the next: the cost of a change of 1, mm^2.
+        change_weight_mm2: f64 = 1.0, unit "mm^2", range Range::closed(0.0, 1e6),
+            source "glossa's choice";
+        /// The weight of the sensors' velocity at each window's end beside
+        /// their positions: a velocity error of 1 mm/s counts as a position
+        /// error of this many mm (0: positions only). Matching the velocity
+        /// too keeps the tongue from overshooting into the next window.
+        velocity_weight_s: f64 = 0.01, unit "s", range Range::closed(0.0, 1.0),
+            source "glossa's choice: one window";
+        /// How far past each window the batch's runs go on, the controls
+        /// held, their positions there matched too (0: none): the
+        /// activations' effect outlasts the window, and a window that sees
+        /// only itself overshoots. A multiple of the sampling interval.
+        lookahead_s: f64 = 0.02, unit "s", range Range::closed(0.0, 1.0),
+            source "glossa's choice: two windows";
+        /// Settling at rest (no activation) before the first sample, s.
+        settle_s: f64 = 0.0, unit "s", range Range::closed(0.0, 10.0),
+            source "none";
+    }
+}
+
+crate::params::parameters! {
+    /// Which effects are kept (table `[effects]`).
+    pub struct EffectParams {
+        /// Judge the candidates by leave-one-target-out folds (false: by the
+        /// in-sample error, about a third of the runs fewer).
+        held_out: bool = true, unit "", range Range::FINITE, source "held out";
+        /// The share of the held-out error a candidate must remove to be kept.
+        held_out_margin: f64 = 0.1, unit "-", range Range::closed(0.0, 1.0),
+            source "glossa's choice: a tenth, above the folds' scatter";
+    }
+}
+
+crate::params::parameters! {
+    /// The `jaw` effect (table `[jaw]`).
+    pub struct JawParams {
+        /// The jaw's rotation centre (about the condyles), mm, in the
+        /// recording's frame.
+        hinge_mm: [f64; 3] = [-85.0, 0.0, 25.0], unit "mm", range Range::closed(-500.0, 500.0),
+            source "the condyle about 8.5 cm behind and 2.5 cm above the upper incisor (adult anatomy)";
+        /// The cost of a translation beside the rotation (0: free).
+        translation_weight: f64 = 1.0, unit "-", range Range::closed(0.0, 1e6),
+            source "glossa's choice: a translation costs as much as the misfit";
+        /// The standard deviation of the Gaussian smoothing of the pose, s.
+        smoothing_s: f64 = 0.01, unit "s", range Range::closed(0.0, 1.0),
+            source "glossa's choice: one sample at 100 Hz";
+    }
+}
+
+crate::params::parameters! {
+    /// The `hyoid` effect (table `[hyoid]`).
+    pub struct HyoidParams {
+        /// The hyoid seat's largest translation along x and along z, mm.
+        max_mm: f64 = 10.0, unit "mm", range Range::closed(0.0, 50.0),
+            source "glossa's choice: the hyoid's excursion in speech is a few mm";
+        /// The regularisation of its change from a window to the next, per
+        /// mm of change, mm^2 of sensor error.
+        change_weight_mm2: f64 = 1.0, unit "mm^2", range Range::closed(0.0, 1e6),
+            source "glossa's choice";
+    }
+}
+
+/// A sensor's role.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// On the tongue: tracked.
+    Target,
+    /// On the mandible: for the `jaw` effect and the residual analysis.
+    Jaw,
+    /// Elsewhere (lips): for the residual analysis.
+    Reference,
+}
+
+/// One sensor of the file.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SensorSpec {
+    pub name: String,
+    pub columns: [String; 3],
+    pub role: Role,
+    /// Where it sits on the model, m (None: found by registration).
+    pub attach_m: Option<[f64; 3]>,
+}
+
+/// What the targets are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetKind {
+    /// Each sensor's displacement from the first sample.
+    Displacement,
+    /// Each sensor's registered position.
+    Position,
+}
+
+/// An effect the model may lack.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    /// The mandible moves rigidly as its sensors say.
+    Jaw,
+    /// The hyoid seat translates (estimated with the activations).
+    Hyoid,
+    /// The activations follow neural excitations (first-order dynamics).
+    ActivationDynamics,
+}
+
+impl Effect {
+    pub const ALL: [Effect; 3] = [Effect::Jaw, Effect::Hyoid, Effect::ActivationDynamics];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::Jaw => "jaw",
+            Effect::Hyoid => "hyoid",
+            Effect::ActivationDynamics => "activation_dynamics",
+        }
+    }
+
+    fn parse(s: &str) -> Option<Effect> {
+        Effect::ALL.into_iter().find(|e| e.name() == s)
+    }
+}
+
+/// A parsed tracking file.
+#[derive(Clone, Debug)]
+pub struct Tracking {
+    /// The file, for messages and reports.
+    pub file: String,
+    pub scenario: Scenario,
+    pub recording_file: PathBuf,
+    pub time_column: String,
+    /// mm per unit of the position columns.
+    pub mm_per_unit: f64,
+    pub recording: RecordingParams,
+    pub window_s: Option<(f64, f64)>,
+    pub sensors: Vec<SensorSpec>,
+    pub incisor_m: Option<[f64; 3]>,
+    pub registration: RegistrationParams,
+    pub targets: TargetKind,
+    pub track: TrackParams,
+    /// The free muscles, by name (`GGP`, or `GGP_L` unpaired).
+    pub muscles: Vec<String>,
+    pub declared: Vec<Effect>,
+    pub candidates: Vec<Effect>,
+    pub effects: EffectParams,
+    pub jaw: JawParams,
+    pub jaw_sets: Vec<String>,
+    pub jaw_obstacles: Vec<String>,
+    pub hyoid: HyoidParams,
+    pub hyoid_set: String,
+    /// The file's scenario tables as written (the tracking's own removed,
+    /// paths made absolute): the replay scenario starts from them.
+    pub scenario_table: toml::Table,
+}
+
+/// The eleven muscles, the default free set.
+pub const MUSCLES: [&str; 11] = [
+    "GGA", "GGM", "GGP", "STY", "HG", "VERT", "TRANS", "SL", "IL", "GH", "MH",
+];
+
+impl Tracking {
+    pub fn from_file(path: &Path) -> Result<Tracking, TrackError> {
+        let text = std::fs::read_to_string(path).map_err(|e| TrackError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Tracking::from_str(
+            &text,
+            &path.display().to_string(),
+            path.parent().unwrap_or(Path::new(".")),
+        )
+    }
+
+    /// Parses tracking text; `file` names it, `base` resolves its paths.
+    pub fn from_str(text: &str, file: &str, base: &Path) -> Result<Tracking, TrackError> {
+        let name = Path::new(file)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "track".into());
+        let (scenario, raw) =
+            crate::scenario::parse_with_scenario(text, file, base, &name, FileKind::Tracking)?;
+        let reader = Reader { text, file };
+        if !raw.activation.is_empty() {
+            return Err(bad_activation(&reader));
+        }
+        let bad =
+            |key: &str, message: String| -> TrackError { reader.value_err(key, message).into() };
+        let table =
+            |v: &Option<toml::Value>, key: &str| -> Result<Option<toml::Table>, TrackError> {
+                match v {
+                    None => Ok(None),
+                    Some(toml::Value::Table(t)) => Ok(Some(t.clone())),
+                    Some(other) => Err(bad(
+                        key,
+                        format!("expected a table [{key}], found {}", other.type_str()),
+                    )),
+                }
+            };
+        let string =
+            |t: &toml::Table, section: &str, key: &str| -> Result<Option<String>, TrackError> {
+                match t.get(key) {
+                    None => Ok(None),
+                    Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+                    Some(other) => Err(bad(
+                        &format!("{section}.{key}"),
+                        format!("expected a string, found {}", other.type_str()),
+                    )),
+                }
+            };
+        let strings = |t: &toml::Table,
+                       section: &str,
+                       key: &str|
+         -> Result<Option<Vec<String>>, TrackError> {
+            match t.get(key) {
+                None => Ok(None),
+                Some(toml::Value::Array(a)) => a
+                    .iter()
+                    .map(|v| match v {
+                        toml::Value::String(s) => Ok(s.clone()),
+                        other => Err(bad(
+                            &format!("{section}.{key}"),
+                            format!("expected strings, found {}", other.type_str()),
+                        )),
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Some),
+                Some(other) => Err(bad(
+                    &format!("{section}.{key}"),
+                    format!("expected a list of strings, found {}", other.type_str()),
+                )),
+            }
+        };
+
+        // [recording]
+        let rec = table(&raw.recording, "recording")?.ok_or_else(|| {
+            bad(
+                "recording",
+                "a tracking file needs a [recording] table".into(),
+            )
+        })?;
+        let recording_file = base.join(
+            string(&rec, "recording", "file")?
+                .ok_or_else(|| bad("recording", "[recording] needs file = \"...\"".into()))?,
+        );
+        let time_column = string(&rec, "recording", "time_column")?.unwrap_or_else(|| "t_s".into());
+        let mm_per_unit = match string(&rec, "recording", "unit")?.as_deref() {
+            None | Some("mm") => 1.0,
+            Some("cm") => 10.0,
+            Some("m") => 1000.0,
+            Some(other) => {
+                return Err(bad(
+                    "recording.unit",
+                    format!("'{other}': expected \"mm\", \"cm\" or \"m\""),
+                ))
+            }
+        };
+        let window_s = match rec.get("window_s") {
+            None => None,
+            Some(toml::Value::Array(a)) if a.len() == 2 => {
+                let n = |v: &toml::Value| match v {
+                    toml::Value::Float(x) => Some(*x),
+                    toml::Value::Integer(i) => Some(*i as f64),
+                    _ => None,
+                };
+                match (n(&a[0]), n(&a[1])) {
+                    (Some(lo), Some(hi)) if lo.is_finite() && hi.is_finite() && lo < hi => {
+                        Some((lo, hi))
+                    }
+                    _ => {
+                        return Err(bad(
+                            "recording.window_s",
+                            "expected [start, end] in seconds, start < end".into(),
+                        ))
+                    }
+                }
+            }
+            Some(_) => {
+                return Err(bad(
+                    "recording.window_s",
+                    "expected [start, end] in seconds".into(),
+                ))
+            }
+        };
+        let mut recording = RecordingParams::default();
+        reader.apply(
+            "recording",
+            Some(&rec),
+            &mut [&mut recording],
+            &["file", "time_column", "unit", "window_s"],
+        )?;
+
+        // [[sensor]]
+        let sensors = sensors(&raw, &reader)?;
+
+        // [registration]
+        let reg = table(&raw.registration, "registration")?.unwrap_or_default();
+        let mut registration = RegistrationParams::default();
+        reader.apply(
+            "registration",
+            Some(&reg),
+            &mut [&mut registration],
+            &["incisor_m", "targets"],
+        )?;
+        let incisor_m = match reg.get("incisor_m") {
+            None => None,
+            Some(v) => Some(vector3(v).ok_or_else(|| {
+                bad(
+                    "registration.incisor_m",
+                    "expected three finite numbers, m".into(),
+                )
+            })?),
+        };
+        let targets = match string(&reg, "registration", "targets")?.as_deref() {
+            None | Some("displacement") => TargetKind::Displacement,
+            Some("position") => TargetKind::Position,
+            Some(other) => {
+                return Err(bad(
+                    "registration.targets",
+                    format!("'{other}': expected \"displacement\" or \"position\""),
+                ))
+            }
+        };
+
+        // [tracking]
+        let tr = table(&raw.tracking, "tracking")?.unwrap_or_default();
+        let mut track = TrackParams::default();
+        reader.apply("tracking", Some(&tr), &mut [&mut track], &["muscles"])?;
+        let muscles = strings(&tr, "tracking", "muscles")?
+            .unwrap_or_else(|| MUSCLES.iter().map(|m| m.to_string()).collect());
+        for m in &muscles {
+            if crate::muscle_names::MuscleName::parse(m).is_none() {
+                return Err(bad(
+                    "tracking.muscles",
+                    format!("unknown muscle '{m}' (expected GGA GGM GGP STY HG VERT TRANS SL IL GH MH, optionally _L or _R)"),
+                ));
+            }
+        }
+        if muscles.is_empty() {
+            return Err(bad("tracking.muscles", "no free muscle".into()));
+        }
+
+        // [effects]
+        let ef = table(&raw.effects, "effects")?.unwrap_or_default();
+        let mut effects = EffectParams::default();
+        reader.apply(
+            "effects",
+            Some(&ef),
+            &mut [&mut effects],
+            &["declared", "candidates"],
+        )?;
+        let list = |key: &str, default: Vec<Effect>| -> Result<Vec<Effect>, TrackError> {
+            match strings(&ef, "effects", key)? {
+                None => Ok(default),
+                Some(names) => names
+                    .iter()
+                    .map(|n| {
+                        Effect::parse(n).ok_or_else(|| {
+                            bad(
+                                &format!("effects.{key}"),
+                                format!(
+                                    "unknown effect '{n}' (known: jaw, hyoid, activation_dynamics)"
+                                ),
+                            )
+                        })
+                    })
+                    .collect(),
+            }
+        };
+        let mut declared = list("declared", vec![])?;
+        // A scenario with [activation_dynamics] declares the effect.
+        if scenario.activation_dynamics.is_some() && !declared.contains(&Effect::ActivationDynamics)
+        {
+            declared.push(Effect::ActivationDynamics);
+        }
+        let candidates: Vec<Effect> = list("candidates", Effect::ALL.to_vec())?
+            .into_iter()
+            .filter(|c| !declared.contains(c))
+            .collect();
+
+        // [jaw], [hyoid]
+        let jw = table(&raw.jaw, "jaw")?.unwrap_or_default();
+        let mut jaw = JawParams::default();
+        reader.apply("jaw", Some(&jw), &mut [&mut jaw], &["sets", "obstacles"])?;
+        let jaw_sets = strings(&jw, "jaw", "sets")?.unwrap_or_else(|| {
+            ["mandible", "mylohyoid_line", "sublingual"]
+                .iter()
+                .filter(|s| scenario.mesh.node_sets.contains_key(**s))
+                .map(|s| s.to_string())
+                .collect()
+        });
+        let jaw_obstacles = strings(&jw, "jaw", "obstacles")?.unwrap_or_else(|| {
+            scenario
+                .config
+                .obstacles
+                .iter()
+                .filter(|o| o.name == "mandible")
+                .map(|o| o.name.clone())
+                .collect()
+        });
+        let hy = table(&raw.hyoid, "hyoid")?.unwrap_or_default();
+        let mut hyoid = HyoidParams::default();
+        reader.apply("hyoid", Some(&hy), &mut [&mut hyoid], &["set"])?;
+        let hyoid_set = string(&hy, "hyoid", "set")?.unwrap_or_else(|| "hyoid".into());
+
+        let uses = |e: Effect| declared.contains(&e) || candidates.contains(&e);
+        if uses(Effect::Jaw) && !sensors.iter().any(|s| s.role == Role::Jaw) {
+            return Err(bad(
+                "effects",
+                "the jaw effect needs a [[sensor]] with role = \"jaw\"".into(),
+            ));
+        }
+        for set in jaw_sets.iter().filter(|_| uses(Effect::Jaw)) {
+            if !scenario.mesh.node_sets.contains_key(set) {
+                return Err(bad(
+                    "jaw.sets",
+                    format!(
+                        "node set '{set}' is not in the mesh {}",
+                        scenario.mesh.source
+                    ),
+                ));
+            }
+        }
+        if uses(Effect::Hyoid) && !scenario.mesh.node_sets.contains_key(&hyoid_set) {
+            return Err(bad(
+                "hyoid.set",
+                format!(
+                    "node set '{hyoid_set}' is not in the mesh {}",
+                    scenario.mesh.source
+                ),
+            ));
+        }
+        Ok(Tracking {
+            file: file.into(),
+            scenario,
+            recording_file,
+            time_column,
+            mm_per_unit,
+            recording,
+            window_s,
+            sensors,
+            incisor_m,
+            registration,
+            targets,
+            track,
+            muscles,
+            declared,
+            candidates,
+            effects,
+            jaw,
+            jaw_sets,
+            jaw_obstacles,
+            hyoid,
+            hyoid_set,
+            scenario_table: scenario_table(text, base),
+        })
+    }
+
+    /// The sensors of one role.
+    pub fn sensors_of(&self, role: Role) -> impl Iterator<Item = &SensorSpec> {
+        self.sensors.iter().filter(move |s| s.role == role)
+    }
+}
+
+/// The scenario tables of `text` (already parsed once), the tracking's
+/// own removed, relative paths resolved against `base`.
+fn scenario_table(text: &str, base: &Path) -> toml::Table {
+    let mut t: toml::Table = text.parse().unwrap_or_default();
+    for key in [
+        "recording",
+        "sensor",
+        "registration",
+        "tracking",
+        "effects",
+        "jaw",
+        "hyoid",
+    ] {
+        t.remove(key);
+    }
+    let absolute = |v: &mut toml::Value| {
+        if let toml::Value::String(p) = v {
+            let path = Path::new(p.as_str());
+            if path.is_relative() {
+                let joined = base.join(path);
+                *p = std::path::absolute(&joined)
+                    .unwrap_or(joined)
+                    .display()
+                    .to_string();
+            }
+        }
+    };
+    if let Some(toml::Value::Table(mesh)) = t.get_mut("mesh") {
+        if let Some(v) = mesh.get_mut("path") {
+            absolute(v);
+        }
+        if let Some(toml::Value::Array(list)) = mesh.get_mut("obstacles") {
+            list.iter_mut().for_each(absolute);
+        }
+    }
+    if let Some(toml::Value::Table(b)) = t.get_mut("boundary") {
+        if let Some(toml::Value::Array(list)) = b.get_mut("prescribed") {
+            for e in list.iter_mut() {
+                if let Some(v) = e.as_table_mut().and_then(|e| e.get_mut("trajectory_csv")) {
+                    absolute(v);
+                }
+            }
+        }
+    }
+    t
+}
+
+fn bad_activation(reader: &Reader) -> TrackError {
+    reader
+        .value_err(
+            "activation",
+            "a tracking file finds the activations itself: remove its [[activation]] entries"
+                .into(),
+        )
+        .into()
+}
+
+fn vector3(v: &toml::Value) -> Option<[f64; 3]> {
+    let a = v.as_array()?;
+    if a.len() != 3 {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = match x {
+            toml::Value::Float(f) => *f,
+            toml::Value::Integer(i) => *i as f64,
+            _ => return None,
+        };
+        if !o.is_finite() {
+            return None;
+        }
+    }
+    Some(out)
+}
+
+/// The `[[sensor]]` entries.
+fn sensors(raw: &ScenarioFile, reader: &Reader) -> Result<Vec<SensorSpec>, TrackError> {
+    let entries = match &raw.sensor {
+        Some(toml::Value::Array(a)) => a.clone(),
+        Some(_) => {
+            return Err(reader
+                .value_err("sensor", "expected [[sensor]] entries".into())
+                .into())
+        }
+        None => {
+            return Err(reader
+                .value_err("sensor", "a tracking file needs [[sensor]] entries".into())
+                .into())
+        }
+    };
+    let mut out: Vec<SensorSpec> = Vec::new();
+    for (i, e) in entries.iter().enumerate() {
+        let key = |k: &str| format!("sensor.{i}.{k}");
+        let at = |k: &str, m: String| -> TrackError {
+            let e: crate::Error = crate::scenario::ScenarioError::Value {
+                file: reader.file.into(),
+                line: crate::scenario::file::entry_line(reader.text, "sensor", i),
+                key: format!("sensor[{}].{k}", i + 1),
+                message: m,
+            }
+            .into();
+            let _ = key(k);
+            e.into()
+        };
+        let t = e
+            .as_table()
+            .ok_or_else(|| at("", "expected a table".into()))?;
+        for k in t.keys() {
+            if !["name", "columns", "role", "attach_m"].contains(&k.as_str()) {
+                return Err(at(
+                    k,
+                    format!("unknown key '{k}' (known: name, columns, role, attach_m)"),
+                ));
+            }
+        }
+        let name = t
+            .get("name")
+            .and_then(|v| v.as_str())
+            .ok_or_else(|| at("name", "a sensor needs name = \"...\"".into()))?
+            .to_string();
+        if out.iter().any(|s| s.name == name) {
+            return Err(at("name", format!("sensor '{name}' is named twice")));
+        }
+        let columns: [String; 3] =
+            match t.get("columns").and_then(|v| v.as_array()) {
+                Some(a) if a.len() == 3 && a.iter().all(|c| c.is_str()) => {
+                    [0, 1, 2].map(|k| a[k].as_str().unwrap().to_string())
+                }
+                Some(_) => return Err(at(
+                    "columns",
+                    "expected the three position columns, e.g. [\"TT_c1\", \"TT_c2\", \"TT_c3\"]"
+                        .into(),
+                )),
+                None => [1, 2, 3].map(|c| format!("{name}_c{c}")),
+            };
+        let role = match t.get("role").and_then(|v| v.as_str()) {
+            Some("target") | None => Role::Target,
+            Some("jaw") => Role::Jaw,
+            Some("reference") => Role::Reference,
+            Some(other) => {
+                return Err(at(
+                    "role",
+                    format!("'{other}': expected target, jaw or reference"),
+                ))
+            }
+        };
+        let attach_m = match t.get("attach_m") {
+            None => None,
+            Some(v) => Some(
+                vector3(v)
+                    .ok_or_else(|| at("attach_m", "expected three finite numbers, m".into()))?,
+            ),
+        };
+        out.push(SensorSpec {
+            name,
+            columns,
+            role,
+            attach_m,
+        });
+    }
+    if !out.iter().any(|s| s.role == Role::Target) {
+        return Err(reader
+            .value_err(
+                "sensor",
+                "no sensor has role = \"target\": nothing to track".into(),
+            )
+            .into());
+    }
+    Ok(out)
+}
+
+/// Every parameter set of a tracking file's own tables, for the
+/// registry's documentation.
+pub fn parameter_sets() -> Vec<(&'static str, Vec<Box<dyn ParamSet>>)> {
+    vec![
+        ("recording", vec![Box::new(RecordingParams::default())]),
+        (
+            "registration",
+            vec![Box::new(RegistrationParams::default())],
+        ),
+        ("tracking", vec![Box::new(TrackParams::default())]),
+        ("effects", vec![Box::new(EffectParams::default())]),
+        ("jaw", vec![Box::new(JawParams::default())]),
+        ("hyoid", vec![Box::new(HyoidParams::default())]),
+    ]
+}

@@ -1,0 +1,192 @@
+//! The jaw's rigid motion from its sensors (the `jaw` effect).
+//!
+//! The mandible's sensors (the lower incisors, a canine) give its motion
+//! in the mid-sagittal plane: a rotation theta about the y axis through a
+//! hinge c near the condyles, and a translation d = (dx, dz) (the condyles
+//! glide forward as the jaw opens). With the sensors' positions p_s at a
+//! sample and p_s0 at the first one (x and z), each sample's pose solves
+//!
+//! min over theta, d: sum_s |R(theta) (p_s0 - c) + c + d - p_s|^2 + w N |d|^2,
+//!
+//! w the translation's cost (`translation_weight`; 0: a free rigid fit). Two
+//! sensors a few millimetres apart fix a rotation poorly on their own (a
+//! sensor's noise over their spacing), so the hinge and the weight carry
+//! the rotation by the incisors' arc about the condyles. The solution
+//! alternates the closed forms: d for theta held (the mean misfit over
+//! N (1 + w)), theta for d held (the two-dimensional Procrustes angle).
+//! The poses are then smoothed in time by a Gaussian of standard
+//! deviation `smoothing_s`, and the first is made the rest pose.
+
+use super::registration::Registration;
+use crate::model::boundary::RigidTrajectory;
+
+/// A planar jaw pose: rotation about y (rad) and translation (mm) in x and z.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct JawPose {
+    pub theta_rad: f64,
+    pub dx_mm: f64,
+    pub dz_mm: f64,
+}
+
+/// Rotates (x, z) by theta about y (right-handed: x' = c x + s z, z' = -s x + c z).
+fn rotate(theta: f64, x: f64, z: f64) -> (f64, f64) {
+    let (s, c) = theta.sin_cos();
+    (c * x + s * z, -s * x + c * z)
+}
+
+/// The pose that moves the points `p0` (x, z) to `p` about `hinge` (x, z).
+pub fn fit_pose(p0: &[[f64; 2]], p: &[[f64; 2]], hinge: [f64; 2], weight: f64) -> JawPose {
+    let n = p0.len() as f64;
+    let (mut theta, mut d) = (0.0, [0.0, 0.0]);
+    for _ in 0..50 {
+        // d for theta held.
+        let mut sum = [0.0, 0.0];
+        for (a, b) in p0.iter().zip(p) {
+            let (rx, rz) = rotate(theta, a[0] - hinge[0], a[1] - hinge[1]);
+            sum[0] += b[0] - hinge[0] - rx;
+            sum[1] += b[1] - hinge[1] - rz;
+        }
+        d = [sum[0] / (n * (1.0 + weight)), sum[1] / (n * (1.0 + weight))];
+        // theta for d held: maximise sum b . R a.
+        let (mut sc, mut ss) = (0.0, 0.0);
+        for (a, b) in p0.iter().zip(p) {
+            let (ax, az) = (a[0] - hinge[0], a[1] - hinge[1]);
+            let (bx, bz) = (b[0] - hinge[0] - d[0], b[1] - hinge[1] - d[1]);
+            sc += ax * bx + az * bz;
+            ss += az * bx - ax * bz;
+        }
+        let next = ss.atan2(sc);
+        let done = (next - theta).abs() < 1e-14;
+        theta = next;
+        if done {
+            break;
+        }
+    }
+    JawPose {
+        theta_rad: theta,
+        dx_mm: d[0],
+        dz_mm: d[1],
+    }
+}
+
+/// The poses at every sample from the jaw sensors' tracks (each a track
+/// of positions, mm), smoothed, the first made the rest pose.
+pub fn estimate(
+    tracks: &[&[[f64; 3]]],
+    times_s: &[f64],
+    hinge_mm: [f64; 3],
+    weight: f64,
+    smoothing_s: f64,
+) -> Vec<JawPose> {
+    let hinge = [hinge_mm[0], hinge_mm[2]];
+    let p0: Vec<[f64; 2]> = tracks.iter().map(|t| [t[0][0], t[0][2]]).collect();
+    let raw: Vec<JawPose> = (0..times_s.len())
+        .map(|k| {
+            let p: Vec<[f64; 2]> = tracks.iter().map(|t| [t[k][0], t[k][2]]).collect();
+            fit_pose(&p0, &p, hinge, weight)
+        })
+        .collect();
+    let smooth = |f: &dyn Fn(&JawPose) -> f64| -> Vec<f64> {
+        let v: Vec<f64> = raw.iter().map(f).collect();
+        gaussian_smooth(times_s, &v, smoothing_s)
+    };
+    let (th, dx, dz) = (
+        smooth(&|p| p.theta_rad),
+        smooth(&|p| p.dx_mm),
+        smooth(&|p| p.dz_mm),
+    );
+    (0..times_s.len())
+        .map(|k| JawPose {
+            theta_rad: th[k] - th[0],
+            dx_mm: dx[k] - dx[0],
+            dz_mm: dz[k] - dz[0],
+        })
+        .collect()
+}
+
+/// Smooths `v` at `t` with a Gaussian of standard deviation `sigma_s`
+/// (weights renormalised at the ends); unchanged for sigma 0.
+pub fn gaussian_smooth(t: &[f64], v: &[f64], sigma_s: f64) -> Vec<f64> {
+    if sigma_s <= 0.0 {
+        return v.to_vec();
+    }
+    (0..t.len())
+        .map(|i| {
+            let (mut sw, mut s) = (0.0, 0.0);
+            for j in 0..t.len() {
+                let x = (t[j] - t[i]) / sigma_s;
+                if x.abs() > 4.0 {
+                    continue;
+                }
+                let w = (-0.5 * x * x).exp();
+                sw += w;
+                s += w * v[j];
+            }
+            s / sw
+        })
+        .collect()
+}
+
+/// The path of the poses in the model's frame, at the model's times
+/// `model_times_s` (one per sample): a rotation about y through the
+/// registered hinge, the translation registered.
+pub fn trajectory(
+    poses: &[JawPose],
+    model_times_s: &[f64],
+    hinge_mm: [f64; 3],
+    registration: &Registration,
+) -> RigidTrajectory {
+    RigidTrajectory {
+        centre_m: registration.to_model(hinge_mm),
+        times_s: model_times_s.to_vec(),
+        rotation_rad: poses.iter().map(|p| [0.0, p.theta_rad, 0.0]).collect(),
+        translation_m: poses
+            .iter()
+            .map(|p| registration.displacement_to_model([p.dx_mm, 0.0, p.dz_mm]))
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rotation_about_the_hinge_is_recovered() {
+        let hinge = [-85.0, 25.0];
+        let p0 = [[-6.0, -28.0], [-10.0, -25.0]];
+        let theta = -0.07;
+        let p: Vec<[f64; 2]> = p0
+            .iter()
+            .map(|a| {
+                let (x, z) = rotate(theta, a[0] - hinge[0], a[1] - hinge[1]);
+                [x + hinge[0], z + hinge[1]]
+            })
+            .collect();
+        for w in [0.0, 1.0] {
+            let pose = fit_pose(&p0, &p, hinge, w);
+            assert!((pose.theta_rad - theta).abs() < 1e-9, "{pose:?}");
+            assert!(
+                pose.dx_mm.abs() < 1e-6 && pose.dz_mm.abs() < 1e-6,
+                "{pose:?}"
+            );
+        }
+        // A pure translation with no cost is a translation.
+        let q: Vec<[f64; 2]> = p0.iter().map(|a| [a[0] + 1.0, a[1] - 2.0]).collect();
+        let pose = fit_pose(&p0, &q, hinge, 0.0);
+        assert!(pose.theta_rad.abs() < 1e-9 && (pose.dx_mm - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn smoothing_keeps_a_line_and_damps_noise() {
+        let t: Vec<f64> = (0..101).map(|k| k as f64 * 0.01).collect();
+        let line: Vec<f64> = t.iter().map(|x| 2.0 * x).collect();
+        let s = gaussian_smooth(&t, &line, 0.02);
+        assert!((s[50] - 1.0).abs() < 1e-12);
+        let zigzag: Vec<f64> = (0..101)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let z = gaussian_smooth(&t, &zigzag, 0.02);
+        assert!(z[50].abs() < 0.01, "{}", z[50]);
+    }
+}

@@ -1,0 +1,167 @@
+//! Before the inverse: the recording read, the frames registered, each
+//! target sensor attached to the model, the jaw's path estimated from its
+//! sensors, and the reference sensors' displacements (what the residual
+//! is tested against).
+
+use super::analysis::Covariate;
+use super::file::{Role, Tracking};
+use super::inverse::Target;
+use super::jaw::{self, JawPose};
+use super::recording::{self, FilledGap, ReadSpec, Recording};
+use super::registration::{self, Registration};
+use super::TrackError;
+use crate::model::boundary::RigidTrajectory;
+
+/// Where a target sensor sits on the model.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Placement {
+    pub name: String,
+    /// Its first measured position in the model's frame, m.
+    pub registered_m: [f64; 3],
+    /// The material point it is attached to, m.
+    pub attached_m: [f64; 3],
+    /// The distance between the two, mm.
+    pub distance_mm: f64,
+    /// Whether the file gave the point (`attach_m`).
+    pub given: bool,
+}
+
+/// Everything the trials share.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    pub recording: Recording,
+    pub registration: Registration,
+    pub targets: Vec<Target>,
+    pub placements: Vec<Placement>,
+    /// The jaw's poses at the samples and its path in the model's clock,
+    /// when jaw sensors are given.
+    pub jaw_poses: Option<Vec<JawPose>>,
+    pub jaw_path: Option<RigidTrajectory>,
+    /// The reference and jaw sensors' displacements from the first sample,
+    /// by axis.
+    pub covariates: Vec<Covariate>,
+    pub filled: Vec<FilledGap>,
+}
+
+/// Reads and registers `tracking`'s recording.
+pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
+    let spec = ReadSpec {
+        time_column: &tracking.time_column,
+        sensors: tracking
+            .sensors
+            .iter()
+            .map(|s| (s.name.clone(), s.columns.clone()))
+            .collect(),
+        mm_per_unit: tracking.mm_per_unit,
+        max_gap_s: tracking.recording.max_gap_s,
+        window_s: tracking.window_s,
+    };
+    let rec = recording::read(&tracking.recording_file, &spec)?;
+    let scenario = &tracking.scenario;
+    let incisor_m = match tracking.incisor_m {
+        Some(i) => i,
+        None => registration::upper_incisor(&scenario.config.obstacles).ok_or_else(|| {
+            TrackError::File {
+                file: tracking.file.clone(),
+                message: "the model has no obstacle named upper_teeth to register the recording by: give [registration] incisor_m".into(),
+            }
+        })?,
+    };
+    let reg = Registration {
+        incisor_m,
+        scale: tracking.registration.scale,
+    };
+    let surface = registration::upper_surface(&scenario.mesh, 0.0);
+    let mut targets = Vec::new();
+    let mut placements = Vec::new();
+    for s in tracking.sensors_of(Role::Target) {
+        let track = &rec.positions_mm[&s.name];
+        let registered = reg.to_model(track[0]);
+        let point = s.attach_m.unwrap_or(registered);
+        let attachment =
+            registration::attach(&scenario.mesh, &surface, point).ok_or_else(|| {
+                TrackError::Sensor {
+                    file: tracking.file.clone(),
+                    sensor: s.name.clone(),
+                    message: "the model has no upper surface to attach it to".into(),
+                }
+            })?;
+        let distance = {
+            let d: f64 = (0..3)
+                .map(|a| (attachment.point_m[a] - registered[a]).powi(2))
+                .sum();
+            d.sqrt()
+        };
+        let limit = tracking.registration.max_distance_m;
+        if s.attach_m.is_none() && distance > limit {
+            return Err(TrackError::Sensor {
+                file: tracking.file.clone(),
+                sensor: s.name.clone(),
+                message: format!(
+                    "after registration it lies {:.1} mm from the model's upper surface (registration.max_distance_m = {} m): \
+                     check the recording's frame and unit, [registration] incisor_m and scale, or give attach_m",
+                    distance * 1e3,
+                    limit
+                ),
+            });
+        }
+        placements.push(Placement {
+            name: s.name.clone(),
+            registered_m: registered,
+            attached_m: attachment.point_m,
+            distance_mm: distance * 1e3,
+            given: s.attach_m.is_some(),
+        });
+        targets.push(Target {
+            name: s.name.clone(),
+            attachment,
+            measured_mm: track.clone(),
+        });
+    }
+    let times = &rec.times_s;
+    let model_times: Vec<f64> = times
+        .iter()
+        .map(|t| tracking.track.settle_s + (t - times[0]))
+        .collect();
+    let jaw_tracks: Vec<&[[f64; 3]]> = tracking
+        .sensors_of(Role::Jaw)
+        .map(|s| rec.positions_mm[&s.name].as_slice())
+        .collect();
+    let (jaw_poses, jaw_path) = if jaw_tracks.is_empty() {
+        (None, None)
+    } else {
+        let poses = jaw::estimate(
+            &jaw_tracks,
+            times,
+            tracking.jaw.hinge_mm,
+            tracking.jaw.translation_weight,
+            tracking.jaw.smoothing_s,
+        );
+        let path = jaw::trajectory(&poses, &model_times, tracking.jaw.hinge_mm, &reg);
+        path.validate().map_err(|m| TrackError::File {
+            file: tracking.file.clone(),
+            message: format!("the jaw's path from its sensors: {m}"),
+        })?;
+        (Some(poses), Some(path))
+    };
+    let mut covariates = Vec::new();
+    for s in tracking.sensors.iter().filter(|s| s.role != Role::Target) {
+        let track = &rec.positions_mm[&s.name];
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            covariates.push(Covariate {
+                name: format!("{} {axis} displacement", s.name),
+                values: track.iter().map(|p| p[a] - track[0][a]).collect(),
+            });
+        }
+    }
+    Ok(Prepared {
+        filled: rec.filled.clone(),
+        recording: rec,
+        registration: reg,
+        targets,
+        placements,
+        jaw_poses,
+        jaw_path,
+        covariates,
+    })
+}

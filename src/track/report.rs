@@ -1,0 +1,814 @@
+//! What `glossa track` writes into its output directory:
+//!
+//! - `report.md`: the story, the errors before and after, the residual's
+//!   tests, the candidates, the plots;
+//! - `report.json`: the same as numbers (`sensors`, `registration`,
+//!   `declared`, `residual`, `candidates`, `selected`, `final`,
+//!   `improvement`, `speed`);
+//! - `sensors.csv`: per sample, each target's tracked position and the
+//!   declared and final models' positions, mm;
+//! - `activations.csv`: per sample, the final model's controls (and the
+//!   activations, with `activation_dynamics`);
+//! - `replay.toml` (with `jaw.csv`, `hyoid.csv`): the final activations as
+//!   a scenario ([`super::replay`]);
+//! - the plots: `trajectories.png` (measured and model trajectories per
+//!   sensor and axis), `residual_vs_jaw.png`, `activations.png`,
+//!   `midsagittal.png` (the model's mid-sagittal outline with the measured
+//!   and model sensor points at a few instants).
+//!
+//! Files are written under temporary names and renamed into place, so that
+//! a report that fails midway leaves the previous one whole.
+
+use super::analysis::{Analysis, Errors};
+use super::controls::ControlKind;
+use super::file::{Role, TargetKind, Tracking};
+use super::prepare::{Placement, Prepared};
+use super::replay;
+use super::select::{Outcome, Trial};
+use super::TrackError;
+use crate::calibrate::plot::{self, Panel, Series};
+use crate::mesh::outline::SagittalOutline;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The plots written.
+pub const PLOTS: [&str; 4] = [
+    "trajectories.png",
+    "residual_vs_jaw.png",
+    "activations.png",
+    "midsagittal.png",
+];
+
+#[derive(Serialize)]
+struct TrialJson<'a> {
+    effects: Vec<&'static str>,
+    rmse_mm: f64,
+    max_mm: f64,
+    sensors: &'a [super::analysis::SensorError],
+    held_out_rmse_mm: Option<f64>,
+    held_out_sensors: Option<&'a [super::analysis::SensorError]>,
+    wall_s: f64,
+    windows: usize,
+    runs_per_window: usize,
+    perturbation_failures: usize,
+    fold_failures: &'a [String],
+}
+
+fn trial_json(t: &Trial) -> TrialJson<'_> {
+    TrialJson {
+        effects: t.effects.iter().map(|e| e.name()).collect(),
+        rmse_mm: t.errors.rmse_mm,
+        max_mm: t.errors.max_mm,
+        sensors: &t.errors.sensors,
+        held_out_rmse_mm: t.held_out.as_ref().map(|h| h.rmse_mm),
+        held_out_sensors: t.held_out.as_ref().map(|h| h.sensors.as_slice()),
+        wall_s: t.tracked.wall_s,
+        windows: t.tracked.windows,
+        runs_per_window: t.tracked.runs_per_window,
+        perturbation_failures: t.tracked.perturbation_failures,
+        fold_failures: &t.tracked.fold_failures,
+    }
+}
+
+#[derive(Serialize)]
+struct CandidateJson<'a> {
+    name: &'static str,
+    round: usize,
+    effects: Vec<&'static str>,
+    rmse_mm: f64,
+    held_out_rmse_mm: Option<f64>,
+    kept: bool,
+    residual: &'a Analysis,
+}
+
+#[derive(Serialize)]
+struct SensorJson<'a> {
+    name: &'a str,
+    role: Role,
+    placement: Option<&'a Placement>,
+}
+
+#[derive(Serialize)]
+struct ImprovementJson {
+    rmse_mm_before: f64,
+    rmse_mm_after: f64,
+    /// after / before.
+    ratio: f64,
+    held_out_rmse_mm_before: Option<f64>,
+    held_out_rmse_mm_after: Option<f64>,
+    sensors: Vec<(String, f64, f64)>,
+}
+
+#[derive(Serialize)]
+struct ReportJson<'a> {
+    file: &'a str,
+    recording: RecordingJson<'a>,
+    sensors: Vec<SensorJson<'a>>,
+    registration: RegistrationJson,
+    declared: TrialJson<'a>,
+    residual: &'a Analysis,
+    candidates: Vec<CandidateJson<'a>>,
+    selected: Vec<&'static str>,
+    held_out: bool,
+    #[serde(rename = "final")]
+    final_: TrialJson<'a>,
+    final_residual: &'a Analysis,
+    improvement: ImprovementJson,
+    replay_max_deviation_mm: f64,
+    story: &'a [String],
+}
+
+#[derive(Serialize)]
+struct RecordingJson<'a> {
+    file: String,
+    samples: usize,
+    start_s: f64,
+    end_s: f64,
+    noise_mm: Option<f64>,
+    filled_gaps: &'a [super::recording::FilledGap],
+}
+
+#[derive(Serialize)]
+struct RegistrationJson {
+    incisor_m: [f64; 3],
+    scale: f64,
+    targets: TargetKind,
+    reference_s: f64,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> TrackError + '_ {
+    move |e| TrackError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes `text` to `path` through a temporary file renamed into place.
+pub(super) fn put(path: &Path, text: &[u8]) -> Result<(), TrackError> {
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// Writes every output of `outcome` into `dir`; returns the replay's
+/// largest deviation from the tracked sensor positions, mm.
+pub fn write_all(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    outcome: &Outcome,
+    dir: &Path,
+) -> Result<f64, TrackError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let fin = &outcome.final_trial;
+    // The replay: the final activations run once more, from rest.
+    let model = replay::model(tracking, prepared, &fin.tracked)?;
+    let rest = model.reference_positions.clone();
+    let states = replay::positions_at(model, &fin.tracked.model_times_s)?;
+    let reg = prepared.registration;
+    let mut deviation = 0.0f64;
+    for (k, x) in states.iter().enumerate() {
+        for (i, t) in prepared.targets.iter().enumerate() {
+            let a = &t.attachment;
+            let mut p = [0.0; 3];
+            for (n, w) in a.nodes.iter().zip(a.weights) {
+                for c in 0..3 {
+                    p[c] += w * x[*n as usize][c];
+                }
+            }
+            let q = reg.to_recording(p);
+            let m = fin.tracked.model_mm[i][k];
+            let d = ((q[0] - m[0]).powi(2) + (q[1] - m[1]).powi(2) + (q[2] - m[2]).powi(2)).sqrt();
+            deviation = deviation.max(d);
+        }
+    }
+    replay::write_scenario(tracking, &fin.tracked, dir)?;
+    put(
+        &dir.join("sensors.csv"),
+        sensors_csv(prepared, outcome).as_bytes(),
+    )?;
+    put(
+        &dir.join("activations.csv"),
+        activations_csv(prepared, fin).as_bytes(),
+    )?;
+    plots(tracking, prepared, outcome, &rest, &states, dir)?;
+    let json = report_json(tracking, prepared, outcome, deviation);
+    let text = serde_json::to_string_pretty(&json).map_err(|e| TrackError::Io {
+        path: dir.join("report.json"),
+        message: e.to_string(),
+    })?;
+    put(&dir.join("report.json"), text.as_bytes())?;
+    put(
+        &dir.join("report.md"),
+        markdown(tracking, prepared, outcome, deviation).as_bytes(),
+    )?;
+    Ok(deviation)
+}
+
+fn report_json<'a>(
+    tracking: &'a Tracking,
+    prepared: &'a Prepared,
+    outcome: &'a Outcome,
+    deviation: f64,
+) -> ReportJson<'a> {
+    let d = &outcome.declared;
+    let f = &outcome.final_trial;
+    let rec = &prepared.recording;
+    ReportJson {
+        file: &tracking.file,
+        recording: RecordingJson {
+            file: tracking.recording_file.display().to_string(),
+            samples: rec.times_s.len(),
+            start_s: rec.times_s[0],
+            end_s: *rec.times_s.last().expect("samples"),
+            noise_mm: tracking.recording.noise_mm,
+            filled_gaps: &prepared.filled,
+        },
+        sensors: tracking
+            .sensors
+            .iter()
+            .map(|s| SensorJson {
+                name: &s.name,
+                role: s.role,
+                placement: prepared.placements.iter().find(|p| p.name == s.name),
+            })
+            .collect(),
+        registration: RegistrationJson {
+            incisor_m: prepared.registration.incisor_m,
+            scale: prepared.registration.scale,
+            targets: tracking.targets,
+            reference_s: tracking.registration.reference_s,
+        },
+        declared: trial_json(d),
+        residual: &d.analysis,
+        candidates: outcome
+            .tried
+            .iter()
+            .map(|t| CandidateJson {
+                name: t.candidate.name(),
+                round: t.round,
+                effects: t.trial.effects.iter().map(|e| e.name()).collect(),
+                rmse_mm: t.trial.errors.rmse_mm,
+                held_out_rmse_mm: t.trial.held_out.as_ref().map(|h| h.rmse_mm),
+                kept: t.kept,
+                residual: &t.trial.analysis,
+            })
+            .collect(),
+        selected: outcome.selected.iter().map(|e| e.name()).collect(),
+        held_out: outcome.held_out,
+        final_: trial_json(f),
+        final_residual: &f.analysis,
+        improvement: ImprovementJson {
+            rmse_mm_before: d.errors.rmse_mm,
+            rmse_mm_after: f.errors.rmse_mm,
+            ratio: f.errors.rmse_mm / d.errors.rmse_mm,
+            held_out_rmse_mm_before: d.held_out.as_ref().map(|h| h.rmse_mm),
+            held_out_rmse_mm_after: f.held_out.as_ref().map(|h| h.rmse_mm),
+            sensors: d
+                .errors
+                .sensors
+                .iter()
+                .zip(&f.errors.sensors)
+                .map(|(a, b)| (a.name.clone(), a.rmse_mm, b.rmse_mm))
+                .collect(),
+        },
+        replay_max_deviation_mm: deviation,
+        story: &outcome.story,
+    }
+}
+
+fn sensors_csv(prepared: &Prepared, outcome: &Outcome) -> String {
+    let d = &outcome.declared.tracked;
+    let f = &outcome.final_trial.tracked;
+    let mut s = String::from("t_s");
+    for t in &prepared.targets {
+        for what in ["target", "declared", "final"] {
+            for a in ["x", "y", "z"] {
+                s.push_str(&format!(",{}_{what}_{a}_mm", t.name));
+            }
+        }
+    }
+    s.push('\n');
+    for (k, time) in prepared.recording.times_s.iter().enumerate() {
+        s.push_str(&format!("{time}"));
+        for i in 0..prepared.targets.len() {
+            for p in [&f.target_mm[i][k], &d.model_mm[i][k], &f.model_mm[i][k]] {
+                for c in p {
+                    s.push_str(&format!(",{c:.4}"));
+                }
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn activations_csv(prepared: &Prepared, fin: &Trial) -> String {
+    let t = &fin.tracked;
+    let dynamics = t.effects.contains(&super::file::Effect::ActivationDynamics);
+    let mut s = String::from("t_s,model_t_s");
+    for c in &t.controls {
+        let unit = if c.is_muscle() {
+            if dynamics {
+                "excitation"
+            } else {
+                "activation"
+            }
+        } else {
+            "mm"
+        };
+        s.push_str(&format!(",{}_{unit}", c.name));
+    }
+    if dynamics {
+        for c in t.controls.iter().filter(|c| c.is_muscle()) {
+            s.push_str(&format!(",{}_activation", c.name));
+        }
+    }
+    s.push('\n');
+    for (k, time) in prepared.recording.times_s.iter().enumerate() {
+        s.push_str(&format!("{time},{}", t.model_times_s[k]));
+        for v in &t.values[k] {
+            s.push_str(&format!(",{v:.6}"));
+        }
+        if dynamics {
+            for (c, ctl) in t.controls.iter().enumerate() {
+                if ctl.is_muscle() {
+                    s.push_str(&format!(",{:.6}", t.activations[k][c]));
+                }
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn figure(path: PathBuf, panels: &[Panel], panel_height: u32) -> Result<(), TrackError> {
+    let tmp = path.with_extension("partial.png");
+    plot::write_figure(&tmp, panels, 900, panel_height).map_err(|m| TrackError::Io {
+        path: path.clone(),
+        message: m,
+    })?;
+    std::fs::rename(&tmp, &path).map_err(io(&path))
+}
+
+fn plots(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    outcome: &Outcome,
+    rest: &[[f64; 3]],
+    states: &[Vec<[f64; 3]>],
+    dir: &Path,
+) -> Result<(), TrackError> {
+    let times = &prepared.recording.times_s;
+    let d = &outcome.declared.tracked;
+    let f = &outcome.final_trial.tracked;
+    let axis = |track: &[[f64; 3]], a: usize| -> Vec<f64> { track.iter().map(|p| p[a]).collect() };
+    // Trajectories: each sensor, x and z.
+    let mut data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
+    for (i, t) in prepared.targets.iter().enumerate() {
+        for (a, name) in [(0, "x"), (2, "z")] {
+            data.push((
+                format!("{} {name} (mm)", t.name),
+                axis(&f.target_mm[i], a),
+                axis(&d.model_mm[i], a),
+                axis(&f.model_mm[i], a),
+            ));
+        }
+    }
+    let declared_label = format!("declared ({})", outcome.declared.label());
+    let final_label = format!("final ({})", outcome.final_trial.label());
+    let panels: Vec<Panel> = data
+        .iter()
+        .map(|(title, m, dm, fm)| Panel {
+            title: title.clone(),
+            x_label: "t (s)",
+            y_label: "mm",
+            series: vec![
+                Series {
+                    label: "measured",
+                    x: times,
+                    y: m,
+                    color: plot::BLACK,
+                    markers: true,
+                },
+                Series {
+                    label: &declared_label,
+                    x: times,
+                    y: dm,
+                    color: plot::ORANGE,
+                    markers: false,
+                },
+                Series {
+                    label: &final_label,
+                    x: times,
+                    y: fm,
+                    color: plot::BLUE,
+                    markers: false,
+                },
+            ],
+        })
+        .collect();
+    figure(dir.join("trajectories.png"), &panels, 220)?;
+
+    // Residual against the jaw's displacement (its first sensor's z), or
+    // time without jaw sensors.
+    let jaw = tracking.sensors_of(Role::Jaw).next();
+    let (x_name, x_values): (String, Vec<f64>) = match jaw {
+        Some(s) => {
+            let track = &prepared.recording.positions_mm[&s.name];
+            (
+                format!("{} z displacement (mm)", s.name),
+                track.iter().map(|p| p[2] - track[0][2]).collect(),
+            )
+        }
+        None => ("t (s)".into(), times.clone()),
+    };
+    let mut res: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    for (i, t) in prepared.targets.iter().enumerate() {
+        let r = |tr: &super::inverse::Tracked| -> Vec<f64> {
+            (0..times.len())
+                .map(|k| tr.model_mm[i][k][2] - tr.target_mm[i][k][2])
+                .collect()
+        };
+        res.push((format!("{} z residual (mm)", t.name), r(d), r(f)));
+    }
+    let panels: Vec<Panel> = res
+        .iter()
+        .map(|(title, rd, rf)| Panel {
+            title: title.clone(),
+            x_label: &x_name,
+            y_label: "model - measured (mm)",
+            series: vec![
+                Series {
+                    label: &declared_label,
+                    x: &x_values,
+                    y: rd,
+                    color: plot::ORANGE,
+                    markers: true,
+                },
+                Series {
+                    label: &final_label,
+                    x: &x_values,
+                    y: rf,
+                    color: plot::BLUE,
+                    markers: true,
+                },
+            ],
+        })
+        .collect();
+    figure(dir.join("residual_vs_jaw.png"), &panels, 220)?;
+
+    // Activations.
+    let colours = [
+        plot::BLUE,
+        plot::ORANGE,
+        plot::GREEN,
+        plot::RED,
+        plot::BLACK,
+        plot::GREY,
+        [140, 86, 75],
+        [148, 103, 189],
+        [227, 119, 194],
+        [188, 189, 34],
+        [23, 190, 207],
+    ];
+    let muscle: Vec<(String, Vec<f64>)> = f
+        .controls
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| matches!(c.kind, ControlKind::Muscle { .. }))
+        .map(|(c, ctl)| {
+            (
+                ctl.name.clone(),
+                f.activations.iter().map(|a| a[c]).collect(),
+            )
+        })
+        .collect();
+    let mut panels = vec![Panel {
+        title: format!("activations, final model ({})", outcome.final_trial.label()),
+        x_label: "t (s)",
+        y_label: "activation",
+        series: muscle
+            .iter()
+            .enumerate()
+            .map(|(k, (name, v))| Series {
+                label: name,
+                x: times,
+                y: v,
+                color: colours[k % colours.len()],
+                markers: false,
+            })
+            .collect(),
+    }];
+    let hyoid: Vec<(String, Vec<f64>)> = f
+        .controls
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| !c.is_muscle())
+        .map(|(c, ctl)| (ctl.name.clone(), f.values.iter().map(|v| v[c]).collect()))
+        .collect();
+    if !hyoid.is_empty() {
+        panels.push(Panel {
+            title: "hyoid translation".into(),
+            x_label: "t (s)",
+            y_label: "mm",
+            series: hyoid
+                .iter()
+                .enumerate()
+                .map(|(k, (name, v))| Series {
+                    label: name,
+                    x: times,
+                    y: v,
+                    color: colours[k],
+                    markers: false,
+                })
+                .collect(),
+        });
+    }
+    figure(dir.join("activations.png"), &panels, 320)?;
+
+    // Mid-sagittal outlines at four instants.
+    let mesh = &tracking.scenario.mesh;
+    let reg = prepared.registration;
+    let n = times.len();
+    let instants: Vec<usize> = [n / 4, n / 2, 3 * n / 4, n - 1]
+        .into_iter()
+        .filter(|&k| k < n)
+        .collect();
+    let outline_of = |x: &[[f64; 3]]| -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let o = SagittalOutline::of_mesh(mesh, x, 0.0);
+        let (lo, hi) = x
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p[0]), b.max(p[0]))
+            });
+        let (mut ux, mut uz, mut lx, mut lz) = (vec![], vec![], vec![], vec![]);
+        for s in 0..=200 {
+            let xs = lo + (hi - lo) * s as f64 / 200.0;
+            if let Some(z) = o.upper(xs) {
+                let p = reg.to_recording([xs, 0.0, z]);
+                ux.push(p[0]);
+                uz.push(p[2]);
+            }
+            if let Some(z) = o.lower(xs) {
+                let p = reg.to_recording([xs, 0.0, z]);
+                lx.push(p[0]);
+                lz.push(p[2]);
+            }
+        }
+        (ux, uz, lx, lz)
+    };
+    let rest_outline = outline_of(rest);
+    let pictures: Vec<_> = instants
+        .iter()
+        .map(|&k| {
+            let o = outline_of(&states[k]);
+            let measured: Vec<[f64; 3]> = (0..prepared.targets.len())
+                .map(|i| f.target_mm[i][k])
+                .collect();
+            let model: Vec<[f64; 3]> = (0..prepared.targets.len())
+                .map(|i| f.model_mm[i][k])
+                .collect();
+            (
+                k,
+                o,
+                measured.iter().map(|p| p[0]).collect::<Vec<f64>>(),
+                measured.iter().map(|p| p[2]).collect::<Vec<f64>>(),
+                model.iter().map(|p| p[0]).collect::<Vec<f64>>(),
+                model.iter().map(|p| p[2]).collect::<Vec<f64>>(),
+            )
+        })
+        .collect();
+    let panels: Vec<Panel> = pictures
+        .iter()
+        .map(|(k, o, mx, mz, px, pz)| Panel {
+            title: format!(
+                "mid-sagittal outline at t = {:.2} s ({}), recording frame",
+                times[*k],
+                outcome.final_trial.label()
+            ),
+            x_label: "x (mm, forward)",
+            y_label: "z (mm)",
+            series: vec![
+                Series {
+                    label: "rest",
+                    x: &rest_outline.0,
+                    y: &rest_outline.1,
+                    color: plot::GREY,
+                    markers: false,
+                },
+                Series {
+                    label: "",
+                    x: &rest_outline.2,
+                    y: &rest_outline.3,
+                    color: plot::GREY,
+                    markers: false,
+                },
+                Series {
+                    label: "model",
+                    x: &o.0,
+                    y: &o.1,
+                    color: plot::BLUE,
+                    markers: false,
+                },
+                Series {
+                    label: "",
+                    x: &o.2,
+                    y: &o.3,
+                    color: plot::BLUE,
+                    markers: false,
+                },
+                Series {
+                    label: "measured sensors",
+                    x: mx,
+                    y: mz,
+                    color: plot::BLACK,
+                    markers: true,
+                },
+                Series {
+                    label: "model sensors",
+                    x: px,
+                    y: pz,
+                    color: plot::RED,
+                    markers: true,
+                },
+            ],
+        })
+        .collect();
+    figure(dir.join("midsagittal.png"), &panels, 360)
+}
+
+fn errors_table(s: &mut String, d: &Errors, f: &Errors, dh: Option<&Errors>, fh: Option<&Errors>) {
+    s.push_str("| sensor | declared RMS (mm) | declared max (mm) | final RMS (mm) | final max (mm) | held out, declared (mm) | held out, final (mm) |\n");
+    s.push_str("|---|---|---|---|---|---|---|\n");
+    let held = |h: Option<&Errors>, i: usize| {
+        h.map(|h| format!("{:.2}", h.sensors[i].rmse_mm))
+            .unwrap_or_else(|| "-".into())
+    };
+    for (i, (a, b)) in d.sensors.iter().zip(&f.sensors).enumerate() {
+        s.push_str(&format!(
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
+            a.name,
+            a.rmse_mm,
+            a.max_mm,
+            b.rmse_mm,
+            b.max_mm,
+            held(dh, i),
+            held(fh, i)
+        ));
+    }
+    s.push_str(&format!(
+        "| all | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |\n\n",
+        d.rmse_mm,
+        d.max_mm,
+        f.rmse_mm,
+        f.max_mm,
+        dh.map(|h| format!("{:.2}", h.rmse_mm))
+            .unwrap_or_else(|| "-".into()),
+        fh.map(|h| format!("{:.2}", h.rmse_mm))
+            .unwrap_or_else(|| "-".into()),
+    ));
+}
+
+fn analysis_md(s: &mut String, title: &str, a: &Analysis) {
+    s.push_str(&format!("### {title}\n\n"));
+    s.push_str(&format!(
+        "- consistent with noise: **{}**\n",
+        if a.consistent_with_noise { "yes" } else { "no" }
+    ));
+    if let (Some(c), Some(t)) = (a.chi2, a.chi2_threshold) {
+        s.push_str(&format!(
+            "- chi^2 = {c:.0} for {} components (1 % point {t:.0})\n",
+            a.n
+        ));
+    }
+    s.push_str(&format!(
+        "- runs: {} (z = {:.1}); lag-1 autocorrelation {:.2} (threshold {:.2})\n",
+        a.runs, a.runs_z, a.lag1_autocorrelation, a.lag1_threshold
+    ));
+    s.push_str("- strongest correlations:\n");
+    for st in a.structure.iter().take(5) {
+        s.push_str(&format!(
+            "  - {}: {:.2} ({} {})\n",
+            st.quantity, st.correlation, st.sensor, st.axis
+        ));
+    }
+    s.push('\n');
+}
+
+fn markdown(tracking: &Tracking, prepared: &Prepared, outcome: &Outcome, deviation: f64) -> String {
+    let d = &outcome.declared;
+    let f = &outcome.final_trial;
+    let rec = &prepared.recording;
+    let mut s = format!("# Tracking report: {}\n\n", tracking.file);
+    s.push_str(&format!(
+        "Recording `{}`: {} samples from {:.3} to {:.3} s; {} target sensors; targets are {}.\n\n",
+        tracking.recording_file.display(),
+        rec.times_s.len(),
+        rec.times_s[0],
+        rec.times_s.last().expect("samples"),
+        prepared.targets.len(),
+        match tracking.targets {
+            TargetKind::Displacement => "displacements from the first sample",
+            TargetKind::Position => "registered positions",
+        }
+    ));
+    for g in &prepared.filled {
+        s.push_str(&format!(
+            "- gap of {} samples in {} ({:.3} to {:.3} s) filled by linear interpolation\n",
+            g.samples, g.sensor, g.from_s, g.to_s
+        ));
+    }
+    s.push_str("\n## Story\n\n");
+    for line in &outcome.story {
+        s.push_str(&format!("- {line}\n"));
+    }
+    s.push_str("\n## Registration\n\n");
+    s.push_str(&format!(
+        "Upper incisor at ({:.4}, {:.4}, {:.4}) m, scale {}.\n\n| sensor | attached at (m) | distance (mm) |\n|---|---|---|\n",
+        prepared.registration.incisor_m[0],
+        prepared.registration.incisor_m[1],
+        prepared.registration.incisor_m[2],
+        prepared.registration.scale
+    ));
+    for p in &prepared.placements {
+        s.push_str(&format!(
+            "| {} | ({:.4}, {:.4}, {:.4}){} | {:.2} |\n",
+            p.name,
+            p.attached_m[0],
+            p.attached_m[1],
+            p.attached_m[2],
+            if p.given { " given" } else { "" },
+            p.distance_mm
+        ));
+    }
+    s.push_str(&format!(
+        "\n## Errors: declared ({}) and final ({})\n\n",
+        d.label(),
+        f.label()
+    ));
+    errors_table(
+        &mut s,
+        &d.errors,
+        &f.errors,
+        d.held_out.as_ref(),
+        f.held_out.as_ref(),
+    );
+    if let Some(n) = d.analysis.noise_rmse_mm {
+        s.push_str(&format!(
+            "The declared noise alone gives {n:.2} mm RMS (sigma sqrt(3), sigma = {} mm per axis).\n\n",
+            tracking.recording.noise_mm.unwrap_or(0.0)
+        ));
+    }
+    s.push_str("## Residual\n\n");
+    analysis_md(
+        &mut s,
+        &format!("Declared model ({})", d.label()),
+        &d.analysis,
+    );
+    analysis_md(&mut s, &format!("Final model ({})", f.label()), &f.analysis);
+    s.push_str("## Candidates\n\n| round | candidate | effects | RMS (mm) | held out (mm) | kept |\n|---|---|---|---|---|---|\n");
+    for t in &outcome.tried {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {} | {} |\n",
+            t.round,
+            t.candidate.name(),
+            t.trial.label(),
+            t.trial.errors.rmse_mm,
+            t.trial
+                .held_out
+                .as_ref()
+                .map(|h| format!("{:.2}", h.rmse_mm))
+                .unwrap_or_else(|| "-".into()),
+            if t.kept { "yes" } else { "no" }
+        ));
+    }
+    s.push_str(&format!(
+        "\nSelected: {}.\n\n## Runs\n\n| model | windows | forward runs per window | wall (s) |\n|---|---|---|---|\n",
+        if outcome.selected.is_empty() {
+            "none".to_string()
+        } else {
+            outcome
+                .selected
+                .iter()
+                .map(|e| e.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    ));
+    for t in std::iter::once(d).chain(outcome.tried.iter().map(|t| &t.trial)) {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.1} |\n",
+            t.label(),
+            t.tracked.windows,
+            t.tracked.runs_per_window,
+            t.tracked.wall_s
+        ));
+    }
+    s.push_str(&format!(
+        "\nThe replay scenario (`replay.toml`) run from rest moves the sensor points within {deviation:.2e} mm of the tracked ones.\n\n## Plots\n\n"
+    ));
+    for p in PLOTS {
+        s.push_str(&format!("![{p}]({p})\n\n"));
+    }
+    s
+}

@@ -1,0 +1,280 @@
+//! Which effects the data demand: forward selection by held-out error.
+//!
+//! The declared model is tracked first. Then, round by round, each
+//! remaining candidate is added to the current model and tracked; the
+//! candidate with the lowest held-out error is kept when it lowers the
+//! current model's held-out error by at least `held_out_margin` (a tenth by
+//! default), and the rounds stop when none does or none is left.
+//!
+//! The held-out error is that of the leave-one-target-out folds
+//! ([`super::inverse`]): each target sensor predicted by a tracking of the
+//! others. An effect that only lends the inverse more freedom (the
+//! hyoid's two translations per window) fits the tracked sensors better
+//! without predicting the held-out one better, and is not kept; an effect
+//! the data hold (a jaw that moved) predicts every sensor better. With a
+//! single target there is no fold, and the in-sample error stands in for
+//! the held-out one (the report says so).
+
+use super::analysis::{self, Analysis, Errors};
+use super::effects;
+use super::file::{Effect, Tracking};
+use super::inverse::{self, Input, Tracked};
+use super::prepare::Prepared;
+use super::TrackError;
+
+/// One tracking of one set of effects, judged.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    pub effects: Vec<Effect>,
+    pub tracked: Tracked,
+    pub errors: Errors,
+    /// The folds' errors on their held-out sensors (None: one target, or a
+    /// fold failed).
+    pub held_out: Option<Errors>,
+    pub analysis: Analysis,
+}
+
+impl Trial {
+    /// The error selection compares: held-out where there are folds.
+    /// A tracking that stopped before the recording's end loses to any
+    /// that reached it (infinite).
+    pub fn criterion_mm(&self) -> f64 {
+        if self.tracked.stopped.is_some() {
+            return f64::INFINITY;
+        }
+        self.held_out
+            .as_ref()
+            .map_or(self.errors.rmse_mm, |h| h.rmse_mm)
+    }
+
+    /// The effects' names, comma-separated ("none" for none).
+    pub fn label(&self) -> String {
+        label(&self.effects)
+    }
+}
+
+/// The effects' names, comma-separated ("none" for none).
+pub fn label(effects: &[Effect]) -> String {
+    if effects.is_empty() {
+        "none".into()
+    } else {
+        effects
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+            .join(" + ")
+    }
+}
+
+/// A candidate tried in a round.
+#[derive(Clone, Debug)]
+pub struct Tried {
+    pub round: usize,
+    pub candidate: Effect,
+    pub trial: Trial,
+    pub kept: bool,
+}
+
+/// The whole selection.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub declared: Trial,
+    pub tried: Vec<Tried>,
+    /// The effects added, in order.
+    pub selected: Vec<Effect>,
+    pub final_trial: Trial,
+    /// Whether held-out folds judged the candidates.
+    pub held_out: bool,
+    pub story: Vec<String>,
+}
+
+/// Tracks with `effects` and judges the result.
+pub fn trial(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    effects: &[Effect],
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<Trial, TrackError> {
+    let setup = effects::setup(tracking, effects, prepared.jaw_path.as_ref())?;
+    let label = label(&setup.effects);
+    let input = Input {
+        tracking,
+        registration: prepared.registration,
+        times_s: &prepared.recording.times_s,
+        targets: &prepared.targets,
+        folds: tracking.effects.held_out,
+    };
+    let tracked = inverse::track(&input, &setup, &|done, total| progress(&label, done, total))?;
+    let names: Vec<String> = prepared.targets.iter().map(|t| t.name.clone()).collect();
+    let from = match tracking.targets {
+        super::file::TargetKind::Displacement => 1,
+        super::file::TargetKind::Position => 0,
+    };
+    let errors = analysis::errors(&names, &tracked.model_mm, &tracked.target_mm, from);
+    let held_out = match &tracked.held_out_mm {
+        Some(h) if tracked.fold_failures.is_empty() => {
+            Some(analysis::errors(&names, h, &tracked.target_mm, from))
+        }
+        _ => None,
+    };
+    let reached = tracked.model_times_s.len();
+    let analysis = analysis::analyse(
+        &names,
+        &tracked.model_mm,
+        &tracked.target_mm,
+        &prepared.recording.times_s[..reached],
+        from,
+        tracking.recording.noise_mm,
+        &prepared.covariates,
+    );
+    Ok(Trial {
+        effects: setup.effects,
+        tracked,
+        errors,
+        held_out,
+        analysis,
+    })
+}
+
+/// Tracks the declared model, then selects among the candidates.
+pub fn select(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<Outcome, TrackError> {
+    let mut story = Vec::new();
+    let declared = trial(tracking, prepared, &tracking.declared, progress)?;
+    let held_out = declared.held_out.is_some();
+    story.push(format!(
+        "Declared model ({}): {:.2} mm RMS over {} target sensors, {:.2} mm at most{}.",
+        declared.label(),
+        declared.errors.rmse_mm,
+        prepared.targets.len(),
+        declared.errors.max_mm,
+        declared
+            .held_out
+            .as_ref()
+            .map(|h| format!("; held out {:.2} mm", h.rmse_mm))
+            .unwrap_or_default()
+    ));
+    if let Some(why) = &declared.tracked.stopped {
+        story.push(format!(
+            "The declared model {why}; its errors are over the samples it reached."
+        ));
+    }
+    story.extend(declared.analysis.findings.iter().cloned());
+    if !held_out {
+        story.push(if !tracking.effects.held_out {
+            "The file asks for no held-out folds (effects.held_out = false): the in-sample error judges the candidates.".into()
+        } else if prepared.targets.len() < 2 {
+            "One target sensor: no sensor can be held out, so the in-sample error judges the candidates.".into()
+        } else {
+            format!(
+                "A held-out fold failed ({}): the in-sample error judges the candidates.",
+                declared.tracked.fold_failures.join("; ")
+            )
+        });
+    }
+    let margin = tracking.effects.held_out_margin;
+    let mut current = declared.clone();
+    let mut remaining: Vec<Effect> = tracking.candidates.clone();
+    let mut tried = Vec::new();
+    let mut selected = Vec::new();
+    let mut round = 0;
+    while !remaining.is_empty() {
+        round += 1;
+        let mut trials = Vec::new();
+        for &c in &remaining {
+            let mut effects = current.effects.clone();
+            effects.push(c);
+            let t = trial(tracking, prepared, &effects, progress)?;
+            story.push(format!(
+                "Round {round}: + {}: {:.2} mm RMS, held out {}{}.",
+                c.name(),
+                t.errors.rmse_mm,
+                t.held_out
+                    .as_ref()
+                    .map(|h| format!("{:.2} mm", h.rmse_mm))
+                    .unwrap_or_else(|| "none".into()),
+                t.tracked
+                    .stopped
+                    .as_ref()
+                    .map(|w| format!("; {w}"))
+                    .unwrap_or_default()
+            ));
+            trials.push((c, t));
+        }
+        let best = trials
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1 .1.criterion_mm().total_cmp(&b.1 .1.criterion_mm()))
+            .map(|(i, _)| i)
+            .expect("a candidate was tried");
+        let threshold = (1.0 - margin) * current.criterion_mm();
+        let keep = trials[best].1.criterion_mm() < threshold;
+        let which = if held_out { "held-out" } else { "in-sample" };
+        for (i, (c, t)) in trials.into_iter().enumerate() {
+            let kept = keep && i == best;
+            if kept && current.tracked.stopped.is_some() {
+                story.push(format!(
+                    "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({which} error {:.2} mm).",
+                    c.name(),
+                    current.label(),
+                    t.criterion_mm()
+                ));
+            } else if kept {
+                story.push(format!(
+                    "Kept {}: its {which} error {:.2} mm is below {:.2} mm ({:.0} % under the current {:.2} mm).",
+                    c.name(),
+                    t.criterion_mm(),
+                    threshold,
+                    100.0 * margin,
+                    current.criterion_mm()
+                ));
+                selected.push(c);
+                remaining.retain(|r| *r != c);
+                current = t.clone();
+            }
+            tried.push(Tried {
+                round,
+                candidate: c,
+                trial: t,
+                kept,
+            });
+        }
+        if !keep {
+            story.push(format!(
+                "No candidate lowers the {which} error by {:.0} % ({:.2} mm needed, the best reached {:.2} mm): none is kept.",
+                100.0 * margin,
+                threshold,
+                tried
+                    .iter()
+                    .filter(|t| t.round == round)
+                    .map(|t| t.trial.criterion_mm())
+                    .fold(f64::INFINITY, f64::min)
+            ));
+            break;
+        }
+    }
+    if selected.is_empty() && !declared.analysis.consistent_with_noise {
+        story.push(
+            "No candidate explains the residual: the model lacks something none of them adds."
+                .into(),
+        );
+    }
+    story.push(format!(
+        "Final model ({}): {:.2} mm RMS (declared {:.2} mm), {:.2} mm at most.",
+        current.label(),
+        current.errors.rmse_mm,
+        declared.errors.rmse_mm,
+        current.errors.max_mm
+    ));
+    Ok(Outcome {
+        declared,
+        tried,
+        selected,
+        final_trial: current,
+        held_out,
+        story,
+    })
+}

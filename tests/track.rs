@@ -1,0 +1,320 @@
+//! `glossa track`: tracking recordings made by glossa itself (an
+//! undeclared jaw found and added, the replay scenario's round trip; the
+//! inverse's own error when the model is right), and bad input refused
+//! clearly.
+//!
+//! Not here: the issue's check that a recording without jaw motion adds
+//! nothing. On the full tongue's recording tracked on the coarse tongue it
+//! does not hold yet: `activation_dynamics` is kept (held-out error 1.82 to
+//! 1.21 mm), because the inverse stays above the noise even when the model
+//! is right, and the held-out error rewards any smoothing of the
+//! activations (docs/tracking/method.md).
+
+use glossa::mesh::tongue::Resolution;
+use glossa::track::file::Tracking;
+use glossa::track::{prepare, report, select, synthetic, TrackError};
+use std::path::Path;
+
+/// The tracking file of a synthetic recording `rec.csv` beside it:
+/// declared without jaw motion, on the coarse tongue, the three dorsal
+/// targets and the two jaw sensors.
+fn tracking_text(extra: &str) -> String {
+    format!(
+        r#"
+[mesh]
+builtin = "coarse"
+
+[recording]
+file = "rec.csv"
+noise_mm = 0.3
+
+[[sensor]]
+name = "TT"
+[[sensor]]
+name = "TB"
+[[sensor]]
+name = "TD"
+[[sensor]]
+name = "JAW"
+role = "jaw"
+[[sensor]]
+name = "JAWL"
+role = "jaw"
+
+[registration]
+reference_s = 0.04
+
+{extra}
+"#
+    )
+}
+
+fn write_case(dir: &Path, csv: &str, extra: &str) -> Tracking {
+    std::fs::write(dir.join("rec.csv"), csv).unwrap();
+    let file = dir.join("track.toml");
+    std::fs::write(&file, tracking_text(extra)).unwrap();
+    Tracking::from_file(&file).unwrap()
+}
+
+/// The inverse of the selection tests: the three muscles that made the
+/// recording and two that it must learn to leave at rest (GGA, HG). Fewer
+/// free muscles than the eleven keep the leave-one-out folds (two sensors,
+/// six coordinates) well posed and the test within CI's time.
+const INVERSE: &str = "[tracking]\nmuscles = [\"GGP\", \"STY\", \"VERT\", \"GGA\", \"HG\"]\n";
+
+#[test]
+fn an_undeclared_jaw_is_found_added_and_replayed() {
+    let rec = synthetic::record(&synthetic::Spec::standard(Resolution::Full, 10.0)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let tracking = write_case(dir.path(), &rec.csv, INVERSE);
+    let prepared = prepare::prepare(&tracking).unwrap();
+    for p in &prepared.placements {
+        assert!(
+            p.distance_mm < 2.0,
+            "{} attached {} mm away",
+            p.name,
+            p.distance_mm
+        );
+    }
+    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let story = outcome.story.join("\n");
+    let declared = &outcome.declared.analysis;
+    assert!(!declared.consistent_with_noise, "{story}");
+    let first = &declared.structure[0];
+    assert!(
+        first.quantity.starts_with("JAW") && first.correlation.abs() >= 0.5,
+        "the declared residual should follow the jaw: {:?}\n{story}",
+        declared.structure
+    );
+    assert_eq!(
+        outcome.selected.first().map(|e| e.name()),
+        Some("jaw"),
+        "{story}"
+    );
+    // The full tongue's recording on the coarse tongue: the jaw's share of
+    // the error goes; what the coarse mesh cannot follow of the full one
+    // stays (docs/tracking/method.md).
+    let fin = &outcome.final_trial.errors;
+    assert!(
+        fin.rmse_mm < 0.5 * outcome.declared.errors.rmse_mm,
+        "{story}"
+    );
+
+    // The report, and the replay scenario run by the scenario reader.
+    let out = dir.path().join("out");
+    let deviation = report::write_all(&tracking, &prepared, &outcome, &out).unwrap();
+    assert!(deviation < 1e-3, "the replay departs by {deviation} mm");
+    for f in [
+        "report.md",
+        "report.json",
+        "sensors.csv",
+        "activations.csv",
+        "replay.toml",
+        "jaw.csv",
+    ]
+    .iter()
+    .chain(report::PLOTS.iter())
+    {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for key in [
+        "sensors",
+        "registration",
+        "declared",
+        "residual",
+        "candidates",
+        "selected",
+        "final",
+        "improvement",
+    ] {
+        assert!(json.get(key).is_some(), "report.json lacks {key}");
+    }
+    assert_eq!(json["selected"][0], "jaw");
+    assert!(json["declared"]["sensors"][0]["rmse_mm"].is_number());
+    let scenario = glossa::scenario::Scenario::from_file(&out.join("replay.toml")).unwrap();
+    let model = glossa::model::Model::new(&scenario.mesh, &scenario.config).unwrap();
+    let tracked = &outcome.final_trial.tracked;
+    let states = glossa::track::replay::positions_at(model, &tracked.model_times_s).unwrap();
+    let mut worst = 0.0f64;
+    for (k, x) in states.iter().enumerate() {
+        for (i, t) in prepared.targets.iter().enumerate() {
+            let a = &t.attachment;
+            let mut p = [0.0; 3];
+            for (n, w) in a.nodes.iter().zip(a.weights) {
+                for c in 0..3 {
+                    p[c] += w * x[*n as usize][c];
+                }
+            }
+            let q = prepared.registration.to_recording(p);
+            let m = tracked.model_mm[i][k];
+            worst = worst.max((0..3).map(|c| (q[c] - m[c]).powi(2)).sum::<f64>().sqrt());
+        }
+    }
+    assert!(
+        worst < 1e-3,
+        "glossa simulate replay.toml departs by {worst} mm"
+    );
+}
+
+/// With the model right (the recording made on the coarse tongue, its jaw
+/// declared), what remains is the inverse's own error: within 1.5 times
+/// the noise, with the eleven muscles free.
+#[test]
+fn with_the_model_right_the_inverse_reaches_the_noise() {
+    let rec = synthetic::record(&synthetic::Spec::standard(Resolution::Coarse, 10.0)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let tracking = write_case(
+        dir.path(),
+        &rec.csv,
+        "[effects]\ndeclared = [\"jaw\"]\ncandidates = []\nheld_out = false\n",
+    );
+    let prepared = prepare::prepare(&tracking).unwrap();
+    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let story = outcome.story.join("\n");
+    let noise = outcome.declared.analysis.noise_rmse_mm.unwrap();
+    let fin = &outcome.final_trial.errors;
+    assert!(
+        fin.rmse_mm <= 1.5 * noise,
+        "final {:.3} mm against the noise's {noise:.3} mm\n{story}",
+        fin.rmse_mm
+    );
+}
+
+// ------------------------------------------------------------ bad input
+
+/// A short recording of the five sensors at rest, 0.1 s at 100 Hz, with
+/// `edit` applied to its lines.
+fn small_recording(edit: impl Fn(usize, String) -> String) -> String {
+    let mut lines = vec!["t_s,TT_c1,TT_c2,TT_c3,TB_c1,TB_c2,TB_c3,TD_c1,TD_c2,TD_c3,JAW_c1,JAW_c2,JAW_c3,JAWL_c1,JAWL_c2,JAWL_c3".to_string()];
+    for k in 0..11 {
+        lines.push(format!(
+            "{:.2},-16.0,0.0,-10.5,-31.0,0.0,-5.5,-46.0,0.0,-6.0,-1.5,0.0,-3.0,-16.0,12.0,-4.0",
+            k as f64 * 0.01
+        ));
+    }
+    lines
+        .into_iter()
+        .enumerate()
+        .map(|(i, l)| edit(i, l))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn prepare_error(csv: &str, extra: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rec.csv"), csv).unwrap();
+    let file = dir.path().join("track.toml");
+    std::fs::write(&file, tracking_text(extra)).unwrap();
+    let result: Result<_, TrackError> =
+        Tracking::from_file(&file).and_then(|t| prepare::prepare(&t).map(|_| ()));
+    result.unwrap_err().to_string()
+}
+
+#[test]
+fn a_clean_small_recording_is_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let tracking = write_case(dir.path(), &small_recording(|_, l| l), "");
+    let p = prepare::prepare(&tracking).unwrap();
+    assert_eq!(p.recording.times_s.len(), 11);
+    assert_eq!(p.targets.len(), 3);
+}
+
+#[test]
+fn a_missing_sensor_column_is_named() {
+    let csv = small_recording(|i, l| {
+        if i == 0 {
+            l.replace("TB_c2", "TB_cx")
+        } else {
+            l
+        }
+    });
+    let e = prepare_error(&csv, "");
+    assert!(
+        e.contains("rec.csv:1") && e.contains("no column 'TB_c2'"),
+        "{e}"
+    );
+}
+
+#[test]
+fn short_gaps_are_filled_and_said_long_ones_refused() {
+    // One NaN sample: filled.
+    let csv = small_recording(|i, l| {
+        if i == 5 {
+            l.replacen("-16.0", "NaN", 1)
+        } else {
+            l
+        }
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let tracking = write_case(dir.path(), &csv, "");
+    let p = prepare::prepare(&tracking).unwrap();
+    assert_eq!(p.filled.len(), 1);
+    assert_eq!(p.filled[0].sensor, "TT");
+    // Eight missing samples: refused, with the lines.
+    let csv = small_recording(|i, l| {
+        if (2..10).contains(&i) {
+            l.replacen("-31.0", "", 1)
+        } else {
+            l
+        }
+    });
+    let e = prepare_error(&csv, "");
+    assert!(
+        e.contains("rec.csv:3") && e.contains("sensor TB") && e.contains("max_gap_s"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_time_column_that_does_not_increase_is_refused() {
+    let csv = small_recording(|i, l| {
+        if i == 4 {
+            l.replacen("0.03", "0.01", 1)
+        } else {
+            l
+        }
+    });
+    let e = prepare_error(&csv, "");
+    assert!(
+        e.contains("rec.csv:5") && e.contains("does not increase"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_sensor_far_from_the_surface_is_refused() {
+    // TB 4 cm above its place after registration.
+    let csv = small_recording(|i, l| {
+        if i > 0 {
+            l.replacen("-5.5", "34.5", 1)
+        } else {
+            l
+        }
+    });
+    let e = prepare_error(&csv, "");
+    assert!(
+        e.contains("sensor TB") && e.contains("mm from the model's upper surface"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_muscle_is_refused_with_its_line() {
+    let e = prepare_error(
+        &small_recording(|_, l| l),
+        "[tracking]\nmuscles = [\"GGP\", \"XYZ\"]\n",
+    );
+    assert!(
+        e.contains("track.toml:") && e.contains("unknown muscle 'XYZ'"),
+        "{e}"
+    );
+    let e = prepare_error(&small_recording(|_, l| l), "[tracking]\nwindow_s = -1.0\n");
+    assert!(e.contains("tracking.window_s"), "{e}");
+    let e = prepare_error(
+        &small_recording(|_, l| l),
+        "[effects]\ncandidates = [\"lips\"]\n",
+    );
+    assert!(e.contains("unknown effect 'lips'"), "{e}");
+}
