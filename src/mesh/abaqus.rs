@@ -57,8 +57,24 @@ enum Block {
     Distribution { muscle: MuscleName, first: bool },
 }
 
+impl Block {
+    /// The number of values a data record of this block has, where it is
+    /// fixed: a line that ends with a comma continues the record until then.
+    fn record_len(&self) -> Option<usize> {
+        match self {
+            Block::Node { .. } => Some(4),
+            Block::Element { .. } => Some(9),
+            Block::Distribution { .. } => Some(4),
+            _ => None,
+        }
+    }
+}
+
 /// A fibre data line: element id, direction, line number.
 type FibreLine = (u64, [f64; 3], usize);
+
+/// Ids with the line each was given on, in order.
+type IdLines = Vec<(u64, usize)>;
 
 struct PendingElement {
     id: u64,
@@ -66,225 +82,637 @@ struct PendingElement {
     line: usize,
 }
 
-/// Parses the text of an Abaqus `.inp` file; `file` names it in messages.
-pub fn parse_inp(text: &str, file: &str) -> Result<Mesh, MeshError> {
-    let perr = |line: usize, message: String| MeshError::Parse {
+/// A [`MeshError::Parse`] at `line` of `file`.
+fn parse_error(file: &str, line: usize, message: String) -> MeshError {
+    MeshError::Parse {
         file: file.to_string(),
         line,
         message,
-    };
+    }
+}
 
-    // Nodes: id -> (index, line).
-    let mut node_index: HashMap<u64, (usize, usize)> = HashMap::new();
-    let mut nodes: Vec<[f64; 3]> = Vec::new();
-    let mut node_ids: Vec<u64> = Vec::new();
-    // Elements: id -> (index, line).
-    let mut elem_index: HashMap<u64, (usize, usize)> = HashMap::new();
-    let mut elements: Vec<PendingElement> = Vec::new();
-    // Node sets: name -> (node id, line), in order.
-    let mut nsets: Vec<(String, Vec<(u64, usize)>)> = Vec::new();
-    // Muscle sets: name -> (element id, line), in order of first appearance.
-    let mut elsets: Vec<(MuscleName, Vec<(u64, usize)>)> = Vec::new();
-    // Fibres: muscle -> (element id, direction, line).
-    let mut fibres: Vec<(MuscleName, Vec<FibreLine>)> = Vec::new();
+/// Reads a token as an id (`what` names it in the message).
+fn parse_id(file: &str, tok: &str, line: usize, what: &str) -> Result<u64, MeshError> {
+    let t = tok.trim();
+    t.parse::<u64>()
+        .map_err(|_| parse_error(file, line, format!("cannot read '{t}' as {what}")))
+}
 
-    fn nset_slot<'a>(
-        v: &'a mut Vec<(String, Vec<(u64, usize)>)>,
-        name: &str,
-    ) -> &'a mut Vec<(u64, usize)> {
-        let i = match v.iter().position(|(n, _)| n == name) {
+/// Reads a token as a finite number (`what` names it in the message).
+fn parse_finite(file: &str, tok: &str, line: usize, what: &str) -> Result<f64, MeshError> {
+    let t = tok.trim();
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(parse_error(
+            file,
+            line,
+            format!("cannot read '{t}' as {what}"),
+        )),
+    }
+}
+
+/// Reads three tokens as a finite vector (`what` names a component).
+fn parse_vector(
+    file: &str,
+    toks: &[String],
+    line: usize,
+    what: &str,
+) -> Result<[f64; 3], MeshError> {
+    Ok([
+        parse_finite(file, &toks[0], line, what)?,
+        parse_finite(file, &toks[1], line, what)?,
+        parse_finite(file, &toks[2], line, what)?,
+    ])
+}
+
+/// A keyword line: the keyword (upper case, single spaces) and its
+/// parameters (names upper case, values unquoted).
+struct KeywordLine {
+    keyword: String,
+    params: Vec<(String, Option<String>)>,
+}
+
+impl KeywordLine {
+    /// Splits the text after the `*` of a keyword line.
+    fn parse(kw: &str) -> Self {
+        let mut parts = kw.split(',');
+        let keyword = parts
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_ascii_uppercase()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mut params: Vec<(String, Option<String>)> = Vec::new();
+        for p in parts {
+            let p = p.trim();
+            if p.is_empty() {
+                continue;
+            }
+            match p.split_once('=') {
+                Some((a, b)) => params.push((
+                    a.trim().to_ascii_uppercase(),
+                    Some(b.trim().trim_matches('"').to_string()),
+                )),
+                None => params.push((p.to_ascii_uppercase(), None)),
+            }
+        }
+        KeywordLine { keyword, params }
+    }
+
+    /// The value of parameter `name` (upper case), if given with one.
+    fn param(&self, name: &str) -> Option<&str> {
+        self.params
+            .iter()
+            .find(|(k, _)| k == name)
+            .and_then(|(_, v)| v.as_deref())
+    }
+
+    /// Whether parameter `name` (upper case) is given, with or without a value.
+    fn flag(&self, name: &str) -> bool {
+        self.params.iter().any(|(k, _)| k == name)
+    }
+}
+
+/// A data record being assembled from a line that ends with a comma and the
+/// lines that continue it.
+#[derive(Default)]
+struct PendingRecord {
+    tokens: Vec<String>,
+    /// The line the record starts on.
+    first_line: usize,
+}
+
+impl PendingRecord {
+    /// Whether a record has been started and not finished.
+    fn is_open(&self) -> bool {
+        !self.tokens.is_empty()
+    }
+
+    /// Adds the values of a data line; returns the record and its first line
+    /// once it is complete (the line does not end with a comma, or the record
+    /// has its `record_len` values).
+    fn add_line(
+        &mut self,
+        line: &str,
+        line_no: usize,
+        record_len: Option<usize>,
+    ) -> Option<(Vec<String>, usize)> {
+        if self.tokens.is_empty() {
+            self.first_line = line_no;
+        }
+        let continues = line.ends_with(',');
+        self.tokens.extend(
+            line.split(',')
+                .map(str::trim)
+                .filter(|t| !t.is_empty())
+                .map(str::to_string),
+        );
+        if continues && record_len.is_some_and(|n| self.tokens.len() < n) {
+            return None;
+        }
+        Some((std::mem::take(&mut self.tokens), self.first_line))
+    }
+}
+
+/// What has been read so far: nodes and elements by id, sets and fibres by
+/// name, each with the line it came from, so that the checks at the end can
+/// name it.
+struct InpContents<'f> {
+    file: &'f str,
+    /// Nodes: id -> (index, line).
+    node_index: HashMap<u64, (usize, usize)>,
+    nodes: Vec<[f64; 3]>,
+    node_ids: Vec<u64>,
+    /// Elements: id -> (index, line).
+    elem_index: HashMap<u64, (usize, usize)>,
+    elements: Vec<PendingElement>,
+    /// Node sets: name -> (node id, line), in order.
+    nsets: Vec<(String, IdLines)>,
+    /// Muscle sets: name -> (element id, line), in order of first appearance.
+    elsets: Vec<(MuscleName, IdLines)>,
+    /// Fibres: muscle -> (element id, direction, line).
+    fibres: Vec<(MuscleName, Vec<FibreLine>)>,
+}
+
+impl<'f> InpContents<'f> {
+    fn new(file: &'f str) -> Self {
+        InpContents {
+            file,
+            node_index: HashMap::new(),
+            nodes: Vec::new(),
+            node_ids: Vec::new(),
+            elem_index: HashMap::new(),
+            elements: Vec::new(),
+            nsets: Vec::new(),
+            elsets: Vec::new(),
+            fibres: Vec::new(),
+        }
+    }
+
+    fn perr(&self, line: usize, message: String) -> MeshError {
+        parse_error(self.file, line, message)
+    }
+
+    fn unknown_muscle(&self, line: usize, name: &str) -> MeshError {
+        MeshError::UnknownMuscle {
+            file: self.file.to_string(),
+            line,
+            name: name.to_string(),
+        }
+    }
+
+    /// The node set `name`, created empty if it is new.
+    fn nset_slot(&mut self, name: &str) -> &mut IdLines {
+        let i = match self.nsets.iter().position(|(n, _)| n == name) {
             Some(i) => i,
             None => {
-                v.push((name.to_string(), Vec::new()));
-                v.len() - 1
+                self.nsets.push((name.to_string(), Vec::new()));
+                self.nsets.len() - 1
             }
         };
-        &mut v[i].1
+        &mut self.nsets[i].1
     }
-    fn elset_slot(v: &mut Vec<(MuscleName, Vec<(u64, usize)>)>, name: MuscleName) -> usize {
-        match v.iter().position(|(n, _)| *n == name) {
+
+    /// The index of muscle set `name` in `elsets`, created empty if it is new.
+    fn elset_slot(&mut self, name: MuscleName) -> usize {
+        match self.elsets.iter().position(|(n, _)| *n == name) {
             Some(i) => i,
             None => {
-                v.push((name, Vec::new()));
-                v.len() - 1
+                self.elsets.push((name, Vec::new()));
+                self.elsets.len() - 1
             }
         }
     }
 
-    let parse_u64 = |tok: &str, line: usize, what: &str| -> Result<u64, MeshError> {
-        let t = tok.trim();
-        t.parse::<u64>()
-            .map_err(|_| perr(line, format!("cannot read '{t}' as {what}")))
-    };
-    let parse_f64 = |tok: &str, line: usize, what: &str| -> Result<f64, MeshError> {
-        let t = tok.trim();
-        match t.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(perr(line, format!("cannot read '{t}' as {what}"))),
+    /// Starts the block of a keyword line.
+    fn open_block(&mut self, kw: &KeywordLine, line_no: usize) -> Result<Block, MeshError> {
+        Ok(match kw.keyword.as_str() {
+            "NODE" => Block::Node {
+                nset: kw.param("NSET").map(str::to_string),
+            },
+            "ELEMENT" => self.open_element(kw, line_no)?,
+            "NSET" => self.open_nset(kw, line_no)?,
+            "ELSET" => self.open_elset(kw, line_no)?,
+            "DISTRIBUTION" => self.open_distribution(kw, line_no)?,
+            _ => Block::Skip,
+        })
+    }
+
+    /// `*ELEMENT, TYPE=C3D8[, ELSET=<muscle>]`.
+    fn open_element(&mut self, kw: &KeywordLine, line_no: usize) -> Result<Block, MeshError> {
+        let ty = kw.param("TYPE").ok_or_else(|| {
+            self.perr(
+                line_no,
+                "*ELEMENT without TYPE= (expected TYPE=C3D8)".into(),
+            )
+        })?;
+        let ty_up = ty.to_ascii_uppercase();
+        if !matches!(ty_up.as_str(), "C3D8" | "C3D8R" | "C3D8H") {
+            return Err(self.perr(
+                line_no,
+                format!(
+                    "element type {ty} is not supported: glossa reads 8-node \
+                     hexahedra only (C3D8, C3D8R, C3D8H)"
+                ),
+            ));
         }
-    };
+        let elset = match kw.param("ELSET") {
+            None => None,
+            Some(name) => match MuscleName::parse(name) {
+                Some(m) => Some((m, self.elset_slot(m))),
+                None => return Err(self.unknown_muscle(line_no, name)),
+            },
+        };
+        Ok(Block::Element { elset })
+    }
 
+    /// `*NSET, NSET=name[, GENERATE]`.
+    fn open_nset(&mut self, kw: &KeywordLine, line_no: usize) -> Result<Block, MeshError> {
+        let name = kw
+            .param("NSET")
+            .ok_or_else(|| self.perr(line_no, "*NSET without NSET=<name>".into()))?;
+        if name.is_empty() {
+            return Err(self.perr(line_no, "*NSET with an empty name".into()));
+        }
+        if kw.param("ELSET").is_some() {
+            return Err(self.perr(
+                line_no,
+                "*NSET with ELSET= is not supported; list the node ids".into(),
+            ));
+        }
+        self.nset_slot(name);
+        Ok(Block::Nset {
+            name: name.to_string(),
+            generate: kw.flag("GENERATE"),
+        })
+    }
+
+    /// `*ELSET, ELSET=<muscle>[, GENERATE]`.
+    fn open_elset(&mut self, kw: &KeywordLine, line_no: usize) -> Result<Block, MeshError> {
+        let name = kw
+            .param("ELSET")
+            .ok_or_else(|| self.perr(line_no, "*ELSET without ELSET=<name>".into()))?;
+        let muscle = MuscleName::parse(name).ok_or_else(|| self.unknown_muscle(line_no, name))?;
+        self.elset_slot(muscle);
+        Ok(Block::Elset {
+            muscle,
+            generate: kw.flag("GENERATE"),
+        })
+    }
+
+    /// `*DISTRIBUTION, NAME=<muscle>_FIBRE[, LOCATION=ELEMENT]`.
+    fn open_distribution(&mut self, kw: &KeywordLine, line_no: usize) -> Result<Block, MeshError> {
+        let name = kw.param("NAME").ok_or_else(|| {
+            self.perr(line_no, "*DISTRIBUTION without NAME=<muscle>_FIBRE".into())
+        })?;
+        if let Some(loc) = kw.param("LOCATION") {
+            if !loc.eq_ignore_ascii_case("ELEMENT") {
+                return Err(self.perr(
+                    line_no,
+                    format!("*DISTRIBUTION LOCATION={loc}: expected LOCATION=ELEMENT"),
+                ));
+            }
+        }
+        let up = name.to_ascii_uppercase();
+        let base = up
+            .strip_suffix("_FIBRE")
+            .or_else(|| up.strip_suffix("_FIBER"))
+            .ok_or_else(|| {
+                self.perr(
+                    line_no,
+                    format!(
+                        "*DISTRIBUTION NAME={name}: expected <muscle>_FIBRE, \
+                         e.g. GGP_FIBRE"
+                    ),
+                )
+            })?;
+        let muscle = MuscleName::parse(base).ok_or_else(|| self.unknown_muscle(line_no, base))?;
+        if !self.fibres.iter().any(|(m, _)| *m == muscle) {
+            self.fibres.push((muscle, Vec::new()));
+        }
+        Ok(Block::Distribution {
+            muscle,
+            first: true,
+        })
+    }
+
+    /// Takes one complete data record of `block`, which started on line `ln`.
+    fn read_record(&mut self, block: &Block, toks: &[String], ln: usize) -> Result<(), MeshError> {
+        match block {
+            Block::Skip => {}
+            Block::Node { nset } => self.read_node(nset.as_deref(), toks, ln)?,
+            Block::Element { elset } => self.read_element(*elset, toks, ln)?,
+            Block::Nset { name, generate } => {
+                let ids = id_list(toks, *generate, ln, "a node id", self.file)?;
+                let slot = self.nset_slot(name);
+                slot.extend(ids.into_iter().map(|i| (i, ln)));
+            }
+            Block::Elset { muscle, generate } => {
+                let ids = id_list(toks, *generate, ln, "an element id", self.file)?;
+                let slot = self.elset_slot(*muscle);
+                self.elsets[slot].1.extend(ids.into_iter().map(|i| (i, ln)));
+            }
+            Block::Distribution { muscle, .. } => self.read_fibre(*muscle, toks, ln)?,
+        }
+        Ok(())
+    }
+
+    /// A node record `id, x, y, z`, added to node set `nset` if given.
+    fn read_node(
+        &mut self,
+        nset: Option<&str>,
+        toks: &[String],
+        ln: usize,
+    ) -> Result<(), MeshError> {
+        if toks.len() != 4 {
+            return Err(self.perr(
+                ln,
+                format!(
+                    "a node line needs 'id, x, y, z', found {} values",
+                    toks.len()
+                ),
+            ));
+        }
+        let id = parse_id(self.file, &toks[0], ln, "a node id")?;
+        let x = parse_vector(self.file, &toks[1..], ln, "a coordinate")?;
+        if let Some(&(_, first_line)) = self.node_index.get(&id) {
+            return Err(MeshError::DuplicateNodeId {
+                file: self.file.to_string(),
+                line: ln,
+                first_line,
+                id,
+            });
+        }
+        self.node_index.insert(id, (self.nodes.len(), ln));
+        self.nodes.push(x);
+        self.node_ids.push(id);
+        if let Some(name) = nset {
+            self.nset_slot(name).push((id, ln));
+        }
+        Ok(())
+    }
+
+    /// An element record `id, n1, ..., n8`, added to the muscle set at index
+    /// `elset` of `elsets` if given.
+    fn read_element(
+        &mut self,
+        elset: Option<(MuscleName, usize)>,
+        toks: &[String],
+        ln: usize,
+    ) -> Result<(), MeshError> {
+        if toks.len() != 9 {
+            return Err(self.perr(
+                ln,
+                format!(
+                    "a C3D8 element needs 'id, n1, ..., n8', found {} values",
+                    toks.len()
+                ),
+            ));
+        }
+        let id = parse_id(self.file, &toks[0], ln, "an element id")?;
+        let mut conn = [0u64; 8];
+        for (a, t) in toks[1..].iter().enumerate() {
+            conn[a] = parse_id(self.file, t, ln, "a node id")?;
+        }
+        if let Some(&(_, first_line)) = self.elem_index.get(&id) {
+            return Err(MeshError::DuplicateElementId {
+                file: self.file.to_string(),
+                line: ln,
+                first_line,
+                id,
+            });
+        }
+        self.elem_index.insert(id, (self.elements.len(), ln));
+        self.elements.push(PendingElement {
+            id,
+            nodes: conn,
+            line: ln,
+        });
+        if let Some((_, slot)) = elset {
+            self.elsets[slot].1.push((id, ln));
+        }
+        Ok(())
+    }
+
+    /// A fibre record `element_id, ax, ay, az` of `muscle`.
+    fn read_fibre(
+        &mut self,
+        muscle: MuscleName,
+        toks: &[String],
+        ln: usize,
+    ) -> Result<(), MeshError> {
+        if toks.len() != 4 {
+            return Err(self.perr(
+                ln,
+                format!(
+                    "a fibre line needs 'element_id, ax, ay, az', found {} values",
+                    toks.len()
+                ),
+            ));
+        }
+        let id = parse_id(self.file, &toks[0], ln, "an element id")?;
+        let a = parse_vector(self.file, &toks[1..], ln, "a fibre component")?;
+        if let Some((_, v)) = self.fibres.iter_mut().find(|(m, _)| *m == muscle) {
+            v.push((id, a, ln));
+        }
+        Ok(())
+    }
+
+    /// Resolves ids into indices, checks the sets and fibres, and validates
+    /// the mesh.
+    fn into_mesh(self) -> Result<Mesh, MeshError> {
+        let elements = self.element_connectivity()?;
+        let node_sets = self.node_sets()?;
+        let muscles = self
+            .elsets
+            .iter()
+            .map(|(name, list)| self.muscle_set(*name, list))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.check_fibres_have_sets()?;
+        let mut mesh = Mesh {
+            source: self.file.to_string(),
+            nodes: self.nodes,
+            node_ids: self.node_ids,
+            elements,
+            element_ids: self.elements.iter().map(|e| e.id).collect(),
+            node_sets,
+            muscles,
+        };
+        mesh.validate()?;
+        Ok(mesh)
+    }
+
+    /// Element connectivity as node indices.
+    fn element_connectivity(&self) -> Result<Vec<[u32; 8]>, MeshError> {
+        let mut conn_idx: Vec<[u32; 8]> = Vec::with_capacity(self.elements.len());
+        for e in &self.elements {
+            let mut c = [0u32; 8];
+            for (slot, &node) in c.iter_mut().zip(&e.nodes) {
+                match self.node_index.get(&node) {
+                    Some(&(i, _)) => *slot = i as u32,
+                    None => {
+                        return Err(MeshError::MissingNode {
+                            file: self.file.to_string(),
+                            line: e.line,
+                            element: e.id,
+                            node,
+                        })
+                    }
+                }
+            }
+            conn_idx.push(c);
+        }
+        Ok(conn_idx)
+    }
+
+    /// Node sets as node indices, without repeats.
+    fn node_sets(&self) -> Result<BTreeMap<String, Vec<u32>>, MeshError> {
+        let mut node_sets = BTreeMap::new();
+        for (name, list) in &self.nsets {
+            let mut seen = HashSet::new();
+            let mut idx = Vec::with_capacity(list.len());
+            for &(id, ln) in list {
+                match self.node_index.get(&id) {
+                    Some(&(i, _)) => {
+                        if seen.insert(i) {
+                            idx.push(i as u32);
+                        }
+                    }
+                    None => {
+                        return Err(self.perr(
+                            ln,
+                            format!("node set '{name}' refers to node {id}, which is not defined"),
+                        ))
+                    }
+                }
+            }
+            node_sets.insert(name.clone(), idx);
+        }
+        Ok(node_sets)
+    }
+
+    /// The muscle set `name` from its element list, with one fibre for each
+    /// of its elements.
+    fn muscle_set(&self, name: MuscleName, list: &IdLines) -> Result<MuscleSet, MeshError> {
+        let mut seen = HashSet::new();
+        let mut elems = Vec::with_capacity(list.len());
+        for &(id, ln) in list {
+            match self.elem_index.get(&id) {
+                Some(&(i, _)) => {
+                    if seen.insert(i) {
+                        elems.push((i as u32, id));
+                    }
+                }
+                None => {
+                    return Err(MeshError::MissingElement {
+                        file: self.file.to_string(),
+                        line: ln,
+                        element: id,
+                    })
+                }
+            }
+        }
+        let by_elem = self.fibres_by_element(name, &elems)?;
+        let mut dirs = Vec::with_capacity(elems.len());
+        for &(_, id) in &elems {
+            match by_elem.get(&id) {
+                Some(&(a, _)) => dirs.push(a),
+                None => {
+                    return Err(MeshError::BadMuscleSet {
+                        file: self.file.to_string(),
+                        muscle: name.to_string(),
+                        message: format!(
+                            "element {id} has no fibre direction (expected a line \
+                             '{id}, ax, ay, az' under *DISTRIBUTION, NAME={name}_FIBRE)"
+                        ),
+                    })
+                }
+            }
+        }
+        Ok(MuscleSet {
+            name,
+            elements: elems.into_iter().map(|(i, _)| i).collect(),
+            fibres: dirs,
+        })
+    }
+
+    /// The fibres given for muscle `name`, by element id (direction, line):
+    /// each for a defined element of the set `elems` (index, id), at most
+    /// one per element.
+    fn fibres_by_element(
+        &self,
+        name: MuscleName,
+        elems: &[(u32, u64)],
+    ) -> Result<HashMap<u64, ([f64; 3], usize)>, MeshError> {
+        let member_ids: HashSet<u64> = elems.iter().map(|&(_, id)| id).collect();
+        let given: &[FibreLine] = self
+            .fibres
+            .iter()
+            .find(|(m, _)| *m == name)
+            .map(|(_, v)| v.as_slice())
+            .unwrap_or(&[]);
+        let mut by_elem: HashMap<u64, ([f64; 3], usize)> = HashMap::new();
+        for &(id, a, ln) in given {
+            if !self.elem_index.contains_key(&id) {
+                return Err(MeshError::MissingElement {
+                    file: self.file.to_string(),
+                    line: ln,
+                    element: id,
+                });
+            }
+            if !member_ids.contains(&id) {
+                return Err(self.perr(
+                    ln,
+                    format!("fibre of {name} for element {id}, which is not in the set {name}"),
+                ));
+            }
+            if let Some((_, first)) = by_elem.insert(id, (a, ln)) {
+                return Err(self.perr(
+                    ln,
+                    format!("second fibre of {name} for element {id} (first on line {first})"),
+                ));
+            }
+        }
+        Ok(by_elem)
+    }
+
+    /// Refuses fibres of a muscle that has no element set.
+    fn check_fibres_have_sets(&self) -> Result<(), MeshError> {
+        for (name, list) in &self.fibres {
+            if !self.elsets.iter().any(|(m, _)| m == name) {
+                let ln = list.first().map(|f| f.2).unwrap_or(0);
+                return Err(self.perr(
+                    ln,
+                    format!("fibres given for {name}, which has no *ELSET, ELSET={name}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Parses the text of an Abaqus `.inp` file; `file` names it in messages.
+pub fn parse_inp(text: &str, file: &str) -> Result<Mesh, MeshError> {
+    let mut contents = InpContents::new(file);
     let mut block = Block::Skip;
-    // Continuation of a data record over several lines: tokens and first line.
-    let mut pending: Vec<String> = Vec::new();
-    let mut pending_line = 0usize;
-
+    let mut pending = PendingRecord::default();
     for (k, raw) in text.lines().enumerate() {
         let line_no = k + 1;
         let line = raw.trim_end_matches('\r').trim();
-        if line.starts_with("**") {
-            continue;
-        }
-        if line.is_empty() {
+        if line.starts_with("**") || line.is_empty() {
             continue;
         }
         if let Some(kw) = line.strip_prefix('*') {
-            if !pending.is_empty() {
-                return Err(perr(
-                    pending_line,
+            if pending.is_open() {
+                return Err(parse_error(
+                    file,
+                    pending.first_line,
                     "data line ends with a comma but no continuation follows".into(),
                 ));
             }
-            let mut parts = kw.split(',');
-            let keyword = parts
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_ascii_uppercase()
-                .split_whitespace()
-                .collect::<Vec<_>>()
-                .join(" ");
-            let mut params: Vec<(String, Option<String>)> = Vec::new();
-            for p in parts {
-                let p = p.trim();
-                if p.is_empty() {
-                    continue;
-                }
-                match p.split_once('=') {
-                    Some((a, b)) => params.push((
-                        a.trim().to_ascii_uppercase(),
-                        Some(b.trim().trim_matches('"').to_string()),
-                    )),
-                    None => params.push((p.to_ascii_uppercase(), None)),
-                }
-            }
-            let param = |name: &str| -> Option<&str> {
-                params
-                    .iter()
-                    .find(|(k, _)| k == name)
-                    .and_then(|(_, v)| v.as_deref())
-            };
-            let flag = |name: &str| params.iter().any(|(k, _)| k == name);
-            block = match keyword.as_str() {
-                "NODE" => Block::Node {
-                    nset: param("NSET").map(str::to_string),
-                },
-                "ELEMENT" => {
-                    let ty = param("TYPE").ok_or_else(|| {
-                        perr(
-                            line_no,
-                            "*ELEMENT without TYPE= (expected TYPE=C3D8)".into(),
-                        )
-                    })?;
-                    let ty_up = ty.to_ascii_uppercase();
-                    if !matches!(ty_up.as_str(), "C3D8" | "C3D8R" | "C3D8H") {
-                        return Err(perr(
-                            line_no,
-                            format!(
-                                "element type {ty} is not supported: glossa reads 8-node \
-                                 hexahedra only (C3D8, C3D8R, C3D8H)"
-                            ),
-                        ));
-                    }
-                    let elset = match param("ELSET") {
-                        None => None,
-                        Some(name) => match MuscleName::parse(name) {
-                            Some(m) => Some((m, elset_slot(&mut elsets, m))),
-                            None => {
-                                return Err(MeshError::UnknownMuscle {
-                                    file: file.to_string(),
-                                    line: line_no,
-                                    name: name.to_string(),
-                                })
-                            }
-                        },
-                    };
-                    Block::Element { elset }
-                }
-                "NSET" => {
-                    let name = param("NSET")
-                        .ok_or_else(|| perr(line_no, "*NSET without NSET=<name>".into()))?;
-                    if name.is_empty() {
-                        return Err(perr(line_no, "*NSET with an empty name".into()));
-                    }
-                    if param("ELSET").is_some() {
-                        return Err(perr(
-                            line_no,
-                            "*NSET with ELSET= is not supported; list the node ids".into(),
-                        ));
-                    }
-                    nset_slot(&mut nsets, name);
-                    Block::Nset {
-                        name: name.to_string(),
-                        generate: flag("GENERATE"),
-                    }
-                }
-                "ELSET" => {
-                    let name = param("ELSET")
-                        .ok_or_else(|| perr(line_no, "*ELSET without ELSET=<name>".into()))?;
-                    let muscle =
-                        MuscleName::parse(name).ok_or_else(|| MeshError::UnknownMuscle {
-                            file: file.to_string(),
-                            line: line_no,
-                            name: name.to_string(),
-                        })?;
-                    elset_slot(&mut elsets, muscle);
-                    Block::Elset {
-                        muscle,
-                        generate: flag("GENERATE"),
-                    }
-                }
-                "DISTRIBUTION" => {
-                    let name = param("NAME").ok_or_else(|| {
-                        perr(line_no, "*DISTRIBUTION without NAME=<muscle>_FIBRE".into())
-                    })?;
-                    if let Some(loc) = param("LOCATION") {
-                        if !loc.eq_ignore_ascii_case("ELEMENT") {
-                            return Err(perr(
-                                line_no,
-                                format!("*DISTRIBUTION LOCATION={loc}: expected LOCATION=ELEMENT"),
-                            ));
-                        }
-                    }
-                    let up = name.to_ascii_uppercase();
-                    let base = up
-                        .strip_suffix("_FIBRE")
-                        .or_else(|| up.strip_suffix("_FIBER"))
-                        .ok_or_else(|| {
-                            perr(
-                                line_no,
-                                format!(
-                                    "*DISTRIBUTION NAME={name}: expected <muscle>_FIBRE, \
-                                     e.g. GGP_FIBRE"
-                                ),
-                            )
-                        })?;
-                    let muscle =
-                        MuscleName::parse(base).ok_or_else(|| MeshError::UnknownMuscle {
-                            file: file.to_string(),
-                            line: line_no,
-                            name: base.to_string(),
-                        })?;
-                    if !fibres.iter().any(|(m, _)| *m == muscle) {
-                        fibres.push((muscle, Vec::new()));
-                    }
-                    Block::Distribution {
-                        muscle,
-                        first: true,
-                    }
-                }
-                _ => Block::Skip,
-            };
+            block = contents.open_block(&KeywordLine::parse(kw), line_no)?;
             continue;
         }
 
@@ -299,277 +727,30 @@ pub fn parse_inp(text: &str, file: &str) -> Result<Mesh, MeshError> {
                 continue; // Abaqus's default line
             }
         }
-        if pending.is_empty() {
-            pending_line = line_no;
-        }
-        let continues = line.ends_with(',');
-        pending.extend(
-            line.split(',')
-                .map(str::trim)
-                .filter(|t| !t.is_empty())
-                .map(str::to_string),
-        );
-        let needed = match block {
-            Block::Node { .. } => Some(4),
-            Block::Element { .. } => Some(9),
-            Block::Distribution { .. } => Some(4),
-            _ => None,
-        };
-        if continues && needed.is_some_and(|n| pending.len() < n) {
-            continue;
-        }
-        let toks = std::mem::take(&mut pending);
-        let ln = pending_line;
-        match &block {
-            Block::Skip => {}
-            Block::Node { nset } => {
-                if toks.len() != 4 {
-                    return Err(perr(
-                        ln,
-                        format!(
-                            "a node line needs 'id, x, y, z', found {} values",
-                            toks.len()
-                        ),
-                    ));
-                }
-                let id = parse_u64(&toks[0], ln, "a node id")?;
-                let x = [
-                    parse_f64(&toks[1], ln, "a coordinate")?,
-                    parse_f64(&toks[2], ln, "a coordinate")?,
-                    parse_f64(&toks[3], ln, "a coordinate")?,
-                ];
-                if let Some(&(_, first_line)) = node_index.get(&id) {
-                    return Err(MeshError::DuplicateNodeId {
-                        file: file.to_string(),
-                        line: ln,
-                        first_line,
-                        id,
-                    });
-                }
-                node_index.insert(id, (nodes.len(), ln));
-                nodes.push(x);
-                node_ids.push(id);
-                if let Some(name) = nset {
-                    nset_slot(&mut nsets, name).push((id, ln));
-                }
-            }
-            Block::Element { elset } => {
-                if toks.len() != 9 {
-                    return Err(perr(
-                        ln,
-                        format!(
-                            "a C3D8 element needs 'id, n1, ..., n8', found {} values",
-                            toks.len()
-                        ),
-                    ));
-                }
-                let id = parse_u64(&toks[0], ln, "an element id")?;
-                let mut conn = [0u64; 8];
-                for (a, t) in toks[1..].iter().enumerate() {
-                    conn[a] = parse_u64(t, ln, "a node id")?;
-                }
-                if let Some(&(_, first_line)) = elem_index.get(&id) {
-                    return Err(MeshError::DuplicateElementId {
-                        file: file.to_string(),
-                        line: ln,
-                        first_line,
-                        id,
-                    });
-                }
-                elem_index.insert(id, (elements.len(), ln));
-                elements.push(PendingElement {
-                    id,
-                    nodes: conn,
-                    line: ln,
-                });
-                if let Some((_, slot)) = elset {
-                    elsets[*slot].1.push((id, ln));
-                }
-            }
-            Block::Nset { name, generate } => {
-                let ids = id_list(&toks, *generate, ln, "a node id", &perr)?;
-                let slot = nset_slot(&mut nsets, name);
-                slot.extend(ids.into_iter().map(|i| (i, ln)));
-            }
-            Block::Elset { muscle, generate } => {
-                let ids = id_list(&toks, *generate, ln, "an element id", &perr)?;
-                let slot = elset_slot(&mut elsets, *muscle);
-                elsets[slot].1.extend(ids.into_iter().map(|i| (i, ln)));
-            }
-            Block::Distribution { muscle, .. } => {
-                if toks.len() != 4 {
-                    return Err(perr(
-                        ln,
-                        format!(
-                            "a fibre line needs 'element_id, ax, ay, az', found {} values",
-                            toks.len()
-                        ),
-                    ));
-                }
-                let id = parse_u64(&toks[0], ln, "an element id")?;
-                let a = [
-                    parse_f64(&toks[1], ln, "a fibre component")?,
-                    parse_f64(&toks[2], ln, "a fibre component")?,
-                    parse_f64(&toks[3], ln, "a fibre component")?,
-                ];
-                if let Some((_, v)) = fibres.iter_mut().find(|(m, _)| m == muscle) {
-                    v.push((id, a, ln));
-                }
-            }
+        if let Some((toks, ln)) = pending.add_line(line, line_no, block.record_len()) {
+            contents.read_record(&block, &toks, ln)?;
         }
     }
-    if !pending.is_empty() {
-        return Err(perr(
-            pending_line,
+    if pending.is_open() {
+        return Err(parse_error(
+            file,
+            pending.first_line,
             "the file ends inside a data record (a line ends with a comma)".into(),
         ));
     }
-
-    // Resolve element connectivity.
-    let mut conn_idx: Vec<[u32; 8]> = Vec::with_capacity(elements.len());
-    for e in &elements {
-        let mut c = [0u32; 8];
-        for (slot, &node) in c.iter_mut().zip(&e.nodes) {
-            match node_index.get(&node) {
-                Some(&(i, _)) => *slot = i as u32,
-                None => {
-                    return Err(MeshError::MissingNode {
-                        file: file.to_string(),
-                        line: e.line,
-                        element: e.id,
-                        node,
-                    })
-                }
-            }
-        }
-        conn_idx.push(c);
-    }
-
-    // Node sets.
-    let mut node_sets = BTreeMap::new();
-    for (name, list) in nsets {
-        let mut seen = HashSet::new();
-        let mut idx = Vec::with_capacity(list.len());
-        for (id, ln) in list {
-            match node_index.get(&id) {
-                Some(&(i, _)) => {
-                    if seen.insert(i) {
-                        idx.push(i as u32);
-                    }
-                }
-                None => {
-                    return Err(perr(
-                        ln,
-                        format!("node set '{name}' refers to node {id}, which is not defined"),
-                    ))
-                }
-            }
-        }
-        node_sets.insert(name, idx);
-    }
-
-    // Muscle sets with their fibres.
-    let mut muscles = Vec::new();
-    for (name, list) in &elsets {
-        let mut seen = HashSet::new();
-        let mut elems = Vec::with_capacity(list.len());
-        for &(id, ln) in list {
-            match elem_index.get(&id) {
-                Some(&(i, _)) => {
-                    if seen.insert(i) {
-                        elems.push((i as u32, id));
-                    }
-                }
-                None => {
-                    return Err(MeshError::MissingElement {
-                        file: file.to_string(),
-                        line: ln,
-                        element: id,
-                    })
-                }
-            }
-        }
-        let member_ids: HashSet<u64> = elems.iter().map(|&(_, id)| id).collect();
-        let given: &[FibreLine] = fibres
-            .iter()
-            .find(|(m, _)| m == name)
-            .map(|(_, v)| v.as_slice())
-            .unwrap_or(&[]);
-        let mut by_elem: HashMap<u64, ([f64; 3], usize)> = HashMap::new();
-        for &(id, a, ln) in given {
-            if !elem_index.contains_key(&id) {
-                return Err(MeshError::MissingElement {
-                    file: file.to_string(),
-                    line: ln,
-                    element: id,
-                });
-            }
-            if !member_ids.contains(&id) {
-                return Err(perr(
-                    ln,
-                    format!("fibre of {name} for element {id}, which is not in the set {name}"),
-                ));
-            }
-            if let Some((_, first)) = by_elem.insert(id, (a, ln)) {
-                return Err(perr(
-                    ln,
-                    format!("second fibre of {name} for element {id} (first on line {first})"),
-                ));
-            }
-        }
-        let mut dirs = Vec::with_capacity(elems.len());
-        for &(_, id) in &elems {
-            match by_elem.get(&id) {
-                Some(&(a, _)) => dirs.push(a),
-                None => {
-                    return Err(MeshError::BadMuscleSet {
-                        file: file.to_string(),
-                        muscle: name.to_string(),
-                        message: format!(
-                            "element {id} has no fibre direction (expected a line \
-                             '{id}, ax, ay, az' under *DISTRIBUTION, NAME={name}_FIBRE)"
-                        ),
-                    })
-                }
-            }
-        }
-        muscles.push(MuscleSet {
-            name: *name,
-            elements: elems.into_iter().map(|(i, _)| i).collect(),
-            fibres: dirs,
-        });
-    }
-    for (name, list) in &fibres {
-        if !elsets.iter().any(|(m, _)| m == name) {
-            let ln = list.first().map(|f| f.2).unwrap_or(0);
-            return Err(perr(
-                ln,
-                format!("fibres given for {name}, which has no *ELSET, ELSET={name}"),
-            ));
-        }
-    }
-
-    let mut mesh = Mesh {
-        source: file.to_string(),
-        nodes,
-        node_ids,
-        elements: conn_idx,
-        element_ids: elements.iter().map(|e| e.id).collect(),
-        node_sets,
-        muscles,
-    };
-    mesh.validate()?;
-    Ok(mesh)
+    contents.into_mesh()
 }
 
-/// Reads a list of ids, or with `generate` a `first, last[, step]` range.
+/// Reads a list of ids, or with `generate` a `first, last[, step]` range
+/// (`file` names the file in messages).
 fn id_list(
     toks: &[String],
     generate: bool,
     line: usize,
     what: &str,
-    perr: &dyn Fn(usize, String) -> MeshError,
+    file: &str,
 ) -> Result<Vec<u64>, MeshError> {
+    let perr = |line: usize, message: String| parse_error(file, line, message);
     let parse = |t: &str| {
         t.trim()
             .parse::<u64>()
