@@ -83,6 +83,16 @@ fn perr(file: &str, line: usize, message: String) -> MeshError {
     }
 }
 
+/// Ids of a file with, for each, its index and the line it is defined on.
+type IdIndex = HashMap<u64, (usize, usize)>;
+
+/// Nodes or elements in file order, with their ids and an [`IdIndex`].
+struct Numbered<T> {
+    items: Vec<T>,
+    ids: Vec<u64>,
+    index: IdIndex,
+}
+
 /// Reads the ArtiSynth tongue from its folder (or from the folder of a
 /// `tongue.node` path) into glossa's head frame, and validates it.
 pub fn read_artisynth(dir: &Path) -> Result<Mesh, MeshError> {
@@ -98,207 +108,36 @@ pub fn read_artisynth(dir: &Path) -> Result<Mesh, MeshError> {
     let jaw_t = read(dir, "jawAttachments.txt")?;
     let hyoid_t = read(dir, "hyoidAttachments.txt")?;
 
-    // Nodes, already turned into the head frame.
-    let mut nodes = Vec::new();
-    let mut node_ids = Vec::new();
-    let mut node_index: HashMap<u64, (usize, usize)> = HashMap::new();
-    for (k, line) in node_t.text.lines().enumerate() {
-        let ln = k + 1;
-        let toks: Vec<&str> = line.split_whitespace().collect();
-        if toks.is_empty() {
-            continue;
-        }
-        if toks.len() != 4 {
-            return Err(perr(
-                &node_t.file,
-                ln,
-                format!("expected 'id x y z', found {} values", toks.len()),
-            ));
-        }
-        let id: u64 = toks[0].parse().map_err(|_| {
-            perr(
-                &node_t.file,
-                ln,
-                format!("cannot read '{}' as a node id", toks[0]),
-            )
-        })?;
-        let mut x = [0.0; 3];
-        for i in 0..3 {
-            x[i] = toks[i + 1]
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    perr(
-                        &node_t.file,
-                        ln,
-                        format!("cannot read '{}' as a coordinate", toks[i + 1]),
-                    )
-                })?;
-        }
-        if let Some(&(_, first_line)) = node_index.get(&id) {
-            return Err(MeshError::DuplicateNodeId {
-                file: node_t.file.clone(),
-                line: ln,
-                first_line,
-                id,
-            });
-        }
-        node_index.insert(id, (nodes.len(), ln));
-        nodes.push(to_head(x));
-        node_ids.push(id);
-    }
-
-    // Elements.
-    let mut elements = Vec::new();
-    let mut element_ids = Vec::new();
-    let mut elem_index: HashMap<u64, (usize, usize)> = HashMap::new();
-    for (k, line) in elem_t.text.lines().enumerate() {
-        let ln = k + 1;
-        let toks: Vec<&str> = line.split_whitespace().collect();
-        if toks.is_empty() {
-            continue;
-        }
-        if toks.len() != 14 {
-            return Err(perr(
-                &elem_t.file,
-                ln,
-                format!(
-                    "expected 8 node ids, 5 attributes and the element id (14 columns), found {}",
-                    toks.len()
-                ),
-            ));
-        }
-        let num = |t: &str| -> Result<u64, MeshError> {
-            t.parse::<u64>()
-                .map_err(|_| perr(&elem_t.file, ln, format!("cannot read '{t}' as an integer")))
-        };
-        let id = num(toks[13])?;
-        let mut conn = [0u32; 8];
-        for a in 0..8 {
-            let n = num(toks[a])?;
-            conn[a] = match node_index.get(&n) {
-                Some(&(i, _)) => i as u32,
-                None => {
-                    return Err(MeshError::MissingNode {
-                        file: elem_t.file.clone(),
-                        line: ln,
-                        element: id,
-                        node: n,
-                    })
-                }
-            };
-        }
-        if let Some(&(_, first_line)) = elem_index.get(&id) {
-            return Err(MeshError::DuplicateElementId {
-                file: elem_t.file.clone(),
-                line: ln,
-                first_line,
-                id,
-            });
-        }
-        elem_index.insert(id, (elements.len(), ln));
-        elements.push(conn);
-        element_ids.push(id);
-    }
-
+    let nodes = parse_nodes(&node_t)?;
+    let elements = parse_elements(&elem_t, &nodes.index)?;
     let mut mesh = Mesh {
         source: dir.display().to_string(),
-        nodes,
-        node_ids,
-        elements,
-        element_ids,
+        nodes: nodes.items,
+        node_ids: nodes.ids,
+        elements: elements.items,
+        element_ids: elements.ids,
         node_sets: BTreeMap::new(),
         muscles: Vec::new(),
     };
-
-    // ANSYS order: mirror all elements if (and only if) every one is inverted.
-    let n_inverted = (0..mesh.elements.len())
-        .filter(|&e| crate::element::hex8::volume(&mesh.element_nodes(e)) < 0.0)
-        .count();
-    if n_inverted > 0 && n_inverted == mesh.elements.len() {
-        for c in &mut mesh.elements {
-            *c = [c[4], c[5], c[6], c[7], c[0], c[1], c[2], c[3]];
-        }
-    }
-
-    // Node sets.
+    mirror_if_all_inverted(&mut mesh);
     for (name, t) in [("mandible", &jaw_t), ("hyoid", &hyoid_t)] {
-        let mut set = Vec::new();
-        let mut seen = BTreeSet::new();
-        for (k, line) in t.text.lines().enumerate() {
-            for tok in line.split_whitespace() {
-                let idx: u64 = tok.parse().map_err(|_| {
-                    perr(
-                        &t.file,
-                        k + 1,
-                        format!("cannot read '{tok}' as a node index"),
-                    )
-                })?;
-                let id = idx + 1; // 0-based ArtiSynth index -> ANSYS id
-                match node_index.get(&id) {
-                    Some(&(i, _)) => {
-                        if seen.insert(i) {
-                            set.push(i as u32);
-                        }
-                    }
-                    None => {
-                        return Err(perr(
-                            &t.file,
-                            k + 1,
-                            format!("node index {idx} (node id {id}) is not in tongue.node"),
-                        ))
-                    }
-                }
-            }
-        }
+        let set = parse_attachments(t, &nodes.index)?;
         mesh.node_sets.insert(name.to_string(), set);
     }
 
     // Muscle element sets.
-    let (names, components) = parse_muscles(&musc_t, &elem_index)?;
+    let (names, components) = parse_muscles(&musc_t, &elements.index)?;
 
     // Fibres, as node id lists per muscle index (1-based k).
     let fibres = parse_fibres(&fib_t)?;
-
-    // Styloid anchors: the side of each is that of the fibres ending at it.
-    let mut anchors: HashMap<u64, [f64; 3]> = HashMap::new();
-    for &(ansys, artisynth) in &ANCHOR_IDS {
-        let mut ysum = 0.0;
-        let mut count = 0;
-        for list in fibres.values() {
-            for f in list {
-                if f.nodes.iter().any(|&(n, _)| n == ansys || n == artisynth) {
-                    for &(n, _) in &f.nodes {
-                        if let Some(&(i, _)) = node_index.get(&n) {
-                            ysum += mesh.nodes[i][1];
-                            count += 1;
-                        }
-                    }
-                }
-            }
-        }
-        if count > 0 {
-            // In the head frame: mirror of the data frame's (x, ±y, z).
-            let y = STYLOID[1].copysign(ysum);
-            let p = to_head([STYLOID[0], -y, STYLOID[2]]);
-            anchors.insert(ansys, p);
-            anchors.insert(artisynth, p);
-        }
-    }
-    let position = |n: u64, line: usize| -> Result<[f64; 3], MeshError> {
-        if let Some(&(i, _)) = node_index.get(&n) {
-            return Ok(mesh.nodes[i]);
-        }
-        anchors.get(&n).copied().ok_or_else(|| {
-            perr(
-                &fib_t.file,
-                line,
-                format!("fibre node {n} is neither in tongue.node nor a styloid anchor"),
-            )
-        })
+    let points = FibrePoints {
+        file: &fib_t.file,
+        nodes: &mesh.nodes,
+        node_index: &nodes.index,
+        anchors: styloid_anchors(&fibres, &nodes.index, &mesh.nodes),
     };
 
+    let mut muscles = Vec::new();
     for (cname, elems) in &components {
         let Some(muscle) = MuscleName::parse(cname) else {
             continue;
@@ -322,13 +161,260 @@ pub fn read_artisynth(dir: &Path) -> Result<Mesh, MeshError> {
             muscle: muscle.to_string(),
             message: format!("no fibres for muscle {k} ({cname}) in Fibers.mac"),
         })?;
-        // Segments of the muscle's fibres, head frame.
+        let fibre = MuscleFibres::new(list, &points)?;
+        if fibre.segments.is_empty() {
+            return Err(MeshError::BadMuscleSet {
+                file: fib_t.file.clone(),
+                muscle: muscle.to_string(),
+                message: "all its fibre segments have zero length".into(),
+            });
+        }
+        muscles.push(fibre.muscle_set(&mesh, muscle, elems));
+    }
+    mesh.muscles = muscles;
+
+    mesh.validate()?;
+    Ok(mesh)
+}
+
+/// `tongue.node`: nodes `id x y z`, turned into the head frame.
+fn parse_nodes(t: &Text) -> Result<Numbered<[f64; 3]>, MeshError> {
+    let mut nodes = Numbered {
+        items: Vec::new(),
+        ids: Vec::new(),
+        index: HashMap::new(),
+    };
+    for (k, line) in t.text.lines().enumerate() {
+        let ln = k + 1;
+        let toks: Vec<&str> = line.split_whitespace().collect();
+        if toks.is_empty() {
+            continue;
+        }
+        if toks.len() != 4 {
+            return Err(perr(
+                &t.file,
+                ln,
+                format!("expected 'id x y z', found {} values", toks.len()),
+            ));
+        }
+        let id: u64 = toks[0].parse().map_err(|_| {
+            perr(
+                &t.file,
+                ln,
+                format!("cannot read '{}' as a node id", toks[0]),
+            )
+        })?;
+        let mut x = [0.0; 3];
+        for i in 0..3 {
+            x[i] = toks[i + 1]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    perr(
+                        &t.file,
+                        ln,
+                        format!("cannot read '{}' as a coordinate", toks[i + 1]),
+                    )
+                })?;
+        }
+        if let Some(&(_, first_line)) = nodes.index.get(&id) {
+            return Err(MeshError::DuplicateNodeId {
+                file: t.file.clone(),
+                line: ln,
+                first_line,
+                id,
+            });
+        }
+        nodes.index.insert(id, (nodes.items.len(), ln));
+        nodes.items.push(to_head(x));
+        nodes.ids.push(id);
+    }
+    Ok(nodes)
+}
+
+/// `tongue.elem`: hexahedra in the ANSYS EWRITE layout, as node indices.
+fn parse_elements(t: &Text, node_index: &IdIndex) -> Result<Numbered<[u32; 8]>, MeshError> {
+    let mut elements = Numbered {
+        items: Vec::new(),
+        ids: Vec::new(),
+        index: HashMap::new(),
+    };
+    for (k, line) in t.text.lines().enumerate() {
+        let ln = k + 1;
+        let toks: Vec<&str> = line.split_whitespace().collect();
+        if toks.is_empty() {
+            continue;
+        }
+        if toks.len() != 14 {
+            return Err(perr(
+                &t.file,
+                ln,
+                format!(
+                    "expected 8 node ids, 5 attributes and the element id (14 columns), found {}",
+                    toks.len()
+                ),
+            ));
+        }
+        let num = |tok: &str| -> Result<u64, MeshError> {
+            tok.parse::<u64>()
+                .map_err(|_| perr(&t.file, ln, format!("cannot read '{tok}' as an integer")))
+        };
+        let id = num(toks[13])?;
+        let mut conn = [0u32; 8];
+        for a in 0..8 {
+            let n = num(toks[a])?;
+            conn[a] = match node_index.get(&n) {
+                Some(&(i, _)) => i as u32,
+                None => {
+                    return Err(MeshError::MissingNode {
+                        file: t.file.clone(),
+                        line: ln,
+                        element: id,
+                        node: n,
+                    })
+                }
+            };
+        }
+        if let Some(&(_, first_line)) = elements.index.get(&id) {
+            return Err(MeshError::DuplicateElementId {
+                file: t.file.clone(),
+                line: ln,
+                first_line,
+                id,
+            });
+        }
+        elements.index.insert(id, (elements.items.len(), ln));
+        elements.items.push(conn);
+        elements.ids.push(id);
+    }
+    Ok(elements)
+}
+
+/// ANSYS order: mirrors all elements (top and bottom faces swapped) if, and
+/// only if, every one is inverted.
+fn mirror_if_all_inverted(mesh: &mut Mesh) {
+    let n_inverted = (0..mesh.elements.len())
+        .filter(|&e| crate::element::hex8::volume(&mesh.element_nodes(e)) < 0.0)
+        .count();
+    if n_inverted > 0 && n_inverted == mesh.elements.len() {
+        for c in &mut mesh.elements {
+            *c = [c[4], c[5], c[6], c[7], c[0], c[1], c[2], c[3]];
+        }
+    }
+}
+
+/// An attachment list (`jawAttachments.txt`, `hyoidAttachments.txt`) of
+/// 0-based ArtiSynth node indices, as a node set (node id = index + 1).
+fn parse_attachments(t: &Text, node_index: &IdIndex) -> Result<Vec<u32>, MeshError> {
+    let mut set = Vec::new();
+    let mut seen = BTreeSet::new();
+    for (k, line) in t.text.lines().enumerate() {
+        for tok in line.split_whitespace() {
+            let idx: u64 = tok.parse().map_err(|_| {
+                perr(
+                    &t.file,
+                    k + 1,
+                    format!("cannot read '{tok}' as a node index"),
+                )
+            })?;
+            let id = idx + 1; // 0-based ArtiSynth index -> ANSYS id
+            match node_index.get(&id) {
+                Some(&(i, _)) => {
+                    if seen.insert(i) {
+                        set.push(i as u32);
+                    }
+                }
+                None => {
+                    return Err(perr(
+                        &t.file,
+                        k + 1,
+                        format!("node index {idx} (node id {id}) is not in tongue.node"),
+                    ))
+                }
+            }
+        }
+    }
+    Ok(set)
+}
+
+/// Styloid anchor positions (head frame) by fibre node id, both ids of each
+/// anchor: the side of each is that of the tongue nodes of the fibres ending
+/// at it. An anchor no fibre ends at is left out.
+fn styloid_anchors(
+    fibres: &BTreeMap<usize, Vec<Fibre>>,
+    node_index: &IdIndex,
+    nodes: &[[f64; 3]],
+) -> HashMap<u64, [f64; 3]> {
+    let mut anchors: HashMap<u64, [f64; 3]> = HashMap::new();
+    for &(ansys, artisynth) in &ANCHOR_IDS {
+        let mut ysum = 0.0;
+        let mut count = 0;
+        for list in fibres.values() {
+            for f in list {
+                if f.nodes.iter().any(|&(n, _)| n == ansys || n == artisynth) {
+                    for &(n, _) in &f.nodes {
+                        if let Some(&(i, _)) = node_index.get(&n) {
+                            ysum += nodes[i][1];
+                            count += 1;
+                        }
+                    }
+                }
+            }
+        }
+        if count > 0 {
+            // In the head frame: mirror of the data frame's (x, ±y, z).
+            let y = STYLOID[1].copysign(ysum);
+            let p = to_head([STYLOID[0], -y, STYLOID[2]]);
+            anchors.insert(ansys, p);
+            anchors.insert(artisynth, p);
+        }
+    }
+    anchors
+}
+
+/// Where the fibre nodes are: tongue nodes or styloid anchors (head frame).
+struct FibrePoints<'a> {
+    /// `Fibers.mac`, for messages.
+    file: &'a str,
+    nodes: &'a [[f64; 3]],
+    node_index: &'a IdIndex,
+    anchors: HashMap<u64, [f64; 3]>,
+}
+
+impl FibrePoints<'_> {
+    /// The position of fibre node `n`, defined on `line` of `Fibers.mac`.
+    fn position(&self, n: u64, line: usize) -> Result<[f64; 3], MeshError> {
+        if let Some(&(i, _)) = self.node_index.get(&n) {
+            return Ok(self.nodes[i]);
+        }
+        self.anchors.get(&n).copied().ok_or_else(|| {
+            perr(
+                self.file,
+                line,
+                format!("fibre node {n} is neither in tongue.node nor a styloid anchor"),
+            )
+        })
+    }
+}
+
+/// A muscle's fibres as segments (head frame), with their mean direction.
+struct MuscleFibres {
+    /// Segments between consecutive fibre nodes, zero-length ones skipped.
+    segments: Vec<([f64; 3], [f64; 3])>,
+    /// Sum of the fibres' end-to-end vectors, each turned to agree with the
+    /// sum before it.
+    mean: [f64; 3],
+}
+
+impl MuscleFibres {
+    fn new(list: &[Fibre], points: &FibrePoints) -> Result<Self, MeshError> {
         let mut segs: Vec<([f64; 3], [f64; 3])> = Vec::new();
         let mut mean = [0.0; 3];
         for f in list {
             let mut pts = Vec::with_capacity(f.nodes.len());
             for &(n, line) in &f.nodes {
-                pts.push(position(n, line)?);
+                pts.push(points.position(n, line)?);
             }
             for w in pts.windows(2) {
                 if dist(w[0], w[1]) > 1e-12 {
@@ -343,13 +429,16 @@ pub fn read_artisynth(dir: &Path) -> Result<Mesh, MeshError> {
                 mean = [mean[0] + d[0], mean[1] + d[1], mean[2] + d[2]];
             }
         }
-        if segs.is_empty() {
-            return Err(MeshError::BadMuscleSet {
-                file: fib_t.file.clone(),
-                muscle: muscle.to_string(),
-                message: "all its fibre segments have zero length".into(),
-            });
-        }
+        Ok(MuscleFibres {
+            segments: segs,
+            mean,
+        })
+    }
+
+    /// The muscle set of elements `elems`: each element's fibre is the unit
+    /// direction of the segment nearest its centroid, oriented to agree with
+    /// the mean direction. Needs at least one segment.
+    fn muscle_set(&self, mesh: &Mesh, muscle: MuscleName, elems: &[u32]) -> MuscleSet {
         let mut set = MuscleSet {
             name: muscle,
             elements: Vec::with_capacity(elems.len()),
@@ -358,25 +447,22 @@ pub fn read_artisynth(dir: &Path) -> Result<Mesh, MeshError> {
         for &e in elems {
             let c = mesh.element_centroid(e as usize);
             let mut best = (f64::INFINITY, [0.0; 3]);
-            for &(a, b) in &segs {
+            for &(a, b) in &self.segments {
                 let d = point_segment_distance(c, a, b);
                 if d < best.0 {
                     best = (d, sub(b, a));
                 }
             }
             let mut dir = best.1;
-            if dot(dir, mean) < 0.0 {
+            if dot(dir, self.mean) < 0.0 {
                 dir = [-dir[0], -dir[1], -dir[2]];
             }
             let len = dot(dir, dir).sqrt();
             set.elements.push(e);
             set.fibres.push([dir[0] / len, dir[1] / len, dir[2] / len]);
         }
-        mesh.muscles.push(set);
+        set
     }
-
-    mesh.validate()?;
-    Ok(mesh)
 }
 
 /// The data frame turned 180 degrees about z.
@@ -409,13 +495,14 @@ fn fields(line: &str) -> Vec<String> {
 type Components = Vec<(String, Vec<u32>)>;
 
 /// The muscle names (`muscleName(k)`) and the components in order.
-fn parse_muscles(
-    t: &Text,
-    elem_index: &HashMap<u64, (usize, usize)>,
-) -> Result<(Vec<String>, Components), MeshError> {
-    let mut names: Vec<(usize, String)> = Vec::new();
-    let mut selection: BTreeSet<u32> = BTreeSet::new();
-    let mut components: Components = Vec::new();
+fn parse_muscles(t: &Text, elem_index: &IdIndex) -> Result<(Vec<String>, Components), MeshError> {
+    let mut mac = MuscleMacro {
+        file: &t.file,
+        elem_index,
+        names: Vec::new(),
+        selection: BTreeSet::new(),
+        components: Vec::new(),
+    };
     for (k, line) in t.text.lines().enumerate() {
         let ln = k + 1;
         let code = line.split('!').next().unwrap_or("").trim();
@@ -425,133 +512,179 @@ fn parse_muscles(
         // muscleName(k) = 'NAME'
         let lower = code.to_ascii_lowercase();
         if let Some(rest) = lower.strip_prefix("musclename(") {
-            let close = rest
-                .find(')')
-                .ok_or_else(|| perr(&t.file, ln, "muscleName( without ')'".into()))?;
-            let idx: usize = rest[..close]
-                .trim()
-                .parse()
-                .map_err(|_| perr(&t.file, ln, format!("bad muscleName index in '{code}'")))?;
-            let q1 = code.find('\'');
-            let q2 = code.rfind('\'');
-            match (q1, q2) {
-                (Some(a), Some(b)) if b > a => names.push((idx, code[a + 1..b].trim().to_string())),
-                _ => {
-                    return Err(perr(
-                        &t.file,
-                        ln,
-                        format!("muscle name not quoted in '{code}'"),
-                    ))
-                }
-            }
+            mac.muscle_name(code, rest, ln)?;
             continue;
         }
         let f = fields(code);
         let cmd = f[0].to_ascii_uppercase();
         match cmd.as_str() {
-            "ESEL" => {
-                let ty = f.get(1).map(|s| s.to_ascii_uppercase()).unwrap_or_default();
-                if ty == "NONE" {
-                    selection.clear();
-                    continue;
-                }
-                if ty == "ALL" {
-                    selection = elem_index.values().map(|&(i, _)| i as u32).collect();
-                    continue;
-                }
-                if f.get(2).map(|s| s.to_ascii_uppercase()) != Some("ELEM".into()) {
-                    return Err(perr(
-                        &t.file,
-                        ln,
-                        format!("unsupported ESEL form '{code}' (expected ESEL,S|A|U,ELEM,,a[,b[,step]])"),
-                    ));
-                }
-                let num = |i: usize| -> Result<Option<u64>, MeshError> {
-                    match f.get(i).map(|s| s.as_str()) {
-                        None | Some("") => Ok(None),
-                        Some(s) => s.parse::<u64>().map(Some).map_err(|_| {
-                            perr(&t.file, ln, format!("cannot read '{s}' as an element id"))
-                        }),
-                    }
-                };
-                let a = num(4)?
-                    .ok_or_else(|| perr(&t.file, ln, "ESEL without an element id".into()))?;
-                let b = num(5)?.unwrap_or(a);
-                let step = num(6)?.unwrap_or(1);
-                if step == 0 || b < a {
-                    return Err(perr(
-                        &t.file,
-                        ln,
-                        format!("empty ESEL range {a},{b},{step}"),
-                    ));
-                }
-                let mut ids = Vec::new();
-                let mut id = a;
-                while id <= b {
-                    match elem_index.get(&id) {
-                        Some(&(i, _)) => ids.push(i as u32),
-                        None => {
-                            return Err(MeshError::MissingElement {
-                                file: t.file.clone(),
-                                line: ln,
-                                element: id,
-                            })
-                        }
-                    }
-                    id += step;
-                }
-                match ty.as_str() {
-                    "S" => selection = ids.into_iter().collect(),
-                    "A" => selection.extend(ids),
-                    "U" => {
-                        for i in ids {
-                            selection.remove(&i);
-                        }
-                    }
-                    other => {
-                        return Err(perr(
-                            &t.file,
-                            ln,
-                            format!("unsupported ESEL type '{other}' (S, A, U, NONE, ALL)"),
-                        ))
-                    }
-                }
-            }
-            "CM" => {
-                let name = f
-                    .get(1)
-                    .filter(|s| !s.is_empty())
-                    .ok_or_else(|| perr(&t.file, ln, "CM without a name".into()))?;
-                let upper = name.to_ascii_uppercase();
-                if MuscleName::parse(&upper).is_some()
-                    && components
-                        .iter()
-                        .any(|(n, _)| n.eq_ignore_ascii_case(&upper))
-                {
-                    return Err(perr(
-                        &t.file,
-                        ln,
-                        format!("component {name} is defined twice"),
-                    ));
-                }
-                components.push((upper, selection.iter().copied().collect()));
-            }
+            "ESEL" => mac.esel(&f, code, ln)?,
+            "CM" => mac.cm(&f, ln)?,
             _ => {}
         }
     }
-    names.sort_by_key(|(k, _)| *k);
-    let mut out = Vec::new();
-    for (i, (k, n)) in names.into_iter().enumerate() {
-        if k != i + 1 {
+    mac.finish()
+}
+
+/// The state of `CreateMuscles.mac` as its commands are read.
+struct MuscleMacro<'a> {
+    /// `CreateMuscles.mac`, for messages.
+    file: &'a str,
+    elem_index: &'a IdIndex,
+    /// `muscleName(k) = 'NAME'` as (k, NAME), in the order given.
+    names: Vec<(usize, String)>,
+    /// The current element selection, as element indices.
+    selection: BTreeSet<u32>,
+    components: Components,
+}
+
+impl MuscleMacro<'_> {
+    /// `muscleName(k) = 'NAME'`; `rest` is the lower-case text after
+    /// `muscleName(`.
+    fn muscle_name(&mut self, code: &str, rest: &str, ln: usize) -> Result<(), MeshError> {
+        let close = rest
+            .find(')')
+            .ok_or_else(|| perr(self.file, ln, "muscleName( without ')'".into()))?;
+        let idx: usize = rest[..close]
+            .trim()
+            .parse()
+            .map_err(|_| perr(self.file, ln, format!("bad muscleName index in '{code}'")))?;
+        let q1 = code.find('\'');
+        let q2 = code.rfind('\'');
+        match (q1, q2) {
+            (Some(a), Some(b)) if b > a => {
+                self.names.push((idx, code[a + 1..b].trim().to_string()));
+                Ok(())
+            }
+            _ => Err(perr(
+                self.file,
+                ln,
+                format!("muscle name not quoted in '{code}'"),
+            )),
+        }
+    }
+
+    /// `ESEL,NONE`, `ESEL,ALL` or `ESEL,S|A|U,ELEM,,a[,b[,step]]` (fields `f`
+    /// of the line `code`): changes the selection.
+    fn esel(&mut self, f: &[String], code: &str, ln: usize) -> Result<(), MeshError> {
+        let ty = f.get(1).map(|s| s.to_ascii_uppercase()).unwrap_or_default();
+        if ty == "NONE" {
+            self.selection.clear();
+            return Ok(());
+        }
+        if ty == "ALL" {
+            self.selection = self.elem_index.values().map(|&(i, _)| i as u32).collect();
+            return Ok(());
+        }
+        if f.get(2).map(|s| s.to_ascii_uppercase()) != Some("ELEM".into()) {
             return Err(perr(
-                &t.file,
-                1,
-                format!("muscleName({}) is missing", i + 1),
+                self.file,
+                ln,
+                format!("unsupported ESEL form '{code}' (expected ESEL,S|A|U,ELEM,,a[,b[,step]])"),
             ));
         }
-        out.push(n);
+        let ids = self.esel_range(f, ln)?;
+        match ty.as_str() {
+            "S" => self.selection = ids.into_iter().collect(),
+            "A" => self.selection.extend(ids),
+            "U" => {
+                for i in ids {
+                    self.selection.remove(&i);
+                }
+            }
+            other => {
+                return Err(perr(
+                    self.file,
+                    ln,
+                    format!("unsupported ESEL type '{other}' (S, A, U, NONE, ALL)"),
+                ))
+            }
+        }
+        Ok(())
     }
-    Ok((out, components))
+
+    /// The elements of the range `a[,b[,step]]` in fields 4 to 6 of an ESEL
+    /// line, as element indices; every id in it must be defined.
+    fn esel_range(&self, f: &[String], ln: usize) -> Result<Vec<u32>, MeshError> {
+        let num = |i: usize| -> Result<Option<u64>, MeshError> {
+            match f.get(i).map(|s| s.as_str()) {
+                None | Some("") => Ok(None),
+                Some(s) => s.parse::<u64>().map(Some).map_err(|_| {
+                    perr(self.file, ln, format!("cannot read '{s}' as an element id"))
+                }),
+            }
+        };
+        let a = num(4)?.ok_or_else(|| perr(self.file, ln, "ESEL without an element id".into()))?;
+        let b = num(5)?.unwrap_or(a);
+        let step = num(6)?.unwrap_or(1);
+        if step == 0 || b < a {
+            return Err(perr(
+                self.file,
+                ln,
+                format!("empty ESEL range {a},{b},{step}"),
+            ));
+        }
+        let mut ids = Vec::new();
+        let mut id = a;
+        while id <= b {
+            match self.elem_index.get(&id) {
+                Some(&(i, _)) => ids.push(i as u32),
+                None => {
+                    return Err(MeshError::MissingElement {
+                        file: self.file.to_string(),
+                        line: ln,
+                        element: id,
+                    })
+                }
+            }
+            id += step;
+        }
+        Ok(ids)
+    }
+
+    /// `CM,NAME,ELEM`: stores the selection as component NAME (upper case).
+    /// A muscle component may be defined once only.
+    fn cm(&mut self, f: &[String], ln: usize) -> Result<(), MeshError> {
+        let name = f
+            .get(1)
+            .filter(|s| !s.is_empty())
+            .ok_or_else(|| perr(self.file, ln, "CM without a name".into()))?;
+        let upper = name.to_ascii_uppercase();
+        if MuscleName::parse(&upper).is_some()
+            && self
+                .components
+                .iter()
+                .any(|(n, _)| n.eq_ignore_ascii_case(&upper))
+        {
+            return Err(perr(
+                self.file,
+                ln,
+                format!("component {name} is defined twice"),
+            ));
+        }
+        self.components
+            .push((upper, self.selection.iter().copied().collect()));
+        Ok(())
+    }
+
+    /// The muscle names by k = 1, 2, ... (every k up to the largest must be
+    /// given) and the components.
+    fn finish(self) -> Result<(Vec<String>, Components), MeshError> {
+        let mut names = self.names;
+        names.sort_by_key(|(k, _)| *k);
+        let mut out = Vec::new();
+        for (i, (k, n)) in names.into_iter().enumerate() {
+            if k != i + 1 {
+                return Err(perr(
+                    self.file,
+                    1,
+                    format!("muscleName({}) is missing", i + 1),
+                ));
+            }
+            out.push(n);
+        }
+        Ok((out, self.components))
+    }
 }
 
 struct Fibre {
