@@ -246,97 +246,98 @@ impl Mesh {
     ///   fibres (normalised here to unit length);
     /// - node sets refer to existing nodes.
     pub fn validate(&mut self) -> Result<(), MeshError> {
-        let file = self.source.clone();
+        self.check_counts_and_ids()?;
+        self.check_nodes_and_connectivity()?;
+        self.check_jacobians()?;
+        let n_elems = self.elements.len();
+        for m in &mut self.muscles {
+            check_and_normalise_muscle(m, &self.element_ids, n_elems, &self.source)?;
+        }
+        self.check_set_names_and_node_sets()
+    }
+
+    /// A [`MeshError::Invalid`] of this mesh.
+    fn invalid(&self, message: String) -> MeshError {
+        MeshError::Invalid {
+            file: self.source.clone(),
+            message,
+        }
+    }
+
+    /// At least one hexahedron; one id per node and per element, each unique.
+    fn check_counts_and_ids(&self) -> Result<(), MeshError> {
         let n_nodes = self.nodes.len();
         let n_elems = self.elements.len();
         if n_elems == 0 {
-            return Err(MeshError::Invalid {
-                file,
-                message: "the mesh has no hexahedra".into(),
-            });
+            return Err(self.invalid("the mesh has no hexahedra".into()));
         }
         if self.node_ids.len() != n_nodes || self.element_ids.len() != n_elems {
-            return Err(MeshError::Invalid {
-                file,
-                message: "node or element id arrays do not match the node or element count".into(),
-            });
+            return Err(self.invalid(
+                "node or element id arrays do not match the node or element count".into(),
+            ));
         }
         let mut seen = std::collections::HashMap::with_capacity(n_nodes);
         for (i, &id) in self.node_ids.iter().enumerate() {
             if let Some(first) = seen.insert(id, i) {
-                return Err(MeshError::Invalid {
-                    file,
-                    message: format!("node id {id} is used by nodes {first} and {i}"),
-                });
+                return Err(self.invalid(format!("node id {id} is used by nodes {first} and {i}")));
             }
         }
         let mut seen = std::collections::HashMap::with_capacity(n_elems);
         for (i, &id) in self.element_ids.iter().enumerate() {
             if let Some(first) = seen.insert(id, i) {
-                return Err(MeshError::Invalid {
-                    file,
-                    message: format!("element id {id} is used by elements {first} and {i}"),
-                });
+                return Err(self.invalid(format!(
+                    "element id {id} is used by elements {first} and {i}"
+                )));
             }
         }
+        Ok(())
+    }
+
+    /// Finite coordinates; every element's nodes exist and every node is used.
+    fn check_nodes_and_connectivity(&self) -> Result<(), MeshError> {
+        let n_nodes = self.nodes.len();
         for (i, p) in self.nodes.iter().enumerate() {
             if p.iter().any(|v| !v.is_finite()) {
-                return Err(MeshError::Invalid {
-                    file,
-                    message: format!("node {} has a non-finite coordinate", self.node_ids[i]),
-                });
+                return Err(self.invalid(format!(
+                    "node {} has a non-finite coordinate",
+                    self.node_ids[i]
+                )));
             }
         }
         let mut used = vec![false; n_nodes];
         for (e, conn) in self.elements.iter().enumerate() {
             for &n in conn {
                 if n as usize >= n_nodes {
-                    return Err(MeshError::Invalid {
-                        file,
-                        message: format!(
-                            "element {} refers to node index {n}, beyond the {n_nodes} nodes",
-                            self.element_ids[e]
-                        ),
-                    });
+                    return Err(self.invalid(format!(
+                        "element {} refers to node index {n}, beyond the {n_nodes} nodes",
+                        self.element_ids[e]
+                    )));
                 }
                 used[n as usize] = true;
             }
         }
         if let Some(i) = used.iter().position(|u| !u) {
             return Err(MeshError::UnreferencedNode {
-                file,
+                file: self.source.clone(),
                 node: self.node_ids[i],
             });
         }
+        Ok(())
+    }
+
+    /// At every 2x2x2 quadrature point of every element, det J relative to
+    /// (mean edge length / 2)^3 exceeds [`DEGENERATE_RELATIVE_JACOBIAN`].
+    fn check_jacobians(&self) -> Result<(), MeshError> {
         let gauss = hex8::gauss_points();
-        for e in 0..n_elems {
+        for e in 0..self.elements.len() {
             let x = self.element_nodes(e);
-            let mut edge = 0.0;
-            const EDGES: [[usize; 2]; 12] = [
-                [0, 1],
-                [1, 2],
-                [2, 3],
-                [3, 0],
-                [4, 5],
-                [5, 6],
-                [6, 7],
-                [7, 4],
-                [0, 4],
-                [1, 5],
-                [2, 6],
-                [3, 7],
-            ];
-            for [a, b] in EDGES {
-                let d = [x[b][0] - x[a][0], x[b][1] - x[a][1], x[b][2] - x[a][2]];
-                edge += (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / 12.0;
-            }
-            let scale = (0.5 * edge).powi(3);
+            let scale = (0.5 * mean_edge_length(&x)).powi(3);
             for (q, &g) in gauss.iter().enumerate() {
                 let j = hex8::det3(&hex8::jacobian(&x, g));
                 let relative = if scale > 0.0 { j / scale } else { 0.0 };
                 if !(relative > DEGENERATE_RELATIVE_JACOBIAN) {
                     return Err(MeshError::BadJacobian {
-                        file,
+                        file: self.source.clone(),
                         element: self.element_ids[e],
                         point: q,
                         jacobian: j,
@@ -346,55 +347,17 @@ impl Mesh {
                 }
             }
         }
-        for m in &mut self.muscles {
-            let name = m.name.to_string();
-            if m.elements.len() != m.fibres.len() {
-                return Err(MeshError::BadMuscleSet {
-                    file,
-                    muscle: name,
-                    message: format!(
-                        "{} elements but {} fibre directions",
-                        m.elements.len(),
-                        m.fibres.len()
-                    ),
-                });
-            }
-            let mut in_set = std::collections::HashSet::with_capacity(m.elements.len());
-            for (k, &e) in m.elements.iter().enumerate() {
-                if e as usize >= n_elems {
-                    return Err(MeshError::BadMuscleSet {
-                        file,
-                        muscle: name,
-                        message: format!("element index {e} is beyond the {n_elems} elements"),
-                    });
-                }
-                if !in_set.insert(e) {
-                    return Err(MeshError::BadMuscleSet {
-                        file,
-                        muscle: name,
-                        message: format!(
-                            "element {} is listed twice",
-                            self.element_ids[e as usize]
-                        ),
-                    });
-                }
-                let a = m.fibres[k];
-                let len = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                if !(len > 1e-12) || !len.is_finite() {
-                    return Err(MeshError::ZeroFibre {
-                        file,
-                        muscle: name,
-                        element: self.element_ids[e as usize],
-                    });
-                }
-                m.fibres[k] = [a[0] / len, a[1] / len, a[2] / len];
-            }
-        }
+        Ok(())
+    }
+
+    /// One muscle set per name; node sets refer to existing nodes.
+    fn check_set_names_and_node_sets(&self) -> Result<(), MeshError> {
+        let n_nodes = self.nodes.len();
         let mut names = std::collections::HashSet::new();
         for m in &self.muscles {
             if !names.insert(m.name) {
                 return Err(MeshError::BadMuscleSet {
-                    file,
+                    file: self.source.clone(),
                     muscle: m.name.to_string(),
                     message: "the muscle set is defined twice".into(),
                 });
@@ -403,7 +366,7 @@ impl Mesh {
         for (set, nodes) in &self.node_sets {
             if let Some(&n) = nodes.iter().find(|&&n| n as usize >= n_nodes) {
                 return Err(MeshError::BadNodeSet {
-                    file,
+                    file: self.source.clone(),
                     set: set.clone(),
                     message: format!("node index {n} is beyond the {n_nodes} nodes"),
                 });
@@ -432,6 +395,79 @@ impl Mesh {
             }
         }
     }
+}
+
+/// The mean of the twelve edge lengths of a hexahedron (VTK order), m.
+fn mean_edge_length(x: &[[f64; 3]; 8]) -> f64 {
+    const EDGES: [[usize; 2]; 12] = [
+        [0, 1],
+        [1, 2],
+        [2, 3],
+        [3, 0],
+        [4, 5],
+        [5, 6],
+        [6, 7],
+        [7, 4],
+        [0, 4],
+        [1, 5],
+        [2, 6],
+        [3, 7],
+    ];
+    let mut edge = 0.0;
+    for [a, b] in EDGES {
+        let d = [x[b][0] - x[a][0], x[b][1] - x[a][1], x[b][2] - x[a][2]];
+        edge += (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / 12.0;
+    }
+    edge
+}
+
+/// Checks muscle set `m` of a mesh with `n_elems` elements (ids
+/// `element_ids`, source `file`): one fibre per element, each element
+/// existing and listed once, each fibre of non-zero finite length. Fibres are
+/// normalised to unit length as they are checked.
+fn check_and_normalise_muscle(
+    m: &mut MuscleSet,
+    element_ids: &[u64],
+    n_elems: usize,
+    file: &str,
+) -> Result<(), MeshError> {
+    let bad_set = |message: String| MeshError::BadMuscleSet {
+        file: file.to_string(),
+        muscle: m.name.to_string(),
+        message,
+    };
+    if m.elements.len() != m.fibres.len() {
+        return Err(bad_set(format!(
+            "{} elements but {} fibre directions",
+            m.elements.len(),
+            m.fibres.len()
+        )));
+    }
+    let mut in_set = std::collections::HashSet::with_capacity(m.elements.len());
+    for (k, &e) in m.elements.iter().enumerate() {
+        if e as usize >= n_elems {
+            return Err(bad_set(format!(
+                "element index {e} is beyond the {n_elems} elements"
+            )));
+        }
+        if !in_set.insert(e) {
+            return Err(bad_set(format!(
+                "element {} is listed twice",
+                element_ids[e as usize]
+            )));
+        }
+        let a = m.fibres[k];
+        let len = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if !(len > 1e-12) || !len.is_finite() {
+            return Err(MeshError::ZeroFibre {
+                file: file.to_string(),
+                muscle: m.name.to_string(),
+                element: element_ids[e as usize],
+            });
+        }
+        m.fibres[k] = [a[0] / len, a[1] / len, a[2] / len];
+    }
+    Ok(())
 }
 
 /// The faces used by exactly one element of the elements flagged in
