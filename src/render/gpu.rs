@@ -267,7 +267,6 @@ impl<'g> Renderer<'g> {
         passes: &[Pass],
     ) -> Result<Vec<u8>, RenderError> {
         let device = &self.gpu.device;
-        let queue = &self.gpu.queue;
         let max = device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
             return Err(RenderError::Options(format!(
@@ -275,6 +274,179 @@ impl<'g> Renderer<'g> {
             )));
         }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let targets = Targets::new(device, width, height, self.samples);
+        let prepared = passes
+            .iter()
+            .map(|pass| self.prepare(pass, width, height))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        self.encode(&mut encoder, &targets, &prepared, background);
+        let readback = Readback::new(device, width, height);
+        readback.copy_from(&mut encoder, &targets);
+        self.gpu.queue.submit([encoder.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(format!("rendering: {e}")));
+        }
+        readback.read(device)
+    }
+
+    /// A pass's uniforms and vertex buffers: the opaque triangles, then the
+    /// translucent ones sorted back to front. Its viewport must lie inside
+    /// the `width` x `height` image.
+    fn prepare(&self, pass: &Pass, width: u32, height: u32) -> Result<PreparedPass, RenderError> {
+        let device = &self.gpu.device;
+        let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("render uniforms"),
+            contents: bytemuck::bytes_of(&pass.uniforms),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("render uniforms"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: ubuf.as_entire_binding(),
+            }],
+        });
+        let sorted = back_to_front(pass);
+        let vp = pass.viewport;
+        if vp.width == 0 || vp.height == 0 || vp.x + vp.width > width || vp.y + vp.height > height {
+            return Err(RenderError::Options(format!(
+                "viewport {vp:?} is outside the {width}x{height} image"
+            )));
+        }
+        Ok(PreparedPass {
+            bind,
+            opaque: vertex_buffer(device, &pass.list.opaque),
+            translucent: vertex_buffer(device, &sorted),
+            viewport: vp,
+        })
+    }
+
+    /// Records one render pass that clears the targets to `background` and
+    /// draws the prepared passes in order, each in its viewport.
+    fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        targets: &Targets,
+        prepared: &[PreparedPass],
+        background: [u8; 3],
+    ) {
+        let bg = wgpu::Color {
+            r: background[0] as f64 / 255.0,
+            g: background[1] as f64 / 255.0,
+            b: background[2] as f64 / 255.0,
+            a: 1.0,
+        };
+        let (view, resolve_target) = match &targets.msaa_view {
+            Some(m) => (m, Some(&targets.resolved_view)),
+            None => (&targets.resolved_view, None),
+        };
+        let mut rp = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("render"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(bg),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &targets.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        for p in prepared {
+            let v = p.viewport;
+            rp.set_viewport(
+                v.x as f32,
+                v.y as f32,
+                v.width as f32,
+                v.height as f32,
+                0.0,
+                1.0,
+            );
+            // No scissor: the viewport already bounds the geometry, and on
+            // wgpu's GL backend a scissor left by one pass also limits the
+            // next pass's clear.
+            rp.set_bind_group(0, &p.bind, &[]);
+            if let Some((b, n)) = &p.opaque {
+                rp.set_pipeline(&self.opaque);
+                rp.set_vertex_buffer(0, b.slice(..));
+                rp.draw(0..*n, 0..1);
+            }
+            if let Some((b, n)) = &p.translucent {
+                rp.set_pipeline(&self.translucent);
+                rp.set_vertex_buffer(0, b.slice(..));
+                rp.draw(0..*n, 0..1);
+            }
+        }
+    }
+}
+
+/// A pass ready to draw: its uniforms bound, its triangles in vertex buffers
+/// (with vertex counts; `None` when there are none).
+struct PreparedPass {
+    bind: wgpu::BindGroup,
+    opaque: Option<(wgpu::Buffer, u32)>,
+    translucent: Option<(wgpu::Buffer, u32)>,
+    viewport: Rect,
+}
+
+/// The translucent triangles of a pass, back to front; ties keep their order
+/// (a stable sort) so that the image is the same on every run.
+fn back_to_front(pass: &Pass) -> Vec<[Vertex; 3]> {
+    let mut keyed: Vec<(f64, usize)> = pass
+        .list
+        .translucent
+        .iter()
+        .enumerate()
+        .map(|(i, t)| ((pass.depth_of)(t), i))
+        .collect();
+    keyed.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    keyed
+        .iter()
+        .map(|&(_, i)| pass.list.translucent[i])
+        .collect()
+}
+
+/// A vertex buffer of triangles and its vertex count; `None` for no triangles.
+fn vertex_buffer(device: &wgpu::Device, tris: &[[Vertex; 3]]) -> Option<(wgpu::Buffer, u32)> {
+    if tris.is_empty() {
+        return None;
+    }
+    let b = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("render vertices"),
+        contents: bytemuck::cast_slice(tris),
+        usage: wgpu::BufferUsages::VERTEX,
+    });
+    Some((b, 3 * tris.len() as u32))
+}
+
+/// The textures drawn into: the single-sampled colour texture that is read
+/// back, the multisampled one resolved into it (when MSAA is on), and depth.
+struct Targets {
+    size: wgpu::Extent3d,
+    resolved: wgpu::Texture,
+    resolved_view: wgpu::TextureView,
+    msaa_view: Option<wgpu::TextureView>,
+    depth_view: wgpu::TextureView,
+    /// The multisampled and depth textures, held for as long as their views.
+    _msaa: Option<wgpu::Texture>,
+    _depth: wgpu::Texture,
+}
+
+impl Targets {
+    fn new(device: &wgpu::Device, width: u32, height: u32, samples: u32) -> Targets {
         let size = wgpu::Extent3d {
             width,
             height,
@@ -298,183 +470,90 @@ impl<'g> Renderer<'g> {
             1,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         );
-        let msaa = (self.samples > 1).then(|| {
+        let msaa = (samples > 1).then(|| {
             texture(
                 "render msaa",
                 COLOR_FORMAT,
-                self.samples,
+                samples,
                 wgpu::TextureUsages::RENDER_ATTACHMENT,
             )
         });
         let depth = texture(
             "render depth",
             DEPTH_FORMAT,
-            self.samples,
+            samples,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         let resolved_view = resolved.create_view(&Default::default());
         let msaa_view = msaa.as_ref().map(|t| t.create_view(&Default::default()));
         let depth_view = depth.create_view(&Default::default());
+        Targets {
+            size,
+            resolved,
+            resolved_view,
+            msaa_view,
+            depth_view,
+            _msaa: msaa,
+            _depth: depth,
+        }
+    }
+}
 
-        // Per pass: uniforms, and the opaque then the sorted translucent triangles.
-        struct Prepared {
-            bind: wgpu::BindGroup,
-            opaque: Option<(wgpu::Buffer, u32)>,
-            translucent: Option<(wgpu::Buffer, u32)>,
-            viewport: Rect,
-        }
-        let buffer = |tris: &[[Vertex; 3]]| -> Option<(wgpu::Buffer, u32)> {
-            if tris.is_empty() {
-                return None;
-            }
-            let b = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("render vertices"),
-                contents: bytemuck::cast_slice(tris),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            Some((b, 3 * tris.len() as u32))
-        };
-        let mut prepared = Vec::new();
-        for pass in passes {
-            let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("render uniforms"),
-                contents: bytemuck::bytes_of(&pass.uniforms),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("render uniforms"),
-                layout: &self.layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: ubuf.as_entire_binding(),
-                }],
-            });
-            // Back to front; ties keep their order (a stable sort) so that
-            // the image is the same on every run.
-            let mut keyed: Vec<(f64, usize)> = pass
-                .list
-                .translucent
-                .iter()
-                .enumerate()
-                .map(|(i, t)| ((pass.depth_of)(t), i))
-                .collect();
-            keyed.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            let sorted: Vec<[Vertex; 3]> = keyed
-                .iter()
-                .map(|&(_, i)| pass.list.translucent[i])
-                .collect();
-            let vp = pass.viewport;
-            if vp.width == 0
-                || vp.height == 0
-                || vp.x + vp.width > width
-                || vp.y + vp.height > height
-            {
-                return Err(RenderError::Options(format!(
-                    "viewport {vp:?} is outside the {width}x{height} image"
-                )));
-            }
-            prepared.push(Prepared {
-                bind,
-                opaque: buffer(&pass.list.opaque),
-                translucent: buffer(&sorted),
-                viewport: vp,
-            });
-        }
+/// The buffer the image is copied into to be read on the CPU. Rows of a
+/// texture-to-buffer copy must be a multiple of 256 bytes, so each row of
+/// `unpadded` bytes is stored in `padded` bytes.
+struct Readback {
+    buffer: wgpu::Buffer,
+    unpadded: u32,
+    padded: u32,
+    height: u32,
+}
 
-        let mut encoder = device.create_command_encoder(&Default::default());
-        {
-            let bg = wgpu::Color {
-                r: background[0] as f64 / 255.0,
-                g: background[1] as f64 / 255.0,
-                b: background[2] as f64 / 255.0,
-                a: 1.0,
-            };
-            let (view, resolve_target) = match &msaa_view {
-                Some(m) => (m, Some(&resolved_view)),
-                None => (&resolved_view, None),
-            };
-            let mut rp = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("render"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(bg),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            for p in &prepared {
-                let v = p.viewport;
-                rp.set_viewport(
-                    v.x as f32,
-                    v.y as f32,
-                    v.width as f32,
-                    v.height as f32,
-                    0.0,
-                    1.0,
-                );
-                // No scissor: the viewport already bounds the geometry, and on
-                // wgpu's GL backend a scissor left by one pass also limits the
-                // next pass's clear.
-                rp.set_bind_group(0, &p.bind, &[]);
-                if let Some((b, n)) = &p.opaque {
-                    rp.set_pipeline(&self.opaque);
-                    rp.set_vertex_buffer(0, b.slice(..));
-                    rp.draw(0..*n, 0..1);
-                }
-                if let Some((b, n)) = &p.translucent {
-                    rp.set_pipeline(&self.translucent);
-                    rp.set_vertex_buffer(0, b.slice(..));
-                    rp.draw(0..*n, 0..1);
-                }
-            }
-        }
-        // Rows of a texture-to-buffer copy must be a multiple of 256 bytes.
+impl Readback {
+    fn new(device: &wgpu::Device, width: u32, height: u32) -> Readback {
         let unpadded = 4 * width;
         let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("render readback"),
             size: padded as u64 * height as u64,
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
+        Readback {
+            buffer,
+            unpadded,
+            padded,
+            height,
+        }
+    }
+
+    /// Records the copy of the resolved colour texture into the buffer.
+    fn copy_from(&self, encoder: &mut wgpu::CommandEncoder, targets: &Targets) {
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
-                texture: &resolved,
+                texture: &targets.resolved,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
+                buffer: &self.buffer,
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: Some(height),
+                    bytes_per_row: Some(self.padded),
+                    rows_per_image: Some(self.height),
                 },
             },
-            size,
+            targets.size,
         );
-        queue.submit([encoder.finish()]);
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(RenderError::Gpu(format!("rendering: {e}")));
-        }
+    }
+
+    /// Waits for the submitted copy and returns the image as tightly packed
+    /// RGBA8 rows, opaque.
+    fn read(self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
         let (tx, rx) = std::sync::mpsc::channel();
-        readback.map_async(wgpu::MapMode::Read, .., move |r| {
+        self.buffer.map_async(wgpu::MapMode::Read, .., move |r| {
             let _ = tx.send(r);
         });
         device
@@ -486,13 +565,14 @@ impl<'g> Renderer<'g> {
         rx.recv()
             .map_err(|e| RenderError::Gpu(format!("read-back callback lost: {e}")))?
             .map_err(|e| RenderError::Gpu(format!("mapping the read-back buffer: {e}")))?;
-        let mut out = Vec::with_capacity((unpadded * height) as usize);
+        let mut out = Vec::with_capacity((self.unpadded * self.height) as usize);
         {
-            let data = readback
+            let data = self
+                .buffer
                 .get_mapped_range(..)
                 .map_err(|e| RenderError::Gpu(format!("reading the read-back buffer: {e}")))?;
-            for row in data.chunks_exact(padded as usize) {
-                out.extend_from_slice(&row[..unpadded as usize]);
+            for row in data.chunks_exact(self.padded as usize) {
+                out.extend_from_slice(&row[..self.unpadded as usize]);
             }
             // The images are opaque: what blending leaves in alpha (which
             // differs between backends) is not part of the picture.
@@ -500,7 +580,7 @@ impl<'g> Renderer<'g> {
                 px[3] = 255;
             }
         }
-        readback.unmap();
+        self.buffer.unmap();
         Ok(out)
     }
 }
