@@ -461,8 +461,77 @@ pub fn render_frame(
     obstacles: &[Obstacle],
     opts: &RenderOptions,
 ) -> Result<Rendered, RenderError> {
-    use geometry::{mesh_draw_list, surface_triangles, MeshPaint, Paint};
+    check_frame_and_size(frame, opts)?;
+    let scalar = opts.field.extract(frame)?;
+    let range = colour_range(opts.range, &scalar)?;
+    let Highlighted { muscle, mask } = Highlighted::new(frame, &opts.highlight)?;
+    let title = frame_title(opts, muscle.as_ref());
+    let layout = Layout::new(opts, !title.is_empty());
 
+    let clip = opts.view.cuts().then(ClipPlane::mid_sagittal);
+    let rest = rest_points(frame);
+    let scene = Scene::new(
+        frame,
+        &rest,
+        &scalar,
+        mask.as_deref(),
+        clip,
+        obstacles,
+        opts,
+    );
+    let projection = scene.fit_camera(frame, &rest, clip, opts, layout.viewport);
+    let view = ViewSetup::new(&projection, clip, range);
+    let mut image = draw_scene(
+        renderer,
+        &scene.list,
+        &projection,
+        &view,
+        layout.viewport,
+        opts,
+    )?;
+    if opts.show_rest && frame.point_data.contains_key("displacement") {
+        draw_rest_outline(
+            renderer,
+            &mut image,
+            frame,
+            &rest,
+            clip,
+            &view,
+            layout.viewport,
+        )?;
+    }
+
+    let colorbar = if opts.show_colorbar {
+        Some(draw_colorbar(
+            &mut image,
+            layout.viewport,
+            range,
+            opts.field,
+            layout.text_scale,
+        ))
+    } else {
+        None
+    };
+    if !title.is_empty() {
+        layout.draw_title(&mut image, &title);
+    }
+    Ok(Rendered {
+        image,
+        info: RenderInfo {
+            range,
+            viewport: layout.viewport,
+            colorbar,
+            muscle,
+            title,
+            projection,
+            adapter: renderer.adapter().clone(),
+        },
+    })
+}
+
+/// Refuses a frame without cells or with cells beyond its points, and an
+/// image smaller than 64x48.
+fn check_frame_and_size(frame: &Frame, opts: &RenderOptions) -> Result<(), RenderError> {
     if frame.cells.is_empty() {
         return Err(RenderError::Field("the frame has no cells".into()));
     }
@@ -482,186 +551,339 @@ pub fn render_frame(
             "image size {w}x{h} is too small (at least 64x48)"
         )));
     }
-    let scalar = opts.field.extract(frame)?;
-    let range = match opts.range {
-        Some((a, b)) if a.is_finite() && b.is_finite() && b > a => (a, b),
-        Some((a, b)) => {
-            return Err(RenderError::Options(format!(
-                "colour range {a}..{b} is empty or not finite"
-            )))
-        }
-        None => scalar.range().unwrap_or((0.0, 1.0)),
-    };
-    let muscle = match &opts.highlight {
-        Highlight::None => None,
-        Highlight::Auto => active_muscle(frame),
-        Highlight::Muscle(name) => {
-            let mask = muscle_mask(frame, name)?;
-            let act = frame.cell_data.get("activation").and_then(|(n, a)| {
-                let (s, c) = a
-                    .iter()
-                    .zip(&mask)
-                    .filter(|(_, m)| **m)
-                    .fold((0.0, 0usize), |(s, c), (x, _)| (s + x, c + 1));
-                (*n == 1 && c > 0).then(|| s / c as f64)
-            });
-            Some((name.to_ascii_uppercase(), act.unwrap_or(f64::NAN)))
-        }
-    };
-    let mask = match &muscle {
-        Some((name, _)) => Some(muscle_mask(frame, name)?),
-        None => None,
-    };
-    if mask.as_ref().is_some_and(|m| !m.iter().any(|&x| x)) {
-        return Err(RenderError::Field(format!(
-            "muscle {} has no elements in this frame",
-            muscle.as_ref().map(|m| m.0.as_str()).unwrap_or("")
-        )));
+    Ok(())
+}
+
+/// The colour map's range, display units: the one asked for (which must be
+/// finite and not empty), else the field's extremes (0..1 without values).
+fn colour_range(asked: Option<(f64, f64)>, scalar: &Scalar) -> Result<(f64, f64), RenderError> {
+    match asked {
+        Some((a, b)) if a.is_finite() && b.is_finite() && b > a => Ok((a, b)),
+        Some((a, b)) => Err(RenderError::Options(format!(
+            "colour range {a}..{b} is empty or not finite"
+        ))),
+        None => Ok(scalar.range().unwrap_or((0.0, 1.0))),
     }
-    let title = match &opts.title {
+}
+
+/// The highlighted muscle and its elements.
+struct Highlighted {
+    /// The muscle's name and mean activation (NaN for a named muscle when
+    /// the frame has no activation).
+    muscle: Option<(String, f64)>,
+    mask: Option<Vec<bool>>,
+}
+
+impl Highlighted {
+    /// The muscle the option names or picks; a muscle without elements in
+    /// the frame is refused.
+    fn new(frame: &Frame, highlight: &Highlight) -> Result<Highlighted, RenderError> {
+        let muscle = match highlight {
+            Highlight::None => None,
+            Highlight::Auto => active_muscle(frame),
+            Highlight::Muscle(name) => {
+                let mask = muscle_mask(frame, name)?;
+                let act = frame.cell_data.get("activation").and_then(|(n, a)| {
+                    let (s, c) = a
+                        .iter()
+                        .zip(&mask)
+                        .filter(|(_, m)| **m)
+                        .fold((0.0, 0usize), |(s, c), (x, _)| (s + x, c + 1));
+                    (*n == 1 && c > 0).then(|| s / c as f64)
+                });
+                Some((name.to_ascii_uppercase(), act.unwrap_or(f64::NAN)))
+            }
+        };
+        let mask = match &muscle {
+            Some((name, _)) => Some(muscle_mask(frame, name)?),
+            None => None,
+        };
+        if mask.as_ref().is_some_and(|m| !m.iter().any(|&x| x)) {
+            return Err(RenderError::Field(format!(
+                "muscle {} has no elements in this frame",
+                muscle.as_ref().map(|m| m.0.as_str()).unwrap_or("")
+            )));
+        }
+        Ok(Highlighted { muscle, mask })
+    }
+}
+
+/// The title line the options ask for.
+fn frame_title(opts: &RenderOptions, muscle: Option<&(String, f64)>) -> String {
+    match &opts.title {
         Title::None => String::new(),
         Title::Text(t) => t.clone(),
         Title::Auto => {
-            let m = muscle
-                .as_ref()
-                .map(|(n, a)| (n.clone(), if a.is_finite() { *a } else { 0.0 }));
+            let m = muscle.map(|(n, a)| (n.clone(), if a.is_finite() { *a } else { 0.0 }));
             auto_title(
                 opts.field,
                 m.as_ref().filter(|m| m.1 > 0.0).or(m.as_ref()),
                 opts.time_s,
             )
         }
-    };
+    }
+}
 
-    // Layout: title strip on top, colour bar strip on the right.
-    let ts = opts.text_scale.max(0.2);
-    let title_px = (h as f32 / 30.0 * ts).max(12.0);
-    let title_h = if title.is_empty() {
-        0
-    } else {
-        (title_px * 1.7) as u32
-    };
-    let bar_w = if opts.show_colorbar {
-        (w as f32 * 0.15).max(90.0) as u32
-    } else {
-        0
-    };
-    let viewport = Rect {
-        x: 0,
-        y: title_h,
-        width: w - bar_w.min(w / 2),
-        height: h - title_h,
-    };
+/// Where things go in the image: a title strip on top, a colour bar strip on
+/// the right, the 3-D view in the rest.
+struct Layout {
+    width: u32,
+    /// Text size relative to the default, at least 0.2.
+    text_scale: f32,
+    /// Title text size, pixels.
+    title_px: f32,
+    /// Height of the title strip (0 without a title), pixels.
+    title_h: u32,
+    viewport: Rect,
+}
 
-    // Geometry.
-    let clip = opts.view.cuts().then(ClipPlane::mid_sagittal);
-    let alpha = opts.tongue_alpha.clamp(0.0, 1.0);
-    let paint = MeshPaint {
-        opaque: Paint {
-            color: [1.0, 1.0, 1.0, 1.0],
-            field: true,
-            lit: opts.lighting,
-        },
-        translucent: Paint {
-            color: [1.0, 1.0, 1.0, alpha],
-            field: true,
-            lit: opts.lighting,
-        },
-    };
-    let mut list = mesh_draw_list(
-        &frame.points,
-        &frame.cells,
-        Some(&scalar),
-        mask.as_deref(),
-        clip,
-        &paint,
-    );
-    let rest = rest_points(frame);
-    let mut depth_points: Vec<[f64; 3]> = frame.points.iter().chain(&rest).copied().collect();
-    let mut extra_frame: Vec<[f64; 3]> = Vec::new();
-    if opts.show_obstacles {
-        match clip {
-            // Cut: the obstacles' own mid-sagittal sections, as ribbons in
-            // the cut plane just behind the tongue's cut face (the classic
-            // mid-sagittal contours of palate, teeth, mandible, pharynx).
-            Some(plane) => {
-                let (lo, hi) = bounds(&frame.points);
-                let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-                let paint = Paint {
-                    color: [SECTION_RGB[0], SECTION_RGB[1], SECTION_RGB[2], 1.0],
-                    field: false,
-                    lit: false,
-                };
-                let at_zero = ClipPlane {
-                    offset: 0.0,
-                    ..plane
-                };
-                let grow = 0.1 * extent;
-                let near = |p: [f32; 3]| {
-                    (0..3).all(|k| (p[k] as f64) > lo[k] - grow && (p[k] as f64) < hi[k] + grow)
-                };
-                for o in obstacles {
-                    let ribbons = geometry::section_ribbons(
-                        &o.vertices,
-                        &o.triangles,
-                        at_zero,
-                        0.014 * extent,
-                        1.5e-7,
-                        &paint,
-                    );
-                    // Frame the sections near the tongue too (the pharyngeal
-                    // wall behind the root, the palate above the dorsum).
-                    extra_frame.extend(
-                        ribbons
-                            .iter()
-                            .flatten()
-                            .map(|v| v.position)
-                            .filter(|&p| near(p))
-                            .map(|p| p.map(f64::from)),
-                    );
-                    list.opaque.extend(ribbons);
-                }
-            }
-            None => {
-                let paint = Paint {
-                    color: [OBSTACLE_RGB[0], OBSTACLE_RGB[1], OBSTACLE_RGB[2], 0.15],
-                    field: false,
-                    lit: true,
-                };
-                for o in obstacles {
-                    depth_points.extend(o.vertices.iter().copied());
-                    list.translucent
-                        .extend(surface_triangles(&o.vertices, &o.triangles, &paint));
-                }
-            }
+impl Layout {
+    fn new(opts: &RenderOptions, has_title: bool) -> Layout {
+        let (w, h) = (opts.width, opts.height);
+        let ts = opts.text_scale.max(0.2);
+        let title_px = (h as f32 / 30.0 * ts).max(12.0);
+        let title_h = if has_title {
+            (title_px * 1.7) as u32
+        } else {
+            0
+        };
+        let bar_w = if opts.show_colorbar {
+            (w as f32 * 0.15).max(90.0) as u32
+        } else {
+            0
+        };
+        let viewport = Rect {
+            x: 0,
+            y: title_h,
+            width: w - bar_w.min(w / 2),
+            height: h - title_h,
+        };
+        Layout {
+            width: w,
+            text_scale: ts,
+            title_px,
+            title_h,
+            viewport,
         }
     }
 
-    // Camera fitted to the tongue, deformed and at rest (the kept half
-    // when cut), with the obstacles inside the depth range.
-    let camera = opts.camera.unwrap_or_else(|| opts.view.camera());
-    let keep = |p: &&[f64; 3]| clip.is_none_or(|c| c.distance(**p) >= -1e-3);
-    let frame_pts: Vec<[f64; 3]> = frame
-        .points
-        .iter()
-        .chain(&rest)
-        .filter(keep)
-        .chain(&extra_frame)
-        .copied()
-        .collect();
-    let aspect = viewport.width as f64 / viewport.height as f64;
-    let projection = camera.fit(
-        frame_pts.iter().copied(),
-        depth_points.iter().copied(),
-        aspect,
-    );
-    let matrix = projection.matrix();
-    let light = [
-        -projection.forward[0] as f32,
-        -projection.forward[1] as f32,
-        -projection.forward[2] as f32,
-    ];
-    let clip_u = clip.map(|c| (c.normal, c.offset));
+    /// Draws the title centred in its strip.
+    fn draw_title(&self, image: &mut RgbaImage, title: &str) {
+        text::draw(
+            image,
+            title,
+            self.width as f32 / 2.0,
+            (self.title_h as f32 - self.title_px * 1.2) / 2.0,
+            self.title_px,
+            TEXT_RGB,
+            text::Align::Centre,
+        );
+    }
+}
+
+/// The triangles of a frame's view, and the points the camera must hold.
+struct Scene {
+    list: DrawList,
+    /// Points inside the depth range: the tongue, deformed and at rest, and
+    /// (uncut) the obstacles.
+    depth_points: Vec<[f64; 3]>,
+    /// Points of the obstacles' sections near the tongue (cut views), framed
+    /// with it.
+    extra_frame: Vec<[f64; 3]>,
+}
+
+impl Scene {
+    /// The tongue (the highlighted muscle opaque, the rest translucent) and,
+    /// when shown, the obstacles: their sections in cut views, their
+    /// translucent surfaces otherwise.
+    fn new(
+        frame: &Frame,
+        rest: &[[f64; 3]],
+        scalar: &Scalar,
+        mask: Option<&[bool]>,
+        clip: Option<ClipPlane>,
+        obstacles: &[Obstacle],
+        opts: &RenderOptions,
+    ) -> Scene {
+        use geometry::{mesh_draw_list, MeshPaint, Paint};
+        let alpha = opts.tongue_alpha.clamp(0.0, 1.0);
+        let paint = MeshPaint {
+            opaque: Paint {
+                color: [1.0, 1.0, 1.0, 1.0],
+                field: true,
+                lit: opts.lighting,
+            },
+            translucent: Paint {
+                color: [1.0, 1.0, 1.0, alpha],
+                field: true,
+                lit: opts.lighting,
+            },
+        };
+        let list = mesh_draw_list(
+            &frame.points,
+            &frame.cells,
+            Some(scalar),
+            mask,
+            clip,
+            &paint,
+        );
+        let mut scene = Scene {
+            list,
+            depth_points: frame.points.iter().chain(rest).copied().collect(),
+            extra_frame: Vec::new(),
+        };
+        if opts.show_obstacles {
+            match clip {
+                Some(plane) => scene.add_obstacle_sections(obstacles, plane, &frame.points),
+                None => scene.add_obstacle_surfaces(obstacles),
+            }
+        }
+        scene
+    }
+
+    /// Cut views: the obstacles' own mid-sagittal sections, as ribbons in
+    /// the cut plane just behind the tongue's cut face (the classic
+    /// mid-sagittal contours of palate, teeth, mandible, pharynx). Ribbon
+    /// points less than 10 % of the tongue's extent outside the box of its
+    /// `points` are framed too.
+    fn add_obstacle_sections(
+        &mut self,
+        obstacles: &[Obstacle],
+        plane: ClipPlane,
+        points: &[[f64; 3]],
+    ) {
+        use geometry::Paint;
+        let (lo, hi) = bounds(points);
+        let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        let paint = Paint {
+            color: [SECTION_RGB[0], SECTION_RGB[1], SECTION_RGB[2], 1.0],
+            field: false,
+            lit: false,
+        };
+        let at_zero = ClipPlane {
+            offset: 0.0,
+            ..plane
+        };
+        let grow = 0.1 * extent;
+        let near = |p: [f32; 3]| {
+            (0..3).all(|k| (p[k] as f64) > lo[k] - grow && (p[k] as f64) < hi[k] + grow)
+        };
+        for o in obstacles {
+            let ribbons = geometry::section_ribbons(
+                &o.vertices,
+                &o.triangles,
+                at_zero,
+                0.014 * extent,
+                1.5e-7,
+                &paint,
+            );
+            // Frame the sections near the tongue too (the pharyngeal
+            // wall behind the root, the palate above the dorsum).
+            self.extra_frame.extend(
+                ribbons
+                    .iter()
+                    .flatten()
+                    .map(|v| v.position)
+                    .filter(|&p| near(p))
+                    .map(|p| p.map(f64::from)),
+            );
+            self.list.opaque.extend(ribbons);
+        }
+    }
+
+    /// Uncut views: the obstacles as translucent surfaces, inside the depth
+    /// range.
+    fn add_obstacle_surfaces(&mut self, obstacles: &[Obstacle]) {
+        use geometry::{surface_triangles, Paint};
+        let paint = Paint {
+            color: [OBSTACLE_RGB[0], OBSTACLE_RGB[1], OBSTACLE_RGB[2], 0.15],
+            field: false,
+            lit: true,
+        };
+        for o in obstacles {
+            self.depth_points.extend(o.vertices.iter().copied());
+            self.list
+                .translucent
+                .extend(surface_triangles(&o.vertices, &o.triangles, &paint));
+        }
+    }
+
+    /// The camera fitted to the tongue, deformed and at rest (the kept half
+    /// when cut), with the obstacles inside the depth range.
+    fn fit_camera(
+        &self,
+        frame: &Frame,
+        rest: &[[f64; 3]],
+        clip: Option<ClipPlane>,
+        opts: &RenderOptions,
+        viewport: Rect,
+    ) -> Projection {
+        let camera = opts.camera.unwrap_or_else(|| opts.view.camera());
+        let keep = |p: &&[f64; 3]| clip.is_none_or(|c| c.distance(**p) >= -1e-3);
+        let frame_pts: Vec<[f64; 3]> = frame
+            .points
+            .iter()
+            .chain(rest)
+            .filter(keep)
+            .chain(&self.extra_frame)
+            .copied()
+            .collect();
+        let aspect = viewport.width as f64 / viewport.height as f64;
+        camera.fit(
+            frame_pts.iter().copied(),
+            self.depth_points.iter().copied(),
+            aspect,
+        )
+    }
+}
+
+/// What the passes of a frame share: the camera matrix, the headlight
+/// (pointing back along the view), the clip plane and the colour range.
+struct ViewSetup {
+    matrix: [[f32; 4]; 4],
+    light: [f32; 3],
+    clip: Option<([f64; 3], f64)>,
+    range: (f64, f64),
+}
+
+impl ViewSetup {
+    fn new(projection: &Projection, clip: Option<ClipPlane>, range: (f64, f64)) -> ViewSetup {
+        ViewSetup {
+            matrix: projection.matrix(),
+            light: [
+                -projection.forward[0] as f32,
+                -projection.forward[1] as f32,
+                -projection.forward[2] as f32,
+            ],
+            clip: clip.map(|c| (c.normal, c.offset)),
+            range,
+        }
+    }
+
+    /// The uniforms with the given ambient and diffuse light.
+    fn uniforms(&self, ambient: f32, diffuse: f32) -> gpu::Uniforms {
+        gpu::uniforms(
+            self.matrix,
+            self.light,
+            self.clip,
+            self.range,
+            ambient,
+            diffuse,
+        )
+    }
+}
+
+/// Draws the scene's triangles (translucent ones sorted by their mean depth)
+/// into an image of the options' size and background.
+fn draw_scene(
+    renderer: &Renderer,
+    list: &DrawList,
+    projection: &Projection,
+    view: &ViewSetup,
+    viewport: Rect,
+    opts: &RenderOptions,
+) -> Result<RgbaImage, RenderError> {
+    let (w, h) = (opts.width, opts.height);
     let depth_of = |t: &[geometry::Vertex; 3]| -> f64 {
         t.iter()
             .map(|v| {
@@ -675,75 +897,56 @@ pub fn render_frame(
             / 3.0
     };
     let pass = gpu::Pass {
-        list: &list,
-        uniforms: gpu::uniforms(matrix, light, clip_u, range, 0.55, 0.45),
+        list,
+        uniforms: view.uniforms(0.55, 0.45),
         viewport,
         depth_of: &depth_of,
     };
     let pixels = renderer.draw(w, h, opts.background, &[pass])?;
-    let mut image = RgbaImage::from_raw(w, h, pixels)
-        .ok_or_else(|| RenderError::Gpu("read back a buffer of the wrong size".into()))?;
+    RgbaImage::from_raw(w, h, pixels)
+        .ok_or_else(|| RenderError::Gpu("read back a buffer of the wrong size".into()))
+}
 
-    // The rest outline: the silhouette of the rest shape (same cut), drawn
-    // as a thin dark line over the image.
-    let has_displacement = frame.point_data.contains_key("displacement");
-    if opts.show_rest && has_displacement {
-        let white = Paint {
-            color: [1.0, 1.0, 1.0, 1.0],
-            field: false,
-            lit: false,
-        };
-        let rest_list = mesh_draw_list(
-            &rest,
-            &frame.cells,
-            None,
-            None,
-            clip,
-            &MeshPaint {
-                opaque: white,
-                translucent: white,
-            },
-        );
-        let none = |_: &[geometry::Vertex; 3]| 0.0;
-        let pass = gpu::Pass {
-            list: &rest_list,
-            uniforms: gpu::uniforms(matrix, light, clip_u, range, 1.0, 0.0),
-            viewport,
-            depth_of: &none,
-        };
-        let mask = renderer.draw(w, h, [0, 0, 0], &[pass])?;
-        let radius = ((h as f32 / 700.0).round() as i32).max(1);
-        draw_outline(&mut image, &mask, viewport, radius, REST_LINE_RGB);
-    }
-
-    let colorbar = if opts.show_colorbar {
-        Some(draw_colorbar(&mut image, viewport, range, opts.field, ts))
-    } else {
-        None
+/// The rest outline: the silhouette of the rest shape (same cut), drawn as a
+/// thin dark line over the image.
+fn draw_rest_outline(
+    renderer: &Renderer,
+    image: &mut RgbaImage,
+    frame: &Frame,
+    rest: &[[f64; 3]],
+    clip: Option<ClipPlane>,
+    view: &ViewSetup,
+    viewport: Rect,
+) -> Result<(), RenderError> {
+    use geometry::{mesh_draw_list, MeshPaint, Paint};
+    let (w, h) = (image.width(), image.height());
+    let white = Paint {
+        color: [1.0, 1.0, 1.0, 1.0],
+        field: false,
+        lit: false,
     };
-    if !title.is_empty() {
-        text::draw(
-            &mut image,
-            &title,
-            w as f32 / 2.0,
-            (title_h as f32 - title_px * 1.2) / 2.0,
-            title_px,
-            TEXT_RGB,
-            text::Align::Centre,
-        );
-    }
-    Ok(Rendered {
-        image,
-        info: RenderInfo {
-            range,
-            viewport,
-            colorbar,
-            muscle,
-            title,
-            projection,
-            adapter: renderer.adapter().clone(),
+    let rest_list = mesh_draw_list(
+        rest,
+        &frame.cells,
+        None,
+        None,
+        clip,
+        &MeshPaint {
+            opaque: white,
+            translucent: white,
         },
-    })
+    );
+    let none = |_: &[geometry::Vertex; 3]| 0.0;
+    let pass = gpu::Pass {
+        list: &rest_list,
+        uniforms: view.uniforms(1.0, 0.0),
+        viewport,
+        depth_of: &none,
+    };
+    let mask = renderer.draw(w, h, [0, 0, 0], &[pass])?;
+    let radius = ((h as f32 / 700.0).round() as i32).max(1);
+    draw_outline(image, &mask, viewport, radius, REST_LINE_RGB);
+    Ok(())
 }
 
 fn bounds(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
