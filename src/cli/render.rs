@@ -8,8 +8,8 @@ use glossa::mesh::vtu::{read_frame, read_pvd};
 use glossa::mesh::Obstacle;
 use glossa::render::anim::{render_series, AnimationOutput};
 use glossa::render::{
-    render_frame, write_png, Camera, FieldKind, Gpu, Highlight, RenderOptions, Renderer, Title,
-    View,
+    render_frame, write_png, Camera, FieldKind, Gpu, Highlight, RenderOptions, Rendered, Renderer,
+    Title, View,
 };
 
 #[derive(clap::Args, Debug)]
@@ -170,20 +170,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "--frames and --gif need a .pvd run"
     );
     let range = args.range.as_deref().map(parse_range).transpose()?;
-    let mut camera: Camera = args.view.camera();
-    if let Some(a) = args.azimuth {
-        camera.azimuth_deg = finite("--azimuth", a)?;
-    }
-    if let Some(e) = args.elevation {
-        camera.elevation_deg = finite("--elevation", e)?;
-    }
-    if let Some(z) = args.zoom {
-        anyhow::ensure!(
-            z > 0.0 && z.is_finite(),
-            "--zoom {z}: must be a finite number > 0"
-        );
-        camera.zoom = z;
-    }
+    let camera = camera_of(&args)?;
     if let Some(t) = args.time {
         finite("--time", t)?;
     }
@@ -192,19 +179,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "none" => Highlight::None,
         _ => Highlight::Muscle(args.muscle.clone()),
     };
-    let obstacles = if args.obstacles.eq_ignore_ascii_case("none") {
-        vec![]
-    } else {
-        let dir = Path::new(&args.obstacles);
-        if dir.is_dir() {
-            load_obstacles(dir)?
-        } else {
-            anyhow::bail!(
-                "--obstacles {}: not a folder (give `none` to draw no obstacles)",
-                dir.display()
-            );
-        }
-    };
+    let obstacles = obstacles_of(&args.obstacles)?;
     let opts = RenderOptions {
         width,
         height,
@@ -224,45 +199,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let gpu = Gpu::new()?;
     let renderer = Renderer::new(&gpu, opts.msaa)?;
     if is_pvd {
-        let entries = read_pvd(&args.result)?;
-        anyhow::ensure!(!entries.is_empty(), "{}: no frames", args.result.display());
-        if args.frames.is_some() || args.gif.is_some() {
-            let out = AnimationOutput {
-                frames_dir: args.frames.clone(),
-                gif: args.gif.clone(),
-                gif_delay_ms: args.gif_delay_ms,
-            };
-            let written = render_series(&renderer, &entries, &obstacles, &opts, &out)?;
-            if let Some(d) = &args.frames {
-                eprintln!("glossa render: {} frames in {}", written.len(), d.display());
-            }
-            if let Some(g) = &args.gif {
-                eprintln!("glossa render: {}", g.display());
-            }
-        }
-        if let Some(out) = &args.out {
-            let (t, path) = match args.time {
-                None => entries.last().cloned().expect("not empty"),
-                Some(t) => entries
-                    .iter()
-                    .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-                    .cloned()
-                    .expect("not empty"),
-            };
-            let frame = read_frame(&path)?;
-            let o = RenderOptions {
-                time_s: Some(t),
-                ..opts.clone()
-            };
-            let r = render_frame(&renderer, &frame, &obstacles, &o)?;
-            write_png(&r.image, out)?;
-            eprintln!(
-                "glossa render: {} ({}, on {})",
-                out.display(),
-                r.info.title,
-                gpu.adapter
-            );
-        }
+        render_run(&args, &gpu, &renderer, &obstacles, &opts)
     } else {
         let frame = read_frame(&args.result)?;
         // A lone frame does not know its time: --time names it for the title.
@@ -272,13 +209,98 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         let r = render_frame(&renderer, &frame, &obstacles, &opts)?;
         let out = args.out.as_ref().expect("checked above");
-        write_png(&r.image, out)?;
-        eprintln!(
-            "glossa render: {} ({}, on {})",
-            out.display(),
-            r.info.title,
-            gpu.adapter
+        write_and_report(&r, out, &gpu)
+    }
+}
+
+/// The view's camera with `--azimuth`, `--elevation` and `--zoom` applied.
+fn camera_of(args: &Args) -> anyhow::Result<Camera> {
+    let mut camera: Camera = args.view.camera();
+    if let Some(a) = args.azimuth {
+        camera.azimuth_deg = finite("--azimuth", a)?;
+    }
+    if let Some(e) = args.elevation {
+        camera.elevation_deg = finite("--elevation", e)?;
+    }
+    if let Some(z) = args.zoom {
+        anyhow::ensure!(
+            z > 0.0 && z.is_finite(),
+            "--zoom {z}: must be a finite number > 0"
+        );
+        camera.zoom = z;
+    }
+    Ok(camera)
+}
+
+/// The obstacles of `--obstacles`: none for `none`, else the folder's.
+fn obstacles_of(arg: &str) -> anyhow::Result<Vec<Obstacle>> {
+    if arg.eq_ignore_ascii_case("none") {
+        return Ok(vec![]);
+    }
+    let dir = Path::new(arg);
+    if dir.is_dir() {
+        load_obstacles(dir)
+    } else {
+        anyhow::bail!(
+            "--obstacles {}: not a folder (give `none` to draw no obstacles)",
+            dir.display()
         );
     }
+}
+
+/// A .pvd run: its frames as PNGs and/or a GIF, and one frame (the last, or
+/// the one nearest `--time`) as `--out`.
+fn render_run(
+    args: &Args,
+    gpu: &Gpu,
+    renderer: &Renderer,
+    obstacles: &[Obstacle],
+    opts: &RenderOptions,
+) -> anyhow::Result<()> {
+    let entries = read_pvd(&args.result)?;
+    anyhow::ensure!(!entries.is_empty(), "{}: no frames", args.result.display());
+    if args.frames.is_some() || args.gif.is_some() {
+        let out = AnimationOutput {
+            frames_dir: args.frames.clone(),
+            gif: args.gif.clone(),
+            gif_delay_ms: args.gif_delay_ms,
+        };
+        let written = render_series(renderer, &entries, obstacles, opts, &out)?;
+        if let Some(d) = &args.frames {
+            eprintln!("glossa render: {} frames in {}", written.len(), d.display());
+        }
+        if let Some(g) = &args.gif {
+            eprintln!("glossa render: {}", g.display());
+        }
+    }
+    if let Some(out) = &args.out {
+        let (t, path) = match args.time {
+            None => entries.last().cloned().expect("not empty"),
+            Some(t) => entries
+                .iter()
+                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+                .cloned()
+                .expect("not empty"),
+        };
+        let frame = read_frame(&path)?;
+        let o = RenderOptions {
+            time_s: Some(t),
+            ..opts.clone()
+        };
+        let r = render_frame(renderer, &frame, obstacles, &o)?;
+        write_and_report(&r, out, gpu)?;
+    }
+    Ok(())
+}
+
+/// Writes the image to `out` and says so, with its title and the adapter.
+fn write_and_report(r: &Rendered, out: &Path, gpu: &Gpu) -> anyhow::Result<()> {
+    write_png(&r.image, out)?;
+    eprintln!(
+        "glossa render: {} ({}, on {})",
+        out.display(),
+        r.info.title,
+        gpu.adapter
+    );
     Ok(())
 }
