@@ -324,7 +324,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.duration > 0.0 && args.gravity_duration > 0.0,
         "durations must be > 0"
     );
-    let (pw, ph) = panel_size(&args.panel)?;
+    let panel = panel_size(&args.panel)?;
     // The device first: without one, nothing is simulated or written.
     let gpu = Gpu::new()?;
     let renderer = Renderer::new(&gpu, 4)?;
@@ -343,11 +343,37 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         gpu.adapter
     );
 
-    // Fig. 6-8 runs.
+    let runs = muscle_runs(&args, &tongue, &runs_dir)?;
+    let cases = gravity_cases();
+    let gravity = gravity_runs(&args, &tongue, &runs_dir, &cases)?;
+    for figure in MUSCLE_FIGURES {
+        muscle_figure(&args, &renderer, &tongue, &runs, &figure, panel)?;
+    }
+    let contact = gravity_figure(&args, &renderer, &tongue, &cases, &gravity, panel)?;
+    animation(&args, &renderer, &tongue, &runs_dir, panel)?;
+
+    let mut md = String::new();
+    write_introduction(&mut md, &args, &gpu, &tongue);
+    write_muscle_table(&mut md, &tongue, &runs);
+    write_gravity_table(&mut md, &args, &contact);
+    write_wall_time(&mut md, &runs, &gravity, &runs_dir);
+    let table = args.out.join("chapter_figures.md");
+    write_atomic(&table, md.as_bytes())?;
+    eprintln!("glossa figure: {}", table.display());
+    Ok(())
+}
+
+/// Fig. 6-8 runs: each muscle alone at the activation level, for the
+/// duration; the animated muscle also keeps its frames every 50 ms.
+fn muscle_runs(
+    args: &Args,
+    tongue: &TongueModel,
+    runs_dir: &Path,
+) -> anyhow::Result<Vec<FigureRun>> {
     let mut runs = Vec::new();
     for m in Muscle::ALL {
         let path = runs_dir.join(format!("{m}.vtu"));
-        let mut cfg = config(&tongue);
+        let mut cfg = config(tongue);
         cfg.activations = vec![(
             MuscleName {
                 muscle: m,
@@ -364,7 +390,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (m == ANIMATED && !(args.reuse && pvd.exists())).then_some((pvd.as_path(), 0.05));
         let reuse = args.reuse && (m != ANIMATED || pvd.exists());
         let (o, wall) = run_or_reuse(reuse, &path, m.abbreviation(), args.duration, || {
-            simulate(&tongue, cfg, args.duration, &path, series)
+            simulate(tongue, cfg, args.duration, &path, series)
         })?;
         runs.push(FigureRun {
             muscle: Some(m),
@@ -374,47 +400,69 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             failure: o.failure,
         });
     }
-    // Fig. 9 runs: the two tissues, each with the chapter's passive law (the
-    // Yeoh matrix alone: the passive fibre curve off) and with glossa's
-    // default model (the matrix plus Blemker's passive fibres).
-    let cases = [
-        (
-            "soft_matrix",
-            "C10/C20 = 192/90 Pa, matrix only",
-            glossa::model::TissueParams::default(),
-            false,
-        ),
-        (
-            "tone_matrix",
-            "C10/C20 = 1037/486 Pa, matrix only",
-            glossa::model::TissueParams::muscle_tone(),
-            false,
-        ),
-        (
-            "soft",
-            "C10/C20 = 192/90 Pa, with passive fibres",
-            glossa::model::TissueParams::default(),
-            true,
-        ),
-        (
-            "tone",
-            "C10/C20 = 1037/486 Pa, with passive fibres",
-            glossa::model::TissueParams::muscle_tone(),
-            true,
-        ),
-    ];
+    Ok(runs)
+}
+
+/// One supine run of Fig. 9: a tissue, with or without the passive fibres.
+struct GravityCase {
+    /// Names the run's files (`supine_<key>.vtu`).
+    key: &'static str,
+    label: &'static str,
+    tissue: glossa::model::TissueParams,
+    passive_fibres: bool,
+}
+
+/// Fig. 9 runs: the two tissues, each with the chapter's passive law (the
+/// Yeoh matrix alone: the passive fibre curve off) and with glossa's
+/// default model (the matrix plus Blemker's passive fibres).
+fn gravity_cases() -> [GravityCase; 4] {
+    [
+        GravityCase {
+            key: "soft_matrix",
+            label: "C10/C20 = 192/90 Pa, matrix only",
+            tissue: glossa::model::TissueParams::default(),
+            passive_fibres: false,
+        },
+        GravityCase {
+            key: "tone_matrix",
+            label: "C10/C20 = 1037/486 Pa, matrix only",
+            tissue: glossa::model::TissueParams::muscle_tone(),
+            passive_fibres: false,
+        },
+        GravityCase {
+            key: "soft",
+            label: "C10/C20 = 192/90 Pa, with passive fibres",
+            tissue: glossa::model::TissueParams::default(),
+            passive_fibres: true,
+        },
+        GravityCase {
+            key: "tone",
+            label: "C10/C20 = 1037/486 Pa, with passive fibres",
+            tissue: glossa::model::TissueParams::muscle_tone(),
+            passive_fibres: true,
+        },
+    ]
+}
+
+/// The supine runs: no activation, gravity along -x, one per case.
+fn gravity_runs(
+    args: &Args,
+    tongue: &TongueModel,
+    runs_dir: &Path,
+    cases: &[GravityCase],
+) -> anyhow::Result<Vec<FigureRun>> {
     let mut gravity = Vec::new();
-    for (key, _, tissue, passive_fibres) in &cases {
-        let path = runs_dir.join(format!("supine_{key}.vtu"));
-        let mut cfg = config(&tongue);
-        cfg.tissue = *tissue;
-        if !passive_fibres {
+    for case in cases {
+        let path = runs_dir.join(format!("supine_{}.vtu", case.key));
+        let mut cfg = config(tongue);
+        cfg.tissue = case.tissue;
+        if !case.passive_fibres {
             cfg.fibre.passive_p1 = 0.0;
         }
         cfg.solver.gravity_m_s2 = [-9.81, 0.0, 0.0];
-        let label = format!("supine {key}");
+        let label = format!("supine {}", case.key);
         let (o, wall) = run_or_reuse(args.reuse, &path, &label, args.gravity_duration, || {
-            simulate(&tongue, cfg, args.gravity_duration, &path, None)
+            simulate(tongue, cfg, args.gravity_duration, &path, None)
         })?;
         gravity.push(FigureRun {
             muscle: None,
@@ -424,99 +472,129 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             failure: o.failure,
         });
     }
+    Ok(gravity)
+}
 
-    // Fig. 6-8.
-    let figures = [
-        (
-            6,
-            FieldKind::Displacement,
-            "fig6_displacement.png",
-            "Fig. 6: displacement (mm)",
-        ),
-        (
-            7,
-            FieldKind::VonMisesStrain,
-            "fig7_von_mises_strain.png",
-            "Fig. 7: von Mises strain (%)",
-        ),
-        (
-            8,
-            FieldKind::VonMisesStress,
-            "fig8_von_mises_stress.png",
-            "Fig. 8: von Mises stress (kPa)",
-        ),
-    ];
-    for (_, field, file, caption) in figures {
-        let mut panels = Vec::new();
-        for (k, r) in runs.iter().enumerate() {
-            let m = r.muscle.expect("a muscle run");
-            let view = if m == Muscle::TRANS {
-                View::Front
-            } else {
-                View::Sagittal
-            };
-            let opts = RenderOptions {
-                width: pw,
-                height: ph,
-                view,
-                field,
-                highlight: Highlight::Muscle(m.abbreviation().into()),
-                title: Title::Text(format!(
-                    "({}) {} ({}){}{}",
-                    &LETTERS[k..k + 1],
-                    m.abbreviation(),
-                    m.full_name(),
-                    if view == View::Front {
-                        ", front view"
-                    } else {
-                        ""
-                    },
-                    if r.failure.is_some() {
-                        ", STOPPED (see the table)"
-                    } else {
-                        ""
-                    }
-                )),
-                time_s: Some(r.time_s),
-                text_scale: 1.15,
-                ..RenderOptions::default()
-            };
-            panels.push(render_frame(&renderer, &r.frame, &tongue.obstacles, &opts)?.image);
-        }
-        panels.push(caption_panel(
-            pw,
-            ph,
-            &[
-                caption.to_string(),
-                format!(
-                    "Each muscle alone, a = {}, {} ms;",
-                    args.activation,
-                    args.duration * 1e3
-                ),
-                "hyoid, mandible, mylohyoid lines and".into(),
-                "sublingual underside fixed.".into(),
-                "Mid-sagittal cut, seen from the right".into(),
-                "(anterior to the right); (g): front view.".into(),
-                "Muscle opaque, rest of the tongue".into(),
-                "translucent; palate, mandible, teeth and".into(),
-                "pharynx grey; black line: rest shape.".into(),
-                format!(
-                    "{} tongue, {} hexahedra.",
-                    args.mesh,
-                    tongue.mesh.elements.len()
-                ),
-            ],
-        ));
-        let img = grid(&panels, 4, [255, 255, 255]);
-        let path = args.out.join(file);
-        write_png(&img, &path)?;
-        eprintln!("glossa figure: {}", path.display());
+/// One of Fig. 6-8: the field shown, the file and the caption's first line.
+struct MuscleFigure {
+    field: FieldKind,
+    file: &'static str,
+    caption: &'static str,
+}
+
+const MUSCLE_FIGURES: [MuscleFigure; 3] = [
+    MuscleFigure {
+        field: FieldKind::Displacement,
+        file: "fig6_displacement.png",
+        caption: "Fig. 6: displacement (mm)",
+    },
+    MuscleFigure {
+        field: FieldKind::VonMisesStrain,
+        file: "fig7_von_mises_strain.png",
+        caption: "Fig. 7: von Mises strain (%)",
+    },
+    MuscleFigure {
+        field: FieldKind::VonMisesStress,
+        file: "fig8_von_mises_stress.png",
+        caption: "Fig. 8: von Mises stress (kPa)",
+    },
+];
+
+/// A grid of the muscle runs, one panel each (`panel` pixels), with a
+/// caption panel last.
+fn muscle_figure(
+    args: &Args,
+    renderer: &Renderer,
+    tongue: &TongueModel,
+    runs: &[FigureRun],
+    figure: &MuscleFigure,
+    panel: (u32, u32),
+) -> anyhow::Result<()> {
+    let (pw, ph) = panel;
+    let mut panels = Vec::new();
+    for (k, r) in runs.iter().enumerate() {
+        let m = r.muscle.expect("a muscle run");
+        let view = if m == Muscle::TRANS {
+            View::Front
+        } else {
+            View::Sagittal
+        };
+        let opts = RenderOptions {
+            width: pw,
+            height: ph,
+            view,
+            field: figure.field,
+            highlight: Highlight::Muscle(m.abbreviation().into()),
+            title: Title::Text(format!(
+                "({}) {} ({}){}{}",
+                &LETTERS[k..k + 1],
+                m.abbreviation(),
+                m.full_name(),
+                if view == View::Front {
+                    ", front view"
+                } else {
+                    ""
+                },
+                if r.failure.is_some() {
+                    ", STOPPED (see the table)"
+                } else {
+                    ""
+                }
+            )),
+            time_s: Some(r.time_s),
+            text_scale: 1.15,
+            ..RenderOptions::default()
+        };
+        panels.push(render_frame(renderer, &r.frame, &tongue.obstacles, &opts)?.image);
     }
+    panels.push(caption_panel(
+        pw,
+        ph,
+        &[
+            figure.caption.to_string(),
+            format!(
+                "Each muscle alone, a = {}, {} ms;",
+                args.activation,
+                args.duration * 1e3
+            ),
+            "hyoid, mandible, mylohyoid lines and".into(),
+            "sublingual underside fixed.".into(),
+            "Mid-sagittal cut, seen from the right".into(),
+            "(anterior to the right); (g): front view.".into(),
+            "Muscle opaque, rest of the tongue".into(),
+            "translucent; palate, mandible, teeth and".into(),
+            "pharynx grey; black line: rest shape.".into(),
+            format!(
+                "{} tongue, {} hexahedra.",
+                args.mesh,
+                tongue.mesh.elements.len()
+            ),
+        ],
+    ));
+    let img = grid(&panels, 4, [255, 255, 255]);
+    let path = args.out.join(figure.file);
+    write_png(&img, &path)?;
+    eprintln!("glossa figure: {}", path.display());
+    Ok(())
+}
 
-    // Fig. 9: one shared scale of u_x.
+/// A supine run's row of the Fig. 9 table.
+struct ContactRow {
+    key: &'static str,
+    label: String,
+    /// Smallest signed distance of a tongue node to the pharynx at the end, m.
+    distance_m: f64,
+    /// The same at rest, m.
+    rest_distance_m: f64,
+    max_displacement_m: f64,
+}
+
+/// The range of u_x over all the supine runs (display units), one scale
+/// for every panel of Fig. 9.
+fn shared_ux_range(gravity: &[FigureRun]) -> anyhow::Result<(f64, f64)> {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for r in &gravity {
+    for r in gravity {
         if let Some((a, b)) = FieldKind::DisplacementX.extract(&r.frame)?.range() {
             lo = lo.min(a);
             hi = hi.max(b);
@@ -525,10 +603,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(hi > lo) {
         hi = lo + 1.0;
     }
+    Ok((lo, hi))
+}
+
+/// Fig. 9: the supine runs on one shared scale of u_x, two across, with the
+/// caption below; returns each run's contact with the pharynx for the table.
+fn gravity_figure(
+    args: &Args,
+    renderer: &Renderer,
+    tongue: &TongueModel,
+    cases: &[GravityCase],
+    gravity: &[FigureRun],
+    panel: (u32, u32),
+) -> anyhow::Result<Vec<ContactRow>> {
+    let (pw, ph) = panel;
+    let (lo, hi) = shared_ux_range(gravity)?;
     let pharynx = tongue.obstacles.iter().find(|o| o.name == "pharynx");
     let mut panels = Vec::new();
-    let mut touch = Vec::new();
-    for (k, ((key, label, _, _), r)) in cases.iter().zip(&gravity).enumerate() {
+    let mut contact = Vec::new();
+    for (k, (case, r)) in cases.iter().zip(gravity).enumerate() {
+        let label = case.label;
         let d = pharynx.map_or(f64::NAN, |p| min_distance(&r.frame, p));
         // Rest distance, for the table.
         let rest = Frame {
@@ -543,7 +637,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
             None => label.to_string(),
         };
-        touch.push((*key, row_label, d, d0, max_displacement(&r.frame)));
+        contact.push(ContactRow {
+            key: case.key,
+            label: row_label,
+            distance_m: d,
+            rest_distance_m: d0,
+            max_displacement_m: max_displacement(&r.frame),
+        });
         let opts = RenderOptions {
             width: pw * 3 / 2,
             height: ph * 3 / 2,
@@ -555,16 +655,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             time_s: Some(r.time_s),
             ..RenderOptions::default()
         };
-        panels.push(render_frame(&renderer, &r.frame, &tongue.obstacles, &opts)?.image);
+        panels.push(render_frame(renderer, &r.frame, &tongue.obstacles, &opts)?.image);
     }
-    let row = grid(&panels, 2, [255, 255, 255]);
+    let fig9 = with_gravity_caption(&grid(&panels, 2, [255, 255, 255]));
+    let path9 = args.out.join("fig9_supine_gravity.png");
+    write_png(&fig9, &path9)?;
+    eprintln!("glossa figure: {}", path9.display());
+    Ok(contact)
+}
+
+/// The grid of Fig. 9 with a strip of caption text below it.
+fn with_gravity_caption(row: &RgbaImage) -> RgbaImage {
     let strip = row.height() / 10;
     let mut fig9 = RgbaImage::from_pixel(
         row.width(),
         row.height() + strip,
         image::Rgba([255, 255, 255, 255]),
     );
-    image::imageops::overlay(&mut fig9, &row, 0, 0);
+    image::imageops::overlay(&mut fig9, row, 0, 0);
     let (w9, h9) = (fig9.width() as f32, row.height() as f32);
     let lines = [
         "Fig. 9: gravity along -x (supine), no activation. Top: the chapter's passive law (Yeoh matrix only);",
@@ -583,11 +691,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             text::Align::Centre,
         );
     }
-    let path9 = args.out.join("fig9_supine_gravity.png");
-    write_png(&fig9, &path9)?;
-    eprintln!("glossa figure: {}", path9.display());
+    fig9
+}
 
-    // The animation: GGP's run, one colour scale over the frames.
+/// The animation: the animated muscle's run, one colour scale over the
+/// frames, frames of 3/4 of a panel.
+fn animation(
+    args: &Args,
+    renderer: &Renderer,
+    tongue: &TongueModel,
+    runs_dir: &Path,
+    panel: (u32, u32),
+) -> anyhow::Result<()> {
+    let (pw, ph) = panel;
     let pvd = runs_dir.join(format!("{ANIMATED}.pvd"));
     let entries = glossa::mesh::vtu::read_pvd(&pvd)?;
     let gif = args.out.join(format!(
@@ -601,7 +717,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..RenderOptions::default()
     };
     glossa::render::anim::render_series(
-        &renderer,
+        renderer,
         &entries,
         &tongue.obstacles,
         &opts,
@@ -612,10 +728,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
     )?;
     eprintln!("glossa figure: {}", gif.display());
+    Ok(())
+}
 
-    // The table.
-    let lm = landmarks(&tongue.mesh);
-    let mut md = String::new();
+/// The table's title, what it was made by and from, and the figures.
+fn write_introduction(md: &mut String, args: &Args, gpu: &Gpu, tongue: &TongueModel) {
     let _ = writeln!(md, "# The chapter's Figures 6 to 9, reproduced by glossa\n");
     let _ = writeln!(
         md,
@@ -636,16 +753,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         gpu.adapter
     );
     let _ = writeln!(md, "![Fig. 6](fig6_displacement.png)\n![Fig. 7](fig7_von_mises_strain.png)\n![Fig. 8](fig8_von_mises_stress.png)\n![Fig. 9](fig9_supine_gravity.png)\n![GGP, animated](ggp_displacement.gif)\n");
+}
+
+/// The Fig. 6-8 section of the table: a row per muscle run beside the
+/// chapter's statement, with the ranges of strain and stress after it.
+fn write_muscle_table(md: &mut String, tongue: &TongueModel, runs: &[FigureRun]) {
     let _ = writeln!(md, "## Figures 6 to 8: one muscle at a time\n");
     let _ = writeln!(
         md,
         "| muscle | max displacement (mm) | max von Mises strain (%) | max von Mises stress (kPa) | tip dx, dz (mm) | dorsum dx, dz (mm) | outline palatal, blade, front (mm) | the chapter (section 3.4) |"
     );
     let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---|");
+    let lm = landmarks(&tongue.mesh);
     let probe = glossa::output::OutlineProbe::new(&tongue.mesh);
     let mut strain_range = (f64::INFINITY, 0.0f64);
     let mut stress_max = (0.0f64, "");
-    for r in &runs {
+    for r in runs {
         let m = r.muscle.expect("muscle");
         let mask = flags(&r.frame, m);
         let strain = 100.0 * max_over(&r.frame, "von_mises_strain", Some(&mask));
@@ -704,6 +827,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
          The chapter: maximum stresses below 100 kPa, about 90 kPa for STY; glossa: largest {:.1} kPa ({}).\n",
         strain_range.0, strain_range.1, stress_max.0, stress_max.1
     );
+}
+
+/// The Fig. 9 section of the table: a row per supine run, its contact with
+/// the pharynx beside the chapter's statement.
+fn write_gravity_table(md: &mut String, args: &Args, contact: &[ContactRow]) {
     let _ = writeln!(md, "## Figure 9: the supine tongue under gravity\n");
     let _ = writeln!(
         md,
@@ -722,25 +850,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let _ = writeln!(md, "| tissue | max displacement (mm) | distance to the pharynx at rest (mm) | at the end (mm) | touches the pharynx | the chapter |");
     let _ = writeln!(md, "|---|---:|---:|---:|---|---|");
-    for (key, label, d, d0, umax) in &touch {
-        let expect = if key.starts_with("soft") {
+    for row in contact {
+        let expect = if row.key.starts_with("soft") {
             "falls back in contact with the pharyngeal wall"
         } else {
             "muscle tone keeps it off the pharynx"
         };
         let _ = writeln!(
             md,
-            "| {label} | {:.1} | {:.1} | {:.2} | {} | {expect} |",
-            1e3 * umax,
-            1e3 * d0,
-            1e3 * d,
-            if *d < 0.5e-3 { "yes" } else { "no" }
+            "| {} | {:.1} | {:.1} | {:.2} | {} | {expect} |",
+            row.label,
+            1e3 * row.max_displacement_m,
+            1e3 * row.rest_distance_m,
+            1e3 * row.distance_m,
+            if row.distance_m < 0.5e-3 { "yes" } else { "no" }
         );
     }
-    let wall: f64 = runs.iter().chain(&gravity).map(|r| r.wall_s).sum();
+}
+
+/// The last line of the table: the runs' simulation wall time, and how many
+/// were reused.
+fn write_wall_time(md: &mut String, runs: &[FigureRun], gravity: &[FigureRun], runs_dir: &Path) {
+    let wall: f64 = runs.iter().chain(gravity).map(|r| r.wall_s).sum();
     let reused = runs
         .iter()
-        .chain(&gravity)
+        .chain(gravity)
         .filter(|r| r.wall_s == 0.0)
         .count();
     let note = if reused > 0 {
@@ -753,8 +887,4 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         String::new()
     };
     let _ = writeln!(md, "\nSimulation wall time: {wall:.0} s{note}.");
-    let table = args.out.join("chapter_figures.md");
-    write_atomic(&table, md.as_bytes())?;
-    eprintln!("glossa figure: {}", table.display());
-    Ok(())
 }
