@@ -108,122 +108,22 @@ impl DistanceGrid {
     /// read as metres, or a tiny spacing): the message names the obstacle,
     /// its size and the spacing.
     pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> Result<DistanceGrid, MeshError> {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for v in &obstacle.vertices {
-            for i in 0..3 {
-                lo[i] = lo[i].min(v[i]);
-                hi[i] = hi[i].max(v[i]);
-            }
-        }
-        let pad = obstacle.thickness + margin;
-        let mut points = 1.0;
-        for i in 0..3 {
-            lo[i] -= pad;
-            hi[i] += pad;
-            points *= ((hi[i] - lo[i]) / h).ceil().max(1.0) + 1.0;
-        }
-        if !(points <= MAX_GRID_POINTS as f64) {
-            return Err(MeshError::Invalid {
-                file: obstacle.name.clone(),
-                message: format!(
-                    "obstacle '{}' spans {:.3} x {:.3} x {:.3} m: its distance grid at {} m spacing \
-                     would hold {points:.2e} points (at most {MAX_GRID_POINTS:.0e}); are its \
-                     coordinates in metres? (or raise contact.grid_spacing_m)",
-                    obstacle.name,
-                    hi[0] - lo[0] - 2.0 * pad,
-                    hi[1] - lo[1] - 2.0 * pad,
-                    hi[2] - lo[2] - 2.0 * pad,
-                    h
-                ),
-            });
-        }
-        let mut dims = [0u32; 3];
-        for i in 0..3 {
-            dims[i] = (((hi[i] - lo[i]) / h).ceil() as u32).max(1) + 1;
-        }
-        // Triangles with their unit normals and the grid ranges they touch.
-        struct Tri {
-            a: [f64; 3],
-            b: [f64; 3],
-            c: [f64; 3],
-            normal: [f64; 3],
-            /// Its edges on the sheet's open border (see
-            /// [`crate::mesh::obstacle`]: beside the border is outside).
-            open: [bool; 3],
-            range: [[u32; 2]; 3],
-        }
-        let mut tris = Vec::with_capacity(obstacle.triangles.len());
-        for (t, open) in obstacle.triangles.iter().zip(obstacle.open_edges()) {
-            let a = obstacle.vertices[t[0] as usize];
-            let b = obstacle.vertices[t[1] as usize];
-            let c = obstacle.vertices[t[2] as usize];
-            let normal = cross(sub(b, a), sub(c, a));
-            let len = dot(normal, normal).sqrt();
-            if len == 0.0 {
-                continue;
-            }
-            let mut range = [[0u32; 2]; 3];
-            for i in 0..3 {
-                let tmin = a[i].min(b[i]).min(c[i]) - pad;
-                let tmax = a[i].max(b[i]).max(c[i]) + pad;
-                range[i] = [
-                    ((tmin - lo[i]) / h).floor().max(0.0) as u32,
-                    (((tmax - lo[i]) / h).ceil().max(0.0) as u32).min(dims[i] - 1),
-                ];
-            }
-            tris.push(Tri {
-                a,
-                b,
-                c,
-                normal: [normal[0] / len, normal[1] / len, normal[2] / len],
-                open,
-                range,
-            });
-        }
+        let band = obstacle.thickness + margin;
+        let geometry = GridGeometry::around(obstacle, h, band)?;
+        let tris = GridTriangle::all(obstacle, &geometry);
         // One z-slice of the grid per task: each keeps, per point, the
         // signed distance of its nearest triangle within the band.
         use rayon::prelude::*;
+        let dims = geometry.dims;
         let slice = (dims[0] * dims[1]) as usize;
-        let mut distance_m = vec![pad; slice * dims[2] as usize];
+        let mut distance_m = vec![band; slice * dims[2] as usize];
         distance_m
             .par_chunks_mut(slice)
             .enumerate()
-            .for_each(|(k, out)| {
-                let k = k as u32;
-                let mut best2 = vec![f64::INFINITY; slice];
-                for t in tris
-                    .iter()
-                    .filter(|t| t.range[2][0] <= k && k <= t.range[2][1])
-                {
-                    for j in t.range[1][0]..=t.range[1][1] {
-                        for i in t.range[0][0]..=t.range[0][1] {
-                            let p = [
-                                lo[0] + h * i as f64,
-                                lo[1] + h * j as f64,
-                                lo[2] + h * k as f64,
-                            ];
-                            let q =
-                                crate::mesh::obstacle::closest_point_on_triangle(p, t.a, t.b, t.c);
-                            let d = sub(p, q);
-                            let d2 = dot(d, d);
-                            let idx = (i + dims[0] * j) as usize;
-                            if d2 < best2[idx] && d2 <= pad * pad {
-                                best2[idx] = d2;
-                                let behind = dot(d, t.normal) < 0.0
-                                    && !crate::mesh::obstacle::on_open_edge(
-                                        q, t.a, t.b, t.c, t.open,
-                                    );
-                                let sign = if behind { -1.0 } else { 1.0 };
-                                out[idx] = sign * d2.sqrt();
-                            }
-                        }
-                    }
-                }
-            });
+            .for_each(|(k, out)| geometry.fill_slice(k as u32, out, &tris));
         Ok(DistanceGrid {
             name: obstacle.name.clone(),
-            origin_m: lo,
+            origin_m: geometry.origin_m,
             spacing_m: h,
             dims,
             distance_m,
@@ -350,6 +250,151 @@ impl DistanceGrid {
         let back = cap / k;
         *anchor = [u[0] - back * t[0], u[1] - back * t[1], u[2] - back * t[2]];
         [-cap * t[0], -cap * t[1], -cap * t[2]]
+    }
+}
+
+/// Where the points of a distance grid lie, and how far from a triangle a
+/// point's distance is computed.
+struct GridGeometry {
+    /// Position of grid point (0, 0, 0), m.
+    origin_m: [f64; 3],
+    /// Grid spacing h, m.
+    spacing_m: f64,
+    /// Points per axis.
+    dims: [u32; 3],
+    /// The band: thickness plus margin, m.
+    band_m: f64,
+}
+
+impl GridGeometry {
+    /// The grid of spacing `h` over the obstacle's bounding box grown by
+    /// `band` on every side; refused when it would hold more than
+    /// [`MAX_GRID_POINTS`] points.
+    fn around(obstacle: &Obstacle, h: f64, band: f64) -> Result<GridGeometry, MeshError> {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for v in &obstacle.vertices {
+            for i in 0..3 {
+                lo[i] = lo[i].min(v[i]);
+                hi[i] = hi[i].max(v[i]);
+            }
+        }
+        let mut points = 1.0;
+        for i in 0..3 {
+            lo[i] -= band;
+            hi[i] += band;
+            points *= ((hi[i] - lo[i]) / h).ceil().max(1.0) + 1.0;
+        }
+        if !(points <= MAX_GRID_POINTS as f64) {
+            return Err(MeshError::Invalid {
+                file: obstacle.name.clone(),
+                message: format!(
+                    "obstacle '{}' spans {:.3} x {:.3} x {:.3} m: its distance grid at {} m spacing \
+                     would hold {points:.2e} points (at most {MAX_GRID_POINTS:.0e}); are its \
+                     coordinates in metres? (or raise contact.grid_spacing_m)",
+                    obstacle.name,
+                    hi[0] - lo[0] - 2.0 * band,
+                    hi[1] - lo[1] - 2.0 * band,
+                    hi[2] - lo[2] - 2.0 * band,
+                    h
+                ),
+            });
+        }
+        let mut dims = [0u32; 3];
+        for i in 0..3 {
+            dims[i] = (((hi[i] - lo[i]) / h).ceil() as u32).max(1) + 1;
+        }
+        Ok(GridGeometry {
+            origin_m: lo,
+            spacing_m: h,
+            dims,
+            band_m: band,
+        })
+    }
+
+    /// The signed distances of z-slice `k` (`out`, x fastest) from the
+    /// triangles that reach it: per point, that of the nearest triangle
+    /// within the band, negative behind it (but not beside an open border);
+    /// points out of every triangle's band keep what `out` holds.
+    fn fill_slice(&self, k: u32, out: &mut [f64], tris: &[GridTriangle]) {
+        let (lo, h, dims, band) = (self.origin_m, self.spacing_m, self.dims, self.band_m);
+        let mut best2 = vec![f64::INFINITY; out.len()];
+        for t in tris
+            .iter()
+            .filter(|t| t.range[2][0] <= k && k <= t.range[2][1])
+        {
+            for j in t.range[1][0]..=t.range[1][1] {
+                for i in t.range[0][0]..=t.range[0][1] {
+                    let p = [
+                        lo[0] + h * i as f64,
+                        lo[1] + h * j as f64,
+                        lo[2] + h * k as f64,
+                    ];
+                    let q = crate::mesh::obstacle::closest_point_on_triangle(p, t.a, t.b, t.c);
+                    let d = sub(p, q);
+                    let d2 = dot(d, d);
+                    let idx = (i + dims[0] * j) as usize;
+                    if d2 < best2[idx] && d2 <= band * band {
+                        best2[idx] = d2;
+                        let behind = dot(d, t.normal) < 0.0
+                            && !crate::mesh::obstacle::on_open_edge(q, t.a, t.b, t.c, t.open);
+                        let sign = if behind { -1.0 } else { 1.0 };
+                        out[idx] = sign * d2.sqrt();
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A triangle of an obstacle with its unit normal and the grid ranges it
+/// touches.
+struct GridTriangle {
+    a: [f64; 3],
+    b: [f64; 3],
+    c: [f64; 3],
+    normal: [f64; 3],
+    /// Its edges on the sheet's open border (see
+    /// [`crate::mesh::obstacle`]: beside the border is outside).
+    open: [bool; 3],
+    /// Per axis, the first and last grid index within the band of the
+    /// triangle's bounding box.
+    range: [[u32; 2]; 3],
+}
+
+impl GridTriangle {
+    /// The obstacle's triangles on `grid`, without those of zero area.
+    fn all(obstacle: &Obstacle, grid: &GridGeometry) -> Vec<GridTriangle> {
+        let (lo, h, dims, band) = (grid.origin_m, grid.spacing_m, grid.dims, grid.band_m);
+        let mut tris = Vec::with_capacity(obstacle.triangles.len());
+        for (t, open) in obstacle.triangles.iter().zip(obstacle.open_edges()) {
+            let a = obstacle.vertices[t[0] as usize];
+            let b = obstacle.vertices[t[1] as usize];
+            let c = obstacle.vertices[t[2] as usize];
+            let normal = cross(sub(b, a), sub(c, a));
+            let len = dot(normal, normal).sqrt();
+            if len == 0.0 {
+                continue;
+            }
+            let mut range = [[0u32; 2]; 3];
+            for i in 0..3 {
+                let tmin = a[i].min(b[i]).min(c[i]) - band;
+                let tmax = a[i].max(b[i]).max(c[i]) + band;
+                range[i] = [
+                    ((tmin - lo[i]) / h).floor().max(0.0) as u32,
+                    (((tmax - lo[i]) / h).ceil().max(0.0) as u32).min(dims[i] - 1),
+                ];
+            }
+            tris.push(GridTriangle {
+                a,
+                b,
+                c,
+                normal: [normal[0] / len, normal[1] / len, normal[2] / len],
+                open,
+                range,
+            });
+        }
+        tris
     }
 }
 
