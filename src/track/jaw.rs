@@ -11,9 +11,8 @@
 //! w the translation's cost (`translation_weight`; 0: a free rigid fit). Two
 //! sensors a few millimetres apart fix a rotation poorly on their own (a
 //! sensor's noise over their spacing), so the hinge and the weight carry
-//! the rotation by the incisors' arc about the condyles. The solution
-//! alternates the closed forms: d for theta held (the mean misfit over
-//! N (1 + w)), theta for d held (the two-dimensional Procrustes angle).
+//! the rotation by the incisors' arc about the condyles. The minimum is in
+//! closed form ([`fit_pose`]).
 //! The poses are then smoothed in time by a Gaussian of standard
 //! deviation `smoothing_s`, and the first is made the rest pose.
 
@@ -35,37 +34,37 @@ fn rotate(theta: f64, x: f64, z: f64) -> (f64, f64) {
 }
 
 /// The pose that moves the points `p0` (x, z) to `p` about `hinge` (x, z).
+///
+/// With a_s = p0_s - c and b_s = p_s - c, their means A and B, the
+/// translation for a rotation held is d = (B - R A) / (1 + w), and putting
+/// it back leaves a cost of the angle alone,
+///
+/// f(theta) = const - 2 [cos(theta) (S_c - k A.B) + sin(theta) (S_s - k A x B)],
+///
+/// with S_c = sum a_s . b_s, S_s = sum (a_z b_x - a_x b_z), A x B = A_z B_x -
+/// A_x B_z and k = N / (1 + w): its minimum is theta = atan2(S_s - k A x B,
+/// S_c - k A.B), in closed form (for w = 0 the centred Procrustes angle).
 pub fn fit_pose(p0: &[[f64; 2]], p: &[[f64; 2]], hinge: [f64; 2], weight: f64) -> JawPose {
     let n = p0.len() as f64;
-    let (mut theta, mut d) = (0.0, [0.0, 0.0]);
-    for _ in 0..50 {
-        // d for theta held.
-        let mut sum = [0.0, 0.0];
-        for (a, b) in p0.iter().zip(p) {
-            let (rx, rz) = rotate(theta, a[0] - hinge[0], a[1] - hinge[1]);
-            sum[0] += b[0] - hinge[0] - rx;
-            sum[1] += b[1] - hinge[1] - rz;
-        }
-        d = [sum[0] / (n * (1.0 + weight)), sum[1] / (n * (1.0 + weight))];
-        // theta for d held: maximise sum b . R a.
-        let (mut sc, mut ss) = (0.0, 0.0);
-        for (a, b) in p0.iter().zip(p) {
-            let (ax, az) = (a[0] - hinge[0], a[1] - hinge[1]);
-            let (bx, bz) = (b[0] - hinge[0] - d[0], b[1] - hinge[1] - d[1]);
-            sc += ax * bx + az * bz;
-            ss += az * bx - ax * bz;
-        }
-        let next = ss.atan2(sc);
-        let done = (next - theta).abs() < 1e-14;
-        theta = next;
-        if done {
-            break;
-        }
+    let (mut sc, mut ss) = (0.0, 0.0);
+    let (mut mean_a, mut mean_b) = ([0.0; 2], [0.0; 2]);
+    for (a, b) in p0.iter().zip(p) {
+        let (ax, az) = (a[0] - hinge[0], a[1] - hinge[1]);
+        let (bx, bz) = (b[0] - hinge[0], b[1] - hinge[1]);
+        sc += ax * bx + az * bz;
+        ss += az * bx - ax * bz;
+        mean_a = [mean_a[0] + ax / n, mean_a[1] + az / n];
+        mean_b = [mean_b[0] + bx / n, mean_b[1] + bz / n];
     }
+    let k = n / (1.0 + weight);
+    let dot = mean_a[0] * mean_b[0] + mean_a[1] * mean_b[1];
+    let cross = mean_a[1] * mean_b[0] - mean_a[0] * mean_b[1];
+    let theta = (ss - k * cross).atan2(sc - k * dot);
+    let (rx, rz) = rotate(theta, mean_a[0], mean_a[1]);
     JawPose {
         theta_rad: theta,
-        dx_mm: d[0],
-        dz_mm: d[1],
+        dx_mm: (mean_b[0] - rx) / (1.0 + weight),
+        dz_mm: (mean_b[1] - rz) / (1.0 + weight),
     }
 }
 
@@ -115,7 +114,9 @@ pub fn gaussian_smooth(t: &[f64], v: &[f64], sigma_s: f64) -> Vec<f64> {
             let (mut sw, mut s) = (0.0, 0.0);
             for j in 0..t.len() {
                 let x = (t[j] - t[i]) / sigma_s;
-                if x.abs() > 4.0 {
+                // Four standard deviations, the same on both sides for
+                // evenly spaced samples despite the times' round-off.
+                if x.abs() > 4.0 + 1e-9 {
                     continue;
                 }
                 let w = (-0.5 * x * x).exp();

@@ -287,9 +287,19 @@ mod tests {
         let t = crate::mesh::tongue::generate(crate::mesh::tongue::Resolution::Coarse);
         let upper = upper_incisor(&t.obstacles).unwrap();
         let lower = lower_incisor(&t.obstacles).unwrap();
-        // In front of the tip (x = 4.95 cm), at the occlusal plane.
-        assert!(upper[0] > 0.05 && upper[0] < 0.06, "{upper:?}");
+        // In front of the tongue's tip, by less than 2 cm, the lower
+        // incisors behind the upper ones, both at the occlusal plane.
+        let tip = t
+            .mesh
+            .nodes
+            .iter()
+            .map(|n| n[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            upper[0] > tip && upper[0] < tip + 0.02,
+            "{upper:?}, tip {tip}"
+        );
         assert!((upper[2] - 0.024).abs() < 1e-9 && (lower[2] - 0.023).abs() < 1e-9);
-        assert!(lower[0] > 0.05 && lower[0] < upper[0] + 1e-9, "{lower:?}");
+        assert!(lower[0] > tip && lower[0] < upper[0] + 1e-9, "{lower:?}");
     }
 }
