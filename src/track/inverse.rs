@@ -84,8 +84,6 @@ pub struct Tracked {
     pub activations: Vec<Vec<f64>>,
     /// Each channel's activation curve over the whole run, for the replay.
     pub channel_curves: Vec<ActivationCurve>,
-    /// The time step of every run, s ([`tracking_time_step`]).
-    pub time_step_s: f64,
     /// The hyoid's path, with the `hyoid` effect.
     pub hyoid_path: Option<RigidTrajectory>,
     /// The jaw's path, with the `jaw` effect.
@@ -372,10 +370,7 @@ pub fn track(
         .map(|e| e.name())
         .collect::<Vec<_>>()
         .join(", ");
-    let mut model = setup.model.clone();
-    let time_step_s = tracking_time_step(&model);
-    model.time_step.fixed_dt_s = Some(time_step_s);
-    let mut sim = Simulation::new(model).map_err(run_err(format!(
+    let mut sim = Simulation::new(setup.model.clone()).map_err(run_err(format!(
         "starting the model with effects [{effects_named}]"
     )))?;
     if p.settle_s > 0.0 {
@@ -702,7 +697,6 @@ pub fn track(
     let channel_curves = channel_curves(&setup.model.channels.len(), &controls, &knots);
     Ok(Tracked {
         effects: setup.effects.clone(),
-        time_step_s,
         runs_per_window: 2 + n + 2 * if use_folds { n_targets } else { 0 },
         controls,
         model_times_s: model_times,
@@ -759,24 +753,6 @@ pub fn reference_mm(measured_mm: &[[f64; 3]], times_s: &[f64], span_s: f64) -> [
         n += 1.0;
     }
     [sum[0] / n, sum[1] / n, sum[2] / n]
-}
-
-/// The one time step of every run of a tracking, s: the file's fixed step
-/// if it sets one, else the safety factor times the critical step of the
-/// undeformed mesh with every muscle fully active (the bound of every
-/// control). The automatic step would start from the run's largest
-/// activation, which a window cannot know before the windows after it are
-/// solved, and a replay from rest would then step differently; one fixed
-/// step makes the replay the same run to the bit.
-pub fn tracking_time_step(model: &crate::model::Model) -> f64 {
-    if let Some(fixed) = model.time_step.fixed_dt_s {
-        return fixed;
-    }
-    let zero = vec![[0.0; 3]; model.n_nodes];
-    let full = vec![1.0; model.channels.len()];
-    let (critical, _) =
-        crate::backend::cpu::passes::stable_time_step::stable_time_step(model, &zero, &full);
-    model.time_step.safety * critical
 }
 
 /// Each channel's curve: its control's knots (a channel no control drives

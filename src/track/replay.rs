@@ -28,7 +28,6 @@ pub fn model(
 ) -> Result<Model, TrackError> {
     let setup = effects::setup(tracking, &tracked.effects, prepared.jaw_path.as_ref())?;
     let mut model = setup.model;
-    model.time_step.fixed_dt_s = Some(tracked.time_step_s);
     for (ch, curve) in model.channels.iter_mut().zip(&tracked.channel_curves) {
         ch.curves = vec![curve.clone()];
     }
@@ -93,13 +92,6 @@ pub fn write_scenario(
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
     if let toml::Value::Table(s) = solver {
         s.insert("duration_s".into(), toml::Value::Float(duration));
-        // The tracking's one step, so that the replay is the same run.
-        let step = s
-            .entry("time_step")
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        if let toml::Value::Table(step) = step {
-            step.insert("fixed_dt_s".into(), toml::Value::Float(tracked.time_step_s));
-        }
     }
     let interval = if tracked.model_times_s.len() > 1 {
         tracked.model_times_s[1] - tracked.model_times_s[0]
