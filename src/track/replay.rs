@@ -45,19 +45,42 @@ pub fn model(
 /// The node positions of `model` run from rest to each of `times_s`
 /// (stopping at every sample time, as the tracking did), m.
 pub fn positions_at(model: Model, times_s: &[f64]) -> Result<Vec<Vec<[f64; 3]>>, TrackError> {
-    let mut sim = Simulation::new(model).map_err(|e| TrackError::Run {
-        context: "starting the replay".into(),
-        source: e,
-    })?;
+    match positions_until_failure(model, times_s) {
+        (out, None) => Ok(out),
+        (_, Some(e)) => Err(e),
+    }
+}
+
+/// [`positions_at`] that keeps what it reached: the positions at the
+/// sample times before a failure, and the failure.
+pub fn positions_until_failure(
+    model: Model,
+    times_s: &[f64],
+) -> (Vec<Vec<[f64; 3]>>, Option<TrackError>) {
+    let mut sim = match Simulation::new(model) {
+        Ok(sim) => sim,
+        Err(e) => {
+            return (
+                vec![],
+                Some(TrackError::Run {
+                    context: "starting the replay".into(),
+                    source: e,
+                }),
+            )
+        }
+    };
     let mut out = Vec::with_capacity(times_s.len());
     for &t in times_s {
-        sim.advance_to(t).map_err(|e| TrackError::Run {
-            context: format!("the replay at t = {t:.3} s"),
-            source: e,
-        })?;
+        if let Err(e) = sim.advance_to(t) {
+            let failure = TrackError::Run {
+                context: format!("the replay at t = {t:.3} s"),
+                source: e,
+            };
+            return (out, Some(failure));
+        }
         out.push(sim.positions());
     }
-    Ok(out)
+    (out, None)
 }
 
 fn csv_path(path: &RigidTrajectory) -> String {

@@ -114,7 +114,10 @@ struct ReportJson<'a> {
     final_: TrialJson<'a>,
     final_residual: &'a Analysis,
     improvement: ImprovementJson,
+    /// NaN (null) when the replay failed.
     replay_max_deviation_mm: f64,
+    /// Why the replay from rest failed, if it did.
+    replay_failure: Option<&'a str>,
     story: &'a [String],
 }
 
@@ -163,7 +166,11 @@ pub fn write_all(
     // The replay: the final activations run once more, from rest.
     let model = replay::model(tracking, prepared, &fin.tracked)?;
     let rest = model.reference_positions.clone();
-    let states = replay::positions_at(model, &fin.tracked.model_times_s)?;
+    // A replay that fails is reported with what it reached, and keeps
+    // nothing else from being written.
+    let (states, replay_failure) =
+        replay::positions_until_failure(model, &fin.tracked.model_times_s);
+    let replay_failure = replay_failure.map(|e| e.to_string());
     let reg = prepared.registration;
     let mut deviation = 0.0f64;
     for (k, x) in states.iter().enumerate() {
@@ -191,7 +198,13 @@ pub fn write_all(
         activations_csv(prepared, fin).as_bytes(),
     )?;
     plots(tracking, prepared, outcome, &rest, &states, dir)?;
-    let json = report_json(tracking, prepared, outcome, deviation);
+    let deviation = if replay_failure.is_some() {
+        f64::NAN
+    } else {
+        deviation
+    };
+    let mut json = report_json(tracking, prepared, outcome, deviation);
+    json.replay_failure = replay_failure.as_deref();
     let text = serde_json::to_string_pretty(&json).map_err(|e| TrackError::Io {
         path: dir.join("report.json"),
         message: e.to_string(),
@@ -199,7 +212,14 @@ pub fn write_all(
     put(&dir.join("report.json"), text.as_bytes())?;
     put(
         &dir.join("report.md"),
-        markdown(tracking, prepared, outcome, deviation).as_bytes(),
+        markdown(
+            tracking,
+            prepared,
+            outcome,
+            deviation,
+            replay_failure.as_deref(),
+        )
+        .as_bytes(),
     )?;
     Ok(deviation)
 }
@@ -272,6 +292,7 @@ fn report_json<'a>(
                 .collect(),
         },
         replay_max_deviation_mm: deviation,
+        replay_failure: None,
         story: &outcome.story,
     }
 }
@@ -532,8 +553,14 @@ fn plots(
     let n = times.len();
     let instants: Vec<usize> = [n / 4, n / 2, 3 * n / 4, n - 1]
         .into_iter()
-        .filter(|&k| k < n)
+        .filter(|&k| k < n && k < states.len())
         .collect();
+    // A replay that failed before its first picture: the first sample.
+    let instants = if instants.is_empty() {
+        vec![0]
+    } else {
+        instants
+    };
     let outline_of = |x: &[[f64; 3]]| -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
         let o = SagittalOutline::of_mesh(mesh, x, 0.0);
         let (lo, hi) = x
@@ -561,7 +588,8 @@ fn plots(
     let pictures: Vec<_> = instants
         .iter()
         .map(|&k| {
-            let o = outline_of(&states[k]);
+            // A replay that failed before its first sample: the rest shape.
+            let o = outline_of(states.get(k).map_or(rest, |x| x.as_slice()));
             let measured: Vec<[f64; 3]> = (0..prepared.targets.len())
                 .map(|i| f.target_mm[i][k])
                 .collect();
@@ -695,7 +723,13 @@ fn analysis_md(s: &mut String, title: &str, a: &Analysis) {
     s.push('\n');
 }
 
-fn markdown(tracking: &Tracking, prepared: &Prepared, outcome: &Outcome, deviation: f64) -> String {
+fn markdown(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    outcome: &Outcome,
+    deviation: f64,
+    replay_failure: Option<&str>,
+) -> String {
     let d = &outcome.declared;
     let f = &outcome.final_trial;
     let rec = &prepared.recording;
@@ -804,9 +838,15 @@ fn markdown(tracking: &Tracking, prepared: &Prepared, outcome: &Outcome, deviati
             t.tracked.wall_s
         ));
     }
-    s.push_str(&format!(
-        "\nThe replay scenario (`replay.toml`) run from rest moves the sensor points within {deviation:.2e} mm of the tracked ones.\n\n## Plots\n\n"
-    ));
+    match replay_failure {
+        None => s.push_str(&format!(
+            "\nThe replay scenario (`replay.toml`) run from rest moves the sensor points within {deviation:.2e} mm of the tracked ones.\n"
+        )),
+        Some(why) => s.push_str(&format!(
+            "\nThe replay scenario (`replay.toml`) run from rest failed: {why}. The mid-sagittal pictures show only the instants it reached.\n"
+        )),
+    }
+    s.push_str("\n## Plots\n\n");
     for p in PLOTS {
         s.push_str(&format!("![{p}]({p})\n\n"));
     }
