@@ -162,6 +162,14 @@ pub fn write_all(
     dir: &Path,
 ) -> Result<f64, TrackError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let reached = reached_by_both(outcome);
+    let shortened;
+    let prepared = if reached < prepared.recording.times_s.len() {
+        shortened = up_to(prepared, reached);
+        &shortened
+    } else {
+        prepared
+    };
     let fin = &outcome.final_trial;
     // The replay: the final activations run once more, from rest.
     let model = replay::model(tracking, prepared, &fin.tracked)?;
@@ -295,6 +303,45 @@ fn report_json<'a>(
         replay_failure: None,
         story: &outcome.story,
     }
+}
+
+/// The samples that the declared and the final trial both reached (a
+/// trial that stopped early has its arrays end there).
+fn reached_by_both(outcome: &Outcome) -> usize {
+    [&outcome.declared.tracked, &outcome.final_trial.tracked]
+        .iter()
+        .flat_map(|t| {
+            [
+                t.model_mm.iter().map(Vec::len).min().unwrap_or(0),
+                t.target_mm.iter().map(Vec::len).min().unwrap_or(0),
+                t.values.len(),
+                t.activations.len(),
+                t.model_times_s.len(),
+            ]
+        })
+        .min()
+        .unwrap_or(0)
+        .max(1)
+}
+
+/// `prepared` with its samples cut to the first `n`, so that the tables
+/// and plots of trials that stopped early end where they stopped.
+fn up_to(prepared: &Prepared, n: usize) -> Prepared {
+    let mut p = prepared.clone();
+    p.recording.times_s.truncate(n);
+    for track in p.recording.positions_mm.values_mut() {
+        track.truncate(n);
+    }
+    for t in &mut p.targets {
+        t.measured_mm.truncate(n);
+    }
+    for c in &mut p.covariates {
+        c.values.truncate(n);
+    }
+    if let Some(poses) = &mut p.jaw_poses {
+        poses.truncate(n);
+    }
+    p
 }
 
 fn sensors_csv(prepared: &Prepared, outcome: &Outcome) -> String {
