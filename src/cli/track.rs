@@ -94,11 +94,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let deviation = report::write_all(&tracking, &prepared, &outcome, &args.out)
         .with_context(|| format!("writing the report into {}", args.out.display()))?;
+    let replay = if deviation.is_nan() {
+        "the replay from rest failed: see report.md".to_string()
+    } else {
+        format!("the replay follows the tracked sensors within {deviation:.1e} mm")
+    };
     println!(
-        "Wrote {0}/report.md, report.json, sensors.csv, activations.csv, replay.toml and {1} plots (the replay follows the tracked sensors within {2:.1e} mm).",
+        "Wrote {0}/report.md, report.json, sensors.csv, activations.csv, replay.toml and {1} plots ({replay}).",
         args.out.display(),
         report::PLOTS.len(),
-        deviation
     );
     Ok(())
 }
