@@ -242,6 +242,13 @@ pub fn select(
                 kept,
             });
         }
+        if !keep && !threshold.is_finite() {
+            story.push(format!(
+                "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
+                current.label()
+            ));
+            break;
+        }
         if !keep {
             story.push(format!(
                 "No candidate lowers the {which} error by {:.0} % ({:.2} mm needed, the best reached {:.2} mm): none is kept.",
