@@ -341,6 +341,532 @@ enum Job {
     FoldNominal(usize),
 }
 
+/// A window's observations of every target (per entry, per target; see
+/// [`WindowRun::observed`]).
+type Observed = Vec<Vec<[f64; 3]>>;
+
+/// Each control's terms in a window's least squares and its
+/// perturbation in the batch.
+struct ControlTerms {
+    /// The weight of the control's size, mm^2 (muscles only).
+    size_weight_mm2: Vec<f64>,
+    /// The weight of its change from the last window, mm^2.
+    change_weight_mm2: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// The step of its perturbed run (the hyoid's scaled by its range, mm).
+    perturbation: Vec<f64>,
+}
+
+impl ControlTerms {
+    fn of(controls: &[Control], tr: &Tracking) -> ControlTerms {
+        let p = &tr.track;
+        let muscle_or = |c: &Control, muscle: f64, hyoid: f64| {
+            if c.is_muscle() {
+                muscle
+            } else {
+                hyoid
+            }
+        };
+        ControlTerms {
+            size_weight_mm2: controls
+                .iter()
+                .map(|c| muscle_or(c, p.size_weight_mm2, 0.0))
+                .collect(),
+            change_weight_mm2: controls
+                .iter()
+                .map(|c| muscle_or(c, p.change_weight_mm2, tr.hyoid.change_weight_mm2))
+                .collect(),
+            lower: controls.iter().map(|c| c.lower).collect(),
+            upper: controls.iter().map(|c| c.upper).collect(),
+            perturbation: controls
+                .iter()
+                .map(|c| muscle_or(c, p.perturbation, p.perturbation * tr.hyoid.max_mm.max(1.0)))
+                .collect(),
+        }
+    }
+}
+
+/// What every run and least squares of the windows shares.
+struct Context<'a> {
+    setup: &'a Setup,
+    controls: &'a [Control],
+    targets: &'a [Target],
+    reg: &'a Registration,
+    terms: ControlTerms,
+    velocity_weight_s: f64,
+}
+
+impl Context<'_> {
+    /// [`run_window`] with the context's model, controls and targets.
+    fn run(
+        &self,
+        from: Branch,
+        x: &[f64],
+        sample_times: &[f64],
+        ahead: &[f64],
+    ) -> Result<WindowRun, SolverError> {
+        run_window(
+            self.setup,
+            self.controls,
+            from,
+            x,
+            sample_times,
+            ahead,
+            self.targets,
+            self.reg,
+        )
+    }
+
+    /// 2. The least squares of the tracking (at `main`, whose nominal run
+    /// observed `nominal`) over every target, and of each running fold over
+    /// the targets but its own: who, from which branch, with which new
+    /// controls.
+    fn least_squares(
+        &self,
+        main: &Branch,
+        nominal: &[Vec<[f64; 3]>],
+        folds: &Folds,
+        batch: &Batch,
+        wanted: &[Vec<[f64; 3]>],
+    ) -> Vec<(Option<usize>, Branch, Vec<f64>)> {
+        let all: Vec<usize> = (0..self.targets.len()).collect();
+        let x_main = self.solve(nominal, &batch.perturbed, wanted, &all, &main.x);
+        let mut commits: Vec<(Option<usize>, Branch, Vec<f64>)> =
+            vec![(None, main.clone(), x_main)];
+        for (f, fold) in folds.branches.iter().enumerate() {
+            if let (Some(b), Some(y0)) = (fold, &batch.fold_nominal[f]) {
+                let others: Vec<usize> = all.iter().copied().filter(|&i| i != f).collect();
+                let x = self.solve(y0, &batch.perturbed, wanted, &others, &b.x);
+                commits.push((Some(f), b.clone(), x));
+            }
+        }
+        commits
+    }
+
+    /// The new controls of a branch at `x_prev` whose nominal run observed
+    /// `y0`: the bounded least squares over the targets `rows_of`.
+    fn solve(
+        &self,
+        y0: &[Vec<[f64; 3]>],
+        perturbed: &[Option<(Observed, f64)>],
+        wanted: &[Vec<[f64; 3]>],
+        rows_of: &[usize],
+        x_prev: &[f64],
+    ) -> Vec<f64> {
+        let (r0, jac) = rows(y0, perturbed, wanted, rows_of);
+        qp::solve(&qp::Problem {
+            jacobian: &jac,
+            residual: &r0,
+            nominal: x_prev,
+            previous: x_prev,
+            size_weight: &self.terms.size_weight_mm2,
+            change_weight: &self.terms.change_weight_mm2,
+            lower: &self.terms.lower,
+            upper: &self.terms.upper,
+        })
+        .x
+    }
+}
+
+/// The samples of one window and of its lookahead, with their times.
+struct WindowSamples {
+    samples: Vec<usize>,
+    /// The window's samples in the model's clock, s.
+    sample_times: Vec<f64>,
+    /// The lookahead's samples after the window's end.
+    ahead: Vec<usize>,
+    /// The lookahead's samples in the model's clock, s.
+    ahead_times: Vec<f64>,
+    /// The window's last sample.
+    end: usize,
+    /// The window's end in the recording's clock, s.
+    t_rec: f64,
+}
+
+impl WindowSamples {
+    fn of(
+        window: &std::ops::RangeInclusive<usize>,
+        lookahead: usize,
+        model_times: &[f64],
+        times: &[f64],
+    ) -> WindowSamples {
+        let samples: Vec<usize> = window.clone().collect();
+        let sample_times: Vec<f64> = samples.iter().map(|&k| model_times[k]).collect();
+        let ahead: Vec<usize> =
+            (window.end() + 1..=(window.end() + lookahead).min(times.len() - 1)).collect();
+        let ahead_times: Vec<f64> = ahead.iter().map(|&k| model_times[k]).collect();
+        WindowSamples {
+            samples,
+            sample_times,
+            ahead,
+            ahead_times,
+            end: *window.end(),
+            t_rec: times[*window.end()],
+        }
+    }
+}
+
+/// The held-out folds: each target's fold while it runs, why folds
+/// stopped, and each target's predicted positions, mm.
+struct Folds {
+    branches: Vec<Option<Branch>>,
+    failures: Vec<String>,
+    held_out: Vec<Vec<[f64; 3]>>,
+}
+
+impl Folds {
+    /// With `use_folds`, one fold per target from `main`, the targets at
+    /// `first` (mm); else none.
+    fn starting(use_folds: bool, main: &Branch, first: &[[f64; 3]]) -> Folds {
+        Folds {
+            branches: if use_folds {
+                (0..first.len()).map(|_| Some(main.clone())).collect()
+            } else {
+                vec![]
+            },
+            failures: Vec::new(),
+            held_out: first.iter().map(|p| vec![*p]).collect(),
+        }
+    }
+
+    /// Stops the fold without target `f`, whose run failed at `t_rec`.
+    fn stop(&mut self, f: usize, targets: &[Target], t_rec: f64, e: SolverError) {
+        self.failures.push(format!(
+            "the fold without {} stopped at t = {t_rec:.3} s: {e}",
+            targets[f].name
+        ));
+        self.branches[f] = None;
+    }
+
+    /// Each target's prediction over the `reached` samples (empty for a
+    /// fold that stopped before them).
+    fn predictions(held_out: Vec<Vec<[f64; 3]>>, reached: usize) -> Vec<Vec<[f64; 3]>> {
+        held_out
+            .into_iter()
+            .map(|mut h| {
+                if h.len() >= reached {
+                    h.truncate(reached);
+                    h
+                } else {
+                    vec![]
+                }
+            })
+            .collect()
+    }
+}
+
+/// A window's batch, run: the nominal run's observations (or why it
+/// failed), each control's perturbed observations with its step, each
+/// fold's nominal observations.
+struct Batch {
+    nominal: Option<Observed>,
+    nominal_error: Option<SolverError>,
+    perturbed: Vec<Option<(Observed, f64)>>,
+    fold_nominal: Vec<Option<Observed>>,
+}
+
+/// 1. The batch from the state at t0: the nominal pattern, one run per
+/// control moved by its perturbation (down where up would leave its
+/// bounds), and each running fold's nominal pattern. A fold whose run
+/// fails stops; a failed perturbed run counts in
+/// `perturbation_failures`.
+fn run_batch(
+    cx: &Context,
+    main: &Branch,
+    folds: &mut Folds,
+    span: &WindowSamples,
+    perturbation_failures: &mut usize,
+) -> Batch {
+    let n = cx.controls.len();
+    let mut jobs: Vec<(Job, Vec<f64>)> = vec![(Job::Nominal, main.x.clone())];
+    let mut deltas = vec![0.0; n];
+    for (j, c) in cx.controls.iter().enumerate() {
+        let d = cx.terms.perturbation[j];
+        let up = main.x[j] + d <= c.upper;
+        deltas[j] = if up { d } else { -d };
+        let mut x = main.x.clone();
+        x[j] += deltas[j];
+        jobs.push((Job::Perturbed(j), x));
+    }
+    for (f, fold) in folds.branches.iter().enumerate() {
+        if let Some(b) = fold {
+            jobs.push((Job::FoldNominal(f), b.x.clone()));
+        }
+    }
+    let branches = &folds.branches;
+    let results: Vec<(Job, Result<WindowRun, SolverError>)> = jobs
+        .into_par_iter()
+        .map(|(job, x)| {
+            let from = match job {
+                Job::Nominal | Job::Perturbed(_) => main.clone(),
+                Job::FoldNominal(f) => branches[f].clone().expect("a running fold"),
+            };
+            (job, cx.run(from, &x, &span.sample_times, &span.ahead_times))
+        })
+        .collect();
+    let vw = cx.velocity_weight_s;
+    let mut batch = Batch {
+        nominal: None,
+        nominal_error: None,
+        perturbed: vec![None; n],
+        fold_nominal: vec![None; cx.targets.len()],
+    };
+    for (job, r) in results {
+        match (job, r) {
+            (Job::Nominal, Ok(run)) => batch.nominal = Some(run.observed(vw)),
+            (Job::Nominal, Err(e)) => {
+                batch.nominal_error = Some(e);
+            }
+            (Job::Perturbed(j), Ok(run)) => {
+                batch.perturbed[j] = Some((run.observed(vw), deltas[j]))
+            }
+            (Job::Perturbed(_), Err(_)) => *perturbation_failures += 1,
+            (Job::FoldNominal(f), Ok(run)) => batch.fold_nominal[f] = Some(run.observed(vw)),
+            (Job::FoldNominal(f), Err(e)) => folds.stop(f, cx.targets, span.t_rec, e),
+        }
+    }
+    batch
+}
+
+/// What a window's least squares wants: the targets' tracked positions at
+/// the window's and the lookahead's samples, then their tracked velocities
+/// at the window's end times `velocity_weight_s` (mm).
+fn wanted_observations(
+    span: &WindowSamples,
+    target_mm: &[Vec<[f64; 3]>],
+    target_velocity: &[Vec<[f64; 3]>],
+    velocity_weight_s: f64,
+) -> Observed {
+    let n_targets = target_mm.len();
+    let mut wanted: Observed = span
+        .samples
+        .iter()
+        .chain(&span.ahead)
+        .map(|&k| (0..n_targets).map(|i| target_mm[i][k]).collect())
+        .collect();
+    wanted.push(
+        (0..n_targets)
+            .map(|i| target_velocity[i][span.end].map(|c| c * velocity_weight_s))
+            .collect(),
+    );
+    wanted
+}
+
+/// 3. The committing runs of `commits` (the tracking's, then each fold's:
+/// who, from, controls) over the window without lookahead. A fold's run
+/// adds its held-out sensor's positions and moves the fold on, or stops
+/// it. The tracking's run, if it fails, falls back on the last window's
+/// activations held (the nominal pattern without its lookahead), counted
+/// in `commit_fallbacks`; its result is returned.
+fn run_commits(
+    cx: &Context,
+    main: &Branch,
+    commits: Vec<(Option<usize>, Branch, Vec<f64>)>,
+    folds: &mut Folds,
+    span: &WindowSamples,
+    commit_fallbacks: &mut usize,
+) -> Result<WindowRun, SolverError> {
+    let mut main_run = None;
+    let committed: Vec<(Option<usize>, Result<WindowRun, SolverError>)> = commits
+        .into_par_iter()
+        .map(|(who, b, x)| (who, cx.run(b, &x, &span.sample_times, &[])))
+        .collect();
+    for (who, r) in committed {
+        match (who, r) {
+            (None, r) => main_run = Some(r),
+            (Some(f), Ok(run)) => {
+                for pos in &run.positions {
+                    folds.held_out[f].push(pos[f]);
+                }
+                folds.branches[f] = Some(run.branch);
+            }
+            (Some(f), Err(e)) => folds.stop(f, cx.targets, span.t_rec, e),
+        }
+    }
+    match main_run.expect("the main commit ran") {
+        Ok(run) => Ok(run),
+        Err(first) => cx
+            .run(main.clone(), &main.x.clone(), &span.sample_times, &[])
+            .map(|run| {
+                *commit_fallbacks += 1;
+                run
+            })
+            .map_err(|_| first),
+    }
+}
+
+/// The tracking's record so far, from the first sample (at rest).
+struct History {
+    /// Each sample's control values.
+    values: Vec<Vec<f64>>,
+    /// Each sample's activation of each muscle control (NaN for the
+    /// hyoid's).
+    activations: Vec<Vec<f64>>,
+    /// Each control's activation knots.
+    knots: Vec<Vec<[f64; 2]>>,
+    /// Each target's model position at the samples, mm.
+    model_mm: Vec<Vec<[f64; 3]>>,
+}
+
+impl History {
+    /// At rest, the targets at `first` (mm).
+    fn at_rest(controls: &[Control], first: &[[f64; 3]]) -> History {
+        let n = controls.len();
+        History {
+            values: vec![vec![0.0; n]],
+            activations: vec![controls
+                .iter()
+                .map(|c| if c.is_muscle() { 0.0 } else { f64::NAN })
+                .collect::<Vec<f64>>()],
+            knots: vec![vec![[0.0, 0.0]]; n],
+            model_mm: first.iter().map(|p| vec![*p]).collect(),
+        }
+    }
+
+    /// Adds a window's committed run: its knots, the targets' positions,
+    /// and the controls' values and activations at each of its samples.
+    fn record(&mut self, run: &WindowRun, controls: &[Control], span: &WindowSamples) {
+        for (c, k) in run.knots.iter().enumerate() {
+            let continues = self.knots[c].last().map(|l| l[0]) == Some(k[0][0]);
+            self.knots[c].extend_from_slice(if continues { &k[1..] } else { &k[..] });
+        }
+        for pos in &run.positions {
+            for (i, q) in pos.iter().enumerate() {
+                self.model_mm[i].push(*q);
+            }
+        }
+        for _ in &span.samples {
+            self.values.push(run.branch.x.clone());
+        }
+        // The activations at each sample of the window.
+        for &t in &span.sample_times {
+            self.activations.push(
+                controls
+                    .iter()
+                    .enumerate()
+                    .map(|(c, ctl)| {
+                        if ctl.is_muscle() {
+                            ActivationCurve::Piecewise {
+                                points: run.knots[c].clone(),
+                            }
+                            .at(t)
+                        } else {
+                            f64::NAN
+                        }
+                    })
+                    .collect(),
+            );
+        }
+    }
+}
+
+/// The tracking between windows: the main branch, the folds, the record
+/// so far and the failed runs counted.
+struct Tracker {
+    main: Branch,
+    folds: Folds,
+    history: History,
+    perturbation_failures: usize,
+    commit_fallbacks: usize,
+}
+
+impl Tracker {
+    /// Tracks one window: 1. the batch, 2. the least squares, 3. the
+    /// committing runs, whose main run then starts the next window. The
+    /// message says why the tracking stops at this window.
+    fn window(
+        &mut self,
+        cx: &Context,
+        span: &WindowSamples,
+        target_mm: &[Vec<[f64; 3]>],
+        target_velocity: &[Vec<[f64; 3]>],
+    ) -> Result<(), String> {
+        let t_rec = span.t_rec;
+        let batch = run_batch(
+            cx,
+            &self.main,
+            &mut self.folds,
+            span,
+            &mut self.perturbation_failures,
+        );
+        let Some(nominal) = &batch.nominal else {
+            // The state at t0 cannot be held: the model cannot follow on.
+            return Err(format!(
+                "stopped at the window ending at t = {t_rec:.3} s of the recording: the run with the last window's activations failed ({})",
+                batch.nominal_error.map(|e| e.to_string()).unwrap_or_default()
+            ));
+        };
+        let wanted = wanted_observations(span, target_mm, target_velocity, cx.velocity_weight_s);
+        let commits = cx.least_squares(&self.main, nominal, &self.folds, &batch, &wanted);
+        let run = run_commits(
+            cx,
+            &self.main,
+            commits,
+            &mut self.folds,
+            span,
+            &mut self.commit_fallbacks,
+        )
+        .map_err(|e| {
+            format!("stopped at the window ending at t = {t_rec:.3} s of the recording: {e}")
+        })?;
+        self.history.record(&run, cx.controls, span);
+        self.main = run.branch;
+        Ok(())
+    }
+}
+
+/// The simulation the windows start from: the model of `setup` settled
+/// until `settle_s`.
+fn settled_simulation(setup: &Setup, settle_s: f64) -> Result<Simulation, TrackError> {
+    let run_err = |context: String| move |source: SolverError| TrackError::Run { context, source };
+    let effects_named = setup
+        .effects
+        .iter()
+        .map(|e| e.name())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut sim = Simulation::new(setup.model.clone()).map_err(run_err(format!(
+        "starting the model with effects [{effects_named}]"
+    )))?;
+    if settle_s > 0.0 {
+        sim.advance_to(settle_s)
+            .map_err(run_err("settling before the first sample".into()))?;
+    }
+    Ok(sim)
+}
+
+/// Each target's tracked position at the samples `times`, mm: with
+/// displacement targets, the measured displacement from the reference
+/// added to the model's first position `first`; else the measured
+/// position.
+fn target_tracks_mm(
+    tr: &Tracking,
+    targets: &[Target],
+    first: &[[f64; 3]],
+    times: &[f64],
+) -> Vec<Vec<[f64; 3]>> {
+    targets
+        .iter()
+        .enumerate()
+        .map(|(i, t)| match tr.targets {
+            TargetKind::Displacement => t
+                .measured_mm
+                .iter()
+                .map(|m| {
+                    let m0 = reference_mm(&t.measured_mm, times, tr.registration.reference_s);
+                    [
+                        first[i][0] + m[0] - m0[0],
+                        first[i][1] + m[1] - m0[1],
+                        first[i][2] + m[2] - m0[2],
+                    ]
+                })
+                .collect(),
+            TargetKind::Position => t.measured_mm.clone(),
+        })
+        .collect()
+}
+
 /// Tracks the recording with the model of `setup`; `progress` hears each
 /// finished window (done, total).
 pub fn track(
@@ -363,42 +889,11 @@ pub fn track(
     let mut model_times: Vec<f64> = times.iter().map(|t| p.settle_s + (t - times[0])).collect();
     let per = samples_per_window(times, p.window_s).map_err(file_err)?;
     let windows = windows(times.len(), per);
-    let run_err = |context: String| move |source: SolverError| TrackError::Run { context, source };
-    let effects_named = setup
-        .effects
-        .iter()
-        .map(|e| e.name())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let mut sim = Simulation::new(setup.model.clone()).map_err(run_err(format!(
-        "starting the model with effects [{effects_named}]"
-    )))?;
-    if p.settle_s > 0.0 {
-        sim.advance_to(p.settle_s)
-            .map_err(run_err("settling before the first sample".into()))?;
-    }
+    let sim = settled_simulation(setup, p.settle_s)?;
     let targets = input.targets;
     let reg = &input.registration;
     let first = sensor_positions(&sim, targets, reg);
-    let mut target_mm: Vec<Vec<[f64; 3]>> = targets
-        .iter()
-        .enumerate()
-        .map(|(i, t)| match tr.targets {
-            TargetKind::Displacement => t
-                .measured_mm
-                .iter()
-                .map(|m| {
-                    let m0 = reference_mm(&t.measured_mm, times, tr.registration.reference_s);
-                    [
-                        first[i][0] + m[0] - m0[0],
-                        first[i][1] + m[1] - m0[1],
-                        first[i][2] + m[2] - m0[2],
-                    ]
-                })
-                .collect(),
-            TargetKind::Position => t.measured_mm.clone(),
-        })
-        .collect();
+    let mut target_mm = target_tracks_mm(tr, targets, &first, times);
     let vw = p.velocity_weight_s;
     let lookahead = if p.lookahead_s > 0.0 {
         samples_per_window(times, p.lookahead_s)
@@ -410,7 +905,7 @@ pub fn track(
         .iter()
         .map(|track| velocities(track, times))
         .collect();
-    let mut main = Branch {
+    let main = Branch {
         sim,
         x: vec![0.0; n],
         activation: vec![0.0; n],
@@ -418,279 +913,50 @@ pub fn track(
     };
     let n_targets = targets.len();
     let use_folds = input.folds && n_targets >= 2;
-    let mut folds: Vec<Option<Branch>> = if use_folds {
-        (0..n_targets).map(|_| Some(main.clone())).collect()
-    } else {
-        vec![]
+    let folds = Folds::starting(use_folds, &main, &first);
+    let cx = Context {
+        setup,
+        controls: &controls,
+        targets,
+        reg,
+        terms: ControlTerms::of(&controls, tr),
+        velocity_weight_s: vw,
     };
-    let mut fold_failures = Vec::new();
-
-    // Per-control weights and perturbations.
-    let size_w: Vec<f64> = controls
-        .iter()
-        .map(|c| {
-            if c.is_muscle() {
-                p.size_weight_mm2
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let change_w: Vec<f64> = controls
-        .iter()
-        .map(|c| {
-            if c.is_muscle() {
-                p.change_weight_mm2
-            } else {
-                tr.hyoid.change_weight_mm2
-            }
-        })
-        .collect();
-    let delta_of = |c: &Control| {
-        if c.is_muscle() {
-            p.perturbation
-        } else {
-            p.perturbation * tr.hyoid.max_mm.max(1.0)
-        }
+    let mut tracker = Tracker {
+        history: History::at_rest(&controls, &first),
+        main,
+        folds,
+        perturbation_failures: 0,
+        commit_fallbacks: 0,
     };
-    let lower: Vec<f64> = controls.iter().map(|c| c.lower).collect();
-    let upper: Vec<f64> = controls.iter().map(|c| c.upper).collect();
-
-    let mut values = vec![vec![0.0; n]];
-    let mut activations = vec![controls
-        .iter()
-        .map(|c| if c.is_muscle() { 0.0 } else { f64::NAN })
-        .collect::<Vec<f64>>()];
-    let mut knots: Vec<Vec<[f64; 2]>> = vec![vec![[0.0, 0.0]]; n];
-    let mut model_mm: Vec<Vec<[f64; 3]>> = first.iter().map(|p| vec![*p]).collect();
-    let mut held_out: Vec<Vec<[f64; 3]>> = first.iter().map(|p| vec![*p]).collect();
-    let mut perturbation_failures = 0;
-    let mut commit_fallbacks = 0;
     let mut stopped = None;
-    let all: Vec<usize> = (0..n_targets).collect();
-
     for (w, window) in windows.iter().enumerate() {
-        let samples: Vec<usize> = window.clone().collect();
-        let sample_times: Vec<f64> = samples.iter().map(|&k| model_times[k]).collect();
-        let ahead: Vec<usize> =
-            (window.end() + 1..=(window.end() + lookahead).min(times.len() - 1)).collect();
-        let ahead_times: Vec<f64> = ahead.iter().map(|&k| model_times[k]).collect();
-        let t_rec = times[*window.end()];
-        // 1. The batch.
-        let mut jobs: Vec<(Job, Vec<f64>)> = vec![(Job::Nominal, main.x.clone())];
-        let mut deltas = vec![0.0; n];
-        for (j, c) in controls.iter().enumerate() {
-            let d = delta_of(c);
-            let up = main.x[j] + d <= c.upper;
-            deltas[j] = if up { d } else { -d };
-            let mut x = main.x.clone();
-            x[j] += deltas[j];
-            jobs.push((Job::Perturbed(j), x));
-        }
-        for (f, fold) in folds.iter().enumerate() {
-            if let Some(b) = fold {
-                jobs.push((Job::FoldNominal(f), b.x.clone()));
-            }
-        }
-        let results: Vec<(Job, Result<WindowRun, SolverError>)> = jobs
-            .into_par_iter()
-            .map(|(job, x)| {
-                let from = match job {
-                    Job::Nominal | Job::Perturbed(_) => main.clone(),
-                    Job::FoldNominal(f) => folds[f].clone().expect("a running fold"),
-                };
-                (
-                    job,
-                    run_window(
-                        setup,
-                        &controls,
-                        from,
-                        &x,
-                        &sample_times,
-                        &ahead_times,
-                        targets,
-                        reg,
-                    ),
-                )
-            })
-            .collect();
-        let mut nominal = None;
-        let mut nominal_error = None;
-        let mut perturbed: Vec<Option<(Vec<Vec<[f64; 3]>>, f64)>> = vec![None; n];
-        let mut fold_nominal: Vec<Option<Vec<Vec<[f64; 3]>>>> = vec![None; n_targets];
-        for (job, r) in results {
-            match (job, r) {
-                (Job::Nominal, Ok(run)) => nominal = Some(run.observed(vw)),
-                (Job::Nominal, Err(e)) => {
-                    nominal_error = Some(e);
-                }
-                (Job::Perturbed(j), Ok(run)) => perturbed[j] = Some((run.observed(vw), deltas[j])),
-                (Job::Perturbed(_), Err(_)) => perturbation_failures += 1,
-                (Job::FoldNominal(f), Ok(run)) => fold_nominal[f] = Some(run.observed(vw)),
-                (Job::FoldNominal(f), Err(e)) => {
-                    fold_failures.push(format!(
-                        "the fold without {} stopped at t = {t_rec:.3} s: {e}",
-                        targets[f].name
-                    ));
-                    folds[f] = None;
-                }
-            }
-        }
-        let Some(nominal) = nominal else {
-            // The state at t0 cannot be held: the model cannot follow on.
-            stopped = Some(format!(
-                "stopped at the window ending at t = {t_rec:.3} s of the recording: the run with the last window's activations failed ({})",
-                nominal_error.map(|e| e.to_string()).unwrap_or_default()
-            ));
+        let span = WindowSamples::of(window, lookahead, &model_times, times);
+        if let Err(why) = tracker.window(&cx, &span, &target_mm, &target_velocity) {
+            stopped = Some(why);
             break;
-        };
-        // The positions at the window's samples, the velocity at its end.
-        let mut wanted: Vec<Vec<[f64; 3]>> = samples
-            .iter()
-            .chain(&ahead)
-            .map(|&k| (0..n_targets).map(|i| target_mm[i][k]).collect())
-            .collect();
-        let k_end = *window.end();
-        wanted.push(
-            (0..n_targets)
-                .map(|i| target_velocity[i][k_end].map(|c| c * vw))
-                .collect(),
-        );
-        // 2. The least squares, of the tracking and of each fold.
-        let solve = |y0: &[Vec<[f64; 3]>], rows_of: &[usize], x_prev: &[f64]| {
-            let (r0, jac) = rows(y0, &perturbed, &wanted, rows_of);
-            qp::solve(&qp::Problem {
-                jacobian: &jac,
-                residual: &r0,
-                nominal: x_prev,
-                previous: x_prev,
-                size_weight: &size_w,
-                change_weight: &change_w,
-                lower: &lower,
-                upper: &upper,
-            })
-            .x
-        };
-        let x_main = solve(&nominal, &all, &main.x);
-        let mut commits: Vec<(Option<usize>, Branch, Vec<f64>)> =
-            vec![(None, main.clone(), x_main)];
-        for (f, fold) in folds.iter().enumerate() {
-            if let (Some(b), Some(y0)) = (fold, &fold_nominal[f]) {
-                let others: Vec<usize> = all.iter().copied().filter(|&i| i != f).collect();
-                let x = solve(y0, &others, &b.x);
-                commits.push((Some(f), b.clone(), x));
-            }
-        }
-        // 3. The committing runs.
-        let mut main_run = None;
-        let committed: Vec<(Option<usize>, Result<WindowRun, SolverError>)> = commits
-            .into_par_iter()
-            .map(|(who, b, x)| {
-                (
-                    who,
-                    run_window(setup, &controls, b, &x, &sample_times, &[], targets, reg),
-                )
-            })
-            .collect();
-        for (who, r) in committed {
-            match (who, r) {
-                (None, r) => main_run = Some(r),
-                (Some(f), Ok(run)) => {
-                    for pos in &run.positions {
-                        held_out[f].push(pos[f]);
-                    }
-                    folds[f] = Some(run.branch);
-                }
-                (Some(f), Err(e)) => {
-                    fold_failures.push(format!(
-                        "the fold without {} stopped at t = {t_rec:.3} s: {e}",
-                        targets[f].name
-                    ));
-                    folds[f] = None;
-                }
-            }
-        }
-        // A committing run that fails falls back on the last window's
-        // activations held (the nominal pattern without its lookahead).
-        let main_run = match main_run.expect("the main commit ran") {
-            Ok(run) => Ok(run),
-            Err(first) => run_window(
-                setup,
-                &controls,
-                main.clone(),
-                &main.x.clone(),
-                &sample_times,
-                &[],
-                targets,
-                reg,
-            )
-            .map(|run| {
-                commit_fallbacks += 1;
-                run
-            })
-            .map_err(|_| first),
-        };
-        match main_run {
-            Ok(run) => {
-                for (c, k) in run.knots.iter().enumerate() {
-                    let continues = knots[c].last().map(|l| l[0]) == Some(k[0][0]);
-                    knots[c].extend_from_slice(if continues { &k[1..] } else { &k[..] });
-                }
-                for pos in &run.positions {
-                    for (i, q) in pos.iter().enumerate() {
-                        model_mm[i].push(*q);
-                    }
-                }
-                for _ in &samples {
-                    values.push(run.branch.x.clone());
-                }
-                // The activations at each sample of the window.
-                for &t in &sample_times {
-                    activations.push(
-                        controls
-                            .iter()
-                            .enumerate()
-                            .map(|(c, ctl)| {
-                                if ctl.is_muscle() {
-                                    ActivationCurve::Piecewise {
-                                        points: run.knots[c].clone(),
-                                    }
-                                    .at(t)
-                                } else {
-                                    f64::NAN
-                                }
-                            })
-                            .collect(),
-                    );
-                }
-                main = run.branch;
-            }
-            Err(e) => {
-                stopped = Some(format!(
-                    "stopped at the window ending at t = {t_rec:.3} s of the recording: {e}"
-                ));
-                break;
-            }
         }
         progress(w + 1, windows.len());
     }
+    let Tracker {
+        main,
+        folds,
+        history,
+        perturbation_failures,
+        commit_fallbacks,
+    } = tracker;
+    let History {
+        values,
+        activations,
+        knots,
+        model_mm,
+    } = history;
     let reached = model_mm[0].len();
     model_times.truncate(reached);
     target_mm.iter_mut().for_each(|t| t.truncate(reached));
+    let fold_failures = folds.failures;
     let held_out_mm = if use_folds {
-        Some(
-            held_out
-                .into_iter()
-                .map(|mut h| {
-                    if h.len() >= reached {
-                        h.truncate(reached);
-                        h
-                    } else {
-                        vec![]
-                    }
-                })
-                .collect(),
-        )
+        Some(Folds::predictions(folds.held_out, reached))
     } else {
         None
     };
