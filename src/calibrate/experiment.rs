@@ -267,21 +267,14 @@ impl Experiment {
     /// Parses experiment text; `path` names it in errors and anchors the
     /// dataset files.
     pub fn parse(text: &str, path: &Path) -> Result<Experiment, CalibrateError> {
-        let file = path.display().to_string();
-        let at = |span: std::ops::Range<usize>, key: &str, message: String| {
-            let (line, column) = line_col(text, span.start);
-            CalibrateError::Experiment {
-                file: file.clone(),
-                line,
-                column,
-                key: key.to_string(),
-                message,
-            }
+        let src = Source {
+            text,
+            file: path.display().to_string(),
         };
         let raw: RawExperiment = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
             CalibrateError::Experiment {
-                file: file.clone(),
+                file: src.file.clone(),
                 line,
                 column,
                 key: String::new(),
@@ -290,196 +283,262 @@ impl Experiment {
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         if raw.dataset.is_empty() {
-            return Err(at(
-                0..0,
-                "dataset",
-                "the experiment has no [[dataset]]".into(),
-            ));
+            return Err(src.at(0..0, "dataset", "the experiment has no [[dataset]]".into()));
         }
         let mut datasets = Vec::new();
         for d in &raw.dataset {
-            let kind = match d.kind.get_ref().as_str() {
-                "uniaxial" => Kind::Uniaxial,
-                "shear" => Kind::Shear,
-                "compression" => Kind::Compression,
-                "indentation" => Kind::Indentation,
-                other => {
-                    return Err(at(
-                        d.kind.span(),
-                        "dataset.kind",
-                        format!(
-                        "unknown kind '{other}' (known: uniaxial, shear, compression, indentation)"
-                    ),
-                    ))
-                }
-            };
-            let positive3 =
-                |v: &Option<Spanned<[f64; 3]>>, key: &str| -> Result<[f64; 3], CalibrateError> {
-                    match v {
-                        None => Err(at(
-                            d.kind.span(),
-                            key,
-                            format!("a {} dataset needs {key}", kind.name()),
-                        )),
-                        Some(s) if s.get_ref().iter().all(|x| x.is_finite() && *x > 0.0) => {
-                            Ok(*s.get_ref())
-                        }
-                        Some(s) => Err(at(
-                            s.span(),
-                            key,
-                            "every size must be finite and > 0 m".into(),
-                        )),
-                    }
-                };
-            let specimen = match kind {
-                Kind::Uniaxial | Kind::Shear => {
-                    for (v, key) in [
-                        (d.specimen_m.as_ref().map(|s| s.span()), "specimen_m"),
-                        (d.block_m.as_ref().map(|s| s.span()), "block_m"),
-                        (d.plates.as_ref().map(|s| s.span()), "plates"),
-                        (
-                            d.indenter_radius_m.as_ref().map(|s| s.span()),
-                            "indenter_radius_m",
-                        ),
-                    ] {
-                        if let Some(span) = v {
-                            return Err(at(
-                                span,
-                                key,
-                                format!(
-                                    "{key} has no meaning for a homogeneous {} dataset",
-                                    kind.name()
-                                ),
-                            ));
-                        }
-                    }
-                    Specimen::Homogeneous
-                }
-                Kind::Compression => {
-                    let size_m = positive3(&d.specimen_m, "specimen_m")?;
-                    let plates = match d.plates.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {
-                        None | Some(("frictionless", _)) => Plates::Frictionless,
-                        Some(("bonded", _)) => Plates::Bonded,
-                        Some((other, span)) => {
-                            return Err(at(
-                                span,
-                                "plates",
-                                format!("unknown plates '{other}' (frictionless or bonded)"),
-                            ))
-                        }
-                    };
-                    Specimen::Block { size_m, plates }
-                }
-                Kind::Indentation => {
-                    let size_m = positive3(&d.block_m, "block_m")?;
-                    let radius_m = match &d.indenter_radius_m {
-                        Some(r) if *r.get_ref() > 0.0 && r.get_ref().is_finite() => *r.get_ref(),
-                        Some(r) => {
-                            return Err(at(r.span(), "indenter_radius_m", "must be > 0 m".into()))
-                        }
-                        None => {
-                            return Err(at(
-                                d.kind.span(),
-                                "indenter_radius_m",
-                                "an indentation dataset needs indenter_radius_m".into(),
-                            ))
-                        }
-                    };
-                    Specimen::Indented { size_m, radius_m }
-                }
-            };
-            let mesh = match &d.mesh {
-                Some(m) if m.get_ref().iter().all(|&n| (1..=24).contains(&n)) => *m.get_ref(),
-                Some(m) => {
-                    return Err(at(
-                        m.span(),
-                        "mesh",
-                        "elements per axis must be in 1..=24".into(),
-                    ))
-                }
-                None => match kind {
-                    Kind::Indentation => [6, 6, 3],
-                    _ => [3, 3, 3],
-                },
-            };
-            let noise = match &d.noise {
-                Some(n) if *n.get_ref() > 0.0 && n.get_ref().is_finite() => Some(*n.get_ref()),
-                Some(n) => return Err(at(n.span(), "noise", "must be finite and > 0".into())),
-                None => None,
-            };
-            let csv_path = base.join(d.file.get_ref());
-            let csv = std::fs::read_to_string(&csv_path).map_err(|e| {
-                at(
-                    d.file.span(),
-                    "dataset.file",
-                    format!("cannot read {}: {e}", csv_path.display()),
-                )
-            })?;
-            let (measured, time_s, drive, data) = parse_csv(&csv, &csv_path, kind)?;
-            let name = d.name.clone().unwrap_or_else(|| {
-                csv_path
-                    .file_stem()
+            datasets.push(src.dataset(d, base)?);
+        }
+        let model = src.model(&raw.model)?;
+        let candidates = src.candidates(raw.candidates.as_ref())?;
+        Ok(Experiment {
+            name: raw.name.clone().unwrap_or_else(|| {
+                path.file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default()
-            });
-            datasets.push(Dataset {
-                name,
-                kind,
-                file: csv_path,
-                measured,
-                time_s,
-                drive,
-                data,
-                noise,
-                specimen,
-                mesh,
-            });
-        }
+            }),
+            path: path.to_path_buf(),
+            datasets,
+            model,
+            candidates,
+        })
+    }
+}
 
-        let m = &raw.model;
+/// An experiment file's text and name, to place its errors.
+struct Source<'a> {
+    text: &'a str,
+    file: String,
+}
+
+impl Source<'_> {
+    /// The error at `span` of the text, under `key`.
+    fn at(&self, span: std::ops::Range<usize>, key: &str, message: String) -> CalibrateError {
+        let (line, column) = line_col(self.text, span.start);
+        CalibrateError::Experiment {
+            file: self.file.clone(),
+            line,
+            column,
+            key: key.to_string(),
+            message,
+        }
+    }
+
+    /// One `[[dataset]]`, checked, with its CSV (relative to `base`) read.
+    fn dataset(&self, d: &RawDataset, base: &Path) -> Result<Dataset, CalibrateError> {
+        let kind = self.dataset_kind(d)?;
+        let specimen = self.specimen(d, kind)?;
+        let mesh = match &d.mesh {
+            Some(m) if m.get_ref().iter().all(|&n| (1..=24).contains(&n)) => *m.get_ref(),
+            Some(m) => {
+                return Err(self.at(
+                    m.span(),
+                    "mesh",
+                    "elements per axis must be in 1..=24".into(),
+                ))
+            }
+            None => match kind {
+                Kind::Indentation => [6, 6, 3],
+                _ => [3, 3, 3],
+            },
+        };
+        let noise = match &d.noise {
+            Some(n) if *n.get_ref() > 0.0 && n.get_ref().is_finite() => Some(*n.get_ref()),
+            Some(n) => return Err(self.at(n.span(), "noise", "must be finite and > 0".into())),
+            None => None,
+        };
+        let csv_path = base.join(d.file.get_ref());
+        let csv = std::fs::read_to_string(&csv_path).map_err(|e| {
+            self.at(
+                d.file.span(),
+                "dataset.file",
+                format!("cannot read {}: {e}", csv_path.display()),
+            )
+        })?;
+        let (measured, time_s, drive, data) = parse_csv(&csv, &csv_path, kind)?;
+        let name = d.name.clone().unwrap_or_else(|| {
+            csv_path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        Ok(Dataset {
+            name,
+            kind,
+            file: csv_path,
+            measured,
+            time_s,
+            drive,
+            data,
+            noise,
+            specimen,
+            mesh,
+        })
+    }
+
+    /// A dataset's `kind`.
+    fn dataset_kind(&self, d: &RawDataset) -> Result<Kind, CalibrateError> {
+        match d.kind.get_ref().as_str() {
+            "uniaxial" => Ok(Kind::Uniaxial),
+            "shear" => Ok(Kind::Shear),
+            "compression" => Ok(Kind::Compression),
+            "indentation" => Ok(Kind::Indentation),
+            other => Err(self.at(
+                d.kind.span(),
+                "dataset.kind",
+                format!(
+                    "unknown kind '{other}' (known: uniaxial, shear, compression, indentation)"
+                ),
+            )),
+        }
+    }
+
+    /// A dataset's specimen: none for the homogeneous kinds (which refuse
+    /// the solver kinds' keys), the block and its plates for compression,
+    /// the block and the punch's radius for indentation.
+    fn specimen(&self, d: &RawDataset, kind: Kind) -> Result<Specimen, CalibrateError> {
+        let positive3 =
+            |v: &Option<Spanned<[f64; 3]>>, key: &str| -> Result<[f64; 3], CalibrateError> {
+                match v {
+                    None => Err(self.at(
+                        d.kind.span(),
+                        key,
+                        format!("a {} dataset needs {key}", kind.name()),
+                    )),
+                    Some(s) if s.get_ref().iter().all(|x| x.is_finite() && *x > 0.0) => {
+                        Ok(*s.get_ref())
+                    }
+                    Some(s) => {
+                        Err(self.at(s.span(), key, "every size must be finite and > 0 m".into()))
+                    }
+                }
+            };
+        Ok(match kind {
+            Kind::Uniaxial | Kind::Shear => {
+                for (v, key) in [
+                    (d.specimen_m.as_ref().map(|s| s.span()), "specimen_m"),
+                    (d.block_m.as_ref().map(|s| s.span()), "block_m"),
+                    (d.plates.as_ref().map(|s| s.span()), "plates"),
+                    (
+                        d.indenter_radius_m.as_ref().map(|s| s.span()),
+                        "indenter_radius_m",
+                    ),
+                ] {
+                    if let Some(span) = v {
+                        return Err(self.at(
+                            span,
+                            key,
+                            format!(
+                                "{key} has no meaning for a homogeneous {} dataset",
+                                kind.name()
+                            ),
+                        ));
+                    }
+                }
+                Specimen::Homogeneous
+            }
+            Kind::Compression => {
+                let size_m = positive3(&d.specimen_m, "specimen_m")?;
+                let plates = match d.plates.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {
+                    None | Some(("frictionless", _)) => Plates::Frictionless,
+                    Some(("bonded", _)) => Plates::Bonded,
+                    Some((other, span)) => {
+                        return Err(self.at(
+                            span,
+                            "plates",
+                            format!("unknown plates '{other}' (frictionless or bonded)"),
+                        ))
+                    }
+                };
+                Specimen::Block { size_m, plates }
+            }
+            Kind::Indentation => {
+                let size_m = positive3(&d.block_m, "block_m")?;
+                let radius_m = match &d.indenter_radius_m {
+                    Some(r) if *r.get_ref() > 0.0 && r.get_ref().is_finite() => *r.get_ref(),
+                    Some(r) => {
+                        return Err(self.at(r.span(), "indenter_radius_m", "must be > 0 m".into()))
+                    }
+                    None => {
+                        return Err(self.at(
+                            d.kind.span(),
+                            "indenter_radius_m",
+                            "an indentation dataset needs indenter_radius_m".into(),
+                        ))
+                    }
+                };
+                Specimen::Indented { size_m, radius_m }
+            }
+        })
+    }
+
+    /// The `[model]`: its material, free parameters, start values and
+    /// bounds, each inside its parameter's valid range.
+    fn model(&self, m: &RawModel) -> Result<ModelDecl, CalibrateError> {
         if m.material.get_ref() != "yeoh" {
-            return Err(at(
+            return Err(self.at(
                 m.material.span(),
                 "model.material",
                 format!("unknown material '{}' (known: yeoh)", m.material.get_ref()),
             ));
         }
-        let check_name = |s: &Spanned<String>, key: &str| -> Result<String, CalibrateError> {
-            let n = s.get_ref();
-            if parameter_unit(n).is_none() {
-                return Err(at(
-                    s.span(),
-                    key,
-                    format!(
-                        "unknown parameter '{n}' (known: {})",
-                        parameter_names().join(", ")
-                    ),
-                ));
-            }
-            Ok(n.clone())
-        };
+        let fit = self.free_parameters(m)?;
+        let start = self.start_values(m, &fit)?;
+        let bounds = self.bounds(m, &start)?;
+        Ok(ModelDecl {
+            material: m.material.get_ref().clone(),
+            fit,
+            start,
+            bounds,
+        })
+    }
+
+    /// A parameter name under `key`, known to the calibration.
+    fn parameter_name(&self, s: &Spanned<String>, key: &str) -> Result<String, CalibrateError> {
+        let n = s.get_ref();
+        if parameter_unit(n).is_none() {
+            return Err(self.at(
+                s.span(),
+                key,
+                format!(
+                    "unknown parameter '{n}' (known: {})",
+                    parameter_names().join(", ")
+                ),
+            ));
+        }
+        Ok(n.clone())
+    }
+
+    /// `model.fit`: the free parameters, each once, at least one.
+    fn free_parameters(&self, m: &RawModel) -> Result<Vec<String>, CalibrateError> {
         let mut fit = Vec::new();
         for s in &m.fit {
-            let n = check_name(s, "model.fit")?;
+            let n = self.parameter_name(s, "model.fit")?;
             if fit.contains(&n) {
-                return Err(at(s.span(), "model.fit", format!("'{n}' is listed twice")));
+                return Err(self.at(s.span(), "model.fit", format!("'{n}' is listed twice")));
             }
             fit.push(n);
         }
         if fit.is_empty() {
-            return Err(at(
-                m.material.span(),
-                "model.fit",
-                "no free parameter".into(),
-            ));
+            return Err(self.at(m.material.span(), "model.fit", "no free parameter".into()));
         }
+        Ok(fit)
+    }
+
+    /// `[model.start]`: each value inside its parameter's valid range, and
+    /// one for every free parameter of `fit`.
+    fn start_values(
+        &self,
+        m: &RawModel,
+        fit: &[String],
+    ) -> Result<BTreeMap<String, f64>, CalibrateError> {
         let mut start = BTreeMap::new();
         for (k, v) in &m.start {
-            let n = check_name(k, "model.start")?;
+            let n = self.parameter_name(k, "model.start")?;
             let (lo, hi) = parameter_range(&n);
             let x = *v.get_ref();
             if !(x.is_finite() && x >= lo && x <= hi) {
-                return Err(at(
+                return Err(self.at(
                     v.span(),
                     &format!("model.start.{n}"),
                     format!("{x} is outside the valid range [{lo}, {hi}]"),
@@ -489,20 +548,30 @@ impl Experiment {
         }
         for (n, s) in fit.iter().zip(&m.fit) {
             if !start.contains_key(n) {
-                return Err(at(
+                return Err(self.at(
                     s.span(),
                     "model.start",
                     format!("the free parameter '{n}' has no start value in [model.start]"),
                 ));
             }
         }
+        Ok(start)
+    }
+
+    /// `[model.bounds]`: increasing, inside the parameter's valid range,
+    /// and around its start value.
+    fn bounds(
+        &self,
+        m: &RawModel,
+        start: &BTreeMap<String, f64>,
+    ) -> Result<BTreeMap<String, (f64, f64)>, CalibrateError> {
         let mut bounds = BTreeMap::new();
         for (k, v) in &m.bounds {
-            let n = check_name(k, "model.bounds")?;
+            let n = self.parameter_name(k, "model.bounds")?;
             let [lo, hi] = *v.get_ref();
             let (vlo, vhi) = parameter_range(&n);
             if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= vlo && hi <= vhi) {
-                return Err(at(
+                return Err(self.at(
                     v.span(),
                     &format!("model.bounds.{n}"),
                     format!("bounds [{lo}, {hi}] must be increasing and inside [{vlo}, {vhi}]"),
@@ -510,7 +579,7 @@ impl Experiment {
             }
             if let Some(&x) = start.get(&n) {
                 if x < lo || x > hi {
-                    return Err(at(
+                    return Err(self.at(
                         v.span(),
                         &format!("model.bounds.{n}"),
                         format!("the start value {x} is outside the bounds [{lo}, {hi}]"),
@@ -519,13 +588,18 @@ impl Experiment {
             }
             bounds.insert(n, (lo, hi));
         }
-        let candidates = match &raw.candidates {
-            None => CANDIDATES.iter().map(|s| s.to_string()).collect(),
+        Ok(bounds)
+    }
+
+    /// `candidates.try`, each a known candidate; every candidate without it.
+    fn candidates(&self, c: Option<&RawCandidates>) -> Result<Vec<String>, CalibrateError> {
+        match c {
+            None => Ok(CANDIDATES.iter().map(|s| s.to_string()).collect()),
             Some(c) => {
                 let mut v = Vec::new();
                 for s in &c.try_ {
                     if !CANDIDATES.contains(&s.get_ref().as_str()) {
-                        return Err(at(
+                        return Err(self.at(
                             s.span(),
                             "candidates.try",
                             format!(
@@ -537,25 +611,9 @@ impl Experiment {
                     }
                     v.push(s.get_ref().clone());
                 }
-                v
+                Ok(v)
             }
-        };
-        Ok(Experiment {
-            name: raw.name.clone().unwrap_or_else(|| {
-                path.file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default()
-            }),
-            path: path.to_path_buf(),
-            datasets,
-            model: ModelDecl {
-                material: m.material.get_ref().clone(),
-                fit,
-                start,
-                bounds,
-            },
-            candidates,
-        })
+        }
     }
 }
 
