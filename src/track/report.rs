@@ -23,6 +23,7 @@ use super::analysis::{Analysis, Errors};
 use super::controls::ControlKind;
 use super::file::{Role, TargetKind, Tracking};
 use super::prepare::{Placement, Prepared};
+use super::registration::Registration;
 use super::replay;
 use super::select::{Outcome, Trial};
 use super::TrackError;
@@ -418,6 +419,8 @@ fn figure(path: PathBuf, panels: &[Panel], panel_height: u32) -> Result<(), Trac
     std::fs::rename(&tmp, &path).map_err(io(&path))
 }
 
+/// The figures of a tracking's report: trajectories, residuals against
+/// the jaw, activations and mid-sagittal outlines.
 fn plots(
     tracking: &Tracking,
     prepared: &Prepared,
@@ -426,10 +429,31 @@ fn plots(
     states: &[Vec<[f64; 3]>],
     dir: &Path,
 ) -> Result<(), TrackError> {
+    let declared_label = format!("declared ({})", outcome.declared.label());
+    let final_label = format!("final ({})", outcome.final_trial.label());
+    let labels = (declared_label.as_str(), final_label.as_str());
+    trajectories_figure(prepared, outcome, labels, dir)?;
+    residual_vs_jaw_figure(tracking, prepared, outcome, labels, dir)?;
+    activations_figure(prepared, outcome, dir)?;
+    midsagittal_figure(tracking, prepared, outcome, rest, states, dir)
+}
+
+/// One coordinate (`a`: 0 x, 1 y, 2 z) of a track.
+fn axis(track: &[[f64; 3]], a: usize) -> Vec<f64> {
+    track.iter().map(|p| p[a]).collect()
+}
+
+/// `trajectories.png`: each sensor's x and z (mm) against time, measured
+/// and as the declared and final models (`labels`) follow it.
+fn trajectories_figure(
+    prepared: &Prepared,
+    outcome: &Outcome,
+    (declared_label, final_label): (&str, &str),
+    dir: &Path,
+) -> Result<(), TrackError> {
     let times = &prepared.recording.times_s;
     let d = &outcome.declared.tracked;
     let f = &outcome.final_trial.tracked;
-    let axis = |track: &[[f64; 3]], a: usize| -> Vec<f64> { track.iter().map(|p| p[a]).collect() };
     // Trajectories: each sensor, x and z.
     let mut data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
     for (i, t) in prepared.targets.iter().enumerate() {
@@ -442,8 +466,6 @@ fn plots(
             ));
         }
     }
-    let declared_label = format!("declared ({})", outcome.declared.label());
-    let final_label = format!("final ({})", outcome.final_trial.label());
     let panels: Vec<Panel> = data
         .iter()
         .map(|(title, m, dm, fm)| Panel {
@@ -459,14 +481,14 @@ fn plots(
                     markers: true,
                 },
                 Series {
-                    label: &declared_label,
+                    label: declared_label,
                     x: times,
                     y: dm,
                     color: plot::ORANGE,
                     markers: false,
                 },
                 Series {
-                    label: &final_label,
+                    label: final_label,
                     x: times,
                     y: fm,
                     color: plot::BLUE,
@@ -475,10 +497,22 @@ fn plots(
             ],
         })
         .collect();
-    figure(dir.join("trajectories.png"), &panels, 220)?;
+    figure(dir.join("trajectories.png"), &panels, 220)
+}
 
-    // Residual against the jaw's displacement (its first sensor's z), or
-    // time without jaw sensors.
+/// `residual_vs_jaw.png`: each sensor's z residual (model - measured, mm)
+/// of the declared and final models against the jaw's displacement (its
+/// first sensor's z), or against time without jaw sensors.
+fn residual_vs_jaw_figure(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    outcome: &Outcome,
+    (declared_label, final_label): (&str, &str),
+    dir: &Path,
+) -> Result<(), TrackError> {
+    let times = &prepared.recording.times_s;
+    let d = &outcome.declared.tracked;
+    let f = &outcome.final_trial.tracked;
     let jaw = tracking.sensors_of(Role::Jaw).next();
     let (x_name, x_values): (String, Vec<f64>) = match jaw {
         Some(s) => {
@@ -507,14 +541,14 @@ fn plots(
             y_label: "model - measured (mm)",
             series: vec![
                 Series {
-                    label: &declared_label,
+                    label: declared_label,
                     x: &x_values,
                     y: rd,
                     color: plot::ORANGE,
                     markers: true,
                 },
                 Series {
-                    label: &final_label,
+                    label: final_label,
                     x: &x_values,
                     y: rf,
                     color: plot::BLUE,
@@ -523,9 +557,18 @@ fn plots(
             ],
         })
         .collect();
-    figure(dir.join("residual_vs_jaw.png"), &panels, 220)?;
+    figure(dir.join("residual_vs_jaw.png"), &panels, 220)
+}
 
-    // Activations.
+/// `activations.png`: the final model's muscle activations against time,
+/// and the hyoid's translation (mm) where it is a control.
+fn activations_figure(
+    prepared: &Prepared,
+    outcome: &Outcome,
+    dir: &Path,
+) -> Result<(), TrackError> {
+    let times = &prepared.recording.times_s;
+    let f = &outcome.final_trial.tracked;
     let colours = [
         plot::BLUE,
         plot::ORANGE,
@@ -592,9 +635,53 @@ fn plots(
                 .collect(),
         });
     }
-    figure(dir.join("activations.png"), &panels, 320)?;
+    figure(dir.join("activations.png"), &panels, 320)
+}
 
-    // Mid-sagittal outlines at four instants.
+/// The mid-sagittal outline (y = 0) of the mesh at the node positions `x`
+/// (m), sampled at 201 points across its x extent, in the recording's
+/// frame (mm): upper x and z, lower x and z.
+fn sagittal_outline_mm(
+    mesh: &crate::mesh::Mesh,
+    reg: Registration,
+    x: &[[f64; 3]],
+) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let o = SagittalOutline::of_mesh(mesh, x, 0.0);
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[0]), b.max(p[0]))
+        });
+    let (mut ux, mut uz, mut lx, mut lz) = (vec![], vec![], vec![], vec![]);
+    for s in 0..=200 {
+        let xs = lo + (hi - lo) * s as f64 / 200.0;
+        if let Some(z) = o.upper(xs) {
+            let p = reg.to_recording([xs, 0.0, z]);
+            ux.push(p[0]);
+            uz.push(p[2]);
+        }
+        if let Some(z) = o.lower(xs) {
+            let p = reg.to_recording([xs, 0.0, z]);
+            lx.push(p[0]);
+            lz.push(p[2]);
+        }
+    }
+    (ux, uz, lx, lz)
+}
+
+/// `midsagittal.png`: at a quarter, half, three quarters and the end of
+/// the recording, the final model's mid-sagittal outline over the rest
+/// outline, with the measured and the model's sensors.
+fn midsagittal_figure(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    outcome: &Outcome,
+    rest: &[[f64; 3]],
+    states: &[Vec<[f64; 3]>],
+    dir: &Path,
+) -> Result<(), TrackError> {
+    let times = &prepared.recording.times_s;
+    let f = &outcome.final_trial.tracked;
     let mesh = &tracking.scenario.mesh;
     let reg = prepared.registration;
     let n = times.len();
@@ -608,35 +695,12 @@ fn plots(
     } else {
         instants
     };
-    let outline_of = |x: &[[f64; 3]]| -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-        let o = SagittalOutline::of_mesh(mesh, x, 0.0);
-        let (lo, hi) = x
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p[0]), b.max(p[0]))
-            });
-        let (mut ux, mut uz, mut lx, mut lz) = (vec![], vec![], vec![], vec![]);
-        for s in 0..=200 {
-            let xs = lo + (hi - lo) * s as f64 / 200.0;
-            if let Some(z) = o.upper(xs) {
-                let p = reg.to_recording([xs, 0.0, z]);
-                ux.push(p[0]);
-                uz.push(p[2]);
-            }
-            if let Some(z) = o.lower(xs) {
-                let p = reg.to_recording([xs, 0.0, z]);
-                lx.push(p[0]);
-                lz.push(p[2]);
-            }
-        }
-        (ux, uz, lx, lz)
-    };
-    let rest_outline = outline_of(rest);
+    let rest_outline = sagittal_outline_mm(mesh, reg, rest);
     let pictures: Vec<_> = instants
         .iter()
         .map(|&k| {
             // A replay that failed before its first sample: the rest shape.
-            let o = outline_of(states.get(k).map_or(rest, |x| x.as_slice()));
+            let o = sagittal_outline_mm(mesh, reg, states.get(k).map_or(rest, |x| x.as_slice()));
             let measured: Vec<[f64; 3]> = (0..prepared.targets.len())
                 .map(|i| f.target_mm[i][k])
                 .collect();
