@@ -297,78 +297,179 @@ impl Tracking {
         if !raw.activation.is_empty() {
             return Err(bad_activation(&reader));
         }
-        let bad =
-            |key: &str, message: String| -> TrackError { reader.value_err(key, message).into() };
-        let table =
-            |v: &Option<toml::Value>, key: &str| -> Result<Option<toml::Table>, TrackError> {
-                match v {
-                    None => Ok(None),
-                    Some(toml::Value::Table(t)) => Ok(Some(t.clone())),
-                    Some(other) => Err(bad(
-                        key,
-                        format!("expected a table [{key}], found {}", other.type_str()),
-                    )),
-                }
-            };
-        let string =
-            |t: &toml::Table, section: &str, key: &str| -> Result<Option<String>, TrackError> {
-                match t.get(key) {
-                    None => Ok(None),
-                    Some(toml::Value::String(s)) => Ok(Some(s.clone())),
-                    Some(other) => Err(bad(
-                        &format!("{section}.{key}"),
-                        format!("expected a string, found {}", other.type_str()),
-                    )),
-                }
-            };
-        let strings = |t: &toml::Table,
-                       section: &str,
-                       key: &str|
-         -> Result<Option<Vec<String>>, TrackError> {
-            match t.get(key) {
-                None => Ok(None),
-                Some(toml::Value::Array(a)) => a
-                    .iter()
-                    .map(|v| match v {
-                        toml::Value::String(s) => Ok(s.clone()),
-                        other => Err(bad(
-                            &format!("{section}.{key}"),
-                            format!("expected strings, found {}", other.type_str()),
-                        )),
-                    })
-                    .collect::<Result<Vec<_>, _>>()
-                    .map(Some),
-                Some(other) => Err(bad(
-                    &format!("{section}.{key}"),
-                    format!("expected a list of strings, found {}", other.type_str()),
-                )),
-            }
-        };
+        let tables = Tables { reader: &reader };
+        let rec = tables.recording(&raw, base)?;
+        let sensors = sensors(&raw, &reader)?;
+        let reg = tables.registration(&raw)?;
+        let (track, muscles) = tables.tracking(&raw)?;
+        let (effects, declared, candidates) = tables.effects(&raw, &scenario)?;
+        let (jaw, jaw_sets, jaw_obstacles) = tables.jaw(&raw, &scenario)?;
+        let (hyoid, hyoid_set) = tables.hyoid(&raw)?;
 
-        // [recording]
-        let rec = table(&raw.recording, "recording")?.ok_or_else(|| {
-            bad(
+        let uses = |e: Effect| declared.contains(&e) || candidates.contains(&e);
+        tables.check_effect_parts(&scenario, &sensors, &jaw_sets, &hyoid_set, uses)?;
+        Ok(Tracking {
+            file: file.into(),
+            scenario,
+            recording_file: rec.file,
+            time_column: rec.time_column,
+            mm_per_unit: rec.mm_per_unit,
+            recording: rec.params,
+            window_s: rec.window_s,
+            sensors,
+            incisor_m: reg.incisor_m,
+            registration: reg.params,
+            targets: reg.targets,
+            track,
+            muscles,
+            declared,
+            candidates,
+            effects,
+            jaw,
+            jaw_sets,
+            jaw_obstacles,
+            hyoid,
+            hyoid_set,
+            scenario_table: scenario_table(text, base),
+        })
+    }
+
+    /// The sensors of one role.
+    pub fn sensors_of(&self, role: Role) -> impl Iterator<Item = &SensorSpec> {
+        self.sensors.iter().filter(move |s| s.role == role)
+    }
+}
+
+/// The `[recording]` table, read.
+struct RecordingSection {
+    file: PathBuf,
+    time_column: String,
+    mm_per_unit: f64,
+    params: RecordingParams,
+    window_s: Option<(f64, f64)>,
+}
+
+/// The `[registration]` table, read.
+struct RegistrationSection {
+    params: RegistrationParams,
+    incisor_m: Option<[f64; 3]>,
+    targets: TargetKind,
+}
+
+/// The tracking's own tables of a file, read through its reader: each
+/// error names the key, at its line.
+struct Tables<'a> {
+    reader: &'a Reader<'a>,
+}
+
+impl Tables<'_> {
+    fn bad(&self, key: &str, message: String) -> TrackError {
+        self.reader.value_err(key, message).into()
+    }
+
+    /// The table `[key]`, if the file has it.
+    fn table(&self, v: &Option<toml::Value>, key: &str) -> Result<Option<toml::Table>, TrackError> {
+        match v {
+            None => Ok(None),
+            Some(toml::Value::Table(t)) => Ok(Some(t.clone())),
+            Some(other) => Err(self.bad(
+                key,
+                format!("expected a table [{key}], found {}", other.type_str()),
+            )),
+        }
+    }
+
+    /// The string `section.key`, if given.
+    fn string(
+        &self,
+        t: &toml::Table,
+        section: &str,
+        key: &str,
+    ) -> Result<Option<String>, TrackError> {
+        match t.get(key) {
+            None => Ok(None),
+            Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+            Some(other) => Err(self.bad(
+                &format!("{section}.{key}"),
+                format!("expected a string, found {}", other.type_str()),
+            )),
+        }
+    }
+
+    /// The list of strings `section.key`, if given.
+    fn strings(
+        &self,
+        t: &toml::Table,
+        section: &str,
+        key: &str,
+    ) -> Result<Option<Vec<String>>, TrackError> {
+        match t.get(key) {
+            None => Ok(None),
+            Some(toml::Value::Array(a)) => a
+                .iter()
+                .map(|v| match v {
+                    toml::Value::String(s) => Ok(s.clone()),
+                    other => Err(self.bad(
+                        &format!("{section}.{key}"),
+                        format!("expected strings, found {}", other.type_str()),
+                    )),
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(Some),
+            Some(other) => Err(self.bad(
+                &format!("{section}.{key}"),
+                format!("expected a list of strings, found {}", other.type_str()),
+            )),
+        }
+    }
+
+    /// `[recording]`: the recording's file (relative to `base`), its time
+    /// column, its length unit, the time window to track and its numbers.
+    fn recording(&self, raw: &ScenarioFile, base: &Path) -> Result<RecordingSection, TrackError> {
+        let rec = self.table(&raw.recording, "recording")?.ok_or_else(|| {
+            self.bad(
                 "recording",
                 "a tracking file needs a [recording] table".into(),
             )
         })?;
-        let recording_file = base.join(
-            string(&rec, "recording", "file")?
-                .ok_or_else(|| bad("recording", "[recording] needs file = \"...\"".into()))?,
+        let file = base.join(
+            self.string(&rec, "recording", "file")?
+                .ok_or_else(|| self.bad("recording", "[recording] needs file = \"...\"".into()))?,
         );
-        let time_column = string(&rec, "recording", "time_column")?.unwrap_or_else(|| "t_s".into());
-        let mm_per_unit = match string(&rec, "recording", "unit")?.as_deref() {
+        let time_column = self
+            .string(&rec, "recording", "time_column")?
+            .unwrap_or_else(|| "t_s".into());
+        let mm_per_unit = match self.string(&rec, "recording", "unit")?.as_deref() {
             None | Some("mm") => 1.0,
             Some("cm") => 10.0,
             Some("m") => 1000.0,
             Some(other) => {
-                return Err(bad(
+                return Err(self.bad(
                     "recording.unit",
                     format!("'{other}': expected \"mm\", \"cm\" or \"m\""),
                 ))
             }
         };
-        let window_s = match rec.get("window_s") {
+        let window_s = self.window_s(&rec)?;
+        let mut params = RecordingParams::default();
+        self.reader.apply(
+            "recording",
+            Some(&rec),
+            &mut [&mut params],
+            &["file", "time_column", "unit", "window_s"],
+        )?;
+        Ok(RecordingSection {
+            file,
+            time_column,
+            mm_per_unit,
+            params,
+            window_s,
+        })
+    }
+
+    /// `recording.window_s`: [start, end] in seconds, start < end.
+    fn window_s(&self, rec: &toml::Table) -> Result<Option<(f64, f64)>, TrackError> {
+        Ok(match rec.get("window_s") {
             None => None,
             Some(toml::Value::Array(a)) if a.len() == 2 => {
                 let n = |v: &toml::Value| match v {
@@ -381,7 +482,7 @@ impl Tracking {
                         Some((lo, hi))
                     }
                     _ => {
-                        return Err(bad(
+                        return Err(self.bad(
                             "recording.window_s",
                             "expected [start, end] in seconds, start < end".into(),
                         ))
@@ -389,87 +490,101 @@ impl Tracking {
                 }
             }
             Some(_) => {
-                return Err(bad(
+                return Err(self.bad(
                     "recording.window_s",
                     "expected [start, end] in seconds".into(),
                 ))
             }
-        };
-        let mut recording = RecordingParams::default();
-        reader.apply(
-            "recording",
-            Some(&rec),
-            &mut [&mut recording],
-            &["file", "time_column", "unit", "window_s"],
-        )?;
+        })
+    }
 
-        // [[sensor]]
-        let sensors = sensors(&raw, &reader)?;
-
-        // [registration]
-        let reg = table(&raw.registration, "registration")?.unwrap_or_default();
-        let mut registration = RegistrationParams::default();
-        reader.apply(
+    /// `[registration]`: its numbers, the model's incisor (m) if given,
+    /// and whether the targets are displacements or positions.
+    fn registration(&self, raw: &ScenarioFile) -> Result<RegistrationSection, TrackError> {
+        let reg = self
+            .table(&raw.registration, "registration")?
+            .unwrap_or_default();
+        let mut params = RegistrationParams::default();
+        self.reader.apply(
             "registration",
             Some(&reg),
-            &mut [&mut registration],
+            &mut [&mut params],
             &["incisor_m", "targets"],
         )?;
         let incisor_m = match reg.get("incisor_m") {
             None => None,
             Some(v) => Some(vector3(v).ok_or_else(|| {
-                bad(
+                self.bad(
                     "registration.incisor_m",
                     "expected three finite numbers, m".into(),
                 )
             })?),
         };
-        let targets = match string(&reg, "registration", "targets")?.as_deref() {
+        let targets = match self.string(&reg, "registration", "targets")?.as_deref() {
             None | Some("displacement") => TargetKind::Displacement,
             Some("position") => TargetKind::Position,
             Some(other) => {
-                return Err(bad(
+                return Err(self.bad(
                     "registration.targets",
                     format!("'{other}': expected \"displacement\" or \"position\""),
                 ))
             }
         };
+        Ok(RegistrationSection {
+            params,
+            incisor_m,
+            targets,
+        })
+    }
 
-        // [tracking]
-        let tr = table(&raw.tracking, "tracking")?.unwrap_or_default();
+    /// `[tracking]`: its numbers and the free muscles (every muscle by
+    /// default), each a known muscle.
+    fn tracking(&self, raw: &ScenarioFile) -> Result<(TrackParams, Vec<String>), TrackError> {
+        let tr = self.table(&raw.tracking, "tracking")?.unwrap_or_default();
         let mut track = TrackParams::default();
-        reader.apply("tracking", Some(&tr), &mut [&mut track], &["muscles"])?;
-        let muscles = strings(&tr, "tracking", "muscles")?
+        self.reader
+            .apply("tracking", Some(&tr), &mut [&mut track], &["muscles"])?;
+        let muscles = self
+            .strings(&tr, "tracking", "muscles")?
             .unwrap_or_else(|| MUSCLES.iter().map(|m| m.to_string()).collect());
         for m in &muscles {
             if crate::muscle_names::MuscleName::parse(m).is_none() {
-                return Err(bad(
+                return Err(self.bad(
                     "tracking.muscles",
                     format!("unknown muscle '{m}' (expected GGA GGM GGP STY HG VERT TRANS SL IL GH MH, optionally _L or _R)"),
                 ));
             }
         }
         if muscles.is_empty() {
-            return Err(bad("tracking.muscles", "no free muscle".into()));
+            return Err(self.bad("tracking.muscles", "no free muscle".into()));
         }
+        Ok((track, muscles))
+    }
 
-        // [effects]
-        let ef = table(&raw.effects, "effects")?.unwrap_or_default();
+    /// `[effects]`: its numbers, the declared effects (with
+    /// `activation_dynamics` where the scenario has the table) and the
+    /// candidates not declared.
+    fn effects(
+        &self,
+        raw: &ScenarioFile,
+        scenario: &Scenario,
+    ) -> Result<(EffectParams, Vec<Effect>, Vec<Effect>), TrackError> {
+        let ef = self.table(&raw.effects, "effects")?.unwrap_or_default();
         let mut effects = EffectParams::default();
-        reader.apply(
+        self.reader.apply(
             "effects",
             Some(&ef),
             &mut [&mut effects],
             &["declared", "candidates"],
         )?;
         let list = |key: &str, default: Vec<Effect>| -> Result<Vec<Effect>, TrackError> {
-            match strings(&ef, "effects", key)? {
+            match self.strings(&ef, "effects", key)? {
                 None => Ok(default),
                 Some(names) => names
                     .iter()
                     .map(|n| {
                         Effect::parse(n).ok_or_else(|| {
-                            bad(
+                            self.bad(
                                 &format!("effects.{key}"),
                                 format!(
                                     "unknown effect '{n}' (known: jaw, hyoid, activation_dynamics)"
@@ -490,19 +605,29 @@ impl Tracking {
             .into_iter()
             .filter(|c| !declared.contains(c))
             .collect();
+        Ok((effects, declared, candidates))
+    }
 
-        // [jaw], [hyoid]
-        let jw = table(&raw.jaw, "jaw")?.unwrap_or_default();
+    /// `[jaw]`: its numbers, the node sets it moves (those of the mesh's
+    /// mandible, mylohyoid line and sublingual sets by default) and the
+    /// obstacles it carries (the mandible by default).
+    fn jaw(
+        &self,
+        raw: &ScenarioFile,
+        scenario: &Scenario,
+    ) -> Result<(JawParams, Vec<String>, Vec<String>), TrackError> {
+        let jw = self.table(&raw.jaw, "jaw")?.unwrap_or_default();
         let mut jaw = JawParams::default();
-        reader.apply("jaw", Some(&jw), &mut [&mut jaw], &["sets", "obstacles"])?;
-        let jaw_sets = strings(&jw, "jaw", "sets")?.unwrap_or_else(|| {
+        self.reader
+            .apply("jaw", Some(&jw), &mut [&mut jaw], &["sets", "obstacles"])?;
+        let jaw_sets = self.strings(&jw, "jaw", "sets")?.unwrap_or_else(|| {
             ["mandible", "mylohyoid_line", "sublingual"]
                 .iter()
                 .filter(|s| scenario.mesh.node_sets.contains_key(**s))
                 .map(|s| s.to_string())
                 .collect()
         });
-        let jaw_obstacles = strings(&jw, "jaw", "obstacles")?.unwrap_or_else(|| {
+        let jaw_obstacles = self.strings(&jw, "jaw", "obstacles")?.unwrap_or_else(|| {
             scenario
                 .config
                 .obstacles
@@ -511,21 +636,42 @@ impl Tracking {
                 .map(|o| o.name.clone())
                 .collect()
         });
-        let hy = table(&raw.hyoid, "hyoid")?.unwrap_or_default();
-        let mut hyoid = HyoidParams::default();
-        reader.apply("hyoid", Some(&hy), &mut [&mut hyoid], &["set"])?;
-        let hyoid_set = string(&hy, "hyoid", "set")?.unwrap_or_else(|| "hyoid".into());
+        Ok((jaw, jaw_sets, jaw_obstacles))
+    }
 
-        let uses = |e: Effect| declared.contains(&e) || candidates.contains(&e);
+    /// `[hyoid]`: its numbers and the node set of its seat (`hyoid` by
+    /// default).
+    fn hyoid(&self, raw: &ScenarioFile) -> Result<(HyoidParams, String), TrackError> {
+        let hy = self.table(&raw.hyoid, "hyoid")?.unwrap_or_default();
+        let mut hyoid = HyoidParams::default();
+        self.reader
+            .apply("hyoid", Some(&hy), &mut [&mut hyoid], &["set"])?;
+        let hyoid_set = self
+            .string(&hy, "hyoid", "set")?
+            .unwrap_or_else(|| "hyoid".into());
+        Ok((hyoid, hyoid_set))
+    }
+
+    /// The effects the tracking `uses` (declared or candidate) find their
+    /// parts: the jaw a jaw sensor and its node sets in the mesh, the hyoid
+    /// its node set.
+    fn check_effect_parts(
+        &self,
+        scenario: &Scenario,
+        sensors: &[SensorSpec],
+        jaw_sets: &[String],
+        hyoid_set: &str,
+        uses: impl Fn(Effect) -> bool,
+    ) -> Result<(), TrackError> {
         if uses(Effect::Jaw) && !sensors.iter().any(|s| s.role == Role::Jaw) {
-            return Err(bad(
+            return Err(self.bad(
                 "effects",
                 "the jaw effect needs a [[sensor]] with role = \"jaw\"".into(),
             ));
         }
         for set in jaw_sets.iter().filter(|_| uses(Effect::Jaw)) {
             if !scenario.mesh.node_sets.contains_key(set) {
-                return Err(bad(
+                return Err(self.bad(
                     "jaw.sets",
                     format!(
                         "node set '{set}' is not in the mesh {}",
@@ -534,8 +680,8 @@ impl Tracking {
                 ));
             }
         }
-        if uses(Effect::Hyoid) && !scenario.mesh.node_sets.contains_key(&hyoid_set) {
-            return Err(bad(
+        if uses(Effect::Hyoid) && !scenario.mesh.node_sets.contains_key(hyoid_set) {
+            return Err(self.bad(
                 "hyoid.set",
                 format!(
                     "node set '{hyoid_set}' is not in the mesh {}",
@@ -543,35 +689,7 @@ impl Tracking {
                 ),
             ));
         }
-        Ok(Tracking {
-            file: file.into(),
-            scenario,
-            recording_file,
-            time_column,
-            mm_per_unit,
-            recording,
-            window_s,
-            sensors,
-            incisor_m,
-            registration,
-            targets,
-            track,
-            muscles,
-            declared,
-            candidates,
-            effects,
-            jaw,
-            jaw_sets,
-            jaw_obstacles,
-            hyoid,
-            hyoid_set,
-            scenario_table: scenario_table(text, base),
-        })
-    }
-
-    /// The sensors of one role.
-    pub fn sensors_of(&self, role: Role) -> impl Iterator<Item = &SensorSpec> {
-        self.sensors.iter().filter(move |s| s.role == role)
+        Ok(())
     }
 }
 
