@@ -895,14 +895,76 @@ fn decode_array(p: &PendingArray, header64: bool, file: &str) -> Result<RawArray
     })
 }
 
-/// Parses a single-piece hexahedral `.vtu`.
-fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
-    let lines = Lines::new(text);
-    let perr = |line: usize, message: String| MeshError::Parse {
+/// A VTU file's XML, read: its one Piece's counts and line, and each
+/// data array under the element that holds it (`Points`, `Cells`,
+/// `PointData`, `CellData`).
+struct Document {
+    n_points: usize,
+    n_cells: usize,
+    piece_line: usize,
+    arrays: Vec<(String, RawArray)>,
+}
+
+/// The error at `line` of `file`.
+fn parse_err(file: &str, line: usize, message: String) -> MeshError {
+    MeshError::Parse {
         file: file.to_string(),
         line,
         message,
+    }
+}
+
+/// The `VTKFile` element's attributes, checked: an uncompressed
+/// little-endian UnstructuredGrid. Whether its binary blocks have 64-bit
+/// headers.
+fn vtkfile_header64(a: &[(String, String)], file: &str, line: usize) -> Result<bool, MeshError> {
+    let perr = |line: usize, message: String| parse_err(file, line, message);
+    let ty = get(a, "type").unwrap_or("");
+    if ty != "UnstructuredGrid" {
+        return Err(perr(
+            line,
+            format!("VTKFile type is '{ty}', expected UnstructuredGrid"),
+        ));
+    }
+    if let Some(c) = get(a, "compressor") {
+        if !c.is_empty() {
+            return Err(perr(
+                line,
+                format!("compressed data ({c}) is not supported; write uncompressed"),
+            ));
+        }
+    }
+    if get(a, "byte_order").is_some_and(|b| b != "LittleEndian") {
+        return Err(perr(line, "only LittleEndian data is supported".into()));
+    }
+    match get(a, "header_type").unwrap_or("UInt32") {
+        "UInt32" => Ok(false),
+        "UInt64" => Ok(true),
+        other => Err(perr(line, format!("unknown header_type '{other}'"))),
+    }
+}
+
+/// The `Piece` element's counts: (points, cells).
+fn piece_counts(
+    a: &[(String, String)],
+    file: &str,
+    line: usize,
+) -> Result<(usize, usize), MeshError> {
+    let perr = |line: usize, message: String| parse_err(file, line, message);
+    let num = |k: &str| -> Result<usize, MeshError> {
+        let v = get(a, k).ok_or_else(|| perr(line, format!("Piece has no {k}")))?;
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| perr(line, format!("Piece {k}='{v}' is not a count")))
     };
+    Ok((num("NumberOfPoints")?, num("NumberOfCells")?))
+}
+
+/// Reads the XML of a VTU file: the header, the one Piece, and each
+/// inline DataArray decoded.
+fn read_document(text: &str, file: &str) -> Result<Document, MeshError> {
+    let lines = Lines::new(text);
+    let perr = |line: usize, message: String| parse_err(file, line, message);
     let mut reader = quick_xml::Reader::from_str(text);
     let mut stack: Vec<String> = Vec::new();
     let mut header64 = false;
@@ -934,31 +996,7 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
             match name.as_str() {
                 "VTKFile" => {
                     seen_vtkfile = true;
-                    let ty = get(&a, "type").unwrap_or("");
-                    if ty != "UnstructuredGrid" {
-                        return Err(perr(
-                            line,
-                            format!("VTKFile type is '{ty}', expected UnstructuredGrid"),
-                        ));
-                    }
-                    if let Some(c) = get(&a, "compressor") {
-                        if !c.is_empty() {
-                            return Err(perr(
-                                line,
-                                format!(
-                                    "compressed data ({c}) is not supported; write uncompressed"
-                                ),
-                            ));
-                        }
-                    }
-                    if get(&a, "byte_order").is_some_and(|b| b != "LittleEndian") {
-                        return Err(perr(line, "only LittleEndian data is supported".into()));
-                    }
-                    header64 = match get(&a, "header_type").unwrap_or("UInt32") {
-                        "UInt32" => false,
-                        "UInt64" => true,
-                        other => return Err(perr(line, format!("unknown header_type '{other}'"))),
-                    };
+                    header64 = vtkfile_header64(&a, file, line)?;
                 }
                 "Piece" => {
                     pieces += 1;
@@ -966,15 +1004,9 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
                     if pieces > 1 {
                         return Err(perr(line, "more than one Piece: not supported".into()));
                     }
-                    let num = |k: &str| -> Result<usize, MeshError> {
-                        let v =
-                            get(&a, k).ok_or_else(|| perr(line, format!("Piece has no {k}")))?;
-                        v.trim()
-                            .parse::<usize>()
-                            .map_err(|_| perr(line, format!("Piece {k}='{v}' is not a count")))
-                    };
-                    n_points = Some(num("NumberOfPoints")?);
-                    n_cells = Some(num("NumberOfCells")?);
+                    let (points, cells) = piece_counts(&a, file, line)?;
+                    n_points = Some(points);
+                    n_cells = Some(cells);
                 }
                 "AppendedData" => {
                     return Err(perr(
@@ -1034,15 +1066,53 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
     if !seen_vtkfile {
         return Err(perr(1, "not a VTK XML file (no VTKFile element)".into()));
     }
-    let (np, nc) = match (n_points, n_cells) {
-        (Some(p), Some(c)) => (p, c),
-        _ => return Err(perr(1, "no Piece element".into())),
-    };
+    match (n_points, n_cells) {
+        (Some(n_points), Some(n_cells)) => Ok(Document {
+            n_points,
+            n_cells,
+            piece_line,
+            arrays,
+        }),
+        _ => Err(perr(1, "no Piece element".into())),
+    }
+}
 
+/// The `Cells` element's arrays, as found.
+#[derive(Default)]
+struct CellArrays {
+    connectivity: Option<RawArray>,
+    offsets: Option<RawArray>,
+    types: Option<RawArray>,
+}
+
+/// Parses a single-piece hexahedral `.vtu`: its points, hexahedra and
+/// data arrays.
+fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
+    let doc = read_document(text, file)?;
+    let (mut grid, cells) = sort_arrays(doc.arrays, doc.n_points, doc.n_cells, file)?;
+    if grid.points.len() != doc.n_points {
+        return Err(parse_err(
+            file,
+            doc.piece_line,
+            format!("no Points array for the {} points", doc.n_points),
+        ));
+    }
+    grid.cells = hexahedra(&cells, doc.n_points, doc.n_cells, doc.piece_line, file)?;
+    Ok(grid)
+}
+
+/// Sorts a document's arrays: the points (3 components each), the point
+/// and cell data (one tuple per point or cell, each name once), and the
+/// cells' arrays by name.
+fn sort_arrays(
+    arrays: Vec<(String, RawArray)>,
+    np: usize,
+    nc: usize,
+    file: &str,
+) -> Result<(Grid, CellArrays), MeshError> {
+    let perr = |line: usize, message: String| parse_err(file, line, message);
     let mut grid = Grid::default();
-    let mut connectivity = None;
-    let mut offsets = None;
-    let mut types = None;
+    let mut cells = CellArrays::default();
     for (parent, arr) in arrays {
         match parent.as_str() {
             "Points" => {
@@ -1061,9 +1131,9 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
                 grid.points = v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
             }
             "Cells" => match arr.name.as_str() {
-                "connectivity" => connectivity = Some(arr),
-                "offsets" => offsets = Some(arr),
-                "types" => types = Some(arr),
+                "connectivity" => cells.connectivity = Some(arr),
+                "offsets" => cells.offsets = Some(arr),
+                "types" => cells.types = Some(arr),
                 _ => {}
             },
             "PointData" | "CellData" => {
@@ -1096,12 +1166,24 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
             _ => {}
         }
     }
-    if grid.points.len() != np {
-        return Err(perr(
-            piece_line,
-            format!("no Points array for the {np} points"),
-        ));
-    }
+    Ok((grid, cells))
+}
+
+/// The `nc` cells of the `Cells` arrays, each a hexahedron (VTK type 12)
+/// of 8 of the `np` points.
+fn hexahedra(
+    cells: &CellArrays,
+    np: usize,
+    nc: usize,
+    piece_line: usize,
+    file: &str,
+) -> Result<Vec<[u32; 8]>, MeshError> {
+    let perr = |line: usize, message: String| parse_err(file, line, message);
+    let CellArrays {
+        connectivity,
+        offsets,
+        types,
+    } = cells;
     let ints = |a: &Option<RawArray>, what: &str| -> Result<Vec<i64>, MeshError> {
         match a {
             None => Err(perr(piece_line, format!("Cells has no '{what}' array"))),
@@ -1115,9 +1197,9 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
             )),
         }
     };
-    let types_v = ints(&types, "types")?;
-    let offsets_v = ints(&offsets, "offsets")?;
-    let conn_v = ints(&connectivity, "connectivity")?;
+    let types_v = ints(types, "types")?;
+    let offsets_v = ints(offsets, "offsets")?;
+    let conn_v = ints(connectivity, "connectivity")?;
     let tline = types.as_ref().map(|a| a.line).unwrap_or(piece_line);
     if types_v.len() != nc || offsets_v.len() != nc {
         return Err(perr(
@@ -1129,6 +1211,7 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
             ),
         ));
     }
+    let mut out = Vec::new();
     let mut prev = 0i64;
     for c in 0..nc {
         if types_v[c] != 12 {
@@ -1158,10 +1241,10 @@ fn parse_grid(text: &str, file: &str) -> Result<Grid, MeshError> {
             }
             cell[a] = n as u32;
         }
-        grid.cells.push(cell);
+        out.push(cell);
         prev = end;
     }
-    Ok(grid)
+    Ok(out)
 }
 
 /// Reads any single-piece hexahedral `.vtu` (ASCII or inline base64 binary)
