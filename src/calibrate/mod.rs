@@ -536,12 +536,67 @@ fn prony_terms(params: &BTreeMap<String, Estimate>) -> usize {
 /// Runs the whole loop on a parsed experiment.
 pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
     let mut story = Vec::new();
+    let spec = declared_spec(exp);
+    let declared = fit_declared(exp, &spec)?;
+    tell_declared_fit(&mut story, exp, &declared);
+    let residual = analyse_fit(exp, &declared);
+    tell_residual(&mut story, &residual);
+
+    let mut candidates = Vec::new();
+    let mut specs: BTreeMap<String, Spec> = BTreeMap::new();
+    for name in &exp.candidates {
+        let (c, s) = try_candidate(exp, &spec, name, &declared);
+        if let Some(s) = s {
+            specs.insert(name.clone(), s);
+        }
+        candidates.push(c);
+    }
+    tell_candidates(&mut story, &candidates);
+    let selected = candidates
+        .iter()
+        .filter(|c| c.demanded)
+        .min_by(|a, b| a.bic.unwrap().total_cmp(&b.bic.unwrap()))
+        .map(|c| c.name.clone());
+    let (final_fit, final_residual) = match &selected {
+        Some(name) => {
+            let c = candidates.iter().find(|c| &c.name == name).unwrap();
+            let f = c.fit.clone().unwrap();
+            let r = analyse_fit(exp, &f);
+            tell_selected(&mut story, name, &declared, &f, &r);
+            (f, r)
+        }
+        None => {
+            tell_none_selected(&mut story, &residual);
+            (declared.clone(), residual.clone())
+        }
+    };
+    let improvement = declared.rmse / final_fit.rmse;
+
+    let final_spec = selected.as_ref().map(|name| &specs[name]);
+    let held = held_out_check(exp, &spec, &declared, final_spec, &final_fit);
+    tell_held_out(&mut story, &held);
+    Ok(Report {
+        experiment: exp.path.display().to_string(),
+        datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
+        declared,
+        residual,
+        candidates,
+        selected,
+        final_fit,
+        final_residual,
+        improvement,
+        held_out: held,
+        story,
+    })
+}
+
+/// The fit of the declared model, which must converge.
+fn fit_declared(exp: &Experiment, spec: &Spec) -> Result<FitSummary, CalibrateError> {
     let fail = |message: String| CalibrateError::Fit {
         model: "declared".into(),
         message,
     };
-    let spec = declared_spec(exp);
-    let (declared, _) = fit_spec(exp, &spec).map_err(fail)?;
+    let (declared, _) = fit_spec(exp, spec).map_err(fail)?;
     if !declared.converged {
         return Err(fail(format!(
             "Levenberg-Marquardt did not converge (RMSE {:.4e} at parameters {}); check the start values and bounds",
@@ -549,6 +604,12 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
             fmt_params(&declared.params)
         )));
     }
+    Ok(declared)
+}
+
+/// The story of the declared fit: its error, its parameters, the bounds
+/// it ended on.
+fn tell_declared_fit(story: &mut Vec<String>, exp: &Experiment, declared: &FitSummary) {
     let n_total: usize = exp.datasets.iter().map(|d| d.data.len()).sum();
     story.push(format!(
         "Fitted the declared {} model ({}) to {} dataset(s), {} samples: RMSE {} (NRMSE {:.2}%).",
@@ -556,7 +617,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         exp.model.fit.join(", "),
         exp.datasets.len(),
         n_total,
-        fmt_rmse(&declared),
+        fmt_rmse(declared),
         100.0 * declared.nrmse
     ));
     story.push(format!("  parameters: {}", fmt_params(&declared.params)));
@@ -566,7 +627,11 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
             declared.at_bounds.join(", ")
         ));
     }
-    let residual = analyse_fit(exp, &declared);
+}
+
+/// The story of the declared fit's residual: noise, or its structure in
+/// each dataset.
+fn tell_residual(story: &mut Vec<String>, residual: &ResidualSummary) {
     if residual.consistent_with_noise {
         story.push("The residual is consistent with noise (runs test, lag-1 autocorrelation, declared noise).".into());
     } else {
@@ -577,90 +642,99 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
             }
         }
     }
+}
 
-    let mut candidates = Vec::new();
-    let mut specs: BTreeMap<String, Spec> = BTreeMap::new();
-    for name in &exp.candidates {
-        let mut c = Candidate {
-            name: name.clone(),
-            tried: false,
-            note: String::new(),
-            params: BTreeMap::new(),
-            rmse: None,
-            nrmse: None,
-            bic: None,
-            aic: None,
-            delta_bic: None,
-            delta_aic: None,
-            demanded: false,
-            explains_residual: None,
-            fit: None,
-        };
-        match candidate_variants(exp, name, &declared) {
-            Err(why) => c.note = why,
-            Ok(variants) => {
-                let mut best: Option<(FitSummary, Spec)> = None;
-                let mut errors: Vec<String> = Vec::new();
-                for added in variants {
-                    let mut s = spec.clone();
-                    s.name = name.clone();
-                    // Start from the declared fit.
-                    for fp in s.free.iter_mut() {
-                        fp.start = declared.params[&fp.name].value;
-                    }
-                    for (p, v) in added {
-                        s.fixed.remove(&p);
-                        s.free.push(free_param(&p, v, exp));
-                    }
-                    match fit_spec(exp, &s) {
-                        Ok((f, _)) => {
-                            if best.as_ref().map(|b| f.bic < b.0.bic).unwrap_or(true) {
-                                best = Some((f, s));
-                            }
-                        }
-                        Err(e) => errors.push(e),
-                    }
-                }
-                match best {
-                    None => {
-                        c.note = format!(
-                            "every refit failed (the forward model failed: {})",
-                            errors.join("; ")
-                        )
-                    }
-                    Some((f, s)) => {
-                        specs.insert(name.clone(), s);
-                        c.tried = true;
-                        c.params = f.params.clone();
-                        c.rmse = Some(f.rmse);
-                        c.nrmse = Some(f.nrmse);
-                        c.bic = Some(f.bic);
-                        c.aic = Some(f.aic);
-                        c.delta_bic = Some(f.bic - declared.bic);
-                        c.delta_aic = Some(f.aic - declared.aic);
-                        c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged;
-                        c.explains_residual = Some(analyse_fit(exp, &f).consistent_with_noise);
-                        if name == "viscoelastic" {
-                            c.note = format!(
-                                "{} Prony term(s) (the count with the lowest BIC)",
-                                prony_terms(&f.params)
-                            );
-                        }
-                        if !f.converged {
-                            c.note = format!("{} the refit did not converge", c.note);
-                        }
-                        c.fit = Some(f);
-                    }
+/// The candidate `name` refitted from the declared fit with each of its
+/// variants of added parameters, the variant of lowest BIC kept; with the
+/// spec of that refit, if one succeeded.
+fn try_candidate(
+    exp: &Experiment,
+    spec: &Spec,
+    name: &str,
+    declared: &FitSummary,
+) -> (Candidate, Option<Spec>) {
+    let mut c = Candidate {
+        name: name.to_string(),
+        tried: false,
+        note: String::new(),
+        params: BTreeMap::new(),
+        rmse: None,
+        nrmse: None,
+        bic: None,
+        aic: None,
+        delta_bic: None,
+        delta_aic: None,
+        demanded: false,
+        explains_residual: None,
+        fit: None,
+    };
+    let variants = match candidate_variants(exp, name, declared) {
+        Err(why) => {
+            c.note = why;
+            return (c, None);
+        }
+        Ok(variants) => variants,
+    };
+    let mut best: Option<(FitSummary, Spec)> = None;
+    let mut errors: Vec<String> = Vec::new();
+    for added in variants {
+        let mut s = spec.clone();
+        s.name = name.to_string();
+        // Start from the declared fit.
+        for fp in s.free.iter_mut() {
+            fp.start = declared.params[&fp.name].value;
+        }
+        for (p, v) in added {
+            s.fixed.remove(&p);
+            s.free.push(free_param(&p, v, exp));
+        }
+        match fit_spec(exp, &s) {
+            Ok((f, _)) => {
+                if best.as_ref().map(|b| f.bic < b.0.bic).unwrap_or(true) {
+                    best = Some((f, s));
                 }
             }
+            Err(e) => errors.push(e),
         }
-        candidates.push(c);
     }
+    let Some((f, s)) = best else {
+        c.note = format!(
+            "every refit failed (the forward model failed: {})",
+            errors.join("; ")
+        );
+        return (c, None);
+    };
+    c.tried = true;
+    c.params = f.params.clone();
+    c.rmse = Some(f.rmse);
+    c.nrmse = Some(f.nrmse);
+    c.bic = Some(f.bic);
+    c.aic = Some(f.aic);
+    c.delta_bic = Some(f.bic - declared.bic);
+    c.delta_aic = Some(f.aic - declared.aic);
+    c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged;
+    c.explains_residual = Some(analyse_fit(exp, &f).consistent_with_noise);
+    if name == "viscoelastic" {
+        c.note = format!(
+            "{} Prony term(s) (the count with the lowest BIC)",
+            prony_terms(&f.params)
+        );
+    }
+    if !f.converged {
+        c.note = format!("{} the refit did not converge", c.note);
+    }
+    c.fit = Some(f);
+    (c, Some(s))
+}
+
+/// The story of the candidates: each one's error and BIC against the
+/// declared model, or why it was not tried.
+fn tell_candidates(story: &mut Vec<String>, candidates: &[Candidate]) {
     story.push(
         "Candidate effects, each refitted with its added parameters (dBIC < -10 to be kept):"
             .into(),
     );
-    for c in &candidates {
+    for c in candidates {
         if c.tried {
             story.push(format!(
                 "  {:<13} RMSE {:.4e}  dBIC {:+.1}  dAIC {:+.1}  {}{}{}",
@@ -688,67 +762,79 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
             story.push(format!("  {:<13} not tried: {}", c.name, c.note));
         }
     }
-    let selected = candidates
-        .iter()
-        .filter(|c| c.demanded)
-        .min_by(|a, b| a.bic.unwrap().total_cmp(&b.bic.unwrap()))
-        .map(|c| c.name.clone());
-    let (final_fit, final_residual) = match &selected {
-        Some(name) => {
-            let c = candidates.iter().find(|c| &c.name == name).unwrap();
-            let f = c.fit.clone().unwrap();
-            let r = analyse_fit(exp, &f);
-            story.push(format!(
-                "Selected {name}: RMSE {} -> {} ({:.2}x lower), parameters {}.",
-                fmt_rmse(&declared),
-                fmt_rmse(&f),
-                declared.rmse / f.rmse,
-                fmt_params(&f.params)
-            ));
-            if r.consistent_with_noise {
-                story.push("With it the residual is consistent with noise.".into());
-            } else {
-                story.push(format!(
-                    "{name} is demanded by the data but does not explain the whole residual: it is still structured ({}). The model still lacks something none of the candidates supplies.",
-                    r.structure.iter().flat_map(|a| a.findings.iter().map(move |f| format!("{}: {f}", a.dataset))).collect::<Vec<_>>().join("; ")
-                ));
-            }
-            (f, r)
-        }
-        None => {
-            if residual.consistent_with_noise {
-                story.push("No candidate is demanded, and none is needed: the declared model explains the data to within the noise.".into());
-            } else {
-                story.push("No candidate explains the residual: none lowers the BIC enough to be kept. The declared model is kept, and the residual above stays unexplained.".into());
-            }
-            (declared.clone(), residual.clone())
-        }
-    };
-    let improvement = declared.rmse / final_fit.rmse;
+}
 
-    let held = {
-        let before = held_out(exp, &spec, &declared);
-        let after = match &selected {
-            Some(name) => held_out(exp, &specs[name], &final_fit),
-            None => before.clone(),
-        };
-        let note = [("declared", &before), ("final", &after)]
-            .iter()
-            .filter_map(|(w, r)| r.as_ref().err().map(|e| format!("{w}: {e}")))
-            .collect::<Vec<_>>()
-            .join("; ");
-        let (before, after) = (before.ok(), after.ok());
-        let ratio = match (&before, &after) {
-            (Some(b), Some(a)) if a.rmse > 0.0 => Some(b.rmse / a.rmse),
-            _ => None,
-        };
-        HeldOutCheck {
-            declared: before,
-            final_fit: after,
-            improvement: ratio,
-            note,
-        }
+/// The story of the selected candidate `name`, fitted as `f` with the
+/// residual `r`: how much lower its error is, and whether it explains the
+/// residual.
+fn tell_selected(
+    story: &mut Vec<String>,
+    name: &str,
+    declared: &FitSummary,
+    f: &FitSummary,
+    r: &ResidualSummary,
+) {
+    story.push(format!(
+        "Selected {name}: RMSE {} -> {} ({:.2}x lower), parameters {}.",
+        fmt_rmse(declared),
+        fmt_rmse(f),
+        declared.rmse / f.rmse,
+        fmt_params(&f.params)
+    ));
+    if r.consistent_with_noise {
+        story.push("With it the residual is consistent with noise.".into());
+    } else {
+        story.push(format!(
+            "{name} is demanded by the data but does not explain the whole residual: it is still structured ({}). The model still lacks something none of the candidates supplies.",
+            r.structure.iter().flat_map(|a| a.findings.iter().map(move |f| format!("{}: {f}", a.dataset))).collect::<Vec<_>>().join("; ")
+        ));
+    }
+}
+
+/// The story when no candidate is selected: whether the declared model
+/// needs none.
+fn tell_none_selected(story: &mut Vec<String>, residual: &ResidualSummary) {
+    if residual.consistent_with_noise {
+        story.push("No candidate is demanded, and none is needed: the declared model explains the data to within the noise.".into());
+    } else {
+        story.push("No candidate explains the residual: none lowers the BIC enough to be kept. The declared model is kept, and the residual above stays unexplained.".into());
+    }
+}
+
+/// The held-out check of the declared fit and of the final one (the
+/// selected candidate's spec, or the declared model again without one).
+fn held_out_check(
+    exp: &Experiment,
+    spec: &Spec,
+    declared: &FitSummary,
+    final_spec: Option<&Spec>,
+    final_fit: &FitSummary,
+) -> HeldOutCheck {
+    let before = held_out(exp, spec, declared);
+    let after = match final_spec {
+        Some(s) => held_out(exp, s, final_fit),
+        None => before.clone(),
     };
+    let note = [("declared", &before), ("final", &after)]
+        .iter()
+        .filter_map(|(w, r)| r.as_ref().err().map(|e| format!("{w}: {e}")))
+        .collect::<Vec<_>>()
+        .join("; ");
+    let (before, after) = (before.ok(), after.ok());
+    let ratio = match (&before, &after) {
+        (Some(b), Some(a)) if a.rmse > 0.0 => Some(b.rmse / a.rmse),
+        _ => None,
+    };
+    HeldOutCheck {
+        declared: before,
+        final_fit: after,
+        improvement: ratio,
+        note,
+    }
+}
+
+/// The story of the held-out check: both errors, or why it was not made.
+fn tell_held_out(story: &mut Vec<String>, held: &HeldOutCheck) {
     match (&held.declared, &held.final_fit) {
         (Some(b), Some(a)) => story.push(format!(
             "Held-out check ({HELD_OUT_FOLDS} contiguous blocks of every dataset left out in turn, refitted without them, predicted): RMSE {:.4e} declared, {:.4e} final ({:.2}x).",
@@ -758,19 +844,6 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         )),
         _ => story.push(format!("Held-out check not made: {}", held.note)),
     }
-    Ok(Report {
-        experiment: exp.path.display().to_string(),
-        datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
-        declared,
-        residual,
-        candidates,
-        selected,
-        final_fit,
-        final_residual,
-        improvement,
-        held_out: held,
-        story,
-    })
 }
 
 /// Parameters as "name = value +/- se unit".
