@@ -572,6 +572,56 @@ fn write_rows(dir: &Path, stem: &str, rows: &[Row]) -> Result<(), SweepError> {
     Ok(())
 }
 
+/// The rows already written to `jsonl_path`, one per pattern (refused
+/// without `resume`).
+fn rows_done(jsonl_path: &Path, resume: bool) -> Result<Vec<Row>, SweepError> {
+    let mut done = read_rows(jsonl_path)?;
+    if !done.is_empty() && !resume {
+        return Err(SweepError::Invalid(format!(
+            "{} already holds {} rows: pass --resume to carry on, or remove it",
+            jsonl_path.display(),
+            done.len()
+        )));
+    }
+    done.sort_by_key(|r| r.pattern);
+    done.dedup_by_key(|r| r.pattern);
+    Ok(done)
+}
+
+/// Writes the CSV of the rows `done` under the header of the columns the
+/// appended rows use.
+fn write_csv(
+    csv_path: &Path,
+    done: &[Row],
+    acts: &[String],
+    muscles: &[String],
+) -> Result<(), SweepError> {
+    // The header of the CSV must list the columns used below.
+    let header = csv_header(acts, muscles) + "\n";
+    let mut csv = String::new();
+    csv.push_str(&header);
+    for r in done {
+        csv.push_str(&csv_line(r, acts, muscles));
+        csv.push('\n');
+    }
+    std::fs::write(csv_path, csv).map_err(io(csv_path))
+}
+
+/// The bar of the patterns to run, drawn only with `show`.
+fn progress_bar(patterns: usize, show: bool) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(patterns as u64);
+    if !show {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} patterns ({per_sec}, eta {eta})",
+        )
+        .unwrap(),
+    );
+    bar
+}
+
 fn columns(rows: &[Row]) -> (Vec<String>, Vec<String>) {
     let mut acts = BTreeSet::new();
     let mut muscles = BTreeSet::new();
@@ -822,16 +872,7 @@ impl Sweep {
         );
         let jsonl_path = dir.join(format!("{stem}.jsonl"));
         let csv_path = dir.join(format!("{stem}.csv"));
-        let mut done = read_rows(&jsonl_path)?;
-        if !done.is_empty() && !options.resume {
-            return Err(SweepError::Invalid(format!(
-                "{} already holds {} rows: pass --resume to carry on, or remove it",
-                jsonl_path.display(),
-                done.len()
-            )));
-        }
-        done.sort_by_key(|r| r.pattern);
-        done.dedup_by_key(|r| r.pattern);
+        let done = rows_done(&jsonl_path, options.resume)?;
         let done_ids: BTreeSet<usize> = done.iter().map(|r| r.pattern).collect();
         let in_shard: Vec<&PatternLevels> = self
             .patterns
@@ -843,74 +884,17 @@ impl Sweep {
             .copied()
             .filter(|p| !done_ids.contains(&p.id))
             .collect();
-        // The columns: every muscle of the sweep and of the mesh.
-        let mut acts = BTreeSet::new();
-        for p in &self.patterns {
-            acts.extend(p.levels.iter().map(|(m, _)| m.clone()));
-        }
-        let mut rows_for_columns = done.clone();
-        rows_for_columns.push(Row {
-            pattern: 0,
-            activations: acts.iter().map(|m| (m.clone(), 0.0)).collect(),
-            status: String::new(),
-            tip_mm: [0.0; 3],
-            blade_mm: [0.0; 3],
-            dorsum_mm: [0.0; 3],
-            root_mm: [0.0; 3],
-            outline_mm: BTreeMap::new(),
-            max_displacement_mm: 0.0,
-            muscles: self
-                .model
-                .muscle_sets
-                .iter()
-                .map(|(n, _)| {
-                    (
-                        n.to_string(),
-                        MuscleSummary {
-                            max_von_mises_strain: 0.0,
-                            max_von_mises_stress_pa: 0.0,
-                        },
-                    )
-                })
-                .collect(),
-            volume_change: 0.0,
-            hourglass_share: None,
-            simulated_s: 0.0,
-            backend: String::new(),
-        });
-        let (acts, muscles) = columns(&rows_for_columns);
+        let (acts, muscles) = self.columns_with(&done);
         // Rewrite what is kept (drops a torn last line), then append.
         write_rows(&dir, &stem, &done)?;
+        write_csv(&csv_path, &done, &acts, &muscles)?;
+        self.write_manifest(&dir, options, in_shard.len())?;
         let open = |p: &Path| {
             std::fs::OpenOptions::new()
                 .append(true)
                 .open(p)
                 .map_err(io(p))
         };
-        {
-            // The header of the CSV must list the columns used below.
-            let header = csv_header(&acts, &muscles) + "\n";
-            let mut csv = String::new();
-            csv.push_str(&header);
-            for r in &done {
-                csv.push_str(&csv_line(r, &acts, &muscles));
-                csv.push('\n');
-            }
-            std::fs::write(&csv_path, csv).map_err(io(&csv_path))?;
-        }
-        let manifest = serde_json::json!({
-            "sweep": self.name,
-            "total_patterns": self.patterns.len(),
-            "shard": options.shard.map(|s| format!("{}/{}", s.k, s.n)),
-            "patterns_in_shard": in_shard.len(),
-            "duration_s": self.duration_s(),
-        });
-        let mpath = dir.join(format!(
-            "manifest{}.json",
-            options.shard.map(|s| s.suffix()).unwrap_or_default()
-        ));
-        std::fs::write(&mpath, serde_json::to_string_pretty(&manifest).unwrap())
-            .map_err(io(&mpath))?;
         let writer = std::sync::Mutex::new(RowWriter {
             jsonl: open(&jsonl_path)?,
             csv: open(&csv_path)?,
@@ -918,16 +902,7 @@ impl Sweep {
             muscles,
             path: jsonl_path.clone(),
         });
-        let bar = indicatif::ProgressBar::new(todo.len() as u64);
-        if !options.progress {
-            bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-        }
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {pos}/{len} patterns ({per_sec}, eta {eta})",
-            )
-            .unwrap(),
-        );
+        let bar = progress_bar(todo.len(), options.progress);
         let duration = self.duration_s();
         let start = std::time::Instant::now();
         let failed = std::sync::atomic::AtomicUsize::new(0);
@@ -997,6 +972,68 @@ impl Sweep {
             rows_jsonl: jsonl_path,
             rows_csv: csv_path,
         })
+    }
+
+    /// The columns of the rows (activations, muscles): those of the rows
+    /// `done` and every muscle of the sweep and of the mesh.
+    fn columns_with(&self, done: &[Row]) -> (Vec<String>, Vec<String>) {
+        let mut acts = BTreeSet::new();
+        for p in &self.patterns {
+            acts.extend(p.levels.iter().map(|(m, _)| m.clone()));
+        }
+        let mut rows_for_columns = done.to_vec();
+        rows_for_columns.push(Row {
+            pattern: 0,
+            activations: acts.iter().map(|m| (m.clone(), 0.0)).collect(),
+            status: String::new(),
+            tip_mm: [0.0; 3],
+            blade_mm: [0.0; 3],
+            dorsum_mm: [0.0; 3],
+            root_mm: [0.0; 3],
+            outline_mm: BTreeMap::new(),
+            max_displacement_mm: 0.0,
+            muscles: self
+                .model
+                .muscle_sets
+                .iter()
+                .map(|(n, _)| {
+                    (
+                        n.to_string(),
+                        MuscleSummary {
+                            max_von_mises_strain: 0.0,
+                            max_von_mises_stress_pa: 0.0,
+                        },
+                    )
+                })
+                .collect(),
+            volume_change: 0.0,
+            hourglass_share: None,
+            simulated_s: 0.0,
+            backend: String::new(),
+        });
+        columns(&rows_for_columns)
+    }
+
+    /// The shard's `manifest*.json`: the sweep, its pattern counts and its
+    /// simulated time.
+    fn write_manifest(
+        &self,
+        dir: &Path,
+        options: &RunOptions,
+        patterns_in_shard: usize,
+    ) -> Result<(), SweepError> {
+        let manifest = serde_json::json!({
+            "sweep": self.name,
+            "total_patterns": self.patterns.len(),
+            "shard": options.shard.map(|s| format!("{}/{}", s.k, s.n)),
+            "patterns_in_shard": patterns_in_shard,
+            "duration_s": self.duration_s(),
+        });
+        let mpath = dir.join(format!(
+            "manifest{}.json",
+            options.shard.map(|s| s.suffix()).unwrap_or_default()
+        ));
+        std::fs::write(&mpath, serde_json::to_string_pretty(&manifest).unwrap()).map_err(io(&mpath))
     }
 
     fn write_vtu(
