@@ -56,28 +56,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let clock = std::time::Instant::now();
-    let mut scenario = match &args.scenario {
-        Some(path) => {
-            anyhow::ensure!(
-                !args.dynamics,
-                "--dynamics is for the quick form: put an [activation_dynamics] table in {}",
-                path.display()
-            );
-            Scenario::from_file(path)?
-        }
-        None => {
-            let mut s =
-                Scenario::single_muscle(&args.mesh, &args.muscle, args.activation, args.duration)?;
-            if args.dynamics {
-                s = s.with_activation_dynamics(Default::default())?;
-            }
-            s.output.dir = output::default_dir(&s.name);
-            s
-        }
-    };
-    if let Some(out) = &args.out {
-        scenario.output.dir = out.clone();
-    }
+    let mut scenario = scenario_of(&args)?;
     // The renderer's device first, so that a missing adapter fails before
     // the run rather than after it.
     let gpu = match &args.png {
@@ -88,21 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(gpu) => Some(glossa::render::Renderer::new(gpu, 4)?),
         None => None,
     };
-    if let Some(dt) = args.frame_interval {
-        anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
-        if scenario.output.frames {
-            glossa::scenario::check_frame_count(scenario.duration_s, dt)
-                .map_err(|m| anyhow::anyhow!("--frame-interval {dt}: {m}"))?;
-        }
-        scenario.output.frame_interval_s = dt;
-    }
-    if let Some(t) = args.threads {
-        anyhow::ensure!(t >= 1, "--threads must be >= 1");
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build_global()
-            .context("setting the thread count")?;
-    }
+    apply_run_flags(&args, &mut scenario)?;
     eprintln!(
         "glossa: scenario and mesh ready in {:.2} s",
         clock.elapsed().as_secs_f64()
@@ -125,17 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         describe(&backend),
         scenario.output.dir.display()
     );
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(1_000_000)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {percent:>3}% t = {msg} [{elapsed_precise} < {eta_precise}]",
-        )
-        .expect("a valid template"),
-    );
+    let bar = progress_bar(args.quiet);
     let mut on_progress = |p: Progress| {
         bar.set_position((1e6 * p.time_s / p.duration_s) as u64);
         bar.set_message(format!(
@@ -153,7 +108,86 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             scenario.output.dir.display()
         )
     })?;
-    let ts = summary.time_step;
+    print_summary(&summary, &scenario);
+    if let (Some(dir), Some(renderer)) = (&args.png, &renderer) {
+        render_pictures(renderer, &scenario, dir)?;
+    }
+    Ok(())
+}
+
+/// The scenario to run: the file's, or the quick form's one muscle (with
+/// first-order activation dynamics under `--dynamics`), written to `--out`
+/// where given.
+fn scenario_of(args: &Args) -> anyhow::Result<Scenario> {
+    let mut scenario = match &args.scenario {
+        Some(path) => {
+            anyhow::ensure!(
+                !args.dynamics,
+                "--dynamics is for the quick form: put an [activation_dynamics] table in {}",
+                path.display()
+            );
+            Scenario::from_file(path)?
+        }
+        None => {
+            let mut s =
+                Scenario::single_muscle(&args.mesh, &args.muscle, args.activation, args.duration)?;
+            if args.dynamics {
+                s = s.with_activation_dynamics(Default::default())?;
+            }
+            s.output.dir = output::default_dir(&s.name);
+            s
+        }
+    };
+    if let Some(out) = &args.out {
+        scenario.output.dir = out.clone();
+    }
+    Ok(scenario)
+}
+
+/// `--frame-interval` (s, checked against the frame count) into the
+/// scenario, and `--threads` into the thread pool.
+fn apply_run_flags(args: &Args, scenario: &mut Scenario) -> anyhow::Result<()> {
+    if let Some(dt) = args.frame_interval {
+        anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
+        if scenario.output.frames {
+            glossa::scenario::check_frame_count(scenario.duration_s, dt)
+                .map_err(|m| anyhow::anyhow!("--frame-interval {dt}: {m}"))?;
+        }
+        scenario.output.frame_interval_s = dt;
+    }
+    if let Some(t) = args.threads {
+        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("setting the thread count")?;
+    }
+    Ok(())
+}
+
+/// The bar of the simulated time, in millionths of the run (hidden with
+/// `--quiet`).
+fn progress_bar(quiet: bool) -> ProgressBar {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1_000_000)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% t = {msg} [{elapsed_precise} < {eta_precise}]",
+        )
+        .expect("a valid template"),
+    );
+    bar
+}
+
+/// Prints what the run did: its steps and time step, the largest
+/// displacement (mm) and the volume change, the hourglass energy's share,
+/// the mid-sagittal outline's heights, each active muscle's largest strain
+/// and stress, and where the outputs are.
+fn print_summary(summary: &output::Summary, scenario: &Scenario) {
+    let ts = &summary.time_step;
     println!(
         "done: {} steps in {:.2} s wall ({:.0} steps/s, {:.3e} element updates/s), dt {:.3e} s at the start (set by element {}), min {:.3e} s{}",
         summary.steps,
@@ -217,21 +251,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scenario.output.dir.display(),
         scenario.output.dir.display()
     );
-    if let (Some(dir), Some(renderer)) = (&args.png, &renderer) {
-        let entries = glossa::mesh::vtu::read_pvd(&scenario.output.dir.join("result.pvd"))?;
-        let out = glossa::render::anim::AnimationOutput {
-            frames_dir: Some(dir.clone()),
-            gif: None,
-            gif_delay_ms: 0,
-        };
-        let written = glossa::render::anim::render_series(
-            renderer,
-            &entries,
-            &scenario.config.obstacles,
-            &glossa::render::RenderOptions::default(),
-            &out,
-        )?;
-        println!("pictures: {} frames in {}", written.len(), dir.display());
-    }
+}
+
+/// Renders every frame of the run's `result.pvd` to `dir` (`--png`).
+fn render_pictures(
+    renderer: &glossa::render::Renderer,
+    scenario: &Scenario,
+    dir: &std::path::Path,
+) -> anyhow::Result<()> {
+    let entries = glossa::mesh::vtu::read_pvd(&scenario.output.dir.join("result.pvd"))?;
+    let out = glossa::render::anim::AnimationOutput {
+        frames_dir: Some(dir.to_path_buf()),
+        gif: None,
+        gif_delay_ms: 0,
+    };
+    let written = glossa::render::anim::render_series(
+        renderer,
+        &entries,
+        &scenario.config.obstacles,
+        &glossa::render::RenderOptions::default(),
+        &out,
+    )?;
+    println!("pictures: {} frames in {}", written.len(), dir.display());
     Ok(())
 }
