@@ -81,27 +81,105 @@ pub fn levenberg_marquardt(
     max_iterations: usize,
 ) -> Result<FitResult, String> {
     let k = params.len();
-    let to_p = |x: &DVector<f64>| -> Vec<f64> { (0..k).map(|i| params[i].to_p(x[i])).collect() };
-    let mut x = DVector::from_iterator(k, params.iter().map(|p| p.to_x(p.start.clamp(p.lo, p.hi))));
-    let eval = |x: &DVector<f64>| -> Result<(Vec<f64>, f64), String> {
-        let r = residual(&to_p(x))?;
+    let problem = Problem {
+        params,
+        residual,
+        rel_step,
+    };
+    let x = DVector::from_iterator(k, params.iter().map(|p| p.to_x(p.start.clamp(p.lo, p.hi))));
+    let (r, cost) = problem
+        .eval(&x)
+        .map_err(|e| format!("the model fails at the start values: {e}"))?;
+    let n = r.len();
+    if n <= k {
+        return Err(format!("{n} samples cannot determine {k} parameters"));
+    }
+    let mut at = Iterate { x, r, cost };
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    let mut last_rel = 1.0;
+    let mut iterations = 0;
+    let mut j = problem.jacobian(&at.x, &at.r, n)?;
+    for it in 0..max_iterations {
+        iterations = it + 1;
+        let (jtj, g) = problem.projected_normal_equations(&at, &j);
+        if g.norm() == 0.0 {
+            converged = true;
+            break;
+        }
+        let (improved, step_converged) =
+            problem.damped_descent(&mut at, &jtj, &g, &mut lambda, &mut last_rel);
+        converged = step_converged;
+        if !improved {
+            // No descent at any damping: a (local) minimum, or a model that
+            // cannot be moved.
+            converged = g.norm() < 1e-6 * (1.0 + at.cost) || lambda > 1e6;
+            break;
+        }
+        if converged {
+            break;
+        }
+        j = problem.jacobian(&at.x, &at.r, n)?;
+    }
+    // Out of iterations while still creeping: converged in cost.
+    if !converged && last_rel < 1e-7 {
+        converged = true;
+    }
+    let Iterate { x, r, cost } = at;
+    let p = problem.to_p(&x);
+    let j = problem.jacobian(&x, &r, n)?;
+    Ok(FitResult {
+        std_errors: standard_errors(params, &p, &j, cost / (n - k) as f64),
+        at_bounds: at_bounds(params, &p),
+        params: p,
+        residuals: r,
+        cost,
+        iterations,
+        converged,
+    })
+}
+
+/// A fit's current point: the internal coordinates x, the residual there
+/// and its cost |r|^2.
+struct Iterate {
+    x: DVector<f64>,
+    r: Vec<f64>,
+    cost: f64,
+}
+
+/// The least squares of a fit, in the parameters' internal coordinates x.
+struct Problem<'a, 'r> {
+    params: &'a [FreeParam],
+    residual: &'a Residual<'r>,
+    rel_step: f64,
+}
+
+impl Problem<'_, '_> {
+    /// The parameters at x.
+    fn to_p(&self, x: &DVector<f64>) -> Vec<f64> {
+        (0..self.params.len())
+            .map(|i| self.params[i].to_p(x[i]))
+            .collect()
+    }
+
+    /// The residual at x and its cost |r|^2 (refused when not finite).
+    fn eval(&self, x: &DVector<f64>) -> Result<(Vec<f64>, f64), String> {
+        let r = (self.residual)(&self.to_p(x))?;
         let c: f64 = r.iter().map(|v| v * v).sum();
         if !c.is_finite() {
             return Err("the residual is not finite".into());
         }
         Ok((r, c))
-    };
-    let (mut r, mut cost) =
-        eval(&x).map_err(|e| format!("the model fails at the start values: {e}"))?;
-    let n = r.len();
-    if n <= k {
-        return Err(format!("{n} samples cannot determine {k} parameters"));
     }
-    let jacobian = |x: &DVector<f64>, r: &[f64]| -> Result<DMatrix<f64>, String> {
+
+    /// The Jacobian dr/dx (n residuals) at x, whose residual is r, by
+    /// one-sided differences of step `rel_step` |x| (at least `rel_step`).
+    fn jacobian(&self, x: &DVector<f64>, r: &[f64], n: usize) -> Result<DMatrix<f64>, String> {
+        let k = self.params.len();
         let mut j = DMatrix::zeros(n, k);
         for c in 0..k {
-            let (lo, hi) = params[c].x_bounds();
-            let h = rel_step * x[c].abs().max(1.0);
+            let (lo, hi) = self.params[c].x_bounds();
+            let h = self.rel_step * x[c].abs().max(1.0);
             let mut xp = x.clone();
             // Step inward at an upper bound.
             let sign = if x[c] + h > hi && x[c] - h >= lo {
@@ -113,11 +191,11 @@ pub fn levenberg_marquardt(
             // A step the model refuses (a joint constraint the box bounds do
             // not know, e.g. the material's kappa >= C10, with the fit on its
             // edge) is taken to the other side instead.
-            let (rp, sign) = match residual(&to_p(&xp)) {
+            let (rp, sign) = match (self.residual)(&self.to_p(&xp)) {
                 Ok(rp) => (rp, sign),
                 Err(first) => {
                     xp[c] = x[c] - sign * h;
-                    match residual(&to_p(&xp)) {
+                    match (self.residual)(&self.to_p(&xp)) {
                         Ok(rp) => (rp, -sign),
                         Err(_) => return Err(first),
                     }
@@ -128,23 +206,27 @@ pub fn levenberg_marquardt(
             }
         }
         Ok(j)
-    };
-    let mut lambda = 1e-3;
-    let mut converged = false;
-    let mut last_rel = 1.0;
-    let mut iterations = 0;
-    let mut j = jacobian(&x, &r)?;
-    for it in 0..max_iterations {
-        iterations = it + 1;
+    }
+
+    /// The Gauss-Newton normal equations J^T J and gradient J^T r at `at`,
+    /// projected: a parameter on a bound whose gradient pushes it outward
+    /// does not move this iteration (its row and column are those of the
+    /// identity, its gradient 0).
+    fn projected_normal_equations(
+        &self,
+        at: &Iterate,
+        j: &DMatrix<f64>,
+    ) -> (DMatrix<f64>, DVector<f64>) {
+        let k = self.params.len();
+        let x = &at.x;
         let jt = j.transpose();
-        let jtj = &jt * &j;
-        let g = &jt * DVector::from_vec(r.clone());
-        let mut improved = false;
+        let jtj = &jt * j;
+        let g = &jt * DVector::from_vec(at.r.clone());
         // Active set: a parameter on a bound whose gradient pushes it
         // outward does not move this iteration (projected step).
         let active: Vec<bool> = (0..k)
             .map(|d| {
-                let (lo, hi) = params[d].x_bounds();
+                let (lo, hi) = self.params[d].x_bounds();
                 let tol = 1e-12 * (1.0 + x[d].abs());
                 (x[d] <= lo + tol && g[d] > 0.0) || (x[d] >= hi - tol && g[d] < 0.0)
             })
@@ -161,65 +243,65 @@ pub fn levenberg_marquardt(
                 jtj[(d, d)] = 1.0;
             }
         }
-        if g.norm() == 0.0 {
-            converged = true;
-            break;
-        }
+        (jtj, g)
+    }
+
+    /// Up to 12 steps of Marquardt's damping lambda diag(J^T J), projected
+    /// onto the bounds, until one lowers the cost: that step moves `at`
+    /// and lowers lambda, each refused one raises it. Whether a step was
+    /// taken, and whether it converged (a relative decrease of the cost or
+    /// a move below 1e-10).
+    fn damped_descent(
+        &self,
+        at: &mut Iterate,
+        jtj: &DMatrix<f64>,
+        g: &DVector<f64>,
+        lambda: &mut f64,
+        last_rel: &mut f64,
+    ) -> (bool, bool) {
+        let k = self.params.len();
         for _ in 0..12 {
             let mut a = jtj.clone();
             for d in 0..k {
-                a[(d, d)] += lambda * jtj[(d, d)].max(1e-12 * (1.0 + jtj.diagonal().max()));
+                a[(d, d)] += *lambda * jtj[(d, d)].max(1e-12 * (1.0 + jtj.diagonal().max()));
             }
             let step = match a.clone().cholesky() {
-                Some(ch) => ch.solve(&(-&g)),
+                Some(ch) => ch.solve(&(-g)),
                 None => {
-                    lambda *= 10.0;
+                    *lambda *= 10.0;
                     continue;
                 }
             };
-            let mut xn = &x + &step;
+            let mut xn = &at.x + &step;
             for d in 0..k {
-                let (lo, hi) = params[d].x_bounds();
+                let (lo, hi) = self.params[d].x_bounds();
                 xn[d] = xn[d].clamp(lo, hi);
             }
-            match eval(&xn) {
-                Ok((rn, cn)) if cn < cost => {
-                    let rel = (cost - cn) / cost.max(1e-300);
-                    let moved = (&xn - &x).norm();
-                    x = xn;
-                    r = rn;
-                    cost = cn;
-                    lambda = (lambda * 0.3).max(1e-12);
-                    improved = true;
-                    last_rel = rel;
-                    if rel < 1e-10 || moved < 1e-10 * (1.0 + x.norm()) {
-                        converged = true;
-                    }
-                    break;
+            match self.eval(&xn) {
+                Ok((rn, cn)) if cn < at.cost => {
+                    let rel = (at.cost - cn) / at.cost.max(1e-300);
+                    let moved = (&xn - &at.x).norm();
+                    at.x = xn;
+                    at.r = rn;
+                    at.cost = cn;
+                    *lambda = (*lambda * 0.3).max(1e-12);
+                    *last_rel = rel;
+                    let converged = rel < 1e-10 || moved < 1e-10 * (1.0 + at.x.norm());
+                    return (true, converged);
                 }
-                _ => lambda *= 8.0,
+                _ => *lambda *= 8.0,
             }
         }
-        if !improved {
-            // No descent at any damping: a (local) minimum, or a model that
-            // cannot be moved.
-            converged = g.norm() < 1e-6 * (1.0 + cost) || lambda > 1e6;
-            break;
-        }
-        if converged {
-            break;
-        }
-        j = jacobian(&x, &r)?;
+        (false, false)
     }
-    // Out of iterations while still creeping: converged in cost.
-    if !converged && last_rel < 1e-7 {
-        converged = true;
-    }
-    let p = to_p(&x);
-    let j = jacobian(&x, &r)?;
-    let jtj = j.transpose() * &j;
-    let s2 = cost / (n - k) as f64;
-    let std_errors = match jtj.clone().try_inverse() {
+}
+
+/// The parameters' standard errors from cov = s2 (J^T J)^-1 in x, mapped
+/// by dp/dx (NaN where J^T J is singular or a variance is negative).
+fn standard_errors(params: &[FreeParam], p: &[f64], j: &DMatrix<f64>, s2: f64) -> Vec<f64> {
+    let k = params.len();
+    let jtj = j.transpose() * j;
+    match jtj.clone().try_inverse() {
         Some(inv) => (0..k)
             .map(|i| {
                 let v = inv[(i, i)] * s2;
@@ -231,25 +313,20 @@ pub fn levenberg_marquardt(
             })
             .collect(),
         None => vec![f64::NAN; k],
-    };
-    let at_bounds = params
+    }
+}
+
+/// The names of the parameters that ended on a bound.
+fn at_bounds(params: &[FreeParam], p: &[f64]) -> Vec<String> {
+    params
         .iter()
-        .zip(&p)
+        .zip(p)
         .filter(|(fp, v)| {
             let tol = 1e-9 * (fp.hi - fp.lo).abs().min(1e12);
             (**v - fp.lo).abs() <= tol.max(1e-300) || (**v - fp.hi).abs() <= tol
         })
         .map(|(fp, _)| fp.name.clone())
-        .collect();
-    Ok(FitResult {
-        params: p,
-        std_errors,
-        residuals: r,
-        cost,
-        iterations,
-        converged,
-        at_bounds,
-    })
+        .collect()
 }
 
 #[cfg(test)]
