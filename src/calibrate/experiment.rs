@@ -620,15 +620,22 @@ impl Source<'_> {
 /// A dataset's columns: the measured quantity, time (s), drive and data.
 pub type Columns = (Measured, Vec<f64>, Vec<f64>, Vec<f64>);
 
-/// Parses a dataset's CSV for `kind`: (measured quantity, time, drive, data).
-pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, CalibrateError> {
-    let file = path.display().to_string();
-    let err = |line: usize, column: usize, key: &str, message: String| CalibrateError::Data {
-        file: file.clone(),
+/// The error at `line` and `column` of the dataset `file`, under `key`.
+fn data_err(file: &str, line: usize, column: usize, key: &str, message: String) -> CalibrateError {
+    CalibrateError::Data {
+        file: file.to_string(),
         line,
         column,
         key: key.to_string(),
         message,
+    }
+}
+
+/// Parses a dataset's CSV for `kind`: (measured quantity, time, drive, data).
+pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, CalibrateError> {
+    let file = path.display().to_string();
+    let err = |line: usize, column: usize, key: &str, message: String| {
+        data_err(&file, line, column, key, message)
     };
     let mut lines = text
         .lines()
@@ -638,8 +645,36 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
         .next()
         .ok_or_else(|| err(1, 1, "", "the file is empty (it needs a header)".into()))?;
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
-    let find = |name: &str| cols.iter().position(|c| c == name);
-    let (drive_name, allowed): (&str, &[Measured]) = match kind {
+    let at = locate_columns(&cols, header, hl, kind, &file)?;
+    let (mut t, mut dv, mut mv) = (vec![], vec![], vec![]);
+    for (ln, line) in lines {
+        let (tv, d, m) = sample_row(line, ln, &cols, &at, kind, t.last().copied(), &file)?;
+        t.push(tv);
+        dv.push(d);
+        mv.push(m);
+    }
+    if t.len() < 3 {
+        return Err(err(
+            hl + 1,
+            1,
+            "",
+            format!("{} samples: at least 3 are needed", t.len()),
+        ));
+    }
+    Ok((at.measured, t, dv, mv))
+}
+
+/// Where a dataset's columns are in its header.
+struct ColumnsAt {
+    measured: Measured,
+    time: usize,
+    drive: usize,
+    data: usize,
+}
+
+/// A kind's driving column and the measured columns it accepts.
+fn kind_columns(kind: Kind) -> (&'static str, &'static [Measured]) {
+    match kind {
         Kind::Uniaxial => (
             "stretch",
             &[Measured::NominalStressPa, Measured::CauchyStressPa],
@@ -647,7 +682,45 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
         Kind::Shear => ("shear", &[Measured::NominalShearStressPa]),
         Kind::Compression => ("displacement_m", &[Measured::ForceN]),
         Kind::Indentation => ("depth_m", &[Measured::ForceN]),
+    }
+}
+
+/// Whether the column `c` belongs to another kind than the one of
+/// `drive_name` and `allowed`, or carries another unit.
+fn foreign_column(c: &str, drive_name: &str, allowed: &[Measured]) -> bool {
+    let known = [
+        "stretch",
+        "shear",
+        "displacement_m",
+        "depth_m",
+        "force_n",
+        "nominal_stress_pa",
+        "cauchy_stress_pa",
+        "nominal_shear_stress_pa",
+    ];
+    (known.contains(&c) && c != drive_name && !allowed.iter().any(|m| m.column() == c))
+        || c.contains("stress") && !c.ends_with("_pa")
+        || c.starts_with("force") && c != "force_n"
+        || (c.starts_with("displacement") || c.starts_with("depth")) && !c.ends_with("_m")
+        || c.starts_with("time") && c != "time_s"
+}
+
+/// The time, drive and measured columns of `kind` in the header `cols`
+/// (on line `hl`, 0-based): each there, one measured quantity only; a
+/// missing column's error names a column of another kind or unit if the
+/// header has one.
+fn locate_columns(
+    cols: &[String],
+    header: &str,
+    hl: usize,
+    kind: Kind,
+    file: &str,
+) -> Result<ColumnsAt, CalibrateError> {
+    let err = |line: usize, column: usize, key: &str, message: String| {
+        data_err(file, line, column, key, message)
     };
+    let find = |name: &str| cols.iter().position(|c| c == name);
+    let (drive_name, allowed) = kind_columns(kind);
     let expected = format!(
         "time_s,{drive_name},{}",
         allowed
@@ -656,24 +729,6 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
             .collect::<Vec<_>>()
             .join(" or ")
     );
-    // Columns that belong to another kind or carry another unit.
-    let foreign = |c: &str| {
-        let known = [
-            "stretch",
-            "shear",
-            "displacement_m",
-            "depth_m",
-            "force_n",
-            "nominal_stress_pa",
-            "cauchy_stress_pa",
-            "nominal_shear_stress_pa",
-        ];
-        (known.contains(&c) && c != drive_name && !allowed.iter().any(|m| m.column() == c))
-            || c.contains("stress") && !c.ends_with("_pa")
-            || c.starts_with("force") && c != "force_n"
-            || (c.starts_with("displacement") || c.starts_with("depth")) && !c.ends_with("_m")
-            || c.starts_with("time") && c != "time_s"
-    };
     let t_col = find("time_s");
     let d_col = find(drive_name);
     let m_found: Vec<(Measured, usize)> = allowed
@@ -683,7 +738,7 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
     if t_col.is_none() || d_col.is_none() || m_found.is_empty() {
         let hint = cols
             .iter()
-            .find(|c| foreign(c))
+            .find(|c| foreign_column(c, drive_name, allowed))
             .map(|c| {
                 format!(
                     "; the column '{c}' does not match the kind {} (units or quantity): a {} dataset needs {expected}",
@@ -725,73 +780,81 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
         ));
     }
     let (measured, m_col) = m_found[0];
-    let (t_col, d_col) = (t_col.unwrap(), d_col.unwrap());
-    let (mut t, mut dv, mut mv) = (vec![], vec![], vec![]);
-    for (ln, line) in lines {
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != cols.len() {
-            return Err(err(
-                ln + 1,
-                1,
-                "",
-                format!(
-                    "{} fields where the header has {}",
-                    fields.len(),
-                    cols.len()
-                ),
-            ));
-        }
-        let column_of = |i: usize| fields[..i].iter().map(|f| f.len() + 1).sum::<usize>() + 1;
-        let get = |i: usize| -> Result<f64, CalibrateError> {
-            let s = fields[i].trim();
-            let v: f64 = s.parse().map_err(|_| {
-                err(
-                    ln + 1,
-                    column_of(i),
-                    &cols[i],
-                    format!("'{s}' is not a number"),
-                )
-            })?;
-            if !v.is_finite() {
-                return Err(err(
-                    ln + 1,
-                    column_of(i),
-                    &cols[i],
-                    format!("'{s}' is not finite (NaN or infinite values are refused)"),
-                ));
-            }
-            Ok(v)
-        };
-        let (tv, d, m) = (get(t_col)?, get(d_col)?, get(m_col)?);
-        if let Some(&prev) = t.last() {
-            if tv <= prev {
-                return Err(err(
-                    ln + 1,
-                    column_of(t_col),
-                    "time_s",
-                    format!("time {tv} s does not increase (previous {prev} s): time must be strictly increasing"),
-                ));
-            }
-        }
-        if kind == Kind::Uniaxial && d <= 0.0 {
-            return Err(err(
-                ln + 1,
-                column_of(d_col),
-                "stretch",
-                format!("stretch {d} must be > 0"),
-            ));
-        }
-        t.push(tv);
-        dv.push(d);
-        mv.push(m);
-    }
-    if t.len() < 3 {
+    Ok(ColumnsAt {
+        measured,
+        time: t_col.unwrap(),
+        drive: d_col.unwrap(),
+        data: m_col,
+    })
+}
+
+/// One sample's row (line `ln`, 0-based): its time (s), drive and
+/// measured value, each a finite number, the time after the previous
+/// sample's `prev` and a uniaxial stretch > 0.
+fn sample_row(
+    line: &str,
+    ln: usize,
+    cols: &[String],
+    at: &ColumnsAt,
+    kind: Kind,
+    prev: Option<f64>,
+    file: &str,
+) -> Result<(f64, f64, f64), CalibrateError> {
+    let err = |line: usize, column: usize, key: &str, message: String| {
+        data_err(file, line, column, key, message)
+    };
+    let fields: Vec<&str> = line.split(',').collect();
+    if fields.len() != cols.len() {
         return Err(err(
-            hl + 1,
+            ln + 1,
             1,
             "",
-            format!("{} samples: at least 3 are needed", t.len()),
+            format!(
+                "{} fields where the header has {}",
+                fields.len(),
+                cols.len()
+            ),
         ));
     }
-    Ok((measured, t, dv, mv))
+    let column_of = |i: usize| fields[..i].iter().map(|f| f.len() + 1).sum::<usize>() + 1;
+    let get = |i: usize| -> Result<f64, CalibrateError> {
+        let s = fields[i].trim();
+        let v: f64 = s.parse().map_err(|_| {
+            err(
+                ln + 1,
+                column_of(i),
+                &cols[i],
+                format!("'{s}' is not a number"),
+            )
+        })?;
+        if !v.is_finite() {
+            return Err(err(
+                ln + 1,
+                column_of(i),
+                &cols[i],
+                format!("'{s}' is not finite (NaN or infinite values are refused)"),
+            ));
+        }
+        Ok(v)
+    };
+    let (tv, d, m) = (get(at.time)?, get(at.drive)?, get(at.data)?);
+    if let Some(prev) = prev {
+        if tv <= prev {
+            return Err(err(
+                ln + 1,
+                column_of(at.time),
+                "time_s",
+                format!("time {tv} s does not increase (previous {prev} s): time must be strictly increasing"),
+            ));
+        }
+    }
+    if kind == Kind::Uniaxial && d <= 0.0 {
+        return Err(err(
+            ln + 1,
+            column_of(at.drive),
+            "stretch",
+            format!("stretch {d} must be > 0"),
+        ));
+    }
+    Ok((tv, d, m))
 }
