@@ -34,6 +34,9 @@
 //! change_weight_mm2 = 1.0      # and of their change from window to window
 //! velocity_weight_s = 0.01     # the sensors' velocity matched too, times this
 //! lookahead_s = 0.02           # the batch's runs go on this long, controls held
+//! max_change = 0.1            # the most an activation changes per window
+//! strain_limit = 1.2           # each element's von Mises strain held under this
+//! strain_weight_mm = 100.0     # mm of sensor error per unit of strain over it (0: off)
 //! settle_s = 0.0               # settling at rest before the first sample
 //!
 //! [effects]
@@ -128,6 +131,20 @@ crate::params::parameters! {
         /// only itself overshoots. A multiple of the sampling interval.
         lookahead_s: f64 = 0.02, unit "s", range Range::closed(0.0, 1.0),
             source "glossa's choice: two windows";
+        /// The most a muscle's activation may change from one window to
+        /// the next (a trust region: the window's sensitivities hold for
+        /// small changes only; a step of a few tenths snaps the soft
+        /// tissue's elements within milliseconds, docs/tracking/real_data.md).
+        max_change: f64 = 0.1, unit "-", range Range::closed(1e-3, 1.0),
+            source "glossa's choice: from rest to full activation in ten windows";
+        /// The strain guard's limit: the largest von Mises strain an
+        /// element is let reach at a window's samples (src/track/guard.rs).
+        strain_limit: f64 = 1.2, unit "-", range Range::closed(0.05, 10.0),
+            source "the chapter's largest simulated strain, 120 % (styloglossus; Hermant et al., Fig. 7)";
+        /// The cost of an element's strain over the limit, mm of sensor
+        /// error per unit of strain (0: no guard).
+        strain_weight_mm: f64 = 100.0, unit "mm", range Range::closed(0.0, 1e6),
+            source "glossa's choice: 0.01 over the limit costs as much as 1 mm of sensor error";
         /// Settling at rest (no activation) before the first sample, s.
         settle_s: f64 = 0.0, unit "s", range Range::closed(0.0, 10.0),
             source "none";

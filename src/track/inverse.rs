@@ -39,9 +39,9 @@
 use super::controls::{self, Control, ControlKind};
 use super::effects::Setup;
 use super::file::{Effect, TargetKind, Tracking};
-use super::qp;
 use super::registration::{Attachment, Registration};
 use super::TrackError;
+use super::{guard, qp};
 use crate::backend::cpu::Simulation;
 use crate::model::boundary::RigidTrajectory;
 use crate::model::SolverError;
@@ -106,6 +106,11 @@ pub struct Tracked {
     /// Windows whose committing run failed and that kept the last
     /// window's activations instead.
     pub commit_fallbacks: usize,
+    /// The largest von Mises strain of any element at the committed
+    /// windows' samples.
+    pub largest_strain: f64,
+    /// Windows whose least squares the strain guard entered.
+    pub guarded_windows: usize,
     /// Why the tracking stopped before the recording's end, if it did (its
     /// arrays then end at the last window it finished).
     pub stopped: Option<String>,
@@ -135,6 +140,9 @@ struct WindowRun {
     /// The targets' velocities at t1, mm/s.
     velocities: Vec<[f64; 3]>,
     knots: Vec<Vec<[f64; 2]>>,
+    /// Each element's largest von Mises strain at the run's samples
+    /// (lookahead included).
+    peak_strain: Vec<f64>,
 }
 
 impl WindowRun {
@@ -235,9 +243,19 @@ fn run_window(
         b.sim.model.set_trajectory(k, path.clone())?;
     }
     let mut positions = Vec::with_capacity(sample_times.len());
+    let mut peak_strain: Vec<f64> = Vec::new();
+    let mut outputs = Vec::new();
+    let mut note_strains = |sim: &Simulation| {
+        sim.element_outputs(&mut outputs);
+        peak_strain.resize(outputs.len(), 0.0);
+        for (peak, o) in peak_strain.iter_mut().zip(&outputs) {
+            *peak = (*peak).max(o.von_mises_strain);
+        }
+    };
     for &t in sample_times {
         b.sim.advance_to(t)?;
         positions.push(sensor_positions(&b.sim, targets, reg));
+        note_strains(&b.sim);
     }
     b.x = x.to_vec();
     let velocities = sensor_velocities(&b.sim, targets, reg);
@@ -264,12 +282,14 @@ fn run_window(
     for &t in ahead {
         b.sim.advance_to(t)?;
         positions.push(sensor_positions(&b.sim, targets, reg));
+        note_strains(&b.sim);
     }
     Ok(WindowRun {
         velocities,
         branch: b,
         positions,
         knots,
+        peak_strain,
     })
 }
 
@@ -302,11 +322,14 @@ pub fn samples_per_window(times_s: &[f64], window_s: f64) -> Result<usize, Strin
 }
 
 /// The rows of a window's least squares for the targets `rows_of`:
-/// residual observed - wanted and sensitivities (mm), from the nominal
-/// run's observations, the perturbed runs' (with their steps) and the
-/// window's wanted observations (per entry, per target).
+/// residual observed - wanted (mm), from the branch's nominal run's
+/// observations `nominal` and the window's wanted observations (per entry,
+/// per target); sensitivities (mm per unit) from the perturbed runs' (with
+/// their steps) against the nominal run they were perturbed from, `base`
+/// (the tracking's: a fold borrows its sensitivities).
 fn rows(
     nominal: &[Vec<[f64; 3]>],
+    base: &[Vec<[f64; 3]>],
     perturbed: &[Option<(Vec<Vec<[f64; 3]>>, f64)>],
     wanted: &[Vec<[f64; 3]>],
     rows_of: &[usize],
@@ -316,13 +339,13 @@ fn rows(
     for (e, want) in wanted.iter().enumerate() {
         for &i in rows_of {
             for a in 0..3 {
-                let y0 = nominal[e][i][a];
-                r0.push(y0 - want[i][a]);
+                r0.push(nominal[e][i][a] - want[i][a]);
+                let y_base = base[e][i][a];
                 jac.push(
                     perturbed
                         .iter()
                         .map(|p| match p {
-                            Some((y, delta)) => (y[e][i][a] - y0) / delta,
+                            Some((y, delta)) => (y[e][i][a] - y_base) / delta,
                             None => 0.0,
                         })
                         .collect(),
@@ -354,6 +377,8 @@ struct ControlTerms {
     change_weight_mm2: Vec<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
+    /// The most it may change in one window (infinite for the hyoid's).
+    max_change: Vec<f64>,
     /// The step of its perturbed run (the hyoid's scaled by its range, mm).
     perturbation: Vec<f64>,
 }
@@ -379,6 +404,10 @@ impl ControlTerms {
                 .collect(),
             lower: controls.iter().map(|c| c.lower).collect(),
             upper: controls.iter().map(|c| c.upper).collect(),
+            max_change: controls
+                .iter()
+                .map(|c| muscle_or(c, p.max_change, f64::INFINITY))
+                .collect(),
             perturbation: controls
                 .iter()
                 .map(|c| muscle_or(c, p.perturbation, p.perturbation * tr.hyoid.max_mm.max(1.0)))
@@ -395,6 +424,7 @@ struct Context<'a> {
     reg: &'a Registration,
     terms: ControlTerms,
     velocity_weight_s: f64,
+    guard: guard::Guard,
 }
 
 impl Context<'_> {
@@ -429,43 +459,89 @@ impl Context<'_> {
         folds: &Folds,
         batch: &Batch,
         wanted: &[Vec<[f64; 3]>],
-    ) -> Vec<(Option<usize>, Branch, Vec<f64>)> {
+    ) -> (Vec<(Option<usize>, Branch, Vec<f64>)>, usize) {
         let all: Vec<usize> = (0..self.targets.len()).collect();
-        let x_main = self.solve(nominal, &batch.perturbed, wanted, &all, &main.x);
+        let (x_main, guarded) =
+            self.solve(nominal, &batch.nominal_strain, batch, wanted, &all, &main.x);
         let mut commits: Vec<(Option<usize>, Branch, Vec<f64>)> =
             vec![(None, main.clone(), x_main)];
         for (f, fold) in folds.branches.iter().enumerate() {
-            if let (Some(b), Some(y0)) = (fold, &batch.fold_nominal[f]) {
+            if let (Some(b), Some(y0), Some(strain0)) =
+                (fold, &batch.fold_nominal[f], &batch.fold_nominal_strain[f])
+            {
                 let others: Vec<usize> = all.iter().copied().filter(|&i| i != f).collect();
-                let x = self.solve(y0, &batch.perturbed, wanted, &others, &b.x);
+                let (x, _) = self.solve(y0, strain0, batch, wanted, &others, &b.x);
                 commits.push((Some(f), b.clone(), x));
             }
         }
-        commits
+        (commits, guarded)
+    }
+
+    /// Whether a run kept every element's strain within the guard's limit
+    /// and [`STEP_BACK_MARGIN`] (always, without a guard).
+    fn within_guard(&self, run: &WindowRun) -> bool {
+        self.guard.weight_mm <= 0.0
+            || peak(&run.peak_strain) <= self.guard.limit * (1.0 + STEP_BACK_MARGIN)
+    }
+
+    /// Each control's bounds in this window from `x_prev`: its own, within
+    /// `max_change` of `x_prev`, and not past `x_prev` in the direction
+    /// whose perturbed run failed (the model cannot take that step).
+    fn window_bounds(&self, x_prev: &[f64], batch: &Batch) -> (Vec<f64>, Vec<f64>) {
+        let t = &self.terms;
+        let mut lower = Vec::with_capacity(x_prev.len());
+        let mut upper = Vec::with_capacity(x_prev.len());
+        for (j, &x) in x_prev.iter().enumerate() {
+            // lo <= x <= hi: a branch's controls are within their bounds.
+            let mut lo = t.lower[j].max(x - t.max_change[j]);
+            let mut hi = t.upper[j].min(x + t.max_change[j]);
+            if batch.perturbed[j].is_none() {
+                if batch.perturbation_steps[j] > 0.0 {
+                    hi = hi.min(x);
+                } else {
+                    lo = lo.max(x);
+                }
+            }
+            lower.push(lo);
+            upper.push(hi);
+        }
+        (lower, upper)
     }
 
     /// The new controls of a branch at `x_prev` whose nominal run observed
-    /// `y0`: the bounded least squares over the targets `rows_of`.
+    /// `y0` and strained its elements by `strain0`: the bounded least
+    /// squares over the targets `rows_of`, the strains guarded
+    /// ([`guard`]), with the sensitivities of the batch's perturbed runs;
+    /// and the number of elements guarded.
     fn solve(
         &self,
         y0: &[Vec<[f64; 3]>],
-        perturbed: &[Option<(Observed, f64)>],
+        strain0: &[f64],
+        batch: &Batch,
         wanted: &[Vec<[f64; 3]>],
         rows_of: &[usize],
         x_prev: &[f64],
-    ) -> Vec<f64> {
-        let (r0, jac) = rows(y0, perturbed, wanted, rows_of);
-        qp::solve(&qp::Problem {
+    ) -> (Vec<f64>, usize) {
+        let base = batch.nominal.as_ref().expect("the batch's nominal run");
+        let (r0, jac) = rows(y0, base, &batch.perturbed, wanted, rows_of);
+        let (lower, upper) = self.window_bounds(x_prev, batch);
+        let problem = qp::Problem {
             jacobian: &jac,
             residual: &r0,
             nominal: x_prev,
             previous: x_prev,
             size_weight: &self.terms.size_weight_mm2,
             change_weight: &self.terms.change_weight_mm2,
-            lower: &self.terms.lower,
-            upper: &self.terms.upper,
-        })
-        .x
+            lower: &lower,
+            upper: &upper,
+        };
+        let strains = guard::Strains {
+            nominal: strain0,
+            base: &batch.nominal_strain,
+            perturbed: &batch.perturbed_strain,
+        };
+        let g = guard::solve(&problem, &strains, self.guard);
+        (g.x, g.guarded_elements)
     }
 }
 
@@ -564,6 +640,14 @@ struct Batch {
     nominal_error: Option<SolverError>,
     perturbed: Vec<Option<(Observed, f64)>>,
     fold_nominal: Vec<Option<Observed>>,
+    /// The elements' strains of the nominal run ([`WindowRun::peak_strain`]).
+    nominal_strain: Vec<f64>,
+    /// The same of each perturbed run, with its step.
+    perturbed_strain: Vec<Option<(Vec<f64>, f64)>>,
+    /// The same of each fold's nominal run.
+    fold_nominal_strain: Vec<Option<Vec<f64>>>,
+    /// Each control's perturbation in the batch (negative: downward).
+    perturbation_steps: Vec<f64>,
 }
 
 /// 1. The batch from the state at t0: the nominal pattern, one run per
@@ -611,18 +695,29 @@ fn run_batch(
         nominal_error: None,
         perturbed: vec![None; n],
         fold_nominal: vec![None; cx.targets.len()],
+        nominal_strain: Vec::new(),
+        perturbed_strain: vec![None; n],
+        fold_nominal_strain: vec![None; cx.targets.len()],
+        perturbation_steps: deltas.clone(),
     };
     for (job, r) in results {
         match (job, r) {
-            (Job::Nominal, Ok(run)) => batch.nominal = Some(run.observed(vw)),
+            (Job::Nominal, Ok(run)) => {
+                batch.nominal = Some(run.observed(vw));
+                batch.nominal_strain = run.peak_strain;
+            }
             (Job::Nominal, Err(e)) => {
                 batch.nominal_error = Some(e);
             }
             (Job::Perturbed(j), Ok(run)) => {
-                batch.perturbed[j] = Some((run.observed(vw), deltas[j]))
+                batch.perturbed[j] = Some((run.observed(vw), deltas[j]));
+                batch.perturbed_strain[j] = Some((run.peak_strain, deltas[j]));
             }
             (Job::Perturbed(_), Err(_)) => *perturbation_failures += 1,
-            (Job::FoldNominal(f), Ok(run)) => batch.fold_nominal[f] = Some(run.observed(vw)),
+            (Job::FoldNominal(f), Ok(run)) => {
+                batch.fold_nominal[f] = Some(run.observed(vw));
+                batch.fold_nominal_strain[f] = Some(run.peak_strain);
+            }
             (Job::FoldNominal(f), Err(e)) => folds.stop(f, cx.targets, span.t_rec, e),
         }
     }
@@ -656,9 +751,9 @@ fn wanted_observations(
 /// 3. The committing runs of `commits` (the tracking's, then each fold's:
 /// who, from, controls) over the window without lookahead. A fold's run
 /// adds its held-out sensor's positions and moves the fold on, or stops
-/// it. The tracking's run, if it fails, falls back on the last window's
-/// activations held (the nominal pattern without its lookahead), counted
-/// in `commit_fallbacks`; its result is returned.
+/// it. The tracking's run, if it fails or strains an element past the
+/// guard's limit, steps back ([`step_back`]), counted in
+/// `commit_fallbacks`; its result is returned.
 fn run_commits(
     cx: &Context,
     main: &Branch,
@@ -684,16 +779,82 @@ fn run_commits(
             (Some(f), Err(e)) => folds.stop(f, cx.targets, span.t_rec, e),
         }
     }
-    match main_run.expect("the main commit ran") {
-        Ok(run) => Ok(run),
-        Err(first) => cx
-            .run(main.clone(), &main.x.clone(), &span.sample_times, &[])
-            .map(|run| {
-                *commit_fallbacks += 1;
-                run
-            })
-            .map_err(|_| first),
+    let first = main_run.expect("the main commit ran");
+    if let Ok(run) = &first {
+        if cx.within_guard(run) {
+            return first;
+        }
     }
+    *commit_fallbacks += 1;
+    step_back(cx, main, first, span)
+}
+
+/// The share over the guard's limit a committed run's strain may reach
+/// before the commit steps back.
+const STEP_BACK_MARGIN: f64 = 0.1;
+
+/// The tracking's committing run when the least squares' controls failed
+/// or strained an element past the guard's limit (by more than
+/// [`STEP_BACK_MARGIN`]; `first` is that run): the first of, in turn,
+/// halfway back to the last window's controls, those held, and the muscles
+/// relaxed to half of them and to rest (the hyoid held), whose run keeps
+/// within the limit; if none does, the run that strained least; if every
+/// run fails, the first failure. Relaxing is what the soft tissue can
+/// always take: its elements snap under strong activation, not at rest.
+fn step_back(
+    cx: &Context,
+    main: &Branch,
+    first: Result<WindowRun, SolverError>,
+    span: &WindowSamples,
+) -> Result<WindowRun, SolverError> {
+    let x_prev = &main.x;
+    let relaxed = |share: f64| -> Vec<f64> {
+        cx.controls
+            .iter()
+            .zip(x_prev)
+            .map(|(c, &x)| if c.is_muscle() { share * x } else { x })
+            .collect()
+    };
+    let mut candidates = Vec::new();
+    if let Ok(run) = &first {
+        candidates.push(
+            run.branch
+                .x
+                .iter()
+                .zip(x_prev)
+                .map(|(a, b)| 0.5 * (a + b))
+                .collect(),
+        );
+    }
+    candidates.extend([x_prev.clone(), relaxed(0.5), relaxed(0.0)]);
+    let mut best: Option<WindowRun> = None;
+    let mut first_error = None;
+    match first {
+        Ok(run) => best = Some(run),
+        Err(e) => first_error = Some(e),
+    }
+    for x in candidates {
+        match cx.run(main.clone(), &x, &span.sample_times, &[]) {
+            Ok(run) if cx.within_guard(&run) => return Ok(run),
+            Ok(run) => {
+                if best
+                    .as_ref()
+                    .is_none_or(|b| peak(&run.peak_strain) < peak(&b.peak_strain))
+                {
+                    best = Some(run);
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    best.ok_or_else(|| first_error.expect("a run failed"))
+}
+
+/// The largest of an element field.
+fn peak(field: &[f64]) -> f64 {
+    field.iter().fold(0.0, |a, &b| a.max(b))
 }
 
 /// The tracking's record so far, from the first sample (at rest).
@@ -769,6 +930,10 @@ struct Tracker {
     history: History,
     perturbation_failures: usize,
     commit_fallbacks: usize,
+    /// Windows whose least squares the strain guard entered.
+    guarded_windows: usize,
+    /// The largest element strain of the committed runs so far.
+    largest_strain: f64,
 }
 
 impl Tracker {
@@ -798,7 +963,11 @@ impl Tracker {
             ));
         };
         let wanted = wanted_observations(span, target_mm, target_velocity, cx.velocity_weight_s);
-        let commits = cx.least_squares(&self.main, nominal, &self.folds, &batch, &wanted);
+        let (commits, guarded) =
+            cx.least_squares(&self.main, nominal, &self.folds, &batch, &wanted);
+        if guarded > 0 {
+            self.guarded_windows += 1;
+        }
         let run = run_commits(
             cx,
             &self.main,
@@ -811,6 +980,10 @@ impl Tracker {
             format!("stopped at the window ending at t = {t_rec:.3} s of the recording: {e}")
         })?;
         self.history.record(&run, cx.controls, span);
+        self.largest_strain = run
+            .peak_strain
+            .iter()
+            .fold(self.largest_strain, |a, &b| a.max(b));
         self.main = run.branch;
         Ok(())
     }
@@ -921,6 +1094,10 @@ pub fn track(
         reg,
         terms: ControlTerms::of(&controls, tr),
         velocity_weight_s: vw,
+        guard: guard::Guard {
+            limit: p.strain_limit,
+            weight_mm: p.strain_weight_mm,
+        },
     };
     let mut tracker = Tracker {
         history: History::at_rest(&controls, &first),
@@ -928,6 +1105,8 @@ pub fn track(
         folds,
         perturbation_failures: 0,
         commit_fallbacks: 0,
+        guarded_windows: 0,
+        largest_strain: 0.0,
     };
     let mut stopped = None;
     for (w, window) in windows.iter().enumerate() {
@@ -944,6 +1123,8 @@ pub fn track(
         history,
         perturbation_failures,
         commit_fallbacks,
+        guarded_windows,
+        largest_strain,
     } = tracker;
     let History {
         values,
@@ -978,6 +1159,8 @@ pub fn track(
         windows: windows.len(),
         perturbation_failures,
         commit_fallbacks,
+        largest_strain,
+        guarded_windows,
         stopped,
         wall_s: started.elapsed().as_secs_f64(),
     })

@@ -13,7 +13,8 @@
 //! 4. [`inverse`]: window by window (20 ms by default), the activations in
 //!    [0, 1] that minimise the sensors' squared error plus a regularisation
 //!    of their size and change, by a bounded linearised least squares
-//!    ([`qp`]) whose sensitivities come from one batch of perturbed runs;
+//!    ([`qp`]) whose sensitivities come from one batch of perturbed runs,
+//!    each element's strain held under a limit ([`guard`]);
 //!    leave-one-sensor-out folds run beside it for the held-out error;
 //! 5. [`analysis`]: is the residual noise, and what does it follow (time,
 //!    sensor speed, the jaw's and the lips' displacement)?
@@ -30,6 +31,7 @@ pub mod analysis;
 pub mod controls;
 pub mod effects;
 pub mod file;
+pub mod guard;
 pub mod inverse;
 pub mod jaw;
 pub mod prepare;

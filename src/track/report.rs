@@ -53,6 +53,8 @@ struct TrialJson<'a> {
     runs_per_window: usize,
     perturbation_failures: usize,
     fold_failures: &'a [String],
+    largest_strain: f64,
+    guarded_windows: usize,
 }
 
 fn trial_json(t: &Trial) -> TrialJson<'_> {
@@ -68,6 +70,8 @@ fn trial_json(t: &Trial) -> TrialJson<'_> {
         runs_per_window: t.tracked.runs_per_window,
         perturbation_failures: t.tracked.perturbation_failures,
         fold_failures: &t.tracked.fold_failures,
+        largest_strain: t.tracked.largest_strain,
+        guarded_windows: t.tracked.guarded_windows,
     }
 }
 
@@ -928,7 +932,7 @@ fn markdown(
         ));
     }
     s.push_str(&format!(
-        "\nSelected: {}.\n\n## Runs\n\n| model | windows | forward runs per window | wall (s) |\n|---|---|---|---|\n",
+        "\nSelected: {}.\n\n## Runs\n\n| model | windows | forward runs per window | wall (s) | largest element strain | windows guarded |\n|---|---|---|---|---|---|\n",
         if outcome.selected.is_empty() {
             "none".to_string()
         } else {
@@ -942,13 +946,19 @@ fn markdown(
     ));
     for t in std::iter::once(d).chain(outcome.tried.iter().map(|t| &t.trial)) {
         s.push_str(&format!(
-            "| {} | {} | {} | {:.1} |\n",
+            "| {} | {} | {} | {:.1} | {:.2} | {} |\n",
             t.label(),
             t.tracked.windows,
             t.tracked.runs_per_window,
-            t.tracked.wall_s
+            t.tracked.wall_s,
+            t.tracked.largest_strain,
+            t.tracked.guarded_windows
         ));
     }
+    s.push_str(&format!(
+        "\nThe strain guard holds each element's von Mises strain near {:.2} (`strain_limit`; weight {} mm per unit of strain, `strain_weight_mm`).\n",
+        tracking.track.strain_limit, tracking.track.strain_weight_mm
+    ));
     match replay_failure {
         None => s.push_str(&format!(
             "\nThe replay scenario (`replay.toml`) run from rest moves the sensor points within {deviation:.2e} mm of the tracked ones.\n"
