@@ -129,15 +129,7 @@ pub fn analyse(
     covariates: &[Covariate],
 ) -> Analysis {
     let n_samples = times_s.len();
-    let mut series: Vec<(usize, usize, Vec<f64>)> = Vec::new();
-    for i in 0..names.len() {
-        for a in 0..3 {
-            let r: Vec<f64> = (from..n_samples)
-                .map(|k| model[i][k][a] - target[i][k][a])
-                .collect();
-            series.push((i, a, r));
-        }
-    }
+    let series = residual_series(names.len(), model, target, from, n_samples);
     let pooled: Vec<f64> = series
         .iter()
         .flat_map(|(_, _, r)| r.iter().copied())
@@ -164,6 +156,59 @@ pub fn analyse(
         _ => true,
     };
     // What it follows.
+    let mut structure = covariate_structure(names, &series, times_s, covariates, from);
+    structure.extend(speed_structure(names, &series, target, times_s, from));
+    structure.sort_by(|a, b| b.correlation.abs().total_cmp(&a.correlation.abs()));
+    let consistent_with_noise = runs_ok && lag_ok && chi_ok;
+    let mut analysis = Analysis {
+        n,
+        rmse_mm,
+        noise_rmse_mm: noise_mm.map(|s| s * 3f64.sqrt()),
+        chi2,
+        chi2_threshold,
+        runs,
+        runs_z,
+        lag1_autocorrelation: lag1,
+        lag1_threshold,
+        consistent_with_noise,
+        structure,
+        findings: Vec::new(),
+    };
+    analysis.findings = findings(&analysis, runs_ok, lag_ok);
+    analysis
+}
+
+/// The residual's component series (sensor, axis, model - target in mm
+/// over the samples `from..n_samples`), sensor by sensor and axis by axis.
+fn residual_series(
+    n_sensors: usize,
+    model: &[Vec<[f64; 3]>],
+    target: &[Vec<[f64; 3]>],
+    from: usize,
+    n_samples: usize,
+) -> Vec<(usize, usize, Vec<f64>)> {
+    let mut series: Vec<(usize, usize, Vec<f64>)> = Vec::new();
+    for i in 0..n_sensors {
+        for a in 0..3 {
+            let r: Vec<f64> = (from..n_samples)
+                .map(|k| model[i][k][a] - target[i][k][a])
+                .collect();
+            series.push((i, a, r));
+        }
+    }
+    series
+}
+
+/// The strongest correlation of a residual series with time and with each
+/// covariate, one per quantity in that order.
+fn covariate_structure(
+    names: &[String],
+    series: &[(usize, usize, Vec<f64>)],
+    times_s: &[f64],
+    covariates: &[Covariate],
+    from: usize,
+) -> Vec<Structure> {
+    let n_samples = times_s.len();
     let mut quantities: Vec<Covariate> = vec![Covariate {
         name: "time".into(),
         values: times_s.to_vec(),
@@ -173,7 +218,7 @@ pub fn analyse(
     for q in &quantities {
         let qv = &q.values[from..n_samples];
         let mut best: Option<Structure> = None;
-        for (i, a, r) in &series {
+        for (i, a, r) in series {
             let c = correlation(r, qv);
             if best.as_ref().is_none_or(|b| c.abs() > b.correlation.abs()) {
                 best = Some(Structure {
@@ -186,25 +231,21 @@ pub fn analyse(
         }
         structure.extend(best);
     }
-    // Each sensor's own speed.
+    structure
+}
+
+/// The strongest correlation of a residual series with its own sensor's
+/// measured speed (mm/s); `None` without series.
+fn speed_structure(
+    names: &[String],
+    series: &[(usize, usize, Vec<f64>)],
+    target: &[Vec<[f64; 3]>],
+    times_s: &[f64],
+    from: usize,
+) -> Option<Structure> {
     let mut speed_best: Option<Structure> = None;
-    for (i, a, r) in &series {
-        let speed: Vec<f64> = (from..n_samples)
-            .map(|k| {
-                let (p, q) = if k == 0 {
-                    (0, 1)
-                } else if k + 1 == n_samples {
-                    (k - 1, k)
-                } else {
-                    (k - 1, k + 1)
-                };
-                let d: f64 = (0..3)
-                    .map(|b| (target[*i][q][b] - target[*i][p][b]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                d / (times_s[q] - times_s[p])
-            })
-            .collect();
+    for (i, a, r) in series {
+        let speed = speed_mm_per_s(&target[*i], times_s, from);
         let c = correlation(r, &speed);
         if speed_best
             .as_ref()
@@ -218,15 +259,50 @@ pub fn analyse(
             });
         }
     }
-    structure.extend(speed_best);
-    structure.sort_by(|a, b| b.correlation.abs().total_cmp(&a.correlation.abs()));
-    let consistent_with_noise = runs_ok && lag_ok && chi_ok;
+    speed_best
+}
+
+/// A track's speed (mm/s) at the samples `from..` by central differences,
+/// one-sided at the first and the last sample.
+fn speed_mm_per_s(track: &[[f64; 3]], times_s: &[f64], from: usize) -> Vec<f64> {
+    let n_samples = times_s.len();
+    (from..n_samples)
+        .map(|k| {
+            let (p, q) = if k == 0 {
+                (0, 1)
+            } else if k + 1 == n_samples {
+                (k - 1, k)
+            } else {
+                (k - 1, k + 1)
+            };
+            let d: f64 = (0..3)
+                .map(|b| (track[q][b] - track[p][b]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            d / (times_s[q] - times_s[p])
+        })
+        .collect()
+}
+
+/// The analysis's findings in words: the residual's size against the
+/// noise, its runs (`runs_ok`), its lag-1 correlation (`lag_ok`) and what
+/// it follows.
+fn findings(a: &Analysis, runs_ok: bool, lag_ok: bool) -> Vec<String> {
+    let Analysis {
+        n,
+        rmse_mm,
+        runs,
+        runs_z,
+        lag1_autocorrelation: lag1,
+        lag1_threshold,
+        ..
+    } = *a;
     let mut findings = Vec::new();
-    if let (Some(c), Some(t)) = (chi2, chi2_threshold) {
+    if let (Some(c), Some(t)) = (a.chi2, a.chi2_threshold) {
         findings.push(if c > t {
             format!(
                 "The residual is larger than the declared noise: chi^2 = {c:.0} for {n} components (1 % point {t:.0}); {rmse_mm:.2} mm RMS against {:.2} mm from the noise alone.",
-                noise_mm.unwrap_or(0.0) * 3f64.sqrt()
+                a.noise_rmse_mm.unwrap_or(0.0)
             )
         } else {
             format!("The residual's size is within the declared noise: chi^2 = {c:.0} for {n} components (1 % point {t:.0}).")
@@ -242,7 +318,7 @@ pub fn analyse(
             "Neighbouring samples correlate (lag-1 autocorrelation {lag1:.2} > {lag1_threshold:.2})."
         ));
     }
-    match structure.first() {
+    match a.structure.first() {
         Some(s) if s.correlation.abs() >= FOLLOWS => findings.push(format!(
             "It follows {}: correlation {:.2} ({} {}).",
             s.quantity, s.correlation, s.sensor, s.axis
@@ -253,20 +329,7 @@ pub fn analyse(
         )),
         None => {}
     }
-    Analysis {
-        n,
-        rmse_mm,
-        noise_rmse_mm: noise_mm.map(|s| s * 3f64.sqrt()),
-        chi2,
-        chi2_threshold,
-        runs,
-        runs_z,
-        lag1_autocorrelation: lag1,
-        lag1_threshold,
-        consistent_with_noise,
-        structure,
-        findings,
-    }
+    findings
 }
 
 #[cfg(test)]
