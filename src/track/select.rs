@@ -142,39 +142,9 @@ pub fn select(
     prepared: &Prepared,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Outcome, TrackError> {
-    let mut story = Vec::new();
     let declared = trial(tracking, prepared, &tracking.declared, progress)?;
     let held_out = declared.held_out.is_some();
-    story.push(format!(
-        "Declared model ({}): {:.2} mm RMS over {} target sensors, {:.2} mm at most{}.",
-        declared.label(),
-        declared.errors.rmse_mm,
-        prepared.targets.len(),
-        declared.errors.max_mm,
-        declared
-            .held_out
-            .as_ref()
-            .map(|h| format!("; held out {:.2} mm", h.rmse_mm))
-            .unwrap_or_default()
-    ));
-    if let Some(why) = &declared.tracked.stopped {
-        story.push(format!(
-            "The declared model {why}; its errors are over the samples it reached."
-        ));
-    }
-    story.extend(declared.analysis.findings.iter().cloned());
-    if !held_out {
-        story.push(if !tracking.effects.held_out {
-            "The file asks for no held-out folds (effects.held_out = false): the in-sample error judges the candidates.".into()
-        } else if prepared.targets.len() < 2 {
-            "One target sensor: no sensor can be held out, so the in-sample error judges the candidates.".into()
-        } else {
-            format!(
-                "A held-out fold failed ({}): the in-sample error judges the candidates.",
-                declared.tracked.fold_failures.join("; ")
-            )
-        });
-    }
+    let mut story = declared_story(tracking, prepared, &declared);
     let margin = tracking.effects.held_out_margin;
     let mut current = declared.clone();
     let mut remaining: Vec<Effect> = tracking.candidates.clone();
@@ -183,27 +153,15 @@ pub fn select(
     let mut round = 0;
     while !remaining.is_empty() {
         round += 1;
-        let mut trials = Vec::new();
-        for &c in &remaining {
-            let mut effects = current.effects.clone();
-            effects.push(c);
-            let t = trial(tracking, prepared, &effects, progress)?;
-            story.push(format!(
-                "Round {round}: + {}: {:.2} mm RMS, held out {}{}.",
-                c.name(),
-                t.errors.rmse_mm,
-                t.held_out
-                    .as_ref()
-                    .map(|h| format!("{:.2} mm", h.rmse_mm))
-                    .unwrap_or_else(|| "none".into()),
-                t.tracked
-                    .stopped
-                    .as_ref()
-                    .map(|w| format!("; {w}"))
-                    .unwrap_or_default()
-            ));
-            trials.push((c, t));
-        }
+        let trials = round_trials(
+            tracking,
+            prepared,
+            &current.effects,
+            &remaining,
+            round,
+            progress,
+            &mut story,
+        )?;
         let best = trials
             .iter()
             .enumerate()
@@ -242,24 +200,8 @@ pub fn select(
                 kept,
             });
         }
-        if !keep && !threshold.is_finite() {
-            story.push(format!(
-                "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
-                current.label()
-            ));
-            break;
-        }
         if !keep {
-            story.push(format!(
-                "No candidate lowers the {which} error by {:.0} % ({:.2} mm needed, the best reached {:.2} mm): none is kept.",
-                100.0 * margin,
-                threshold,
-                tried
-                    .iter()
-                    .filter(|t| t.round == round)
-                    .map(|t| t.trial.criterion_mm())
-                    .fold(f64::INFINITY, f64::min)
-            ));
+            story.push(none_kept(&current, &tried, round, which, margin, threshold));
             break;
         }
     }
@@ -284,4 +226,108 @@ pub fn select(
         held_out,
         story,
     })
+}
+
+/// The story's opening: the declared model's errors, where it stopped,
+/// its residual's findings and, without held-out folds, why the in-sample
+/// error judges the candidates.
+fn declared_story(tracking: &Tracking, prepared: &Prepared, declared: &Trial) -> Vec<String> {
+    let mut story = Vec::new();
+    let held_out = declared.held_out.is_some();
+    story.push(format!(
+        "Declared model ({}): {:.2} mm RMS over {} target sensors, {:.2} mm at most{}.",
+        declared.label(),
+        declared.errors.rmse_mm,
+        prepared.targets.len(),
+        declared.errors.max_mm,
+        declared
+            .held_out
+            .as_ref()
+            .map(|h| format!("; held out {:.2} mm", h.rmse_mm))
+            .unwrap_or_default()
+    ));
+    if let Some(why) = &declared.tracked.stopped {
+        story.push(format!(
+            "The declared model {why}; its errors are over the samples it reached."
+        ));
+    }
+    story.extend(declared.analysis.findings.iter().cloned());
+    if !held_out {
+        story.push(if !tracking.effects.held_out {
+            "The file asks for no held-out folds (effects.held_out = false): the in-sample error judges the candidates.".into()
+        } else if prepared.targets.len() < 2 {
+            "One target sensor: no sensor can be held out, so the in-sample error judges the candidates.".into()
+        } else {
+            format!(
+                "A held-out fold failed ({}): the in-sample error judges the candidates.",
+                declared.tracked.fold_failures.join("; ")
+            )
+        });
+    }
+    story
+}
+
+/// Round `round`'s trials: each remaining candidate added to the current
+/// model's effects and tracked, in turn, each told in the story.
+fn round_trials(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    current: &[Effect],
+    remaining: &[Effect],
+    round: usize,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+    story: &mut Vec<String>,
+) -> Result<Vec<(Effect, Trial)>, TrackError> {
+    let mut trials = Vec::new();
+    for &c in remaining {
+        let mut effects = current.to_vec();
+        effects.push(c);
+        let t = trial(tracking, prepared, &effects, progress)?;
+        story.push(format!(
+            "Round {round}: + {}: {:.2} mm RMS, held out {}{}.",
+            c.name(),
+            t.errors.rmse_mm,
+            t.held_out
+                .as_ref()
+                .map(|h| format!("{:.2} mm", h.rmse_mm))
+                .unwrap_or_else(|| "none".into()),
+            t.tracked
+                .stopped
+                .as_ref()
+                .map(|w| format!("; {w}"))
+                .unwrap_or_default()
+        ));
+        trials.push((c, t));
+    }
+    Ok(trials)
+}
+
+/// The story's line when round `round` keeps no candidate: the errors
+/// cannot be compared (no model reaches the recording's end, `threshold`
+/// infinite), or none lowers the `which` error by `margin`.
+fn none_kept(
+    current: &Trial,
+    tried: &[Tried],
+    round: usize,
+    which: &str,
+    margin: f64,
+    threshold: f64,
+) -> String {
+    if !threshold.is_finite() {
+        format!(
+            "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
+            current.label()
+        )
+    } else {
+        format!(
+            "No candidate lowers the {which} error by {:.0} % ({:.2} mm needed, the best reached {:.2} mm): none is kept.",
+            100.0 * margin,
+            threshold,
+            tried
+                .iter()
+                .filter(|t| t.round == round)
+                .map(|t| t.trial.criterion_mm())
+                .fold(f64::INFINITY, f64::min)
+        )
+    }
 }
