@@ -57,21 +57,64 @@ pub fn read(path: &Path, spec: &ReadSpec) -> Result<Recording, TrackError> {
     parse(&text, &file, spec)
 }
 
-/// Parses recording text (`file` names it in messages).
-pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, TrackError> {
-    let err = |line: usize, message: String| TrackError::Recording {
+/// The error at `line` (1-based) of the recording `file`.
+fn recording_err(file: &str, line: usize, message: String) -> TrackError {
+    TrackError::Recording {
         file: file.into(),
         line,
         message,
-    };
+    }
+}
+
+/// Where a recording's columns are in its header.
+struct ColumnsAt {
+    /// The time column.
+    time: usize,
+    /// Each sensor's name and its three position columns.
+    sensors: Vec<(String, [usize; 3])>,
+}
+
+/// Parses recording text (`file` names it in messages).
+pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, TrackError> {
     let mut lines = text
         .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty());
-    let (hl, header) = lines
-        .next()
-        .ok_or_else(|| err(1, "the file is empty (it needs a header line)".into()))?;
+    let (hl, header) = lines.next().ok_or_else(|| {
+        recording_err(file, 1, "the file is empty (it needs a header line)".into())
+    })?;
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let at = locate_columns(&cols, hl, spec, file)?;
+    let (mut times, mut rows): (Vec<f64>, Vec<Vec<Option<[f64; 3]>>>) = (vec![], vec![]);
+    let mut lines_of = Vec::new();
+    for (ln, line) in lines {
+        let (t, row) = sample_row(line, ln, &cols, &at, spec, times.last().copied(), file)?;
+        times.push(t);
+        rows.push(row);
+        lines_of.push(ln + 1);
+    }
+    let (lo, hi) = window_samples(&times, spec, hl, file)?;
+    let times = times[lo..hi].to_vec();
+    let rows = &rows[lo..hi];
+    let lines_of = &lines_of[lo..hi];
+    let (positions, filled) = sensor_tracks(&times, rows, lines_of, &at.sensors, spec, file)?;
+    Ok(Recording {
+        times_s: times,
+        positions_mm: positions,
+        filled,
+    })
+}
+
+/// The time column and each sensor's position columns in the header
+/// `cols` (on line `hl`, 0-based), in the order of `spec`; a missing
+/// column's error lists the header.
+fn locate_columns(
+    cols: &[&str],
+    hl: usize,
+    spec: &ReadSpec,
+    file: &str,
+) -> Result<ColumnsAt, TrackError> {
+    let err = |line: usize, message: String| recording_err(file, line, message);
     let find = |name: &str| -> Result<usize, TrackError> {
         cols.iter().position(|c| *c == name).ok_or_else(|| {
             err(
@@ -86,64 +129,88 @@ pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, Track
         let idx = [find(&c[0])?, find(&c[1])?, find(&c[2])?];
         sensor_cols.push((name.clone(), idx));
     }
-    let (mut times, mut rows): (Vec<f64>, Vec<Vec<Option<[f64; 3]>>>) = (vec![], vec![]);
-    let mut lines_of = Vec::new();
-    for (ln, line) in lines {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != cols.len() {
+    Ok(ColumnsAt {
+        time: t_col,
+        sensors: sensor_cols,
+    })
+}
+
+/// One sample's row (line `ln`, 0-based): its time (s), finite and after
+/// the previous sample's `prev`, and each sensor's position (mm, `None`
+/// where a component is empty, `NaN` or not finite).
+fn sample_row(
+    line: &str,
+    ln: usize,
+    cols: &[&str],
+    at: &ColumnsAt,
+    spec: &ReadSpec,
+    prev: Option<f64>,
+    file: &str,
+) -> Result<(f64, Vec<Option<[f64; 3]>>), TrackError> {
+    let err = |line: usize, message: String| recording_err(file, line, message);
+    let (t_col, sensor_cols) = (at.time, &at.sensors);
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    if fields.len() != cols.len() {
+        return Err(err(
+            ln + 1,
+            format!(
+                "{} fields where the header has {}",
+                fields.len(),
+                cols.len()
+            ),
+        ));
+    }
+    let t: f64 = fields[t_col].parse().map_err(|_| {
+        err(
+            ln + 1,
+            format!(
+                "time '{}' in column {} is not a number",
+                fields[t_col], spec.time_column
+            ),
+        )
+    })?;
+    if !t.is_finite() {
+        return Err(err(ln + 1, format!("time {t} is not finite")));
+    }
+    if let Some(prev) = prev {
+        if t <= prev {
             return Err(err(
                 ln + 1,
-                format!(
-                    "{} fields where the header has {}",
-                    fields.len(),
-                    cols.len()
-                ),
+                format!("time {t} s does not increase (the line before has {prev} s)"),
             ));
         }
-        let t: f64 = fields[t_col].parse().map_err(|_| {
-            err(
-                ln + 1,
-                format!(
-                    "time '{}' in column {} is not a number",
-                    fields[t_col], spec.time_column
-                ),
-            )
-        })?;
-        if !t.is_finite() {
-            return Err(err(ln + 1, format!("time {t} is not finite")));
-        }
-        if let Some(&prev) = times.last() {
-            if t <= prev {
-                return Err(err(
-                    ln + 1,
-                    format!("time {t} s does not increase (the line before has {prev} s)"),
-                ));
-            }
-        }
-        let mut row = Vec::with_capacity(sensor_cols.len());
-        for (name, idx) in &sensor_cols {
-            let mut p = [0.0; 3];
-            let mut missing = false;
-            for (k, &i) in idx.iter().enumerate() {
-                let s = fields[i];
-                match s.parse::<f64>() {
-                    Ok(v) if v.is_finite() => p[k] = v * spec.mm_per_unit,
-                    Ok(_) => missing = true,
-                    Err(_) if s.is_empty() || s.eq_ignore_ascii_case("nan") => missing = true,
-                    Err(_) => {
-                        return Err(err(
-                            ln + 1,
-                            format!("sensor {name}, column {}: '{s}' is not a number", cols[i]),
-                        ))
-                    }
+    }
+    let mut row = Vec::with_capacity(sensor_cols.len());
+    for (name, idx) in sensor_cols {
+        let mut p = [0.0; 3];
+        let mut missing = false;
+        for (k, &i) in idx.iter().enumerate() {
+            let s = fields[i];
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => p[k] = v * spec.mm_per_unit,
+                Ok(_) => missing = true,
+                Err(_) if s.is_empty() || s.eq_ignore_ascii_case("nan") => missing = true,
+                Err(_) => {
+                    return Err(err(
+                        ln + 1,
+                        format!("sensor {name}, column {}: '{s}' is not a number", cols[i]),
+                    ))
                 }
             }
-            row.push((!missing).then_some(p));
         }
-        times.push(t);
-        rows.push(row);
-        lines_of.push(ln + 1);
+        row.push((!missing).then_some(p));
     }
+    Ok((t, row))
+}
+
+/// The samples `lo..hi` in the time window of `spec` (all without one),
+/// at least 2; the error is at the header's line `hl` (0-based).
+fn window_samples(
+    times: &[f64],
+    spec: &ReadSpec,
+    hl: usize,
+    file: &str,
+) -> Result<(usize, usize), TrackError> {
     let (lo, hi) = match spec.window_s {
         Some((a, b)) => {
             let first = times.partition_point(|&t| t < a - 1e-9);
@@ -153,7 +220,8 @@ pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, Track
         None => (0, times.len()),
     };
     if hi < lo + 2 {
-        return Err(err(
+        return Err(recording_err(
+            file,
             hl + 1,
             format!(
                 "{} samples in the time window{}: at least 2 are needed",
@@ -164,15 +232,28 @@ pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, Track
             ),
         ));
     }
-    let times = times[lo..hi].to_vec();
-    let rows = &rows[lo..hi];
-    let lines_of = &lines_of[lo..hi];
+    Ok((lo, hi))
+}
+
+/// Each sensor's track (mm) over the window's samples, its short gaps
+/// filled, and the gaps filled; a gap too long or at an end of the window
+/// is refused at its first line.
+#[allow(clippy::type_complexity)]
+fn sensor_tracks(
+    times: &[f64],
+    rows: &[Vec<Option<[f64; 3]>>],
+    lines_of: &[usize],
+    sensor_cols: &[(String, [usize; 3])],
+    spec: &ReadSpec,
+    file: &str,
+) -> Result<(BTreeMap<String, Vec<[f64; 3]>>, Vec<FilledGap>), TrackError> {
     let mut positions = BTreeMap::new();
     let mut filled = Vec::new();
     for (s, (name, _)) in sensor_cols.iter().enumerate() {
         let samples: Vec<Option<[f64; 3]>> = rows.iter().map(|r| r[s]).collect();
-        let (track, gaps) = fill_gaps(&times, &samples, spec.max_gap_s).map_err(|(a, b)| {
-            err(
+        let (track, gaps) = fill_gaps(times, &samples, spec.max_gap_s).map_err(|(a, b)| {
+            recording_err(
+                file,
                 lines_of[a],
                 format!(
                     "sensor {name}: no position from line {} to line {} ({} samples, {:.3} s){}; \
@@ -200,11 +281,7 @@ pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, Track
         }
         positions.insert(name.clone(), track);
     }
-    Ok(Recording {
-        times_s: times,
-        positions_mm: positions,
-        filled,
-    })
+    Ok((positions, filled))
 }
 
 /// Fills the runs of missing samples no longer than `max_gap_s` (from the
