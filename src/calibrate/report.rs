@@ -165,11 +165,32 @@ fn fit_table(out: &mut String, f: &FitSummary) {
 /// The report as Markdown.
 pub fn markdown(r: &Report, exp: &Experiment) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "# Calibration: {}\n", exp.name);
-    let _ = writeln!(s, "Experiment `{}`; datasets:\n", r.experiment);
+    datasets_section(&mut s, r, exp);
+    let _ = writeln!(s, "\n## Story\n");
+    for l in &r.story {
+        let _ = writeln!(s, "    {l}");
+    }
+    let _ = writeln!(s, "\n## Declared model\n");
+    fit_table(&mut s, &r.declared);
+    declared_residual_section(&mut s, r);
+    candidates_section(&mut s, r);
+    final_model_section(&mut s, r);
+    held_out_section(&mut s, r);
+    let _ = writeln!(s, "\n## Plots\n");
+    for p in PLOTS {
+        let _ = writeln!(s, "![{p}]({p})\n");
+    }
+    s
+}
+
+/// The title and the list of the experiment's datasets (kind, samples,
+/// columns, declared noise).
+fn datasets_section(out: &mut String, r: &Report, exp: &Experiment) {
+    let _ = writeln!(out, "# Calibration: {}\n", exp.name);
+    let _ = writeln!(out, "Experiment `{}`; datasets:\n", r.experiment);
     for d in &exp.datasets {
         let _ = writeln!(
-            s,
+            out,
             "- `{}`: {} ({} samples, {} against {}{})",
             d.name,
             d.kind.name(),
@@ -181,21 +202,20 @@ pub fn markdown(r: &Report, exp: &Experiment) -> String {
                 .unwrap_or_default()
         );
     }
-    let _ = writeln!(s, "\n## Story\n");
-    for l in &r.story {
-        let _ = writeln!(s, "    {l}");
-    }
-    let _ = writeln!(s, "\n## Declared model\n");
-    fit_table(&mut s, &r.declared);
+}
+
+/// The declared model's residual: whether it is consistent with noise,
+/// the table of each dataset's tests and their findings.
+fn declared_residual_section(out: &mut String, r: &Report) {
     let _ = writeln!(
-        s,
+        out,
         "## Residual of the declared model\n\nConsistent with noise: **{}**.\n\n| dataset | runs (z) | lag-1 autocorr. | chi^2 / threshold | corr. time | corr. drive | corr. rate | mean loading | mean hold | mean unloading |\n|---|---|---|---|---|---|---|---|---|---|",
         if r.residual.consistent_with_noise { "yes" } else { "no" }
     );
     let o = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
     for a in &r.residual.structure {
         let _ = writeln!(
-            s,
+            out,
             "| {} | {} ({:.1}) | {:.2} | {} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
             a.dataset,
             a.runs,
@@ -215,18 +235,23 @@ pub fn markdown(r: &Report, exp: &Experiment) -> String {
     }
     for a in &r.residual.structure {
         for f in &a.findings {
-            let _ = writeln!(s, "\n- {}: {f}", a.dataset);
+            let _ = writeln!(out, "\n- {}: {f}", a.dataset);
         }
     }
+}
+
+/// The table of candidate effects: each one's RMSE, dBIC, dAIC and
+/// parameters, or why it was not tried.
+fn candidates_section(out: &mut String, r: &Report) {
     let _ = writeln!(
-        s,
+        out,
         "\n## Candidate effects\n\nEach is refitted with its added parameters; it is kept only when it lowers the BIC by more than {}.\n\n| candidate | RMSE | dBIC | dAIC | demanded | residual then consistent | parameters / note |\n|---|---|---|---|---|---|---|",
         super::BIC_THRESHOLD
     );
     for c in &r.candidates {
         if c.tried {
             let _ = writeln!(
-                s,
+                out,
                 "| {} | {:.4} | {:+.1} | {:+.1} | {} | {} | {} {} |",
                 c.name,
                 c.rmse.unwrap(),
@@ -243,46 +268,56 @@ pub fn markdown(r: &Report, exp: &Experiment) -> String {
             );
         } else {
             let _ = writeln!(
-                s,
+                out,
                 "| {} | - | - | - | - | - | not tried: {} |",
                 c.name, c.note
             );
         }
     }
+}
+
+/// The final model: its fit table, whether its residual is consistent
+/// with noise, the improvement over the declared model and the findings.
+fn final_model_section(out: &mut String, r: &Report) {
     let _ = writeln!(
-        s,
+        out,
         "\n## Final model: {}\n",
         r.selected
             .clone()
             .unwrap_or_else(|| "declared (no effect added)".into())
     );
-    fit_table(&mut s, &r.final_fit);
+    fit_table(out, &r.final_fit);
     let _ = writeln!(
-        s,
+        out,
         "Residual consistent with noise: **{}**. Improvement (declared RMSE / final RMSE): **{:.2}**.\n",
         if r.final_residual.consistent_with_noise { "yes" } else { "no" },
         r.improvement
     );
     for a in &r.final_residual.structure {
         for f in &a.findings {
-            let _ = writeln!(s, "- {}: {f}", a.dataset);
+            let _ = writeln!(out, "- {}: {f}", a.dataset);
         }
     }
-    let _ = writeln!(s, "\n## Held-out error\n");
+}
+
+/// The held-out error of the blocked cross-validation, declared against
+/// final, or why it was not made.
+fn held_out_section(out: &mut String, r: &Report) {
+    let _ = writeln!(out, "\n## Held-out error\n");
     match (&r.held_out.declared, &r.held_out.final_fit) {
         (Some(b), Some(a)) => {
             let _ = writeln!(
-                s,
+                out,
                 "Blocked cross-validation: each dataset is cut into {} contiguous blocks; each block (of every \
                  dataset at once) is left out in turn, the model refitted without it and its prediction of the \
                  block scored.\n",
                 b.folds
             );
-            let _ = writeln!(s, "| model | held-out RMSE | per fold |");
-            let _ = writeln!(s, "|---|---:|---|");
+            let _ = writeln!(out, "| model | held-out RMSE | per fold |");
+            let _ = writeln!(out, "|---|---:|---|");
             for (name, h) in [("declared", b), ("final", a)] {
                 let _ = writeln!(
-                    s,
+                    out,
                     "| {name} | {:.4e} | {} |",
                     h.rmse,
                     h.fold_rmse
@@ -293,18 +328,13 @@ pub fn markdown(r: &Report, exp: &Experiment) -> String {
                 );
             }
             let _ = writeln!(
-                s,
+                out,
                 "\nHeld-out improvement (declared / final): **{:.2}**.",
                 b.rmse / a.rmse
             );
         }
         _ => {
-            let _ = writeln!(s, "Not made: {}", r.held_out.note);
+            let _ = writeln!(out, "Not made: {}", r.held_out.note);
         }
     }
-    let _ = writeln!(s, "\n## Plots\n");
-    for p in PLOTS {
-        let _ = writeln!(s, "![{p}]({p})\n");
-    }
-    s
 }
