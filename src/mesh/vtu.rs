@@ -789,90 +789,8 @@ fn decode_array(p: &PendingArray, header64: bool, file: &str) -> Result<RawArray
     };
     let format = get(&p.attrs, "format").unwrap_or("ascii");
     let values = match format {
-        "ascii" => {
-            if dt.is_float() {
-                let mut v = Vec::new();
-                for t in p.text.split_ascii_whitespace() {
-                    v.push(
-                        t.parse::<f64>()
-                            .map_err(|_| perr(format!("{label}: cannot read '{t}' as a number")))?,
-                    );
-                }
-                Values::Float(v)
-            } else {
-                let mut v = Vec::new();
-                for t in p.text.split_ascii_whitespace() {
-                    v.push(t.parse::<i64>().map_err(|_| {
-                        perr(format!(
-                            "{label}: cannot read '{t}' as an integer of type {ty}"
-                        ))
-                    })?);
-                }
-                Values::Int(v)
-            }
-        }
-        "binary" => {
-            let bytes = base64_decode(&p.text).map_err(|m| perr(format!("{label}: {m}")))?;
-            let h = if header64 { 8 } else { 4 };
-            if bytes.len() < h {
-                return Err(perr(format!(
-                    "{label}: binary data shorter than its header"
-                )));
-            }
-            let n = if header64 {
-                let mut b = [0u8; 8];
-                b.copy_from_slice(&bytes[..8]);
-                u64::from_le_bytes(b)
-            } else {
-                let mut b = [0u8; 4];
-                b.copy_from_slice(&bytes[..4]);
-                u64::from(u32::from_le_bytes(b))
-            };
-            let data = &bytes[h..];
-            let n = usize::try_from(n).unwrap_or(usize::MAX);
-            if n > data.len() {
-                return Err(perr(format!(
-                    "{label}: header says {n} bytes but {} follow",
-                    data.len()
-                )));
-            }
-            if n % dt.size() != 0 {
-                return Err(perr(format!(
-                    "{label}: {n} bytes is not a whole number of {ty} values"
-                )));
-            }
-            let data = &data[..n];
-            let sz = dt.size();
-            let mut ints = Vec::new();
-            let mut floats = Vec::new();
-            for c in data.chunks_exact(sz) {
-                let mut b = [0u8; 8];
-                b[..sz].copy_from_slice(c);
-                match dt {
-                    Dt::I8 => ints.push(i64::from(c[0] as i8)),
-                    Dt::U8 => ints.push(i64::from(c[0])),
-                    Dt::I16 => ints.push(i64::from(i16::from_le_bytes([b[0], b[1]]))),
-                    Dt::U16 => ints.push(i64::from(u16::from_le_bytes([b[0], b[1]]))),
-                    Dt::I32 => ints.push(i64::from(i32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
-                    Dt::U32 => ints.push(i64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
-                    Dt::I64 => ints.push(i64::from_le_bytes(b)),
-                    Dt::U64 => {
-                        let v = u64::from_le_bytes(b);
-                        ints.push(
-                            i64::try_from(v)
-                                .map_err(|_| perr(format!("{label}: value {v} is too large")))?,
-                        )
-                    }
-                    Dt::F32 => floats.push(f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
-                    Dt::F64 => floats.push(f64::from_le_bytes(b)),
-                }
-            }
-            if dt.is_float() {
-                Values::Float(floats)
-            } else {
-                Values::Int(ints)
-            }
-        }
+        "ascii" => ascii_values(p, dt, ty, &label, file)?,
+        "binary" => binary_values(p, header64, dt, ty, &label, file)?,
         "appended" => {
             return Err(perr(format!(
                 "{label} uses appended data, which glossa does not read (write inline ascii \
@@ -893,6 +811,124 @@ fn decode_array(p: &PendingArray, header64: bool, file: &str) -> Result<RawArray
         values,
         line: p.line,
     })
+}
+
+/// The values of an ascii array `p` of type `dt` (named `ty` in the file),
+/// whitespace-separated; `label` names the array in messages.
+fn ascii_values(
+    p: &PendingArray,
+    dt: Dt,
+    ty: &str,
+    label: &str,
+    file: &str,
+) -> Result<Values, MeshError> {
+    let perr = |message: String| parse_err(file, p.line, message);
+    if dt.is_float() {
+        let mut v = Vec::new();
+        for t in p.text.split_ascii_whitespace() {
+            v.push(
+                t.parse::<f64>()
+                    .map_err(|_| perr(format!("{label}: cannot read '{t}' as a number")))?,
+            );
+        }
+        Ok(Values::Float(v))
+    } else {
+        let mut v = Vec::new();
+        for t in p.text.split_ascii_whitespace() {
+            v.push(t.parse::<i64>().map_err(|_| {
+                perr(format!(
+                    "{label}: cannot read '{t}' as an integer of type {ty}"
+                ))
+            })?);
+        }
+        Ok(Values::Int(v))
+    }
+}
+
+/// The values of a binary array `p` of type `dt` (named `ty` in the
+/// file): base64 of a byte count (64-bit with `header64`, else 32-bit)
+/// and that many little-endian bytes of whole values.
+fn binary_values(
+    p: &PendingArray,
+    header64: bool,
+    dt: Dt,
+    ty: &str,
+    label: &str,
+    file: &str,
+) -> Result<Values, MeshError> {
+    let perr = |message: String| parse_err(file, p.line, message);
+    let bytes = base64_decode(&p.text).map_err(|m| perr(format!("{label}: {m}")))?;
+    let h = if header64 { 8 } else { 4 };
+    if bytes.len() < h {
+        return Err(perr(format!(
+            "{label}: binary data shorter than its header"
+        )));
+    }
+    let n = if header64 {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&bytes[..8]);
+        u64::from_le_bytes(b)
+    } else {
+        let mut b = [0u8; 4];
+        b.copy_from_slice(&bytes[..4]);
+        u64::from(u32::from_le_bytes(b))
+    };
+    let data = &bytes[h..];
+    let n = usize::try_from(n).unwrap_or(usize::MAX);
+    if n > data.len() {
+        return Err(perr(format!(
+            "{label}: header says {n} bytes but {} follow",
+            data.len()
+        )));
+    }
+    if n % dt.size() != 0 {
+        return Err(perr(format!(
+            "{label}: {n} bytes is not a whole number of {ty} values"
+        )));
+    }
+    le_values(&data[..n], dt, label, file, p.line)
+}
+
+/// The little-endian values of type `dt` in `data` (a whole number of
+/// them): integers exact, a UInt64 above the largest Int64 refused.
+fn le_values(
+    data: &[u8],
+    dt: Dt,
+    label: &str,
+    file: &str,
+    line: usize,
+) -> Result<Values, MeshError> {
+    let perr = |message: String| parse_err(file, line, message);
+    let sz = dt.size();
+    let mut ints = Vec::new();
+    let mut floats = Vec::new();
+    for c in data.chunks_exact(sz) {
+        let mut b = [0u8; 8];
+        b[..sz].copy_from_slice(c);
+        match dt {
+            Dt::I8 => ints.push(i64::from(c[0] as i8)),
+            Dt::U8 => ints.push(i64::from(c[0])),
+            Dt::I16 => ints.push(i64::from(i16::from_le_bytes([b[0], b[1]]))),
+            Dt::U16 => ints.push(i64::from(u16::from_le_bytes([b[0], b[1]]))),
+            Dt::I32 => ints.push(i64::from(i32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Dt::U32 => ints.push(i64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Dt::I64 => ints.push(i64::from_le_bytes(b)),
+            Dt::U64 => {
+                let v = u64::from_le_bytes(b);
+                ints.push(
+                    i64::try_from(v)
+                        .map_err(|_| perr(format!("{label}: value {v} is too large")))?,
+                )
+            }
+            Dt::F32 => floats.push(f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Dt::F64 => floats.push(f64::from_le_bytes(b)),
+        }
+    }
+    if dt.is_float() {
+        Ok(Values::Float(floats))
+    } else {
+        Ok(Values::Int(ints))
+    }
 }
 
 /// A VTU file's XML, read: its one Piece's counts and line, and each
