@@ -843,8 +843,34 @@ fn markdown(
 ) -> String {
     let d = &outcome.declared;
     let f = &outcome.final_trial;
-    let rec = &prepared.recording;
     let mut s = format!("# Tracking report: {}\n\n", tracking.file);
+    recording_md(&mut s, tracking, prepared);
+    s.push_str("\n## Story\n\n");
+    for line in &outcome.story {
+        s.push_str(&format!("- {line}\n"));
+    }
+    registration_md(&mut s, prepared);
+    errors_md(&mut s, tracking, d, f);
+    s.push_str("## Residual\n\n");
+    analysis_md(
+        &mut s,
+        &format!("Declared model ({})", d.label()),
+        &d.analysis,
+    );
+    analysis_md(&mut s, &format!("Final model ({})", f.label()), &f.analysis);
+    candidates_md(&mut s, outcome);
+    runs_md(&mut s, outcome, deviation, replay_failure);
+    s.push_str("\n## Plots\n\n");
+    for p in PLOTS {
+        s.push_str(&format!("![{p}]({p})\n\n"));
+    }
+    s
+}
+
+/// The recording's line (samples, times, target sensors, kind of
+/// targets) and the gaps filled in it.
+fn recording_md(s: &mut String, tracking: &Tracking, prepared: &Prepared) {
+    let rec = &prepared.recording;
     s.push_str(&format!(
         "Recording `{}`: {} samples from {:.3} to {:.3} s; {} target sensors; targets are {}.\n\n",
         tracking.recording_file.display(),
@@ -863,10 +889,11 @@ fn markdown(
             g.samples, g.sensor, g.from_s, g.to_s
         ));
     }
-    s.push_str("\n## Story\n\n");
-    for line in &outcome.story {
-        s.push_str(&format!("- {line}\n"));
-    }
+}
+
+/// The registration: the upper incisor, the scale and the table of the
+/// sensors' attachment points (m) and distances (mm).
+fn registration_md(s: &mut String, prepared: &Prepared) {
     s.push_str("\n## Registration\n\n");
     s.push_str(&format!(
         "Upper incisor at ({:.4}, {:.4}, {:.4}) m, scale {}.\n\n| sensor | attached at (m) | distance (mm) |\n|---|---|---|\n",
@@ -886,13 +913,18 @@ fn markdown(
             p.distance_mm
         ));
     }
+}
+
+/// The errors of the declared model `d` and the final one `f`, and the
+/// RMS error (mm) of the declared noise alone.
+fn errors_md(s: &mut String, tracking: &Tracking, d: &Trial, f: &Trial) {
     s.push_str(&format!(
         "\n## Errors: declared ({}) and final ({})\n\n",
         d.label(),
         f.label()
     ));
     errors_table(
-        &mut s,
+        s,
         &d.errors,
         &f.errors,
         d.held_out.as_ref(),
@@ -904,13 +936,11 @@ fn markdown(
             tracking.recording.noise_mm.unwrap_or(0.0)
         ));
     }
-    s.push_str("## Residual\n\n");
-    analysis_md(
-        &mut s,
-        &format!("Declared model ({})", d.label()),
-        &d.analysis,
-    );
-    analysis_md(&mut s, &format!("Final model ({})", f.label()), &f.analysis);
+}
+
+/// The table of the candidates tried, round by round, and the effects
+/// selected.
+fn candidates_md(s: &mut String, outcome: &Outcome) {
     s.push_str("## Candidates\n\n| round | candidate | effects | RMS (mm) | held out (mm) | kept |\n|---|---|---|---|---|---|\n");
     for t in &outcome.tried {
         s.push_str(&format!(
@@ -928,7 +958,7 @@ fn markdown(
         ));
     }
     s.push_str(&format!(
-        "\nSelected: {}.\n\n## Runs\n\n| model | windows | forward runs per window | wall (s) |\n|---|---|---|---|\n",
+        "\nSelected: {}.\n\n",
         if outcome.selected.is_empty() {
             "none".to_string()
         } else {
@@ -940,6 +970,15 @@ fn markdown(
                 .join(", ")
         }
     ));
+}
+
+/// The table of each tracking's windows, runs and wall time, and how
+/// far the replay from rest moved from the tracking (or why it failed).
+fn runs_md(s: &mut String, outcome: &Outcome, deviation: f64, replay_failure: Option<&str>) {
+    let d = &outcome.declared;
+    s.push_str(
+        "## Runs\n\n| model | windows | forward runs per window | wall (s) |\n|---|---|---|---|\n",
+    );
     for t in std::iter::once(d).chain(outcome.tried.iter().map(|t| &t.trial)) {
         s.push_str(&format!(
             "| {} | {} | {} | {:.1} |\n",
@@ -957,9 +996,4 @@ fn markdown(
             "\nThe replay scenario (`replay.toml`) run from rest failed: {why}. The mid-sagittal pictures show only the instants it reached.\n"
         )),
     }
-    s.push_str("\n## Plots\n\n");
-    for p in PLOTS {
-        s.push_str(&format!("![{p}]({p})\n\n"));
-    }
-    s
 }
