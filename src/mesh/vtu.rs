@@ -458,6 +458,38 @@ pub fn write_frame(
     point_fields: &[Field],
     cell_fields: &[Field],
 ) -> io::Result<()> {
+    check_frame(path, mesh, positions, point_fields, cell_fields)?;
+
+    let mut s = String::new();
+    header(&mut s, mesh, true);
+    s.push_str("      <PointData>\n");
+    binary_point_data(&mut s, mesh, point_fields);
+    s.push_str("      </PointData>\n      <CellData>\n");
+    binary_cell_data(&mut s, mesh, cell_fields);
+    s.push_str("      </CellData>\n      <Points>\n");
+    binary_array(
+        &mut s,
+        "Float64",
+        None,
+        3,
+        &le_bytes(positions.iter().flatten(), |&v| v.to_le_bytes()),
+    );
+    s.push_str("      </Points>\n      <Cells>\n");
+    binary_cells(&mut s, mesh);
+    s.push_str("      </Cells>\n");
+    footer(&mut s);
+    write_atomic(path, s.as_bytes())
+}
+
+/// Checks a frame before it is written: one position per node, a valid
+/// mesh and well-formed point and cell fields.
+fn check_frame(
+    path: &Path,
+    mesh: &Mesh,
+    positions: &[[f64; 3]],
+    point_fields: &[Field],
+    cell_fields: &[Field],
+) -> io::Result<()> {
     if positions.len() != mesh.nodes.len() {
         return Err(invalid(format!(
             "{}: {} positions for a mesh of {} nodes",
@@ -486,13 +518,14 @@ pub fn write_frame(
         mesh.elements.len(),
         "cell",
         &["element_id"],
-    )?;
+    )
+}
 
-    let mut s = String::new();
-    header(&mut s, mesh, true);
-    s.push_str("      <PointData>\n");
+/// A frame's point data arrays: node ids, node set flags and the point
+/// fields (Float32).
+fn binary_point_data(s: &mut String, mesh: &Mesh, point_fields: &[Field]) {
     binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("node_id"),
         1,
@@ -500,7 +533,7 @@ pub fn write_frame(
     );
     for (name, nodes) in &mesh.node_sets {
         binary_array(
-            &mut s,
+            s,
             "UInt8",
             Some(&format!("set_{name}")),
             1,
@@ -509,16 +542,20 @@ pub fn write_frame(
     }
     for f in point_fields {
         binary_array(
-            &mut s,
+            s,
             "Float32",
             Some(f.name),
             f.components,
             &le_bytes(f.values.iter(), |&v| (v as f32).to_le_bytes()),
         );
     }
-    s.push_str("      </PointData>\n      <CellData>\n");
+}
+
+/// A frame's cell data arrays: element ids, muscle membership flags and
+/// the cell fields (Float32).
+fn binary_cell_data(s: &mut String, mesh: &Mesh, cell_fields: &[Field]) {
     binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("element_id"),
         1,
@@ -526,34 +563,24 @@ pub fn write_frame(
     );
     for m in &mesh.muscles {
         let (flags, _) = muscle_flags(mesh, m);
-        binary_array(
-            &mut s,
-            "UInt8",
-            Some(&format!("muscle_{}", m.name)),
-            1,
-            &flags,
-        );
+        binary_array(s, "UInt8", Some(&format!("muscle_{}", m.name)), 1, &flags);
     }
     for f in cell_fields {
         binary_array(
-            &mut s,
+            s,
             "Float32",
             Some(f.name),
             f.components,
             &le_bytes(f.values.iter(), |&v| (v as f32).to_le_bytes()),
         );
     }
-    s.push_str("      </CellData>\n      <Points>\n");
+}
+
+/// A frame's cell arrays: connectivity, offsets and types (12, the
+/// hexahedron).
+fn binary_cells(s: &mut String, mesh: &Mesh) {
     binary_array(
-        &mut s,
-        "Float64",
-        None,
-        3,
-        &le_bytes(positions.iter().flatten(), |&v| v.to_le_bytes()),
-    );
-    s.push_str("      </Points>\n      <Cells>\n");
-    binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("connectivity"),
         1,
@@ -562,22 +589,19 @@ pub fn write_frame(
         }),
     );
     binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("offsets"),
         1,
         &le_bytes(1..=mesh.elements.len(), |i| (8 * i as i64).to_le_bytes()),
     );
     binary_array(
-        &mut s,
+        s,
         "UInt8",
         Some("types"),
         1,
         &vec![12u8; mesh.elements.len()],
     );
-    s.push_str("      </Cells>\n");
-    footer(&mut s);
-    write_atomic(path, s.as_bytes())
 }
 
 /// Writes a ParaView collection: `(time in s, file name relative to the
