@@ -109,6 +109,23 @@ pub fn write_scenario(
 ) -> Result<(), TrackError> {
     let mut t = tracking.scenario_table.clone();
     t.remove("activation_dynamics");
+    set_duration_and_output(&mut t, tracked);
+    t.insert(
+        "activation".into(),
+        toml::Value::Array(activation_entries(tracked)),
+    );
+    prescribe_paths(&mut t, tracking, tracked, dir)?;
+    let body = toml::to_string(&t).map_err(|e| TrackError::Io {
+        path: dir.join("replay.toml"),
+        message: e.to_string(),
+    })?;
+    let header = scenario_header(tracking, tracked);
+    write(&dir.join("replay.toml"), &(header + &body))
+}
+
+/// Sets the scenario's `solver.duration_s` to the last tracked instant
+/// and its `[output]` to `replay/`, a frame per tracked sample.
+fn set_duration_and_output(t: &mut toml::Table, tracked: &Tracked) {
     let duration = *tracked.model_times_s.last().expect("samples");
     let solver = t
         .entry("solver")
@@ -125,6 +142,11 @@ pub fn write_scenario(
     output.insert("dir".into(), toml::Value::String("replay".into()));
     output.insert("frame_interval_s".into(), toml::Value::Float(interval));
     t.insert("output".into(), toml::Value::Table(output));
+}
+
+/// The scenario's `[[activation]]` entries: each free muscle's found
+/// activation, piecewise linear.
+fn activation_entries(tracked: &Tracked) -> Vec<toml::Value> {
     let mut activations = Vec::new();
     for (control, c) in tracked.controls.iter().zip(0..) {
         if let ControlKind::Muscle { channels } = &control.kind {
@@ -154,7 +176,42 @@ pub fn write_scenario(
             activations.push(toml::Value::Table(e));
         }
     }
-    t.insert("activation".into(), toml::Value::Array(activations));
+    activations
+}
+
+/// A `[[boundary.prescribed]]` entry: the node set `set` moves by the
+/// path of poses in `csv` about `centre`, and the `obstacles` with it.
+fn prescribed_entry(set: &str, centre: [f64; 3], csv: &str, obstacles: &[String]) -> toml::Value {
+    let mut e = toml::Table::new();
+    e.insert("set".into(), toml::Value::String(set.into()));
+    e.insert("components".into(), toml::Value::String("xyz".into()));
+    e.insert(
+        "centre_m".into(),
+        toml::Value::Array(centre.iter().map(|c| toml::Value::Float(*c)).collect()),
+    );
+    e.insert("trajectory_csv".into(), toml::Value::String(csv.into()));
+    if !obstacles.is_empty() {
+        e.insert(
+            "obstacles".into(),
+            toml::Value::Array(
+                obstacles
+                    .iter()
+                    .map(|o| toml::Value::String(o.clone()))
+                    .collect(),
+            ),
+        );
+    }
+    toml::Value::Table(e)
+}
+
+/// Writes `jaw.csv` and `hyoid.csv` for the tracked paths into `dir` and
+/// adds their sets to the scenario's `[[boundary.prescribed]]` entries.
+fn prescribe_paths(
+    t: &mut toml::Table,
+    tracking: &Tracking,
+    tracked: &Tracked,
+    dir: &Path,
+) -> Result<(), TrackError> {
     let mut prescribed: Vec<toml::Value> = match t
         .get("boundary")
         .and_then(|b| b.get("prescribed"))
@@ -162,28 +219,6 @@ pub fn write_scenario(
     {
         Some(a) => a.clone(),
         None => vec![],
-    };
-    let entry = |set: &str, centre: [f64; 3], csv: &str, obstacles: &[String]| {
-        let mut e = toml::Table::new();
-        e.insert("set".into(), toml::Value::String(set.into()));
-        e.insert("components".into(), toml::Value::String("xyz".into()));
-        e.insert(
-            "centre_m".into(),
-            toml::Value::Array(centre.iter().map(|c| toml::Value::Float(*c)).collect()),
-        );
-        e.insert("trajectory_csv".into(), toml::Value::String(csv.into()));
-        if !obstacles.is_empty() {
-            e.insert(
-                "obstacles".into(),
-                toml::Value::Array(
-                    obstacles
-                        .iter()
-                        .map(|o| toml::Value::String(o.clone()))
-                        .collect(),
-                ),
-            );
-        }
-        toml::Value::Table(e)
     };
     if let Some(path) = &tracked.jaw_path {
         write(&dir.join("jaw.csv"), &csv_path(path))?;
@@ -193,12 +228,17 @@ pub fn write_scenario(
             } else {
                 vec![]
             };
-            prescribed.push(entry(set, path.centre_m, "jaw.csv", &obstacles));
+            prescribed.push(prescribed_entry(set, path.centre_m, "jaw.csv", &obstacles));
         }
     }
     if let Some(path) = &tracked.hyoid_path {
         write(&dir.join("hyoid.csv"), &csv_path(path))?;
-        prescribed.push(entry(&tracking.hyoid_set, path.centre_m, "hyoid.csv", &[]));
+        prescribed.push(prescribed_entry(
+            &tracking.hyoid_set,
+            path.centre_m,
+            "hyoid.csv",
+            &[],
+        ));
     }
     if !prescribed.is_empty() {
         let boundary = t
@@ -208,11 +248,13 @@ pub fn write_scenario(
             b.insert("prescribed".into(), toml::Value::Array(prescribed));
         }
     }
-    let body = toml::to_string(&t).map_err(|e| TrackError::Io {
-        path: dir.join("replay.toml"),
-        message: e.to_string(),
-    })?;
-    let header = format!(
+    Ok(())
+}
+
+/// The comment at the head of `replay.toml`: the tracking and the effects
+/// it found, and how to run it.
+fn scenario_header(tracking: &Tracking, tracked: &Tracked) -> String {
+    format!(
         "# The activations `glossa track {}` found (effects: {}), as a scenario:\n\
          # `glossa simulate replay.toml` moves the sensor points as the tracking did.\n\n",
         tracking.file,
@@ -226,6 +268,5 @@ pub fn write_scenario(
                 .collect::<Vec<_>>()
                 .join(", ")
         }
-    );
-    write(&dir.join("replay.toml"), &(header + &body))
+    )
 }
