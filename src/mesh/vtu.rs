@@ -1331,36 +1331,64 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
     let file = path.display().to_string();
     let text = read_text(path)?;
     let grid = parse_grid(&text, &file)?;
-    let perr = |line: usize, message: String| MeshError::Parse {
-        file: file.clone(),
-        line,
-        message,
+    let node_ids = array_ids(&grid.point_arrays, "node_id", grid.points.len(), &file)?;
+    let element_ids = array_ids(&grid.cell_arrays, "element_id", grid.cells.len(), &file)?;
+    let node_sets = node_sets_of(&grid.point_arrays, &file)?;
+    let muscles = muscles_of(&grid.cell_arrays, &file)?;
+    check_fibre_arrays(&grid.cell_arrays, &file)?;
+    let mut mesh = Mesh {
+        source: file,
+        nodes: grid.points,
+        node_ids,
+        elements: grid.cells,
+        element_ids,
+        node_sets,
+        muscles,
     };
-    let ids = |arrays: &[RawArray], name: &str, count: usize| -> Result<Vec<u64>, MeshError> {
-        match arrays.iter().find(|a| a.name == name) {
-            None => Ok((1..=count as u64).collect()),
-            Some(a) => match &a.values {
-                Values::Int(v) if a.components == 1 => v
-                    .iter()
-                    .map(|&x| {
-                        u64::try_from(x)
-                            .map_err(|_| perr(a.line, format!("'{name}' has a negative id {x}")))
+    mesh.validate()?;
+    Ok(mesh)
+}
+
+/// The ids in the array `name` (integers >= 0, one component), or 1 to
+/// `count` where there is none.
+fn array_ids(
+    arrays: &[RawArray],
+    name: &str,
+    count: usize,
+    file: &str,
+) -> Result<Vec<u64>, MeshError> {
+    match arrays.iter().find(|a| a.name == name) {
+        None => Ok((1..=count as u64).collect()),
+        Some(a) => match &a.values {
+            Values::Int(v) if a.components == 1 => v
+                .iter()
+                .map(|&x| {
+                    u64::try_from(x).map_err(|_| {
+                        parse_err(file, a.line, format!("'{name}' has a negative id {x}"))
                     })
-                    .collect(),
-                _ => Err(perr(
-                    a.line,
-                    format!("'{name}' must be an integer array of one component"),
-                )),
-            },
-        }
-    };
-    let node_ids = ids(&grid.point_arrays, "node_id", grid.points.len())?;
-    let element_ids = ids(&grid.cell_arrays, "element_id", grid.cells.len())?;
+                })
+                .collect(),
+            _ => Err(parse_err(
+                file,
+                a.line,
+                format!("'{name}' must be an integer array of one component"),
+            )),
+        },
+    }
+}
+
+/// The node sets of the `set_` point arrays: each set's nodes, those
+/// with a non-zero flag.
+fn node_sets_of(
+    point_arrays: &[RawArray],
+    file: &str,
+) -> Result<BTreeMap<String, Vec<u32>>, MeshError> {
     let mut node_sets = BTreeMap::new();
-    for a in &grid.point_arrays {
+    for a in point_arrays {
         if let Some(name) = a.name.strip_prefix("set_") {
             if a.components != 1 {
-                return Err(perr(
+                return Err(parse_err(
+                    file,
                     a.line,
                     format!("'{}' must have one component", a.name),
                 ));
@@ -1372,18 +1400,26 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
             node_sets.insert(name.to_string(), members);
         }
     }
+    Ok(node_sets)
+}
+
+/// The muscles of the `muscle_` cell arrays: each one's elements (those
+/// with a non-zero flag) and their fibre directions from its `fibre_`
+/// array.
+fn muscles_of(cell_arrays: &[RawArray], file: &str) -> Result<Vec<MuscleSet>, MeshError> {
     let mut muscles = Vec::new();
-    for a in &grid.cell_arrays {
+    for a in cell_arrays {
         let Some(name) = a.name.strip_prefix("muscle_") else {
             continue;
         };
         let muscle = MuscleName::parse(name).ok_or_else(|| MeshError::UnknownMuscle {
-            file: file.clone(),
+            file: file.to_string(),
             line: a.line,
             name: name.to_string(),
         })?;
         if a.components != 1 {
-            return Err(perr(
+            return Err(parse_err(
+                file,
                 a.line,
                 format!("'{}' must have one component", a.name),
             ));
@@ -1393,7 +1429,7 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
             .filter(|&i| flags[i as usize] != 0.0)
             .collect();
         let fib_name = format!("fibre_{name}");
-        let fibres = match grid.cell_arrays.iter().find(|b| b.name == fib_name) {
+        let fibres = match cell_arrays.iter().find(|b| b.name == fib_name) {
             Some(b) if b.components == 3 => {
                 let v = b.values.to_f64();
                 elements
@@ -1404,11 +1440,17 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
                     })
                     .collect()
             }
-            Some(b) => return Err(perr(b.line, format!("'{fib_name}' must have 3 components"))),
+            Some(b) => {
+                return Err(parse_err(
+                    file,
+                    b.line,
+                    format!("'{fib_name}' must have 3 components"),
+                ))
+            }
             None if elements.is_empty() => Vec::new(),
             None => {
                 return Err(MeshError::BadMuscleSet {
-                    file: file.clone(),
+                    file: file.to_string(),
                     muscle: muscle.to_string(),
                     message: format!(
                         "{} elements but no '{fib_name}' cell array (line {})",
@@ -1424,31 +1466,26 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
             fibres,
         });
     }
-    for b in &grid.cell_arrays {
+    Ok(muscles)
+}
+
+/// Checks that each `fibre_` cell array has its `muscle_` array.
+fn check_fibre_arrays(cell_arrays: &[RawArray], file: &str) -> Result<(), MeshError> {
+    for b in cell_arrays {
         if let Some(name) = b.name.strip_prefix("fibre_") {
-            if !grid
-                .cell_arrays
+            if !cell_arrays
                 .iter()
                 .any(|a| a.name == format!("muscle_{name}"))
             {
-                return Err(perr(
+                return Err(parse_err(
+                    file,
                     b.line,
                     format!("'{}' has no matching 'muscle_{name}' array", b.name),
                 ));
             }
         }
     }
-    let mut mesh = Mesh {
-        source: file,
-        nodes: grid.points,
-        node_ids,
-        elements: grid.cells,
-        element_ids,
-        node_sets,
-        muscles,
-    };
-    mesh.validate()?;
-    Ok(mesh)
+    Ok(())
 }
 
 /// Reads a `.pvd` collection: (time, path of each data set, resolved
