@@ -45,7 +45,28 @@ pub struct Prepared {
 
 /// Reads and registers `tracking`'s recording.
 pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
-    let spec = ReadSpec {
+    let spec = read_spec(tracking);
+    let rec = recording::read(&tracking.recording_file, &spec)?;
+    let reg = registration_of(tracking)?;
+    let (targets, placements) = attach_targets(tracking, &rec, &reg)?;
+    let (jaw_poses, jaw_path) = jaw_from_sensors(tracking, &rec, &reg)?;
+    let covariates = displacement_covariates(tracking, &rec);
+    Ok(Prepared {
+        filled: rec.filled.clone(),
+        recording: rec,
+        registration: reg,
+        targets,
+        placements,
+        jaw_poses,
+        jaw_path,
+        covariates,
+    })
+}
+
+/// What to read of the recording: the time column, each sensor's three
+/// columns, the unit, the longest gap filled and the time window.
+fn read_spec(tracking: &Tracking) -> ReadSpec<'_> {
+    ReadSpec {
         time_column: &tracking.time_column,
         sensors: tracking
             .sensors
@@ -55,36 +76,47 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
         mm_per_unit: tracking.mm_per_unit,
         max_gap_s: tracking.recording.max_gap_s,
         window_s: tracking.window_s,
-    };
-    let rec = recording::read(&tracking.recording_file, &spec)?;
-    let scenario = &tracking.scenario;
+    }
+}
+
+/// The registration of the recording's frame to the model's: by the
+/// upper incisor (given, or that of the obstacle upper_teeth) and scale.
+fn registration_of(tracking: &Tracking) -> Result<Registration, TrackError> {
     let incisor_m = match tracking.incisor_m {
         Some(i) => i,
-        None => registration::upper_incisor(&scenario.config.obstacles).ok_or_else(|| {
+        None => registration::upper_incisor(&tracking.scenario.config.obstacles).ok_or_else(|| {
             TrackError::File {
                 file: tracking.file.clone(),
                 message: "the model has no obstacle named upper_teeth to register the recording by: give [registration] incisor_m".into(),
             }
         })?,
     };
-    let reg = Registration {
+    Ok(Registration {
         incisor_m,
         scale: tracking.registration.scale,
-    };
-    let surface = registration::upper_surface(&scenario.mesh, 0.0);
+    })
+}
+
+/// Each target sensor attached to the model's upper surface (at its first
+/// registered position, or where `attach_m` says) and where it sits;
+/// a sensor further than `registration.max_distance_m` is refused.
+fn attach_targets(
+    tracking: &Tracking,
+    rec: &Recording,
+    reg: &Registration,
+) -> Result<(Vec<Target>, Vec<Placement>), TrackError> {
+    let surface = registration::upper_surface(&tracking.scenario.mesh, 0.0);
     let mut targets = Vec::new();
     let mut placements = Vec::new();
     for s in tracking.sensors_of(Role::Target) {
         let track = &rec.positions_mm[&s.name];
         let registered = reg.to_model(track[0]);
         let point = s.attach_m.unwrap_or(registered);
-        let attachment =
-            registration::attach(&scenario.mesh, &surface, point).ok_or_else(|| {
-                TrackError::Sensor {
-                    file: tracking.file.clone(),
-                    sensor: s.name.clone(),
-                    message: "the model has no upper surface to attach it to".into(),
-                }
+        let attachment = registration::attach(&tracking.scenario.mesh, &surface, point)
+            .ok_or_else(|| TrackError::Sensor {
+                file: tracking.file.clone(),
+                sensor: s.name.clone(),
+                message: "the model has no upper surface to attach it to".into(),
             })?;
         let distance = {
             let d: f64 = (0..3)
@@ -118,6 +150,18 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
             measured_mm: track.clone(),
         });
     }
+    Ok((targets, placements))
+}
+
+/// The jaw's poses at the samples and its path in the model's clock
+/// (after `track.settle_s`), estimated from the jaw sensors; `None`
+/// without jaw sensors.
+#[allow(clippy::type_complexity)]
+fn jaw_from_sensors(
+    tracking: &Tracking,
+    rec: &Recording,
+    reg: &Registration,
+) -> Result<(Option<Vec<JawPose>>, Option<RigidTrajectory>), TrackError> {
     let times = &rec.times_s;
     let model_times: Vec<f64> = times
         .iter()
@@ -127,7 +171,7 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
         .sensors_of(Role::Jaw)
         .map(|s| rec.positions_mm[&s.name].as_slice())
         .collect();
-    let (jaw_poses, jaw_path) = if jaw_tracks.is_empty() {
+    Ok(if jaw_tracks.is_empty() {
         (None, None)
     } else {
         let poses = jaw::estimate(
@@ -137,13 +181,18 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
             tracking.jaw.translation_weight,
             tracking.jaw.smoothing_s,
         );
-        let path = jaw::trajectory(&poses, &model_times, tracking.jaw.hinge_mm, &reg);
+        let path = jaw::trajectory(&poses, &model_times, tracking.jaw.hinge_mm, reg);
         path.validate().map_err(|m| TrackError::File {
             file: tracking.file.clone(),
             message: format!("the jaw's path from its sensors: {m}"),
         })?;
         (Some(poses), Some(path))
-    };
+    })
+}
+
+/// The reference and jaw sensors' displacements (mm) from the first
+/// sample, one covariate per sensor and axis.
+fn displacement_covariates(tracking: &Tracking, rec: &Recording) -> Vec<Covariate> {
     let mut covariates = Vec::new();
     for s in tracking.sensors.iter().filter(|s| s.role != Role::Target) {
         let track = &rec.positions_mm[&s.name];
@@ -154,14 +203,5 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
             });
         }
     }
-    Ok(Prepared {
-        filled: rec.filled.clone(),
-        recording: rec,
-        registration: reg,
-        targets,
-        placements,
-        jaw_poses,
-        jaw_path,
-        covariates,
-    })
+    covariates
 }
