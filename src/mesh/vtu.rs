@@ -458,6 +458,38 @@ pub fn write_frame(
     point_fields: &[Field],
     cell_fields: &[Field],
 ) -> io::Result<()> {
+    check_frame(path, mesh, positions, point_fields, cell_fields)?;
+
+    let mut s = String::new();
+    header(&mut s, mesh, true);
+    s.push_str("      <PointData>\n");
+    binary_point_data(&mut s, mesh, point_fields);
+    s.push_str("      </PointData>\n      <CellData>\n");
+    binary_cell_data(&mut s, mesh, cell_fields);
+    s.push_str("      </CellData>\n      <Points>\n");
+    binary_array(
+        &mut s,
+        "Float64",
+        None,
+        3,
+        &le_bytes(positions.iter().flatten(), |&v| v.to_le_bytes()),
+    );
+    s.push_str("      </Points>\n      <Cells>\n");
+    binary_cells(&mut s, mesh);
+    s.push_str("      </Cells>\n");
+    footer(&mut s);
+    write_atomic(path, s.as_bytes())
+}
+
+/// Checks a frame before it is written: one position per node, a valid
+/// mesh and well-formed point and cell fields.
+fn check_frame(
+    path: &Path,
+    mesh: &Mesh,
+    positions: &[[f64; 3]],
+    point_fields: &[Field],
+    cell_fields: &[Field],
+) -> io::Result<()> {
     if positions.len() != mesh.nodes.len() {
         return Err(invalid(format!(
             "{}: {} positions for a mesh of {} nodes",
@@ -486,13 +518,14 @@ pub fn write_frame(
         mesh.elements.len(),
         "cell",
         &["element_id"],
-    )?;
+    )
+}
 
-    let mut s = String::new();
-    header(&mut s, mesh, true);
-    s.push_str("      <PointData>\n");
+/// A frame's point data arrays: node ids, node set flags and the point
+/// fields (Float32).
+fn binary_point_data(s: &mut String, mesh: &Mesh, point_fields: &[Field]) {
     binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("node_id"),
         1,
@@ -500,7 +533,7 @@ pub fn write_frame(
     );
     for (name, nodes) in &mesh.node_sets {
         binary_array(
-            &mut s,
+            s,
             "UInt8",
             Some(&format!("set_{name}")),
             1,
@@ -509,16 +542,20 @@ pub fn write_frame(
     }
     for f in point_fields {
         binary_array(
-            &mut s,
+            s,
             "Float32",
             Some(f.name),
             f.components,
             &le_bytes(f.values.iter(), |&v| (v as f32).to_le_bytes()),
         );
     }
-    s.push_str("      </PointData>\n      <CellData>\n");
+}
+
+/// A frame's cell data arrays: element ids, muscle membership flags and
+/// the cell fields (Float32).
+fn binary_cell_data(s: &mut String, mesh: &Mesh, cell_fields: &[Field]) {
     binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("element_id"),
         1,
@@ -526,34 +563,24 @@ pub fn write_frame(
     );
     for m in &mesh.muscles {
         let (flags, _) = muscle_flags(mesh, m);
-        binary_array(
-            &mut s,
-            "UInt8",
-            Some(&format!("muscle_{}", m.name)),
-            1,
-            &flags,
-        );
+        binary_array(s, "UInt8", Some(&format!("muscle_{}", m.name)), 1, &flags);
     }
     for f in cell_fields {
         binary_array(
-            &mut s,
+            s,
             "Float32",
             Some(f.name),
             f.components,
             &le_bytes(f.values.iter(), |&v| (v as f32).to_le_bytes()),
         );
     }
-    s.push_str("      </CellData>\n      <Points>\n");
+}
+
+/// A frame's cell arrays: connectivity, offsets and types (12, the
+/// hexahedron).
+fn binary_cells(s: &mut String, mesh: &Mesh) {
     binary_array(
-        &mut s,
-        "Float64",
-        None,
-        3,
-        &le_bytes(positions.iter().flatten(), |&v| v.to_le_bytes()),
-    );
-    s.push_str("      </Points>\n      <Cells>\n");
-    binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("connectivity"),
         1,
@@ -562,22 +589,19 @@ pub fn write_frame(
         }),
     );
     binary_array(
-        &mut s,
+        s,
         "Int64",
         Some("offsets"),
         1,
         &le_bytes(1..=mesh.elements.len(), |i| (8 * i as i64).to_le_bytes()),
     );
     binary_array(
-        &mut s,
+        s,
         "UInt8",
         Some("types"),
         1,
         &vec![12u8; mesh.elements.len()],
     );
-    s.push_str("      </Cells>\n");
-    footer(&mut s);
-    write_atomic(path, s.as_bytes())
 }
 
 /// Writes a ParaView collection: `(time in s, file name relative to the
@@ -789,90 +813,8 @@ fn decode_array(p: &PendingArray, header64: bool, file: &str) -> Result<RawArray
     };
     let format = get(&p.attrs, "format").unwrap_or("ascii");
     let values = match format {
-        "ascii" => {
-            if dt.is_float() {
-                let mut v = Vec::new();
-                for t in p.text.split_ascii_whitespace() {
-                    v.push(
-                        t.parse::<f64>()
-                            .map_err(|_| perr(format!("{label}: cannot read '{t}' as a number")))?,
-                    );
-                }
-                Values::Float(v)
-            } else {
-                let mut v = Vec::new();
-                for t in p.text.split_ascii_whitespace() {
-                    v.push(t.parse::<i64>().map_err(|_| {
-                        perr(format!(
-                            "{label}: cannot read '{t}' as an integer of type {ty}"
-                        ))
-                    })?);
-                }
-                Values::Int(v)
-            }
-        }
-        "binary" => {
-            let bytes = base64_decode(&p.text).map_err(|m| perr(format!("{label}: {m}")))?;
-            let h = if header64 { 8 } else { 4 };
-            if bytes.len() < h {
-                return Err(perr(format!(
-                    "{label}: binary data shorter than its header"
-                )));
-            }
-            let n = if header64 {
-                let mut b = [0u8; 8];
-                b.copy_from_slice(&bytes[..8]);
-                u64::from_le_bytes(b)
-            } else {
-                let mut b = [0u8; 4];
-                b.copy_from_slice(&bytes[..4]);
-                u64::from(u32::from_le_bytes(b))
-            };
-            let data = &bytes[h..];
-            let n = usize::try_from(n).unwrap_or(usize::MAX);
-            if n > data.len() {
-                return Err(perr(format!(
-                    "{label}: header says {n} bytes but {} follow",
-                    data.len()
-                )));
-            }
-            if n % dt.size() != 0 {
-                return Err(perr(format!(
-                    "{label}: {n} bytes is not a whole number of {ty} values"
-                )));
-            }
-            let data = &data[..n];
-            let sz = dt.size();
-            let mut ints = Vec::new();
-            let mut floats = Vec::new();
-            for c in data.chunks_exact(sz) {
-                let mut b = [0u8; 8];
-                b[..sz].copy_from_slice(c);
-                match dt {
-                    Dt::I8 => ints.push(i64::from(c[0] as i8)),
-                    Dt::U8 => ints.push(i64::from(c[0])),
-                    Dt::I16 => ints.push(i64::from(i16::from_le_bytes([b[0], b[1]]))),
-                    Dt::U16 => ints.push(i64::from(u16::from_le_bytes([b[0], b[1]]))),
-                    Dt::I32 => ints.push(i64::from(i32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
-                    Dt::U32 => ints.push(i64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
-                    Dt::I64 => ints.push(i64::from_le_bytes(b)),
-                    Dt::U64 => {
-                        let v = u64::from_le_bytes(b);
-                        ints.push(
-                            i64::try_from(v)
-                                .map_err(|_| perr(format!("{label}: value {v} is too large")))?,
-                        )
-                    }
-                    Dt::F32 => floats.push(f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
-                    Dt::F64 => floats.push(f64::from_le_bytes(b)),
-                }
-            }
-            if dt.is_float() {
-                Values::Float(floats)
-            } else {
-                Values::Int(ints)
-            }
-        }
+        "ascii" => ascii_values(p, dt, ty, &label, file)?,
+        "binary" => binary_values(p, header64, dt, ty, &label, file)?,
         "appended" => {
             return Err(perr(format!(
                 "{label} uses appended data, which glossa does not read (write inline ascii \
@@ -893,6 +835,124 @@ fn decode_array(p: &PendingArray, header64: bool, file: &str) -> Result<RawArray
         values,
         line: p.line,
     })
+}
+
+/// The values of an ascii array `p` of type `dt` (named `ty` in the file),
+/// whitespace-separated; `label` names the array in messages.
+fn ascii_values(
+    p: &PendingArray,
+    dt: Dt,
+    ty: &str,
+    label: &str,
+    file: &str,
+) -> Result<Values, MeshError> {
+    let perr = |message: String| parse_err(file, p.line, message);
+    if dt.is_float() {
+        let mut v = Vec::new();
+        for t in p.text.split_ascii_whitespace() {
+            v.push(
+                t.parse::<f64>()
+                    .map_err(|_| perr(format!("{label}: cannot read '{t}' as a number")))?,
+            );
+        }
+        Ok(Values::Float(v))
+    } else {
+        let mut v = Vec::new();
+        for t in p.text.split_ascii_whitespace() {
+            v.push(t.parse::<i64>().map_err(|_| {
+                perr(format!(
+                    "{label}: cannot read '{t}' as an integer of type {ty}"
+                ))
+            })?);
+        }
+        Ok(Values::Int(v))
+    }
+}
+
+/// The values of a binary array `p` of type `dt` (named `ty` in the
+/// file): base64 of a byte count (64-bit with `header64`, else 32-bit)
+/// and that many little-endian bytes of whole values.
+fn binary_values(
+    p: &PendingArray,
+    header64: bool,
+    dt: Dt,
+    ty: &str,
+    label: &str,
+    file: &str,
+) -> Result<Values, MeshError> {
+    let perr = |message: String| parse_err(file, p.line, message);
+    let bytes = base64_decode(&p.text).map_err(|m| perr(format!("{label}: {m}")))?;
+    let h = if header64 { 8 } else { 4 };
+    if bytes.len() < h {
+        return Err(perr(format!(
+            "{label}: binary data shorter than its header"
+        )));
+    }
+    let n = if header64 {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&bytes[..8]);
+        u64::from_le_bytes(b)
+    } else {
+        let mut b = [0u8; 4];
+        b.copy_from_slice(&bytes[..4]);
+        u64::from(u32::from_le_bytes(b))
+    };
+    let data = &bytes[h..];
+    let n = usize::try_from(n).unwrap_or(usize::MAX);
+    if n > data.len() {
+        return Err(perr(format!(
+            "{label}: header says {n} bytes but {} follow",
+            data.len()
+        )));
+    }
+    if n % dt.size() != 0 {
+        return Err(perr(format!(
+            "{label}: {n} bytes is not a whole number of {ty} values"
+        )));
+    }
+    le_values(&data[..n], dt, label, file, p.line)
+}
+
+/// The little-endian values of type `dt` in `data` (a whole number of
+/// them): integers exact, a UInt64 above the largest Int64 refused.
+fn le_values(
+    data: &[u8],
+    dt: Dt,
+    label: &str,
+    file: &str,
+    line: usize,
+) -> Result<Values, MeshError> {
+    let perr = |message: String| parse_err(file, line, message);
+    let sz = dt.size();
+    let mut ints = Vec::new();
+    let mut floats = Vec::new();
+    for c in data.chunks_exact(sz) {
+        let mut b = [0u8; 8];
+        b[..sz].copy_from_slice(c);
+        match dt {
+            Dt::I8 => ints.push(i64::from(c[0] as i8)),
+            Dt::U8 => ints.push(i64::from(c[0])),
+            Dt::I16 => ints.push(i64::from(i16::from_le_bytes([b[0], b[1]]))),
+            Dt::U16 => ints.push(i64::from(u16::from_le_bytes([b[0], b[1]]))),
+            Dt::I32 => ints.push(i64::from(i32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Dt::U32 => ints.push(i64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Dt::I64 => ints.push(i64::from_le_bytes(b)),
+            Dt::U64 => {
+                let v = u64::from_le_bytes(b);
+                ints.push(
+                    i64::try_from(v)
+                        .map_err(|_| perr(format!("{label}: value {v} is too large")))?,
+                )
+            }
+            Dt::F32 => floats.push(f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Dt::F64 => floats.push(f64::from_le_bytes(b)),
+        }
+    }
+    if dt.is_float() {
+        Ok(Values::Float(floats))
+    } else {
+        Ok(Values::Int(ints))
+    }
 }
 
 /// A VTU file's XML, read: its one Piece's counts and line, and each
@@ -1271,36 +1331,64 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
     let file = path.display().to_string();
     let text = read_text(path)?;
     let grid = parse_grid(&text, &file)?;
-    let perr = |line: usize, message: String| MeshError::Parse {
-        file: file.clone(),
-        line,
-        message,
+    let node_ids = array_ids(&grid.point_arrays, "node_id", grid.points.len(), &file)?;
+    let element_ids = array_ids(&grid.cell_arrays, "element_id", grid.cells.len(), &file)?;
+    let node_sets = node_sets_of(&grid.point_arrays, &file)?;
+    let muscles = muscles_of(&grid.cell_arrays, &file)?;
+    check_fibre_arrays(&grid.cell_arrays, &file)?;
+    let mut mesh = Mesh {
+        source: file,
+        nodes: grid.points,
+        node_ids,
+        elements: grid.cells,
+        element_ids,
+        node_sets,
+        muscles,
     };
-    let ids = |arrays: &[RawArray], name: &str, count: usize| -> Result<Vec<u64>, MeshError> {
-        match arrays.iter().find(|a| a.name == name) {
-            None => Ok((1..=count as u64).collect()),
-            Some(a) => match &a.values {
-                Values::Int(v) if a.components == 1 => v
-                    .iter()
-                    .map(|&x| {
-                        u64::try_from(x)
-                            .map_err(|_| perr(a.line, format!("'{name}' has a negative id {x}")))
+    mesh.validate()?;
+    Ok(mesh)
+}
+
+/// The ids in the array `name` (integers >= 0, one component), or 1 to
+/// `count` where there is none.
+fn array_ids(
+    arrays: &[RawArray],
+    name: &str,
+    count: usize,
+    file: &str,
+) -> Result<Vec<u64>, MeshError> {
+    match arrays.iter().find(|a| a.name == name) {
+        None => Ok((1..=count as u64).collect()),
+        Some(a) => match &a.values {
+            Values::Int(v) if a.components == 1 => v
+                .iter()
+                .map(|&x| {
+                    u64::try_from(x).map_err(|_| {
+                        parse_err(file, a.line, format!("'{name}' has a negative id {x}"))
                     })
-                    .collect(),
-                _ => Err(perr(
-                    a.line,
-                    format!("'{name}' must be an integer array of one component"),
-                )),
-            },
-        }
-    };
-    let node_ids = ids(&grid.point_arrays, "node_id", grid.points.len())?;
-    let element_ids = ids(&grid.cell_arrays, "element_id", grid.cells.len())?;
+                })
+                .collect(),
+            _ => Err(parse_err(
+                file,
+                a.line,
+                format!("'{name}' must be an integer array of one component"),
+            )),
+        },
+    }
+}
+
+/// The node sets of the `set_` point arrays: each set's nodes, those
+/// with a non-zero flag.
+fn node_sets_of(
+    point_arrays: &[RawArray],
+    file: &str,
+) -> Result<BTreeMap<String, Vec<u32>>, MeshError> {
     let mut node_sets = BTreeMap::new();
-    for a in &grid.point_arrays {
+    for a in point_arrays {
         if let Some(name) = a.name.strip_prefix("set_") {
             if a.components != 1 {
-                return Err(perr(
+                return Err(parse_err(
+                    file,
                     a.line,
                     format!("'{}' must have one component", a.name),
                 ));
@@ -1312,18 +1400,26 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
             node_sets.insert(name.to_string(), members);
         }
     }
+    Ok(node_sets)
+}
+
+/// The muscles of the `muscle_` cell arrays: each one's elements (those
+/// with a non-zero flag) and their fibre directions from its `fibre_`
+/// array.
+fn muscles_of(cell_arrays: &[RawArray], file: &str) -> Result<Vec<MuscleSet>, MeshError> {
     let mut muscles = Vec::new();
-    for a in &grid.cell_arrays {
+    for a in cell_arrays {
         let Some(name) = a.name.strip_prefix("muscle_") else {
             continue;
         };
         let muscle = MuscleName::parse(name).ok_or_else(|| MeshError::UnknownMuscle {
-            file: file.clone(),
+            file: file.to_string(),
             line: a.line,
             name: name.to_string(),
         })?;
         if a.components != 1 {
-            return Err(perr(
+            return Err(parse_err(
+                file,
                 a.line,
                 format!("'{}' must have one component", a.name),
             ));
@@ -1333,7 +1429,7 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
             .filter(|&i| flags[i as usize] != 0.0)
             .collect();
         let fib_name = format!("fibre_{name}");
-        let fibres = match grid.cell_arrays.iter().find(|b| b.name == fib_name) {
+        let fibres = match cell_arrays.iter().find(|b| b.name == fib_name) {
             Some(b) if b.components == 3 => {
                 let v = b.values.to_f64();
                 elements
@@ -1344,11 +1440,17 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
                     })
                     .collect()
             }
-            Some(b) => return Err(perr(b.line, format!("'{fib_name}' must have 3 components"))),
+            Some(b) => {
+                return Err(parse_err(
+                    file,
+                    b.line,
+                    format!("'{fib_name}' must have 3 components"),
+                ))
+            }
             None if elements.is_empty() => Vec::new(),
             None => {
                 return Err(MeshError::BadMuscleSet {
-                    file: file.clone(),
+                    file: file.to_string(),
                     muscle: muscle.to_string(),
                     message: format!(
                         "{} elements but no '{fib_name}' cell array (line {})",
@@ -1364,31 +1466,26 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
             fibres,
         });
     }
-    for b in &grid.cell_arrays {
+    Ok(muscles)
+}
+
+/// Checks that each `fibre_` cell array has its `muscle_` array.
+fn check_fibre_arrays(cell_arrays: &[RawArray], file: &str) -> Result<(), MeshError> {
+    for b in cell_arrays {
         if let Some(name) = b.name.strip_prefix("fibre_") {
-            if !grid
-                .cell_arrays
+            if !cell_arrays
                 .iter()
                 .any(|a| a.name == format!("muscle_{name}"))
             {
-                return Err(perr(
+                return Err(parse_err(
+                    file,
                     b.line,
                     format!("'{}' has no matching 'muscle_{name}' array", b.name),
                 ));
             }
         }
     }
-    let mut mesh = Mesh {
-        source: file,
-        nodes: grid.points,
-        node_ids,
-        elements: grid.cells,
-        element_ids,
-        node_sets,
-        muscles,
-    };
-    mesh.validate()?;
-    Ok(mesh)
+    Ok(())
 }
 
 /// Reads a `.pvd` collection: (time, path of each data set, resolved
