@@ -47,13 +47,13 @@ impl Trial {
             .map_or(self.errors.rmse_mm, |h| h.rmse_mm)
     }
 
-    /// The effects' names, comma-separated ("none" for none).
+    /// The effects' names joined by " + " ("none" for none).
     pub fn label(&self) -> String {
         label(&self.effects)
     }
 }
 
-/// The effects' names, comma-separated ("none" for none).
+/// The effects' names joined by " + " ("none" for none).
 pub fn label(effects: &[Effect]) -> String {
     if effects.is_empty() {
         "none".into()
@@ -173,22 +173,25 @@ pub fn select(
         let which = if held_out { "held-out" } else { "in-sample" };
         for (i, (c, t)) in trials.into_iter().enumerate() {
             let kept = keep && i == best;
-            if kept && current.tracked.stopped.is_some() {
-                story.push(format!(
-                    "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({which} error {:.2} mm).",
-                    c.name(),
-                    current.label(),
-                    t.criterion_mm()
-                ));
-            } else if kept {
-                story.push(format!(
-                    "Kept {}: its {which} error {:.2} mm is below {:.2} mm ({:.0} % under the current {:.2} mm).",
-                    c.name(),
-                    t.criterion_mm(),
-                    threshold,
-                    100.0 * margin,
-                    current.criterion_mm()
-                ));
+            if kept {
+                story.push(if current.tracked.stopped.is_some() {
+                    format!(
+                        "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({which} error {:.2} mm).",
+                        c.name(),
+                        current.label(),
+                        t.criterion_mm()
+                    )
+                } else {
+                    format!(
+                        "Kept {}: its {which} error {:.2} mm is below {:.2} mm ({:.0} % under the current {:.2} mm).",
+                        c.name(),
+                        t.criterion_mm(),
+                        threshold,
+                        100.0 * margin,
+                        current.criterion_mm()
+                    )
+                });
+                // The kept candidate joins the model for the next round.
                 selected.push(c);
                 remaining.retain(|r| *r != c);
                 current = t.clone();
