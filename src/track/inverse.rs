@@ -427,7 +427,29 @@ struct Context<'a> {
     guard: guard::Guard,
 }
 
-impl Context<'_> {
+impl<'a> Context<'a> {
+    /// The context of tracking `tr` with `controls` on `setup`'s model.
+    fn of(
+        setup: &'a Setup,
+        controls: &'a [Control],
+        targets: &'a [Target],
+        reg: &'a Registration,
+        tr: &Tracking,
+    ) -> Context<'a> {
+        Context {
+            setup,
+            controls,
+            targets,
+            reg,
+            terms: ControlTerms::of(controls, tr),
+            velocity_weight_s: tr.track.velocity_weight_s,
+            guard: guard::Guard {
+                limit: tr.track.strain_limit,
+                weight_mm: tr.track.strain_weight_mm,
+            },
+        }
+    }
+
     /// [`run_window`] with the context's model, controls and targets.
     fn run(
         &self,
@@ -937,6 +959,19 @@ struct Tracker {
 }
 
 impl Tracker {
+    /// At the first sample: nothing failed, nothing guarded yet.
+    fn starting(main: Branch, folds: Folds, history: History) -> Tracker {
+        Tracker {
+            main,
+            folds,
+            history,
+            perturbation_failures: 0,
+            commit_fallbacks: 0,
+            guarded_windows: 0,
+            largest_strain: 0.0,
+        }
+    }
+
     /// Tracks one window: 1. the batch, 2. the least squares, 3. the
     /// committing runs, whose main run then starts the next window. The
     /// message says why the tracking stops at this window.
@@ -1067,7 +1102,6 @@ pub fn track(
     let reg = &input.registration;
     let first = sensor_positions(&sim, targets, reg);
     let mut target_mm = target_tracks_mm(tr, targets, &first, times);
-    let vw = p.velocity_weight_s;
     let lookahead = if p.lookahead_s > 0.0 {
         samples_per_window(times, p.lookahead_s)
             .map_err(|m| file_err(m.replace("window_s", "lookahead_s")))?
@@ -1087,27 +1121,8 @@ pub fn track(
     let n_targets = targets.len();
     let use_folds = input.folds && n_targets >= 2;
     let folds = Folds::starting(use_folds, &main, &first);
-    let cx = Context {
-        setup,
-        controls: &controls,
-        targets,
-        reg,
-        terms: ControlTerms::of(&controls, tr),
-        velocity_weight_s: vw,
-        guard: guard::Guard {
-            limit: p.strain_limit,
-            weight_mm: p.strain_weight_mm,
-        },
-    };
-    let mut tracker = Tracker {
-        history: History::at_rest(&controls, &first),
-        main,
-        folds,
-        perturbation_failures: 0,
-        commit_fallbacks: 0,
-        guarded_windows: 0,
-        largest_strain: 0.0,
-    };
+    let cx = Context::of(setup, &controls, targets, reg, tr);
+    let mut tracker = Tracker::starting(main, folds, History::at_rest(&controls, &first));
     let mut stopped = None;
     for (w, window) in windows.iter().enumerate() {
         let span = WindowSamples::of(window, lookahead, &model_times, times);
