@@ -301,3 +301,43 @@ fn an_unknown_muscle_is_refused_with_its_line() {
     );
     assert!(e.contains("unknown effect 'lips'"), "{e}");
 }
+
+// ------------------------------------------------------------ strain guard
+
+/// The largest element strain of the declared model's tracking (no jaw) of
+/// a recording whose jaw opens by `opening_mm`, with the guard's `extra`
+/// settings.
+fn largest_strain_tracking(opening_mm: f64, extra: &str) -> (f64, usize, Option<String>) {
+    let rec =
+        synthetic::record(&synthetic::Spec::standard(Resolution::Coarse, opening_mm)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let settings = format!("{INVERSE}{extra}\n[effects]\ncandidates = []\nheld_out = false\n");
+    let tracking = write_case(dir.path(), &rec.csv, &settings);
+    let prepared = prepare::prepare(&tracking).unwrap();
+    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let t = &outcome.declared.tracked;
+    (t.largest_strain, t.guarded_windows, t.stopped.clone())
+}
+
+/// A recording out of the muscles' reach: the jaw opens by 20 mm and the
+/// model holds it still, so the inverse chases the jaw's share with the
+/// muscles. Unguarded the tracking strains an element to more than twice
+/// a limit of 0.5; guarded, every committed window keeps within the
+/// limit and the step back's margin (src/track/inverse.rs), to the end.
+#[test]
+fn the_strain_guard_keeps_a_tracking_out_of_reach_within_its_limit() {
+    let (unguarded, _, stopped) =
+        largest_strain_tracking(20.0, "strain_limit = 0.5\nstrain_weight_mm = 0.0");
+    assert!(stopped.is_none(), "{stopped:?}");
+    assert!(
+        unguarded > 1.0,
+        "unguarded, the largest strain is only {unguarded}"
+    );
+    let (guarded, windows, stopped) = largest_strain_tracking(20.0, "strain_limit = 0.5");
+    assert!(stopped.is_none(), "{stopped:?}");
+    assert!(windows > 0, "the guard never entered");
+    assert!(
+        guarded <= 0.5 * 1.1,
+        "guarded, the largest strain is {guarded} against the limit 0.5"
+    );
+}

@@ -654,12 +654,11 @@ impl Folds {
     }
 }
 
-/// A window's batch, run: the nominal run's observations (or why it
+/// A window's batch, run: the nominal run's observations (None: it
 /// failed), each control's perturbed observations with its step, each
 /// fold's nominal observations.
 struct Batch {
     nominal: Option<Observed>,
-    nominal_error: Option<SolverError>,
     perturbed: Vec<Option<(Observed, f64)>>,
     fold_nominal: Vec<Option<Observed>>,
     /// The elements' strains of the nominal run ([`WindowRun::peak_strain`]).
@@ -714,7 +713,6 @@ fn run_batch(
     let vw = cx.velocity_weight_s;
     let mut batch = Batch {
         nominal: None,
-        nominal_error: None,
         perturbed: vec![None; n],
         fold_nominal: vec![None; cx.targets.len()],
         nominal_strain: Vec::new(),
@@ -728,9 +726,7 @@ fn run_batch(
                 batch.nominal = Some(run.observed(vw));
                 batch.nominal_strain = run.peak_strain;
             }
-            (Job::Nominal, Err(e)) => {
-                batch.nominal_error = Some(e);
-            }
+            (Job::Nominal, Err(_)) => {}
             (Job::Perturbed(j), Ok(run)) => {
                 batch.perturbed[j] = Some((run.observed(vw), deltas[j]));
                 batch.perturbed_strain[j] = Some((run.peak_strain, deltas[j]));
@@ -990,19 +986,30 @@ impl Tracker {
             span,
             &mut self.perturbation_failures,
         );
-        let Some(nominal) = &batch.nominal else {
-            // The state at t0 cannot be held: the model cannot follow on.
-            return Err(format!(
-                "stopped at the window ending at t = {t_rec:.3} s of the recording: the run with the last window's activations failed ({})",
-                batch.nominal_error.map(|e| e.to_string()).unwrap_or_default()
-            ));
-        };
-        let wanted = wanted_observations(span, target_mm, target_velocity, cx.velocity_weight_s);
-        let (commits, guarded) =
-            cx.least_squares(&self.main, nominal, &self.folds, &batch, &wanted);
-        if guarded > 0 {
-            self.guarded_windows += 1;
-        }
+        let commits =
+            match &batch.nominal {
+                Some(nominal) => {
+                    let wanted =
+                        wanted_observations(span, target_mm, target_velocity, cx.velocity_weight_s);
+                    let (commits, guarded) =
+                        cx.least_squares(&self.main, nominal, &self.folds, &batch, &wanted);
+                    if guarded > 0 {
+                        self.guarded_windows += 1;
+                    }
+                    commits
+                }
+                // The last window's activations held fail within the window or
+                // its look-ahead: no sensitivities to solve with, so every
+                // branch holds its controls over the window, and the tracking's
+                // steps back (relaxing) if that fails too.
+                None => {
+                    std::iter::once((None, self.main.clone(), self.main.x.clone()))
+                        .chain(self.folds.branches.iter().enumerate().filter_map(|(f, b)| {
+                            b.as_ref().map(|b| (Some(f), b.clone(), b.x.clone()))
+                        }))
+                        .collect()
+                }
+            };
         let run = run_commits(
             cx,
             &self.main,
