@@ -134,7 +134,7 @@ crate::params::parameters! {
         /// The most a muscle's activation may change from one window to
         /// the next (a trust region: the window's sensitivities hold for
         /// small changes only; a step of a few tenths snaps the soft
-        /// tissue's elements within milliseconds, docs/tracking/real_data.md).
+        /// tissue's elements within milliseconds, docs/tracking/method.md).
         max_change: f64 = 0.1, unit "-", range Range::closed(1e-3, 1.0),
             source "glossa's choice: from rest to full activation in ten windows";
         /// The strain guard's limit: the largest von Mises strain an
