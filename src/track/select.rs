@@ -35,16 +35,20 @@ pub struct Trial {
 }
 
 impl Trial {
-    /// The error selection compares: held-out where there are folds.
-    /// A tracking that stopped before the recording's end loses to any
-    /// that reached it (infinite).
-    pub fn criterion_mm(&self) -> f64 {
+    /// The error selection compares: the held-out one when the selection
+    /// judges `held_out`, else the in-sample one. A trial without the
+    /// error compared (a fold of it stopped) or that stopped before the
+    /// recording's end loses to any that has it (infinite): a held-out
+    /// error is never compared with an in-sample one.
+    pub fn criterion_mm(&self, held_out: bool) -> f64 {
         if self.tracked.stopped.is_some() {
             return f64::INFINITY;
         }
-        self.held_out
-            .as_ref()
-            .map_or(self.errors.rmse_mm, |h| h.rmse_mm)
+        if held_out {
+            self.held_out.as_ref().map_or(f64::INFINITY, |h| h.rmse_mm)
+        } else {
+            self.errors.rmse_mm
+        }
     }
 
     /// The effects' names joined by " + " ("none" for none).
@@ -165,11 +169,15 @@ pub fn select(
         let best = trials
             .iter()
             .enumerate()
-            .min_by(|a, b| a.1 .1.criterion_mm().total_cmp(&b.1 .1.criterion_mm()))
+            .min_by(|a, b| {
+                a.1 .1
+                    .criterion_mm(held_out)
+                    .total_cmp(&b.1 .1.criterion_mm(held_out))
+            })
             .map(|(i, _)| i)
             .expect("a candidate was tried");
-        let threshold = (1.0 - margin) * current.criterion_mm();
-        let keep = trials[best].1.criterion_mm() < threshold;
+        let threshold = (1.0 - margin) * current.criterion_mm(held_out);
+        let keep = trials[best].1.criterion_mm(held_out) < threshold;
         let which = if held_out { "held-out" } else { "in-sample" };
         for (i, (c, t)) in trials.into_iter().enumerate() {
             let kept = keep && i == best;
@@ -179,16 +187,16 @@ pub fn select(
                         "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({which} error {:.2} mm).",
                         c.name(),
                         current.label(),
-                        t.criterion_mm()
+                        t.criterion_mm(held_out)
                     )
                 } else {
                     format!(
                         "Kept {}: its {which} error {:.2} mm is below {:.2} mm ({:.0} % under the current {:.2} mm).",
                         c.name(),
-                        t.criterion_mm(),
+                        t.criterion_mm(held_out),
                         threshold,
                         100.0 * margin,
-                        current.criterion_mm()
+                        current.criterion_mm(held_out)
                     )
                 });
                 // The kept candidate joins the model for the next round.
@@ -204,7 +212,9 @@ pub fn select(
             });
         }
         if !keep {
-            story.push(none_kept(&current, &tried, round, which, margin, threshold));
+            story.push(none_kept(
+                &current, &tried, round, held_out, margin, threshold,
+            ));
             break;
         }
     }
@@ -290,10 +300,11 @@ fn round_trials(
             "Round {round}: + {}: {:.2} mm RMS, held out {}{}.",
             c.name(),
             t.errors.rmse_mm,
-            t.held_out
-                .as_ref()
-                .map(|h| format!("{:.2} mm", h.rmse_mm))
-                .unwrap_or_else(|| "none".into()),
+            match (&t.held_out, t.tracked.fold_failures.is_empty()) {
+                (Some(h), _) => format!("{:.2} mm", h.rmse_mm),
+                (None, true) => "none".into(),
+                (None, false) => format!("none ({})", t.tracked.fold_failures.join("; ")),
+            },
             t.tracked
                 .stopped
                 .as_ref()
@@ -307,15 +318,17 @@ fn round_trials(
 
 /// The story's line when round `round` keeps no candidate: the errors
 /// cannot be compared (no model reaches the recording's end, `threshold`
-/// infinite), or none lowers the `which` error by `margin`.
+/// infinite), or none lowers the error compared (held-out or in-sample)
+/// by `margin`.
 fn none_kept(
     current: &Trial,
     tried: &[Tried],
     round: usize,
-    which: &str,
+    held_out: bool,
     margin: f64,
     threshold: f64,
 ) -> String {
+    let which = if held_out { "held-out" } else { "in-sample" };
     if !threshold.is_finite() {
         format!(
             "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
@@ -329,7 +342,7 @@ fn none_kept(
             tried
                 .iter()
                 .filter(|t| t.round == round)
-                .map(|t| t.trial.criterion_mm())
+                .map(|t| t.trial.criterion_mm(held_out))
                 .fold(f64::INFINITY, f64::min)
         )
     }
