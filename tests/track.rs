@@ -4,8 +4,8 @@
 //!
 //! Not here: the check that a recording without jaw motion adds
 //! nothing. On the full tongue's recording tracked on the coarse tongue it
-//! does not hold yet: `activation_dynamics` is kept (held-out error 1.82 to
-//! 1.21 mm), because the inverse stays above the noise even when the model
+//! does not hold yet: `activation_dynamics` is kept (held-out error 1.12 to
+//! 0.96 mm, measured 2026-12-17 with the folds' sensitivities fixed), because the inverse stays above the noise even when the model
 //! is right, and the held-out error rewards any smoothing of the
 //! activations (docs/tracking/method.md). Nor the inverse's own error
 //! within 1.5 times the noise when the model is right: it held (0.72 mm)
