@@ -51,6 +51,21 @@ impl Trial {
         }
     }
 
+    /// How a round ranks its trials, lowest first: by
+    /// [`Trial::criterion_mm`]; among those without it, one that reaches
+    /// the recording's end (a fold stopped) before one that stops, then by
+    /// the in-sample error.
+    fn ranking(&self, held_out: bool) -> (u8, f64) {
+        let c = self.criterion_mm(held_out);
+        if c.is_finite() {
+            (0, c)
+        } else if self.tracked.stopped.is_none() {
+            (1, self.errors.rmse_mm)
+        } else {
+            (2, self.errors.rmse_mm)
+        }
+    }
+
     /// The effects' names joined by " + " ("none" for none).
     pub fn label(&self) -> String {
         label(&self.effects)
@@ -170,24 +185,33 @@ pub fn select(
             .iter()
             .enumerate()
             .min_by(|a, b| {
-                a.1 .1
-                    .criterion_mm(held_out)
-                    .total_cmp(&b.1 .1.criterion_mm(held_out))
+                let (ra, rb) = (a.1 .1.ranking(held_out), b.1 .1.ranking(held_out));
+                ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1))
             })
             .map(|(i, _)| i)
             .expect("a candidate was tried");
         let threshold = (1.0 - margin) * current.criterion_mm(held_out);
-        let keep = trials[best].1.criterion_mm(held_out) < threshold;
+        // A candidate with which the tracking reaches the recording's end
+        // where the current model's stops is kept whatever its errors.
+        let reaches_where_current_stops =
+            current.tracked.stopped.is_some() && trials[best].1.tracked.stopped.is_none();
+        let keep = trials[best].1.criterion_mm(held_out) < threshold || reaches_where_current_stops;
         let which = if held_out { "held-out" } else { "in-sample" };
         for (i, (c, t)) in trials.into_iter().enumerate() {
             let kept = keep && i == best;
             if kept {
-                story.push(if current.tracked.stopped.is_some() {
+                story.push(if reaches_where_current_stops {
                     format!(
-                        "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({which} error {:.2} mm).",
+                        "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({}).",
                         c.name(),
                         current.label(),
-                        t.criterion_mm(held_out)
+                        match &t.held_out {
+                            Some(h) => format!("held-out error {:.2} mm", h.rmse_mm),
+                            None => format!(
+                                "in-sample error {:.2} mm; no held-out error, a fold stopped",
+                                t.errors.rmse_mm
+                            ),
+                        }
                     )
                 } else {
                     format!(
@@ -317,9 +341,9 @@ fn round_trials(
 }
 
 /// The story's line when round `round` keeps no candidate: the errors
-/// cannot be compared (no model reaches the recording's end, `threshold`
-/// infinite), or none lowers the error compared (held-out or in-sample)
-/// by `margin`.
+/// cannot be compared (`threshold` infinite: the current model has no
+/// held-out error, or no model reaches the recording's end), or none
+/// lowers the error compared (held-out or in-sample) by `margin`.
 fn none_kept(
     current: &Trial,
     tried: &[Tried],
@@ -329,7 +353,12 @@ fn none_kept(
     threshold: f64,
 ) -> String {
     let which = if held_out { "held-out" } else { "in-sample" };
-    if !threshold.is_finite() {
+    if !threshold.is_finite() && current.tracked.stopped.is_none() {
+        format!(
+            "The current model ({}) has no {which} error (a fold stopped): the candidates cannot be compared with it, and none is kept.",
+            current.label()
+        )
+    } else if !threshold.is_finite() {
         format!(
             "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
             current.label()
