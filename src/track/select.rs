@@ -4,7 +4,11 @@
 //! remaining candidate is added to the current model and tracked; the
 //! candidate with the lowest held-out error is kept when it lowers the
 //! current model's held-out error by at least `held_out_margin` (a tenth by
-//! default), and the rounds stop when none does or none is left.
+//! default), or when with it the tracking reaches the recording's end where
+//! the current model's stops; the rounds stop when none is kept or none is
+//! left. A trial whose fold stopped has no held-out error: it ranks after
+//! those that have one, and its in-sample error is never compared with
+//! another's held-out one.
 //!
 //! The held-out error is that of the leave-one-target-out folds
 //! ([`super::inverse`]): each target sensor predicted by a tracking of the
