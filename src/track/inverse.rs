@@ -781,6 +781,11 @@ fn run_commits(
     commit_fallbacks: &mut usize,
 ) -> Result<WindowRun, SolverError> {
     let mut main_run = None;
+    let x_first = commits
+        .iter()
+        .find(|(who, _, _)| who.is_none())
+        .map(|(_, _, x)| x.clone())
+        .expect("the main commit");
     let committed: Vec<(Option<usize>, Result<WindowRun, SolverError>)> = commits
         .into_par_iter()
         .map(|(who, b, x)| (who, cx.run(b, &x, &span.sample_times, &[])))
@@ -804,7 +809,7 @@ fn run_commits(
         }
     }
     *commit_fallbacks += 1;
-    step_back(cx, main, first, span)
+    step_back(cx, main, &x_first, first, span)
 }
 
 /// The share over the guard's limit a committed run's strain may reach
@@ -813,7 +818,8 @@ const STEP_BACK_MARGIN: f64 = 0.1;
 
 /// The tracking's committing run when the least squares' controls failed
 /// or strained an element past the guard's limit (by more than
-/// [`STEP_BACK_MARGIN`]; `first` is that run): the first of, in turn,
+/// [`STEP_BACK_MARGIN`]; `first` is the run of those controls, `x_first`):
+/// the first of, in turn,
 /// halfway back to the last window's controls, those held, and the muscles
 /// relaxed to half of them and to rest (the hyoid held), whose run keeps
 /// within the limit; if none does, the run that strained least; if every
@@ -822,6 +828,7 @@ const STEP_BACK_MARGIN: f64 = 0.1;
 fn step_back(
     cx: &Context,
     main: &Branch,
+    x_first: &[f64],
     first: Result<WindowRun, SolverError>,
     span: &WindowSamples,
 ) -> Result<WindowRun, SolverError> {
@@ -833,18 +840,19 @@ fn step_back(
             .map(|(c, &x)| if c.is_muscle() { share * x } else { x })
             .collect()
     };
-    let mut candidates = Vec::new();
-    if let Ok(run) = &first {
-        candidates.push(
-            run.branch
-                .x
-                .iter()
-                .zip(x_prev)
-                .map(|(a, b)| 0.5 * (a + b))
-                .collect(),
-        );
+    let halfway: Vec<f64> = x_first
+        .iter()
+        .zip(x_prev)
+        .map(|(a, b)| 0.5 * (a + b))
+        .collect();
+    // Each pattern once, none the one already run (with the last window's
+    // controls held, or at rest, several coincide).
+    let mut candidates: Vec<Vec<f64>> = Vec::new();
+    for x in [halfway, x_prev.clone(), relaxed(0.5), relaxed(0.0)] {
+        if x.as_slice() != x_first && !candidates.contains(&x) {
+            candidates.push(x);
+        }
     }
-    candidates.extend([x_prev.clone(), relaxed(0.5), relaxed(0.0)]);
     let mut best: Option<WindowRun> = None;
     let mut first_error = None;
     match first {
@@ -1022,10 +1030,7 @@ impl Tracker {
             format!("stopped at the window ending at t = {t_rec:.3} s of the recording: {e}")
         })?;
         self.history.record(&run, cx.controls, span);
-        self.largest_strain = run
-            .peak_strain
-            .iter()
-            .fold(self.largest_strain, |a, &b| a.max(b));
+        self.largest_strain = self.largest_strain.max(peak(&run.peak_strain));
         self.main = run.branch;
         Ok(())
     }
