@@ -341,3 +341,56 @@ fn the_strain_guard_keeps_a_tracking_out_of_reach_within_its_limit() {
         "guarded, the largest strain is {guarded} against the limit 0.5"
     );
 }
+
+// ------------------------------------------------------------ report
+
+/// A report whose declared trial stopped early and whose final one went
+/// on: each table follows each trial to its own end (the declared
+/// model's columns blank past its stop), not both to the shorter.
+#[test]
+fn each_trial_is_reported_to_where_it_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    let settings = format!("{INVERSE}\n[effects]\ncandidates = []\nheld_out = false\n");
+    let tracking = write_case(dir.path(), &small_recording(|_, l| l), &settings);
+    let prepared = prepare::prepare(&tracking).unwrap();
+    let mut outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let n = prepared.recording.times_s.len();
+    assert!(outcome.final_trial.tracked.stopped.is_none());
+    assert_eq!(outcome.final_trial.tracked.model_mm[0].len(), n);
+    // The declared trial as one that stopped after its fourth sample.
+    let stop = 4;
+    let d = &mut outcome.declared.tracked;
+    d.stopped = Some("an element inverted".into());
+    d.model_times_s.truncate(stop);
+    d.values.truncate(stop);
+    d.activations.truncate(stop);
+    d.model_mm.iter_mut().for_each(|t| t.truncate(stop));
+    d.target_mm.iter_mut().for_each(|t| t.truncate(stop));
+
+    let out = dir.path().join("out");
+    report::write_all(&tracking, &prepared, &outcome, &out).unwrap();
+    let sensors = std::fs::read_to_string(out.join("sensors.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = sensors
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), n, "{sensors}");
+    let header: Vec<&str> = sensors.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (declared, fin, target) = (
+        column("TT_declared_x_mm"),
+        column("TT_final_x_mm"),
+        column("TT_target_x_mm"),
+    );
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), header.len(), "row {k}: {row:?}");
+        assert_eq!(row[declared].is_empty(), k >= stop, "row {k}: {row:?}");
+        assert!(!row[fin].is_empty() && !row[target].is_empty(), "row {k}: {row:?}");
+    }
+    let activations = std::fs::read_to_string(out.join("activations.csv")).unwrap();
+    assert_eq!(activations.lines().count(), n + 1, "{activations}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["recording"]["samples"], n);
+}

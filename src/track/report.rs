@@ -22,6 +22,7 @@
 use super::analysis::{Analysis, Errors};
 use super::controls::ControlKind;
 use super::file::{Role, TargetKind, Tracking};
+use super::inverse::Tracked;
 use super::prepare::{Placement, Prepared};
 use super::registration::Registration;
 use super::replay;
@@ -167,10 +168,13 @@ pub fn write_all(
     dir: &Path,
 ) -> Result<f64, TrackError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let reached = reached_by_both(outcome);
+    let reach = Reach::of(outcome);
+    // The report's recording is the whole one; its tables and plots end
+    // where the trial that went further stopped.
+    let whole = prepared;
     let shortened;
-    let prepared = if reached < prepared.recording.times_s.len() {
-        shortened = up_to(prepared, reached);
+    let prepared = if reach.longer() < prepared.recording.times_s.len() {
+        shortened = up_to(prepared, reach.longer());
         &shortened
     } else {
         prepared
@@ -216,7 +220,7 @@ pub fn write_all(
     } else {
         deviation
     };
-    let mut json = report_json(tracking, prepared, outcome, deviation);
+    let mut json = report_json(tracking, whole, outcome, deviation);
     json.replay_failure = replay_failure.as_deref();
     let text = serde_json::to_string_pretty(&json).map_err(|e| TrackError::Io {
         path: dir.join("report.json"),
@@ -227,7 +231,7 @@ pub fn write_all(
         &dir.join("report.md"),
         markdown(
             tracking,
-            prepared,
+            whole,
             outcome,
             deviation,
             replay_failure.as_deref(),
@@ -310,27 +314,55 @@ fn report_json<'a>(
     }
 }
 
-/// The samples that the declared and the final trial both reached (a
-/// trial that stopped early has its arrays end there).
-fn reached_by_both(outcome: &Outcome) -> usize {
-    [&outcome.declared.tracked, &outcome.final_trial.tracked]
-        .iter()
-        .flat_map(|t| {
-            [
-                t.model_mm.iter().map(Vec::len).min().unwrap_or(0),
-                t.target_mm.iter().map(Vec::len).min().unwrap_or(0),
-                t.values.len(),
-                t.activations.len(),
-                t.model_times_s.len(),
-            ]
-        })
-        .min()
-        .unwrap_or(0)
-        .max(1)
+/// The samples a trial reached (one that stopped early has its arrays
+/// end there; at least the first).
+fn reach(t: &Tracked) -> usize {
+    [
+        t.model_mm.iter().map(Vec::len).min().unwrap_or(0),
+        t.target_mm.iter().map(Vec::len).min().unwrap_or(0),
+        t.values.len(),
+        t.activations.len(),
+        t.model_times_s.len(),
+    ]
+    .into_iter()
+    .min()
+    .unwrap_or(0)
+    .max(1)
+}
+
+/// How far each trial of a report reached: each table and plot follows
+/// each trial to its own end, the measured tracks to the longer of the two.
+#[derive(Clone, Copy)]
+struct Reach {
+    declared: usize,
+    final_: usize,
+}
+
+impl Reach {
+    fn of(outcome: &Outcome) -> Reach {
+        Reach {
+            declared: reach(&outcome.declared.tracked),
+            final_: reach(&outcome.final_trial.tracked),
+        }
+    }
+
+    fn longer(self) -> usize {
+        self.declared.max(self.final_)
+    }
+
+    /// The targets' tracked positions over the longer reach (mm): those of
+    /// the trial that went further.
+    fn targets(self, outcome: &Outcome) -> &[Vec<[f64; 3]>] {
+        if self.final_ >= self.declared {
+            &outcome.final_trial.tracked.target_mm
+        } else {
+            &outcome.declared.tracked.target_mm
+        }
+    }
 }
 
 /// `prepared` with its samples cut to the first `n`, so that the tables
-/// and plots of trials that stopped early end where they stopped.
+/// and plots end where the trial that went further stopped.
 fn up_to(prepared: &Prepared, n: usize) -> Prepared {
     let mut p = prepared.clone();
     p.recording.times_s.truncate(n);
@@ -349,9 +381,14 @@ fn up_to(prepared: &Prepared, n: usize) -> Prepared {
     p
 }
 
+/// `sensors.csv`: per sample, each target's tracked position and the
+/// declared and final models' sensor; a trial's columns are blank past
+/// the sample where it stopped.
 fn sensors_csv(prepared: &Prepared, outcome: &Outcome) -> String {
     let d = &outcome.declared.tracked;
     let f = &outcome.final_trial.tracked;
+    let reach = Reach::of(outcome);
+    let targets = reach.targets(outcome);
     let mut s = String::from("t_s");
     for t in &prepared.targets {
         for what in ["target", "declared", "final"] {
@@ -364,9 +401,15 @@ fn sensors_csv(prepared: &Prepared, outcome: &Outcome) -> String {
     for (k, time) in prepared.recording.times_s.iter().enumerate() {
         s.push_str(&format!("{time}"));
         for i in 0..prepared.targets.len() {
-            for p in [&f.target_mm[i][k], &d.model_mm[i][k], &f.model_mm[i][k]] {
-                for c in p {
-                    s.push_str(&format!(",{c:.4}"));
+            let columns = [
+                targets[i].get(k),
+                d.model_mm[i].get(k).filter(|_| k < reach.declared),
+                f.model_mm[i].get(k).filter(|_| k < reach.final_),
+            ];
+            for p in columns {
+                match p {
+                    Some(p) => p.iter().for_each(|c| s.push_str(&format!(",{c:.4}"))),
+                    None => s.push_str(",,,"),
                 }
             }
         }
@@ -397,7 +440,8 @@ fn activations_csv(prepared: &Prepared, fin: &Trial) -> String {
         }
     }
     s.push('\n');
-    for (k, time) in prepared.recording.times_s.iter().enumerate() {
+    let reached = reach(t);
+    for (k, time) in prepared.recording.times_s.iter().enumerate().take(reached) {
         s.push_str(&format!("{time},{}", t.model_times_s[k]));
         for v in &t.values[k] {
             s.push_str(&format!(",{v:.6}"));
@@ -458,15 +502,17 @@ fn trajectories_figure(
     let times = &prepared.recording.times_s;
     let d = &outcome.declared.tracked;
     let f = &outcome.final_trial.tracked;
-    // Trajectories: each sensor, x and z.
+    let reach = Reach::of(outcome);
+    let targets = reach.targets(outcome);
+    // Trajectories: each sensor, x and z, each trial to where it stopped.
     let mut data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
     for (i, t) in prepared.targets.iter().enumerate() {
         for (a, name) in [(0, "x"), (2, "z")] {
             data.push((
                 format!("{} {name} (mm)", t.name),
-                axis(&f.target_mm[i], a),
-                axis(&d.model_mm[i], a),
-                axis(&f.model_mm[i], a),
+                axis(&targets[i][..reach.longer()], a),
+                axis(&d.model_mm[i][..reach.declared], a),
+                axis(&f.model_mm[i][..reach.final_], a),
             ));
         }
     }
@@ -479,21 +525,21 @@ fn trajectories_figure(
             series: vec![
                 Series {
                     label: "measured",
-                    x: times,
+                    x: &times[..m.len()],
                     y: m,
                     color: plot::BLACK,
                     markers: true,
                 },
                 Series {
                     label: declared_label,
-                    x: times,
+                    x: &times[..dm.len()],
                     y: dm,
                     color: plot::ORANGE,
                     markers: false,
                 },
                 Series {
                     label: final_label,
-                    x: times,
+                    x: &times[..fm.len()],
                     y: fm,
                     color: plot::BLUE,
                     markers: false,
@@ -530,8 +576,8 @@ fn residual_vs_jaw_figure(
     };
     let mut res: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
     for (i, t) in prepared.targets.iter().enumerate() {
-        let r = |tr: &super::inverse::Tracked| -> Vec<f64> {
-            (0..times.len())
+        let r = |tr: &Tracked| -> Vec<f64> {
+            (0..reach(tr))
                 .map(|k| tr.model_mm[i][k][2] - tr.target_mm[i][k][2])
                 .collect()
         };
@@ -546,14 +592,14 @@ fn residual_vs_jaw_figure(
             series: vec![
                 Series {
                     label: declared_label,
-                    x: &x_values,
+                    x: &x_values[..rd.len()],
                     y: rd,
                     color: plot::ORANGE,
                     markers: true,
                 },
                 Series {
                     label: final_label,
-                    x: &x_values,
+                    x: &x_values[..rf.len()],
                     y: rf,
                     color: plot::BLUE,
                     markers: true,
@@ -571,8 +617,8 @@ fn activations_figure(
     outcome: &Outcome,
     dir: &Path,
 ) -> Result<(), TrackError> {
-    let times = &prepared.recording.times_s;
     let f = &outcome.final_trial.tracked;
+    let times = &prepared.recording.times_s[..reach(f)];
     let colours = [
         plot::BLUE,
         plot::ORANGE,
@@ -594,7 +640,7 @@ fn activations_figure(
         .map(|(c, ctl)| {
             (
                 ctl.name.clone(),
-                f.activations.iter().map(|a| a[c]).collect(),
+                f.activations.iter().take(times.len()).map(|a| a[c]).collect(),
             )
         })
         .collect();
@@ -619,7 +665,10 @@ fn activations_figure(
         .iter()
         .enumerate()
         .filter(|(_, c)| !c.is_muscle())
-        .map(|(c, ctl)| (ctl.name.clone(), f.values.iter().map(|v| v[c]).collect()))
+        .map(|(c, ctl)| {
+            let v = f.values.iter().take(times.len()).map(|v| v[c]).collect();
+            (ctl.name.clone(), v)
+        })
         .collect();
     if !hyoid.is_empty() {
         panels.push(Panel {
@@ -684,8 +733,8 @@ fn midsagittal_figure(
     states: &[Vec<[f64; 3]>],
     dir: &Path,
 ) -> Result<(), TrackError> {
-    let times = &prepared.recording.times_s;
     let f = &outcome.final_trial.tracked;
+    let times = &prepared.recording.times_s[..reach(f)];
     let mesh = &tracking.scenario.mesh;
     let reg = prepared.registration;
     let n = times.len();
