@@ -1370,3 +1370,30 @@ fn friction_on_a_tilted_floor_matches_cpu() {
         }
     }
 }
+
+/// The GPU's first step is the CPU's, `initial_dt_s` included.
+#[test]
+fn the_initial_step_is_the_cpus_on_the_gpu() {
+    let ctx = gpu_or_skip!("the_initial_step_is_the_cpus_on_the_gpu");
+    let (mesh, mut config) = coarse_config();
+    let automatic = Model::new(&mesh, &config).unwrap();
+    let dt = Simulation::new(automatic.clone()).unwrap().time_step();
+    let gpu = GpuSimulation::single(ctx, &automatic).unwrap();
+    assert!((gpu.time_step() - dt).abs() < 1e-6 * dt, "{} vs {dt}", gpu.time_step());
+    config.time_step.initial_dt_s = Some(0.5 * dt);
+    let model = Model::new(&mesh, &config).unwrap();
+    assert_eq!(Simulation::new(model.clone()).unwrap().time_step(), 0.5 * dt);
+    let gpu = GpuSimulation::single(ctx, &model).unwrap();
+    assert!(
+        (gpu.time_step() - 0.5 * dt).abs() < 1e-6 * dt,
+        "{} vs {}",
+        gpu.time_step(),
+        0.5 * dt
+    );
+    config.time_step.initial_dt_s = Some(2.0 * dt / config.time_step.safety);
+    let model = Model::new(&mesh, &config).unwrap();
+    assert!(matches!(
+        GpuSimulation::single(ctx, &model),
+        Err(glossa::backend::gpu::GpuError::Solver(SolverError::UnstableInitialStep { .. }))
+    ));
+}

@@ -11,7 +11,7 @@ use glossa::element::hex8;
 use glossa::mesh::{block, Mesh};
 use glossa::model::boundary::RigidMotion;
 use glossa::model::TissueParams;
-use glossa::model::{Model, ModelConfig};
+use glossa::model::{Model, ModelConfig, SolverError};
 use glossa::terms::activation::ActivationCurve;
 use glossa::terms::hourglass::tensor as hourglass_tensor;
 use glossa::terms::yeoh;
@@ -576,4 +576,49 @@ fn active_fibres_are_stable_at_the_default_vmax() {
             growth[1]
         );
     }
+}
+
+/// `initial_dt_s` takes the place of the automatic first step until the
+/// first re-evaluation, after which the step is the automatic one; it is
+/// refused above the critical step at the activations of t = 0, and
+/// beside a fixed step.
+#[test]
+fn the_initial_step_starts_a_run_and_is_bounded_by_the_critical_one() {
+    let mesh = distorted_block();
+    let config = ModelConfig::default();
+    let automatic = Simulation::new(Model::new(&mesh, &config).unwrap()).unwrap();
+    let dt = automatic.time_step();
+    let critical = dt / config.time_step.safety;
+
+    let mut c = config.clone();
+    c.time_step.initial_dt_s = Some(0.5 * dt);
+    let mut sim = Simulation::new(Model::new(&mesh, &c).unwrap()).unwrap();
+    assert_eq!(sim.time_step(), 0.5 * dt);
+    assert_eq!(sim.time_step_stats().initial_s, 0.5 * dt);
+    for _ in 0..c.time_step.check_interval {
+        sim.step().unwrap();
+    }
+    // At rest the re-evaluated step is the automatic one.
+    assert!(
+        (sim.time_step() - dt).abs() < 1e-9 * dt,
+        "{} vs {dt}",
+        sim.time_step()
+    );
+
+    c.time_step.initial_dt_s = Some(1.01 * critical);
+    match Simulation::new(Model::new(&mesh, &c).unwrap()) {
+        Err(SolverError::UnstableInitialStep {
+            initial_s,
+            critical_s,
+            ..
+        }) => {
+            assert_eq!(initial_s, 1.01 * critical);
+            assert!((critical_s - critical).abs() < 1e-9 * critical);
+        }
+        other => panic!("an initial step above the critical one: {:?}", other.err()),
+    }
+    c.time_step.initial_dt_s = Some(0.5 * dt);
+    c.time_step.fixed_dt_s = Some(0.5 * dt);
+    let e = Simulation::new(Model::new(&mesh, &c).unwrap()).err().unwrap();
+    assert!(e.to_string().contains("initial_dt_s"), "{e}");
 }

@@ -105,14 +105,10 @@ fn an_undeclared_jaw_is_found_added_and_replayed() {
     // The report, and the replay scenario run by the scenario reader.
     let out = dir.path().join("out");
     let deviation = report::write_all(&tracking, &prepared, &outcome, &out).unwrap();
-    // The replay is a run from rest with the found curves; it starts from
-    // the automatic step of its largest activation where the tracking
-    // started from that of rest, so it follows the tracked paths to the
-    // time discretisation only: within a tenth of the sensor noise.
-    assert!(
-        deviation < 0.1 * 0.3,
-        "the replay departs by {deviation} mm"
-    );
+    // The replay is a run from rest with the found curves, started with
+    // the tracking's first step (`initial_dt_s`): it takes the tracking's
+    // steps, so it follows the tracked paths to round-off.
+    assert!(deviation < 1e-9, "the replay departs by {deviation} mm");
     for f in [
         "report.md",
         "report.json",

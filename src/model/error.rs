@@ -28,6 +28,12 @@ pub enum SolverError {
         critical_s: f64,
         element: u64,
     },
+    #[error("the initial time step {initial_s:.3e} s (solver.time_step.initial_dt_s) exceeds the critical step {critical_s:.3e} s at the activations of t = 0 (element {element})")]
+    UnstableInitialStep {
+        initial_s: f64,
+        critical_s: f64,
+        element: u64,
+    },
 }
 
 impl SolverError {
@@ -59,6 +65,15 @@ impl SolverError {
                 element,
             } => SolverError::UnstableTimeStep {
                 fixed_s: *fixed_s,
+                critical_s: *critical_s,
+                element: *element,
+            },
+            SolverError::UnstableInitialStep {
+                initial_s,
+                critical_s,
+                element,
+            } => SolverError::UnstableInitialStep {
+                initial_s: *initial_s,
                 critical_s: *critical_s,
                 element: *element,
             },

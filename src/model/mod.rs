@@ -61,6 +61,14 @@ crate::params::parameters! {
         /// the critical step).
         fixed_dt_s: Option<f64> = None, unit "s", range Range::open(0.0, 1.0),
             source "none: the automatic step";
+        /// The first step, s, until the first re-evaluation of the critical
+        /// step, instead of `safety` times the critical step of the
+        /// undeformed mesh at the run's largest activation (refused above
+        /// the critical step at the activations of t = 0, and beside
+        /// `fixed_dt_s`). A tracking's replay starts with the tracking's
+        /// step, so it takes the same steps.
+        initial_dt_s: Option<f64> = None, unit "s", range Range::open(0.0, 1.0),
+            source "none: the automatic step";
     }
 }
 

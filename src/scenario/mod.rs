@@ -54,6 +54,7 @@
 //! safety = 0.9                    # dt = safety x the critical step
 //! check_interval = 25             # steps between re-evaluations of it
 //! # fixed_dt_s = 1e-5             # a fixed step instead (refused above the critical one)
+//! # initial_dt_s = 1e-5           # the first step only, then re-evaluated (a replay's)
 //!
 //! [contact]                       # penalty contact with the obstacles
 //! enabled = true

@@ -115,6 +115,10 @@ pub struct Tracked {
     /// arrays then end at the last window it finished).
     pub stopped: Option<String>,
     pub wall_s: f64,
+    /// The tracking's first time step, s: its replay starts with it, so
+    /// that it takes the same steps ([`crate::model::TimeStepParams`]'s
+    /// `initial_dt_s`).
+    pub initial_dt_s: f64,
 }
 
 /// A state the windows continue from: the simulation and the controls in
@@ -1110,6 +1114,7 @@ pub fn track(
     let per = samples_per_window(times, p.window_s).map_err(file_err)?;
     let windows = windows(times.len(), per);
     let sim = settled_simulation(setup, p.settle_s)?;
+    let initial_dt_s = sim.time_step_stats().initial_s;
     let targets = input.targets;
     let reg = &input.registration;
     let first = sensor_positions(&sim, targets, reg);
@@ -1190,6 +1195,7 @@ pub fn track(
         guarded_windows,
         stopped,
         wall_s: started.elapsed().as_secs_f64(),
+        initial_dt_s,
     })
 }
 

@@ -28,6 +28,9 @@ pub fn model(
 ) -> Result<Model, TrackError> {
     let setup = effects::setup(tracking, &tracked.effects, prepared.jaw_path.as_ref())?;
     let mut model = setup.model;
+    if model.time_step.fixed_dt_s.is_none() {
+        model.time_step.initial_dt_s = Some(tracked.initial_dt_s);
+    }
     for (ch, curve) in model.channels.iter_mut().zip(&tracked.channel_curves) {
         ch.curves = vec![curve.clone()];
     }
@@ -123,8 +126,10 @@ pub fn write_scenario(
     write(&dir.join("replay.toml"), &(header + &body))
 }
 
-/// Sets the scenario's `solver.duration_s` to the last tracked instant
-/// and its `[output]` to `replay/`, a frame per tracked sample.
+/// Sets the scenario's `solver.duration_s` to the last tracked instant,
+/// its first step to the tracking's (`solver.time_step.initial_dt_s`,
+/// unless the step is fixed) and its `[output]` to `replay/`, a frame per
+/// tracked sample.
 fn set_duration_and_output(t: &mut toml::Table, tracked: &Tracked) {
     let duration = *tracked.model_times_s.last().expect("samples");
     let solver = t
@@ -132,6 +137,17 @@ fn set_duration_and_output(t: &mut toml::Table, tracked: &Tracked) {
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
     if let toml::Value::Table(s) = solver {
         s.insert("duration_s".into(), toml::Value::Float(duration));
+        let step = s
+            .entry("time_step")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Table(step) = step {
+            if !step.contains_key("fixed_dt_s") {
+                step.insert(
+                    "initial_dt_s".into(),
+                    toml::Value::Float(tracked.initial_dt_s),
+                );
+            }
+        }
     }
     let interval = if tracked.model_times_s.len() > 1 {
         tracked.model_times_s[1] - tracked.model_times_s[0]
@@ -148,14 +164,13 @@ fn set_duration_and_output(t: &mut toml::Table, tracked: &Tracked) {
 /// activation, piecewise linear.
 fn activation_entries(tracked: &Tracked) -> Vec<toml::Value> {
     let mut activations = Vec::new();
-    for (control, c) in tracked.controls.iter().zip(0..) {
+    for control in &tracked.controls {
         if let ControlKind::Muscle { channels } = &control.kind {
             let Some(ActivationCurve::Piecewise { points }) =
                 channels.first().map(|&k| &tracked.channel_curves[k])
             else {
                 continue;
             };
-            let _ = c;
             let mut e = toml::Table::new();
             e.insert("muscle".into(), toml::Value::String(control.name.clone()));
             e.insert("kind".into(), toml::Value::String("piecewise".into()));

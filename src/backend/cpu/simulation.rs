@@ -8,7 +8,7 @@ use super::passes::node_update::{
     external_force, gather_force, model_anchor_force, node_update_with_friction, DivergedNode,
     NodeStep,
 };
-use super::passes::stable_time_step::stable_time_step;
+use super::passes::stable_time_step::{first_time_step, stable_time_step};
 use crate::model::{Energies, Model, SolverError, TimeStepStats};
 use crate::terms::contact::contact_stiffness;
 
@@ -114,27 +114,13 @@ pub struct Simulation {
 
 impl Simulation {
     /// Starts from rest. The first step is `safety` times the critical step
-    /// of the undeformed mesh at the run's largest activation.
+    /// of the undeformed mesh at the run's largest activation (or the fixed
+    /// or initial step: [`first_time_step`]).
     pub fn new(model: Model) -> Result<Simulation, SolverError> {
         let n = model.n_nodes;
         let mut activation = Vec::new();
-        let max_act = model.max_activation();
-        let full: Vec<f64> = vec![max_act; model.channels.len()];
-        let zero = vec![[0.0; 3]; n];
-        let (critical, element) = stable_time_step(&model, &zero, &full);
-        let safe = model.time_step.safety * critical;
-        let dt = match model.time_step.fixed_dt_s {
-            Some(fixed) if fixed > critical => {
-                return Err(SolverError::UnstableTimeStep {
-                    fixed_s: fixed,
-                    critical_s: critical,
-                    element: model.element_ids[element],
-                })
-            }
-            Some(fixed) => fixed,
-            None => safe,
-        };
         model.activations_at(0.0, &mut activation);
+        let (dt, element) = first_time_step(&model, model.max_activation(), &activation)?;
         let contact_k = model
             .mass
             .iter()

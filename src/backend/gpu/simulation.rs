@@ -30,7 +30,7 @@ use super::{GpuContext, GpuError};
 use crate::backend::cpu::passes::element_forces::InternalState;
 use crate::backend::cpu::passes::element_outputs::{ElementOutput, ElementOutputGpu};
 use crate::backend::cpu::passes::node_update::NodeStep;
-use crate::backend::cpu::passes::stable_time_step::stable_time_step;
+use crate::backend::cpu::passes::stable_time_step::first_time_step;
 use crate::model::{Model, SolverError, TimeStepStats};
 use crate::muscle_names::MuscleName;
 use crate::terms::activation::ActivationCurve;
@@ -901,10 +901,10 @@ fn check_batch(model: &Model, curves: &[Vec<Vec<ActivationCurve>>]) -> Result<()
     Ok(())
 }
 
-/// The first step, as the CPU's `Simulation::new`: `safety` times the
-/// critical step of the undeformed mesh at the batch's largest activation
-/// (or the fixed step, refused above the critical one), and the element
-/// that sets it.
+/// The first step, as the CPU's `Simulation::new` ([`first_time_step`]):
+/// at the batch's largest activation, or for an initial step at the
+/// largest of the patterns' activations of t = 0 per channel; and the
+/// element that sets it.
 fn first_step(
     model: &Model,
     curves: &[Vec<Vec<ActivationCurve>>],
@@ -913,20 +913,11 @@ fn first_step(
         .iter()
         .map(|c| pack::max_activation(c))
         .fold(0.0, f64::max);
-    let zero = vec![[0.0; 3]; model.n_nodes];
-    let full = vec![max_act; model.channels.len()];
-    let (critical, element) = stable_time_step(model, &zero, &full);
-    let dt = match model.time_step.fixed_dt_s {
-        Some(fixed) if fixed > critical => {
-            return Err(SolverError::UnstableTimeStep {
-                fixed_s: fixed,
-                critical_s: critical,
-                element: model.element_ids[element],
-            }
-            .into())
+    let mut starting = vec![0.0f64; model.channels.len()];
+    for pattern in curves {
+        for (a, channel) in starting.iter_mut().zip(pattern) {
+            *a = a.max(channel.iter().map(|k| k.at(0.0)).sum::<f64>().min(1.0));
         }
-        Some(fixed) => fixed,
-        None => model.time_step.safety * critical,
-    };
-    Ok((dt, element))
+    }
+    Ok(first_time_step(model, max_act, &starting)?)
 }

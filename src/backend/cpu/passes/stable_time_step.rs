@@ -21,7 +21,7 @@
 //! elements is a safe step.
 
 use crate::element::{deformation_gradient, trace_ftf};
-use crate::model::Model;
+use crate::model::{Model, SolverError};
 use crate::terms::{fibre, volumetric};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -90,5 +90,49 @@ pub fn stable_time_step(model: &Model, u: &[[f64; 3]], activation: &[f64]) -> (f
         (0..model.n_elements)
             .map(step)
             .fold((f64::INFINITY, usize::MAX), smaller)
+    }
+}
+
+/// A run's first step, s, and the element whose critical step bounds it,
+/// on both backends: `safety` times the critical step of the undeformed
+/// mesh at the run's largest activation `largest_activation` (safe
+/// before the first re-evaluation, whatever the activations do); or the
+/// fixed step, refused above that critical step; or the initial step
+/// (`initial_dt_s`), refused above the critical step at the activations
+/// of t = 0 `starting_activation` (per channel), after which the step is
+/// re-evaluated as usual.
+pub fn first_time_step(
+    model: &Model,
+    largest_activation: f64,
+    starting_activation: &[f64],
+) -> Result<(f64, usize), SolverError> {
+    let zero = vec![[0.0; 3]; model.n_nodes];
+    let ts = &model.time_step;
+    if let (Some(initial), Some(_)) = (ts.initial_dt_s, ts.fixed_dt_s) {
+        return Err(SolverError::Config(format!(
+            "solver.time_step: initial_dt_s = {initial:e} s beside fixed_dt_s; give one of them"
+        )));
+    }
+    if let Some(initial) = ts.initial_dt_s {
+        let (critical, element) = stable_time_step(model, &zero, starting_activation);
+        if initial > critical {
+            return Err(SolverError::UnstableInitialStep {
+                initial_s: initial,
+                critical_s: critical,
+                element: model.element_ids[element],
+            });
+        }
+        return Ok((initial, element));
+    }
+    let full = vec![largest_activation; model.channels.len()];
+    let (critical, element) = stable_time_step(model, &zero, &full);
+    match ts.fixed_dt_s {
+        Some(fixed) if fixed > critical => Err(SolverError::UnstableTimeStep {
+            fixed_s: fixed,
+            critical_s: critical,
+            element: model.element_ids[element],
+        }),
+        Some(fixed) => Ok((fixed, element)),
+        None => Ok((ts.safety * critical, element)),
     }
 }
