@@ -390,3 +390,27 @@ fn each_trial_is_reported_to_where_it_stopped() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(json["recording"]["samples"], n);
 }
+
+/// The replay of a tracking whose windows stepped back (a recording out of
+/// the muscles' reach, the elements guarded) follows the tracked sensor
+/// paths to round-off, as the plain tracking's does.
+#[test]
+fn the_replay_follows_a_tracking_that_stepped_back() {
+    let rec = synthetic::record(&synthetic::Spec::standard(Resolution::Coarse, 20.0)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let settings = format!(
+        "{INVERSE}strain_limit = 0.5\n[effects]\ncandidates = []\nheld_out = false\n"
+    );
+    let tracking = write_case(dir.path(), &rec.csv, &settings);
+    let prepared = prepare::prepare(&tracking).unwrap();
+    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let t = &outcome.final_trial.tracked;
+    assert!(t.stopped.is_none(), "{:?}", t.stopped);
+    assert!(t.commit_fallbacks > 0, "no window stepped back");
+    let deviation = report::write_all(&tracking, &prepared, &outcome, &dir.path().join("out")).unwrap();
+    assert!(
+        deviation < 1e-9,
+        "the replay departs by {deviation} mm ({} windows stepped back)",
+        t.commit_fallbacks
+    );
+}
