@@ -48,18 +48,39 @@ impl TissueParams {
         self.yeoh.shear_modulus_pa()
     }
 
-    /// Checks every parameter's range, and that the bulk modulus is at
-    /// least C10 (a penalty softer than the tissue is no penalty).
+    /// Checks every parameter's range, that the bulk modulus is at least
+    /// C10 (a penalty softer than the tissue is no penalty) and that the
+    /// Yeoh law is stable at every strain ([`YeohParams::check_stable`]).
     pub fn validate(&self) -> Result<(), ParamError> {
+        self.validate_at_bounded_strain()?;
+        self.check_stable()
+    }
+
+    /// [`TissueParams::validate`] without the stability at every strain:
+    /// for a use that bounds the strain itself and checks the law's
+    /// stability there (the calibration's homogeneous tests, over the
+    /// data's range).
+    pub fn validate_at_bounded_strain(&self) -> Result<(), ParamError> {
         self.yeoh.validate()?;
         self.volumetric.validate()?;
         self.mass.validate()?;
         self.prony.validate()?;
-        self.check_consistency()
+        self.check_penalty()
     }
 
     /// The checks across terms (see [`TissueParams::validate`]).
     pub fn check_consistency(&self) -> Result<(), ParamError> {
+        self.check_penalty()?;
+        self.check_stable()
+    }
+
+    fn check_stable(&self) -> Result<(), ParamError> {
+        self.yeoh
+            .check_stable()
+            .map_err(|message| ParamError::Inconsistent { message })
+    }
+
+    fn check_penalty(&self) -> Result<(), ParamError> {
         if self.volumetric.bulk_modulus_pa < self.yeoh.c10_pa {
             return Err(ParamError::Inconsistent {
                 message: format!(

@@ -30,11 +30,13 @@ crate::params::parameters! {
         /// C10, Pa: the linear term, half the small-strain shear modulus.
         c10_pa: f64 = 192.0, unit "Pa", range Range::closed(1e-3, 1e9),
             source "Gerard et al. (2005), fitted to the ex vivo indentation of a fresh cadaver tongue (the chapter, eq. 1)", short "c10";
-        /// C20, Pa: the quadratic term, the stiffening at large strain.
-        c20_pa: f64 = 90.0, unit "Pa", range Range::closed(0.0, 1e9),
+        /// C20, Pa: the quadratic term, the stiffening at large strain (or,
+        /// negative, the softening of rubber at moderate strain; the law
+        /// must then stay stable, [`YeohParams::check_stable`]).
+        c20_pa: f64 = 90.0, unit "Pa", range Range::closed(-1e9, 1e9),
             source "Gerard et al. (2005)", short "c20";
-        /// C30, Pa: a cubic term.
-        c30_pa: f64 = 0.0, unit "Pa", range Range::closed(0.0, 1e9),
+        /// C30, Pa: a cubic term (negative only where the law stays stable).
+        c30_pa: f64 = 0.0, unit "Pa", range Range::closed(-1e9, 1e9),
             source "0: the chapter's law has two terms", short "c30";
         /// C01, Pa: the Mooney-Rivlin I2bar term.
         c01_pa: f64 = 0.0, unit "Pa", range Range::closed(0.0, 1e9),
@@ -57,6 +59,41 @@ impl YeohParams {
     /// Small-strain (equilibrium) shear modulus mu = 2 (C10 + C01), Pa.
     pub fn shear_modulus_pa(&self) -> f64 {
         2.0 * (self.c10_pa + self.c01_pa)
+    }
+
+    /// Checks that the law is stable at every strain: dW/dI1bar =
+    /// C10 + 2 C20 x + 3 C30 x^2 > 0 for every x = I1bar - 3 >= 0 (a
+    /// positive secant shear modulus), which the solver needs since it may
+    /// take the tissue to any strain. With C20 < 0 this asks for C30 > 0
+    /// and C20^2 < 3 C10 C30 (the classic three-term fits of rubber); a
+    /// negative C30 fails at large strain. Returns where it fails.
+    pub fn check_stable(&self) -> Result<(), String> {
+        let (c1, c2, c3) = (self.c10_pa, self.c20_pa, self.c30_pa);
+        // The minimum of the quadratic over x >= 0.
+        let x_min = if c3 > 0.0 && c2 < 0.0 {
+            -c2 / (3.0 * c3)
+        } else {
+            0.0
+        };
+        let unstable_at = if c3 < 0.0 || (c3 == 0.0 && c2 < 0.0) {
+            // Decreasing without bound: W1 = 0 at the positive root.
+            let x0 = if c3 == 0.0 {
+                -c1 / (2.0 * c2)
+            } else {
+                (-c2 - (c2 * c2 - 3.0 * c1 * c3).sqrt()) / (3.0 * c3)
+            };
+            Some(x0.max(0.0))
+        } else if dw_di1bar(self, x_min) <= 0.0 {
+            Some(x_min)
+        } else {
+            None
+        };
+        match unstable_at {
+            None => Ok(()),
+            Some(x) => Err(format!(
+                "the Yeoh law (C10 = {c1} Pa, C20 = {c2} Pa, C30 = {c3} Pa) is unstable at large strain: dW/dI1bar <= 0 from I1bar - 3 = {x:.4}; a negative C20 needs C30 > 0 with C20^2 < 3 C10 C30, and C30 must not be negative"
+            )),
+        }
     }
 
     /// The tangent shear modulus at I1bar - 3 = `i1m3` (>= 0), Pa: an upper
