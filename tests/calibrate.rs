@@ -317,6 +317,7 @@ fn homogeneous_closed_form_agrees_with_the_solver() {
     let p = forward::Physical {
         tissue,
         friction: 0.0,
+        incompressible: false,
     };
     let force = forward::predict(&p, &ds).unwrap();
     let closed = forward::uniaxial(&tissue, &t, &l, Measured::NominalStressPa);
@@ -371,6 +372,185 @@ fn closed_form_matches_the_independent_incompressible_solution() {
             truth[k]
         );
     }
+}
+
+/// The exactly incompressible closed form (the default without a bulk
+/// modulus) against the independent incompressible solution, for a stiff
+/// elastomer-like law to a stretch of 7 and in compression: exact to
+/// rounding, where the penalty form at the registry's bulk modulus is not.
+#[test]
+fn incompressible_closed_form_is_exact_for_a_stiff_material() {
+    let m = Truth {
+        c10: 2.0e5,
+        c20: 1.5e3,
+        c30: 20.0,
+        c01: 1.0e4,
+        ..BASE
+    };
+    let tissue = TissueParams {
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: m.c10,
+            c20_pa: m.c20,
+            c30_pa: m.c30,
+            c01_pa: m.c01,
+        },
+        ..Default::default()
+    };
+    for (l_end, measured, cauchy) in [
+        (7.0, Measured::NominalStressPa, false),
+        (0.5, Measured::CauchyStressPa, true),
+    ] {
+        let (t, l) = ramp_hold(l_end, 10.0, 10.0, 30);
+        let truth = uniaxial_truth(&m, &t, &l, cauchy);
+        let exact = forward::uniaxial_incompressible(&tissue, &t, &l, measured);
+        let penalty = forward::uniaxial(&tissue, &t, &l, measured);
+        let rel = |a: &[f64]| {
+            (1..t.len())
+                .map(|k| ((a[k] - truth[k]) / truth[k]).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(rel(&exact) < 1e-9, "incompressible: {}", rel(&exact));
+        assert!(rel(&penalty) > 0.05, "penalty form: {}", rel(&penalty));
+    }
+}
+
+/// Uniaxial tension of a stiff elastomer-like material (C10 = 0.2 MPa) to
+/// a stretch of 7, fitted from the tongue's start values (three orders of
+/// magnitude off): the declared Yeoh law fits to within the noise, nothing
+/// on a bound, and `compressible` is not selected on incompressible data.
+#[test]
+fn stiff_material_fits_to_within_noise_and_stays_incompressible() {
+    let m = Truth {
+        c10: 2.0e5,
+        c20: 1.5e3,
+        ..BASE
+    };
+    let mut case = Case::new();
+    // About 0.4% of the peak stress (4.7 MPa).
+    let sigma = 2.0e4;
+    let mut files = vec![];
+    for (i, l_end) in [7.0, 0.6].iter().enumerate() {
+        let (t, l) = ramp_hold(*l_end, 10.0, 10.0, 40);
+        let s = add_noise(&uniaxial_truth(&m, &t, &l, false), sigma, 51 + i as u64);
+        let f = format!("u{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let toml = uniaxial_toml(&names, sigma, "[candidates]\ntry = [\"compressible\"]\n");
+    let r = run(&case.write(&toml));
+    assert!(
+        r.declared.at_bounds.is_empty(),
+        "{:?}",
+        r.declared.at_bounds
+    );
+    assert!(r.residual.consistent_with_noise);
+    assert!(
+        r.declared.rmse < 1.25 * sigma,
+        "RMSE {} vs noise {sigma}",
+        r.declared.rmse
+    );
+    for (name, truth) in [("c10", m.c10), ("c20", m.c20)] {
+        let e = &r.declared.params[name];
+        let se = e.std_error.expect("standard error");
+        assert!(
+            (e.value - truth).abs() < 3.0 * se,
+            "{name} {} +/- {se} vs {truth}",
+            e.value
+        );
+    }
+    assert!(r.declared.stability.stable);
+    let c = &r.candidates[0];
+    assert!(c.tried, "{}", c.note);
+    assert!(!c.demanded && c.delta_bic.unwrap() > -10.0);
+    assert_eq!(r.selected, None);
+    // Compressibility only ever lowers the bulk modulus from its
+    // incompressible tie, 1000 mu.
+    let kappa = c.params["bulk_modulus"].value;
+    let mu = 2.0 * r.declared.params["c10"].value;
+    assert!(
+        kappa <= 1000.0 * mu * (1.0 + 1e-9),
+        "kappa {kappa}, mu {mu}"
+    );
+}
+
+/// Rubber-like softening at moderate strain (C20 < 0): the fit finds the
+/// negative C20 the data demand, from a positive start, and reports the
+/// law stable over the data's range.
+#[test]
+fn negative_c20_is_found_where_the_data_demand_it() {
+    let m = Truth {
+        c10: 2.0e5,
+        c20: -3.0e3,
+        ..BASE
+    };
+    let mut case = Case::new();
+    let sigma = 3.0e3;
+    let (t, l) = ramp_hold(3.0, 10.0, 10.0, 40);
+    let s = add_noise(&uniaxial_truth(&m, &t, &l, false), sigma, 61);
+    case.csv(
+        "u.csv",
+        "time_s,stretch,nominal_stress_pa",
+        &columns(&t, &l, &s),
+    );
+    let r = run(&case.write(&uniaxial_toml(
+        &["u.csv"],
+        sigma,
+        "[candidates]\ntry = []\n",
+    )));
+    assert!(r.residual.consistent_with_noise);
+    let e = &r.declared.params["c20"];
+    let se = e.std_error.expect("standard error");
+    assert!(
+        e.value < 0.0 && (e.value - m.c20).abs() < 3.0 * se,
+        "c20 {} +/- {se} vs {}",
+        e.value,
+        m.c20
+    );
+    assert!(r.declared.stability.stable);
+    assert!(!r.story.iter().any(|l| l.contains("unstable")));
+}
+
+/// Data that soften under load within their range (the stress peaks before
+/// the end of the tension): the fitted law's tangent stiffness is negative
+/// there, and the report says so instead of offering it as a material law.
+#[test]
+fn an_unstable_fitted_law_is_reported() {
+    let m = Truth {
+        c10: 2.0e5,
+        c20: -1.2e4,
+        ..BASE
+    };
+    let mut case = Case::new();
+    let sigma = 3.0e3;
+    let (t, l) = ramp_hold(3.2, 10.0, 10.0, 40);
+    let s = add_noise(&uniaxial_truth(&m, &t, &l, false), sigma, 71);
+    case.csv(
+        "u.csv",
+        "time_s,stretch,nominal_stress_pa",
+        &columns(&t, &l, &s),
+    );
+    let path = case.write(&uniaxial_toml(
+        &["u.csv"],
+        sigma,
+        "[candidates]\ntry = []\n",
+    ));
+    let r = run(&path);
+    let st = &r.declared.stability;
+    assert!(!st.stable, "{st:?}");
+    assert!(
+        st.min_tangent_pa.unwrap() < 0.0 && st.at.unwrap() > 2.5,
+        "{st:?}"
+    );
+    assert!(
+        r.story
+            .iter()
+            .any(|l| l.contains("unstable within the data")),
+        "{:?}",
+        r.story
+    );
+    let md = std::fs::read_to_string(path.parent().unwrap().join("out/report.md")).unwrap();
+    assert!(md.contains("UNSTABLE"), "report.md does not flag it");
 }
 
 /// Three loading rates, ramp then hold, with an undeclared relaxation.
@@ -743,6 +923,7 @@ fn contact_plates_without_friction_agree_with_prescribed_plates() {
         &forward::Physical {
             tissue,
             friction: 0.0,
+            incompressible: false,
         },
         &ds,
     )
@@ -751,6 +932,7 @@ fn contact_plates_without_friction_agree_with_prescribed_plates() {
         &forward::Physical {
             tissue,
             friction: 1e-9,
+            incompressible: false,
         },
         &ds,
     )
@@ -795,6 +977,7 @@ fn finds_undeclared_plate_friction() {
         &forward::Physical {
             tissue,
             friction: mu,
+            incompressible: false,
         },
         &fine,
     )
@@ -882,6 +1065,7 @@ fn indentation_fits_yeoh_from_finer_mesh_data() {
         &forward::Physical {
             tissue,
             friction: 0.0,
+            incompressible: false,
         },
         &fine,
     )
@@ -909,4 +1093,38 @@ fn indentation_fits_yeoh_from_finer_mesh_data() {
     );
     assert_eq!(r.selected, None);
     assert!(r.held_out.declared.is_some(), "{}", r.held_out.note);
+}
+
+/// A negative C20 is accepted where the law stays stable at every strain
+/// (the three-term fits of rubber, C20^2 < 3 C10 C30) and refused by the
+/// solver's checks where it does not; the calibration's check at bounded
+/// strain accepts it, leaving the stability to the data's range.
+#[test]
+fn negative_yeoh_terms_are_accepted_only_where_the_law_is_stable() {
+    let mut p = TissueParams::default();
+    p.yeoh.c10_pa = 500.0;
+    p.yeoh.c20_pa = -10.0;
+    p.yeoh.c30_pa = 0.3;
+    assert!(p.validate().is_ok(), "{:?}", p.validate());
+    p.yeoh.c30_pa = 0.0;
+    // dW/dI1bar = 500 - 20 x vanishes at x = 25.
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("unstable") && e.contains("25.0000"), "{e}");
+    assert!(p.validate_at_bounded_strain().is_ok());
+    let config = glossa::model::ModelConfig {
+        tissue: p,
+        ..Default::default()
+    };
+    assert!(config
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("unstable"));
+    p.yeoh.c20_pa = 10.0;
+    p.yeoh.c30_pa = -0.3;
+    assert!(p.validate().unwrap_err().to_string().contains("unstable"));
+    // C20^2 = 1e4 > 3 C10 C30 = 450: negative around x = -C20 / (3 C30).
+    p.yeoh.c20_pa = -100.0;
+    p.yeoh.c30_pa = 0.3;
+    assert!(p.validate().unwrap_err().to_string().contains("unstable"));
 }

@@ -35,29 +35,71 @@ pub struct Physical {
     pub tissue: TissueParams,
     /// Coulomb friction coefficient of plates and indenters.
     pub friction: f64,
+    /// Whether the tissue is exactly incompressible in the homogeneous
+    /// kinds (J = 1, the pressure a Lagrange multiplier), its bulk modulus
+    /// then serving the solver kinds only. False: the homogeneous kinds
+    /// take the tissue's bulk modulus as it is.
+    pub incompressible: bool,
 }
+
+/// The least ratio of the bulk modulus to the small-strain shear modulus
+/// of a nearly incompressible tissue: kappa >= 1000 mu (Poisson's ratio
+/// >= 0.4995). A fixed kappa is nearly incompressible only for a tissue
+/// soft enough; this ratio holds for any stiffness.
+pub const INCOMPRESSIBLE_BULK_RATIO: f64 = 1000.0;
 
 /// Builds the physical parameters from named values: registry names
 /// ([`crate::params`]; missing names take their defaults: no Prony terms,
 /// no friction). A value outside its parameter's range is refused.
+///
+/// Without a `bulk_modulus` the tissue is incompressible: exactly in the
+/// homogeneous kinds, and in the solver kinds with the bulk modulus tied to
+/// the shear modulus, the registry's default or
+/// [`INCOMPRESSIBLE_BULK_RATIO`] mu, whichever is stiffer.
 pub fn physical(values: &BTreeMap<String, f64>) -> Result<Physical, String> {
     let mut config = ModelConfig::default();
     for (k, &v) in values {
         config.set_param(k, v).map_err(|e| e.to_string())?;
     }
+    let incompressible = !values.contains_key("bulk_modulus")
+        && !values.contains_key("bulk_modulus_pa")
+        && !values.contains_key("material.bulk_modulus_pa");
+    let mut tissue = config.tissue;
+    if incompressible {
+        let tied = INCOMPRESSIBLE_BULK_RATIO * tissue.shear_modulus_pa();
+        tissue.volumetric.bulk_modulus_pa = tissue.volumetric.bulk_modulus_pa.max(tied);
+    }
     Ok(Physical {
-        tissue: config.tissue,
+        tissue,
         friction: config.contact.friction_coefficient,
+        incompressible,
     })
 }
 
 /// The predicted measured quantity at every sample of `ds`.
+/// The homogeneous kinds bound the strain to the data's: their law need
+/// not be stable beyond it (the calibration checks it over the data's
+/// range, [`super::stability`]); the solver kinds need a law stable at
+/// every strain.
 pub fn predict(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
-    p.tissue.validate().map_err(|e| e.to_string())?;
-    match ds.kind {
-        Kind::Uniaxial => Ok(uniaxial(&p.tissue, &ds.time_s, &ds.drive, ds.measured)),
-        Kind::Shear => Ok(shear(&p.tissue, &ds.time_s, &ds.drive)),
-        Kind::Compression | Kind::Indentation => solver(p, ds),
+    if ds.kind.homogeneous() {
+        p.tissue
+            .validate_at_bounded_strain()
+            .map_err(|e| e.to_string())?;
+    } else {
+        p.tissue.validate().map_err(|e| e.to_string())?;
+    }
+    match (ds.kind, p.incompressible) {
+        (Kind::Uniaxial, false) => Ok(uniaxial(&p.tissue, &ds.time_s, &ds.drive, ds.measured)),
+        (Kind::Uniaxial, true) => Ok(uniaxial_incompressible(
+            &p.tissue,
+            &ds.time_s,
+            &ds.drive,
+            ds.measured,
+        )),
+        (Kind::Shear, false) => Ok(shear(&p.tissue, &ds.time_s, &ds.drive)),
+        (Kind::Shear, true) => Ok(shear_incompressible(&p.tissue, &ds.time_s, &ds.drive)),
+        (Kind::Compression | Kind::Indentation, _) => solver(p, ds),
     }
 }
 
@@ -101,6 +143,91 @@ fn total_stress(tissue: &TissueParams, f: DMat3, h: f64, prev: &[f64], next: &mu
         p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
     }
     p
+}
+
+/// The isochoric first Piola-Kirchhoff stress at F (J = 1) with the
+/// viscous update: the total stress of an incompressible tissue but for
+/// its pressure.
+fn isochoric_stress(
+    tissue: &TissueParams,
+    f: DMat3,
+    h: f64,
+    prev: &[f64],
+    next: &mut [f64],
+) -> DMat3 {
+    let mut p = crate::terms::yeoh::first_piola(&tissue.yeoh, f);
+    if tissue.prony.is_active() {
+        p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
+    }
+    p
+}
+
+/// The history at the samples of the data and its sub-steps: the value
+/// `at(x, h)` of each sub-step x of the piecewise-linear history from
+/// `rest`, h the sub-step, the sample's value recorded.
+fn along_history(
+    tissue: &TissueParams,
+    time: &[f64],
+    drive: &[f64],
+    rest: f64,
+    mut at: impl FnMut(f64, f64) -> f64,
+) -> Vec<f64> {
+    let (t, d, skip) = with_start(time, drive, rest);
+    let mut out = Vec::with_capacity(time.len());
+    let s0 = at(d[0], 0.0);
+    if skip == 0 {
+        out.push(s0);
+    }
+    for k in 1..t.len() {
+        let n = substeps(tissue, t[k] - t[k - 1]);
+        let h = (t[k] - t[k - 1]) / n as f64;
+        let mut s = 0.0;
+        for j in 1..=n {
+            s = at(d[k - 1] + (d[k] - d[k - 1]) * j as f64 / n as f64, h);
+        }
+        out.push(s);
+    }
+    out
+}
+
+/// Homogeneous uniaxial stress along x of the exactly incompressible
+/// tissue: F = diag(l, l^-1/2, l^-1/2), the pressure p taken from the
+/// vanishing lateral stress, P22 = P22_iso - p / F22 = 0, so that
+/// P11 = P11_iso - p / l; the Cauchy stress is l P11 (J = 1).
+pub fn uniaxial_incompressible(
+    tissue: &TissueParams,
+    time: &[f64],
+    stretch: &[f64],
+    measured: Measured,
+) -> Vec<f64> {
+    let mut prev = [0.0; HISTORY_STRIDE];
+    let mut next = [0.0; HISTORY_STRIDE];
+    along_history(tissue, time, stretch, 1.0, |l, h| {
+        let x = 1.0 / l.sqrt();
+        let f = DMat3::from_diagonal(DVec3::new(l, x, x));
+        let p_iso = isochoric_stress(tissue, f, h, &prev, &mut next);
+        prev = next;
+        let pressure = p_iso.y_axis.y * x;
+        let p11 = p_iso.x_axis.x - pressure / l;
+        match measured {
+            Measured::CauchyStressPa => l * p11,
+            _ => p11,
+        }
+    })
+}
+
+/// Homogeneous simple shear of the exactly incompressible tissue (simple
+/// shear keeps J = 1; the pressure does not enter P_xy): nominal shear
+/// stress P_xy.
+pub fn shear_incompressible(tissue: &TissueParams, time: &[f64], gamma: &[f64]) -> Vec<f64> {
+    let mut prev = [0.0; HISTORY_STRIDE];
+    let mut next = [0.0; HISTORY_STRIDE];
+    along_history(tissue, time, gamma, 0.0, |g, h| {
+        let f = DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
+        let p = isochoric_stress(tissue, f, h, &prev, &mut next);
+        prev = next;
+        p.y_axis.x
+    })
 }
 
 /// Homogeneous uniaxial stress along x: nominal or Cauchy axial stress at

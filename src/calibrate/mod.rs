@@ -96,9 +96,71 @@ pub struct FitSummary {
     pub k: usize,
     pub converged: bool,
     pub at_bounds: Vec<String>,
+    /// Whether the fitted law is stable over the data's range.
+    pub stability: Stability,
     /// Predictions per dataset (for plots).
     #[serde(skip)]
     pub predictions: Vec<Vec<f64>>,
+}
+
+/// The stability of a fitted law over the data's range: its equilibrium
+/// tangent stiffness, dP/dl of the incompressible uniaxial nominal stress
+/// P(l) for a uniaxial dataset, dtau/dgamma of the simple-shear stress for
+/// a shear one, at [`STABILITY_POINTS`] points from the undeformed state to
+/// each end of the dataset's range. A law whose tangent is not positive
+/// there softens under load within the data: it fits a curve, it is not a
+/// material law. (The solver kinds refuse any law unstable at some strain,
+/// [`crate::model::TissueParams::validate`], so they pass by construction.)
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Stability {
+    pub stable: bool,
+    /// The least tangent found, Pa (None without a homogeneous dataset).
+    pub min_tangent_pa: Option<f64>,
+    /// The dataset, and the stretch or shear (`drive`) where it is found.
+    pub dataset: Option<String>,
+    pub drive: Option<&'static str>,
+    pub at: Option<f64>,
+}
+
+/// Points of the stability check over each dataset's range.
+pub const STABILITY_POINTS: usize = 400;
+
+/// The stability ([`Stability`]) of `tissue` over the datasets' ranges.
+pub fn stability(datasets: &[Dataset], tissue: &crate::model::TissueParams) -> Stability {
+    use crate::terms::yeoh::{simple_shear_stress, uniaxial_nominal_stress};
+    let mut least: Option<(f64, &Dataset, f64)> = None;
+    for ds in datasets.iter().filter(|d| d.kind.homogeneous()) {
+        let (rest, law): (f64, &dyn Fn(f64) -> f64) = match ds.kind {
+            Kind::Uniaxial => (1.0, &|l| uniaxial_nominal_stress(&tissue.yeoh, l)),
+            _ => (0.0, &|g| simple_shear_stress(&tissue.yeoh, g)),
+        };
+        let lo = ds.drive.iter().fold(rest, |a, b| a.min(*b));
+        let hi = ds.drive.iter().fold(rest, |a, b| a.max(*b));
+        let h = 1e-6 * (hi - lo).max(1e-9);
+        for i in 0..=STABILITY_POINTS {
+            let x = lo + (hi - lo) * i as f64 / STABILITY_POINTS as f64;
+            let tangent = (law(x + h) - law(x - h)) / (2.0 * h);
+            if least.as_ref().map(|l| tangent < l.0).unwrap_or(true) {
+                least = Some((tangent, ds, x));
+            }
+        }
+    }
+    match least {
+        Some((t, ds, x)) => Stability {
+            stable: t > 0.0,
+            min_tangent_pa: Some(t),
+            dataset: Some(ds.name.clone()),
+            drive: Some(ds.drive_name()),
+            at: Some(x),
+        },
+        None => Stability {
+            stable: true,
+            min_tangent_pa: None,
+            dataset: None,
+            drive: None,
+            at: None,
+        },
+    }
 }
 
 /// A candidate effect's outcome.
@@ -388,6 +450,7 @@ fn fit_spec_on(
         k,
         converged: result.converged,
         at_bounds: result.at_bounds.clone(),
+        stability: stability(&exp.datasets, &phys.tissue),
         predictions,
     };
     Ok((summary, result))
@@ -627,6 +690,12 @@ fn tell_declared_fit(story: &mut Vec<String>, exp: &Experiment, declared: &FitSu
             declared.at_bounds.join(", ")
         ));
     }
+    if !declared.stability.stable {
+        story.push(format!(
+            "  warning: {}: it fits a curve, it is not a material law to use",
+            unstable_note(&declared.stability)
+        ));
+    }
 }
 
 /// The story of the declared fit's residual: noise, or its structure in
@@ -642,6 +711,24 @@ fn tell_residual(story: &mut Vec<String>, residual: &ResidualSummary) {
             }
         }
     }
+}
+
+/// The small-strain shear modulus mu = 2 (C10 + C01) of a fit, Pa.
+fn shear_modulus(fit: &FitSummary) -> f64 {
+    let v = |n: &str| fit.params.get(n).map(|e| e.value);
+    let c10 = v("c10").unwrap_or(crate::terms::yeoh::YeohParams::default().c10_pa);
+    2.0 * (c10 + v("c01").unwrap_or(0.0))
+}
+
+/// Why an unstable law is not a material law, where it fails.
+fn unstable_note(s: &Stability) -> String {
+    format!(
+        "the fitted law is unstable within the data: its tangent stiffness is {:.4e} Pa (not positive) at {} {:.4} of {}",
+        s.min_tangent_pa.unwrap_or(f64::NAN),
+        s.drive.unwrap_or("drive"),
+        s.at.unwrap_or(f64::NAN),
+        s.dataset.as_deref().unwrap_or("?")
+    )
 }
 
 /// The candidate `name` refitted from the declared fit with each of its
@@ -686,7 +773,15 @@ fn try_candidate(
         }
         for (p, v) in added {
             s.fixed.remove(&p);
-            s.free.push(free_param(&p, v, exp));
+            let mut fp = free_param(&p, v, exp);
+            if p == "bulk_modulus" {
+                // Compressibility only ever softens the incompressible
+                // tissue: kappa stays below its incompressible tie.
+                fp.hi = fp
+                    .hi
+                    .min(forward::INCOMPRESSIBLE_BULK_RATIO * shear_modulus(declared));
+            }
+            s.free.push(fp);
         }
         match fit_spec(exp, &s) {
             Ok((f, _)) => {
@@ -712,7 +807,7 @@ fn try_candidate(
     c.aic = Some(f.aic);
     c.delta_bic = Some(f.bic - declared.bic);
     c.delta_aic = Some(f.aic - declared.aic);
-    c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged;
+    c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged && f.stability.stable;
     c.explains_residual = Some(analyse_fit(exp, &f).consistent_with_noise);
     if name == "viscoelastic" {
         c.note = format!(
@@ -720,9 +815,18 @@ fn try_candidate(
             prony_terms(&f.params)
         );
     }
+    let mut notes = vec![std::mem::take(&mut c.note)];
     if !f.converged {
-        c.note = format!("{} the refit did not converge", c.note);
+        notes.push("the refit did not converge".into());
     }
+    if !f.stability.stable {
+        notes.push(unstable_note(&f.stability));
+    }
+    c.note = notes
+        .into_iter()
+        .filter(|n| !n.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ");
     c.fit = Some(f);
     (c, Some(s))
 }

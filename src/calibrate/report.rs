@@ -160,6 +160,17 @@ fn fit_table(out: &mut String, f: &FitSummary) {
         f.k,
         if f.converged { "" } else { ", NOT CONVERGED" }
     );
+    let st = &f.stability;
+    if let (Some(t), Some(ds), Some(drive), Some(at)) =
+        (st.min_tangent_pa, &st.dataset, st.drive, st.at)
+    {
+        let _ = writeln!(
+            out,
+            "Stability over the data's range: **{}** (least tangent stiffness {t:.4e} Pa, at {drive} {at:.4} of {ds}){}\n",
+            if st.stable { "stable" } else { "UNSTABLE" },
+            if st.stable { "." } else { ": the fitted law softens under load within the data; it fits a curve, it is not a material law" }
+        );
+    }
 }
 
 /// The report as Markdown.
