@@ -1095,6 +1095,145 @@ fn indentation_fits_yeoh_from_finer_mesh_data() {
     assert!(r.held_out.declared.is_some(), "{}", r.held_out.note);
 }
 
+/// Two ramps of `truth` written as u_fit.csv (tension to `fit_end`) and
+/// v.csv (to `val_end`), with noise `sigma`.
+fn fit_and_validation_case(truth: &Truth, fit_end: f64, val_end: f64, sigma: f64) -> Case {
+    let mut case = Case::new();
+    for (i, (f, l_end)) in [("u_fit.csv", fit_end), ("v.csv", val_end)]
+        .iter()
+        .enumerate()
+    {
+        let (t, l) = ramp_hold(*l_end, 10.0, 10.0, 40);
+        let s = add_noise(&uniaxial_truth(truth, &t, &l, false), sigma, 81 + i as u64);
+        case.csv(f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+    }
+    case
+}
+
+const VALIDATION: &str = "[[validation]]\nname = \"v\"\nkind = \"uniaxial\"\nfile = \"v.csv\"\n\n";
+
+/// A `[[validation]]` dataset is predicted with the fitted parameters and
+/// never fitted: the fit is the same as without it, and a model that is
+/// right predicts it to within the noise.
+#[test]
+fn validation_datasets_are_predicted_and_never_fitted() {
+    let sigma = 5.0;
+    let case = fit_and_validation_case(&BASE, 1.5, 0.65, sigma);
+    let without = uniaxial_toml(&["u_fit.csv"], sigma, "[candidates]\ntry = []\n");
+    let exp = Experiment::load(&case.write(&without)).unwrap();
+    let alone = calibrate(&exp).unwrap();
+    assert!(alone.validation.is_empty());
+    let path = case.write(&(VALIDATION.to_string() + &without));
+    let r = run(&path);
+    assert_eq!(r.datasets, vec!["u_fit".to_string()]);
+    for p in ["c10", "c20"] {
+        assert_eq!(
+            param(&r, p),
+            param(&alone, p),
+            "{p} moved with the validation data"
+        );
+    }
+    assert_eq!(r.validation.len(), 1);
+    let v = &r.validation[0];
+    let f = v.final_fit.as_ref().expect("final prediction");
+    assert!(
+        f.rmse < 1.5 * sigma,
+        "validation RMSE {} vs noise {sigma}",
+        f.rmse
+    );
+    let out = path.parent().unwrap().join("out");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let jv = &json["validation"][0];
+    assert_eq!(jv["name"], "v");
+    for model in ["declared", "final"] {
+        for key in ["rmse", "nrmse"] {
+            assert!(
+                jv[model][key].as_f64().is_some(),
+                "validation.{model}.{key}"
+            );
+        }
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Prediction of the validation datasets"));
+    for p in report::VALIDATION_PLOTS {
+        assert!(out.join(p).exists(), "{p} missing");
+        assert!(md.contains(&format!("![{p}]({p})")), "{p} not shown");
+    }
+    assert!(!r.story.iter().any(|l| l.contains("does not predict")));
+}
+
+/// A model fitted where it cannot tell what it lacks (small tension, an
+/// undeclared C30) fits to the noise and fails to predict larger stretch:
+/// the report shows it as a model that fits and does not predict.
+#[test]
+fn a_model_that_fits_and_does_not_predict_shows_as_one() {
+    let m = Truth { c30: 60.0, ..BASE };
+    let sigma = 5.0;
+    let case = fit_and_validation_case(&m, 1.3, 2.2, sigma);
+    let toml =
+        VALIDATION.to_string() + &uniaxial_toml(&["u_fit.csv"], sigma, "[candidates]\ntry = []\n");
+    let r = run(&case.write(&toml));
+    assert!(r.residual.consistent_with_noise, "the fit itself is fine");
+    let f = r.validation[0].final_fit.as_ref().unwrap();
+    assert!(
+        f.nrmse > 10.0 * r.final_fit.nrmse,
+        "{} vs {}",
+        f.nrmse,
+        r.final_fit.nrmse
+    );
+    assert!(
+        r.story
+            .iter()
+            .any(|l| l.contains("it fits, it does not predict")),
+        "{:?}",
+        r.story
+    );
+}
+
+#[test]
+fn bad_validation_input_is_refused_with_file_line_column_and_key() {
+    let case = fit_and_validation_case(&BASE, 1.5, 0.65, 5.0);
+    let base = uniaxial_toml(&["u_fit.csv"], 5.0, "");
+    // An unknown key in [[validation]].
+    let toml = VALIDATION.replace("file = ", "nosie = 1.0\nfile = ") + &base;
+    let e = load_err(&case, &toml);
+    assert!(e.contains("nosie") && e.contains("experiment.toml:"), "{e}");
+    // A missing file.
+    let toml = VALIDATION.replace("v.csv", "absent.csv") + &base;
+    let e = load_err(&case, &toml);
+    let line = toml.lines().position(|l| l.contains("absent.csv")).unwrap() + 1;
+    assert!(
+        e.contains(&format!("experiment.toml:{line}:"))
+            && e.contains("validation.file")
+            && e.contains("absent.csv"),
+        "{e}"
+    );
+    // A validation dataset named like a fitted one, explicitly or by its
+    // file's stem.
+    let toml = VALIDATION.replace("name = \"v\"", "name = \"u_fit\"") + &base;
+    let e = load_err(&case, &toml);
+    assert!(
+        e.contains("experiment.toml:2:")
+            && e.contains("validation.name")
+            && e.contains("'u_fit' is the name of a fitted"),
+        "{e}"
+    );
+    let toml = VALIDATION
+        .replace("name = \"v\"\n", "")
+        .replace("v.csv", "u_fit.csv")
+        + &base;
+    let e = load_err(&case, &toml);
+    assert!(
+        e.contains("validation.name") && e.contains("'u_fit'"),
+        "{e}"
+    );
+    // Two validation datasets of one name.
+    let toml = VALIDATION.to_string() + VALIDATION + &base;
+    let e = load_err(&case, &toml);
+    assert!(e.contains("validation.name") && e.contains("two"), "{e}");
+}
+
 /// A negative C20 is accepted where the law stays stable at every strain
 /// (the three-term fits of rubber, C20^2 < 3 C10 C30) and refused by the
 /// solver's checks where it does not; the calibration's check at bounded
@@ -1127,4 +1266,43 @@ fn negative_yeoh_terms_are_accepted_only_where_the_law_is_stable() {
     p.yeoh.c20_pa = -100.0;
     p.yeoh.c30_pa = 0.3;
     assert!(p.validate().unwrap_err().to_string().contains("unstable"));
+}
+
+/// The real data across directions: fitted along the fibres only, the
+/// isotropic model (viscoelastic, selected) fits those to a few percent
+/// and predicts the tests across the fibres several times worse, and the
+/// report says so; and the other way round.
+#[test]
+fn real_muscle_data_fitted_in_one_direction_do_not_predict_the_other() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("../shared/data/muscle-compression");
+    if !data.exists() {
+        common::skip_without_data("real_muscle_data_fitted_in_one_direction", &data);
+        return;
+    }
+    for (file, fitted, predicted) in [
+        ("muscle_fibre_predicts_cross.toml", "rate_F_", "rate_XF_"),
+        ("muscle_cross_predicts_fibre.toml", "rate_XF_", "rate_F_"),
+    ] {
+        let exp = Experiment::load(&root.join("experiments").join(file)).unwrap();
+        let r = calibrate(&exp).unwrap();
+        for l in &r.story {
+            println!("{l}");
+        }
+        assert!(r.datasets.iter().all(|d| d.starts_with(fitted)));
+        assert_eq!(r.selected.as_deref(), Some("viscoelastic"));
+        assert_eq!(r.validation.len(), 3);
+        for v in &r.validation {
+            assert!(v.name.starts_with(predicted), "{}", v.name);
+            let p = v.final_fit.as_ref().expect("prediction");
+            assert!(
+                p.nrmse > 2.0 * r.final_fit.nrmse,
+                "{}: predicted NRMSE {} vs fitted {}",
+                v.name,
+                p.nrmse,
+                r.final_fit.nrmse
+            );
+        }
+        assert!(r.story.iter().any(|l| l.contains("it does not predict")));
+    }
 }

@@ -16,6 +16,10 @@
 //! [model.bounds]                # optional
 //! c10 = [1.0, 1e5]
 //!
+//! [[validation]]                # optional: predicted with the final parameters, never fitted
+//! kind = "uniaxial"             # the keys of [[dataset]]; a name no fitted dataset has
+//! file = "rate_XF_01.csv"
+//!
 //! [candidates]                  # optional; default: every candidate
 //! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction"]
 //! ```
@@ -200,6 +204,9 @@ pub struct Experiment {
     pub name: String,
     pub path: PathBuf,
     pub datasets: Vec<Dataset>,
+    /// Datasets predicted with the fitted parameters and never fitted
+    /// (`[[validation]]`).
+    pub validation: Vec<Dataset>,
     pub model: ModelDecl,
     pub candidates: Vec<String>,
 }
@@ -210,6 +217,8 @@ struct RawExperiment {
     name: Option<String>,
     #[serde(default)]
     dataset: Vec<RawDataset>,
+    #[serde(default)]
+    validation: Vec<RawDataset>,
     model: RawModel,
     candidates: Option<RawCandidates>,
 }
@@ -217,7 +226,7 @@ struct RawExperiment {
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawDataset {
-    name: Option<String>,
+    name: Option<Spanned<String>>,
     kind: Spanned<String>,
     file: Spanned<String>,
     noise: Option<Spanned<f64>>,
@@ -287,7 +296,30 @@ impl Experiment {
         }
         let mut datasets = Vec::new();
         for d in &raw.dataset {
-            datasets.push(src.dataset(d, base)?);
+            datasets.push(src.dataset(d, base, "dataset")?);
+        }
+        let mut validation: Vec<Dataset> = Vec::new();
+        for d in &raw.validation {
+            let v = src.dataset(d, base, "validation")?;
+            let span = d.name.as_ref().map(|n| n.span()).unwrap_or(d.file.span());
+            if datasets.iter().any(|f| f.name == v.name) {
+                return Err(src.at(
+                    span,
+                    "validation.name",
+                    format!(
+                        "'{}' is the name of a fitted [[dataset]]: a validation dataset is never fitted, so it needs a name of its own",
+                        v.name
+                    ),
+                ));
+            }
+            if validation.iter().any(|f| f.name == v.name) {
+                return Err(src.at(
+                    span,
+                    "validation.name",
+                    format!("'{}' names two [[validation]] datasets", v.name),
+                ));
+            }
+            validation.push(v);
         }
         let model = src.model(&raw.model)?;
         let candidates = src.candidates(raw.candidates.as_ref())?;
@@ -299,6 +331,7 @@ impl Experiment {
             }),
             path: path.to_path_buf(),
             datasets,
+            validation,
             model,
             candidates,
         })
@@ -324,9 +357,15 @@ impl Source<'_> {
         }
     }
 
-    /// One `[[dataset]]`, checked, with its CSV (relative to `base`) read.
-    fn dataset(&self, d: &RawDataset, base: &Path) -> Result<Dataset, CalibrateError> {
-        let kind = self.dataset_kind(d)?;
+    /// One `[[dataset]]` (or `[[validation]]`: `section`), checked, with
+    /// its CSV (relative to `base`) read.
+    fn dataset(
+        &self,
+        d: &RawDataset,
+        base: &Path,
+        section: &str,
+    ) -> Result<Dataset, CalibrateError> {
+        let kind = self.dataset_kind(d, section)?;
         let specimen = self.specimen(d, kind)?;
         let mesh = match &d.mesh {
             Some(m) if m.get_ref().iter().all(|&n| (1..=24).contains(&n)) => *m.get_ref(),
@@ -351,17 +390,21 @@ impl Source<'_> {
         let csv = std::fs::read_to_string(&csv_path).map_err(|e| {
             self.at(
                 d.file.span(),
-                "dataset.file",
+                &format!("{section}.file"),
                 format!("cannot read {}: {e}", csv_path.display()),
             )
         })?;
         let (measured, time_s, drive, data) = parse_csv(&csv, &csv_path, kind)?;
-        let name = d.name.clone().unwrap_or_else(|| {
-            csv_path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        });
+        let name = d
+            .name
+            .as_ref()
+            .map(|n| n.get_ref().clone())
+            .unwrap_or_else(|| {
+                csv_path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            });
         Ok(Dataset {
             name,
             kind,
@@ -377,7 +420,7 @@ impl Source<'_> {
     }
 
     /// A dataset's `kind`.
-    fn dataset_kind(&self, d: &RawDataset) -> Result<Kind, CalibrateError> {
+    fn dataset_kind(&self, d: &RawDataset, section: &str) -> Result<Kind, CalibrateError> {
         match d.kind.get_ref().as_str() {
             "uniaxial" => Ok(Kind::Uniaxial),
             "shear" => Ok(Kind::Shear),
@@ -385,7 +428,7 @@ impl Source<'_> {
             "indentation" => Ok(Kind::Indentation),
             other => Err(self.at(
                 d.kind.span(),
-                "dataset.kind",
+                &format!("{section}.kind"),
                 format!(
                     "unknown kind '{other}' (known: uniaxial, shear, compression, indentation)"
                 ),

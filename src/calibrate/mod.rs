@@ -268,8 +268,153 @@ pub struct Report {
     /// The held-out check ([`HeldOut`]) of the declared and the final
     /// model, or why it could not be made.
     pub held_out: HeldOutCheck,
+    /// The prediction of the `[[validation]]` datasets (never fitted) by
+    /// the declared and the final model.
+    pub validation: Vec<Validation>,
     /// The story, line by line.
     pub story: Vec<String>,
+}
+
+/// A model's prediction of a dataset it was not fitted to.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Prediction {
+    pub rmse: f64,
+    /// RMSE / (max - min of the data).
+    pub nrmse: f64,
+    /// The predicted measurement at every sample (for plots).
+    #[serde(skip)]
+    pub values: Vec<f64>,
+}
+
+/// The prediction of one `[[validation]]` dataset by the declared and the
+/// final model (None, with the reason in `note`, where the forward model
+/// failed), and the stability of each law over this dataset's range,
+/// which the fit did not see.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Validation {
+    pub name: String,
+    pub unit: &'static str,
+    pub samples: usize,
+    pub declared: Option<Prediction>,
+    #[serde(rename = "final")]
+    pub final_fit: Option<Prediction>,
+    pub declared_stability: Stability,
+    pub final_stability: Stability,
+    pub note: String,
+}
+
+/// The values of every parameter of a fit, free and fixed.
+fn fitted_values(fit: &FitSummary) -> BTreeMap<String, f64> {
+    fit.params
+        .iter()
+        .map(|(k, e)| (k.clone(), e.value))
+        .collect()
+}
+
+/// The prediction of `ds` by the fitted `fit`.
+fn predict_with(fit: &FitSummary, ds: &Dataset) -> Result<Prediction, String> {
+    let phys = forward::physical(&fitted_values(fit))?;
+    let values = forward::predict(&phys, ds)?;
+    let (rmse, nrmse) = errors_of(&values, &ds.data);
+    Ok(Prediction {
+        rmse,
+        nrmse,
+        values,
+    })
+}
+
+/// RMSE of `pred` against `data`, and that RMSE over the data's range.
+fn errors_of(pred: &[f64], data: &[f64]) -> (f64, f64) {
+    let s2: f64 = pred.iter().zip(data).map(|(m, d)| (m - d) * (m - d)).sum();
+    let rmse = (s2 / data.len() as f64).sqrt();
+    let range = data.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b))
+        - data.iter().fold(f64::INFINITY, |a, b| a.min(*b));
+    (rmse, rmse / range.max(1e-300))
+}
+
+/// The prediction of every validation dataset by both fits.
+fn validate(exp: &Experiment, declared: &FitSummary, final_fit: &FitSummary) -> Vec<Validation> {
+    exp.validation
+        .iter()
+        .map(|ds| {
+            let mut notes = Vec::new();
+            let mut run = |which: &str, fit: &FitSummary| match predict_with(fit, ds) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    notes.push(format!("{which}: the forward model failed: {e}"));
+                    None
+                }
+            };
+            let (d, f) = (run("declared", declared), run("final", final_fit));
+            let tissue_of = |fit: &FitSummary| {
+                forward::physical(&fitted_values(fit))
+                    .map(|p| p.tissue)
+                    .ok()
+            };
+            let stability_of = |fit: &FitSummary| match tissue_of(fit) {
+                Some(t) => stability(std::slice::from_ref(ds), &t),
+                None => fit.stability.clone(),
+            };
+            Validation {
+                name: ds.name.clone(),
+                unit: ds.measured.unit(),
+                samples: ds.data.len(),
+                declared: d,
+                final_fit: f,
+                declared_stability: stability_of(declared),
+                final_stability: stability_of(final_fit),
+                note: notes.join("; "),
+            }
+        })
+        .collect()
+}
+
+/// The story of the validation: each dataset's prediction error against
+/// the fit's own, so that a model that fits and does not predict shows as
+/// one.
+fn tell_validation(story: &mut Vec<String>, v: &[Validation], final_fit: &FitSummary) {
+    if v.is_empty() {
+        return;
+    }
+    story.push(format!(
+        "Prediction of the {} validation dataset(s), never fitted, with the fitted parameters (the fitted datasets' NRMSE: {:.2}%):",
+        v.len(),
+        100.0 * final_fit.nrmse
+    ));
+    let pct = |p: &Option<Prediction>| {
+        p.as_ref()
+            .map(|p| format!("RMSE {:.4e}, NRMSE {:.2}%", p.rmse, 100.0 * p.nrmse))
+            .unwrap_or_else(|| "failed".into())
+    };
+    for x in v {
+        story.push(format!(
+            "  {:<13} declared {}; final {}{}",
+            x.name,
+            pct(&x.declared),
+            pct(&x.final_fit),
+            if x.note.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", x.note)
+            }
+        ));
+        if let Some(p) = &x.final_fit {
+            if p.nrmse > 2.0 * final_fit.nrmse {
+                story.push(format!(
+                    "    the final model predicts {} {:.1} times worse than it fits its own data: it fits, it does not predict these data",
+                    x.name,
+                    p.nrmse / final_fit.nrmse.max(1e-300)
+                ));
+            }
+        }
+        if !x.final_stability.stable {
+            story.push(format!(
+                "    warning: on {}, {}",
+                x.name,
+                unstable_note(&x.final_stability)
+            ));
+        }
+    }
 }
 
 /// The held-out errors before and after.
@@ -638,6 +783,8 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
     let final_spec = selected.as_ref().map(|name| &specs[name]);
     let held = held_out_check(exp, &spec, &declared, final_spec, &final_fit);
     tell_held_out(&mut story, &held);
+    let validation = validate(exp, &declared, &final_fit);
+    tell_validation(&mut story, &validation, &final_fit);
     Ok(Report {
         experiment: exp.path.display().to_string(),
         datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
@@ -649,6 +796,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         final_residual,
         improvement,
         held_out: held,
+        validation,
         story,
     })
 }

@@ -14,13 +14,85 @@ pub const PLOTS: &[&str] = &[
     "residual_vs_drive.png",
 ];
 
+/// The plots of the `[[validation]]` datasets' predictions, written when
+/// the experiment has any.
+pub const VALIDATION_PLOTS: &[&str] = &["validation_vs_time.png", "validation_vs_drive.png"];
+
+/// How many plots [`write_all`] writes for `exp`.
+pub fn plots_written(exp: &Experiment) -> usize {
+    PLOTS.len()
+        + if exp.validation.is_empty() {
+            0
+        } else {
+            VALIDATION_PLOTS.len()
+        }
+}
+
 /// Writes report.md, report.json and the plots into `dir` (created).
 pub fn write_all(report: &Report, exp: &Experiment, dir: &Path) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
     std::fs::write(dir.join("report.json"), json).map_err(|e| e.to_string())?;
     std::fs::write(dir.join("report.md"), markdown(report, exp)).map_err(|e| e.to_string())?;
-    plots(report, exp, dir)
+    plots(report, exp, dir)?;
+    validation_plots(report, exp, dir)
+}
+
+/// The measured validation data and both models' predictions of them,
+/// against time and against the drive.
+fn validation_plots(report: &Report, exp: &Experiment, dir: &Path) -> Result<(), String> {
+    if exp.validation.is_empty() {
+        return Ok(());
+    }
+    let sel = report.selected.clone().unwrap_or_else(|| "none".into());
+    let final_label = format!("final ({sel}), predicted");
+    for (file, vs_time) in [(VALIDATION_PLOTS[0], true), (VALIDATION_PLOTS[1], false)] {
+        let mut panels = Vec::new();
+        for (ds, v) in exp.validation.iter().zip(&report.validation) {
+            let x: &[f64] = if vs_time { &ds.time_s } else { &ds.drive };
+            let mut series = vec![Series {
+                label: "measured (not fitted)",
+                x,
+                y: &ds.data,
+                color: BLUE,
+                markers: true,
+            }];
+            if let Some(p) = &v.declared {
+                series.push(Series {
+                    label: "declared, predicted",
+                    x,
+                    y: &p.values,
+                    color: ORANGE,
+                    markers: false,
+                });
+            }
+            if let Some(p) = &v.final_fit {
+                series.push(Series {
+                    label: &final_label,
+                    x,
+                    y: &p.values,
+                    color: RED,
+                    markers: false,
+                });
+            }
+            panels.push(Panel {
+                title: format!(
+                    "{} (validation): {}, final NRMSE {}",
+                    ds.name,
+                    ds.measured.column(),
+                    v.final_fit
+                        .as_ref()
+                        .map(|p| format!("{:.1}%", 100.0 * p.nrmse))
+                        .unwrap_or_else(|| "n/a".into())
+                ),
+                x_label: if vs_time { "time (s)" } else { ds.drive_name() },
+                y_label: ds.measured.column(),
+                series,
+            });
+        }
+        write_figure(&dir.join(file), &panels, 900, 320)?;
+    }
+    Ok(())
 }
 
 fn plots(report: &Report, exp: &Experiment, dir: &Path) -> Result<(), String> {
@@ -187,11 +259,60 @@ pub fn markdown(r: &Report, exp: &Experiment) -> String {
     candidates_section(&mut s, r);
     final_model_section(&mut s, r);
     held_out_section(&mut s, r);
+    validation_section(&mut s, r);
     let _ = writeln!(s, "\n## Plots\n");
     for p in PLOTS {
         let _ = writeln!(s, "![{p}]({p})\n");
     }
     s
+}
+
+/// The prediction of the validation datasets: each one's error by the
+/// declared and the final model, next to the fit's own error, and the
+/// plots.
+fn validation_section(out: &mut String, r: &Report) {
+    if r.validation.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "\n## Prediction of the validation datasets\n\nPredicted with the fitted parameters; never fitted. For comparison, the fitted datasets' mean NRMSE is {:.2}% (declared) and {:.2}% (final).\n",
+        100.0 * r.declared.nrmse,
+        100.0 * r.final_fit.nrmse
+    );
+    let _ = writeln!(
+        out,
+        "| dataset | samples | declared RMSE | declared NRMSE | final RMSE | final NRMSE | final law over its range |\n|---|---:|---:|---:|---:|---:|---|"
+    );
+    let cell = |p: &Option<super::Prediction>, unit: &str| match p {
+        Some(p) => (
+            format!("{:.4} {unit}", p.rmse),
+            format!("{:.2}%", 100.0 * p.nrmse),
+        ),
+        None => ("failed".into(), "-".into()),
+    };
+    for v in &r.validation {
+        let (dr, dn) = cell(&v.declared, v.unit);
+        let (fr, fnr) = cell(&v.final_fit, v.unit);
+        let _ = writeln!(
+            out,
+            "| {} | {} | {dr} | {dn} | {fr} | {fnr} | {} |",
+            v.name,
+            v.samples,
+            if v.final_stability.stable {
+                "stable"
+            } else {
+                "UNSTABLE"
+            }
+        );
+    }
+    for v in r.validation.iter().filter(|v| !v.note.is_empty()) {
+        let _ = writeln!(out, "\n- {}: {}", v.name, v.note);
+    }
+    let _ = writeln!(out);
+    for p in VALIDATION_PLOTS {
+        let _ = writeln!(out, "![{p}]({p})\n");
+    }
 }
 
 /// The title and the list of the experiment's datasets (kind, samples,

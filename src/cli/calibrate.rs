@@ -27,7 +27,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!(
         "Wrote {}/report.md, report.json and {} plots.",
         args.out.display(),
-        glossa::calibrate::report::PLOTS.len()
+        glossa::calibrate::report::plots_written(&exp)
     );
     Ok(())
 }
