@@ -8,6 +8,9 @@
 //!   stress (viscous part included) vanishes: it is one hexahedron of the
 //!   solver without inertia. `tests/calibrate.rs` checks it against the
 //!   solver (a frictionless block compressed and held) to 0.5%.
+//!   Without a declared bulk modulus they are exactly incompressible
+//!   instead: F = diag(l, l^-1/2, l^-1/2), the pressure from the vanishing
+//!   lateral stress ([`uniaxial_incompressible`], [`shear_incompressible`]).
 //! - `compression`, `indentation`: glossa's explicit solver on a quarter
 //!   mesh of the specimen (symmetry planes x = 0, y = 0), the plate or punch
 //!   driven by the measured displacement through a
@@ -77,6 +80,7 @@ pub fn physical(values: &BTreeMap<String, f64>) -> Result<Physical, String> {
 }
 
 /// The predicted measured quantity at every sample of `ds`.
+///
 /// The homogeneous kinds bound the strain to the data's: their law need
 /// not be stable beyond it (the calibration checks it over the data's
 /// range, [`super::stability`]); the solver kinds need a law stable at
