@@ -412,6 +412,19 @@ fn incompressible_closed_form_is_exact_for_a_stiff_material() {
         assert!(rel(&exact) < 1e-9, "incompressible: {}", rel(&exact));
         assert!(rel(&penalty) > 0.05, "penalty form: {}", rel(&penalty));
     }
+    // Simple shear to gamma = 3: P12 = 2 gamma (W1(I1 = 3 + gamma^2) + C01).
+    let (t, g) = ramp_hold(4.0, 10.0, 10.0, 30);
+    let g: Vec<f64> = g.iter().map(|x| x - 1.0).collect();
+    let ours = forward::shear_incompressible(&tissue, &t, &g);
+    for k in 1..t.len() {
+        let truth = 2.0 * g[k] * (w1(&m, g[k] * g[k]) + m.c01);
+        assert!(
+            ((ours[k] - truth) / truth).abs() < 1e-9,
+            "shear {}: {} vs {truth}",
+            g[k],
+            ours[k]
+        );
+    }
 }
 
 /// Uniaxial tension of a stiff elastomer-like material (C10 = 0.2 MPa) to
