@@ -96,9 +96,71 @@ pub struct FitSummary {
     pub k: usize,
     pub converged: bool,
     pub at_bounds: Vec<String>,
+    /// Whether the fitted law is stable over the data's range.
+    pub stability: Stability,
     /// Predictions per dataset (for plots).
     #[serde(skip)]
     pub predictions: Vec<Vec<f64>>,
+}
+
+/// The stability of a fitted law over the data's range: its equilibrium
+/// tangent stiffness, dP/dl of the incompressible uniaxial nominal stress
+/// P(l) for a uniaxial dataset, dtau/dgamma of the simple-shear stress for
+/// a shear one, at [`STABILITY_POINTS`] points from the undeformed state to
+/// each end of the dataset's range. A law whose tangent is not positive
+/// there softens under load within the data: it fits a curve, it is not a
+/// material law. (The solver kinds refuse any law unstable at some strain,
+/// [`crate::model::TissueParams::validate`], so they pass by construction.)
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Stability {
+    pub stable: bool,
+    /// The least tangent found, Pa (None without a homogeneous dataset).
+    pub min_tangent_pa: Option<f64>,
+    /// The dataset, and the stretch or shear (`drive`) where it is found.
+    pub dataset: Option<String>,
+    pub drive: Option<&'static str>,
+    pub at: Option<f64>,
+}
+
+/// Points of the stability check over each dataset's range.
+pub const STABILITY_POINTS: usize = 400;
+
+/// The stability ([`Stability`]) of `tissue` over the datasets' ranges.
+pub fn stability(datasets: &[Dataset], tissue: &crate::model::TissueParams) -> Stability {
+    use crate::terms::yeoh::{simple_shear_stress, uniaxial_nominal_stress};
+    let mut least: Option<(f64, &Dataset, f64)> = None;
+    for ds in datasets.iter().filter(|d| d.kind.homogeneous()) {
+        let (rest, law): (f64, &dyn Fn(f64) -> f64) = match ds.kind {
+            Kind::Uniaxial => (1.0, &|l| uniaxial_nominal_stress(&tissue.yeoh, l)),
+            _ => (0.0, &|g| simple_shear_stress(&tissue.yeoh, g)),
+        };
+        let lo = ds.drive.iter().fold(rest, |a, b| a.min(*b));
+        let hi = ds.drive.iter().fold(rest, |a, b| a.max(*b));
+        let h = 1e-6 * (hi - lo).max(1e-9);
+        for i in 0..=STABILITY_POINTS {
+            let x = lo + (hi - lo) * i as f64 / STABILITY_POINTS as f64;
+            let tangent = (law(x + h) - law(x - h)) / (2.0 * h);
+            if least.as_ref().map(|l| tangent < l.0).unwrap_or(true) {
+                least = Some((tangent, ds, x));
+            }
+        }
+    }
+    match least {
+        Some((t, ds, x)) => Stability {
+            stable: t > 0.0,
+            min_tangent_pa: Some(t),
+            dataset: Some(ds.name.clone()),
+            drive: Some(ds.drive_name()),
+            at: Some(x),
+        },
+        None => Stability {
+            stable: true,
+            min_tangent_pa: None,
+            dataset: None,
+            drive: None,
+            at: None,
+        },
+    }
 }
 
 /// A candidate effect's outcome.
@@ -206,8 +268,153 @@ pub struct Report {
     /// The held-out check ([`HeldOut`]) of the declared and the final
     /// model, or why it could not be made.
     pub held_out: HeldOutCheck,
+    /// The prediction of the `[[validation]]` datasets (never fitted) by
+    /// the declared and the final model.
+    pub validation: Vec<Validation>,
     /// The story, line by line.
     pub story: Vec<String>,
+}
+
+/// A model's prediction of a dataset it was not fitted to.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Prediction {
+    pub rmse: f64,
+    /// RMSE / (max - min of the data).
+    pub nrmse: f64,
+    /// The predicted measurement at every sample (for plots).
+    #[serde(skip)]
+    pub values: Vec<f64>,
+}
+
+/// The prediction of one `[[validation]]` dataset by the declared and the
+/// final model (None, with the reason in `note`, where the forward model
+/// failed), and the stability of each law over this dataset's range,
+/// which the fit did not see.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Validation {
+    pub name: String,
+    pub unit: &'static str,
+    pub samples: usize,
+    pub declared: Option<Prediction>,
+    #[serde(rename = "final")]
+    pub final_fit: Option<Prediction>,
+    pub declared_stability: Stability,
+    pub final_stability: Stability,
+    pub note: String,
+}
+
+/// The values of every parameter of a fit, free and fixed.
+fn fitted_values(fit: &FitSummary) -> BTreeMap<String, f64> {
+    fit.params
+        .iter()
+        .map(|(k, e)| (k.clone(), e.value))
+        .collect()
+}
+
+/// The prediction of `ds` by the fitted `fit`.
+fn predict_with(fit: &FitSummary, ds: &Dataset) -> Result<Prediction, String> {
+    let phys = forward::physical(&fitted_values(fit))?;
+    let values = forward::predict(&phys, ds)?;
+    let (rmse, nrmse) = errors_of(&values, &ds.data);
+    Ok(Prediction {
+        rmse,
+        nrmse,
+        values,
+    })
+}
+
+/// RMSE of `pred` against `data`, and that RMSE over the data's range.
+fn errors_of(pred: &[f64], data: &[f64]) -> (f64, f64) {
+    let s2: f64 = pred.iter().zip(data).map(|(m, d)| (m - d) * (m - d)).sum();
+    let rmse = (s2 / data.len() as f64).sqrt();
+    let range = data.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b))
+        - data.iter().fold(f64::INFINITY, |a, b| a.min(*b));
+    (rmse, rmse / range.max(1e-300))
+}
+
+/// The prediction of every validation dataset by both fits.
+fn validate(exp: &Experiment, declared: &FitSummary, final_fit: &FitSummary) -> Vec<Validation> {
+    exp.validation
+        .iter()
+        .map(|ds| {
+            let mut notes = Vec::new();
+            let mut run = |which: &str, fit: &FitSummary| match predict_with(fit, ds) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    notes.push(format!("{which}: the forward model failed: {e}"));
+                    None
+                }
+            };
+            let (d, f) = (run("declared", declared), run("final", final_fit));
+            let tissue_of = |fit: &FitSummary| {
+                forward::physical(&fitted_values(fit))
+                    .map(|p| p.tissue)
+                    .ok()
+            };
+            let stability_of = |fit: &FitSummary| match tissue_of(fit) {
+                Some(t) => stability(std::slice::from_ref(ds), &t),
+                None => fit.stability.clone(),
+            };
+            Validation {
+                name: ds.name.clone(),
+                unit: ds.measured.unit(),
+                samples: ds.data.len(),
+                declared: d,
+                final_fit: f,
+                declared_stability: stability_of(declared),
+                final_stability: stability_of(final_fit),
+                note: notes.join("; "),
+            }
+        })
+        .collect()
+}
+
+/// The story of the validation: each dataset's prediction error against
+/// the fit's own, so that a model that fits and does not predict shows as
+/// one.
+fn tell_validation(story: &mut Vec<String>, v: &[Validation], final_fit: &FitSummary) {
+    if v.is_empty() {
+        return;
+    }
+    story.push(format!(
+        "Prediction of the {} validation dataset(s), never fitted, with the fitted parameters (the fitted datasets' NRMSE: {:.2}%):",
+        v.len(),
+        100.0 * final_fit.nrmse
+    ));
+    let pct = |p: &Option<Prediction>| {
+        p.as_ref()
+            .map(|p| format!("RMSE {:.4e}, NRMSE {:.2}%", p.rmse, 100.0 * p.nrmse))
+            .unwrap_or_else(|| "failed".into())
+    };
+    for x in v {
+        story.push(format!(
+            "  {:<13} declared {}; final {}{}",
+            x.name,
+            pct(&x.declared),
+            pct(&x.final_fit),
+            if x.note.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", x.note)
+            }
+        ));
+        if let Some(p) = &x.final_fit {
+            if p.nrmse > 2.0 * final_fit.nrmse {
+                story.push(format!(
+                    "    the final model predicts {} {:.1} times worse than it fits its own data: it fits, it does not predict these data",
+                    x.name,
+                    p.nrmse / final_fit.nrmse.max(1e-300)
+                ));
+            }
+        }
+        if !x.final_stability.stable {
+            story.push(format!(
+                "    warning: on {}, {}",
+                x.name,
+                unstable_note(&x.final_stability)
+            ));
+        }
+    }
 }
 
 /// The held-out errors before and after.
@@ -388,6 +595,7 @@ fn fit_spec_on(
         k,
         converged: result.converged,
         at_bounds: result.at_bounds.clone(),
+        stability: stability(&exp.datasets, &phys.tissue),
         predictions,
     };
     Ok((summary, result))
@@ -575,6 +783,8 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
     let final_spec = selected.as_ref().map(|name| &specs[name]);
     let held = held_out_check(exp, &spec, &declared, final_spec, &final_fit);
     tell_held_out(&mut story, &held);
+    let validation = validate(exp, &declared, &final_fit);
+    tell_validation(&mut story, &validation, &final_fit);
     Ok(Report {
         experiment: exp.path.display().to_string(),
         datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
@@ -586,6 +796,7 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         final_residual,
         improvement,
         held_out: held,
+        validation,
         story,
     })
 }
@@ -627,6 +838,12 @@ fn tell_declared_fit(story: &mut Vec<String>, exp: &Experiment, declared: &FitSu
             declared.at_bounds.join(", ")
         ));
     }
+    if !declared.stability.stable {
+        story.push(format!(
+            "  warning: {}: it fits a curve, it is not a material law to use",
+            unstable_note(&declared.stability)
+        ));
+    }
 }
 
 /// The story of the declared fit's residual: noise, or its structure in
@@ -642,6 +859,24 @@ fn tell_residual(story: &mut Vec<String>, residual: &ResidualSummary) {
             }
         }
     }
+}
+
+/// The small-strain shear modulus mu = 2 (C10 + C01) of a fit, Pa.
+fn shear_modulus(fit: &FitSummary) -> f64 {
+    let v = |n: &str| fit.params.get(n).map(|e| e.value);
+    let c10 = v("c10").unwrap_or(crate::terms::yeoh::YeohParams::default().c10_pa);
+    2.0 * (c10 + v("c01").unwrap_or(0.0))
+}
+
+/// Why an unstable law is not a material law, where it fails.
+fn unstable_note(s: &Stability) -> String {
+    format!(
+        "the fitted law is unstable within the data: its tangent stiffness is {:.4e} Pa (not positive) at {} {:.4} of {}",
+        s.min_tangent_pa.unwrap_or(f64::NAN),
+        s.drive.unwrap_or("drive"),
+        s.at.unwrap_or(f64::NAN),
+        s.dataset.as_deref().unwrap_or("?")
+    )
 }
 
 /// The candidate `name` refitted from the declared fit with each of its
@@ -686,7 +921,15 @@ fn try_candidate(
         }
         for (p, v) in added {
             s.fixed.remove(&p);
-            s.free.push(free_param(&p, v, exp));
+            let mut fp = free_param(&p, v, exp);
+            if p == "bulk_modulus" {
+                // Compressibility only ever softens the incompressible
+                // tissue: kappa stays below its incompressible tie.
+                fp.hi = fp
+                    .hi
+                    .min(forward::INCOMPRESSIBLE_BULK_RATIO * shear_modulus(declared));
+            }
+            s.free.push(fp);
         }
         match fit_spec(exp, &s) {
             Ok((f, _)) => {
@@ -712,7 +955,7 @@ fn try_candidate(
     c.aic = Some(f.aic);
     c.delta_bic = Some(f.bic - declared.bic);
     c.delta_aic = Some(f.aic - declared.aic);
-    c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged;
+    c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged && f.stability.stable;
     c.explains_residual = Some(analyse_fit(exp, &f).consistent_with_noise);
     if name == "viscoelastic" {
         c.note = format!(
@@ -720,9 +963,18 @@ fn try_candidate(
             prony_terms(&f.params)
         );
     }
+    let mut notes = vec![std::mem::take(&mut c.note)];
     if !f.converged {
-        c.note = format!("{} the refit did not converge", c.note);
+        notes.push("the refit did not converge".into());
     }
+    if !f.stability.stable {
+        notes.push(unstable_note(&f.stability));
+    }
+    c.note = notes
+        .into_iter()
+        .filter(|n| !n.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ");
     c.fit = Some(f);
     (c, Some(s))
 }
