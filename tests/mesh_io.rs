@@ -855,3 +855,132 @@ fn artisynth_tongue_imports() {
     );
     assert!(v > 50e-6 && v < 200e-6, "volume {v} m^3 is not tongue-like");
 }
+
+// ---------------------------------------------------------------------------
+// Collapsed elements and absurd coordinates, in every reader.
+
+/// A wedge written as a hexahedron: corners 3 and 4 (and 7 and 8) are one
+/// node. Its Jacobian is positive at the eight quadrature points, so only
+/// the repeated node tells that it is degenerate.
+const WEDGE_NODES: &str = "*NODE\n1, 0, 0, 0\n2, 1, 0, 0\n3, 0.5, 1, 0\n\
+                           5, 0, 0, 1\n6, 1, 0, 1\n7, 0.5, 1, 1\n";
+
+#[test]
+fn abaqus_element_listing_a_node_twice_is_refused_with_its_line() {
+    let text = format!("{WEDGE_NODES}*ELEMENT, TYPE=C3D8\n1, 1, 2, 3, 3, 5, 6, 7, 7\n");
+    let (e, msg, file) = bad("wedge.inp", &text);
+    assert!(
+        matches!(
+            e,
+            MeshError::RepeatedNode {
+                element: 1,
+                node: 3,
+                first: 2,
+                second: 3,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(msg.starts_with(&format!("{file}:9: element 1 lists node 3 twice")), "{msg}");
+}
+
+#[test]
+fn abaqus_absurd_coordinate_is_refused_naming_node_and_line() {
+    let text = CUBE_NODES.replace("5, 0, 0, 1", "5, 0, 0, 1e30") + CUBE_ELEMENT;
+    let (e, msg, file) = bad("far.inp", &text);
+    assert!(
+        matches!(e, MeshError::AbsurdCoordinate { node: 5, .. }),
+        "{e:?}"
+    );
+    assert!(
+        msg.starts_with(&format!("{file}:6: node 5 has coordinate 1e30 m")),
+        "{msg}"
+    );
+}
+
+#[test]
+fn vtu_cell_listing_a_point_twice_is_refused_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let wedge = r#"<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian">
+  <UnstructuredGrid>
+    <Piece NumberOfPoints="6" NumberOfCells="1">
+      <Points>
+        <DataArray type="Float64" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0.5 1 0 0 0 1 1 0 1 0.5 1 1</DataArray>
+      </Points>
+      <Cells>
+        <DataArray type="Int64" Name="connectivity" format="ascii">0 1 2 2 3 4 5 5</DataArray>
+        <DataArray type="Int64" Name="offsets" format="ascii">8</DataArray>
+        <DataArray type="UInt8" Name="types" format="ascii">12</DataArray>
+      </Cells>
+    </Piece>
+  </UnstructuredGrid>
+</VTKFile>
+"#;
+    let p = write(dir.path(), "wedge.vtu", wedge);
+    let msg = vtu::read_mesh(&p).unwrap_err().to_string();
+    println!("{msg}");
+    assert!(
+        msg.starts_with(&format!("{}:9:", p.display()))
+            && msg.contains("cell 0 lists point 2 twice (corners 2 and 3)"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_mesh_built_in_code_with_a_repeated_node_is_refused_by_validate() {
+    let mut m = block([1, 1, 1], [0.01; 3]);
+    m.elements[0][7] = m.elements[0][6];
+    let e = m.validate().unwrap_err();
+    assert!(
+        matches!(e, MeshError::RepeatedNode { element: 1, first: 6, second: 7, .. }),
+        "{e:?}"
+    );
+}
+
+/// The ArtiSynth tongue with its first element's second corner made its
+/// first: refused naming tongue.elem, its line, the element and the node.
+#[test]
+fn artisynth_element_listing_a_node_twice_is_refused_with_its_line() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/artisynth-tongue");
+    if !data.join("tongue.node").exists() {
+        common::skip_without_data(
+            "artisynth_element_listing_a_node_twice_is_refused_with_its_line",
+            &data,
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for entry in std::fs::read_dir(&data).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let elem = dir.path().join("tongue.elem");
+    let text = std::fs::read_to_string(&elem).unwrap();
+    let (k, line) = text
+        .lines()
+        .enumerate()
+        .find(|(_, l)| !l.trim().is_empty())
+        .unwrap();
+    let toks: Vec<&str> = line.split_whitespace().collect();
+    let mut edited: Vec<&str> = toks.clone();
+    edited[1] = toks[0];
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[k] = edited.join(" ");
+    std::fs::write(&elem, lines.join("\n") + "\n").unwrap();
+    let msg = artisynth::read_artisynth(dir.path()).unwrap_err().to_string();
+    println!("{msg}");
+    assert!(
+        msg.starts_with(&format!(
+            "{}:{}: element {} lists node {} twice (corners 0 and 1)",
+            elem.display(),
+            k + 1,
+            toks[13],
+            toks[0]
+        )),
+        "{msg}"
+    );
+}

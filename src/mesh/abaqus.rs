@@ -437,6 +437,13 @@ impl<'f> InpContents<'f> {
         }
         let id = parse_id(self.file, &toks[0], ln, "a node id")?;
         let x = parse_vector(self.file, &toks[1..], ln, "a coordinate")?;
+        if let Some(value) = super::absurd_coordinate(&x) {
+            return Err(MeshError::AbsurdCoordinate {
+                at: format!("{}:{ln}", self.file),
+                node: id,
+                value,
+            });
+        }
         if let Some(&(_, first_line)) = self.node_index.get(&id) {
             return Err(MeshError::DuplicateNodeId {
                 file: self.file.to_string(),
@@ -561,6 +568,15 @@ impl<'f> InpContents<'f> {
                         })
                     }
                 }
+            }
+            if let Some((first, second)) = super::repeated_corner(&c) {
+                return Err(MeshError::RepeatedNode {
+                    at: format!("{}:{}", self.file, e.line),
+                    element: e.id,
+                    node: e.nodes[first],
+                    first,
+                    second,
+                });
             }
             conn_idx.push(c);
         }

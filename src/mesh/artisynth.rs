@@ -218,6 +218,13 @@ fn parse_nodes(t: &Text) -> Result<Numbered<[f64; 3]>, MeshError> {
                     )
                 })?;
         }
+        if let Some(value) = super::absurd_coordinate(&x) {
+            return Err(MeshError::AbsurdCoordinate {
+                at: format!("{}:{ln}", t.file),
+                node: id,
+                value,
+            });
+        }
         if let Some(&(_, first_line)) = nodes.index.get(&id) {
             return Err(MeshError::DuplicateNodeId {
                 file: t.file.clone(),
@@ -275,6 +282,15 @@ fn parse_elements(t: &Text, node_index: &IdIndex) -> Result<Numbered<[u32; 8]>, 
                     })
                 }
             };
+        }
+        if let Some((first, second)) = super::repeated_corner(&conn) {
+            return Err(MeshError::RepeatedNode {
+                at: format!("{}:{ln}", t.file),
+                element: id,
+                node: num(toks[first])?,
+                first,
+                second,
+            });
         }
         if let Some(&(_, first_line)) = elements.index.get(&id) {
             return Err(MeshError::DuplicateElementId {

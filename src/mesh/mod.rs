@@ -113,6 +113,20 @@ pub enum MeshError {
     },
     #[error("{file}: node {node} is not used by any element")]
     UnreferencedNode { file: String, node: u64 },
+    /// An element that lists one node at two of its corners: a collapsed
+    /// hexahedron, whose Jacobian vanishes at that corner (`at` is the file,
+    /// with the line where the reader knows it).
+    #[error("{at}: element {element} lists node {node} twice (corners {first} and {second}): a degenerate hexahedron")]
+    RepeatedNode {
+        at: String,
+        element: u64,
+        node: u64,
+        first: usize,
+        second: usize,
+    },
+    /// A coordinate beyond [`MAX_COORDINATE_M`] (`at` as for `RepeatedNode`).
+    #[error("{at}: node {node} has coordinate {value:e} m, beyond the {MAX_COORDINATE_M:e} m a mesh may reach (coordinates are in metres)")]
+    AbsurdCoordinate { at: String, node: u64, value: f64 },
     #[error("{file}: muscle {muscle}: element {element} has a zero-length fibre direction")]
     ZeroFibre {
         file: String,
@@ -133,6 +147,20 @@ pub enum MeshError {
     },
     #[error("{file}: {message}")]
     Invalid { file: String, message: String },
+}
+
+/// The largest coordinate a mesh node may have, m: a tongue is a tenth of
+/// a metre, and a kilometre is beyond any unit slip (mm read as m is 10^2 m).
+pub const MAX_COORDINATE_M: f64 = 1e3;
+
+/// The first coordinate of `x` beyond [`MAX_COORDINATE_M`], if any.
+pub fn absurd_coordinate(x: &[f64; 3]) -> Option<f64> {
+    x.iter().copied().find(|v| !(v.abs() <= MAX_COORDINATE_M))
+}
+
+/// The first node an element lists twice, as (corner, corner), if any.
+pub fn repeated_corner<T: PartialEq>(conn: &[T; 8]) -> Option<(usize, usize)> {
+    (0..8).find_map(|a| ((a + 1)..8).find(|&b| conn[a] == conn[b]).map(|b| (a, b)))
 }
 
 /// Relative Jacobian below which an element counts as degenerate: det J at a
@@ -240,7 +268,8 @@ impl Mesh {
     /// Checks everything a solver relies on. Each failure names the file and
     /// the element, node or set at fault:
     /// - array lengths agree, ids are unique;
-    /// - every element's nodes exist and every node is used;
+    /// - coordinates are finite and within [`MAX_COORDINATE_M`];
+    /// - every element's nodes exist, each once, and every node is used;
     /// - det J > 0 and not near 0 at every 2x2x2 quadrature point;
     /// - muscle sets refer to existing elements, once each, with non-zero
     ///   fibres (normalised here to unit length);
@@ -303,9 +332,26 @@ impl Mesh {
                     self.node_ids[i]
                 )));
             }
+            if let Some(value) = absurd_coordinate(p) {
+                return Err(MeshError::AbsurdCoordinate {
+                    at: self.source.clone(),
+                    node: self.node_ids[i],
+                    value,
+                });
+            }
         }
         let mut used = vec![false; n_nodes];
         for (e, conn) in self.elements.iter().enumerate() {
+            if let Some((first, second)) = repeated_corner(conn) {
+                let node = conn[first] as usize;
+                return Err(MeshError::RepeatedNode {
+                    at: self.source.clone(),
+                    element: self.element_ids[e],
+                    node: self.node_ids.get(node).copied().unwrap_or(node as u64),
+                    first,
+                    second,
+                });
+            }
             for &n in conn {
                 if n as usize >= n_nodes {
                     return Err(self.invalid(format!(

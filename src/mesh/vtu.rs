@@ -1301,6 +1301,15 @@ fn hexahedra(
             }
             cell[a] = n as u32;
         }
+        if let Some((first, second)) = super::repeated_corner(&cell) {
+            return Err(perr(
+                connectivity.as_ref().map(|a| a.line).unwrap_or(piece_line),
+                format!(
+                    "cell {c} lists point {} twice (corners {first} and {second}): a degenerate hexahedron",
+                    cell[first]
+                ),
+            ));
+        }
         out.push(cell);
         prev = end;
     }
