@@ -646,6 +646,42 @@ fn bad_input_is_refused_with_file_line_column_and_key() {
     assert!(e.contains("plates") && e.contains("no meaning"), "{e}");
 }
 
+/// An empty dataset says so plainly; values no tissue can give (a stress
+/// of 1e300 Pa, which overflowed the fit into "RMSE inf" and a NaN
+/// improvement, reported as a success) are refused by file, line and
+/// column before any fit.
+#[test]
+fn empty_or_absurd_data_is_refused_by_name_before_the_fit() {
+    let case = Case::new();
+    std::fs::write(case.dir.path().join("empty.csv"), "").unwrap();
+    std::fs::write(
+        case.dir.path().join("huge.csv"),
+        "time_s,stretch,nominal_stress_pa\n0,1,0\n1,0.9,-1e300\n2,0.8,-1e300\n3,0.7,-1e300\n",
+    )
+    .unwrap();
+    std::fs::write(
+        case.dir.path().join("stretch.csv"),
+        "time_s,stretch,nominal_stress_pa\n0,1,0\n1,1e6,-50\n2,0.8,-120\n",
+    )
+    .unwrap();
+    let e = load_err(&case, &uniaxial_toml(&["empty.csv"], 1.0, ""));
+    assert!(
+        e.contains("empty.csv:1:1: the file is empty (it needs a header)") && !e.contains("column"),
+        "{e}"
+    );
+    let e = load_err(&case, &uniaxial_toml(&["huge.csv"], 1.0, ""));
+    assert!(
+        e.contains("huge.csv:3:7: column nominal_stress_pa: -1e300 is beyond any measurement")
+            && e.contains("[-1e9, 1e9] Pa"),
+        "{e}"
+    );
+    let e = load_err(&case, &uniaxial_toml(&["stretch.csv"], 1.0, ""));
+    assert!(
+        e.contains("stretch.csv:3:3: column stretch: 1e6 is beyond"),
+        "{e}"
+    );
+}
+
 /// A fit the declared model cannot make (stress of the wrong sign):
 /// a clear failure report, not a silent nonsense fit.
 #[test]

@@ -437,3 +437,69 @@ fn the_parameter_table_in_docs_is_current() {
         assert!(printed.contains(key), "{key} is not in the table");
     }
 }
+
+/// `cmd`'s output, or a failure naming it when it is still running after
+/// `secs` seconds (it is killed): an input that starts a run without end
+/// fails the test instead of hanging it.
+fn output_within(cmd: &mut Command, secs: u64) -> std::process::Output {
+    let mut child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed().as_secs() >= secs {
+            child.kill().unwrap();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{cmd:?} still running after {secs} s; stderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Writes `text` as `name` in `dir`.
+fn scenario_file(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
+    let f = dir.join(name);
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
+/// `glossa calibrate` checks its output folder before the fit: a folder
+/// that cannot be made is refused at once, with no fit reported.
+#[test]
+fn calibrate_checks_its_output_folder_before_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_a_folder = dir.path().join("file");
+    std::fs::write(&not_a_folder, "").unwrap();
+    let csv = dir.path().join("u.csv");
+    let mut text = String::from("time_s,stretch,nominal_stress_pa\n");
+    for k in 0..10 {
+        let l = 1.0 - 0.02 * k as f64;
+        text += &format!("{k},{l},{}\n", -600.0 * (1.0 - l));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let exp = scenario_file(
+        dir.path(),
+        "exp.toml",
+        "[[dataset]]\nkind = \"uniaxial\"\nfile = \"u.csv\"\nnoise = 1\n\n[model]\nmaterial = \"yeoh\"\nfit = [\"c10\", \"c20\"]\n[model.start]\nc10 = 300.0\nc20 = 50.0\n",
+    );
+    let out = glossa()
+        .arg("calibrate")
+        .arg(&exp)
+        .arg("--out")
+        .arg(not_a_folder.join("report"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--out") && err.contains("cannot make the folder"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty(), "the fit ran: {}", String::from_utf8_lossy(&out.stdout));
+}

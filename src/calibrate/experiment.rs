@@ -664,6 +664,22 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
     Ok((at.measured, t, dv, mv))
 }
 
+/// The values a dataset's column may hold, with their unit for messages:
+/// wide beyond any measurement of soft tissue (its stresses are kPa, its
+/// forces N, its strains tens of percent), so that only a slip (a unit,
+/// an exponent) is refused before it reaches the fit.
+fn plausible_range(column: &str) -> (f64, f64, &'static str) {
+    match column {
+        "time_s" => (-1e6, 1e6, " s"),
+        "stretch" => (-1e3, 1e3, ""),
+        "shear" => (-1e3, 1e3, ""),
+        "displacement_m" | "depth_m" => (-1e3, 1e3, " m"),
+        "force_n" => (-1e6, 1e6, " N"),
+        // Stresses, Pa: a GPa is a hundred thousand times the tongue's.
+        _ => (-1e9, 1e9, " Pa"),
+    }
+}
+
 /// Where a dataset's columns are in its header.
 struct ColumnsAt {
     measured: Measured,
@@ -833,6 +849,20 @@ fn sample_row(
                 column_of(i),
                 &cols[i],
                 format!("'{s}' is not finite (NaN or infinite values are refused)"),
+            ));
+        }
+        let (lo, hi, unit) = plausible_range(&cols[i]);
+        if !(lo..=hi).contains(&v) {
+            return Err(err(
+                ln + 1,
+                column_of(i),
+                &cols[i],
+                format!(
+                    "{} is beyond any measurement of soft tissue: it must be in [{}, {}]{unit}",
+                    crate::params::short_number(v),
+                    crate::params::short_number(lo),
+                    crate::params::short_number(hi),
+                ),
             ));
         }
         Ok(v)

@@ -44,7 +44,7 @@ pub enum CalibrateError {
         key: String,
         message: String,
     },
-    #[error("{file}:{line}:{column}: column {key}{}{message}", if key.is_empty() { "" } else { ": " })]
+    #[error("{file}:{line}:{column}: {}{message}", if key.is_empty() { String::new() } else { format!("column {key}: ") })]
     Data {
         file: String,
         line: usize,
@@ -597,6 +597,7 @@ fn fit_declared(exp: &Experiment, spec: &Spec) -> Result<FitSummary, CalibrateEr
         message,
     };
     let (declared, _) = fit_spec(exp, spec).map_err(fail)?;
+    check_finite(&declared).map_err(fail)?;
     if !declared.converged {
         return Err(fail(format!(
             "Levenberg-Marquardt did not converge (RMSE {:.4e} at parameters {}); check the start values and bounds",
@@ -605,6 +606,26 @@ fn fit_declared(exp: &Experiment, spec: &Spec) -> Result<FitSummary, CalibrateEr
         )));
     }
     Ok(declared)
+}
+
+/// Refuses a fit whose error or parameters are not finite numbers (an
+/// overflow in the model's prediction): such a fit is no result.
+fn check_finite(fit: &FitSummary) -> Result<(), String> {
+    if let Some((name, _)) = fit.params.iter().find(|(_, e)| !e.value.is_finite()) {
+        return Err(format!(
+            "parameter {name} ended at {} (parameters {})",
+            fit.params[name].value,
+            fmt_params(&fit.params)
+        ));
+    }
+    if !fit.rmse.is_finite() {
+        return Err(format!(
+            "its RMSE is {} at parameters {}: the predictions overflowed",
+            fit.rmse,
+            fmt_params(&fit.params)
+        ));
+    }
+    Ok(())
 }
 
 /// The story of the declared fit: its error, its parameters, the bounds
@@ -864,5 +885,46 @@ fn fmt_rmse(f: &FitSummary) -> String {
         format!("{:.4} {}", f.rmse, units[0])
     } else {
         format!("{:.4} (mixed units)", f.rmse)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fit(rmse: f64, c10: f64) -> FitSummary {
+        FitSummary {
+            name: "declared".into(),
+            params: BTreeMap::from([(
+                "c10".to_string(),
+                Estimate {
+                    value: c10,
+                    std_error: None,
+                    unit: "Pa",
+                    free: true,
+                },
+            )]),
+            rmse,
+            nrmse: 0.0,
+            datasets: vec![],
+            bic: 0.0,
+            aic: 0.0,
+            n: 10,
+            k: 1,
+            converged: true,
+            at_bounds: vec![],
+            predictions: vec![],
+        }
+    }
+
+    /// A fit that overflowed ("RMSE inf", a NaN parameter) is no result:
+    /// it is refused with what was not finite.
+    #[test]
+    fn a_fit_that_is_not_finite_is_an_error() {
+        assert!(check_finite(&fit(1.0, 300.0)).is_ok());
+        let e = check_finite(&fit(f64::INFINITY, 300.0)).unwrap_err();
+        assert!(e.contains("RMSE is inf"), "{e}");
+        let e = check_finite(&fit(1.0, f64::NAN)).unwrap_err();
+        assert!(e.contains("parameter c10 ended at NaN"), "{e}");
     }
 }

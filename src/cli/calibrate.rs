@@ -17,6 +17,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let exp = glossa::calibrate::experiment::Experiment::load(&args.experiment)?;
+    // The report's folder before the fit, which may take minutes.
+    super::writable_dir(&args.out, "--out")?;
     let report = glossa::calibrate::calibrate(&exp)?;
     for line in &report.story {
         println!("{line}");

@@ -53,3 +53,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Params(a) => params::run(a),
     }
 }
+
+/// Makes `dir` (an output folder given by `flag`) and checks that a file
+/// can be written in it, so that a long computation is not run for
+/// nothing: the probe file is removed again.
+pub fn writable_dir(dir: &std::path::Path, flag: &str) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{flag} {}: cannot make the folder", dir.display()))?;
+    let probe = dir.join(".glossa-write-check");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{flag} {}: cannot write in the folder", dir.display()))?;
+    std::fs::remove_file(&probe)
+        .with_context(|| format!("{flag} {}: cannot remove {}", dir.display(), probe.display()))?;
+    Ok(())
+}
