@@ -503,3 +503,50 @@ fn calibrate_checks_its_output_folder_before_the_fit() {
     );
     assert!(out.stdout.is_empty(), "the fit ran: {}", String::from_utf8_lossy(&out.stdout));
 }
+
+/// A run that stops before it wrote anything (a fixed step above the
+/// critical one, an unknown node set, a folder that cannot be made) says
+/// so, instead of promising files that are not there.
+#[test]
+fn a_run_that_stops_before_writing_says_that_nothing_was_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_a_folder = dir.path().join("file");
+    std::fs::write(&not_a_folder, "").unwrap();
+    let cases = [
+        (
+            "unstable.toml",
+            "[mesh]\nbuiltin = \"coarse\"\n[solver.time_step]\nfixed_dt_s = 0.5\n".to_string(),
+            "critical",
+        ),
+        (
+            "unknown_set.toml",
+            "[mesh]\nbuiltin = \"coarse\"\n[[boundary.fixed]]\nset = \"nope\"\n".to_string(),
+            "nope",
+        ),
+        (
+            "unwritable.toml",
+            format!(
+                "[mesh]\nbuiltin = \"coarse\"\n[solver]\nduration_s = 0.002\n[output]\ndir = \"{}\"\n",
+                not_a_folder.join("run").display()
+            ),
+            "file/run",
+        ),
+    ];
+    for (name, text, cause) in cases {
+        let f = scenario_file(dir.path(), name, &text);
+        let mut cmd = glossa();
+        cmd.arg("simulate").arg(&f).arg("--quiet");
+        if name != "unwritable.toml" {
+            cmd.arg("--out").arg(dir.path().join(name).with_extension("out"));
+        }
+        let out = output_within(&mut cmd, 120);
+        assert_eq!(out.status.code(), Some(1), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("the run stopped before writing anything")
+                && !err.contains("stays valid")
+                && err.contains(cause),
+            "{name}: {err}"
+        );
+    }
+}

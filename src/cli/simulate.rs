@@ -100,14 +100,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.steps as f64 / p.wall_s.max(1e-9)
         ));
     };
+    let before = Written::now(&scenario.output.dir);
     let result = run::simulate::run_scenario(&scenario, &backend, &mut on_progress);
     bar.finish_and_clear();
-    let summary = result.with_context(|| {
-        format!(
-            "the run stopped; what it wrote before stays valid in {} (summary.json says where it stopped)",
-            scenario.output.dir.display()
-        )
-    })?;
+    let summary = result.with_context(|| before.what_the_run_left())?;
     print_summary(&summary, &scenario);
     if let (Some(dir), Some(renderer)) = (&args.png, &renderer) {
         render_pictures(renderer, &scenario, dir)?;
@@ -142,6 +138,50 @@ fn scenario_of(args: &Args) -> anyhow::Result<Scenario> {
         scenario.output.dir = out.clone();
     }
     Ok(scenario)
+}
+
+/// When a run's summary and .pvd were last written (None: not there),
+/// to tell afterwards what a stopped run left.
+struct Written {
+    dir: PathBuf,
+    summary: Option<std::time::SystemTime>,
+    pvd: Option<std::time::SystemTime>,
+}
+
+impl Written {
+    fn modified(dir: &std::path::Path, name: &str) -> Option<std::time::SystemTime> {
+        std::fs::metadata(dir.join(name))
+            .and_then(|m| m.modified())
+            .ok()
+    }
+
+    fn now(dir: &std::path::Path) -> Written {
+        Written {
+            dir: dir.to_path_buf(),
+            summary: Written::modified(dir, "summary.json"),
+            pvd: Written::modified(dir, "result.pvd"),
+        }
+    }
+
+    /// What the stopped run left in the folder, by what it (re)wrote there:
+    /// a summary saying where it stopped, frames only, or nothing.
+    fn what_the_run_left(&self) -> String {
+        let rewritten = |name: &str, before: Option<std::time::SystemTime>| {
+            Written::modified(&self.dir, name).is_some_and(|t| Some(t) != before)
+        };
+        let dir = self.dir.display();
+        if rewritten("summary.json", self.summary) {
+            format!(
+                "the run stopped; what it wrote before stays valid in {dir} (summary.json says where it stopped)"
+            )
+        } else if rewritten("result.pvd", self.pvd) {
+            format!(
+                "the run stopped; the frames it wrote before stay valid in {dir} (result.pvd lists them; no summary.json)"
+            )
+        } else {
+            format!("the run stopped before writing anything to {dir}")
+        }
+    }
 }
 
 /// `--frame-interval` (s, checked against the frame count) into the
