@@ -157,6 +157,7 @@ fn sweep_throughput(ctx: Option<&GpuContext>, quick: bool) {
                 resume: false,
                 out_dir: None,
                 progress: false,
+                limits: Default::default(),
             })
             .unwrap();
         println!(

@@ -14,6 +14,8 @@ pub enum Error {
     Scenario(#[from] crate::scenario::ScenarioError),
     #[error(transparent)]
     Solver(#[from] crate::model::SolverError),
+    #[error(transparent)]
+    Budget(#[from] crate::run::budget::BudgetError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

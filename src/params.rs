@@ -276,7 +276,7 @@ impl<const N: usize> ParamValue for [f64; N] {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     /// A value outside the parameter's range.
-    #[error("{key} = {value} is out of range: it must be {rule}")]
+    #[error("{key} = {} is out of range: it must be {rule}", short_number(*.value))]
     OutOfRange {
         key: String,
         value: f64,

@@ -235,7 +235,7 @@ fn bad_input_is_a_clear_error_and_exit_code_one() {
         (
             "--frame-interval",
             "1e-9",
-            "--frame-interval 0.000000001: a frame every",
+            "--frame-interval 1e-9: a frame every 1e-9 s over 0.5 s",
         ),
     ] {
         let out = glossa()
@@ -549,4 +549,75 @@ fn a_run_that_stops_before_writing_says_that_nothing_was_written() {
             "{name}: {err}"
         );
     }
+}
+
+/// Inputs that would run without end (a picosecond step, a checkpoint every
+/// picosecond with frames off, ten thousand threads) are refused before
+/// anything runs, naming the value, the estimate and the limit; nothing is
+/// written.
+#[test]
+fn inputs_that_would_run_without_end_are_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let dt = scenario_file(
+        dir.path(),
+        "dt.toml",
+        &format!(
+            "[mesh]\nbuiltin = \"coarse\"\n[solver.time_step]\nfixed_dt_s = 1e-12\n[output]\ndir = \"{}\"\n",
+            out_dir.display()
+        ),
+    );
+    let out = output_within(glossa().arg("simulate").arg(&dt).arg("--quiet"), 120);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("about 5.00e11 steps (0.5 s at the fixed step 1.000e-12 s), above the limit of 1e7; pass --allow-long"),
+        "{err}"
+    );
+    assert!(err.contains("before writing anything"), "{err}");
+    assert!(!out_dir.exists(), "the refused run made its folder");
+
+    let frames_off = scenario_file(
+        dir.path(),
+        "frames_off.toml",
+        "[mesh]\nbuiltin = \"coarse\"\n[output]\nframes = false\nframe_interval_s = 1e-12\n",
+    );
+    let out = output_within(glossa().arg("simulate").arg(&frames_off).arg("--quiet"), 120);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("frames_off.toml:5: key 'output.frame_interval_s': a frame every 1e-12 s over 0.5 s is 5.000e11 frames"),
+        "{err}"
+    );
+
+    for threads in ["10000", "100000"] {
+        let out = output_within(
+            quick("SL", &dir.path().join("threads")).args(["--threads", threads]),
+            120,
+        );
+        assert_eq!(out.status.code(), Some(1), "--threads {threads}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("--threads {threads}: at most")) && err.contains("per core"),
+            "{err}"
+        );
+    }
+}
+
+/// A tiny frame interval is named compactly, not as a 300-digit decimal.
+#[test]
+fn numbers_in_errors_are_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = scenario_file(
+        dir.path(),
+        "tiny.toml",
+        "[mesh]\nbuiltin = \"coarse\"\n[output]\nframe_interval_s = 1e-300\n",
+    );
+    let out = output_within(glossa().arg("simulate").arg(&f).arg("--quiet"), 60);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("a frame every 1e-300 s over 0.5 s") && err.len() < 300,
+        "{err}"
+    );
 }

@@ -84,8 +84,13 @@ fn a_frame_interval_that_would_fill_the_disk_is_refused() {
             && e.contains("at most 100000"),
         "{e}"
     );
-    // Without frames there is nothing to refuse.
-    assert!(parse(&(text("1e-6") + "frames = false\n")).is_ok());
+    // Without frames the run still stops at every interval (the summary's
+    // checkpoints): a million of them is refused all the same.
+    let e = parse(&(text("1e-6") + "frames = false\n")).unwrap_err().to_string();
+    assert!(
+        e.contains("test.toml:6") && e.contains("with or without frames = false"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -330,6 +335,7 @@ fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
             frames: true,
         },
         activation_dynamics: None,
+        limits: Default::default(),
     };
     let e = glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {})
         .unwrap_err()

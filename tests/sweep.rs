@@ -39,6 +39,7 @@ fn cpu(shard: Option<Shard>, resume: bool) -> RunOptions {
         resume,
         out_dir: None,
         progress: false,
+        limits: Default::default(),
     }
 }
 
@@ -494,4 +495,50 @@ fn a_sweep_writes_each_patterns_final_frame() {
             "pattern {id}: fibres stretched only when active"
         );
     }
+}
+
+/// A sweep whose patterns would take too many steps, one by one (a
+/// nanosecond fixed step) or all together (a hundred thousand patterns of
+/// 0.5 s), is refused before anything is written; `--allow-long` (the
+/// limits' `allow_long`) lets it run.
+#[test]
+fn a_sweep_beyond_the_step_limits_is_refused_before_it_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = tmp.path().join("rows");
+    let fine = sweep_text(&rows, GRID).replace(
+        "duration_s = 0.004",
+        "duration_s = 0.5\n[solver.time_step]\nfixed_dt_s = 1e-9",
+    );
+    let sweep = Sweep::from_str(&fine, "fine.toml", tmp.path()).unwrap();
+    let e = sweep.run(&cpu(None, false)).err().expect("ran").to_string();
+    assert!(
+        e.contains("fine.toml: about 5.00e8 steps (0.5 s at the fixed step 1.000e-9 s), above the limit of 1e7"),
+        "{e}"
+    );
+    assert!(!rows.exists(), "the refused sweep made its folder");
+    let allowed = RunOptions {
+        limits: glossa::run::budget::Limits { allow_long: true },
+        ..cpu(None, false)
+    };
+    sweep.check_budget(&allowed).unwrap();
+
+    let many = sweep_text(
+        &rows,
+        "kind = \"latin_hypercube\"\nmuscles = [\"GGP\", \"STY\"]\nsamples = 100000\nseed = 1\nmin = 0.0\nmax = 0.2",
+    )
+    .replace("duration_s = 0.004", "duration_s = 0.5");
+    let sweep = Sweep::from_str(&many, "many.toml", tmp.path()).unwrap();
+    let e = sweep.run(&cpu(None, false)).err().expect("ran").to_string();
+    assert!(
+        e.contains("many.toml: 100000 patterns of about") && e.contains("above the limit of 1e9"),
+        "{e}"
+    );
+    assert!(!rows.exists(), "the refused sweep made its folder");
+    // One shard of a hundred is within.
+    sweep
+        .check_budget(&RunOptions {
+            shard: Some("1/100".parse().unwrap()),
+            ..cpu(None, false)
+        })
+        .unwrap();
 }

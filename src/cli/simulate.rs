@@ -36,9 +36,13 @@ pub struct Args {
     /// Time between frames, s (overrides the scenario).
     #[arg(long)]
     pub frame_interval: Option<f64>,
-    /// Worker threads for the CPU backend (default: all cores).
+    /// Worker threads for the CPU backend (default: all cores; at most 4 per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Run even when the run is estimated at more than 10^7 steps, or at
+    /// more than 16 GiB of frames (see README, "Limits").
+    #[arg(long)]
+    pub allow_long: bool,
     /// auto: a hardware GPU when there is one, else the CPU (a software
     /// adapter such as lavapipe only with GLOSSA_ALLOW_SOFTWARE_GPU=1; the
     /// log says why the CPU was taken); gpu: a GPU or an error; cpu: the CPU.
@@ -185,18 +189,19 @@ impl Written {
 }
 
 /// `--frame-interval` (s, checked against the frame count) into the
-/// scenario, and `--threads` into the thread pool.
+/// scenario, `--allow-long` into its limits, and `--threads` (at most
+/// [`glossa::run::budget::THREADS_PER_CORE`] per core) into the thread pool.
 fn apply_run_flags(args: &Args, scenario: &mut Scenario) -> anyhow::Result<()> {
     if let Some(dt) = args.frame_interval {
-        anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
-        if scenario.output.frames {
-            glossa::scenario::check_frame_count(scenario.duration_s, dt)
-                .map_err(|m| anyhow::anyhow!("--frame-interval {dt}: {m}"))?;
-        }
+        let shown = glossa::params::short_number(dt);
+        anyhow::ensure!(dt > 0.0, "--frame-interval {shown}: must be > 0");
+        glossa::scenario::check_frame_count(scenario.duration_s, dt)
+            .map_err(|m| anyhow::anyhow!("--frame-interval {shown}: {m}"))?;
         scenario.output.frame_interval_s = dt;
     }
+    scenario.limits.allow_long = args.allow_long;
     if let Some(t) = args.threads {
-        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        glossa::run::budget::check_threads(t)?;
         rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()

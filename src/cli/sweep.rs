@@ -29,6 +29,10 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Run even when the patterns are estimated at more than 10^7 steps
+    /// each or 10^9 in all (see README, "Limits").
+    #[arg(long)]
+    pub allow_long: bool,
 }
 
 #[derive(clap::Subcommand, Debug)]
@@ -90,6 +94,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         resume: args.resume,
         out_dir: args.out,
         progress: !args.quiet,
+        limits: glossa::run::budget::Limits {
+            allow_long: args.allow_long,
+        },
     };
     let report = sweep.run(&options)?;
     eprintln!(

@@ -28,7 +28,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     use glossa::track::{file::Tracking, prepare, report, select};
     if let Some(t) = args.threads {
-        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        glossa::run::budget::check_threads(t)?;
         rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()

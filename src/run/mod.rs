@@ -13,10 +13,13 @@
 //! - [`batch`]: many activation patterns of one model at once (the GPU
 //!   batch, or the CPU's patterns in parallel), each pattern's final state
 //!   handed to the caller;
-//! - [`simulate`]: a scenario run to its outputs (frames and summary).
+//! - [`simulate`]: a scenario run to its outputs (frames and summary);
+//! - [`budget`]: the steps and frames of a run, estimated before it
+//!   starts, and their limits.
 
 pub mod backend;
 pub mod batch;
+pub mod budget;
 pub mod simulate;
 
 pub use backend::{select_backend, select_logged, Backend, BackendChoice};

@@ -24,6 +24,15 @@ pub fn run_scenario(
 ) -> Result<Summary, RunError> {
     let clock = std::time::Instant::now();
     let model = Model::new(&scenario.mesh, &scenario.config)?;
+    let what = scenario.name.as_str();
+    super::budget::Estimate::of(&model, scenario.duration_s)
+        .check(what, scenario.limits)
+        .map_err(crate::Error::from)?;
+    if scenario.output.frames {
+        let frames = checkpoints(scenario.duration_s, scenario.output.frame_interval_s).len();
+        super::budget::check_frames(what, &scenario.mesh, frames, scenario.limits)
+            .map_err(crate::Error::from)?;
+    }
     let mut run = Run::start(model, backend)?;
     progress(Progress {
         time_s: 0.0,

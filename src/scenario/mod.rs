@@ -174,6 +174,9 @@ pub struct Scenario {
     /// The activation dynamics the activations of `config` went through
     /// (None: the curves are applied as written).
     pub activation_dynamics: Option<ActivationDynamics>,
+    /// The work the run may take ([`crate::run::budget`]; not a key of the
+    /// file: `--allow-long` lifts it).
+    pub limits: crate::run::budget::Limits,
 }
 
 /// Each muscle's activation driven by its entries' summed excitation
@@ -304,10 +307,10 @@ impl Scenario {
             .as_ref()
             .map(|_| ActivationDynamics::default());
         apply_sections(raw, reader, &mut config, &mut run, &mut out, &mut dynamics)?;
-        if out.frames {
-            check_frame_count(run.duration_s, out.frame_interval_s)
-                .map_err(|m| reader.value_err("output.frame_interval_s", m))?;
-        }
+        // With frames = false the run still stops at every interval (the
+        // summary's checkpoints), so the count is bounded either way.
+        check_frame_count(run.duration_s, out.frame_interval_s)
+            .map_err(|m| reader.value_err("output.frame_interval_s", m))?;
         let dir = match raw.output.as_ref().and_then(|o| o.get("dir")) {
             None => OutputSpec::default().dir,
             Some(toml::Value::String(s)) => PathBuf::from(s),
@@ -348,6 +351,7 @@ impl Scenario {
                 frames: out.frames,
             },
             activation_dynamics: dynamics,
+            limits: Default::default(),
         })
     }
 
@@ -748,18 +752,22 @@ fn obstacles(
     }
 }
 
-/// The most .vtu frames one run may write.
+/// The most checkpoints (.vtu frames, where written) one run may have.
 pub const MAX_FRAMES: f64 = 100_000.0;
 
-/// Refuses a frame interval that would write more than [`MAX_FRAMES`]
-/// frames over `duration_s` (a slip of the exponent would fill the disk).
+/// Refuses a frame interval that would make more than [`MAX_FRAMES`]
+/// checkpoints over `duration_s` (a slip of the exponent would fill the
+/// disk, or, with frames = false, stop the run at every checkpoint). The
+/// bound holds whether frames are written or not.
 pub fn check_frame_count(duration_s: f64, interval_s: f64) -> Result<(), String> {
     let frames = (duration_s / interval_s).ceil() + 1.0;
     if frames <= MAX_FRAMES {
         Ok(())
     } else {
         Err(format!(
-            "a frame every {interval_s} s over {duration_s} s is {frames:.3e} frames (at most {MAX_FRAMES})"
+            "a frame every {} s over {} s is {frames:.3e} frames (at most {MAX_FRAMES}, with or without frames = false)",
+            crate::params::short_number(interval_s),
+            crate::params::short_number(duration_s),
         ))
     }
 }

@@ -665,6 +665,8 @@ pub struct RunOptions {
     /// Overrides `[sweep] dir`.
     pub out_dir: Option<PathBuf>,
     pub progress: bool,
+    /// The work the sweep may take ([`crate::run::budget`], `--allow-long`).
+    pub limits: crate::run::budget::Limits,
 }
 
 /// What a sweep did.
@@ -859,8 +861,31 @@ impl Sweep {
             .collect()
     }
 
-    /// Runs the sweep (the shard's patterns not yet done).
+    /// Refuses a sweep whose patterns would take, together, more steps
+    /// (patterns x duration / dt, dt the first step of the sweep's model)
+    /// or more frames than `options.limits` allow, before anything runs.
+    pub fn check_budget(&self, options: &RunOptions) -> Result<(), SweepError> {
+        use crate::run::budget;
+        let patterns = self
+            .patterns
+            .iter()
+            .filter(|p| options.shard.is_none_or(|s| s.contains(p.id)))
+            .count();
+        let budget_err = |e: budget::BudgetError| SweepError::Model(e.into());
+        budget::Estimate::of(&self.model, self.duration_s())
+            .check_sweep(&self.name, patterns, options.limits)
+            .map_err(budget_err)?;
+        if self.file.settings.vtu {
+            budget::check_frames(&self.name, &self.scenario.mesh, patterns, options.limits)
+                .map_err(budget_err)?;
+        }
+        Ok(())
+    }
+
+    /// Runs the sweep (the shard's patterns not yet done), once
+    /// [`Sweep::check_budget`] allows it.
     pub fn run(&self, options: &RunOptions) -> Result<SweepReport, SweepError> {
+        self.check_budget(options)?;
         let dir = options
             .out_dir
             .clone()
