@@ -621,3 +621,39 @@ fn numbers_in_errors_are_short() {
         "{err}"
     );
 }
+
+/// An empty scenario file is refused, not run as the full tongue for 0.5 s.
+#[test]
+fn an_empty_scenario_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = scenario_file(dir.path(), "empty.toml", "# nothing yet\n\n");
+    let out = output_within(glossa().arg("simulate").arg(&f).arg("--quiet"), 60);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("empty.toml: the scenario file is empty"),
+        "{err}"
+    );
+}
+
+/// `mesh convert` onto a folder is refused before anything is written, and
+/// leaves no temporary file.
+#[test]
+fn mesh_convert_onto_a_folder_is_refused_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("out.inp");
+    std::fs::create_dir(&target).unwrap();
+    let out = glossa()
+        .args(["mesh", "convert", "coarse"])
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("out.inp: is a folder"), "{err}");
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, vec!["out.inp".to_string()]);
+}

@@ -74,16 +74,29 @@ pub fn run(c: Command) -> anyhow::Result<()> {
             }
         }
         Command::Convert { input, output } => {
+            // A folder in the way is refused before anything is written
+            // (the write would leave its temporary file beside it).
+            anyhow::ensure!(
+                !output.is_dir(),
+                "{}: is a folder: the output must be a .vtu or .inp file",
+                output.display()
+            );
             let mesh = load(&input)?;
             match output.extension().and_then(|e| e.to_str()) {
                 Some("vtu") => glossa::mesh::vtu::write_mesh(&mesh, &output)?,
                 Some("inp") => {
                     let text = glossa::mesh::abaqus::write_inp(&mesh);
                     let tmp = output.with_extension("inp.tmp");
-                    std::fs::write(&tmp, text)
-                        .with_context(|| format!("writing {}", tmp.display()))?;
-                    std::fs::rename(&tmp, &output)
-                        .with_context(|| format!("writing {}", output.display()))?;
+                    let written = std::fs::write(&tmp, text)
+                        .with_context(|| format!("writing {}", tmp.display()))
+                        .and_then(|()| {
+                            std::fs::rename(&tmp, &output)
+                                .with_context(|| format!("writing {}", output.display()))
+                        });
+                    if written.is_err() {
+                        let _ = std::fs::remove_file(&tmp);
+                    }
+                    written?;
                 }
                 _ => anyhow::bail!("{}: the output must end in .vtu or .inp", output.display()),
             }

@@ -289,6 +289,17 @@ impl Scenario {
         if let Some((key, of)) = raw.foreign_table(FileKind::Scenario) {
             return Err(reader.value_err(key, ScenarioFile::foreign_message(key, of, file)));
         }
+        // An empty file (a truncated copy, a wrong path to a new file) would
+        // run the full tongue for 0.5 s without a word: it is refused.
+        if toml::from_str::<toml::Table>(text).is_ok_and(|t| t.is_empty()) {
+            return Err(ScenarioError::Invalid {
+                file: file.into(),
+                message: "the scenario file is empty: it needs at least a [mesh] table \
+                          (e.g. builtin = \"full\" for the default tongue)"
+                    .into(),
+            }
+            .into());
+        }
         Scenario::from_parsed(&raw, &reader, base, name)
     }
 

@@ -210,7 +210,8 @@ fn check_level(l: f64) -> Result<(), SweepError> {
         Ok(())
     } else {
         Err(SweepError::Invalid(format!(
-            "activation level {l} is outside [0, 1]"
+            "activation level {} is outside [0, 1]",
+            crate::params::short_number(l)
         )))
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod dynamics;
 
+use crate::params::short_number;
 use serde::{Deserialize, Serialize};
 
 /// An activation history a(t) in [0, 1].
@@ -91,10 +92,10 @@ impl ActivationCurve {
         match self {
             ActivationCurve::Constant { level, start_s } => {
                 if !level_ok(*level) {
-                    return Err(format!("level {level} is outside [0, 1]"));
+                    return Err(format!("level {} is outside [0, 1]", short_number(*level)));
                 }
                 if !start_s.is_finite() || *start_s < 0.0 {
-                    return Err(format!("start_s {start_s} must be >= 0"));
+                    return Err(format!("start_s {} must be >= 0", short_number(*start_s)));
                 }
             }
             ActivationCurve::Ramp {
@@ -103,10 +104,10 @@ impl ActivationCurve {
                 rise_s,
             } => {
                 if !level_ok(*level) {
-                    return Err(format!("level {level} is outside [0, 1]"));
+                    return Err(format!("level {} is outside [0, 1]", short_number(*level)));
                 }
                 if !start_s.is_finite() || *start_s < 0.0 {
-                    return Err(format!("start_s {start_s} must be >= 0"));
+                    return Err(format!("start_s {} must be >= 0", short_number(*start_s)));
                 }
                 if !rise_s.is_finite() || *rise_s < 0.0 {
                     return Err(format!("rise_s {rise_s} must be >= 0"));
@@ -170,5 +171,20 @@ mod tests {
             points: vec![[0.0, 0.0], [0.0, 0.5]],
         };
         assert!(bad.validate().is_err());
+    }
+
+    /// A level of 1e9 is named as 1e9, not as ten digits.
+    #[test]
+    fn bad_levels_are_named_short() {
+        let c = ActivationCurve::Constant {
+            level: 1e9,
+            start_s: -1e-300,
+        };
+        assert_eq!(c.validate().unwrap_err(), "level 1e9 is outside [0, 1]");
+        let c = ActivationCurve::Constant {
+            level: 0.1,
+            start_s: -1e-300,
+        };
+        assert_eq!(c.validate().unwrap_err(), "start_s -1e-300 must be >= 0");
     }
 }
