@@ -657,3 +657,40 @@ fn mesh_convert_onto_a_folder_is_refused_and_leaves_nothing() {
         .collect();
     assert_eq!(left, vec!["out.inp".to_string()]);
 }
+
+/// `glossa render RUN/result.pvd` from a folder other than the
+/// repository's finds the obstacles the run used (kept in RUN/obstacles/).
+#[test]
+fn render_finds_the_runs_obstacles_from_any_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let out = quick("SL", &out_dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut kept: Vec<String> = std::fs::read_dir(out_dir.join("obstacles"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    kept.sort();
+    assert_eq!(
+        kept,
+        ["mandible.obj", "palate.obj", "pharynx.obj", "upper_teeth.obj"]
+    );
+    let elsewhere = tempfile::tempdir().unwrap();
+    let png = dir.path().join("run.png");
+    let out = glossa()
+        .current_dir(elsewhere.path())
+        .arg("render")
+        .arg(out_dir.join("result.pvd"))
+        .args(["--size", "320x240", "--out"])
+        .arg(&png)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && err.contains("mesa-vulkan-drivers") {
+        common::skip_without_adapter("render_finds_the_runs_obstacles_from_any_folder", &err);
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    assert!(png.exists() && !err.contains("no obstacles drawn"), "{err}");
+}

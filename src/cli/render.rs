@@ -47,8 +47,10 @@ pub struct Args {
     /// auto (the most activated one in the frame) or none (all opaque).
     #[arg(long, default_value = "auto")]
     pub muscle: String,
-    /// Folder of the obstacle surfaces (*.obj); `none` to draw none.
-    #[arg(long, default_value = "meshes")]
+    /// Folder of the obstacle surfaces (*.obj); `none` to draw none; `auto`:
+    /// those the run used (its obstacles/ folder, or for a run of the
+    /// generated tongue written before there was one, the built-in ones).
+    #[arg(long, default_value = "auto")]
     pub obstacles: String,
     /// Draw the rest shape's outline (on by default).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
@@ -179,7 +181,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "none" => Highlight::None,
         _ => Highlight::Muscle(args.muscle.clone()),
     };
-    let obstacles = obstacles_of(&args.obstacles)?;
+    let obstacles = obstacles_of(&args.obstacles, &args.result)?;
     let opts = RenderOptions {
         width,
         height,
@@ -232,10 +234,14 @@ fn camera_of(args: &Args) -> anyhow::Result<Camera> {
     Ok(camera)
 }
 
-/// The obstacles of `--obstacles`: none for `none`, else the folder's.
-fn obstacles_of(arg: &str) -> anyhow::Result<Vec<Obstacle>> {
+/// The obstacles of `--obstacles`: none for `none`, those of the run of
+/// `result` for `auto` ([`run_obstacles`]), else the folder's.
+fn obstacles_of(arg: &str, result: &Path) -> anyhow::Result<Vec<Obstacle>> {
     if arg.eq_ignore_ascii_case("none") {
         return Ok(vec![]);
+    }
+    if arg.eq_ignore_ascii_case("auto") {
+        return run_obstacles(result);
     }
     let dir = Path::new(arg);
     if dir.is_dir() {
@@ -245,6 +251,44 @@ fn obstacles_of(arg: &str) -> anyhow::Result<Vec<Obstacle>> {
             "--obstacles {}: not a folder (give `none` to draw no obstacles)",
             dir.display()
         );
+    }
+}
+
+/// The obstacles the run of `result` (its result.pvd, or one of its
+/// frames/*.vtu) used: its obstacles/ folder; for a run of the generated
+/// tongue without one (written before runs kept their obstacles), the
+/// tongue's built-in obstacles; otherwise none, with a note.
+fn run_obstacles(result: &Path) -> anyhow::Result<Vec<Obstacle>> {
+    let parent = result.parent().unwrap_or(Path::new("."));
+    let run_dir = if parent.file_name().is_some_and(|n| n == "frames") {
+        parent.parent().unwrap_or(Path::new("."))
+    } else {
+        parent
+    };
+    let kept = run_dir.join(glossa::mesh::obstacle::RUN_OBSTACLES_DIR);
+    if kept.is_dir() {
+        return load_obstacles(&kept);
+    }
+    let mesh = std::fs::read_to_string(run_dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["mesh"].as_str().map(String::from));
+    use glossa::mesh::tongue::{try_generate, Resolution};
+    let resolution = match mesh.as_deref() {
+        Some("generated:tongue_coarse") => Some(Resolution::Coarse),
+        Some("generated:tongue_full") => Some(Resolution::Full),
+        _ => None,
+    };
+    match resolution {
+        Some(r) => Ok(try_generate(r)?.obstacles),
+        None => {
+            eprintln!(
+                "glossa render: no obstacles drawn: {} has no {}/ folder (give --obstacles DIR to draw some)",
+                run_dir.display(),
+                glossa::mesh::obstacle::RUN_OBSTACLES_DIR
+            );
+            Ok(vec![])
+        }
     }
 }
 

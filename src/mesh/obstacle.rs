@@ -22,6 +22,33 @@
 
 use super::MeshError;
 
+/// The folder of a run's output where the obstacles it used are kept (as
+/// `NAME.obj`), so that `glossa render` draws them from any folder.
+pub const RUN_OBSTACLES_DIR: &str = "obstacles";
+
+/// Writes `obstacles` as `dir/NAME.obj` (with their thickness), after
+/// removing the .obj files an earlier run left in `dir`: the folder then
+/// holds this run's obstacles and no others (none when it used none).
+pub fn write_obstacles(dir: &std::path::Path, obstacles: &[Obstacle]) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+            std::fs::remove_file(&path)?;
+        }
+    }
+    let mut names = std::collections::HashSet::new();
+    for (k, o) in obstacles.iter().enumerate() {
+        let name = if names.insert(o.name.as_str()) {
+            o.name.clone()
+        } else {
+            format!("{}_{k}", o.name)
+        };
+        super::vtu::write_atomic(&dir.join(format!("{name}.obj")), o.to_obj().as_bytes())?;
+    }
+    Ok(())
+}
+
 /// A rigid triangle surface.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Obstacle {

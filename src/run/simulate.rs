@@ -64,6 +64,10 @@ pub fn run_to_outputs(
         // This run's frames replace an earlier run's: none of those may stay
         // among them (frame_0000.vtu on is rewritten as the run goes).
         remove_stale_frames(&frames_dir, "vtu", 0).map_err(io_error(&frames_dir))?;
+        // The obstacles beside the frames, for the renderer.
+        let obstacles = dir.join(crate::mesh::obstacle::RUN_OBSTACLES_DIR);
+        crate::mesh::obstacle::write_obstacles(&obstacles, &scenario.config.obstacles)
+            .map_err(io_error(&obstacles))?;
     }
     let mesh = &scenario.mesh;
     let mut tracker = SummaryTracker::new(
