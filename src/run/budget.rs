@@ -79,9 +79,10 @@ pub enum BudgetError {
     },
 }
 
-/// The first step a run of `model` takes, s, and whether it is the fixed
+/// The step a run of `model` keeps to, s, and whether it is the fixed
 /// one: `fixed_dt_s`, or safety x the critical step of the undeformed mesh
-/// at the largest activation.
+/// at the largest activation. An `initial_dt_s` is left aside: it is the
+/// first step only, re-evaluated after `check_interval` steps.
 pub fn first_time_step(model: &Model) -> (f64, bool) {
     if let Some(fixed) = model.time_step.fixed_dt_s {
         return (fixed, true);
