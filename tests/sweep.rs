@@ -542,3 +542,30 @@ fn a_sweep_beyond_the_step_limits_is_refused_before_it_runs() {
         })
         .unwrap();
 }
+/// `--resume` with nothing left to run rewrites the rows it keeps (in
+/// pattern order): each of their numbers must come back bit for bit,
+/// however often (read back inexactly, numbers changed in their last digit,
+/// more with each resume).
+#[test]
+fn resumes_with_nothing_to_run_keep_every_number_exactly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = Sweep::from_str(&sweep_text(tmp.path(), GRID), "test.toml", tmp.path()).unwrap();
+    sweep.run(&cpu(None, false)).unwrap();
+    // The rows' lines, sorted (the first run appends them as they finish).
+    let lines = |name: &str| {
+        let text = std::fs::read_to_string(tmp.path().join(name)).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        lines.sort();
+        lines
+    };
+    let first = (lines("rows.jsonl"), lines("rows.csv"));
+    assert_eq!(first.0.len(), 9);
+    for k in 1..=3 {
+        assert_eq!(sweep.run(&cpu(None, true)).unwrap().ran, 0);
+        let again = (lines("rows.jsonl"), lines("rows.csv"));
+        for (a, b) in again.0.iter().zip(&first.0) {
+            assert!(a == b, "resume {k} changed a row:\n{b}\n{a}");
+        }
+        assert!(again.1 == first.1, "resume {k} changed the CSV");
+    }
+}
