@@ -542,6 +542,7 @@ fn a_sweep_beyond_the_step_limits_is_refused_before_it_runs() {
         })
         .unwrap();
 }
+
 /// `--resume` with nothing left to run rewrites the rows it keeps (in
 /// pattern order): each of their numbers must come back bit for bit,
 /// however often (read back inexactly, numbers changed in their last digit,
@@ -568,4 +569,83 @@ fn resumes_with_nothing_to_run_keep_every_number_exactly() {
         }
         assert!(again.1 == first.1, "resume {k} changed the CSV");
     }
+}
+
+/// `--resume` after the sweep file was edited (other levels, another
+/// duration) would keep the old rows beside the new: it is refused, naming
+/// what differs; the unedited file resumes.
+#[test]
+fn resume_refuses_the_rows_of_an_edited_sweep_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = sweep_text(tmp.path(), GRID);
+    let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
+    sweep.run(&cpu(None, false)).unwrap();
+    let rows = std::fs::read_to_string(tmp.path().join("rows.jsonl")).unwrap();
+    let levels = Sweep::from_str(
+        &text.replace("levels = [0.0, 0.1, 0.2]", "levels = [0.0, 0.15, 0.3]"),
+        "test.toml",
+        tmp.path(),
+    )
+    .unwrap();
+    let e = levels.run(&cpu(None, true)).err().expect("resumed").to_string();
+    assert!(
+        e.contains("its rows are of another sweep (the sweep files' tables differ)")
+            && e.contains("--resume would mix the two"),
+        "{e}"
+    );
+    let longer = Sweep::from_str(
+        &text.replace("duration_s = 0.004", "duration_s = 0.006"),
+        "test.toml",
+        tmp.path(),
+    )
+    .unwrap();
+    let e = longer.run(&cpu(None, true)).err().expect("resumed").to_string();
+    assert!(
+        e.contains("duration_s 0.006 s for test.toml, 0.004 s for"),
+        "{e}"
+    );
+    // Nothing was touched, and the sweep itself still resumes.
+    assert_eq!(std::fs::read_to_string(tmp.path().join("rows.jsonl")).unwrap(), rows);
+    assert_eq!(sweep.run(&cpu(None, true)).unwrap().ran, 0);
+}
+
+/// `merge` joins the parts only: a second merge into the same folder does
+/// not read the first one's rows.jsonl as a part, and parts of sweeps of
+/// different durations, or without a manifest, are refused by name.
+#[test]
+fn merge_joins_the_parts_of_one_sweep_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = sweep_text(tmp.path(), GRID);
+    let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
+    for k in 1..=2 {
+        sweep.run(&cpu(Some(Shard { k, n: 2 }), false)).unwrap();
+    }
+    for _ in 0..2 {
+        let m = merge(tmp.path(), tmp.path()).unwrap();
+        assert_eq!((m.parts, m.rows, m.total_patterns), (2, 9, Some(9)));
+    }
+    // Part 2 redone by a sweep of another duration.
+    for ext in ["jsonl", "csv"] {
+        std::fs::remove_file(tmp.path().join(format!("rows.part-2-of-2.{ext}"))).unwrap();
+    }
+    let longer = Sweep::from_str(
+        &text.replace("duration_s = 0.004", "duration_s = 0.006"),
+        "longer.toml",
+        tmp.path(),
+    )
+    .unwrap();
+    longer.run(&cpu(Some(Shard { k: 2, n: 2 }), false)).unwrap();
+    let e = merge(tmp.path(), tmp.path()).err().expect("merged").to_string();
+    assert!(
+        e.contains("rows.part-1-of-2.jsonl and")
+            && e.contains("rows.part-2-of-2.jsonl are parts of different sweeps (")
+            && e.contains("duration_s 0.004 s for"),
+        "{e}"
+    );
+    std::fs::remove_file(tmp.path().join("manifest.part-2-of-2.json")).unwrap();
+    let e = merge(tmp.path(), tmp.path()).err().expect("merged").to_string();
+    assert!(
+        e.contains("rows.part-2-of-2.jsonl: no fingerprint in"),
+        "{e}"
+    );
 }
