@@ -235,7 +235,7 @@ fn bad_input_is_a_clear_error_and_exit_code_one() {
         (
             "--frame-interval",
             "1e-9",
-            "--frame-interval 0.000000001: a frame every",
+            "--frame-interval 1e-9: a frame every 1e-9 s over 0.5 s",
         ),
     ] {
         let out = glossa()
@@ -436,4 +436,261 @@ fn the_parameter_table_in_docs_is_current() {
     ] {
         assert!(printed.contains(key), "{key} is not in the table");
     }
+}
+
+/// `cmd`'s output, or a failure naming it when it is still running after
+/// `secs` seconds (it is killed): an input that starts a run without end
+/// fails the test instead of hanging it.
+fn output_within(cmd: &mut Command, secs: u64) -> std::process::Output {
+    let mut child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed().as_secs() >= secs {
+            child.kill().unwrap();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{cmd:?} still running after {secs} s; stderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Writes `text` as `name` in `dir`.
+fn scenario_file(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
+    let f = dir.join(name);
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
+/// `glossa calibrate` checks its output folder before the fit: a folder
+/// that cannot be made is refused at once, with no fit reported.
+#[test]
+fn calibrate_checks_its_output_folder_before_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_a_folder = dir.path().join("file");
+    std::fs::write(&not_a_folder, "").unwrap();
+    let csv = dir.path().join("u.csv");
+    let mut text = String::from("time_s,stretch,nominal_stress_pa\n");
+    for k in 0..10 {
+        let l = 1.0 - 0.02 * k as f64;
+        text += &format!("{k},{l},{}\n", -600.0 * (1.0 - l));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let exp = scenario_file(
+        dir.path(),
+        "exp.toml",
+        "[[dataset]]\nkind = \"uniaxial\"\nfile = \"u.csv\"\nnoise = 1\n\n[model]\nmaterial = \"yeoh\"\nfit = [\"c10\", \"c20\"]\n[model.start]\nc10 = 300.0\nc20 = 50.0\n",
+    );
+    let out = glossa()
+        .arg("calibrate")
+        .arg(&exp)
+        .arg("--out")
+        .arg(not_a_folder.join("report"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--out") && err.contains("cannot make the folder"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty(), "the fit ran: {}", String::from_utf8_lossy(&out.stdout));
+}
+
+/// A run that stops before it wrote anything (a fixed step above the
+/// critical one, an unknown node set, a folder that cannot be made) says
+/// so, instead of promising files that are not there.
+#[test]
+fn a_run_that_stops_before_writing_says_that_nothing_was_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_a_folder = dir.path().join("file");
+    std::fs::write(&not_a_folder, "").unwrap();
+    let cases = [
+        (
+            "unstable.toml",
+            "[mesh]\nbuiltin = \"coarse\"\n[solver.time_step]\nfixed_dt_s = 0.5\n".to_string(),
+            "critical",
+        ),
+        (
+            "unknown_set.toml",
+            "[mesh]\nbuiltin = \"coarse\"\n[[boundary.fixed]]\nset = \"nope\"\n".to_string(),
+            "nope",
+        ),
+        (
+            "unwritable.toml",
+            format!(
+                "[mesh]\nbuiltin = \"coarse\"\n[solver]\nduration_s = 0.002\n[output]\ndir = \"{}\"\n",
+                not_a_folder.join("run").display()
+            ),
+            "file/run",
+        ),
+    ];
+    for (name, text, cause) in cases {
+        let f = scenario_file(dir.path(), name, &text);
+        let mut cmd = glossa();
+        cmd.arg("simulate").arg(&f).arg("--quiet");
+        if name != "unwritable.toml" {
+            cmd.arg("--out").arg(dir.path().join(name).with_extension("out"));
+        }
+        let out = output_within(&mut cmd, 120);
+        assert_eq!(out.status.code(), Some(1), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("the run stopped before writing anything")
+                && !err.contains("stays valid")
+                && err.contains(cause),
+            "{name}: {err}"
+        );
+    }
+}
+
+/// Inputs that would run without end (a picosecond step, a checkpoint every
+/// picosecond with frames off, ten thousand threads) are refused before
+/// anything runs, naming the value, the estimate and the limit; nothing is
+/// written.
+#[test]
+fn inputs_that_would_run_without_end_are_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let dt = scenario_file(
+        dir.path(),
+        "dt.toml",
+        &format!(
+            "[mesh]\nbuiltin = \"coarse\"\n[solver.time_step]\nfixed_dt_s = 1e-12\n[output]\ndir = \"{}\"\n",
+            out_dir.display()
+        ),
+    );
+    let out = output_within(glossa().arg("simulate").arg(&dt).arg("--quiet"), 120);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("about 5.00e11 steps (0.5 s at the fixed step 1.000e-12 s), above the limit of 1e7; pass --allow-long"),
+        "{err}"
+    );
+    assert!(err.contains("before writing anything"), "{err}");
+    assert!(!out_dir.exists(), "the refused run made its folder");
+
+    let frames_off = scenario_file(
+        dir.path(),
+        "frames_off.toml",
+        "[mesh]\nbuiltin = \"coarse\"\n[output]\nframes = false\nframe_interval_s = 1e-12\n",
+    );
+    let out = output_within(glossa().arg("simulate").arg(&frames_off).arg("--quiet"), 120);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("frames_off.toml:5: key 'output.frame_interval_s': a frame every 1e-12 s over 0.5 s is 5.000e11 frames"),
+        "{err}"
+    );
+
+    for threads in ["10000", "100000"] {
+        let out = output_within(
+            quick("SL", &dir.path().join("threads")).args(["--threads", threads]),
+            120,
+        );
+        assert_eq!(out.status.code(), Some(1), "--threads {threads}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("--threads {threads}: at most")) && err.contains("per core"),
+            "{err}"
+        );
+    }
+}
+
+/// A tiny frame interval is named compactly, not as a 300-digit decimal.
+#[test]
+fn numbers_in_errors_are_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = scenario_file(
+        dir.path(),
+        "tiny.toml",
+        "[mesh]\nbuiltin = \"coarse\"\n[output]\nframe_interval_s = 1e-300\n",
+    );
+    let out = output_within(glossa().arg("simulate").arg(&f).arg("--quiet"), 60);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("a frame every 1e-300 s over 0.5 s") && err.len() < 300,
+        "{err}"
+    );
+}
+
+/// An empty scenario file is refused, not run as the full tongue for 0.5 s.
+#[test]
+fn an_empty_scenario_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = scenario_file(dir.path(), "empty.toml", "# nothing yet\n\n");
+    let out = output_within(glossa().arg("simulate").arg(&f).arg("--quiet"), 60);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("empty.toml: the scenario file is empty"),
+        "{err}"
+    );
+}
+
+/// `mesh convert` onto a folder is refused before anything is written, and
+/// leaves no temporary file.
+#[test]
+fn mesh_convert_onto_a_folder_is_refused_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("out.inp");
+    std::fs::create_dir(&target).unwrap();
+    let out = glossa()
+        .args(["mesh", "convert", "coarse"])
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("out.inp: is a folder"), "{err}");
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, vec!["out.inp".to_string()]);
+}
+
+/// `glossa render RUN/result.pvd` from a folder other than the
+/// repository's finds the obstacles the run used (kept in RUN/obstacles/).
+#[test]
+fn render_finds_the_runs_obstacles_from_any_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let out = quick("SL", &out_dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut kept: Vec<String> = std::fs::read_dir(out_dir.join("obstacles"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    kept.sort();
+    assert_eq!(
+        kept,
+        ["mandible.obj", "palate.obj", "pharynx.obj", "upper_teeth.obj"]
+    );
+    let elsewhere = tempfile::tempdir().unwrap();
+    let png = dir.path().join("run.png");
+    let out = glossa()
+        .current_dir(elsewhere.path())
+        .arg("render")
+        .arg(out_dir.join("result.pvd"))
+        .args(["--size", "320x240", "--out"])
+        .arg(&png)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && err.contains("mesa-vulkan-drivers") {
+        common::skip_without_adapter("render_finds_the_runs_obstacles_from_any_folder", &err);
+        return;
+    }
+    assert!(out.status.success(), "{err}");
+    assert!(png.exists() && !err.contains("no obstacles drawn"), "{err}");
 }

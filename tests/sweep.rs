@@ -39,6 +39,7 @@ fn cpu(shard: Option<Shard>, resume: bool) -> RunOptions {
         resume,
         out_dir: None,
         progress: false,
+        limits: Default::default(),
     }
 }
 
@@ -494,4 +495,157 @@ fn a_sweep_writes_each_patterns_final_frame() {
             "pattern {id}: fibres stretched only when active"
         );
     }
+}
+
+/// A sweep whose patterns would take too many steps, one by one (a
+/// nanosecond fixed step) or all together (a hundred thousand patterns of
+/// 0.5 s), is refused before anything is written; `--allow-long` (the
+/// limits' `allow_long`) lets it run.
+#[test]
+fn a_sweep_beyond_the_step_limits_is_refused_before_it_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows = tmp.path().join("rows");
+    let fine = sweep_text(&rows, GRID).replace(
+        "duration_s = 0.004",
+        "duration_s = 0.5\n[solver.time_step]\nfixed_dt_s = 1e-9",
+    );
+    let sweep = Sweep::from_str(&fine, "fine.toml", tmp.path()).unwrap();
+    let e = sweep.run(&cpu(None, false)).err().expect("ran").to_string();
+    assert!(
+        e.contains("fine.toml: about 5.00e8 steps (0.5 s at the fixed step 1.000e-9 s), above the limit of 1e7"),
+        "{e}"
+    );
+    assert!(!rows.exists(), "the refused sweep made its folder");
+    let allowed = RunOptions {
+        limits: glossa::run::budget::Limits { allow_long: true },
+        ..cpu(None, false)
+    };
+    sweep.check_budget(&allowed).unwrap();
+
+    let many = sweep_text(
+        &rows,
+        "kind = \"latin_hypercube\"\nmuscles = [\"GGP\", \"STY\"]\nsamples = 100000\nseed = 1\nmin = 0.0\nmax = 0.2",
+    )
+    .replace("duration_s = 0.004", "duration_s = 0.5");
+    let sweep = Sweep::from_str(&many, "many.toml", tmp.path()).unwrap();
+    let e = sweep.run(&cpu(None, false)).err().expect("ran").to_string();
+    assert!(
+        e.contains("many.toml: 100000 patterns of about") && e.contains("above the limit of 1e9"),
+        "{e}"
+    );
+    assert!(!rows.exists(), "the refused sweep made its folder");
+    // One shard of a hundred is within.
+    sweep
+        .check_budget(&RunOptions {
+            shard: Some("1/100".parse().unwrap()),
+            ..cpu(None, false)
+        })
+        .unwrap();
+}
+
+/// `--resume` with nothing left to run rewrites the rows it keeps (in
+/// pattern order): each of their numbers must come back bit for bit,
+/// however often (read back inexactly, numbers changed in their last digit,
+/// more with each resume).
+#[test]
+fn resumes_with_nothing_to_run_keep_every_number_exactly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = Sweep::from_str(&sweep_text(tmp.path(), GRID), "test.toml", tmp.path()).unwrap();
+    sweep.run(&cpu(None, false)).unwrap();
+    // The rows' lines, sorted (the first run appends them as they finish).
+    let lines = |name: &str| {
+        let text = std::fs::read_to_string(tmp.path().join(name)).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        lines.sort();
+        lines
+    };
+    let first = (lines("rows.jsonl"), lines("rows.csv"));
+    assert_eq!(first.0.len(), 9);
+    for k in 1..=3 {
+        assert_eq!(sweep.run(&cpu(None, true)).unwrap().ran, 0);
+        let again = (lines("rows.jsonl"), lines("rows.csv"));
+        for (a, b) in again.0.iter().zip(&first.0) {
+            assert!(a == b, "resume {k} changed a row:\n{b}\n{a}");
+        }
+        assert!(again.1 == first.1, "resume {k} changed the CSV");
+    }
+}
+
+/// `--resume` after the sweep file was edited (other levels, another
+/// duration) would keep the old rows beside the new: it is refused, naming
+/// what differs; the unedited file resumes.
+#[test]
+fn resume_refuses_the_rows_of_an_edited_sweep_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = sweep_text(tmp.path(), GRID);
+    let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
+    sweep.run(&cpu(None, false)).unwrap();
+    let rows = std::fs::read_to_string(tmp.path().join("rows.jsonl")).unwrap();
+    let levels = Sweep::from_str(
+        &text.replace("levels = [0.0, 0.1, 0.2]", "levels = [0.0, 0.15, 0.3]"),
+        "test.toml",
+        tmp.path(),
+    )
+    .unwrap();
+    let e = levels.run(&cpu(None, true)).err().expect("resumed").to_string();
+    assert!(
+        e.contains("its rows are of another sweep (the sweep files' tables differ)")
+            && e.contains("--resume would mix the two"),
+        "{e}"
+    );
+    let longer = Sweep::from_str(
+        &text.replace("duration_s = 0.004", "duration_s = 0.006"),
+        "test.toml",
+        tmp.path(),
+    )
+    .unwrap();
+    let e = longer.run(&cpu(None, true)).err().expect("resumed").to_string();
+    assert!(
+        e.contains("duration_s 0.006 s for test.toml, 0.004 s for"),
+        "{e}"
+    );
+    // Nothing was touched, and the sweep itself still resumes.
+    assert_eq!(std::fs::read_to_string(tmp.path().join("rows.jsonl")).unwrap(), rows);
+    assert_eq!(sweep.run(&cpu(None, true)).unwrap().ran, 0);
+}
+
+/// `merge` joins the parts only: a second merge into the same folder does
+/// not read the first one's rows.jsonl as a part, and parts of sweeps of
+/// different durations, or without a manifest, are refused by name.
+#[test]
+fn merge_joins_the_parts_of_one_sweep_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = sweep_text(tmp.path(), GRID);
+    let sweep = Sweep::from_str(&text, "test.toml", tmp.path()).unwrap();
+    for k in 1..=2 {
+        sweep.run(&cpu(Some(Shard { k, n: 2 }), false)).unwrap();
+    }
+    for _ in 0..2 {
+        let m = merge(tmp.path(), tmp.path()).unwrap();
+        assert_eq!((m.parts, m.rows, m.total_patterns), (2, 9, Some(9)));
+    }
+    // Part 2 redone by a sweep of another duration.
+    for ext in ["jsonl", "csv"] {
+        std::fs::remove_file(tmp.path().join(format!("rows.part-2-of-2.{ext}"))).unwrap();
+    }
+    let longer = Sweep::from_str(
+        &text.replace("duration_s = 0.004", "duration_s = 0.006"),
+        "longer.toml",
+        tmp.path(),
+    )
+    .unwrap();
+    longer.run(&cpu(Some(Shard { k: 2, n: 2 }), false)).unwrap();
+    let e = merge(tmp.path(), tmp.path()).err().expect("merged").to_string();
+    assert!(
+        e.contains("rows.part-1-of-2.jsonl and")
+            && e.contains("rows.part-2-of-2.jsonl are parts of different sweeps (")
+            && e.contains("duration_s 0.004 s for"),
+        "{e}"
+    );
+    std::fs::remove_file(tmp.path().join("manifest.part-2-of-2.json")).unwrap();
+    let e = merge(tmp.path(), tmp.path()).err().expect("merged").to_string();
+    assert!(
+        e.contains("rows.part-2-of-2.jsonl: no fingerprint in"),
+        "{e}"
+    );
 }

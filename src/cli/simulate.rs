@@ -36,9 +36,13 @@ pub struct Args {
     /// Time between frames, s (overrides the scenario).
     #[arg(long)]
     pub frame_interval: Option<f64>,
-    /// Worker threads for the CPU backend (default: all cores).
+    /// Worker threads for the CPU backend (default: all cores; at most 4 per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Run even when the run is estimated at more than 10^7 steps, or at
+    /// more than 16 GiB of frames (see README, "Limits").
+    #[arg(long)]
+    pub allow_long: bool,
     /// auto: a hardware GPU when there is one, else the CPU (a software
     /// adapter such as lavapipe only with GLOSSA_ALLOW_SOFTWARE_GPU=1; the
     /// log says why the CPU was taken); gpu: a GPU or an error; cpu: the CPU.
@@ -100,14 +104,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.steps as f64 / p.wall_s.max(1e-9)
         ));
     };
+    let before = Written::now(&scenario.output.dir);
     let result = run::simulate::run_scenario(&scenario, &backend, &mut on_progress);
     bar.finish_and_clear();
-    let summary = result.with_context(|| {
-        format!(
-            "the run stopped; what it wrote before stays valid in {} (summary.json says where it stopped)",
-            scenario.output.dir.display()
-        )
-    })?;
+    let summary = result.with_context(|| before.what_the_run_left())?;
     print_summary(&summary, &scenario);
     if let (Some(dir), Some(renderer)) = (&args.png, &renderer) {
         render_pictures(renderer, &scenario, dir)?;
@@ -144,19 +144,64 @@ fn scenario_of(args: &Args) -> anyhow::Result<Scenario> {
     Ok(scenario)
 }
 
+/// When a run's summary and .pvd were last written (None: not there),
+/// to tell afterwards what a stopped run left.
+struct Written {
+    dir: PathBuf,
+    summary: Option<std::time::SystemTime>,
+    pvd: Option<std::time::SystemTime>,
+}
+
+impl Written {
+    fn modified(dir: &std::path::Path, name: &str) -> Option<std::time::SystemTime> {
+        std::fs::metadata(dir.join(name))
+            .and_then(|m| m.modified())
+            .ok()
+    }
+
+    fn now(dir: &std::path::Path) -> Written {
+        Written {
+            dir: dir.to_path_buf(),
+            summary: Written::modified(dir, "summary.json"),
+            pvd: Written::modified(dir, "result.pvd"),
+        }
+    }
+
+    /// What the stopped run left in the folder, by what it (re)wrote there:
+    /// a summary saying where it stopped, frames only, or nothing.
+    fn what_the_run_left(&self) -> String {
+        let rewritten = |name: &str, before: Option<std::time::SystemTime>| {
+            Written::modified(&self.dir, name).is_some_and(|t| Some(t) != before)
+        };
+        let dir = self.dir.display();
+        if rewritten("summary.json", self.summary) {
+            format!(
+                "the run stopped; what it wrote before stays valid in {dir} (summary.json says where it stopped)"
+            )
+        } else if rewritten("result.pvd", self.pvd) {
+            format!(
+                "the run stopped; the frames it wrote before stay valid in {dir} (result.pvd lists them; no summary.json)"
+            )
+        } else {
+            format!("the run stopped before writing anything to {dir}")
+        }
+    }
+}
+
 /// `--frame-interval` (s, checked against the frame count) into the
-/// scenario, and `--threads` into the thread pool.
+/// scenario, `--allow-long` into its limits, and `--threads` (at most
+/// [`glossa::run::budget::THREADS_PER_CORE`] per core) into the thread pool.
 fn apply_run_flags(args: &Args, scenario: &mut Scenario) -> anyhow::Result<()> {
     if let Some(dt) = args.frame_interval {
-        anyhow::ensure!(dt > 0.0, "--frame-interval must be > 0");
-        if scenario.output.frames {
-            glossa::scenario::check_frame_count(scenario.duration_s, dt)
-                .map_err(|m| anyhow::anyhow!("--frame-interval {dt}: {m}"))?;
-        }
+        let shown = glossa::params::short_number(dt);
+        anyhow::ensure!(dt > 0.0, "--frame-interval {shown}: must be > 0");
+        glossa::scenario::check_frame_count(scenario.duration_s, dt)
+            .map_err(|m| anyhow::anyhow!("--frame-interval {shown}: {m}"))?;
         scenario.output.frame_interval_s = dt;
     }
+    scenario.limits.allow_long = args.allow_long;
     if let Some(t) = args.threads {
-        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        glossa::run::budget::check_threads(t)?;
         rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()

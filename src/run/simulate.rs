@@ -24,6 +24,15 @@ pub fn run_scenario(
 ) -> Result<Summary, RunError> {
     let clock = std::time::Instant::now();
     let model = Model::new(&scenario.mesh, &scenario.config)?;
+    let what = scenario.name.as_str();
+    super::budget::Estimate::of(&model, scenario.duration_s)
+        .check(what, scenario.limits)
+        .map_err(crate::Error::from)?;
+    if scenario.output.frames {
+        let frames = checkpoints(scenario.duration_s, scenario.output.frame_interval_s).len();
+        super::budget::check_frames(what, &scenario.mesh, frames, scenario.limits)
+            .map_err(crate::Error::from)?;
+    }
     let mut run = Run::start(model, backend)?;
     progress(Progress {
         time_s: 0.0,
@@ -55,6 +64,10 @@ pub fn run_to_outputs(
         // This run's frames replace an earlier run's: none of those may stay
         // among them (frame_0000.vtu on is rewritten as the run goes).
         remove_stale_frames(&frames_dir, "vtu", 0).map_err(io_error(&frames_dir))?;
+        // The obstacles beside the frames, for the renderer.
+        let obstacles = dir.join(crate::mesh::obstacle::RUN_OBSTACLES_DIR);
+        crate::mesh::obstacle::write_obstacles(&obstacles, &scenario.config.obstacles)
+            .map_err(io_error(&obstacles))?;
     }
     let mesh = &scenario.mesh;
     let mut tracker = SummaryTracker::new(
