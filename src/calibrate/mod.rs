@@ -1165,6 +1165,13 @@ mod tests {
             k: 1,
             converged: true,
             at_bounds: vec![],
+            stability: Stability {
+                stable: true,
+                min_tangent_pa: None,
+                dataset: None,
+                drive: None,
+                at: None,
+            },
             predictions: vec![],
         }
     }
