@@ -9,7 +9,7 @@ use super::passes::node_update::{
     NodeStep,
 };
 use super::passes::stable_time_step::stable_time_step;
-use crate::model::{Energies, Model, SolverError, TimeStepStats};
+use crate::model::{DisplacementPeak, Energies, Model, SolverError, TimeStepStats};
 use crate::terms::contact::contact_stiffness;
 
 mod team;
@@ -110,6 +110,8 @@ pub struct Simulation {
     dt: f64,
     steps_since_check: u32,
     stats: TimeStepStats,
+    /// The largest displacement so far, checked after every step.
+    peak: DisplacementPeak,
 }
 
 impl Simulation {
@@ -150,7 +152,10 @@ impl Simulation {
             dt_previous: 0.0,
         };
         let internal = InternalState::rest(&model);
+        let mut peak = DisplacementPeak::default();
+        peak.observe(&state.u, 0.0);
         Ok(Simulation {
+            peak,
             internal_next: internal.clone(),
             internal,
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
@@ -178,6 +183,12 @@ impl Simulation {
 
     pub fn time_step_stats(&self) -> TimeStepStats {
         self.stats
+    }
+
+    /// The largest displacement reached so far, checked after every step
+    /// (and at the start).
+    pub fn displacement_peak(&self) -> DisplacementPeak {
+        self.peak
     }
 
     /// Activation of each channel at the current time.
@@ -220,6 +231,7 @@ impl Simulation {
         state.time += dt;
         state.step += 1;
         state.dt_previous = dt;
+        self.peak.observe(&state.u, state.time);
         if check_due(model, &mut self.steps_since_check) {
             model.activations_at(state.time, &mut self.activation);
             let (critical, element) = stable_time_step(model, &state.u, &self.activation);

@@ -25,7 +25,7 @@ use crate::backend::cpu::passes::element_forces::{
 use crate::backend::cpu::passes::node_update::{node_update_range, DivergedNode, NodeFactors};
 use crate::backend::cpu::passes::stable_time_step::{element_critical_step, smaller};
 use crate::backend::cpu::team::{PoisonOnPanic, SharedSlice, SpinBarrier, WorkItems};
-use crate::model::{Model, SolverError};
+use crate::model::{DisplacementPeak, Model, SolverError};
 
 /// Elements per work item of the element pass and the stable step: about
 /// 10 us of work, the most one thread can be left waiting for at a barrier.
@@ -83,6 +83,8 @@ struct Clock {
     max_dt: f64,
     /// Whether the buffers were swapped an odd number of times.
     cur: usize,
+    /// The largest displacement so far (kept by the first thread).
+    peak: DisplacementPeak,
 }
 
 impl Clock {
@@ -98,6 +100,7 @@ impl Clock {
             min_element: sim.stats.min_element,
             max_dt: sim.stats.max_s,
             cur: 0,
+            peak: sim.peak,
         }
     }
 
@@ -127,6 +130,7 @@ impl Clock {
         sim.stats.min_s = self.min_dt;
         sim.stats.min_element = self.min_element;
         sim.stats.max_s = self.max_dt;
+        sim.peak = self.peak;
         if self.cur == 1 {
             std::mem::swap(&mut sim.internal, &mut sim.internal_next);
         }
@@ -261,6 +265,12 @@ impl<'a> Team<'a> {
             c.time += dt;
             c.step += 1;
             c.dt_previous = dt;
+            if leader {
+                // SAFETY: u is written again only in the next node pass,
+                // after the next element pass's barrier; the others read
+                // it meanwhile, as this does.
+                c.peak.observe(unsafe { self.u.get() }, c.time);
+            }
             // 3. The stable time step, on check steps.
             if check_due(model, &mut c.steps_since_check) {
                 model.activations_at(c.time, activation);
