@@ -20,8 +20,20 @@ fn main() {
     let args = cli::Cli::parse();
     if let Err(err) = cli::run(args) {
         eprintln!("error: {}", message(&err));
-        std::process::exit(1);
+        let status = interrupted_by(&err).map_or(1, cli::stop::exit_status);
+        std::process::exit(status);
     }
+}
+
+/// The signal that stopped a run (SIGINT, SIGTERM), if that is what ended
+/// it: the exit status is then 128 + its number, as for other tools.
+fn interrupted_by(err: &anyhow::Error) -> Option<i32> {
+    err.chain().find_map(|e| {
+        if let Some(glossa::run::RunError::Interrupted { signal, .. }) = e.downcast_ref() {
+            return Some(*signal);
+        }
+        None
+    })
 }
 
 /// On a machine without a desktop session (no XDG_RUNTIME_DIR: servers, CI),

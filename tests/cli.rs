@@ -144,6 +144,115 @@ fn a_rerun_replaces_the_earlier_runs_frames() {
     assert_eq!(pvd.len(), 3);
 }
 
+/// Every file under `dir` (and its frames/) with its bytes.
+fn files_of(dir: &std::path::Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    let mut files = std::collections::BTreeMap::new();
+    for d in [dir.to_path_buf(), dir.join("frames")] {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                files.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    files
+}
+
+/// Makes a folder refuse new files for as long as it lives: read-only, and
+/// for root (whom permissions do not stop) immutable where the file system
+/// allows it. `blocked` says whether it worked.
+#[cfg(unix)]
+struct Unwritable {
+    dir: std::path::PathBuf,
+    immutable: bool,
+    blocked: bool,
+}
+
+#[cfg(unix)]
+impl Unwritable {
+    fn new(dir: &std::path::Path) -> Unwritable {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o555)).unwrap();
+        let probe = dir.join("probe");
+        let mut immutable = false;
+        if std::fs::write(&probe, "").is_ok() {
+            std::fs::remove_file(&probe).unwrap();
+            immutable = Command::new("chattr")
+                .arg("+i")
+                .arg(dir)
+                .status()
+                .is_ok_and(|s| s.success());
+        }
+        let blocked = std::fs::write(&probe, "").is_err();
+        Unwritable {
+            dir: dir.to_path_buf(),
+            immutable,
+            blocked,
+        }
+    }
+}
+
+#[cfg(unix)]
+impl Drop for Unwritable {
+    fn drop(&mut self) {
+        use std::os::unix::fs::PermissionsExt;
+        if self.immutable {
+            let _ = Command::new("chattr").arg("-i").arg(&self.dir).status();
+        }
+        let _ = std::fs::set_permissions(&self.dir, std::fs::Permissions::from_mode(0o755));
+    }
+}
+
+/// A rerun that cannot write its files fails before it touches the earlier
+/// run's: a folder that takes no new files (a permission error), or a
+/// folder standing where result.pvd goes. The earlier frames, result.pvd
+/// and summary stay as they were, byte for byte.
+#[cfg(unix)]
+#[test]
+fn a_rerun_that_cannot_write_leaves_the_earlier_run_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let first = quick("SL", &out_dir)
+        .args(["--frame-interval", "0.001"])
+        .output()
+        .unwrap();
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let before = files_of(&out_dir);
+    assert_eq!(before.len(), 8, "{:?}", before.keys());
+    {
+        let lock = Unwritable::new(&out_dir);
+        if lock.blocked {
+            let rerun = quick("GGP", &out_dir).output().unwrap();
+            let err = String::from_utf8_lossy(&rerun.stderr);
+            assert_eq!(rerun.status.code(), Some(1), "{err}");
+            assert!(err.contains(&out_dir.display().to_string()), "{err}");
+            drop(lock);
+            assert!(files_of(&out_dir) == before, "the earlier run was changed");
+        } else {
+            eprintln!("a folder cannot be made unwritable here: the read-only case is not run");
+        }
+    }
+    let pvd = out_dir.join("result.pvd");
+    let kept = std::fs::read(&pvd).unwrap();
+    std::fs::remove_file(&pvd).unwrap();
+    std::fs::create_dir_all(pvd.join("in_the_way")).unwrap();
+    let before = files_of(&out_dir);
+    let rerun = quick("GGP", &out_dir).output().unwrap();
+    let err = String::from_utf8_lossy(&rerun.stderr);
+    assert_eq!(rerun.status.code(), Some(1), "{err}");
+    assert!(err.contains("result.pvd"), "{err}");
+    assert!(files_of(&out_dir) == before, "the earlier run was changed");
+    std::fs::remove_dir_all(&pvd).unwrap();
+    std::fs::write(&pvd, kept).unwrap();
+    for (_, f) in glossa::mesh::vtu::read_pvd(&pvd).unwrap() {
+        glossa::mesh::vtu::read_frame(&f).unwrap();
+    }
+}
+
 #[test]
 fn quick_simulate_with_dynamics_takes_the_level_as_an_excitation() {
     let dir = tempfile::tempdir().unwrap();

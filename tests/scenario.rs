@@ -106,6 +106,39 @@ fn bad_mesh_and_sets_are_refused() {
     assert!(e.contains("'jaw'") && e.contains("hyoid"), "{e}");
 }
 
+/// The largest displacement is tracked every step, so one frame at the end
+/// reports the peak that frames every millisecond see (HG pulls the
+/// tongue back and it springs forward again), at the same time.
+#[test]
+fn the_largest_displacement_does_not_depend_on_the_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |frame_interval_s: f64| {
+        let mut s = Scenario::single_muscle("coarse", "HG", 0.2, 0.02).unwrap();
+        s.output.dir = dir.path().join(format!("run_{frame_interval_s}"));
+        s.output.frame_interval_s = frame_interval_s;
+        glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {}).unwrap()
+    };
+    let (one, many) = (run(0.02), run(0.001));
+    assert_eq!((one.frames.len(), many.frames.len()), (2, 21));
+    eprintln!(
+        "one frame: {} m at {} s; every 1 ms: {} m at {} s",
+        one.max_displacement_m,
+        one.max_displacement_time_s,
+        many.max_displacement_m,
+        many.max_displacement_time_s
+    );
+    // The frames' times shorten a step here and there: the peaks agree to
+    // the change that makes, not to the bit.
+    let relative =
+        (one.max_displacement_m - many.max_displacement_m).abs() / many.max_displacement_m;
+    assert!(relative < 1e-3, "{relative}");
+    assert!((one.max_displacement_time_s - many.max_displacement_time_s).abs() < 2e-4);
+    assert!(
+        one.max_displacement_time_s < 0.019,
+        "the peak is inside the run"
+    );
+}
+
 #[test]
 fn a_short_run_writes_frames_pvd_and_summary() {
     let dir = tempfile::tempdir().unwrap();
@@ -296,11 +329,11 @@ fn the_documented_scenario_example_parses_and_builds() {
     }
 }
 
-#[test]
-fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
+/// A 1 cm block crushed by 2 cm in 20 ms: an element must invert. Frames
+/// every `frame_interval_s` into `dir`.
+fn crush(dir: &std::path::Path, frame_interval_s: f64) -> Scenario {
     use glossa::model::boundary::RigidMotion;
     use glossa::model::ModelConfig;
-    // Crush a block to beyond zero height: an element must invert.
     let mesh = glossa::mesh::block([2, 2, 2], [0.01, 0.01, 0.01]);
     let config = ModelConfig {
         fixed_sets: vec![("z0".into(), 7)],
@@ -318,19 +351,50 @@ fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
         )],
         ..Default::default()
     };
-    let dir = tempfile::tempdir().unwrap();
-    let s = Scenario {
+    Scenario {
         name: "crush".into(),
         mesh,
         config,
         duration_s: 0.02,
         output: glossa::scenario::OutputSpec {
-            dir: dir.path().join("crush"),
-            frame_interval_s: 0.002,
+            dir: dir.join("crush"),
+            frame_interval_s,
             frames: true,
         },
         activation_dynamics: None,
-    };
+    }
+}
+
+/// A run that fails before its first frame after t = 0 still reports the
+/// largest displacement it reached (the crushed face's), not the rest
+/// state's 0.
+#[test]
+fn a_failed_run_reports_the_largest_displacement_it_reached() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = crush(dir.path(), 0.02);
+    let e = glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("inverted"), "{e}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.output.dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["status"], "failed");
+    assert_eq!(json["frames"].as_array().unwrap().len(), 1, "frame 0 only");
+    let stopped = json["simulated_s"].as_f64().unwrap();
+    assert!(stopped > 0.0 && stopped < 0.02, "{stopped}");
+    // The face moves 2 cm in 20 ms: by a millimetre per millisecond.
+    let peak = json["max_displacement_m"].as_f64().unwrap();
+    assert!(peak > 0.5 * stopped, "{peak} m by t = {stopped} s");
+    let at = json["max_displacement_time_s"].as_f64().unwrap();
+    assert!(at > 0.0 && at <= stopped, "{at}");
+    assert_eq!(json["max_displacement_checked"], "every step");
+}
+
+#[test]
+fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = crush(dir.path(), 0.002);
     let e = glossa::run::simulate::run_scenario(&s, &glossa::run::Backend::Cpu, &mut |_| {})
         .unwrap_err()
         .to_string();

@@ -7,6 +7,7 @@ pub mod mesh;
 pub mod params;
 pub mod render;
 pub mod simulate;
+pub mod stop;
 pub mod sweep;
 pub mod track;
 

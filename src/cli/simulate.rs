@@ -55,6 +55,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let stop = super::stop::on_interrupt_stop();
     let clock = std::time::Instant::now();
     let mut scenario = scenario_of(&args)?;
     // The renderer's device first, so that a missing adapter fails before
@@ -100,7 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.steps as f64 / p.wall_s.max(1e-9)
         ));
     };
-    let result = run::simulate::run_scenario(&scenario, &backend, &mut on_progress);
+    let result = run::simulate::run_scenario_until(&scenario, &backend, stop, &mut on_progress);
     bar.finish_and_clear();
     let summary = result.with_context(|| {
         format!(

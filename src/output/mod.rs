@@ -5,8 +5,9 @@
 //! `von_mises_strain` (logarithmic, dimensionless), `von_mises_stress`
 //! (Cauchy, Pa), `fibre_stretch` and `activation`, with the mesh's muscle
 //! membership arrays. Every file is written atomically, and the .pvd and
-//! summary are rewritten as the run goes, so a run that stops (by an error
-//! or an interrupt) leaves valid files describing what it did.
+//! summary are rewritten at every frame, so a run that stops (by an error,
+//! an interrupt or a kill) leaves valid files describing what it did; see
+//! [`crate::run::simulate`] for the order a run writes its folder in.
 
 use crate::backend::cpu::passes::element_outputs::{ElementOutput, FRAME_FIELDS};
 use crate::mesh::vtu::{self, Field};
@@ -15,7 +16,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Per-muscle extremes over the run.
+/// Per-muscle extremes over the run's frames (checkpoints).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct MuscleSummary {
     pub elements: usize,
@@ -74,7 +75,10 @@ pub struct Summary {
     /// The activation dynamics the curves went through (null: applied as
     /// written).
     pub activation_dynamics: Option<crate::terms::activation::dynamics::ActivationDynamics>,
-    /// "completed" or "failed".
+    /// "running" (rewritten at every frame while the run goes; a run
+    /// killed outright, by SIGKILL or a power cut, leaves its last one),
+    /// "completed", "failed" (`error` says why) or "interrupted" (stopped
+    /// by SIGINT or SIGTERM; `error` says which, and when).
     pub status: String,
     pub error: Option<String>,
     pub mesh: String,
@@ -89,10 +93,17 @@ pub struct Summary {
     pub wall_time_s: f64,
     pub steps_per_s: f64,
     pub element_updates_per_s: f64,
+    /// The largest displacement any node reached, m: checked as the run
+    /// goes (see `max_displacement_checked`), not only at the frames, and
+    /// up to the last good state of a run that failed.
     pub max_displacement_m: f64,
     /// Node (file id) with the largest displacement, and when.
     pub max_displacement_node: u64,
     pub max_displacement_time_s: f64,
+    /// How often the largest displacement was checked: "every step" (the
+    /// CPU), or "every T s" of simulated time (the GPU, whose
+    /// displacements are read back between blocks of steps).
+    pub max_displacement_checked: String,
     pub muscles: BTreeMap<String, MuscleSummary>,
     pub volume: VolumeSummary,
     /// The hourglass springs' share of the strain energy over the frames.
@@ -109,13 +120,35 @@ pub struct Summary {
     pub frames: Vec<String>,
 }
 
-/// Writes summary.json atomically.
+/// Writes summary.json atomically (a reader sees the old summary or the
+/// new one, whole, even after a kill or a power cut).
 pub fn write_summary(path: &Path, summary: &Summary) -> Result<(), crate::Error> {
     let text = serde_json::to_string_pretty(summary).expect("a summary always serialises");
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text).map_err(crate::error::io_error(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(crate::error::io_error(path))?;
-    Ok(())
+    vtu::write_atomic(path, text.as_bytes()).map_err(crate::error::io_error(path))
+}
+
+/// Removes the temporary files that an atomic write in `dir` left when its
+/// process was killed before the rename (`.NAME.PID-N.tmp`, and the
+/// `summary.json.tmp` of earlier versions). Returns how many were removed.
+pub fn remove_leftover_temporaries(dir: &Path) -> std::io::Result<usize> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(e),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let temporary =
+            (name.starts_with('.') && name.ends_with(".tmp")) || name == "summary.json.tmp";
+        if temporary && entry.file_type()?.is_file() {
+            std::fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 fn landmark_nodes(mesh: &crate::mesh::Mesh) -> Vec<(String, usize)> {
@@ -193,8 +226,9 @@ impl OutlineProbe {
 }
 
 /// A run's [`Summary`] as the run goes: the extremes over its checkpoints
-/// (displacement, per-muscle strain and stress, volume change, hourglass
-/// share), the landmarks and the outline of the last checkpoint.
+/// (per-muscle strain and stress, volume change, hourglass share), the
+/// largest displacement as the run tracked it ([`SummaryTracker::peak`]),
+/// the landmarks and the outline of the last checkpoint.
 pub struct SummaryTracker {
     pub summary: Summary,
     reference_volume: f64,
@@ -239,6 +273,7 @@ impl SummaryTracker {
             max_displacement_m: 0.0,
             max_displacement_node: 0,
             max_displacement_time_s: 0.0,
+            max_displacement_checked: "every step".into(),
             muscles: mesh
                 .muscles
                 .iter()
@@ -286,18 +321,22 @@ impl SummaryTracker {
         }
     }
 
-    /// Updates the running extremes, the landmarks and the outline from the
-    /// state at `time` (displacements `u`, element outputs `outputs`).
+    /// The largest displacement the run has reached, as it tracked it
+    /// (see [`crate::run::Run::displacement_peak`]), checked `checked`
+    /// ("every step", say).
+    pub fn peak(&mut self, peak: crate::model::DisplacementPeak, checked: &str) {
+        let summary = &mut self.summary;
+        summary.max_displacement_m = peak.magnitude_m;
+        summary.max_displacement_node = self.node_ids.get(peak.node).copied().unwrap_or(0);
+        summary.max_displacement_time_s = peak.time_s;
+        summary.max_displacement_checked = checked.into();
+    }
+
+    /// Updates the extremes over the checkpoints, the landmarks and the
+    /// outline from the state at `time` (displacements `u`, element
+    /// outputs `outputs`).
     pub fn observe(&mut self, u: &[[f64; 3]], time: f64, outputs: &[ElementOutput]) {
         let summary = &mut self.summary;
-        for (n, u) in u.iter().enumerate() {
-            let d = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
-            if d > summary.max_displacement_m {
-                summary.max_displacement_m = d;
-                summary.max_displacement_node = self.node_ids[n];
-                summary.max_displacement_time_s = time;
-            }
-        }
         for (name, elements) in &self.muscle_sets {
             let entry = summary.muscles.entry(name.to_string()).or_default();
             for &e in elements {

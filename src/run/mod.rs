@@ -24,7 +24,8 @@ pub use backend::{select_backend, select_logged, Backend, BackendChoice};
 use crate::backend::cpu::passes::element_outputs::ElementOutput;
 use crate::backend::cpu::Simulation;
 use crate::backend::gpu::{GpuContext, GpuError, GpuSimulation};
-use crate::model::{Energies, Model, SolverError, TimeStepStats};
+use crate::model::{DisplacementPeak, Energies, Model, SolverError, TimeStepStats};
+use std::sync::atomic::{AtomicI32, Ordering};
 
 /// Why a run failed: the run's own errors, or the GPU's.
 #[derive(Debug, thiserror::Error)]
@@ -33,6 +34,32 @@ pub enum RunError {
     Glossa(#[from] crate::Error),
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A stop was asked for (by the signal `signal`, e.g. SIGINT), and the
+    /// run stopped between steps at `time_s`.
+    #[error("stopped by {} at t = {time_s} s", signal_name(*.signal))]
+    Interrupted { signal: i32, time_s: f64 },
+}
+
+/// Where a run is asked to stop between steps: 0 while it may go on, else
+/// the number of the signal that asked (the command line's handler of
+/// SIGINT and SIGTERM stores it; nothing else is done in the handler).
+pub type StopRequest = AtomicI32;
+
+/// SIGINT, SIGTERM (the same numbers on every Unix), or "signal N".
+pub fn signal_name(signal: i32) -> String {
+    match signal {
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        n => format!("signal {n}"),
+    }
+}
+
+/// The signal a stop was asked for with, if one was.
+pub fn stop_requested(stop: &StopRequest) -> Option<i32> {
+    match stop.load(Ordering::SeqCst) {
+        0 => None,
+        signal => Some(signal),
+    }
 }
 
 impl From<SolverError> for RunError {
@@ -59,6 +86,9 @@ pub struct GpuRun {
     u_time: f64,
     /// Where the run stopped, when it failed.
     failed_at: Option<(f64, u64)>,
+    /// The largest displacement read back so far (after each call of
+    /// [`Run::advance_to`], not after every step).
+    peak: DisplacementPeak,
 }
 
 impl GpuRun {
@@ -70,6 +100,7 @@ impl GpuRun {
             u_time: f64::NAN,
             sim,
             failed_at: None,
+            peak: DisplacementPeak::default(),
         })
     }
 
@@ -158,9 +189,30 @@ impl Run {
                     g.failed_at = e.stopped_at();
                     return Err(e.into());
                 }
+                let time = g.sim.time();
+                let mut peak = g.peak;
+                peak.observe(g.displacements()?, time);
+                g.peak = peak;
                 Ok(())
             }
         }
+    }
+
+    /// The largest displacement reached so far: checked after every step on
+    /// the CPU; on the GPU at the end of each [`Run::advance_to`] (the
+    /// displacements stay on the device between), so there it can miss a
+    /// peak between two calls.
+    pub fn displacement_peak(&self) -> DisplacementPeak {
+        match self {
+            Run::Cpu(s) => s.displacement_peak(),
+            Run::Gpu(g) => g.peak,
+        }
+    }
+
+    /// Whether the largest displacement is checked after every step (the
+    /// CPU) or only at the end of each [`Run::advance_to`] (the GPU).
+    pub fn peak_every_step(&self) -> bool {
+        matches!(self, Run::Cpu(_))
     }
 
     /// Displacements u(n), m.
@@ -224,14 +276,60 @@ pub fn drive(
     progress: &mut dyn FnMut(Progress),
     at_checkpoint: &mut dyn FnMut(usize, &mut Run) -> Result<(), RunError>,
 ) -> Result<Option<RunError>, RunError> {
+    let never = StopRequest::new(0);
+    match drive_until(
+        run,
+        checkpoints,
+        report_every_s,
+        &never,
+        progress,
+        at_checkpoint,
+    )? {
+        Ended::Completed => Ok(None),
+        Ended::Failed(e) | Ended::Stopped(e) => Ok(Some(e)),
+    }
+}
+
+/// How [`drive_until`] ended.
+#[derive(Debug)]
+pub enum Ended {
+    /// Every checkpoint was reached.
+    Completed,
+    /// The solver failed (the run stays at its failing state).
+    Failed(RunError),
+    /// A stop was asked for: [`RunError::Interrupted`], at the time reached.
+    Stopped(RunError),
+}
+
+/// [`drive`], which also stops between two reports (every `report_every_s`
+/// of simulated time) once `stop` asks it to.
+pub fn drive_until(
+    run: &mut Run,
+    checkpoints: &[f64],
+    report_every_s: f64,
+    stop: &StopRequest,
+    progress: &mut dyn FnMut(Progress),
+    at_checkpoint: &mut dyn FnMut(usize, &mut Run) -> Result<(), RunError>,
+) -> Result<Ended, RunError> {
     let start = std::time::Instant::now();
     let duration = checkpoints.last().copied().unwrap_or(0.0);
     let report_every = report_every_s.max(1e-9);
+    let stopped = |run: &Run| {
+        stop_requested(stop).map(|signal| {
+            Ended::Stopped(RunError::Interrupted {
+                signal,
+                time_s: run.time(),
+            })
+        })
+    };
     for (k, &target) in checkpoints.iter().enumerate() {
         while run.time() < target - 1e-12 {
+            if let Some(s) = stopped(run) {
+                return Ok(s);
+            }
             let next = (run.time() + report_every).min(target);
             if let Err(e) = run.advance_to(next) {
-                return Ok(Some(e));
+                return Ok(Ended::Failed(e));
             }
             progress(Progress {
                 time_s: run.time(),
@@ -242,7 +340,7 @@ pub fn drive(
         }
         at_checkpoint(k, run)?;
     }
-    Ok(None)
+    Ok(Ended::Completed)
 }
 
 /// Evenly spaced checkpoints: 0, then every `interval_s` up to

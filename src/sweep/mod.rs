@@ -81,6 +81,7 @@ impl From<RunError> for SweepError {
         match e {
             RunError::Glossa(e) => SweepError::Model(e),
             RunError::Gpu(e) => SweepError::Gpu(e),
+            e @ RunError::Interrupted { .. } => SweepError::Invalid(e.to_string()),
         }
     }
 }
