@@ -32,6 +32,9 @@ fn interrupted_by(err: &anyhow::Error) -> Option<i32> {
         if let Some(glossa::run::RunError::Interrupted { signal, .. }) = e.downcast_ref() {
             return Some(*signal);
         }
+        if let Some(glossa::sweep::SweepError::Interrupted { signal, .. }) = e.downcast_ref() {
+            return Some(*signal);
+        }
         None
     })
 }

@@ -67,6 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    let stop = super::stop::on_interrupt_stop();
     let Some(file) = args.file else {
         anyhow::bail!("glossa sweep needs a sweep file (or `glossa sweep merge DIR`)");
     };
@@ -91,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out_dir: args.out,
         progress: !args.quiet,
     };
-    let report = sweep.run(&options)?;
+    let report = sweep.run_until(&options, stop)?;
     eprintln!(
         "{} run ({} already done, {} failed) in {:.1} s: {:.3} pattern-seconds simulated per second; rows in {} and {}",
         report.ran,

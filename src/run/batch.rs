@@ -2,7 +2,7 @@
 //! GPU as batches (one dispatch per pass for a whole batch), on the CPU as
 //! one simulation per pattern, the patterns spread over the thread pool.
 
-use super::{Backend, RunError};
+use super::{stop_requested, Backend, RunError, StopRequest};
 use crate::backend::cpu::passes::element_outputs::ElementOutput;
 use crate::backend::cpu::Simulation;
 use crate::backend::gpu::{BatchOptions, GpuSimulation, Pattern};
@@ -27,20 +27,32 @@ pub struct PatternEnd<'a> {
 /// hands each end to `on_end` (from several threads on the CPU, in order of
 /// the batches on the GPU). A pattern's own failure is its end's `error`;
 /// an error of `on_end` or of the device stops the whole run.
+///
+/// Once `stop` asks, the run ends [`RunError::Interrupted`]: on the CPU the
+/// patterns under way stop between two steps and are not handed over; on
+/// the GPU the batch under way finishes and is handed over. No other is
+/// started.
 pub fn run_patterns<E>(
     model: &Model,
     patterns: &[Pattern],
     backend: &Backend,
     duration_s: f64,
     batch_size: usize,
+    stop: &StopRequest,
     on_end: &(dyn Fn(PatternEnd) -> Result<(), E> + Sync),
 ) -> Result<(), E>
 where
     E: From<RunError> + Send,
 {
+    let stopped = |time_s: f64| {
+        stop_requested(stop).map_or(Ok(()), |signal| {
+            Err(E::from(RunError::Interrupted { signal, time_s }))
+        })
+    };
     match backend {
         Backend::Gpu(ctx) => {
             for (k, batch) in patterns.chunks(batch_size.max(1)).enumerate() {
+                stopped(0.0)?;
                 let first = k * batch_size.max(1);
                 let mut sim = GpuSimulation::new(ctx, model, batch, &BatchOptions::default())
                     .map_err(|e| E::from(e.into()))?;
@@ -73,7 +85,11 @@ where
                         .with_activations(p)
                         .map_err(|e| E::from(RunError::from(e)))?;
                     let mut sim = Simulation::new(m).map_err(|e| E::from(RunError::from(e)))?;
-                    let result = sim.advance_to(duration_s);
+                    let go_on = || stop_requested(stop).is_none();
+                    let result = sim.advance_to_while(duration_s, &go_on);
+                    if !go_on() {
+                        return stopped(sim.state.time);
+                    }
                     let mut outputs = Vec::new();
                     sim.element_outputs(&mut outputs);
                     on_end(PatternEnd {

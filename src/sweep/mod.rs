@@ -74,6 +74,14 @@ pub enum SweepError {
     Gpu(#[from] crate::backend::gpu::GpuError),
     #[error("{0}")]
     Invalid(String),
+    /// A stop was asked for (by SIGINT or SIGTERM): the patterns under way
+    /// finished and their rows were written, no other was started.
+    #[error("stopped by {} with {rows} of {patterns} patterns done: --resume carries on", crate::run::signal_name(*.signal))]
+    Interrupted {
+        signal: i32,
+        rows: usize,
+        patterns: usize,
+    },
 }
 
 impl From<RunError> for SweepError {
@@ -81,7 +89,12 @@ impl From<RunError> for SweepError {
         match e {
             RunError::Glossa(e) => SweepError::Model(e),
             RunError::Gpu(e) => SweepError::Gpu(e),
-            e @ RunError::Interrupted { .. } => SweepError::Invalid(e.to_string()),
+            // The counts are filled in by the sweep that stopped.
+            RunError::Interrupted { signal, .. } => SweepError::Interrupted {
+                signal,
+                rows: 0,
+                patterns: 0,
+            },
         }
     }
 }
@@ -566,9 +579,7 @@ fn write_rows(dir: &Path, stem: &str, rows: &[Row]) -> Result<(), SweepError> {
     }
     for (ext, text) in [("jsonl", jsonl), ("csv", csv)] {
         let path = dir.join(format!("{stem}.{ext}"));
-        let tmp = dir.join(format!(".{stem}.{ext}.tmp"));
-        std::fs::write(&tmp, text).map_err(io(&tmp))?;
-        std::fs::rename(&tmp, &path).map_err(io(&path))?;
+        crate::mesh::vtu::write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
     }
     Ok(())
 }
@@ -605,7 +616,7 @@ fn write_csv(
         csv.push_str(&csv_line(r, acts, muscles));
         csv.push('\n');
     }
-    std::fs::write(csv_path, csv).map_err(io(csv_path))
+    crate::mesh::vtu::write_atomic(csv_path, csv.as_bytes()).map_err(io(csv_path))
 }
 
 /// The bar of the patterns to run, drawn only with `show`.
@@ -862,6 +873,18 @@ impl Sweep {
 
     /// Runs the sweep (the shard's patterns not yet done).
     pub fn run(&self, options: &RunOptions) -> Result<SweepReport, SweepError> {
+        self.run_until(options, &crate::run::StopRequest::new(0))
+    }
+
+    /// [`Sweep::run`], starting no further pattern once `stop` asks (see
+    /// [`batch::run_patterns`]): the sweep then ends
+    /// [`SweepError::Interrupted`], its manifest says `interrupted`, and
+    /// every row written is whole, for `--resume` to carry on from.
+    pub fn run_until(
+        &self,
+        options: &RunOptions,
+        stop: &crate::run::StopRequest,
+    ) -> Result<SweepReport, SweepError> {
         let dir = options
             .out_dir
             .clone()
@@ -889,7 +912,15 @@ impl Sweep {
         // Rewrite what is kept (drops a torn last line), then append.
         write_rows(&dir, &stem, &done)?;
         write_csv(&csv_path, &done, &acts, &muscles)?;
-        self.write_manifest(&dir, options, in_shard.len())?;
+        let in_shard_done = in_shard.len() - todo.len();
+        self.write_manifest(
+            &dir,
+            options,
+            in_shard.len(),
+            "running",
+            in_shard_done,
+            None,
+        )?;
         let open = |p: &Path| {
             std::fs::OpenOptions::new()
                 .append(true)
@@ -907,6 +938,7 @@ impl Sweep {
         let duration = self.duration_s();
         let start = std::time::Instant::now();
         let failed = std::sync::atomic::AtomicUsize::new(0);
+        let written = std::sync::atomic::AtomicUsize::new(0);
         let emit = |p: &PatternLevels,
                     u: &[[f64; 3]],
                     outputs: &[ElementOutput],
@@ -935,17 +967,19 @@ impl Sweep {
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
                 .append(&row)?;
+            written.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             bar.inc(1);
             Ok(())
         };
         let backend = options.backend.describe();
         let patterns: Vec<Pattern> = todo.iter().map(|p| self.pattern(p)).collect();
-        batch::run_patterns(
+        let result = batch::run_patterns(
             &self.model,
             &patterns,
             &options.backend,
             duration,
             self.file.settings.batch_size as usize,
+            stop,
             &|end: batch::PatternEnd| -> Result<(), SweepError> {
                 emit(
                     todo[end.index],
@@ -956,8 +990,24 @@ impl Sweep {
                     &backend,
                 )
             },
-        )?;
+        );
         bar.finish_and_clear();
+        let rows = in_shard_done + written.into_inner();
+        let result = match result {
+            Err(SweepError::Interrupted { signal, .. }) => Err(SweepError::Interrupted {
+                signal,
+                rows,
+                patterns: in_shard.len(),
+            }),
+            other => other,
+        };
+        let (status, error) = match &result {
+            Ok(()) => ("completed", None),
+            Err(e @ SweepError::Interrupted { .. }) => ("interrupted", Some(e.to_string())),
+            Err(e) => ("failed", Some(e.to_string())),
+        };
+        self.write_manifest(&dir, options, in_shard.len(), status, rows, error)?;
+        result?;
         let wall = start.elapsed().as_secs_f64();
         let ran = todo.len();
         Ok(SweepReport {
@@ -1015,13 +1065,19 @@ impl Sweep {
         columns(&rows_for_columns)
     }
 
-    /// The shard's `manifest*.json`: the sweep, its pattern counts and its
-    /// simulated time.
+    /// The shard's `manifest*.json`: the sweep, its pattern counts, its
+    /// simulated time, and where it stands: `status` "running" (also what a
+    /// sweep killed outright leaves), "completed", "interrupted" or
+    /// "failed" (with `error`), with the shard's `rows_done` (at the start
+    /// and the end; rows.jsonl is the authority in between).
     fn write_manifest(
         &self,
         dir: &Path,
         options: &RunOptions,
         patterns_in_shard: usize,
+        status: &str,
+        rows_done: usize,
+        error: Option<String>,
     ) -> Result<(), SweepError> {
         let manifest = serde_json::json!({
             "sweep": self.name,
@@ -1029,12 +1085,16 @@ impl Sweep {
             "shard": options.shard.map(|s| format!("{}/{}", s.k, s.n)),
             "patterns_in_shard": patterns_in_shard,
             "duration_s": self.duration_s(),
+            "status": status,
+            "rows_done": rows_done,
+            "error": error,
         });
         let mpath = dir.join(format!(
             "manifest{}.json",
             options.shard.map(|s| s.suffix()).unwrap_or_default()
         ));
-        std::fs::write(&mpath, serde_json::to_string_pretty(&manifest).unwrap()).map_err(io(&mpath))
+        let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
+        crate::mesh::vtu::write_atomic(&mpath, text.as_bytes()).map_err(io(&mpath))
     }
 
     fn write_vtu(

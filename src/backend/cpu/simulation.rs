@@ -281,6 +281,32 @@ impl Simulation {
         Ok(())
     }
 
+    /// [`Simulation::advance_to`], stopping early, between two steps, once
+    /// `go_on` says no: the same steps to the bit while it says yes. It is
+    /// asked before every step, except where [`Simulation::advance_to`]
+    /// steps on a team (outside the thread pool, on a large model): there
+    /// only before the call.
+    pub fn advance_to_while(
+        &mut self,
+        time: f64,
+        go_on: &dyn Fn() -> bool,
+    ) -> Result<(), SolverError> {
+        if rayon::current_thread_index().is_none()
+            && crate::backend::cpu::parallel(self.model.n_elements)
+        {
+            return if go_on() {
+                self.advance_to(time)
+            } else {
+                Ok(())
+            };
+        }
+        while short_of(self.state.time, time) && go_on() {
+            let remaining = time - self.state.time;
+            self.step_at_most(remaining)?;
+        }
+        Ok(())
+    }
+
     /// Element output fields at the current state.
     pub fn element_outputs(&self, out: &mut Vec<ElementOutput>) {
         let mut act = Vec::new();
