@@ -450,6 +450,27 @@ pub fn remove_stale_frames(dir: &Path, ext: &str, from: usize) -> std::io::Resul
     Ok(removed)
 }
 
+/// Removes the temporary files that atomic writes of the files `names` in
+/// `dir` left when their process was killed (`.NAME.PID-N.tmp`), and only
+/// those: other writers may share the folder (a sweep's shards). Returns
+/// how many were removed.
+pub fn remove_temporaries_of(dir: &Path, names: &[String]) -> std::io::Result<usize> {
+    let mut removed = 0;
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        let file = entry.file_name();
+        let Some(file) = file.to_str() else { continue };
+        let of_ours = names
+            .iter()
+            .any(|n| file.starts_with(&format!(".{n}.")) && file.ends_with(".tmp"));
+        if of_ours && entry.file_type()?.is_file() {
+            std::fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 /// The default output folder for a quick run: `out/<name>`.
 pub fn default_dir(name: &str) -> PathBuf {
     PathBuf::from("out").join(name)

@@ -74,8 +74,8 @@ pub enum SweepError {
     Gpu(#[from] crate::backend::gpu::GpuError),
     #[error("{0}")]
     Invalid(String),
-    /// A stop was asked for (by SIGINT or SIGTERM): the patterns under way
-    /// finished and their rows were written, no other was started.
+    /// A stop was asked for (by SIGINT or SIGTERM): no pattern was started
+    /// after it, and `rows` of the shard's `patterns` are written, whole.
     #[error("stopped by {} with {rows} of {patterns} patterns done: --resume carries on", crate::run::signal_name(*.signal))]
     Interrupted {
         signal: i32,
@@ -896,6 +896,13 @@ impl Sweep {
         );
         let jsonl_path = dir.join(format!("{stem}.jsonl"));
         let csv_path = dir.join(format!("{stem}.csv"));
+        let manifest = format!(
+            "manifest{}.json",
+            options.shard.map(|s| s.suffix()).unwrap_or_default()
+        );
+        // What a killed run of this shard left half-written.
+        let own = [format!("{stem}.jsonl"), format!("{stem}.csv"), manifest];
+        crate::output::remove_temporaries_of(&dir, &own).map_err(io(&dir))?;
         let done = rows_done(&jsonl_path, options.resume)?;
         let done_ids: BTreeSet<usize> = done.iter().map(|r| r.pattern).collect();
         let in_shard: Vec<&PatternLevels> = self
