@@ -229,7 +229,8 @@ fn a_rerun_that_cannot_write_leaves_the_earlier_run_whole() {
             let rerun = quick("GGP", &out_dir).output().unwrap();
             let err = String::from_utf8_lossy(&rerun.stderr);
             assert_eq!(rerun.status.code(), Some(1), "{err}");
-            assert!(err.contains(&out_dir.display().to_string()), "{err}");
+            let folder = format!("{}: ", out_dir.display());
+            assert!(err.contains(&folder) && !err.contains("probe"), "{err}");
             drop(lock);
             assert!(files_of(&out_dir) == before, "the earlier run was changed");
         } else {

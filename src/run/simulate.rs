@@ -210,9 +210,10 @@ fn prepare_folder(
         writable.push(frames_dir);
     }
     for d in writable {
+        // The folder is named in the error: the probe is ours, not the user's.
         let probe = d.join(format!(".write-probe.{}.tmp", std::process::id()));
-        std::fs::File::create(&probe).map_err(io_error(&probe))?;
-        std::fs::remove_file(&probe).map_err(io_error(&probe))?;
+        std::fs::File::create(&probe).map_err(io_error(d))?;
+        std::fs::remove_file(&probe).map_err(io_error(d))?;
     }
     for &f in files {
         if std::fs::symlink_metadata(f).is_ok_and(|m| m.is_dir()) {
