@@ -59,6 +59,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let stop = super::stop::on_interrupt_stop();
     let clock = std::time::Instant::now();
     let mut scenario = scenario_of(&args)?;
     // The renderer's device first, so that a missing adapter fails before
@@ -105,7 +106,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ));
     };
     let before = Written::now(&scenario.output.dir);
-    let result = run::simulate::run_scenario(&scenario, &backend, &mut on_progress);
+    let result = run::simulate::run_scenario_until(&scenario, &backend, stop, &mut on_progress);
     bar.finish_and_clear();
     let summary = result.with_context(|| before.what_the_run_left())?;
     print_summary(&summary, &scenario);

@@ -71,6 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    let stop = super::stop::on_interrupt_stop();
     let Some(file) = args.file else {
         anyhow::bail!("glossa sweep needs a sweep file (or `glossa sweep merge DIR`)");
     };
@@ -98,7 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             allow_long: args.allow_long,
         },
     };
-    let report = sweep.run(&options)?;
+    let report = sweep.run_until(&options, stop)?;
     eprintln!(
         "{} run ({} already done, {} failed) in {:.1} s: {:.3} pattern-seconds simulated per second; rows in {} and {}",
         report.ran,

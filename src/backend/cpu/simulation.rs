@@ -9,7 +9,7 @@ use super::passes::node_update::{
     NodeStep,
 };
 use super::passes::stable_time_step::{first_time_step, stable_time_step};
-use crate::model::{Energies, Model, SolverError, TimeStepStats};
+use crate::model::{DisplacementPeak, Energies, Model, SolverError, TimeStepStats};
 use crate::terms::contact::contact_stiffness;
 
 mod team;
@@ -110,6 +110,8 @@ pub struct Simulation {
     dt: f64,
     steps_since_check: u32,
     stats: TimeStepStats,
+    /// The largest displacement so far, checked after every step.
+    peak: DisplacementPeak,
 }
 
 impl Simulation {
@@ -136,7 +138,10 @@ impl Simulation {
             dt_previous: 0.0,
         };
         let internal = InternalState::rest(&model);
+        let mut peak = DisplacementPeak::default();
+        peak.observe(&state.u, 0.0);
         Ok(Simulation {
+            peak,
             internal_next: internal.clone(),
             internal,
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
@@ -164,6 +169,12 @@ impl Simulation {
 
     pub fn time_step_stats(&self) -> TimeStepStats {
         self.stats
+    }
+
+    /// The largest displacement reached so far, checked after every step
+    /// (and at the start).
+    pub fn displacement_peak(&self) -> DisplacementPeak {
+        self.peak
     }
 
     /// Activation of each channel at the current time.
@@ -206,6 +217,7 @@ impl Simulation {
         state.time += dt;
         state.step += 1;
         state.dt_previous = dt;
+        self.peak.observe(&state.u, state.time);
         if check_due(model, &mut self.steps_since_check) {
             model.activations_at(state.time, &mut self.activation);
             let (critical, element) = stable_time_step(model, &state.u, &self.activation);
@@ -249,6 +261,32 @@ impl Simulation {
             return self.advance_to_with_threads(time, threads);
         }
         while short_of(self.state.time, time) {
+            let remaining = time - self.state.time;
+            self.step_at_most(remaining)?;
+        }
+        Ok(())
+    }
+
+    /// [`Simulation::advance_to`], stopping early, between two steps, once
+    /// `go_on` says no: the same steps to the bit while it says yes. It is
+    /// asked before every step, except where [`Simulation::advance_to`]
+    /// steps on a team (outside the thread pool, on a large model): there
+    /// only before the call.
+    pub fn advance_to_while(
+        &mut self,
+        time: f64,
+        go_on: &dyn Fn() -> bool,
+    ) -> Result<(), SolverError> {
+        if rayon::current_thread_index().is_none()
+            && crate::backend::cpu::parallel(self.model.n_elements)
+        {
+            return if go_on() {
+                self.advance_to(time)
+            } else {
+                Ok(())
+            };
+        }
+        while short_of(self.state.time, time) && go_on() {
             let remaining = time - self.state.time;
             self.step_at_most(remaining)?;
         }
