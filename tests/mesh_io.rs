@@ -984,3 +984,86 @@ fn artisynth_element_listing_a_node_twice_is_refused_with_its_line() {
         "{msg}"
     );
 }
+
+/// Truncated XML is refused by name: a .vtu cut in half or without its
+/// closing tags, and a result.pvd cut after its first data set (it read as
+/// a complete collection of one frame).
+#[test]
+fn truncated_vtu_and_pvd_files_are_refused_as_truncated() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = muscled_block();
+    let good = dir.path().join("good.vtu");
+    vtu::write_mesh(&m, &good).unwrap();
+    let text = std::fs::read_to_string(&good).unwrap();
+    let half = write(dir.path(), "half.vtu", &text[..text.len() / 2]);
+    let msg = vtu::read_mesh(&half).unwrap_err().to_string();
+    assert!(
+        msg.contains("half.vtu:") && msg.contains("truncated") && !msg.contains("Points"),
+        "{msg}"
+    );
+    let end = text.find("</Piece>").expect("a closing Piece tag");
+    let unclosed = write(dir.path(), "unclosed.vtu", &text[..end]);
+    let msg = vtu::read_mesh(&unclosed).unwrap_err().to_string();
+    assert!(
+        msg.contains("unclosed.vtu:") && msg.contains("truncated") && msg.contains("<Piece>"),
+        "{msg}"
+    );
+    assert!(vtu::read_frame(&unclosed).is_err());
+
+    let pvd = dir.path().join("result.pvd");
+    vtu::write_pvd(
+        &pvd,
+        &[
+            (0.0, "frame_0000.vtu".into()),
+            (0.01, "frame_0001.vtu".into()),
+            (0.02, "frame_0002.vtu".into()),
+        ],
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&pvd).unwrap();
+    assert_eq!(vtu::read_pvd(&pvd).unwrap().len(), 3);
+    let first = text.find("frame_0000.vtu").unwrap();
+    let cut = first + text[first..].find('\n').unwrap() + 1;
+    let cut_pvd = write(dir.path(), "cut.pvd", &text[..cut]);
+    let msg = vtu::read_pvd(&cut_pvd).unwrap_err().to_string();
+    assert!(msg.contains("cut.pvd:") && msg.contains("truncated"), "{msg}");
+}
+
+/// A frame with NaN or infinite values names each such field, how many,
+/// and the first point or cell (the renderer warns with it).
+#[test]
+fn a_frame_with_non_finite_values_names_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = muscled_block();
+    let (pos, disp, stress) = frame_fields(&m);
+    let p = dir.path().join("frame.vtu");
+    vtu::write_frame(
+        &p,
+        &m,
+        &pos,
+        &[Field {
+            name: "displacement",
+            components: 3,
+            values: &disp,
+        }],
+        &[Field {
+            name: "stress",
+            components: 1,
+            values: &stress,
+        }],
+    )
+    .unwrap();
+    let mut f = vtu::read_frame(&p).unwrap();
+    assert!(f.non_finite_fields().is_empty());
+    let d = &mut f.point_data.get_mut("displacement").unwrap().1;
+    d[3 * 5 + 1] = f64::NAN;
+    d[3 * 7] = f64::INFINITY;
+    let found = f.non_finite_fields();
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert!(
+        found[0].contains("displacement")
+            && found[0].contains("2 non-finite")
+            && found[0].contains("point 5"),
+        "{found:?}"
+    );
+}

@@ -204,6 +204,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         render_run(&args, &gpu, &renderer, &obstacles, &opts)
     } else {
         let frame = read_frame(&args.result)?;
+        warn_non_finite(&args.result, &frame);
         // A lone frame does not know its time: --time names it for the title.
         let opts = RenderOptions {
             time_s: args.time,
@@ -327,6 +328,7 @@ fn render_run(
                 .expect("not empty"),
         };
         let frame = read_frame(&path)?;
+        warn_non_finite(&path, &frame);
         let o = RenderOptions {
             time_s: Some(t),
             ..opts.clone()
@@ -335,6 +337,14 @@ fn render_run(
         write_and_report(&r, out, gpu)?;
     }
     Ok(())
+}
+
+/// Warns of each field of `frame` (read from `path`) that holds NaN or
+/// infinite values: the picture of such a frame is not to be trusted.
+fn warn_non_finite(path: &std::path::Path, frame: &glossa::mesh::vtu::Frame) {
+    for field in frame.non_finite_fields() {
+        eprintln!("glossa: warning: {}: {field}", path.display());
+    }
 }
 
 /// Writes the image to `out` and says so, with its title and the adapter.

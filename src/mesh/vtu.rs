@@ -639,6 +639,30 @@ pub struct Frame {
     pub cell_data: BTreeMap<String, (usize, Vec<f64>)>,
 }
 
+impl Frame {
+    /// Each point or cell field holding NaN or infinite values: its name,
+    /// how many, and the first point or cell (0-based), for a warning (a
+    /// frame of a run that diverged draws as if it were whole).
+    pub fn non_finite_fields(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (kind, fields) in [("point", &self.point_data), ("cell", &self.cell_data)] {
+            for (name, (comps, values)) in fields {
+                let bad: Vec<usize> = (0..values.len())
+                    .filter(|&i| !values[i].is_finite())
+                    .collect();
+                if let Some(&first) = bad.first() {
+                    out.push(format!(
+                        "{kind} field {name}: {} non-finite value(s), the first at {kind} {}",
+                        bad.len(),
+                        first / (*comps).max(1)
+                    ));
+                }
+            }
+        }
+        out
+    }
+}
+
 // ---------------------------------------------------------------------------
 // Reading.
 
@@ -1026,7 +1050,8 @@ fn read_document(text: &str, file: &str) -> Result<Document, MeshError> {
     let lines = Lines::new(text);
     let perr = |line: usize, message: String| parse_err(file, line, message);
     let mut reader = quick_xml::Reader::from_str(text);
-    let mut stack: Vec<String> = Vec::new();
+    // The open elements, with the line each opened on.
+    let mut stack: Vec<(String, usize)> = Vec::new();
     let mut header64 = false;
     let mut seen_vtkfile = false;
     let mut pieces = 0usize;
@@ -1038,12 +1063,9 @@ fn read_document(text: &str, file: &str) -> Result<Document, MeshError> {
 
     loop {
         let pos = reader.buffer_position() as usize;
-        let ev = reader.read_event().map_err(|e| {
-            perr(
-                lines.line(reader.error_position() as usize),
-                format!("malformed XML: {e}"),
-            )
-        })?;
+        let ev = reader
+            .read_event()
+            .map_err(|e| xml_error(&reader, &lines, text, file, e))?;
         let line = lines.line(pos.min(text.len()));
         let (start, empty) = match &ev {
             Event::Start(e) => (Some(e.clone()), false),
@@ -1075,7 +1097,7 @@ fn read_document(text: &str, file: &str) -> Result<Document, MeshError> {
                     ))
                 }
                 "DataArray" => {
-                    let parent = stack.last().cloned().unwrap_or_default();
+                    let parent = stack.last().map(|(n, _)| n.clone()).unwrap_or_default();
                     let p = PendingArray {
                         parent,
                         attrs: a,
@@ -1092,7 +1114,7 @@ fn read_document(text: &str, file: &str) -> Result<Document, MeshError> {
                 _ => {}
             }
             if !empty {
-                stack.push(name);
+                stack.push((name, line));
             }
             continue;
         }
@@ -1119,7 +1141,10 @@ fn read_document(text: &str, file: &str) -> Result<Document, MeshError> {
                     }
                 }
             }
-            Event::Eof => break,
+            Event::Eof => {
+                check_closed(&stack, &lines, text, file)?;
+                break;
+            }
             _ => {}
         }
     }
@@ -1497,6 +1522,56 @@ fn check_fibre_arrays(cell_arrays: &[RawArray], file: &str) -> Result<(), MeshEr
     Ok(())
 }
 
+/// A malformed-XML error, said to be a truncation when the reader met it
+/// at the end of the text (a tag cut off by the end of the file).
+fn xml_error(
+    reader: &quick_xml::Reader<&[u8]>,
+    lines: &Lines,
+    text: &str,
+    file: &str,
+    e: quick_xml::Error,
+) -> MeshError {
+    let at = reader.error_position() as usize;
+    if reader.buffer_position() as usize >= text.len() {
+        parse_err(
+            file,
+            lines.line(at.min(text.len())),
+            format!("the file is truncated: it ends inside a tag ({e})"),
+        )
+    } else {
+        parse_err(file, lines.line(at), format!("malformed XML: {e}"))
+    }
+}
+
+/// At the end of an XML file: every element it opened is closed, else the
+/// file is truncated (cut while it was written, or copied in part), and
+/// the error names the innermost element left open and its line.
+fn check_closed(
+    open: &[(String, usize)],
+    lines: &Lines,
+    text: &str,
+    file: &str,
+) -> Result<(), MeshError> {
+    match open.last() {
+        None => Ok(()),
+        Some((name, opened)) => Err(parse_err(
+            file,
+            lines.line(text.len()),
+            format!(
+                "the file is truncated: it ends inside <{name}> (opened at line {opened}){}",
+                if open.len() > 1 {
+                    format!(
+                        ", with {} enclosing element(s) not closed either",
+                        open.len() - 1
+                    )
+                } else {
+                    String::new()
+                }
+            ),
+        )),
+    }
+}
+
 /// Reads a `.pvd` collection: (time, path of each data set, resolved
 /// relative to the `.pvd`'s folder), in file order.
 pub fn read_pvd(path: &Path) -> Result<Vec<(f64, PathBuf)>, MeshError> {
@@ -1512,16 +1587,21 @@ pub fn read_pvd(path: &Path) -> Result<Vec<(f64, PathBuf)>, MeshError> {
     let mut reader = quick_xml::Reader::from_str(&text);
     let mut out = Vec::new();
     let mut collection = false;
+    let mut stack: Vec<(String, usize)> = Vec::new();
     loop {
         let pos = reader.buffer_position() as usize;
-        let ev = reader.read_event().map_err(|e| {
-            perr(
-                lines.line(reader.error_position() as usize),
-                format!("malformed XML: {e}"),
-            )
-        })?;
+        let ev = reader
+            .read_event()
+            .map_err(|e| xml_error(&reader, &lines, &text, &file, e))?;
         let line = lines.line(pos.min(text.len()));
+        if let Event::Start(e) = &ev {
+            let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
+            stack.push((name, line));
+        }
         match ev {
+            Event::End(_) => {
+                stack.pop();
+            }
             Event::Start(e) | Event::Empty(e) => {
                 let a = attrs(&e, &file, line)?;
                 match e.local_name().as_ref() {
@@ -1549,7 +1629,10 @@ pub fn read_pvd(path: &Path) -> Result<Vec<(f64, PathBuf)>, MeshError> {
                     _ => {}
                 }
             }
-            Event::Eof => break,
+            Event::Eof => {
+                check_closed(&stack, &lines, &text, &file)?;
+                break;
+            }
             _ => {}
         }
     }
