@@ -810,3 +810,63 @@ fn the_cli_renders_the_hourglass_share_of_a_run() {
     let png = dir.path().join("share.png");
     cli_render_320x240(&vtu, &["--field", "hourglass_share"], &png);
 }
+
+/// A series whose frame holds NaN displacements is drawn with a warning
+/// that names the file, the field and the first point.
+#[test]
+fn a_series_with_non_finite_values_is_drawn_with_a_warning() {
+    let Some(gpu) = gpu("a_series_with_non_finite_values_is_drawn_with_a_warning") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let t = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse);
+    let mut entries = Vec::new();
+    for k in 0..2 {
+        let mut u = vec![0.0; 3 * t.mesh.nodes.len()];
+        if k == 1 {
+            u[3 * 4 + 2] = f64::NAN;
+        }
+        let name = format!("f{k}.vtu");
+        glossa::mesh::vtu::write_frame(
+            &dir.path().join(&name),
+            &t.mesh,
+            &t.mesh.nodes,
+            &[glossa::mesh::vtu::Field {
+                name: "displacement",
+                components: 3,
+                values: &u,
+            }],
+            &[],
+        )
+        .unwrap();
+        entries.push((0.1 * k as f64, name));
+    }
+    let pvd = dir.path().join("run.pvd");
+    glossa::mesh::vtu::write_pvd(&pvd, &entries).unwrap();
+    let entries = glossa::mesh::vtu::read_pvd(&pvd).unwrap();
+    let renderer = Renderer::new(&gpu, 1).unwrap();
+    let mut warnings = Vec::new();
+    let _ = glossa::render::anim::render_series_warning(
+        &renderer,
+        &entries,
+        &[],
+        &RenderOptions {
+            width: 120,
+            height: 90,
+            ..RenderOptions::default()
+        },
+        &glossa::render::anim::AnimationOutput {
+            frames_dir: Some(dir.path().join("frames")),
+            gif: None,
+            gif_delay_ms: 0,
+        },
+        &mut |w| warnings.push(w),
+    );
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("f1.vtu")
+            && warnings[0].contains("displacement")
+            && warnings[0].contains("point 4"),
+        "{warnings:?}"
+    );
+}

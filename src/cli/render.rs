@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glossa::mesh::vtu::{read_frame, read_pvd};
 use glossa::mesh::Obstacle;
-use glossa::render::anim::{render_series, AnimationOutput};
+use glossa::render::anim::{render_series_warning, AnimationOutput};
 use glossa::render::{
     render_frame, write_png, Camera, FieldKind, Gpu, Highlight, RenderOptions, Rendered, Renderer,
     Title, View,
@@ -310,7 +310,9 @@ fn render_run(
             gif: args.gif.clone(),
             gif_delay_ms: args.gif_delay_ms,
         };
-        let written = render_series(renderer, &entries, obstacles, opts, &out)?;
+        let written = render_series_warning(renderer, &entries, obstacles, opts, &out, &mut |w| {
+            eprintln!("glossa: warning: {w}")
+        })?;
         if let Some(d) = &args.frames {
             eprintln!("glossa render: {} frames in {}", written.len(), d.display());
         }

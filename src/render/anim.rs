@@ -48,6 +48,20 @@ pub fn render_series(
     opts: &RenderOptions,
     out: &AnimationOutput,
 ) -> Result<Vec<PathBuf>, RenderError> {
+    render_series_warning(renderer, entries, obstacles, opts, out, &mut |_| {})
+}
+
+/// [`render_series`], telling `warn` of each frame's field that holds NaN
+/// or infinite values ("FILE: field ...": its picture is not to be
+/// trusted).
+pub fn render_series_warning(
+    renderer: &Renderer,
+    entries: &[(f64, PathBuf)],
+    obstacles: &[Obstacle],
+    opts: &RenderOptions,
+    out: &AnimationOutput,
+    warn: &mut dyn FnMut(String),
+) -> Result<Vec<PathBuf>, RenderError> {
     if entries.is_empty() {
         return Err(RenderError::Field("the collection has no frames".into()));
     }
@@ -55,6 +69,11 @@ pub fn render_series(
         .iter()
         .map(|(_, p)| read_frame(p))
         .collect::<Result<_, _>>()?;
+    for ((_, path), frame) in entries.iter().zip(&frames) {
+        for field in frame.non_finite_fields() {
+            warn(format!("{}: {field}", path.display()));
+        }
+    }
     let range = match opts.range {
         Some(r) => r,
         None => series_range(&frames, opts)?,
