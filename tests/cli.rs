@@ -611,7 +611,11 @@ fn calibrate_checks_its_output_folder_before_the_fit() {
         err.contains("--out") && err.contains("cannot make the folder"),
         "{err}"
     );
-    assert!(out.stdout.is_empty(), "the fit ran: {}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.stdout.is_empty(),
+        "the fit ran: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
 }
 
 /// A run that stops before it wrote anything (a fixed step above the
@@ -647,7 +651,8 @@ fn a_run_that_stops_before_writing_says_that_nothing_was_written() {
         let mut cmd = glossa();
         cmd.arg("simulate").arg(&f).arg("--quiet");
         if name != "unwritable.toml" {
-            cmd.arg("--out").arg(dir.path().join(name).with_extension("out"));
+            cmd.arg("--out")
+                .arg(dir.path().join(name).with_extension("out"));
         }
         let out = output_within(&mut cmd, 120);
         assert_eq!(out.status.code(), Some(1), "{name}");
@@ -692,7 +697,10 @@ fn inputs_that_would_run_without_end_are_refused_before_the_run() {
         "frames_off.toml",
         "[mesh]\nbuiltin = \"coarse\"\n[output]\nframes = false\nframe_interval_s = 1e-12\n",
     );
-    let out = output_within(glossa().arg("simulate").arg(&frames_off).arg("--quiet"), 120);
+    let out = output_within(
+        glossa().arg("simulate").arg(&frames_off).arg("--quiet"),
+        120,
+    );
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -775,7 +783,11 @@ fn render_finds_the_runs_obstacles_from_any_folder() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("run");
     let out = quick("SL", &out_dir).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let mut kept: Vec<String> = std::fs::read_dir(out_dir.join("obstacles"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -783,7 +795,12 @@ fn render_finds_the_runs_obstacles_from_any_folder() {
     kept.sort();
     assert_eq!(
         kept,
-        ["mandible.obj", "palate.obj", "pharynx.obj", "upper_teeth.obj"]
+        [
+            "mandible.obj",
+            "palate.obj",
+            "pharynx.obj",
+            "upper_teeth.obj"
+        ]
     );
     let elsewhere = tempfile::tempdir().unwrap();
     let png = dir.path().join("run.png");

@@ -106,8 +106,7 @@ fn apply(text: &str, m: &Mutation) -> String {
             }
             let s = starts[(starts.len() - 1) * *n as usize / 1000];
             let mut e = s;
-            while e < bytes.len() && (bytes[e].is_ascii_digit() || b".eE-+".contains(&bytes[e]))
-            {
+            while e < bytes.len() && (bytes[e].is_ascii_digit() || b".eE-+".contains(&bytes[e])) {
                 e += 1;
             }
             format!("{}{v}{}", &text[..s], &text[e..])
@@ -213,7 +212,8 @@ c20 = [0.0, 1.0e5]
 
 const CSV: &str = "time_s,stretch,cauchy_stress_pa\n0.0,1.0,0.0\n1.0,0.95,-80.5\n2.0,0.9,-190.25\n3.0,0.85,-340.0\n";
 
-const OBJ: &str = "# thickness_m 0.002\no plate\nv 0 0 0\nv 0.01 0 0\nv 0.01 0.01 0\nv 0 0.01 0\nf 1 2 3 4\n";
+const OBJ: &str =
+    "# thickness_m 0.002\no plate\nv 0 0 0\nv 0.01 0 0\nv 0.01 0.01 0\nv 0 0.01 0\nf 1 2 3 4\n";
 
 proptest! {
     #![proptest_config(config())]

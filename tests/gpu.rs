@@ -1379,10 +1379,17 @@ fn the_initial_step_is_the_cpus_on_the_gpu() {
     let automatic = Model::new(&mesh, &config).unwrap();
     let dt = Simulation::new(automatic.clone()).unwrap().time_step();
     let gpu = GpuSimulation::single(ctx, &automatic).unwrap();
-    assert!((gpu.time_step() - dt).abs() < 1e-6 * dt, "{} vs {dt}", gpu.time_step());
+    assert!(
+        (gpu.time_step() - dt).abs() < 1e-6 * dt,
+        "{} vs {dt}",
+        gpu.time_step()
+    );
     config.time_step.initial_dt_s = Some(0.5 * dt);
     let model = Model::new(&mesh, &config).unwrap();
-    assert_eq!(Simulation::new(model.clone()).unwrap().time_step(), 0.5 * dt);
+    assert_eq!(
+        Simulation::new(model.clone()).unwrap().time_step(),
+        0.5 * dt
+    );
     let gpu = GpuSimulation::single(ctx, &model).unwrap();
     assert!(
         (gpu.time_step() - 0.5 * dt).abs() < 1e-6 * dt,
@@ -1394,6 +1401,8 @@ fn the_initial_step_is_the_cpus_on_the_gpu() {
     let model = Model::new(&mesh, &config).unwrap();
     assert!(matches!(
         GpuSimulation::single(ctx, &model),
-        Err(glossa::backend::gpu::GpuError::Solver(SolverError::UnstableInitialStep { .. }))
+        Err(glossa::backend::gpu::GpuError::Solver(
+            SolverError::UnstableInitialStep { .. }
+        ))
     ));
 }

@@ -882,7 +882,10 @@ fn abaqus_element_listing_a_node_twice_is_refused_with_its_line() {
         ),
         "{e:?}"
     );
-    assert!(msg.starts_with(&format!("{file}:9: element 1 lists node 3 twice")), "{msg}");
+    assert!(
+        msg.starts_with(&format!("{file}:9: element 1 lists node 3 twice")),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -934,7 +937,15 @@ fn a_mesh_built_in_code_with_a_repeated_node_is_refused_by_validate() {
     m.elements[0][7] = m.elements[0][6];
     let e = m.validate().unwrap_err();
     assert!(
-        matches!(e, MeshError::RepeatedNode { element: 1, first: 6, second: 7, .. }),
+        matches!(
+            e,
+            MeshError::RepeatedNode {
+                element: 1,
+                first: 6,
+                second: 7,
+                ..
+            }
+        ),
         "{e:?}"
     );
 }
@@ -971,7 +982,9 @@ fn artisynth_element_listing_a_node_twice_is_refused_with_its_line() {
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     lines[k] = edited.join(" ");
     std::fs::write(&elem, lines.join("\n") + "\n").unwrap();
-    let msg = artisynth::read_artisynth(dir.path()).unwrap_err().to_string();
+    let msg = artisynth::read_artisynth(dir.path())
+        .unwrap_err()
+        .to_string();
     println!("{msg}");
     assert!(
         msg.starts_with(&format!(
@@ -1026,7 +1039,10 @@ fn truncated_vtu_and_pvd_files_are_refused_as_truncated() {
     let cut = first + text[first..].find('\n').unwrap() + 1;
     let cut_pvd = write(dir.path(), "cut.pvd", &text[..cut]);
     let msg = vtu::read_pvd(&cut_pvd).unwrap_err().to_string();
-    assert!(msg.contains("cut.pvd:") && msg.contains("truncated"), "{msg}");
+    assert!(
+        msg.contains("cut.pvd:") && msg.contains("truncated"),
+        "{msg}"
+    );
 }
 
 /// A frame with NaN or infinite values names each such field, how many,

@@ -619,6 +619,8 @@ fn the_initial_step_starts_a_run_and_is_bounded_by_the_critical_one() {
     }
     c.time_step.initial_dt_s = Some(0.5 * dt);
     c.time_step.fixed_dt_s = Some(0.5 * dt);
-    let e = Simulation::new(Model::new(&mesh, &c).unwrap()).err().unwrap();
+    let e = Simulation::new(Model::new(&mesh, &c).unwrap())
+        .err()
+        .unwrap();
     assert!(e.to_string().contains("initial_dt_s"), "{e}");
 }

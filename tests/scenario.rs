@@ -86,7 +86,9 @@ fn a_frame_interval_that_would_fill_the_disk_is_refused() {
     );
     // Without frames the run still stops at every interval (the summary's
     // checkpoints): a million of them is refused all the same.
-    let e = parse(&(text("1e-6") + "frames = false\n")).unwrap_err().to_string();
+    let e = parse(&(text("1e-6") + "frames = false\n"))
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("test.toml:6") && e.contains("with or without frames = false"),
         "{e}"

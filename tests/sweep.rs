@@ -587,7 +587,11 @@ fn resume_refuses_the_rows_of_an_edited_sweep_file() {
         tmp.path(),
     )
     .unwrap();
-    let e = levels.run(&cpu(None, true)).err().expect("resumed").to_string();
+    let e = levels
+        .run(&cpu(None, true))
+        .err()
+        .expect("resumed")
+        .to_string();
     assert!(
         e.contains("its rows are of another sweep (the sweep files' tables differ)")
             && e.contains("--resume would mix the two"),
@@ -599,13 +603,20 @@ fn resume_refuses_the_rows_of_an_edited_sweep_file() {
         tmp.path(),
     )
     .unwrap();
-    let e = longer.run(&cpu(None, true)).err().expect("resumed").to_string();
+    let e = longer
+        .run(&cpu(None, true))
+        .err()
+        .expect("resumed")
+        .to_string();
     assert!(
         e.contains("duration_s 0.006 s for test.toml, 0.004 s for"),
         "{e}"
     );
     // Nothing was touched, and the sweep itself still resumes.
-    assert_eq!(std::fs::read_to_string(tmp.path().join("rows.jsonl")).unwrap(), rows);
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("rows.jsonl")).unwrap(),
+        rows
+    );
     assert_eq!(sweep.run(&cpu(None, true)).unwrap().ran, 0);
 }
 
@@ -635,7 +646,10 @@ fn merge_joins_the_parts_of_one_sweep_only() {
     )
     .unwrap();
     longer.run(&cpu(Some(Shard { k: 2, n: 2 }), false)).unwrap();
-    let e = merge(tmp.path(), tmp.path()).err().expect("merged").to_string();
+    let e = merge(tmp.path(), tmp.path())
+        .err()
+        .expect("merged")
+        .to_string();
     assert!(
         e.contains("rows.part-1-of-2.jsonl and")
             && e.contains("rows.part-2-of-2.jsonl are parts of different sweeps (")
@@ -643,7 +657,10 @@ fn merge_joins_the_parts_of_one_sweep_only() {
         "{e}"
     );
     std::fs::remove_file(tmp.path().join("manifest.part-2-of-2.json")).unwrap();
-    let e = merge(tmp.path(), tmp.path()).err().expect("merged").to_string();
+    let e = merge(tmp.path(), tmp.path())
+        .err()
+        .expect("merged")
+        .to_string();
     assert!(
         e.contains("rows.part-2-of-2.jsonl: no fingerprint in"),
         "{e}"

@@ -382,7 +382,10 @@ fn each_trial_is_reported_to_where_it_stopped() {
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row.len(), header.len(), "row {k}: {row:?}");
         assert_eq!(row[declared].is_empty(), k >= stop, "row {k}: {row:?}");
-        assert!(!row[fin].is_empty() && !row[target].is_empty(), "row {k}: {row:?}");
+        assert!(
+            !row[fin].is_empty() && !row[target].is_empty(),
+            "row {k}: {row:?}"
+        );
     }
     let activations = std::fs::read_to_string(out.join("activations.csv")).unwrap();
     assert_eq!(activations.lines().count(), n + 1, "{activations}");
@@ -398,16 +401,16 @@ fn each_trial_is_reported_to_where_it_stopped() {
 fn the_replay_follows_a_tracking_that_stepped_back() {
     let rec = synthetic::record(&synthetic::Spec::standard(Resolution::Coarse, 20.0)).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let settings = format!(
-        "{INVERSE}strain_limit = 0.5\n[effects]\ncandidates = []\nheld_out = false\n"
-    );
+    let settings =
+        format!("{INVERSE}strain_limit = 0.5\n[effects]\ncandidates = []\nheld_out = false\n");
     let tracking = write_case(dir.path(), &rec.csv, &settings);
     let prepared = prepare::prepare(&tracking).unwrap();
     let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
     let t = &outcome.final_trial.tracked;
     assert!(t.stopped.is_none(), "{:?}", t.stopped);
     assert!(t.commit_fallbacks > 0, "no window stepped back");
-    let deviation = report::write_all(&tracking, &prepared, &outcome, &dir.path().join("out")).unwrap();
+    let deviation =
+        report::write_all(&tracking, &prepared, &outcome, &dir.path().join("out")).unwrap();
     assert!(
         deviation < 1e-9,
         "the replay departs by {deviation} mm ({} windows stepped back)",

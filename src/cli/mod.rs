@@ -65,7 +65,12 @@ pub fn writable_dir(dir: &std::path::Path, flag: &str) -> anyhow::Result<()> {
     let probe = dir.join(".glossa-write-check");
     std::fs::write(&probe, b"")
         .with_context(|| format!("{flag} {}: cannot write in the folder", dir.display()))?;
-    std::fs::remove_file(&probe)
-        .with_context(|| format!("{flag} {}: cannot remove {}", dir.display(), probe.display()))?;
+    std::fs::remove_file(&probe).with_context(|| {
+        format!(
+            "{flag} {}: cannot remove {}",
+            dir.display(),
+            probe.display()
+        )
+    })?;
     Ok(())
 }

@@ -33,7 +33,10 @@ pub fn write_obstacles(dir: &std::path::Path, obstacles: &[Obstacle]) -> std::io
     std::fs::create_dir_all(dir)?;
     for entry in std::fs::read_dir(dir)? {
         let path = entry?.path();
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+        {
             std::fs::remove_file(&path)?;
         }
     }

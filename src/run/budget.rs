@@ -71,7 +71,9 @@ pub enum BudgetError {
         total_gib: f64,
         limit_gib: f64,
     },
-    #[error("--threads {requested}: at most {max} ({THREADS_PER_CORE} per core, {cores} cores here)")]
+    #[error(
+        "--threads {requested}: at most {max} ({THREADS_PER_CORE} per core, {cores} cores here)"
+    )]
     TooManyThreads {
         requested: usize,
         max: usize,
@@ -228,7 +230,10 @@ mod tests {
     #[test]
     fn a_picosecond_step_over_half_a_second_is_refused_unless_allowed() {
         let e = Estimate::with_step(0.5, 1e-12, true);
-        let err = e.check("x.toml", Limits::default()).unwrap_err().to_string();
+        let err = e
+            .check("x.toml", Limits::default())
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("x.toml: about 5.00e11 steps")
                 && err.contains("the fixed step 1.000e-12 s")
@@ -251,7 +256,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("100000 patterns"), "{err}");
-        assert!(e.check_sweep("s", 100_000, Limits { allow_long: true }).is_ok());
+        assert!(e
+            .check_sweep("s", 100_000, Limits { allow_long: true })
+            .is_ok());
     }
 
     #[test]
@@ -259,7 +266,10 @@ mod tests {
         let max = THREADS_PER_CORE * cores();
         assert!(check_threads(1).is_ok() && check_threads(max).is_ok());
         let err = check_threads(max + 1).unwrap_err().to_string();
-        assert!(err.contains(&format!("--threads {}: at most {max}", max + 1)), "{err}");
+        assert!(
+            err.contains(&format!("--threads {}: at most {max}", max + 1)),
+            "{err}"
+        );
         assert!(check_threads(0).is_err());
     }
 
@@ -273,6 +283,9 @@ mod tests {
         crate::output::write_frame_of(&path, &mesh, &mesh.nodes, &u, &outputs).unwrap();
         let written = std::fs::metadata(&path).unwrap().len() as f64;
         let b = frame_bytes(&mesh);
-        assert!((b / written - 1.0).abs() < 0.1, "{b} estimated, {written} written");
+        assert!(
+            (b / written - 1.0).abs() < 0.1,
+            "{b} estimated, {written} written"
+        );
     }
 }

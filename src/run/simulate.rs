@@ -138,8 +138,8 @@ pub fn run_to_outputs_until(
     write_summary(&summary_path, &tracker.summary)?;
     // 3. The earlier run's frames go (none of them may sit among this
     // run's), and what a killed run left half-written.
-    let cleared = clear_earlier_run(dir, &frames_dir, &pvd_path, scenario.output.frames)
-        .and_then(|()| {
+    let cleared =
+        clear_earlier_run(dir, &frames_dir, &pvd_path, scenario.output.frames).and_then(|()| {
             if !scenario.output.frames {
                 return Ok(());
             }

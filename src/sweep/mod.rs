@@ -1281,9 +1281,9 @@ impl Sweep {
                 manifest.display()
             ))
         })?;
-        let differences = self
-            .fingerprint
-            .differences(&found, &self.name, &jsonl_path.display().to_string());
+        let differences =
+            self.fingerprint
+                .differences(&found, &self.name, &jsonl_path.display().to_string());
         if differences.is_empty() {
             Ok(())
         } else {

@@ -640,7 +640,11 @@ fn activations_figure(
         .map(|(c, ctl)| {
             (
                 ctl.name.clone(),
-                f.activations.iter().take(times.len()).map(|a| a[c]).collect(),
+                f.activations
+                    .iter()
+                    .take(times.len())
+                    .map(|a| a[c])
+                    .collect(),
             )
         })
         .collect();
