@@ -503,15 +503,12 @@ fn vtu_mesh_round_trip() {
     }
 }
 
-#[test]
-fn vtu_frame_round_trip_and_pvd() {
-    let dir = tempfile::tempdir().unwrap();
-    let m = muscled_block();
-    let (pos, disp, stress) = frame_fields(&m);
-    let p = dir.path().join("frame_0001.vtu");
+/// Writes `m`'s frame of [`frame_fields`] (displacement and stress) to `p`.
+fn write_block_frame(p: &Path, m: &Mesh) {
+    let (pos, disp, stress) = frame_fields(m);
     vtu::write_frame(
-        &p,
-        &m,
+        p,
+        m,
         &pos,
         &[Field {
             name: "displacement",
@@ -525,6 +522,15 @@ fn vtu_frame_round_trip_and_pvd() {
         }],
     )
     .unwrap();
+}
+
+#[test]
+fn vtu_frame_round_trip_and_pvd() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = muscled_block();
+    let (pos, disp, stress) = frame_fields(&m);
+    let p = dir.path().join("frame_0001.vtu");
+    write_block_frame(&p, &m);
     let f = vtu::read_frame(&p).unwrap();
     assert_eq!(f.points, pos);
     assert_eq!(f.cells, m.elements);
@@ -1051,24 +1057,8 @@ fn truncated_vtu_and_pvd_files_are_refused_as_truncated() {
 fn a_frame_with_non_finite_values_names_them() {
     let dir = tempfile::tempdir().unwrap();
     let m = muscled_block();
-    let (pos, disp, stress) = frame_fields(&m);
     let p = dir.path().join("frame.vtu");
-    vtu::write_frame(
-        &p,
-        &m,
-        &pos,
-        &[Field {
-            name: "displacement",
-            components: 3,
-            values: &disp,
-        }],
-        &[Field {
-            name: "stress",
-            components: 1,
-            values: &stress,
-        }],
-    )
-    .unwrap();
+    write_block_frame(&p, &m);
     let mut f = vtu::read_frame(&p).unwrap();
     assert!(f.non_finite_fields().is_empty());
     let d = &mut f.point_data.get_mut("displacement").unwrap().1;
