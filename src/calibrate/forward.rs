@@ -242,11 +242,8 @@ pub fn uniaxial(
     stretch: &[f64],
     measured: Measured,
 ) -> Vec<f64> {
-    let (t, l, skip) = with_start(time, stretch, 1.0);
     let mut prev = [0.0; HISTORY_STRIDE];
     let mut next = [0.0; HISTORY_STRIDE];
-    let mut lat = 1.0 / l[0].sqrt();
-    let mut out = Vec::with_capacity(time.len());
     let mut solve = |lam: f64, h: f64, lat: &mut f64, prev: &mut [f64; HISTORY_STRIDE]| -> f64 {
         // Newton on the lateral stretch: P22(total) = 0.
         let mut x = *lat;
@@ -276,26 +273,18 @@ pub fn uniaxial(
             _ => p.x_axis.x,
         }
     };
-    // The first point (at rest or the first sample).
-    let s0 = solve(l[0], 0.0, &mut lat, &mut prev);
-    if skip == 0 {
-        out.push(s0);
-    }
-    for k in 1..t.len() {
-        let n = substeps(tissue, t[k] - t[k - 1]);
-        let h = (t[k] - t[k - 1]) / n as f64;
-        let mut s = 0.0;
-        let mut lam_prev = l[k - 1];
-        for j in 1..=n {
-            let lam = l[k - 1] + (l[k] - l[k - 1]) * j as f64 / n as f64;
-            // Start Newton from the incompressible update of the last solution.
-            lat *= (lam_prev / lam).sqrt();
-            lam_prev = lam;
-            s = solve(lam, h, &mut lat, &mut prev);
-        }
-        out.push(s);
-    }
-    out
+    // Newton on each sub-step starts from the incompressible update of the
+    // last solution (at the first point, the incompressible lateral stretch).
+    let mut last: Option<(f64, f64)> = None;
+    along_history(tissue, time, stretch, 1.0, |lam, h| {
+        let mut lat = match last {
+            None => 1.0 / lam.sqrt(),
+            Some((lat, lam_prev)) => lat * (lam_prev / lam).sqrt(),
+        };
+        let s = solve(lam, h, &mut lat, &mut prev);
+        last = Some((lat, lam));
+        s
+    })
 }
 
 /// Homogeneous simple shear F = I + gamma e_x (x) e_y: nominal shear stress P_xy.
