@@ -1230,10 +1230,46 @@ fn simulate_with_backend_gpu_says_gpu_in_its_summary() {
     assert_eq!(json["status"], "completed");
     assert!((json["simulated_s"].as_f64().unwrap() - 0.005).abs() < 1e-9);
     assert!(json["max_displacement_m"].as_f64().unwrap() > 0.0);
+    // The GPU's maxima are read back between blocks of steps: at every
+    // progress report, 1/200 of the duration.
+    assert_eq!(json["max_displacement_checked"], "every 0.000025 s");
+    assert_eq!(json["max_von_mises_checked"], "every 0.000025 s");
     assert_eq!(json["frames"].as_array().unwrap().len(), 3);
+    // Each muscle's maxima are no smaller than those of its elements in any
+    // frame (the frames are among the states read back), and STY's are set.
+    let mesh = tongue::generate(Resolution::Coarse).mesh;
+    let mut largest = vec![[0.0f64; 2]; mesh.muscles.len()];
     for f in json["frames"].as_array().unwrap() {
-        glossa::mesh::vtu::read_frame(&out_dir.join(f.as_str().unwrap())).unwrap();
+        let frame = glossa::mesh::vtu::read_frame(&out_dir.join(f.as_str().unwrap())).unwrap();
+        let strain = &frame.cell_data["von_mises_strain"].1;
+        let stress = &frame.cell_data["von_mises_stress"].1;
+        for (m, set) in mesh.muscles.iter().enumerate() {
+            for &e in &set.elements {
+                largest[m][0] = largest[m][0].max(strain[e as usize]);
+                largest[m][1] = largest[m][1].max(stress[e as usize]);
+            }
+        }
     }
+    for (set, [strain, stress]) in mesh.muscles.iter().zip(largest) {
+        let summary = &json["muscles"][set.name.to_string()];
+        let (s, p) = (
+            summary["max_von_mises_strain"].as_f64().unwrap(),
+            summary["max_von_mises_stress_pa"].as_f64().unwrap(),
+        );
+        assert!(s >= strain && p >= stress, "{}: {s} {p}", set.name);
+    }
+    assert!(
+        json["muscles"]["STY"]["max_von_mises_strain"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert!(
+        json["muscles"]["STY"]["max_von_mises_stress_pa"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
 }
 
 /// Nothing is refused any more: a model with contact friction and a

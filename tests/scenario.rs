@@ -113,11 +113,12 @@ fn bad_mesh_and_sets_are_refused() {
     assert!(e.contains("'jaw'") && e.contains("hyoid"), "{e}");
 }
 
-/// The largest displacement is tracked every step, so one frame at the end
-/// reports the peak that frames every millisecond see (HG pulls the
-/// tongue back and it springs forward again), at the same time.
+/// The largest displacement and the muscles' largest strain and stress are
+/// tracked every step, so one frame at the end reports the peaks that
+/// frames every millisecond see (HG pulls the tongue back and it springs
+/// forward again), the displacement's at the same time.
 #[test]
-fn the_largest_displacement_does_not_depend_on_the_frames() {
+fn the_maxima_do_not_depend_on_the_frames() {
     let dir = tempfile::tempdir().unwrap();
     let run = |frame_interval_s: f64| {
         let mut s = Scenario::single_muscle("coarse", "HG", 0.2, 0.02).unwrap();
@@ -144,6 +145,35 @@ fn the_largest_displacement_does_not_depend_on_the_frames() {
         one.max_displacement_time_s < 0.019,
         "the peak is inside the run"
     );
+    // The muscles' maxima are tracked every step too: the run with one
+    // frame at the end finds those of the run with a frame every 1 ms, to
+    // the rounding by which the frames' times move its steps (1e-14
+    // measured; taken at the frames only, they differed by 3 %).
+    assert_eq!(one.max_von_mises_checked, "every step");
+    for (name, m) in &many.muscles {
+        let o = &one.muscles[name];
+        eprintln!(
+            "{name}: strain {} vs {}, stress {} vs {} Pa",
+            o.max_von_mises_strain,
+            m.max_von_mises_strain,
+            o.max_von_mises_stress_pa,
+            m.max_von_mises_stress_pa
+        );
+        for (a, b, what) in [
+            (o.max_von_mises_strain, m.max_von_mises_strain, "strain"),
+            (
+                o.max_von_mises_stress_pa,
+                m.max_von_mises_stress_pa,
+                "stress",
+            ),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-9 * b,
+                "{name} {what}: {a} with one frame, {b} with a frame every 1 ms"
+            );
+        }
+    }
+    assert!(many.muscles["HG"].max_von_mises_strain > 0.0);
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! The stepping team (`Simulation::advance_to_with_threads`) against the
 //! step loop (`Simulation::step_at_most` repeated): the same state to the
-//! bit for any number of threads, and the same error, at the same step,
-//! when an element inverts.
+//! bit for any number of threads (the maxima a run keeps included), and
+//! the same error, at the same step, when an element inverts.
 
 use glossa::backend::cpu::Simulation;
 use glossa::mesh::tongue::{generate, Resolution};
@@ -58,6 +58,18 @@ fn fingerprint(sim: &Simulation) -> Vec<u64> {
     bits.extend(internal.prony.iter().map(|x| x.to_bits()));
     bits.extend(internal.rates.iter().map(|x| x.to_bits()));
     bits.extend(sim.activations().iter().map(|x| x.to_bits()));
+    let peak = sim.displacement_peak();
+    bits.extend([
+        peak.magnitude_m.to_bits(),
+        peak.node as u64,
+        peak.time_s.to_bits(),
+    ]);
+    for m in sim.muscle_peaks().maxima() {
+        bits.extend([
+            m.von_mises_strain.to_bits(),
+            m.von_mises_stress_pa.to_bits(),
+        ]);
+    }
     bits
 }
 
@@ -84,6 +96,11 @@ fn team_steps_equal_the_step_loop_to_the_bit() {
         want.push(fingerprint(&reference));
     }
     assert!(reference.state.u.iter().flatten().any(|x| x.abs() > 1e-6));
+    // The maxima kept by the element pass take part in the comparison.
+    let maxima = reference.muscle_peaks().maxima();
+    assert!(maxima
+        .iter()
+        .any(|m| m.von_mises_strain > 0.0 && m.von_mises_stress_pa > 0.0));
     for threads in [1, 2, 3] {
         let mut sim = Simulation::new(reference_model.clone()).unwrap();
         for (&t, want) in stops.iter().zip(&want) {

@@ -16,11 +16,16 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Per-muscle extremes over the run's frames (checkpoints).
+/// Per-muscle extremes over the states the run went through, checked as
+/// [`Summary::max_von_mises_checked`] says (see
+/// [`crate::model::state::MusclePeaks`]), up to the last good state of a
+/// run that failed.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct MuscleSummary {
     pub elements: usize,
+    /// The largest von Mises logarithmic strain of the muscle's elements.
     pub max_von_mises_strain: f64,
+    /// The largest von Mises Cauchy stress of the muscle's elements, Pa.
     pub max_von_mises_stress_pa: f64,
 }
 
@@ -104,7 +109,13 @@ pub struct Summary {
     /// CPU), or "every T s" of simulated time (the GPU, whose
     /// displacements are read back between blocks of steps).
     pub max_displacement_checked: String,
+    /// Each muscle's largest von Mises strain and stress.
     pub muscles: BTreeMap<String, MuscleSummary>,
+    /// How often the muscles' maxima were checked: "every step" (the CPU:
+    /// every step's element pass, and the frames), or "every T s" of
+    /// simulated time (the GPU: its element outputs read back between
+    /// blocks of steps, and the frames).
+    pub max_von_mises_checked: String,
     pub volume: VolumeSummary,
     /// The hourglass springs' share of the strain energy over the frames.
     pub hourglass: HourglassSummary,
@@ -226,9 +237,10 @@ impl OutlineProbe {
 }
 
 /// A run's [`Summary`] as the run goes: the extremes over its checkpoints
-/// (per-muscle strain and stress, volume change, hourglass share), the
-/// largest displacement as the run tracked it ([`SummaryTracker::peak`]),
-/// the landmarks and the outline of the last checkpoint.
+/// (volume change, hourglass share), the largest displacement and the
+/// muscles' maxima as the run tracked them ([`SummaryTracker::peak`],
+/// [`SummaryTracker::muscle_peaks`]), the landmarks and the outline of the
+/// last checkpoint.
 pub struct SummaryTracker {
     pub summary: Summary,
     reference_volume: f64,
@@ -274,6 +286,7 @@ impl SummaryTracker {
             max_displacement_node: 0,
             max_displacement_time_s: 0.0,
             max_displacement_checked: "every step".into(),
+            max_von_mises_checked: "every step".into(),
             muscles: mesh
                 .muscles
                 .iter()
@@ -332,20 +345,24 @@ impl SummaryTracker {
         summary.max_displacement_checked = checked.into();
     }
 
+    /// Each muscle's maxima as the run tracked them (see
+    /// [`crate::run::Run::muscle_peaks`], in the order of the model's
+    /// muscle sets), checked `checked` ("every step", say).
+    pub fn muscle_peaks(&mut self, maxima: &[crate::model::state::MuscleMaxima], checked: &str) {
+        let summary = &mut self.summary;
+        for ((name, _), m) in self.muscle_sets.iter().zip(maxima) {
+            let entry = summary.muscles.entry(name.to_string()).or_default();
+            entry.max_von_mises_strain = m.von_mises_strain;
+            entry.max_von_mises_stress_pa = m.von_mises_stress_pa;
+        }
+        summary.max_von_mises_checked = checked.into();
+    }
+
     /// Updates the extremes over the checkpoints, the landmarks and the
     /// outline from the state at `time` (displacements `u`, element
     /// outputs `outputs`).
     pub fn observe(&mut self, u: &[[f64; 3]], time: f64, outputs: &[ElementOutput]) {
         let summary = &mut self.summary;
-        for (name, elements) in &self.muscle_sets {
-            let entry = summary.muscles.entry(name.to_string()).or_default();
-            for &e in elements {
-                let o = &outputs[e as usize];
-                entry.max_von_mises_strain = entry.max_von_mises_strain.max(o.von_mises_strain);
-                entry.max_von_mises_stress_pa =
-                    entry.max_von_mises_stress_pa.max(o.von_mises_stress);
-            }
-        }
         let volume: f64 = outputs.iter().map(|o| o.current_volume).sum();
         let change = (volume - self.reference_volume) / self.reference_volume;
         summary.volume.final_m3 = volume;

@@ -27,6 +27,7 @@ pub use backend::{select_backend, select_logged, Backend, BackendChoice};
 use crate::backend::cpu::passes::element_outputs::ElementOutput;
 use crate::backend::cpu::Simulation;
 use crate::backend::gpu::{GpuContext, GpuError, GpuSimulation};
+use crate::model::state::{MuscleMaxima, MusclePeaks};
 use crate::model::{DisplacementPeak, Energies, Model, SolverError, TimeStepStats};
 use std::sync::atomic::{AtomicI32, Ordering};
 
@@ -92,6 +93,9 @@ pub struct GpuRun {
     /// The largest displacement read back so far (after each call of
     /// [`Run::advance_to`], not after every step).
     peak: DisplacementPeak,
+    /// The muscles' maxima from the element outputs read back so far
+    /// (after each call of [`Run::advance_to`], and at the frames).
+    muscle_peaks: MusclePeaks,
 }
 
 impl GpuRun {
@@ -104,6 +108,7 @@ impl GpuRun {
             sim,
             failed_at: None,
             peak: DisplacementPeak::default(),
+            muscle_peaks: MusclePeaks::new(model.n_elements, &model.muscle_sets),
         })
     }
 
@@ -196,6 +201,8 @@ impl Run {
                 let mut peak = g.peak;
                 peak.observe(g.displacements()?, time);
                 g.peak = peak;
+                let outputs = g.sim.element_outputs()?.swap_remove(0);
+                g.muscle_peaks.observe_outputs(&outputs);
                 Ok(())
             }
         }
@@ -212,8 +219,21 @@ impl Run {
         }
     }
 
-    /// Whether the largest displacement is checked after every step (the
-    /// CPU) or only at the end of each [`Run::advance_to`] (the GPU).
+    /// Each muscle's largest von Mises strain and stress so far, in the
+    /// order of `Model::muscle_sets`: on the CPU from every step's element
+    /// pass; on the GPU from the element outputs read back at the end of
+    /// each [`Run::advance_to`]; on both from every
+    /// [`Run::element_outputs`].
+    pub fn muscle_peaks(&self) -> Vec<MuscleMaxima> {
+        match self {
+            Run::Cpu(s) => s.muscle_peaks().maxima(),
+            Run::Gpu(g) => g.muscle_peaks.maxima(),
+        }
+    }
+
+    /// Whether the largest displacement and the muscles' maxima are checked
+    /// after every step (the CPU) or only at the end of each
+    /// [`Run::advance_to`] (the GPU).
     pub fn peak_every_step(&self) -> bool {
         matches!(self, Run::Cpu(_))
     }
@@ -226,11 +246,15 @@ impl Run {
         }
     }
 
-    /// Element output fields at the current state.
+    /// Element output fields at the current state (taken into the
+    /// muscles' maxima: see [`Run::muscle_peaks`]).
     pub fn element_outputs(&mut self, out: &mut Vec<ElementOutput>) -> Result<(), RunError> {
         match self {
             Run::Cpu(s) => s.element_outputs(out),
-            Run::Gpu(g) => *out = g.sim.element_outputs()?.swap_remove(0),
+            Run::Gpu(g) => {
+                *out = g.sim.element_outputs()?.swap_remove(0);
+                g.muscle_peaks.observe_outputs(out);
+            }
         }
         Ok(())
     }

@@ -282,6 +282,7 @@ fn checkpoint(
     elements: usize,
 ) {
     tracker.peak(run.displacement_peak(), checked);
+    tracker.muscle_peaks(&run.muscle_peaks(), checked);
     let wall = start.elapsed().as_secs_f64();
     let summary = &mut tracker.summary;
     summary.simulated_s = run.time();

@@ -6,20 +6,32 @@ use glam::DMat3;
 
 /// Cauchy stress sigma = P F^T / J.
 pub fn cauchy(first_piola: DMat3, f: DMat3) -> DMat3 {
-    first_piola * f.transpose() * (1.0 / f.determinant())
+    cauchy_with_det(first_piola, f, f.determinant())
+}
+
+/// [`cauchy`] with J = det F known (`j`, as `f.determinant()` gives it).
+#[inline(always)]
+pub fn cauchy_with_det(first_piola: DMat3, f: DMat3, j: f64) -> DMat3 {
+    first_piola * f.transpose() * (1.0 / j)
 }
 
 /// Von Mises stress sqrt(3/2 s:s) of a symmetric stress with deviator s, Pa.
 pub fn von_mises_stress(sigma: DMat3) -> f64 {
+    von_mises_stress_squared(sigma).max(0.0).sqrt()
+}
+
+/// The square of [`von_mises_stress`], 3/2 s:s, Pa^2: what a comparison
+/// of two stresses needs, without the root.
+#[inline(always)]
+pub fn von_mises_stress_squared(sigma: DMat3) -> f64 {
     let s = symmetric_part(sigma);
     let (xx, yy, zz) = (s.x_axis.x, s.y_axis.y, s.z_axis.z);
     let (xy, yz, zx) = (s.y_axis.x, s.z_axis.y, s.x_axis.z);
-    (0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
-        + 3.0 * (xy * xy + yz * yz + zx * zx))
-        .max(0.0)
-        .sqrt()
+    0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
+        + 3.0 * (xy * xy + yz * yz + zx * zx)
 }
 
+#[inline(always)]
 fn symmetric_part(m: DMat3) -> DMat3 {
     (m + m.transpose()) * 0.5
 }

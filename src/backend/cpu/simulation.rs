@@ -1,7 +1,7 @@
 //! The CPU simulation: the state, the time-step control and the step loop.
 
 use super::passes::element_forces::{
-    element_force, element_forces_with_internal, Internal, InternalState, InvertedElement,
+    element_force, element_forces_observed, Internal, InternalState, InvertedElement,
 };
 use super::passes::element_outputs::{element_outputs, ElementOutput};
 use super::passes::node_update::{
@@ -9,6 +9,7 @@ use super::passes::node_update::{
     NodeStep,
 };
 use super::passes::stable_time_step::{first_time_step, stable_time_step};
+use crate::model::state::MusclePeaks;
 use crate::model::{DisplacementPeak, Energies, Model, SolverError, TimeStepStats};
 use crate::terms::contact::contact_stiffness;
 
@@ -112,6 +113,9 @@ pub struct Simulation {
     stats: TimeStepStats,
     /// The largest displacement so far, checked after every step.
     peak: DisplacementPeak,
+    /// Each muscle's largest von Mises strain and stress so far, kept by
+    /// every step's element pass.
+    muscle_peaks: MusclePeaks,
 }
 
 impl Simulation {
@@ -142,6 +146,7 @@ impl Simulation {
         peak.observe(&state.u, 0.0);
         Ok(Simulation {
             peak,
+            muscle_peaks: MusclePeaks::new(model.n_elements, &model.muscle_sets),
             internal_next: internal.clone(),
             internal,
             forces: vec![[[0.0; 3]; 8]; model.n_elements],
@@ -177,6 +182,14 @@ impl Simulation {
         self.peak
     }
 
+    /// Each muscle's largest von Mises strain and stress so far (in the
+    /// order of `Model::muscle_sets`): those of the state at the start of
+    /// every step taken (its element pass), and of every state whose
+    /// element outputs were read ([`Simulation::element_outputs`]).
+    pub fn muscle_peaks(&self) -> &MusclePeaks {
+        &self.muscle_peaks
+    }
+
     /// Activation of each channel at the current time.
     pub fn activations(&self) -> &[f64] {
         &self.activation
@@ -189,13 +202,14 @@ impl Simulation {
         let state = &mut self.state;
         model.activations_at(state.time, &mut self.activation);
         // The history was written at t(n-1) = t(n) - dt(n-1/2).
-        if let Err(bad) = element_forces_with_internal(
+        if let Err(bad) = element_forces_observed(
             model,
             &state.u,
             &state.v,
             &self.activation,
             self.internal.view(model, state.dt_previous),
             self.internal_next.view_mut(),
+            Some(&self.muscle_peaks),
             &mut self.forces,
         ) {
             return Err(inverted(model, bad, state.time, state.step, dt));
@@ -293,7 +307,9 @@ impl Simulation {
         Ok(())
     }
 
-    /// Element output fields at the current state.
+    /// Element output fields at the current state, taken into the
+    /// muscles' maxima ([`Simulation::muscle_peaks`]): the state a run ends
+    /// in has no element pass of its own.
     pub fn element_outputs(&self, out: &mut Vec<ElementOutput>) {
         let mut act = Vec::new();
         self.model.activations_at(self.state.time, &mut act);
@@ -305,6 +321,7 @@ impl Simulation {
             self.internal_view(),
             out,
         );
+        self.muscle_peaks.observe_outputs(out);
     }
 
     /// The viscoelastic internal variables as of the last element pass
@@ -346,6 +363,7 @@ impl Simulation {
             &self.state.v,
             act,
             prev,
+            None,
             None,
             &mut out,
         )?;

@@ -28,8 +28,16 @@
 //! elastic element of [`crate::terms::fibre`]; the decay exp(-h / tau)
 //! is the same for every fibre and is evaluated once per pass
 //! ([`Internal::decay`]).
+//!
+//! A run's pass also keeps each muscle's largest von Mises strain and
+//! stress up to date from the F, J and P it has made
+//! ([`MusclePeaks::observe_element`]: the stress squared, the strain only
+//! where a bound from tr C says it can be a new largest). The WGSL pass
+//! does not: the GPU's maxima are read off its output pass between blocks
+//! of steps.
 
 use crate::element::{deformation_gradient, hex8, inverse_transpose_and_det};
+use crate::model::state::MusclePeaks;
 use crate::model::Model;
 use crate::terms::{fibre, hourglass, prony, volumetric, yeoh};
 use glam::{DMat3, DVec3};
@@ -215,6 +223,10 @@ pub fn element_stress(
 /// the same forces as -V0 P B_a - sum_k gamma_ka w_k, but the h_ka are +-1
 /// constants: adds instead of multiplies, and the gradient term joins the
 /// stress's.
+///
+/// With `peaks`, the element's von Mises strain and stress are taken into
+/// its muscles' maxima ([`MusclePeaks::observe_element`]); a trial passes
+/// None.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn element_force(
@@ -225,6 +237,7 @@ pub fn element_force(
     activation: &[f64],
     prev: Internal,
     next: Option<InternalMut>,
+    peaks: Option<&MusclePeaks>,
     out: &mut [[f64; 3]; 8],
 ) -> Result<(), f64> {
     let conn = &model.elements[e];
@@ -235,6 +248,9 @@ pub fn element_force(
         return Err(j);
     }
     let (p, _) = element_stress(model, e, f, f_dot, activation, prev, next);
+    if let Some(peaks) = peaks {
+        peaks.observe_element(e, f, j, p);
+    }
     let v0 = model.volumes[e];
     let k = hourglass::tensor(&model.hourglass_stiffness[e]);
     let mut ua = [DVec3::ZERO; 8];
@@ -266,7 +282,8 @@ pub struct InvertedElement {
 /// writes `out[i]`, and its new internal variables to its slots of `next`
 /// (which must start at element `lo`'s slots).
 /// Returns the lowest-numbered inverted element of the range, the others
-/// still done. The work item of both the thread-pool pass below and the
+/// still done; with `peaks`, each element is taken into its muscles'
+/// maxima. The work item of both the thread-pool pass below and the
 /// stepping team ([`super::team`]).
 #[allow(clippy::too_many_arguments)]
 pub fn element_forces_range(
@@ -277,6 +294,7 @@ pub fn element_forces_range(
     activation: &[f64],
     prev: Internal,
     mut next: InternalMut,
+    peaks: Option<&MusclePeaks>,
     out: &mut [[[f64; 3]; 8]],
 ) -> Option<InvertedElement> {
     let mut bad = None;
@@ -291,6 +309,7 @@ pub fn element_forces_range(
             activation,
             prev.of(model, e),
             Some(slots),
+            peaks,
             o,
         ) {
             bad = bad.or(Some(InvertedElement {
@@ -315,6 +334,22 @@ pub fn element_forces_with_internal(
     next: InternalMut,
     forces: &mut [[[f64; 3]; 8]],
 ) -> Result<(), InvertedElement> {
+    element_forces_observed(model, u, v, activation, prev, next, None, forces)
+}
+
+/// [`element_forces_with_internal`], each element taken into its
+/// muscles' maxima `peaks` (None: none kept), as a run's step does.
+#[allow(clippy::too_many_arguments)]
+pub fn element_forces_observed(
+    model: &Model,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    prev: Internal,
+    next: InternalMut,
+    peaks: Option<&MusclePeaks>,
+    forces: &mut [[[f64; 3]; 8]],
+) -> Result<(), InvertedElement> {
     // Work items of CHUNK elements, each with its own slots of `next`
     // (split as it goes: nothing is allocated per element or per step
     // beyond this list of a few dozen chunks).
@@ -325,7 +360,7 @@ pub fn element_forces_with_internal(
         .map(|lo| (lo, rest.take_elements(model, lo, CHUNK.min(n - lo))))
         .collect();
     let pass = |(out, (lo, next)): (&mut [[[f64; 3]; 8]], (usize, InternalMut))| {
-        element_forces_range(model, lo, u, v, activation, prev, next, out)
+        element_forces_range(model, lo, u, v, activation, prev, next, peaks, out)
     };
     let bad = if crate::backend::cpu::parallel(forces.len()) {
         forces

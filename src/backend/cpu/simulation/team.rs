@@ -25,6 +25,7 @@ use crate::backend::cpu::passes::element_forces::{
 use crate::backend::cpu::passes::node_update::{node_update_range, DivergedNode, NodeFactors};
 use crate::backend::cpu::passes::stable_time_step::{element_critical_step, smaller};
 use crate::backend::cpu::team::{PoisonOnPanic, SharedSlice, SpinBarrier, WorkItems};
+use crate::model::state::MusclePeaks;
 use crate::model::{DisplacementPeak, Model, SolverError};
 
 /// Elements per work item of the element pass and the stable step: about
@@ -161,6 +162,8 @@ struct Team<'a> {
     damping: SharedSlice<'a, f64>,
     stick: SharedSlice<'a, [f64; 3]>,
     contact_k: &'a [f64],
+    /// The muscles' maxima, which the element pass keeps.
+    muscle_peaks: &'a MusclePeaks,
     barrier: SpinBarrier,
     element_work: WorkItems,
     node_work: WorkItems,
@@ -184,6 +187,7 @@ impl<'a> Team<'a> {
             activation,
             contact_k,
             stick,
+            muscle_peaks,
             ..
         } = sim;
         let model: &'a Model = model;
@@ -208,6 +212,7 @@ impl<'a> Team<'a> {
             damping: SharedSlice::new(&mut state.damping_work),
             stick: SharedSlice::new(stick),
             contact_k,
+            muscle_peaks,
             barrier: SpinBarrier::new(threads),
             element_work: WorkItems::default(),
             node_work: WorkItems::default(),
@@ -319,8 +324,9 @@ impl<'a> Team<'a> {
                 }
             };
             let out = unsafe { self.forces.range_mut(lo, hi) };
+            let peaks = Some(self.muscle_peaks);
             if let Some(bad) =
-                element_forces_range(model, lo, u_all, v_all, activation, prev, next, out)
+                element_forces_range(model, lo, u_all, v_all, activation, prev, next, peaks, out)
             {
                 self.inverted_at.record(bad, |b| b.element);
             }
