@@ -31,6 +31,24 @@ fn value_out_of_range_names_key_and_line() {
     );
 }
 
+/// `initial_dt_s` beside `fixed_dt_s` is refused as the file is read,
+/// naming the file, the key and its line, not only when a run starts.
+#[test]
+fn an_initial_step_beside_a_fixed_one_is_refused_at_its_key() {
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[solver.time_step]\nfixed_dt_s = 1e-5\ninitial_dt_s = 2e-5\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(
+        e.contains("test.toml:6") && e.contains("solver.time_step.initial_dt_s"),
+        "{e}"
+    );
+    assert!(e.contains("fixed_dt_s") && e.contains("line 5"), "{e}");
+    // Either alone is read.
+    for one in ["fixed_dt_s = 1e-5", "initial_dt_s = 2e-5"] {
+        let text = format!("[mesh]\nbuiltin = \"coarse\"\n[solver.time_step]\n{one}\n");
+        assert!(parse(&text).is_ok(), "{one}");
+    }
+}
+
 #[test]
 fn bad_activation_entries_are_refused() {
     let text = "[mesh]\nbuiltin = \"coarse\"\n\n[[activation]]\nmuscle = \"GGX\"\nkind = \"constant\"\nlevel = 0.1\n";

@@ -318,6 +318,19 @@ impl Scenario {
             .as_ref()
             .map(|_| ActivationDynamics::default());
         apply_sections(raw, reader, &mut config, &mut run, &mut out, &mut dynamics)?;
+        // The two steps exclude each other: refused here, at the key, not
+        // when a run starts.
+        if let (Some(initial), Some(fixed)) =
+            (config.time_step.initial_dt_s, config.time_step.fixed_dt_s)
+        {
+            return Err(reader.value_err(
+                "solver.time_step.initial_dt_s",
+                format!(
+                    "{initial:e} s beside fixed_dt_s = {fixed:e} s (line {}): a fixed step has no first step of its own; give one of them",
+                    key_line(reader.text, "solver.time_step.fixed_dt_s").unwrap_or(1)
+                ),
+            ));
+        }
         // With frames = false the run still stops at every interval (the
         // summary's checkpoints), so the count is bounded either way.
         check_frame_count(run.duration_s, out.frame_interval_s)
