@@ -8,16 +8,22 @@
 //! a sweep's patterns step); `team_step` is a step of
 //! `Simulation::advance_to_with_threads` (the stepping team, as
 //! `glossa simulate` steps); the passes alone are called from outside the
-//! pool.
+//! pool. `element_forces_maxima` is the element pass that also keeps the
+//! muscles' maxima, as a run's does (against `element_forces`, the same
+//! code with none kept); `node_update_then_scan` the node pass followed by
+//! a scan of the new displacements for the largest, as the peak was found
+//! before the node pass found it (against `node_update`).
 
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use glossa::backend::cpu::passes::element_forces::element_forces;
+use glossa::backend::cpu::passes::element_forces::{
+    element_forces, element_forces_observed, InternalState,
+};
 use glossa::backend::cpu::passes::node_update::{node_update_with_friction, NodeStep};
 use glossa::backend::cpu::Simulation;
 use glossa::mesh::tongue::{generate, Resolution, TongueModel};
-use glossa::model::{Model, ModelConfig};
+use glossa::model::{DisplacementPeak, Model, ModelConfig};
 use glossa::muscle_names::MuscleName;
 use glossa::terms::activation::ActivationCurve;
 use glossa::terms::contact::contact_stiffness;
@@ -93,6 +99,27 @@ fn bench_steps(c: &mut Criterion) {
         group.bench_function("element_forces", |b| {
             b.iter(|| element_forces(&sim.model, &u, &v, &act, &mut forces).unwrap())
         });
+        // The same pass keeping the maxima the run has reached so far (its
+        // elements compared with them, the measures evaluated where one
+        // may exceed them), from the rest internal variables as above.
+        let peaks = sim.muscle_peaks().clone();
+        let rest = InternalState::rest(&sim.model);
+        let mut next = rest.clone();
+        group.bench_function("element_forces_maxima", |b| {
+            b.iter(|| {
+                element_forces_observed(
+                    &sim.model,
+                    &u,
+                    &v,
+                    &act,
+                    rest.view(&sim.model, 0.0),
+                    next.view_mut(),
+                    Some(&peaks),
+                    &mut forces,
+                )
+                .unwrap()
+            })
+        });
         // The node pass alone, on the forces just computed, from a fresh
         // copy of the state each time (the copy is not timed).
         let m = &sim.model;
@@ -120,6 +147,25 @@ fn bench_steps(c: &mut Criterion) {
                 },
                 |(u, v, w, stick)| {
                     node_update_with_friction(m, step, &forces, &k, u, v, w, stick).unwrap()
+                },
+                BatchSize::LargeInput,
+            )
+        });
+        group.bench_function("node_update_then_scan", |b| {
+            b.iter_batched_ref(
+                || {
+                    (
+                        u.clone(),
+                        v.clone(),
+                        vec![0.0; u.len()],
+                        vec![[f64::NAN; 3]; u.len() * per],
+                    )
+                },
+                |(u, v, w, stick)| {
+                    node_update_with_friction(m, step, &forces, &k, u, v, w, stick).unwrap();
+                    let mut peak = DisplacementPeak::default();
+                    peak.observe(u, step.time_next);
+                    peak
                 },
                 BatchSize::LargeInput,
             )

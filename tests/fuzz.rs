@@ -3,8 +3,10 @@
 //! experiment TOML, calibration CSV, Abaqus .inp, .vtu frames, .pvd
 //! collections, Wavefront .obj) are cut, spliced with stray bytes, have
 //! lines dropped or repeated and numbers replaced by extreme ones. Every
-//! parser must answer each with a value or an error, never a panic; an
-//! error names the file it read.
+//! parser must answer each with a value or an error, never a panic, and
+//! within [`CASE_BOUND`] per case (a parser that loops or crawls on some
+//! input fails the case, it does not hang the suite); an error names the
+//! file it read.
 
 use glossa::calibrate::experiment::{parse_csv, Experiment, Kind};
 use glossa::mesh::abaqus::{parse_inp, write_inp};
@@ -15,6 +17,14 @@ use glossa::track::file::Tracking;
 use proptest::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// The most one case may take, every parse of it together. Of the 3,584
+/// cases the slowest took 0.15 s (a scenario, whose coarse tongue is
+/// generated), the median 0.2 ms, in a test build on a 2-core machine
+/// shared with other builds (2026-12-17); the bound leaves room for a
+/// slower or busier machine and fails only a parser that runs away.
+const CASE_BOUND: Duration = Duration::from_secs(10);
 
 /// One edit of a text.
 #[derive(Clone, Debug)]
@@ -114,22 +124,57 @@ fn apply(text: &str, m: &Mutation) -> String {
     }
 }
 
-/// Runs `parse` on the mutated text; a panic fails the property, an error
-/// must name `file`.
-fn holds<T, E: std::fmt::Display>(
-    file: &str,
-    parse: impl FnOnce() -> Result<T, E>,
-) -> Result<(), TestCaseError> {
-    match catch_unwind(AssertUnwindSafe(parse)) {
-        Err(_) => Err(TestCaseError::fail(format!("{file}: the parser panicked"))),
-        Ok(Ok(_)) => Ok(()),
-        Ok(Err(e)) => {
-            let message = e.to_string();
-            prop_assert!(
-                message.contains(file),
-                "the error does not name {file}: {message}"
-            );
-            Ok(())
+/// One case's clock: its parses must all answer before `deadline`.
+struct Case {
+    deadline: Instant,
+    bound: Duration,
+}
+
+impl Case {
+    /// A case starting now that may take `bound`.
+    fn within(bound: Duration) -> Case {
+        Case {
+            deadline: Instant::now() + bound,
+            bound,
+        }
+    }
+
+    /// A case of the property tests: [`CASE_BOUND`].
+    fn start() -> Case {
+        Case::within(CASE_BOUND)
+    }
+
+    /// Runs `parse` on the mutated text, on a thread of its own: a panic
+    /// fails the property, so does no answer by the case's deadline (the
+    /// thread is left behind: a runaway parser cannot be stopped, only
+    /// reported); an error must name `file`.
+    fn holds<T, E: std::fmt::Display>(
+        &self,
+        file: &str,
+        parse: impl FnOnce() -> Result<T, E> + Send + 'static,
+    ) -> Result<(), TestCaseError> {
+        let (answer, answered) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let outcome = catch_unwind(AssertUnwindSafe(parse))
+                .map(|result| result.map(|_| ()).map_err(|e| e.to_string()));
+            // The receiver is gone only when the case gave up waiting.
+            let _ = answer.send(outcome);
+        });
+        let left = self.deadline.saturating_duration_since(Instant::now());
+        match answered.recv_timeout(left) {
+            Err(_) => Err(TestCaseError::fail(format!(
+                "{file}: the case took more than {:?}",
+                self.bound
+            ))),
+            Ok(Err(_)) => Err(TestCaseError::fail(format!("{file}: the parser panicked"))),
+            Ok(Ok(Ok(()))) => Ok(()),
+            Ok(Ok(Err(message))) => {
+                prop_assert!(
+                    message.contains(file),
+                    "the error does not name {file}: {message}"
+                );
+                Ok(())
+            }
         }
     }
 }
@@ -220,54 +265,93 @@ proptest! {
 
     #[test]
     fn scenario_toml(m in mutation()) {
+        let case = Case::start();
         let text = apply(SCENARIO, &m);
-        holds("fuzz.toml", || Scenario::from_str(&text, "fuzz.toml", Path::new("."), "fuzz"))?;
+        case.holds("fuzz.toml", move || Scenario::from_str(&text, "fuzz.toml", Path::new("."), "fuzz"))?;
     }
 
     #[test]
     fn tracking_toml(m in mutation()) {
+        let case = Case::start();
         let text = apply(TRACKING, &m);
-        holds("track.toml", || Tracking::from_str(&text, "track.toml", Path::new(".")))?;
+        case.holds("track.toml", move || Tracking::from_str(&text, "track.toml", Path::new(".")))?;
     }
 
     #[test]
     fn experiment_toml(m in mutation()) {
+        let case = Case::start();
         let text = apply(EXPERIMENT, &m);
-        holds("exp.toml", || Experiment::parse(&text, Path::new("exp.toml")))?;
+        case.holds("exp.toml", move || Experiment::parse(&text, Path::new("exp.toml")))?;
     }
 
     #[test]
     fn calibration_csv(m in mutation()) {
+        let case = Case::start();
         let text = apply(CSV, &m);
-        holds("a.csv", || parse_csv(&text, Path::new("a.csv"), Kind::Uniaxial))?;
+        case.holds("a.csv", move || parse_csv(&text, Path::new("a.csv"), Kind::Uniaxial))?;
     }
 
     #[test]
     fn abaqus_inp(m in mutation()) {
+        let case = Case::start();
         let text = apply(&write_inp(&block([2, 2, 2], [0.02, 0.02, 0.02])), &m);
-        holds("fuzz.inp", || parse_inp(&text, "fuzz.inp"))?;
+        case.holds("fuzz.inp", move || parse_inp(&text, "fuzz.inp"))?;
     }
 
     #[test]
     fn wavefront_obj(m in mutation()) {
+        let case = Case::start();
         let text = apply(OBJ, &m);
-        holds("plate.obj", || Obstacle::from_obj(&text, "plate.obj", "plate", 0.002))?;
+        case.holds("plate.obj", move || Obstacle::from_obj(&text, "plate.obj", "plate", 0.002))?;
     }
 
     #[test]
     fn vtu_frame_and_pvd(m in mutation()) {
+        let case = Case::start();
         let dir = tempfile::tempdir().unwrap();
         let good = dir.path().join("good.vtu");
         vtu::write_mesh(&block([2, 1, 1], [0.02, 0.01, 0.01]), &good).unwrap();
         let text = apply(&std::fs::read_to_string(&good).unwrap(), &m);
         let frame = dir.path().join("frame.vtu");
         std::fs::write(&frame, &text).unwrap();
-        holds("frame.vtu", || vtu::read_frame(&frame))?;
-        holds("frame.vtu", || vtu::read_mesh(&frame))?;
+        let f = frame.clone();
+        case.holds("frame.vtu", move || vtu::read_frame(&f))?;
+        case.holds("frame.vtu", move || vtu::read_mesh(&frame))?;
         let pvd = dir.path().join("result.pvd");
         vtu::write_pvd(&pvd, &[(0.0, "frame.vtu".into()), (0.01, "frame.vtu".into())]).unwrap();
         let text = apply(&std::fs::read_to_string(&pvd).unwrap(), &m);
         std::fs::write(&pvd, &text).unwrap();
-        holds("result.pvd", || vtu::read_pvd(&pvd))?;
+        case.holds("result.pvd", move || vtu::read_pvd(&pvd))?;
     }
+}
+
+/// The bound fails a case: a parse that answers after the deadline fails
+/// it (without waiting for the parse), and one before passes.
+#[test]
+fn a_case_past_its_bound_fails() {
+    let slow = Case::within(Duration::from_millis(50));
+    let started = Instant::now();
+    let outcome = slow.holds("slow.toml", || {
+        std::thread::sleep(Duration::from_secs(2));
+        Ok::<(), String>(())
+    });
+    let message = format!("{:?}", outcome.expect_err("past its bound"));
+    assert!(
+        message.contains("slow.toml") && message.contains("more than"),
+        "{message}"
+    );
+    assert!(
+        started.elapsed() < Duration::from_secs(1),
+        "it waited for the parse"
+    );
+    let quick = Case::within(Duration::from_secs(5));
+    assert!(quick.holds("quick.toml", || Ok::<(), String>(())).is_ok());
+    assert!(quick
+        .holds("quick.toml", || Err::<(), String>(
+            "quick.toml:1: bad".into()
+        ))
+        .is_ok());
+    assert!(quick
+        .holds("quick.toml", || Err::<(), String>("bad".into()))
+        .is_err());
 }

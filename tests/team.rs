@@ -96,6 +96,18 @@ fn team_steps_equal_the_step_loop_to_the_bit() {
         want.push(fingerprint(&reference));
     }
     assert!(reference.state.u.iter().flatten().any(|x| x.abs() > 1e-6));
+    // The peak the node pass keeps is the one a scan of every state finds.
+    let mut scanned = Simulation::new(reference_model.clone()).unwrap();
+    let mut peak = scanned.displacement_peak();
+    for &t in &stops {
+        while scanned.state.time < t - 1e-12 * t.abs().max(1e-9) {
+            let remaining = t - scanned.state.time;
+            scanned.step_at_most(remaining).unwrap();
+            peak.observe(&scanned.state.u, scanned.state.time);
+        }
+    }
+    assert_eq!(peak, reference.displacement_peak());
+    assert!(peak.magnitude_m > 1e-6 && peak.time_s > 0.0, "{peak:?}");
     // The maxima kept by the element pass take part in the comparison.
     let maxima = reference.muscle_peaks().maxima();
     assert!(maxima

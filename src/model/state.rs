@@ -42,9 +42,11 @@ pub struct TimeStepStats {
 }
 
 /// The largest nodal displacement |u| a run has reached, and where and
-/// when: kept up to date as the run goes (after every step on the CPU),
-/// not read off the frames, so that it does not depend on how often frames
-/// are written, and a run that fails reports what it reached before.
+/// when: kept up to date as the run goes (after every step on the CPU, by
+/// the node pass that makes the new displacements: see
+/// [`LargestDisplacement`]), not read off the frames, so that it does not
+/// depend on how often frames are written, and a run that fails reports
+/// what it reached before.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DisplacementPeak {
     /// max over nodes and observed states of |u|, m.
@@ -59,21 +61,64 @@ impl DisplacementPeak {
     /// Takes the displacements `u` at `time` into account. A non-finite
     /// displacement is never a peak (a diverged state is not kept).
     pub fn observe(&mut self, u: &[[f64; 3]], time: f64) {
-        let mut largest = self.magnitude_m * self.magnitude_m;
-        let mut at = None;
+        let mut largest = LargestDisplacement::default();
         for (n, d) in u.iter().enumerate() {
-            let squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if squared > largest && squared.is_finite() {
-                largest = squared;
-                at = Some(n);
-            }
+            largest.consider(n, d);
         }
-        if let Some(n) = at {
+        self.observe_largest(largest, time);
+    }
+
+    /// Takes the largest displacement of the state at `time` into account,
+    /// as found by the pass that made it: a new peak when it exceeds this
+    /// one (the lowest node among equals, as [`DisplacementPeak::observe`]).
+    #[inline]
+    pub fn observe_largest(&mut self, largest: LargestDisplacement, time: f64) {
+        if largest.squared_m2 > self.magnitude_m * self.magnitude_m {
             *self = DisplacementPeak {
-                magnitude_m: largest.sqrt(),
-                node: n,
+                magnitude_m: largest.squared_m2.sqrt(),
+                node: largest.node,
                 time_s: time,
             };
+        }
+    }
+}
+
+/// The largest |u|^2 over some nodes of one state, and the lowest node
+/// that has it: what each work item of the node pass finds as it writes
+/// the new displacements, merged over the items ([`LargestDisplacement::merge`])
+/// in any order to the same answer. Non-finite values are left out; none
+/// found is 0 at node 0, never a peak.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LargestDisplacement {
+    /// |u|^2, m^2.
+    pub squared_m2: f64,
+    /// The node's index.
+    pub node: usize,
+}
+
+impl LargestDisplacement {
+    /// Takes node `n`'s displacement `u` into account (nodes in ascending
+    /// order: a later node must be strictly larger).
+    #[inline(always)]
+    pub fn consider(&mut self, n: usize, u: &[f64; 3]) {
+        let squared = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        if squared > self.squared_m2 && squared.is_finite() {
+            *self = LargestDisplacement {
+                squared_m2: squared,
+                node: n,
+            };
+        }
+    }
+
+    /// The larger of two, the lower node among equals.
+    #[inline]
+    pub fn merge(self, other: LargestDisplacement) -> LargestDisplacement {
+        let other_first = other.squared_m2 > self.squared_m2
+            || (other.squared_m2 == self.squared_m2 && other.node < self.node);
+        if other_first {
+            other
+        } else {
+            self
         }
     }
 }
@@ -85,47 +130,95 @@ impl DisplacementPeak {
 /// and, on the GPU, between blocks of steps ([`MusclePeaks::observe_outputs`]).
 ///
 /// The element pass already holds F, J and the first Piola stress P of
-/// each element; what the maxima add to it per element of a muscle is:
+/// each element. The measures themselves are dear beside it (the strain
+/// needs the eigenvalues of C = F^T F and three logarithms; the stress
+/// sigma = P F^T / J a product, a division and a square root), so each
+/// element of a muscle is first compared by two cheap quantities, and the
+/// measures are evaluated only where one says the element can exceed its
+/// muscle's largest (rarely: a few elements near the largest, per step):
 ///
-/// - the stress: sigma = P F^T / J and its squared von Mises measure
-///   (3/2 s:s), compared with the square of the muscle's largest (the
-///   root is taken only for a new largest);
-/// - the strain: the von Mises logarithmic strain e_eq needs the
-///   eigenvalues of C = F^T F and three logarithms, too dear for every
-///   element at every step. It is evaluated only where it can exceed the
-///   muscle's largest e_max: the isochoric invariant
-///   I1bar = J^(-2/3) tr C = sum_i exp(2 e'_i) (e' the deviatoric
-///   logarithmic strains) is least, among the deformations of a given
-///   e_eq, at equibiaxial stretch (e' = (e_eq/2, e_eq/2, -e_eq)):
-///   I1bar >= T(e_eq) = 2 exp(e_eq) + exp(-2 e_eq), T increasing. So where
-///   I1bar <= T(e_max), that is (tr C)^3 <= T(e_max)^3 J^2 (no root, no
-///   logarithm), e_eq <= e_max and the element is passed over.
+/// - the stress by the Kirchhoff stress tau = P F^T = J sigma: its
+///   squared von Mises measure from its upper triangle (tau is symmetric)
+///   against (J sigma_max)^2 ([`measures::kirchhoff_von_mises_squared`]);
+/// - the strain by the isochoric invariant I1bar = J^(-2/3) tr C =
+///   sum_i exp(2 e'_i) (e' the deviatoric logarithmic strains), which the
+///   tissue's law has made already, and which is least, among the
+///   deformations of a given von Mises strain e_eq, at equibiaxial stretch
+///   (e' = (e_eq/2, e_eq/2, -e_eq)): I1bar >= T(e_eq) = 2 exp(e_eq) +
+///   exp(-2 e_eq), T increasing. So where I1bar <= T(e_max), e_eq <= e_max
+///   and the element is passed over.
+///
+/// Elements of the same set of muscles form a group, whose floors (the
+/// least of its muscles' bounds) are what each of its elements is
+/// compared with: one load each, whatever the number of muscles.
+///
+/// Both bounds are lowered by a margin ([`STRAIN_BOUND_MARGIN`],
+/// [`STRESS_BOUND_MARGIN`]) far above the rounding of the quantities
+/// compared, so an element passed over is below the largest by more than
+/// any rounding, and the maxima are those of the measures of every element
+/// at every step, as the frames' outputs compute them.
 ///
 /// Non-negative floats order as their bits, so each maximum is an atomic
 /// u64 updated with `fetch_max`: the threads of a pass share them, and
 /// the result is the same whatever the threads and their order (a maximum
 /// of the same values), so the stepping team agrees with the step loop to
 /// the bit.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct MusclePeaks {
-    /// Element e's muscles (indices into `Model::muscle_sets`):
-    /// `members[offsets[e]..offsets[e + 1]]`.
-    offsets: Vec<u32>,
-    members: Vec<u32>,
-    /// Per muscle, as f64 bits: the largest e_eq (dimensionless).
-    strain: Vec<AtomicU64>,
-    /// Per muscle, as f64 bits: (1 - [`STRAIN_BOUND_MARGIN`]) T(e_max)^3,
-    /// the bound on (tr C)^3 / J^2 under which an element is passed over.
-    strain_bound: Vec<AtomicU64>,
-    /// Per muscle, as f64 bits: the largest von Mises stress, Pa.
-    stress: Vec<AtomicU64>,
+    /// Element e's group (the elements of the same muscles share one):
+    /// an index into `groups`, or [`NO_MUSCLE`].
+    group_of: Vec<u32>,
+    groups: Vec<MuscleGroup>,
+    /// Per muscle (in the order of `Model::muscle_sets`).
+    muscles: Vec<MuscleMaximum>,
+    /// Per muscle, the groups it is in.
+    groups_of_muscle: Vec<Vec<u32>>,
 }
 
-/// The share by which the strain bound is lowered below T(e_max)^3, so that
+/// The group of an element in no muscle.
+const NO_MUSCLE: u32 = u32::MAX;
+
+/// The elements of one set of muscles, and the least of those muscles'
+/// bounds: what an element of the group is compared with first, one load
+/// each whatever the number of its muscles.
+#[derive(Debug)]
+struct MuscleGroup {
+    /// Indices into `MusclePeaks::muscles`.
+    muscles: Vec<u32>,
+    /// The least strain bound of the muscles, or less (bounds only rise:
+    /// a floor read before a muscle's bound rose stays below it).
+    strain_floor: AtomicU64,
+    /// The least stress bound of the muscles, or less.
+    stress_floor: AtomicU64,
+}
+
+/// One muscle's maxima and the bounds an element must exceed to be
+/// evaluated, each an f64 as its bits.
+#[derive(Debug)]
+struct MuscleMaximum {
+    /// The largest e_eq (dimensionless).
+    strain: AtomicU64,
+    /// (1 - [`STRAIN_BOUND_MARGIN`]) T(e_max): I1bar at most this, an
+    /// element is passed over.
+    strain_bound: AtomicU64,
+    /// The largest von Mises Cauchy stress, Pa.
+    stress: AtomicU64,
+    /// (1 - [`STRESS_BOUND_MARGIN`]) sigma_max^2, Pa^2: the Kirchhoff
+    /// measure over J^2 at most this, an element is passed over.
+    stress_bound: AtomicU64,
+}
+
+/// The share by which the strain bound is lowered below T(e_max), so that
 /// the rounding of e_eq (far smaller) can never make an element passed
 /// over hold a larger e_eq than the muscle's: elements within about this
 /// share of the bound are evaluated all the same.
 pub const STRAIN_BOUND_MARGIN: f64 = 1e-9;
+
+/// The share by which the stress bound is lowered below sigma_max^2: the
+/// Kirchhoff measure from tau's upper triangle and J^2 times the frames'
+/// measure of sigma differ by rounding only (tau is symmetric), some
+/// 1e-10 of it even under a pressure a million times the deviatoric stress.
+pub const STRESS_BOUND_MARGIN: f64 = 1e-6;
 
 /// One muscle's maxima, as [`MusclePeaks::maxima`] reads them.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -136,11 +229,16 @@ pub struct MuscleMaxima {
     pub von_mises_stress_pa: f64,
 }
 
-/// T(e)^3 (1 - margin), T(e) = 2 exp(e) + exp(-2 e): the bound on
-/// (tr C)^3 / J^2 of [`MusclePeaks`] for a muscle whose largest strain is e.
+/// T(e) (1 - margin), T(e) = 2 exp(e) + exp(-2 e): the bound on I1bar of
+/// [`MusclePeaks`] for a muscle whose largest strain is e.
 fn strain_bound(e: f64) -> f64 {
-    let t = least_isochoric_i1(e);
-    t * t * t * (1.0 - STRAIN_BOUND_MARGIN)
+    least_isochoric_i1(e) * (1.0 - STRAIN_BOUND_MARGIN)
+}
+
+/// sigma^2 (1 - margin): the bound on the Kirchhoff measure over J^2 for a
+/// muscle whose largest stress is sigma, Pa^2.
+fn stress_bound(sigma: f64) -> f64 {
+    sigma * sigma * (1.0 - STRESS_BOUND_MARGIN)
 }
 
 /// The least isochoric invariant I1bar = J^(-2/3) tr(F^T F) of a
@@ -149,6 +247,62 @@ fn strain_bound(e: f64) -> f64 {
 /// equibiaxial stretch.
 pub fn least_isochoric_i1(e_eq: f64) -> f64 {
     2.0 * e_eq.exp() + (-2.0 * e_eq).exp()
+}
+
+impl MuscleMaximum {
+    fn at_rest() -> MuscleMaximum {
+        let bits = |x: f64| AtomicU64::new(x.to_bits());
+        MuscleMaximum {
+            strain: bits(0.0),
+            strain_bound: bits(strain_bound(0.0)),
+            stress: bits(0.0),
+            stress_bound: bits(0.0),
+        }
+    }
+
+    /// Takes a von Mises strain `e_eq` into account; whether it is a new
+    /// largest.
+    fn raise_strain(&self, e_eq: f64) -> bool {
+        let raised = raise(&self.strain, e_eq);
+        if raised {
+            self.strain_bound
+                .fetch_max(strain_bound(e_eq).to_bits(), Relaxed);
+        }
+        raised
+    }
+
+    /// Takes a von Mises stress `sigma` (Pa) into account; whether it is a
+    /// new largest.
+    fn raise_stress(&self, sigma: f64) -> bool {
+        let raised = raise(&self.stress, sigma);
+        if raised {
+            self.stress_bound
+                .fetch_max(stress_bound(sigma).to_bits(), Relaxed);
+        }
+        raised
+    }
+}
+
+impl Clone for MuscleMaximum {
+    fn clone(&self) -> MuscleMaximum {
+        let copy = |a: &AtomicU64| AtomicU64::new(a.load(Relaxed));
+        MuscleMaximum {
+            strain: copy(&self.strain),
+            strain_bound: copy(&self.strain_bound),
+            stress: copy(&self.stress),
+            stress_bound: copy(&self.stress_bound),
+        }
+    }
+}
+
+impl Clone for MuscleGroup {
+    fn clone(&self) -> MuscleGroup {
+        MuscleGroup {
+            muscles: self.muscles.clone(),
+            strain_floor: AtomicU64::new(self.strain_floor.load(Relaxed)),
+            stress_floor: AtomicU64::new(self.stress_floor.load(Relaxed)),
+        }
+    }
 }
 
 impl MusclePeaks {
@@ -166,56 +320,107 @@ impl MusclePeaks {
                 }
             }
         }
-        let mut offsets = Vec::with_capacity(n_elements + 1);
-        offsets.push(0);
-        let mut members = Vec::new();
-        for list in of_element {
-            members.extend(list);
-            offsets.push(members.len() as u32);
-        }
-        let n = muscle_sets.len();
-        let atomics = |x: f64| (0..n).map(|_| AtomicU64::new(x.to_bits())).collect();
+        let rest = MuscleMaximum::at_rest();
+        let mut index: std::collections::BTreeMap<Vec<u32>, u32> = Default::default();
+        let mut groups: Vec<MuscleGroup> = Vec::new();
+        let mut groups_of_muscle = vec![Vec::new(); muscle_sets.len()];
+        let group_of = of_element
+            .into_iter()
+            .map(|muscles| {
+                if muscles.is_empty() {
+                    return NO_MUSCLE;
+                }
+                *index.entry(muscles.clone()).or_insert_with(|| {
+                    let g = groups.len() as u32;
+                    for &m in &muscles {
+                        groups_of_muscle[m as usize].push(g);
+                    }
+                    groups.push(MuscleGroup {
+                        muscles,
+                        strain_floor: AtomicU64::new(rest.strain_bound.load(Relaxed)),
+                        stress_floor: AtomicU64::new(rest.stress_bound.load(Relaxed)),
+                    });
+                    g
+                })
+            })
+            .collect();
         MusclePeaks {
-            offsets,
-            members,
-            strain: atomics(0.0),
-            strain_bound: atomics(strain_bound(0.0)),
-            stress: atomics(0.0),
+            group_of,
+            groups,
+            muscles: muscle_sets
+                .iter()
+                .map(|_| MuscleMaximum::at_rest())
+                .collect(),
+            groups_of_muscle,
         }
-    }
-
-    /// The muscles of element `e`.
-    #[inline(always)]
-    fn muscles_of(&self, e: usize) -> &[u32] {
-        &self.members[self.offsets[e] as usize..self.offsets[e + 1] as usize]
     }
 
     /// Takes element `e` at the deformation gradient `f` (J = `j` =
-    /// det F > 0) under the first Piola stress `p` into account: the
-    /// element pass's share of the tracking (see [`MusclePeaks`]).
-    #[inline(always)]
-    pub fn observe_element(&self, e: usize, f: DMat3, j: f64, p: DMat3) {
-        let muscles = self.muscles_of(e);
-        if muscles.is_empty() {
+    /// det F > 0, I1bar = `i1bar`) under the first Piola stress `p` into
+    /// account: the element pass's share of the tracking (see
+    /// [`MusclePeaks`]). The common case, an element below its group's
+    /// floors, costs the Kirchhoff measure and two comparisons.
+    #[inline(never)]
+    pub fn observe_element(&self, e: usize, f: &DMat3, j: f64, p: &DMat3, i1bar: f64) {
+        let g = self.group_of[e];
+        if g == NO_MUSCLE {
             return;
         }
-        let sigma = measures::cauchy_with_det(p, f, j);
-        let stress_squared = measures::von_mises_stress_squared(sigma);
-        let tr_c = crate::element::trace_ftf(f);
-        let (tr_c3, j2) = (tr_c * tr_c * tr_c, j * j);
-        let mut strain = None;
-        for &m in muscles {
-            let m = m as usize;
-            let largest = f64::from_bits(self.stress[m].load(Relaxed));
-            if stress_squared > largest * largest {
-                raise(&self.stress[m], stress_squared.max(0.0).sqrt());
+        let group = &self.groups[g as usize];
+        let tau2 = measures::kirchhoff_von_mises_squared(*p, *f);
+        let strain_floor = f64::from_bits(group.strain_floor.load(Relaxed));
+        let stress_floor = f64::from_bits(group.stress_floor.load(Relaxed));
+        if i1bar > strain_floor || tau2 > stress_floor * (j * j) {
+            self.evaluate_element(group, f, j, p, i1bar, tau2);
+        }
+    }
+
+    /// The measures of an element of `group` that may exceed one of its
+    /// muscles' largest, taken into those it exceeds.
+    #[cold]
+    #[inline(never)]
+    fn evaluate_element(
+        &self,
+        group: &MuscleGroup,
+        f: &DMat3,
+        j: f64,
+        p: &DMat3,
+        i1bar: f64,
+        tau2: f64,
+    ) {
+        let j2 = j * j;
+        let (mut strain, mut stress) = (None, None);
+        for &m in &group.muscles {
+            let k = &self.muscles[m as usize];
+            let mut raised = false;
+            if i1bar > f64::from_bits(k.strain_bound.load(Relaxed)) {
+                let e_eq = *strain.get_or_insert_with(|| measures::von_mises_strain(*f));
+                raised |= k.raise_strain(e_eq);
             }
-            if tr_c3 > f64::from_bits(self.strain_bound[m].load(Relaxed)) * j2 {
-                let e_eq = *strain.get_or_insert_with(|| measures::von_mises_strain(f));
-                if raise(&self.strain[m], e_eq) {
-                    self.strain_bound[m].fetch_max(strain_bound(e_eq).to_bits(), Relaxed);
-                }
+            if tau2 > f64::from_bits(k.stress_bound.load(Relaxed)) * j2 {
+                let sigma = || measures::von_mises_stress(measures::cauchy_with_det(*p, *f, j));
+                raised |= k.raise_stress(*stress.get_or_insert_with(sigma));
             }
+            if raised {
+                self.raise_floors(m);
+            }
+        }
+    }
+
+    /// Raises the floors of the groups of muscle `m` to the least bounds
+    /// of their muscles, as they stand.
+    #[cold]
+    fn raise_floors(&self, m: u32) {
+        for &g in &self.groups_of_muscle[m as usize] {
+            let group = &self.groups[g as usize];
+            let (mut strain, mut stress) = (f64::INFINITY, f64::INFINITY);
+            for &n in &group.muscles {
+                let k = &self.muscles[n as usize];
+                strain = strain.min(f64::from_bits(k.strain_bound.load(Relaxed)));
+                stress = stress.min(f64::from_bits(k.stress_bound.load(Relaxed)));
+            }
+            group.strain_floor.fetch_max(strain.to_bits(), Relaxed);
+            group.stress_floor.fetch_max(stress.to_bits(), Relaxed);
         }
     }
 
@@ -223,13 +428,15 @@ impl MusclePeaks {
     /// frames' on the CPU; on the GPU, the state between two blocks of
     /// steps). An inverted element's (NaN) stress is no maximum.
     pub fn observe_outputs(&self, outputs: &[ElementOutput]) {
-        for (e, o) in outputs.iter().enumerate().take(self.offsets.len() - 1) {
-            for &m in self.muscles_of(e) {
-                let m = m as usize;
-                raise(&self.stress[m], o.von_mises_stress);
-                if raise(&self.strain[m], o.von_mises_strain) {
-                    self.strain_bound[m]
-                        .fetch_max(strain_bound(o.von_mises_strain).to_bits(), Relaxed);
+        for (o, &g) in outputs.iter().zip(&self.group_of) {
+            if g == NO_MUSCLE {
+                continue;
+            }
+            for &m in &self.groups[g as usize].muscles {
+                let k = &self.muscles[m as usize];
+                let raised = k.raise_strain(o.von_mises_strain);
+                if k.raise_stress(o.von_mises_stress) || raised {
+                    self.raise_floors(m);
                 }
             }
         }
@@ -238,12 +445,11 @@ impl MusclePeaks {
     /// Each muscle's maxima so far, in the order of the muscle sets given
     /// to [`MusclePeaks::new`].
     pub fn maxima(&self) -> Vec<MuscleMaxima> {
-        self.strain
+        self.muscles
             .iter()
-            .zip(&self.stress)
-            .map(|(strain, stress)| MuscleMaxima {
-                von_mises_strain: f64::from_bits(strain.load(Relaxed)),
-                von_mises_stress_pa: f64::from_bits(stress.load(Relaxed)),
+            .map(|k| MuscleMaxima {
+                von_mises_strain: f64::from_bits(k.strain.load(Relaxed)),
+                von_mises_stress_pa: f64::from_bits(k.stress.load(Relaxed)),
             })
             .collect()
     }
@@ -261,22 +467,9 @@ fn raise(max: &AtomicU64, value: f64) -> bool {
     }
 }
 
-impl Clone for MusclePeaks {
-    fn clone(&self) -> MusclePeaks {
-        let copy = |v: &[AtomicU64]| v.iter().map(|a| AtomicU64::new(a.load(Relaxed))).collect();
-        MusclePeaks {
-            offsets: self.offsets.clone(),
-            members: self.members.clone(),
-            strain: copy(&self.strain),
-            strain_bound: copy(&self.strain_bound),
-            stress: copy(&self.stress),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{least_isochoric_i1, DisplacementPeak, MusclePeaks};
+    use super::{least_isochoric_i1, DisplacementPeak, LargestDisplacement, MusclePeaks};
     use crate::terms::measures;
     use glam::{DMat3, DVec3};
 
@@ -337,9 +530,12 @@ mod tests {
             for e in 0..5 {
                 let f = gradient(&mut state, spread);
                 let j = f.determinant();
-                // A stress of the element's own, not symmetric.
-                let p = (f - DMat3::IDENTITY) * 3.0e3 + gradient(&mut state, 0.1) * 10.0;
-                peaks.observe_element(e, f, j, p);
+                // A stress of the element's own, P = F S with S symmetric
+                // (as every term's: tau = P F^T is symmetric).
+                let g = gradient(&mut state, 0.1);
+                let p = f * ((g + g.transpose()) * 10.0 + (f.transpose() * f) * 3.0e3);
+                let i1bar = crate::element::trace_ftf(f) * j.powf(-2.0 / 3.0);
+                peaks.observe_element(e, &f, j, &p, i1bar);
                 let strain = measures::von_mises_strain(f);
                 let stress = measures::von_mises_stress(measures::cauchy(p, f));
                 for (m, (_, elements)) in sets.iter().enumerate() {
@@ -373,6 +569,38 @@ mod tests {
         assert_eq!(after[0], maxima[0]);
         let copy = peaks.clone();
         assert_eq!(copy.maxima(), after);
+    }
+
+    /// The items of a pass merged in any order give what one scan of the
+    /// state finds: the largest, the lowest node among equals.
+    #[test]
+    fn the_largest_of_a_state_merges_to_that_of_one_scan() {
+        let u = [
+            [1e-3, 0.0, 0.0],
+            [0.0, 3e-3, 0.0],
+            [f64::NAN, 0.0, 0.0],
+            [0.0, -3e-3, 0.0],
+            [2e-3, 0.0, 0.0],
+            [f64::INFINITY, 0.0, 0.0],
+        ];
+        let mut scanned = DisplacementPeak::default();
+        scanned.observe(&u, 0.5);
+        assert_eq!((scanned.node, scanned.time_s), (1, 0.5));
+        for split in 0..=u.len() {
+            let item = |lo: usize, hi: usize| {
+                let mut l = LargestDisplacement::default();
+                for (n, d) in u.iter().enumerate().take(hi).skip(lo) {
+                    l.consider(n, d);
+                }
+                l
+            };
+            let (a, b) = (item(0, split), item(split, u.len()));
+            for merged in [a.merge(b), b.merge(a)] {
+                let mut peak = DisplacementPeak::default();
+                peak.observe_largest(merged, 0.5);
+                assert_eq!(peak, scanned, "split at {split}");
+            }
+        }
     }
 
     #[test]

@@ -31,6 +31,34 @@ pub fn von_mises_stress_squared(sigma: DMat3) -> f64 {
         + 3.0 * (xy * xy + yz * yz + zx * zx)
 }
 
+/// The squared von Mises measure 3/2 s:s of the Kirchhoff stress
+/// tau = P F^T = J sigma, Pa^2, from its upper triangle: tau is symmetric
+/// for the stress of every term (P = F S, S symmetric), so this is
+/// J^2 [`von_mises_stress_squared`] of [`cauchy`] but for rounding, at
+/// 18 products for tau instead of 27 and no division. What the CPU's
+/// tracking of the maxima compares at every step (the GPU reads its
+/// outputs instead: no WGSL twin).
+#[inline(always)]
+pub fn kirchhoff_von_mises_squared(first_piola: DMat3, f: DMat3) -> f64 {
+    let (p, f) = (first_piola.to_cols_array(), f.to_cols_array());
+    // tau_ij = sum_k P_ik F_jk, column k of a matrix at [3k..3k + 3]: the
+    // six entries of the upper triangle in pairs (xx, yy), (zz, xy),
+    // (yz, zx), each pair a product of two pairs summed over k.
+    let mut pairs = [[0.0f64; 2]; 3];
+    for k in 0..3 {
+        let (pc, fc) = (&p[3 * k..3 * k + 3], &f[3 * k..3 * k + 3]);
+        let left = [[pc[0], pc[1]], [pc[2], pc[0]], [pc[1], pc[2]]];
+        let right = [[fc[0], fc[1]], [fc[2], fc[1]], [fc[2], fc[0]]];
+        for ((sum, l), r) in pairs.iter_mut().zip(left).zip(right) {
+            sum[0] += l[0] * r[0];
+            sum[1] += l[1] * r[1];
+        }
+    }
+    let [[xx, yy], [zz, xy], [yz, zx]] = pairs;
+    0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
+        + 3.0 * (xy * xy + yz * yz + zx * zx)
+}
+
 #[inline(always)]
 fn symmetric_part(m: DMat3) -> DMat3 {
     (m + m.transpose()) * 0.5
@@ -85,6 +113,33 @@ pub fn von_mises_strain(f: DMat3) -> f64 {
 mod tests {
     use super::*;
     use glam::DVec3;
+
+    /// The Kirchhoff measure of a stress P = F S (S symmetric) is J^2 times
+    /// the Cauchy measure, under a pressure far above the deviatoric part
+    /// too.
+    #[test]
+    fn the_kirchhoff_measure_is_j_squared_times_the_cauchy_one() {
+        let f = DMat3::from_cols(
+            DVec3::new(1.2, 0.1, -0.05),
+            DVec3::new(0.03, 0.9, 0.2),
+            DVec3::new(-0.1, 0.07, 1.05),
+        );
+        let j = f.determinant();
+        let s = DMat3::from_cols(
+            DVec3::new(300.0, 40.0, -25.0),
+            DVec3::new(40.0, -120.0, 60.0),
+            DVec3::new(-25.0, 60.0, 80.0),
+        );
+        for pressure in [0.0, 1e5, 1e8] {
+            // The pressure as a PK2 term: S = -p J C^-1.
+            let c_inv = (f.transpose() * f).inverse();
+            let p = f * (s - c_inv * (pressure * j));
+            let cauchy_squared = von_mises_stress_squared(cauchy(p, f));
+            let tau2 = kirchhoff_von_mises_squared(p, f);
+            let relative = (tau2 - j * j * cauchy_squared).abs() / tau2;
+            assert!(relative < 1e-9, "pressure {pressure}: {relative}");
+        }
+    }
 
     #[test]
     fn uniaxial_measures() {

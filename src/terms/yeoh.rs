@@ -136,16 +136,25 @@ pub fn first_piola(p: &YeohParams, f: DMat3) -> DMat3 {
 /// logarithm the volumetric part needs).
 #[inline(always)]
 pub fn first_piola_from(p: &YeohParams, f: DMat3, f_inv_t: DMat3, ln_j: f64) -> DMat3 {
+    first_piola_and_i1bar(p, f, f_inv_t, ln_j).0
+}
+
+/// [`first_piola_from`], with the isochoric invariant
+/// I1bar = J^(-2/3) tr(F^T F) it is made from (which the CPU's tracking of
+/// the strain maxima compares: [`crate::model::state::MusclePeaks`]).
+#[inline(always)]
+pub fn first_piola_and_i1bar(p: &YeohParams, f: DMat3, f_inv_t: DMat3, ln_j: f64) -> (DMat3, f64) {
     let i1 = trace_ftf(f);
     let j23 = (-2.0 / 3.0 * ln_j).exp();
-    let w1 = dw_di1bar(p, j23 * i1 - 3.0);
+    let i1bar = j23 * i1;
+    let w1 = dw_di1bar(p, i1bar - 3.0);
     let mut pk = (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23);
     if p.c01_pa != 0.0 {
         let c = f.transpose() * f;
         let i2 = 0.5 * (i1 * i1 - trace_ftf(c));
         pk += (f * i1 - f * c - f_inv_t * (2.0 / 3.0 * i2)) * (2.0 * p.c01_pa * j23 * j23);
     }
-    pk
+    (pk, i1bar)
 }
 
 /// Uniaxial nominal stress (force per reference area) of the incompressible

@@ -111,7 +111,8 @@ pub struct Simulation {
     dt: f64,
     steps_since_check: u32,
     stats: TimeStepStats,
-    /// The largest displacement so far, checked after every step.
+    /// The largest displacement so far, checked after every step (by the
+    /// node pass).
     peak: DisplacementPeak,
     /// Each muscle's largest von Mises strain and stress so far, kept by
     /// every step's element pass.
@@ -216,7 +217,7 @@ impl Simulation {
         }
         std::mem::swap(&mut self.internal, &mut self.internal_next);
         let step = node_step(state.time, state.step, state.dt_previous, dt);
-        if let Err(bad) = node_update_with_friction(
+        let largest = match node_update_with_friction(
             model,
             step,
             &self.forces,
@@ -226,12 +227,13 @@ impl Simulation {
             &mut state.damping_work,
             &mut self.stick,
         ) {
-            return Err(diverged(model, bad, state.time, state.step));
-        }
+            Ok(largest) => largest,
+            Err(bad) => return Err(diverged(model, bad, state.time, state.step)),
+        };
         state.time += dt;
         state.step += 1;
         state.dt_previous = dt;
-        self.peak.observe(&state.u, state.time);
+        self.peak.observe_largest(largest, state.time);
         if check_due(model, &mut self.steps_since_check) {
             model.activations_at(state.time, &mut self.activation);
             let (critical, element) = stable_time_step(model, &state.u, &self.activation);

@@ -148,10 +148,23 @@ impl InternalState {
     }
 }
 
+/// The stress of an element, as [`element_stress`] makes it.
+#[derive(Clone, Copy, Debug)]
+pub struct ElementStress {
+    /// The total first Piola-Kirchhoff stress P, Pa.
+    pub first_piola: DMat3,
+    /// The largest stretch of the element's fibres (0 without fibres).
+    pub max_fibre_stretch: f64,
+    /// The isochoric invariant I1bar = J^(-2/3) tr(F^T F) of the tissue's
+    /// law.
+    pub i1bar: f64,
+}
+
 /// The total first Piola-Kirchhoff stress of element `e` at F, Fdot, with
-/// its internal variables `prev` (the element's slices, see [`Internal::of`])
-/// and the largest fibre stretch; writes the new internal variables to
-/// `next` (None: a trial, nothing is stored). Shared with the output pass.
+/// its internal variables `prev` (the element's slices, see [`Internal::of`]),
+/// the largest fibre stretch and I1bar; writes the new internal variables
+/// to `next` (None: a trial, nothing is stored). Shared with the output
+/// pass.
 ///
 /// Each fibre's contractile rate advances from its previous value toward
 /// the fibre stretch rate lambda_dot (from v(n - 1/2)) over h
@@ -166,12 +179,12 @@ pub fn element_stress(
     activation: &[f64],
     prev: Internal,
     next: Option<InternalMut>,
-) -> (DMat3, f64) {
+) -> ElementStress {
     let t = &model.tissue;
     let (f_inv_t, j) = inverse_transpose_and_det(f);
     let ln_j = j.ln();
-    let mut p = yeoh::first_piola_from(&t.yeoh, f, f_inv_t, ln_j)
-        + volumetric::first_piola(&t.volumetric, f_inv_t, ln_j);
+    let (p_iso, i1bar) = yeoh::first_piola_and_i1bar(&t.yeoh, f, f_inv_t, ln_j);
+    let mut p = p_iso + volumetric::first_piola(&t.volumetric, f_inv_t, ln_j);
     let mut max_stretch: f64 = 0.0;
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
@@ -203,7 +216,11 @@ pub fn element_stress(
         };
         p += prony::viscous_stress(&t.prony, &t.yeoh, f, prev.h, prev.prony, out);
     }
-    (p, max_stretch)
+    ElementStress {
+        first_piola: p,
+        max_fibre_stretch: max_stretch,
+        i1bar,
+    }
 }
 
 /// Writes the element-local nodal forces of element `e` to `out`, or
@@ -247,9 +264,10 @@ pub fn element_force(
     if !(j > 0.0) || !j.is_finite() {
         return Err(j);
     }
-    let (p, _) = element_stress(model, e, f, f_dot, activation, prev, next);
+    let stress = element_stress(model, e, f, f_dot, activation, prev, next);
+    let p = stress.first_piola;
     if let Some(peaks) = peaks {
-        peaks.observe_element(e, f, j, p);
+        peaks.observe_element(e, &f, j, &p, stress.i1bar);
     }
     let v0 = model.volumes[e];
     let k = hourglass::tensor(&model.hourglass_stiffness[e]);

@@ -108,7 +108,8 @@ pub fn element_output(
     } else {
         Internal { prony: &[], ..prev }
     };
-    let (p, max_stretch) = element_stress(model, e, f, f_dot, activation, prev, None);
+    let stress = element_stress(model, e, f, f_dot, activation, prev, None);
+    let (p, max_stretch) = (stress.first_piola, stress.max_fibre_stretch);
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
     let t = &model.tissue;

@@ -16,8 +16,14 @@
 //! Fixed components keep u = 0, v = 0; prescribed components take their
 //! motion's displacement at t(n+1), v = (u(n+1) - u(n)) / dt. The damping work alpha m |v(n)|^2 D, with v(n)
 //! the mean of the half-step velocities, is added to the node's tally.
+//!
+//! The pass also finds the largest |u(n+1)| (and its node) as it writes
+//! the new displacements ([`LargestDisplacement`]), the run's peak without
+//! a pass of its own. The WGSL pass does not: the GPU's peak is taken from
+//! the displacements read back between blocks of steps.
 
 use crate::geometry::RigidPose;
+use crate::model::state::LargestDisplacement;
 use crate::model::Model;
 use crate::terms::anchors::anchor_force;
 use rayon::prelude::*;
@@ -144,7 +150,7 @@ pub fn node_update(
     u: &mut [[f64; 3]],
     v: &mut [[f64; 3]],
     damping_work: &mut [f64],
-) -> Result<(), DivergedNode> {
+) -> Result<LargestDisplacement, DivergedNode> {
     let mut stick = vec![[f64::NAN; 3]; u.len() * model.obstacles.len().max(1)];
     node_update_with_friction(
         model,
@@ -255,9 +261,10 @@ pub fn update_node(
 }
 
 /// The pass over the nodes `lo .. lo + u.len()` (`v`, `damping_work` the
-/// same range, `stick` its anchors): the lowest node whose state stopped
-/// being finite, the others still updated. The work item of the stepping
-/// team ([`super::team`]).
+/// same range, `stick` its anchors): their largest new displacement, or
+/// the lowest node whose state stopped being finite (the others still
+/// updated). The work item of the stepping team ([`super::team`]) and of
+/// [`node_update_with_friction`].
 #[allow(clippy::too_many_arguments)]
 pub fn node_update_range(
     model: &Model,
@@ -269,9 +276,10 @@ pub fn node_update_range(
     v: &mut [[f64; 3]],
     damping_work: &mut [f64],
     stick: &mut [[f64; 3]],
-) -> Option<DivergedNode> {
+) -> Result<LargestDisplacement, DivergedNode> {
     let per = model.obstacles.len().max(1);
     let mut bad = None;
+    let mut largest = LargestDisplacement::default();
     for (i, (((un, vn), wn), an)) in u
         .iter_mut()
         .zip(v.iter_mut())
@@ -283,13 +291,35 @@ pub fn node_update_range(
         if !update_node(model, k, forces, contact_stiffness, n, un, vn, wn, an) && bad.is_none() {
             bad = Some(DivergedNode { node: n });
         }
+        largest.consider(n, un);
     }
-    bad
+    match bad {
+        Some(b) => Err(b),
+        None => Ok(largest),
+    }
 }
+
+/// Two items' outcomes as one: the lower diverged node, else the larger
+/// displacement (the same whatever the order).
+pub fn merge_node_outcomes(
+    a: Result<LargestDisplacement, DivergedNode>,
+    b: Result<LargestDisplacement, DivergedNode>,
+) -> Result<LargestDisplacement, DivergedNode> {
+    match (a, b) {
+        (Err(x), Err(y)) => Err(if y.node < x.node { y } else { x }),
+        (Err(x), Ok(_)) | (Ok(_), Err(x)) => Err(x),
+        (Ok(x), Ok(y)) => Ok(x.merge(y)),
+    }
+}
+
+/// Nodes per work item of the parallel pass.
+const NODE_CHUNK: usize = 512;
 
 /// Runs the pass over all nodes in parallel; `stick` holds the stick
 /// anchors, max(1, obstacles) per node (NaN: not in contact), and is
-/// updated by each node's own update.
+/// updated by each node's own update. Returns the largest new
+/// displacement, or the lowest-numbered diverged node (deterministic
+/// whatever the threads).
 #[allow(clippy::too_many_arguments)]
 pub fn node_update_with_friction(
     model: &Model,
@@ -300,7 +330,7 @@ pub fn node_update_with_friction(
     v: &mut [[f64; 3]],
     damping_work: &mut [f64],
     stick: &mut [[f64; 3]],
-) -> Result<(), DivergedNode> {
+) -> Result<LargestDisplacement, DivergedNode> {
     let k = NodeFactors::new(model, step);
     let per = model.obstacles.len().max(1);
     assert_eq!(
@@ -311,34 +341,39 @@ pub fn node_update_with_friction(
     type Item<'a> = (
         usize,
         (
-            ((&'a mut [f64; 3], &'a mut [f64; 3]), &'a mut f64),
+            ((&'a mut [[f64; 3]], &'a mut [[f64; 3]]), &'a mut [f64]),
             &'a mut [[f64; 3]],
         ),
     );
-    let pass = |(n, (((un, vn), wn), an)): Item| {
-        (!update_node(model, &k, forces, contact_stiffness, n, un, vn, wn, an))
-            .then_some(DivergedNode { node: n })
+    let pass = |(i, (((un, vn), wn), an)): Item| {
+        node_update_range(
+            model,
+            &k,
+            forces,
+            contact_stiffness,
+            i * NODE_CHUNK,
+            un,
+            vn,
+            wn,
+            an,
+        )
     };
-    let bad = if crate::backend::cpu::parallel(u.len()) {
-        u.par_iter_mut()
-            .with_min_len(512)
-            .zip(v.par_iter_mut())
-            .zip(damping_work.par_iter_mut())
-            .zip(stick.par_chunks_mut(per))
+    let none = Ok(LargestDisplacement::default());
+    if crate::backend::cpu::parallel(u.len()) {
+        u.par_chunks_mut(NODE_CHUNK)
+            .zip(v.par_chunks_mut(NODE_CHUNK))
+            .zip(damping_work.par_chunks_mut(NODE_CHUNK))
+            .zip(stick.par_chunks_mut(NODE_CHUNK * per))
             .enumerate()
-            .filter_map(pass)
-            .min_by_key(|b| b.node)
+            .map(pass)
+            .reduce(|| none, merge_node_outcomes)
     } else {
-        u.iter_mut()
-            .zip(v.iter_mut())
-            .zip(damping_work.iter_mut())
-            .zip(stick.chunks_mut(per))
+        u.chunks_mut(NODE_CHUNK)
+            .zip(v.chunks_mut(NODE_CHUNK))
+            .zip(damping_work.chunks_mut(NODE_CHUNK))
+            .zip(stick.chunks_mut(NODE_CHUNK * per))
             .enumerate()
-            .filter_map(pass)
-            .min_by_key(|b| b.node)
-    };
-    match bad {
-        Some(b) => Err(b),
-        None => Ok(()),
+            .map(pass)
+            .fold(none, merge_node_outcomes)
     }
 }

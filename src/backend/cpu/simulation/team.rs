@@ -4,7 +4,8 @@
 //!
 //! 1. element pass: work items of [`ELEMENTS_PER_ITEM`] elements;
 //!    barrier (forces and new internal variables complete);
-//! 2. node pass: work items of [`NODES_PER_ITEM`] nodes; barrier (u, v
+//! 2. node pass: work items of [`NODES_PER_ITEM`] nodes, each thread's
+//!    largest new displacement merged under a lock; barrier (u, v
 //!    complete);
 //! 3. on a check step, the stable time step: work items of elements, each
 //!    thread's minimum merged under a lock; barrier.
@@ -25,7 +26,7 @@ use crate::backend::cpu::passes::element_forces::{
 use crate::backend::cpu::passes::node_update::{node_update_range, DivergedNode, NodeFactors};
 use crate::backend::cpu::passes::stable_time_step::{element_critical_step, smaller};
 use crate::backend::cpu::team::{PoisonOnPanic, SharedSlice, SpinBarrier, WorkItems};
-use crate::model::state::MusclePeaks;
+use crate::model::state::{LargestDisplacement, MusclePeaks};
 use crate::model::{DisplacementPeak, Model, SolverError};
 
 /// Elements per work item of the element pass and the stable step: about
@@ -172,6 +173,9 @@ struct Team<'a> {
     diverged_at: Failure<DivergedNode>,
     /// The smallest critical step of a check step and its element index.
     critical: Mutex<(f64, usize)>,
+    /// The largest new displacement of the node pass, merged over the
+    /// threads (read and reset by the leader after the pass's barrier).
+    largest: Mutex<LargestDisplacement>,
 }
 
 impl<'a> Team<'a> {
@@ -220,6 +224,7 @@ impl<'a> Team<'a> {
             inverted_at: Failure::new(),
             diverged_at: Failure::new(),
             critical: Mutex::new((f64::INFINITY, usize::MAX)),
+            largest: Mutex::new(LargestDisplacement::default()),
         };
         (team, activation)
     }
@@ -271,10 +276,11 @@ impl<'a> Team<'a> {
             c.step += 1;
             c.dt_previous = dt;
             if leader {
-                // SAFETY: u is written again only in the next node pass,
-                // after the next element pass's barrier; the others read
-                // it meanwhile, as this does.
-                c.peak.observe(unsafe { self.u.get() }, c.time);
+                // Merged into again only in the next node pass, after the
+                // next element pass's barrier.
+                let mut largest = self.largest.lock().unwrap_or_else(|p| p.into_inner());
+                c.peak.observe_largest(*largest, c.time);
+                *largest = LargestDisplacement::default();
             }
             // 3. The stable time step, on check steps.
             if check_due(model, &mut c.steps_since_check) {
@@ -335,13 +341,15 @@ impl<'a> Team<'a> {
 
     /// The node pass: claims items of [`NODES_PER_ITEM`] nodes until none
     /// are left; each item's new u, v, damping work and stick anchors from
-    /// the forces. A diverged node is recorded. The caller then waits at
-    /// the barrier.
+    /// the forces. A diverged node is recorded; the largest new
+    /// displacement of this thread's items is merged into `largest`. The
+    /// caller then waits at the barrier.
     fn node_pass(&self, k: &NodeFactors) {
         let (model, n_nodes, per) = (self.model, self.model.n_nodes, self.per);
         // SAFETY: the forces were completed before the barrier and are
         // written again only after the next one.
         let forces_all = unsafe { self.forces.get() };
+        let mut mine = LargestDisplacement::default();
         while let Some(i) = self.node_work.claim(self.node_items) {
             let lo = i * NODES_PER_ITEM;
             let hi = (lo + NODES_PER_ITEM).min(n_nodes);
@@ -355,12 +363,13 @@ impl<'a> Team<'a> {
                     self.stick.range_mut(lo * per, hi * per),
                 )
             };
-            if let Some(bad) =
-                node_update_range(model, k, forces_all, self.contact_k, lo, un, vn, wn, an)
-            {
-                self.diverged_at.record(bad, |b| b.node);
+            match node_update_range(model, k, forces_all, self.contact_k, lo, un, vn, wn, an) {
+                Ok(largest) => mine = mine.merge(largest),
+                Err(bad) => self.diverged_at.record(bad, |b| b.node),
             }
         }
+        let mut all = self.largest.lock().unwrap_or_else(|p| p.into_inner());
+        *all = all.merge(mine);
     }
 
     /// The stable time step: claims items of elements until none are left,
