@@ -1,16 +1,7 @@
 //! `glossa track`: tracking recordings made by glossa itself (an
-//! undeclared jaw found and added, the replay scenario's round trip), and
-//! bad input refused clearly.
-//!
-//! Not here: the check that a recording without jaw motion adds
-//! nothing. On the full tongue's recording tracked on the coarse tongue it
-//! does not hold yet: `activation_dynamics` is kept (held-out error 1.12 to
-//! 0.96 mm, measured 2026-12-17 with the folds' sensitivities fixed), because the inverse stays above the noise even when the model
-//! is right, and the held-out error rewards any smoothing of the
-//! activations (docs/tracking/method.md). Nor the inverse's own error
-//! within 1.5 times the noise when the model is right: it held (0.72 mm)
-//! with the jaw's poses from the earlier, unconverged fit, and does not
-//! (1.20 mm) with the exact one; why is not yet found.
+//! undeclared jaw found and added, the replay scenario's round trip; the
+//! same recording without jaw motion adding nothing), and bad input
+//! refused clearly.
 
 use glossa::mesh::tongue::Resolution;
 use glossa::track::file::Tracking;
@@ -101,6 +92,14 @@ fn an_undeclared_jaw_is_found_added_and_replayed() {
         fin.rmse_mm < 0.5 * outcome.declared.errors.rmse_mm,
         "{story}"
     );
+    // ... and the final error is within 1.5 times the noise's own, the
+    // RMS of a 3-D distance of three independent 0.3 mm coordinates.
+    let noise_mm = 0.3 * 3f64.sqrt();
+    assert!(
+        fin.rmse_mm <= 1.5 * noise_mm,
+        "final {:.3} mm against 1.5 x {noise_mm:.3} mm of noise\n{story}",
+        fin.rmse_mm
+    );
 
     // The report, and the replay scenario run by the scenario reader.
     let out = dir.path().join("out");
@@ -158,6 +157,33 @@ fn an_undeclared_jaw_is_found_added_and_replayed() {
     assert!(
         worst < 1e-9,
         "glossa simulate replay.toml departs from the report's replay by {worst} m"
+    );
+}
+
+/// The control: the same recording made without jaw motion,
+/// tracked the same way. No candidate is kept: the jaw the sensors show is
+/// still, the hyoid's freedom does not predict the held-out sensors, and
+/// `activation_dynamics`, which smooths the inverse's activations, predicts
+/// them better (by 14 %) without fitting them better (5 %), which is what
+/// a restriction of the controls does; the selection asks for both.
+#[test]
+fn a_recording_without_jaw_motion_adds_nothing() {
+    let rec = synthetic::record(&synthetic::Spec::standard(Resolution::Full, 0.0)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let tracking = write_case(dir.path(), &rec.csv, INVERSE);
+    let prepared = prepare::prepare(&tracking).unwrap();
+    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let story = outcome.story.join("\n");
+    assert!(outcome.held_out, "{story}");
+    assert_eq!(
+        outcome.tried.iter().filter(|t| t.round == 1).count(),
+        3,
+        "every candidate is tried: {story}"
+    );
+    assert!(
+        outcome.selected.is_empty(),
+        "kept {:?}\n{story}",
+        outcome.selected
     );
 }
 

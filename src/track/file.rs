@@ -44,6 +44,7 @@
 //! candidates = ["jaw", "hyoid", "activation_dynamics"]
 //! held_out = true              # judge by leave-one-target-out folds (false: in-sample)
 //! held_out_margin = 0.1        # a candidate must lower the held-out error by this share
+//! in_sample_margin = 0.1       # ... and the in-sample error by this share
 //!
 //! [jaw]                        # the `jaw` effect: the mandible follows the jaw sensors
 //! hinge_mm = [-85.0, 0.0, 25.0]  # its rotation centre, in the recording's frame
@@ -160,6 +161,11 @@ crate::params::parameters! {
         /// The share of the held-out error a candidate must remove to be kept.
         held_out_margin: f64 = 0.1, unit "-", range Range::closed(0.0, 1.0),
             source "glossa's choice: a tenth, above the folds' scatter";
+        /// The share of the in-sample error a candidate must remove too
+        /// (0: it need only lower it): an effect the data hold fits them
+        /// better as well as predicting them better.
+        in_sample_margin: f64 = 0.1, unit "-", range Range::closed(0.0, 1.0),
+            source "glossa's choice: a tenth, as held_out_margin";
     }
 }
 

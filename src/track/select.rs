@@ -2,11 +2,20 @@
 //!
 //! The declared model is tracked first. Then, round by round, each
 //! remaining candidate is added to the current model and tracked; the
-//! candidate with the lowest held-out error is kept when it lowers the
-//! current model's held-out error by at least `held_out_margin` (a tenth by
-//! default), or when with it the tracking reaches the recording's end where
-//! the current model's stops; the rounds stop when none is kept or none is
-//! left. A trial whose fold stopped has no held-out error: it ranks after
+//! candidate with the lowest held-out error among those that lower the
+//! current model's held-out error by at least `held_out_margin` and its
+//! in-sample error by at least `in_sample_margin` (a tenth each by default)
+//! is kept, or, where the current model's tracking stops, the best with
+//! which it reaches the recording's end; the rounds stop when none is kept
+//! or none is left.
+//!
+//! Both errors, because the held-out one alone rewards any smoothing of
+//! the inverse: `activation_dynamics` only restricts the activation paths
+//! the inverse can choose (every path it makes, the model without it can
+//! make too), so it cannot fit the data better than the current model at
+//! its best; it lowered the held-out error of a recording made without it
+//! by 14 % (tracked across meshes), and its in-sample error by 5 %. An
+//! effect the data hold (a jaw that moved) lowers both, by far. A trial whose fold stopped has no held-out error: it ranks after
 //! those that have one, and its in-sample error is never compared with
 //! another's held-out one.
 //!
@@ -169,6 +178,7 @@ pub fn select(
     let held_out = declared.held_out.is_some();
     let mut story = declared_story(tracking, prepared, &declared);
     let margin = tracking.effects.held_out_margin;
+    let fit_margin = tracking.effects.in_sample_margin;
     let mut current = declared.clone();
     let mut remaining: Vec<Effect> = tracking.candidates.clone();
     let mut tried = Vec::new();
@@ -185,21 +195,47 @@ pub fn select(
             progress,
             &mut story,
         )?;
-        let best = trials
-            .iter()
-            .enumerate()
-            .min_by(|a, b| {
-                let (ra, rb) = (a.1 .1.ranking(held_out), b.1 .1.ranking(held_out));
-                ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1))
-            })
-            .map(|(i, _)| i)
-            .expect("a candidate was tried");
         let threshold = (1.0 - margin) * current.criterion_mm(held_out);
+        let fit_threshold = (1.0 - fit_margin) * current.errors.rmse_mm;
+        let mut order: Vec<usize> = (0..trials.len()).collect();
+        order.sort_by(|&a, &b| {
+            let (ra, rb) = (trials[a].1.ranking(held_out), trials[b].1.ranking(held_out));
+            ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1))
+        });
         // A candidate with which the tracking reaches the recording's end
         // where the current model's stops is kept whatever its errors.
         let reaches_where_current_stops =
-            current.tracked.stopped.is_some() && trials[best].1.tracked.stopped.is_none();
-        let keep = trials[best].1.criterion_mm(held_out) < threshold || reaches_where_current_stops;
+            current.tracked.stopped.is_some() && trials[order[0]].1.tracked.stopped.is_none();
+        // Otherwise the best that lowers both errors by their margins: one
+        // that predicts better without fitting better only smooths the
+        // inverse, as a restriction of the controls does.
+        let kept_index = if reaches_where_current_stops {
+            Some(order[0])
+        } else {
+            order.iter().copied().find(|&i| {
+                let t = &trials[i].1;
+                t.criterion_mm(held_out) < threshold && t.errors.rmse_mm < fit_threshold
+            })
+        };
+        let keep = kept_index.is_some();
+        for &i in &order {
+            let (c, t) = &trials[i];
+            if Some(i) == kept_index {
+                break;
+            }
+            if held_out && t.criterion_mm(true) < threshold && t.errors.rmse_mm >= fit_threshold {
+                story.push(format!(
+                    "Not kept {}: its held-out error {:.2} mm is below {:.2} mm, but its in-sample error {:.2} mm is not {:.0} % under the current {:.2} mm: it predicts better without fitting better, as a smoother inverse would.",
+                    c.name(),
+                    t.criterion_mm(true),
+                    threshold,
+                    t.errors.rmse_mm,
+                    100.0 * fit_margin,
+                    current.errors.rmse_mm
+                ));
+            }
+        }
+        let best = kept_index.unwrap_or(order[0]);
         let which = if held_out { "held-out" } else { "in-sample" };
         for (i, (c, t)) in trials.into_iter().enumerate() {
             let kept = keep && i == best;
@@ -219,12 +255,20 @@ pub fn select(
                     )
                 } else {
                     format!(
-                        "Kept {}: its {which} error {:.2} mm is below {:.2} mm ({:.0} % under the current {:.2} mm).",
+                        "Kept {}: its {which} error {:.2} mm is below {:.2} mm ({:.0} % under the current {:.2} mm){}.",
                         c.name(),
                         t.criterion_mm(held_out),
                         threshold,
                         100.0 * margin,
-                        current.criterion_mm(held_out)
+                        current.criterion_mm(held_out),
+                        if held_out {
+                            format!(
+                                ", and its in-sample error {:.2} mm below {:.2} mm",
+                                t.errors.rmse_mm, fit_threshold
+                            )
+                        } else {
+                            String::new()
+                        }
                     )
                 });
                 // The kept candidate joins the model for the next round.
@@ -241,7 +285,12 @@ pub fn select(
         }
         if !keep {
             story.push(none_kept(
-                &current, &tried, round, held_out, margin, threshold,
+                &current,
+                &tried,
+                round,
+                held_out,
+                (margin, threshold),
+                (fit_margin, fit_threshold),
             ));
             break;
         }
@@ -347,16 +396,24 @@ fn round_trials(
 /// The story's line when round `round` keeps no candidate: the errors
 /// cannot be compared (`threshold` infinite: the current model has no
 /// held-out error, or no model reaches the recording's end), or none
-/// lowers the error compared (held-out or in-sample) by `margin`.
+/// lowers the error compared (held-out or in-sample) by its margin
+/// (`criterion`: the margin and the threshold) and the in-sample error by
+/// its own (`fit`).
 fn none_kept(
     current: &Trial,
     tried: &[Tried],
     round: usize,
     held_out: bool,
-    margin: f64,
-    threshold: f64,
+    criterion: (f64, f64),
+    fit: (f64, f64),
 ) -> String {
+    let (margin, threshold) = criterion;
     let which = if held_out { "held-out" } else { "in-sample" };
+    let best = tried
+        .iter()
+        .filter(|t| t.round == round)
+        .map(|t| t.trial.criterion_mm(held_out))
+        .fold(f64::INFINITY, f64::min);
     if !threshold.is_finite() && current.tracked.stopped.is_none() {
         format!(
             "The current model ({}) has no {which} error (a fold stopped): the candidates cannot be compared with it, and none is kept.",
@@ -367,16 +424,20 @@ fn none_kept(
             "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
             current.label()
         )
+    } else if best < threshold {
+        format!(
+            "No candidate lowers both the {which} error by {:.0} % ({:.2} mm needed) and the in-sample error by {:.0} % ({:.2} mm needed): none is kept.",
+            100.0 * margin,
+            threshold,
+            100.0 * fit.0,
+            fit.1
+        )
     } else {
         format!(
             "No candidate lowers the {which} error by {:.0} % ({:.2} mm needed, the best reached {:.2} mm): none is kept.",
             100.0 * margin,
             threshold,
-            tried
-                .iter()
-                .filter(|t| t.round == round)
-                .map(|t| t.trial.criterion_mm(held_out))
-                .fold(f64::INFINITY, f64::min)
+            best
         )
     }
 }
