@@ -74,3 +74,15 @@ pub fn writable_dir(dir: &std::path::Path, flag: &str) -> anyhow::Result<()> {
     })?;
     Ok(())
 }
+
+/// A progress bar of `length` steps drawn with indicatif's `template`
+/// (hidden with `--quiet`).
+pub fn progress_bar(quiet: bool, length: u64, template: &str) -> indicatif::ProgressBar {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(length)
+    };
+    bar.set_style(indicatif::ProgressStyle::with_template(template).expect("a valid template"));
+    bar
+}

@@ -5,7 +5,6 @@ use glossa::backend::gpu::GpuOptions;
 use glossa::output;
 use glossa::run::{self, Backend, BackendChoice, Progress};
 use glossa::scenario::Scenario;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -95,7 +94,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         describe(&backend),
         scenario.output.dir.display()
     );
-    let bar = progress_bar(args.quiet);
+    // The simulated time, in millionths of the run.
+    let bar = super::progress_bar(
+        args.quiet,
+        1_000_000,
+        "{bar:40} {percent:>3}% t = {msg} [{elapsed_precise} < {eta_precise}]",
+    );
     let mut on_progress = |p: Progress| {
         bar.set_position((1e6 * p.time_s / p.duration_s) as u64);
         bar.set_message(format!(
@@ -209,23 +213,6 @@ fn apply_run_flags(args: &Args, scenario: &mut Scenario) -> anyhow::Result<()> {
             .context("setting the thread count")?;
     }
     Ok(())
-}
-
-/// The bar of the simulated time, in millionths of the run (hidden with
-/// `--quiet`).
-fn progress_bar(quiet: bool) -> ProgressBar {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(1_000_000)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {percent:>3}% t = {msg} [{elapsed_precise} < {eta_precise}]",
-        )
-        .expect("a valid template"),
-    );
-    bar
 }
 
 /// Prints what the run did: its steps and time step, the largest

@@ -5,7 +5,6 @@
 //! [`glossa::track`]).
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -67,16 +66,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         select::label(&tracking.declared),
         select::label(&tracking.candidates),
     );
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(1)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} windows, {msg} [{elapsed_precise} < {eta_precise}]",
-        )
-        .expect("a valid template"),
+    let bar = super::progress_bar(
+        args.quiet,
+        1,
+        "{bar:40} {pos}/{len} windows, {msg} [{elapsed_precise} < {eta_precise}]",
     );
     let progress = |label: &str, done: usize, total: usize| {
         if done == 1 {
