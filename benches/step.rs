@@ -103,6 +103,7 @@ fn bench_steps(c: &mut Criterion) {
             .map(|&mass| contact_stiffness(mass, dt, m.contact.stiffness_factor))
             .collect();
         let step = NodeStep {
+            time: sim.state.time,
             time_next: sim.state.time + dt,
             dt,
             dt_velocity: dt,

@@ -249,3 +249,85 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
 }
+
+/// A piecewise activation cut at its knots, each piece given to the run
+/// as it reaches the piece's start (as the tracking's windows do), drives
+/// the same steps to the bit as the whole curve: the anchors read the
+/// activation at t(n) itself, never at t(n+1) - dt, which can round below
+/// a knot at t(n) and so read the segment before it (the real sentence's
+/// replay departed from its tracking from t = 0.5 s on that way).
+#[test]
+fn a_curve_cut_at_its_knots_pulls_the_same_to_the_bit() {
+    // A knot at 0.5 s, where a binade starts: t(n) + dt rounds to the
+    // coarser spacing above, and t(n+1) - dt can come back below t(n) (as
+    // on the real sentence), into a short, steep segment before the knot.
+    let knots: Vec<[f64; 2]> = vec![
+        [0.0, 0.3],
+        [0.25, 0.35],
+        [0.499, 0.2],
+        [0.5, 0.45],
+        [0.501, 0.3],
+        [0.51, 0.4],
+    ];
+    // The cube held by its base, its top corner pulled by a weak anchor:
+    // it stays near its rest shape, the strand in its working range.
+    let mut mesh = cube();
+    mesh.node_sets.insert("base".into(), vec![0, 1, 2, 3]);
+    // A fixed step for which t(n+1) - dt rounds below t(n) at 0.5 s
+    // (checked below).
+    let dt = 9.425e-5;
+    let config = ModelConfig {
+        fixed_sets: vec![("base".into(), 0b111)],
+        time_step: glossa::model::TimeStepParams {
+            fixed_dt_s: Some(dt),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut whole = Model::new(&mesh, &config).unwrap();
+    whole
+        .set_anchors(&mesh, &[spec("corner", [-0.03, 0.05, 0.04], 0.02)])
+        .unwrap();
+    let rounds_below: Vec<usize> = (0..knots.len())
+        .filter(|&k| (knots[k][0] + dt) - dt < knots[k][0])
+        .collect();
+    assert_eq!(rounds_below, vec![3]);
+    let pieces = whole.clone();
+    // Both sides' channels (the anchor pulls with the left one).
+    for c in &mut whole.channels {
+        c.curves = vec![ActivationCurve::Piecewise {
+            points: knots.clone(),
+        }];
+    }
+    let mut a = Simulation::new(whole).unwrap();
+    let mut b = Simulation::new(pieces).unwrap();
+    let mut steps_across_knots = 0;
+    for w in knots.windows(2) {
+        for c in &mut b.model.channels {
+            c.curves = vec![ActivationCurve::Piecewise { points: w.to_vec() }];
+        }
+        let before = a.state.step;
+        assert_eq!(a.state.time, w[0][0], "the runs stop on the knots");
+        a.advance_to(w[1][0]).unwrap();
+        b.advance_to(w[1][0]).unwrap();
+        steps_across_knots += (a.state.step - before > 0) as usize;
+        assert_eq!(a.state.step, b.state.step);
+        for (p, q) in a.state.u.iter().zip(&b.state.u) {
+            for c in 0..3 {
+                assert_eq!(
+                    p[c].to_bits(),
+                    q[c].to_bits(),
+                    "u departs by {:e} m at t = {} s",
+                    p[c] - q[c],
+                    a.state.time
+                );
+            }
+        }
+        for (p, q) in a.state.v.iter().zip(&b.state.v) {
+            for c in 0..3 {
+                assert_eq!(p[c].to_bits(), q[c].to_bits(), "v at t = {}", a.state.time);
+            }
+        }
+    }
+    assert_eq!(steps_across_knots, knots.len() - 1);
+}

@@ -411,6 +411,7 @@ fn node_update_pass_matches_cpu() {
         gpu.set_state(0, &u, &v).unwrap();
         gpu.set_forces(0, &forces).unwrap();
         let step = NodeStep {
+            time: 0.02,
             time_next: 0.02 + dt,
             dt,
             dt_velocity: dt,
@@ -525,6 +526,7 @@ fn node_update_pass_with_friction_matches_cpu() {
         gpu.set_forces(0, &forces).unwrap();
         gpu.set_stick_anchors(0, &stick).unwrap();
         let step = NodeStep {
+            time: 0.02,
             time_next: 0.02 + dt,
             dt,
             dt_velocity: dt,
@@ -620,6 +622,7 @@ fn anchor_force_in_node_update_matches_cpu() {
         gpu.set_state(0, &u, &v).unwrap();
         gpu.set_forces(0, &forces).unwrap();
         let step = NodeStep {
+            time: t,
             time_next: t + dt,
             dt,
             dt_velocity: dt,

@@ -24,6 +24,7 @@ pub(crate) fn node_step(time: f64, step: u64, dt_previous: f64, dt: f64) -> Node
         0.5 * (dt_previous + dt)
     };
     NodeStep {
+        time,
         time_next: time + dt,
         dt,
         dt_velocity,

@@ -845,7 +845,7 @@ impl GpuSimulation {
     /// The `node_update` pass alone with the given step, numbered `step`.
     pub fn run_node_update(&mut self, s: NodeStep, step: u64) -> Result<(), GpuError> {
         let params = StepParams {
-            time: (s.time_next - s.dt) as f32,
+            time: s.time as f32,
             time_next: s.time_next as f32,
             dt: s.dt as f32,
             dt_velocity: s.dt_velocity as f32,

@@ -25,6 +25,10 @@ use rayon::prelude::*;
 /// Uniform inputs of one node update.
 #[derive(Clone, Copy, Debug)]
 pub struct NodeStep {
+    /// t(n), s: the activation of the anchors' strands. Given, not
+    /// recomputed as t(n+1) - dt, which can round below t(n), into the
+    /// segment of a piecewise activation before a knot at t(n).
+    pub time: f64,
     /// t(n+1), s.
     pub time_next: f64,
     /// dt = t(n+1) - t(n), s.
@@ -216,7 +220,7 @@ pub fn update_node(
     let c = model.node_constraint[n];
     let fi = gather_force(model, forces, n);
     let (mut fe, _) = external_force(model, contact_stiffness, &k.poses, n, *un);
-    let fa = model_anchor_force(model, n, *un, *vn, step.time_next - step.dt);
+    let fa = model_anchor_force(model, n, *un, *vn, step.time);
     fe = [fe[0] + fa[0], fe[1] + fa[1], fe[2] + fa[2]];
     if k.friction {
         let ff = friction_force(model, contact_stiffness, &k.poses, n, *un, an);
