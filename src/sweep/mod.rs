@@ -47,6 +47,13 @@
 //! when its patterns would take more steps than [`crate::run::budget`]
 //! allows.
 
+mod fingerprint;
+mod merge;
+
+pub use fingerprint::Fingerprint;
+use fingerprint::{definition_hash, mesh_hash, read_fingerprint};
+pub use merge::{merge, MergeReport};
+
 use crate::backend::cpu::passes::element_outputs::ElementOutput;
 use crate::backend::gpu::Pattern;
 use crate::element::hex8;
@@ -687,152 +694,6 @@ pub struct RunOptions {
     pub limits: crate::run::budget::Limits,
 }
 
-/// What defines a sweep's rows, kept in each `manifest*.json`: rows
-/// written under another fingerprint are another sweep's, and are neither
-/// resumed nor merged with this one's.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Fingerprint {
-    /// glossa's version: the code that computed the rows.
-    pub code: String,
-    /// A hash of the sweep file's tables but the output folders (`[sweep]
-    /// dir`, `[output] dir`): the model, the solver, the patterns'
-    /// definition and how a level becomes a curve.
-    pub definition: String,
-    /// A hash of the mesh (nodes, hexahedra, node sets, muscles and their
-    /// fibres) and the obstacles the rows were computed on.
-    pub mesh: String,
-    /// The simulated time of each pattern, s.
-    pub duration_s: f64,
-    /// The patterns the file expands to.
-    pub total_patterns: usize,
-}
-
-impl Fingerprint {
-    /// What differs between `self` (of `this`) and `other` (of `that`), in
-    /// words; empty when they are the same sweep.
-    pub fn differences(&self, other: &Fingerprint, this: &str, that: &str) -> Vec<String> {
-        let mut d = Vec::new();
-        if self.code != other.code {
-            d.push(format!(
-                "glossa {} for {this}, {} for {that}",
-                self.code, other.code
-            ));
-        }
-        if self.definition != other.definition {
-            d.push("the sweep files' tables differ".into());
-        }
-        if self.mesh != other.mesh {
-            d.push("the meshes or obstacles differ".into());
-        }
-        if self.duration_s.to_bits() != other.duration_s.to_bits() {
-            d.push(format!(
-                "duration_s {} s for {this}, {} s for {that}",
-                crate::params::short_number(self.duration_s),
-                crate::params::short_number(other.duration_s)
-            ));
-        }
-        if self.total_patterns != other.total_patterns {
-            d.push(format!(
-                "{} patterns for {this}, {} for {that}",
-                self.total_patterns, other.total_patterns
-            ));
-        }
-        d
-    }
-}
-
-/// FNV-1a of 64 bits: the same hash on every machine and build.
-struct Fnv(u64);
-
-impl Fnv {
-    fn new() -> Fnv {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-
-    fn bytes(&mut self, b: &[u8]) {
-        for &x in b {
-            self.0 ^= x as u64;
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-
-    fn u64(&mut self, v: u64) {
-        self.bytes(&v.to_le_bytes());
-    }
-
-    fn f64(&mut self, v: f64) {
-        self.u64(v.to_bits());
-    }
-
-    fn hex(&self) -> String {
-        format!("{:016x}", self.0)
-    }
-}
-
-/// The hash of a sweep file's tables, without its output folders.
-fn definition_hash(text: &str) -> String {
-    let mut table: toml::Table = toml::from_str(text).unwrap_or_default();
-    for section in ["sweep", "output"] {
-        if let Some(toml::Value::Table(t)) = table.get_mut(section) {
-            t.remove("dir");
-        }
-    }
-    // toml's tables are ordered by key: the text is canonical.
-    let canonical = serde_json::to_string(&table).expect("TOML values serialise");
-    let mut h = Fnv::new();
-    h.bytes(canonical.as_bytes());
-    h.hex()
-}
-
-/// The hash of a mesh and its obstacles.
-fn mesh_hash(mesh: &crate::mesh::Mesh, obstacles: &[crate::mesh::Obstacle]) -> String {
-    let mut h = Fnv::new();
-    for p in &mesh.nodes {
-        p.iter().for_each(|&x| h.f64(x));
-    }
-    for e in &mesh.elements {
-        e.iter().for_each(|&n| h.u64(n as u64));
-    }
-    for (name, nodes) in &mesh.node_sets {
-        h.bytes(name.as_bytes());
-        nodes.iter().for_each(|&n| h.u64(n as u64));
-    }
-    for m in &mesh.muscles {
-        h.bytes(m.name.to_string().as_bytes());
-        m.elements.iter().for_each(|&e| h.u64(e as u64));
-        m.fibres.iter().flatten().for_each(|&x| h.f64(x));
-    }
-    for o in obstacles {
-        h.bytes(o.name.as_bytes());
-        o.vertices.iter().flatten().for_each(|&x| h.f64(x));
-        o.triangles.iter().flatten().for_each(|&v| h.u64(v as u64));
-        h.f64(o.thickness);
-    }
-    h.hex()
-}
-
-/// The fingerprint kept in the manifest at `path`: None where there is no
-/// manifest, or it has none (written before manifests kept one).
-fn read_fingerprint(path: &Path) -> Result<Option<Fingerprint>, SweepError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io(path)(e)),
-    };
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-        SweepError::Invalid(format!("{}: not a sweep manifest: {e}", path.display()))
-    })?;
-    match v.get("fingerprint") {
-        None => Ok(None),
-        Some(f) => serde_json::from_value(f.clone()).map(Some).map_err(|e| {
-            SweepError::Invalid(format!(
-                "{}: its fingerprint cannot be read: {e}",
-                path.display()
-            ))
-        }),
-    }
-}
-
 /// What a sweep did.
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepReport {
@@ -1341,102 +1202,6 @@ impl Sweep {
         let mesh = &self.scenario.mesh;
         crate::output::write_frame_of(&path, mesh, &mesh.nodes, u, outputs).map_err(io(&path))
     }
-}
-
-/// What [`merge`] found.
-#[derive(Clone, Debug, Serialize)]
-pub struct MergeReport {
-    pub parts: usize,
-    pub rows: usize,
-    pub total_patterns: Option<usize>,
-    pub missing: Vec<usize>,
-    pub rows_jsonl: PathBuf,
-    pub rows_csv: PathBuf,
-}
-
-/// Joins the parts of `dir` (deduplicated by pattern, sorted) into
-/// `out/rows.jsonl` and `out/rows.csv`, and lists the patterns missing
-/// against the sweep's total.
-///
-/// The parts are the shards' `rows.part-K-of-N.jsonl` and an unsharded
-/// run's `rows.jsonl` (the one beside a `manifest.json`), each with its
-/// manifest; a `rows.jsonl` without one is an earlier merge, and is not
-/// read. Parts of different sweeps (their [`Fingerprint`]s differ), or
-/// without a fingerprint, are refused by name.
-pub fn merge(dir: &Path, out: &Path) -> Result<MergeReport, SweepError> {
-    let mut rows: BTreeMap<usize, Row> = BTreeMap::new();
-    let mut parts = 0;
-    let mut first: Option<(PathBuf, Fingerprint)> = None;
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(io(dir))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    entries.sort();
-    for p in &entries {
-        let name = p
-            .file_name()
-            .unwrap_or_default()
-            .to_string_lossy()
-            .into_owned();
-        let Some(suffix) = name
-            .strip_prefix("rows")
-            .and_then(|n| n.strip_suffix(".jsonl"))
-        else {
-            continue;
-        };
-        if !(suffix.is_empty() || suffix.starts_with(".part-")) {
-            continue;
-        }
-        let manifest = dir.join(format!("manifest{suffix}.json"));
-        if suffix.is_empty() && !manifest.exists() {
-            continue;
-        }
-        let fingerprint = read_fingerprint(&manifest)?.ok_or_else(|| {
-            SweepError::Invalid(format!(
-                "{}: no fingerprint in {} tells which sweep it is a part of; merge only parts of one sweep",
-                p.display(),
-                manifest.display()
-            ))
-        })?;
-        if let Some((first_part, f)) = &first {
-            let differences = f.differences(
-                &fingerprint,
-                &first_part.display().to_string(),
-                &p.display().to_string(),
-            );
-            if !differences.is_empty() {
-                return Err(SweepError::Invalid(format!(
-                    "{} and {} are parts of different sweeps ({}): they are not merged",
-                    first_part.display(),
-                    p.display(),
-                    differences.join("; ")
-                )));
-            }
-        } else {
-            first = Some((p.clone(), fingerprint));
-        }
-        parts += 1;
-        for r in read_rows(p)? {
-            rows.entry(r.pattern).or_insert(r);
-        }
-    }
-    let total = first.as_ref().map(|(_, f)| f.total_patterns);
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let list: Vec<Row> = rows.into_values().collect();
-    write_rows(out, "rows", &list)?;
-    let have: BTreeSet<usize> = list.iter().map(|r| r.pattern).collect();
-    let missing = match total {
-        Some(t) => (0..t).filter(|i| !have.contains(i)).collect(),
-        None => vec![],
-    };
-    Ok(MergeReport {
-        parts,
-        rows: list.len(),
-        total_patterns: total,
-        missing,
-        rows_jsonl: out.join("rows.jsonl"),
-        rows_csv: out.join("rows.csv"),
-    })
 }
 
 /// The parameter sets of a sweep file's own tables, by section, for the
