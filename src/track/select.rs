@@ -424,6 +424,23 @@ fn none_kept(
             "Neither the current model ({}) nor any candidate reaches the recording's end: their errors cannot be compared, and none is kept.",
             current.label()
         )
+    } else if !best.is_finite() {
+        let stops: Vec<String> = tried
+            .iter()
+            .filter(|t| t.round == round)
+            .map(|t| match &t.trial.tracked.stopped {
+                Some(why) => format!("+ {} {why}", t.candidate.name()),
+                None => format!(
+                    "+ {}: a fold stopped, no held-out error",
+                    t.candidate.name()
+                ),
+            })
+            .collect();
+        format!(
+            "No candidate's {which} error can be compared with the current model's ({}), which reaches the recording's end: {}. None is kept.",
+            current.label(),
+            stops.join("; ")
+        )
     } else if best < threshold {
         format!(
             "No candidate lowers both the {which} error by {:.0} % ({:.2} mm needed) and the in-sample error by {:.0} % ({:.2} mm needed): none is kept.",
