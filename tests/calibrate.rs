@@ -222,7 +222,9 @@ fn run(path: &Path) -> Report {
         "declared",
         "residual",
         "candidates",
+        "rounds",
         "selected",
+        "selected_effects",
         "final",
         "improvement",
         "held_out",
@@ -686,6 +688,103 @@ fn finds_undeclared_compressibility() {
     );
 }
 
+/// Two effects missing at once, relaxation and an undeclared C30: tension
+/// to 1.8 and compression to 0.55, each ramped in 5 s and in 45 s and
+/// held, from the independent closed form (g = 0.8, tau = 8 s, C30 = 60
+/// Pa) with 15 Pa of noise, the declared two-term elastic Yeoh law started
+/// off the truth. The forward selection keeps viscoelastic first (dBIC
+/// -569 against the declared model), then yeoh_c30 on the new residual
+/// (dBIC -538 against the viscoelastic model, where added to the declared
+/// one it lowered the BIC by 8 only: the relaxation's misfit hid it), and
+/// stops there: the third round adds nothing.
+#[test]
+fn finds_two_undeclared_effects_one_after_the_other() {
+    let m = Truth {
+        c30: 60.0,
+        g: [0.8, 0.0],
+        tau: [8.0, 1.0],
+        ..BASE
+    };
+    let mut case = Case::new();
+    let sigma = 15.0;
+    let mut files = vec![];
+    for (i, (l_end, ramp)) in [(1.8, 5.0), (0.55, 5.0), (1.8, 45.0), (0.55, 45.0)]
+        .iter()
+        .enumerate()
+    {
+        let (t, l) = ramp_hold(*l_end, *ramp, ramp + 60.0, 40);
+        let s = add_noise(&uniaxial_truth(&m, &t, &l, false), sigma, 91 + i as u64);
+        let f = format!("u{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let path = case.write(&uniaxial_toml(&names, sigma, ""));
+    let r = run(&path);
+    let kept: Vec<&str> = r.selected_effects.iter().map(|k| k.name.as_str()).collect();
+    assert_eq!(kept, ["viscoelastic", "yeoh_c30"]);
+    assert_eq!(r.selected.as_deref(), Some("viscoelastic"));
+    assert_eq!(r.final_fit.name, "viscoelastic + yeoh_c30");
+    // Each step lowers the error from where the last one left it, and the
+    // last round (the remaining two candidates added to both) keeps none.
+    assert_eq!(r.selected_effects[0].rmse_before, r.declared.rmse);
+    assert_eq!(
+        r.selected_effects[1].rmse_before,
+        r.selected_effects[0].rmse_after
+    );
+    assert_eq!(r.selected_effects[1].rmse_after, r.final_fit.rmse);
+    for k in &r.selected_effects {
+        assert!(k.rmse_after < k.rmse_before && k.delta_bic < -10.0, "{k:?}");
+    }
+    assert_eq!(r.rounds.len(), 3);
+    assert_eq!(r.rounds[1].base, "viscoelastic");
+    assert_eq!(r.rounds[2].base, "viscoelastic + yeoh_c30");
+    assert_eq!(r.rounds[2].kept, None);
+    assert!(r.rounds[2]
+        .candidates
+        .iter()
+        .all(|c| c.tried && !c.demanded));
+    // In the first round neither effect alone explains the residual, and
+    // C30 is not even demanded: only on the viscoelastic model's residual.
+    let first = |name: &str| r.candidates.iter().find(|c| c.name == name).unwrap();
+    assert_eq!(first("viscoelastic").explains_residual, Some(false));
+    assert!(!first("yeoh_c30").demanded);
+    assert!(r.rounds[1].candidates[0].name == "yeoh_c30" && r.rounds[1].candidates[0].demanded);
+    assert_found(&r, "viscoelastic", sigma);
+    for (name, truth, tol) in [("g1", 0.8, 0.10), ("tau1", 8.0, 0.15), ("c30", 60.0, 0.15)] {
+        assert!(
+            (param(&r, name) / truth - 1.0).abs() < tol,
+            "{name} {} vs {truth}",
+            param(&r, name)
+        );
+    }
+    let out = path.parent().unwrap().join("out");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json["selected"], "viscoelastic");
+    let steps = json["selected_effects"].as_array().unwrap();
+    assert_eq!(steps.len(), 2);
+    assert_eq!(steps[1]["name"], "yeoh_c30");
+    for key in ["rmse_before", "rmse_after", "delta_bic"] {
+        assert!(
+            steps[1][key].as_f64().is_some(),
+            "selected_effects[1].{key}"
+        );
+    }
+    assert_eq!(json["rounds"].as_array().unwrap().len(), 3);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("### Round 2: added to viscoelastic"), "{md}");
+    assert!(md.contains("### Selected effects"));
+    assert!(r
+        .story
+        .iter()
+        .any(|l| l.starts_with("Kept yeoh_c30 (step 2)")));
+    assert!(r
+        .story
+        .iter()
+        .any(|l| l.starts_with("Selected viscoelastic, then yeoh_c30:")));
+}
+
 /// Data with no missing effect: nothing is added.
 #[test]
 fn adds_nothing_when_nothing_is_missing() {
@@ -703,6 +802,10 @@ fn adds_nothing_when_nothing_is_missing() {
     let r = run(&case.write(&uniaxial_toml(&names, sigma, "")));
     assert!(r.residual.consistent_with_noise);
     assert_eq!(r.selected, None);
+    // One round: nothing kept, so nothing is tried on top of it.
+    assert!(r.selected_effects.is_empty());
+    assert_eq!(r.rounds.len(), 1);
+    assert_eq!(r.rounds[0].kept, None);
     assert!((r.improvement - 1.0).abs() < 1e-12);
     assert_eq!(r.held_out.improvement, Some(1.0));
     let h = r.held_out.declared.as_ref().unwrap().rmse;

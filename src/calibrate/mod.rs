@@ -1,6 +1,7 @@
 //! Calibration: fit the declared model to measured data, analyse the
-//! residual, try the candidate effects the model lacks, keep one only when
-//! the data demand it, and report the error before and after.
+//! residual, try the candidate effects the model lacks, keep them one by
+//! one while the data demand them, and report the error before and after
+//! each.
 //!
 //! - [`experiment`]: the experiment file (TOML) and datasets (CSV), strict.
 //! - [`forward`]: the forward models (homogeneous closed forms of the
@@ -14,9 +15,16 @@
 //! without one by 1% of the RMS of its data (so datasets in different units
 //! weigh alike). Information criteria use the Gaussian likelihood with the
 //! weighted residual sum of squares: BIC = n ln(RSS/n) + k ln n,
-//! AIC = n ln(RSS/n) + 2k. A candidate is kept only when it lowers the BIC by
-//! more than 10 ("very strong" evidence, Kass & Raftery 1995); of those, the
-//! one with the lowest BIC is selected.
+//! AIC = n ln(RSS/n) + 2k.
+//!
+//! Forward selection: round by round, every remaining candidate is added to
+//! the current model (the declared one in the first round, then the declared
+//! one with the effects kept so far) and the whole is refitted from the
+//! current fit. A candidate is demanded when it lowers the current model's
+//! BIC by more than 10 ("very strong" evidence, Kass & Raftery 1995) with a
+//! converged refit and a law stable over the data; of those, the one with
+//! the lowest BIC is kept and becomes part of the model for the next round.
+//! The rounds stop when no remaining candidate is demanded or none is left.
 
 pub mod experiment;
 pub mod fit;
@@ -175,7 +183,8 @@ pub struct Candidate {
     pub nrmse: Option<f64>,
     pub bic: Option<f64>,
     pub aic: Option<f64>,
-    /// BIC of the candidate minus BIC of the declared model.
+    /// BIC of the candidate minus BIC of the model it was added to (the
+    /// declared one in the first round).
     pub delta_bic: Option<f64>,
     pub delta_aic: Option<f64>,
     pub demanded: bool,
@@ -259,8 +268,16 @@ pub struct Report {
     pub datasets: Vec<String>,
     pub declared: FitSummary,
     pub residual: ResidualSummary,
+    /// The first round's candidates, each added to the declared model
+    /// (`rounds[0].candidates`).
     pub candidates: Vec<Candidate>,
+    /// Every round of the forward selection, in order.
+    pub rounds: Vec<Round>,
+    /// The first effect kept (None when none is): the whole selection of a
+    /// single-effect calibration; `selected_effects` lists every one.
     pub selected: Option<String>,
+    /// The effects kept, in the order they were kept.
+    pub selected_effects: Vec<SelectedEffect>,
     #[serde(rename = "final")]
     pub final_fit: FitSummary,
     pub final_residual: ResidualSummary,
@@ -273,6 +290,47 @@ pub struct Report {
     pub validation: Vec<Validation>,
     /// The story, line by line.
     pub story: Vec<String>,
+}
+
+impl Report {
+    /// The effects of the final model joined by " + " ("none" without one).
+    pub fn final_effects(&self) -> String {
+        if self.selected_effects.is_empty() {
+            "none".into()
+        } else {
+            self.selected_effects
+                .iter()
+                .map(|k| k.name.as_str())
+                .collect::<Vec<_>>()
+                .join(" + ")
+        }
+    }
+}
+
+/// One round of the forward selection: the remaining candidates, each
+/// added to the current model and refitted.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Round {
+    /// The model the candidates were added to: "declared", or the effects
+    /// kept so far joined by " + ".
+    pub base: String,
+    pub candidates: Vec<Candidate>,
+    /// The candidate kept in this round (None: none was demanded, and the
+    /// selection stopped).
+    pub kept: Option<String>,
+}
+
+/// One effect kept by the forward selection, with the error of the model
+/// before and after it was added.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SelectedEffect {
+    pub name: String,
+    /// RMSE over all samples of the model it was added to, in the data's unit.
+    pub rmse_before: f64,
+    /// RMSE with it.
+    pub rmse_after: f64,
+    /// BIC with it minus BIC without it (below -[`BIC_THRESHOLD`]).
+    pub delta_bic: f64,
 }
 
 /// A model's prediction of a dataset it was not fitted to.
@@ -647,15 +705,40 @@ fn declared_spec(exp: &Experiment) -> Spec {
     }
 }
 
-/// Variants (added parameters with start values) of a candidate, or why it
-/// cannot be tried.
+/// The name of the model `base` with the effect `effect` added:
+/// "declared" with viscoelastic is "viscoelastic", "viscoelastic" with
+/// friction "viscoelastic + friction".
+fn with_effect(base: &str, effect: &str) -> String {
+    if base == "declared" {
+        effect.to_string()
+    } else {
+        format!("{base} + {effect}")
+    }
+}
+
+/// Variants (added parameters with start values) of a candidate added to
+/// the current model (`spec` fitted as `current`), or why it cannot be
+/// tried: not applicable to these data, or its parameter already free,
+/// declared so or added by an effect kept before.
 fn candidate_variants(
     exp: &Experiment,
+    spec: &Spec,
     name: &str,
-    declared: &FitSummary,
+    current: &FitSummary,
 ) -> Result<Vec<Vec<(String, f64)>>, String> {
-    let has = |p: &str| exp.model.fit.iter().any(|f| f == p);
-    let c10 = declared.params.get("c10").map(|e| e.value).unwrap_or(192.0);
+    let already = |p: &str| -> Result<(), String> {
+        if exp.model.fit.iter().any(|f| f == p) {
+            Err(format!("already declared ({p} is a free parameter)"))
+        } else if spec.free.iter().any(|f| f.name == p) {
+            Err(format!(
+                "already in the model ({p} was added by {})",
+                spec.name
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    let c10 = current.params.get("c10").map(|e| e.value).unwrap_or(192.0);
     let t_span = exp
         .datasets
         .iter()
@@ -664,9 +747,7 @@ fn candidate_variants(
     let solver = uses_solver(exp);
     match name {
         "viscoelastic" => {
-            if has("g1") {
-                return Err("already declared (g1 is a free parameter)".into());
-            }
+            already("g1")?;
             let mut v = vec![];
             let one: &[f64] = if solver { &[0.1] } else { &[0.01, 0.1, 0.5] };
             for f in one {
@@ -688,21 +769,15 @@ fn candidate_variants(
             Ok(v)
         }
         "yeoh_c30" => {
-            if has("c30") {
-                return Err("already declared (c30 is a free parameter)".into());
-            }
+            already("c30")?;
             Ok(vec![vec![("c30".into(), 0.01 * c10)]])
         }
         "mooney_c01" => {
-            if has("c01") {
-                return Err("already declared (c01 is a free parameter)".into());
-            }
+            already("c01")?;
             Ok(vec![vec![("c01".into(), 0.1 * c10)]])
         }
         "compressible" => {
-            if has("bulk_modulus") {
-                return Err("already declared (bulk_modulus is a free parameter)".into());
-            }
+            already("bulk_modulus")?;
             let mu = 2.0 * c10;
             Ok(vec![
                 vec![("bulk_modulus".into(), 3.0 * mu)],
@@ -710,9 +785,7 @@ fn candidate_variants(
             ])
         }
         "friction" => {
-            if has("friction") {
-                return Err("already declared (friction is a free parameter)".into());
-            }
+            already("friction")?;
             if !solver {
                 return Err("not applicable: no compression or indentation dataset (homogeneous tests have no plate contact)".into());
             }
@@ -750,37 +823,19 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
     let residual = analyse_fit(exp, &declared);
     tell_residual(&mut story, &residual);
 
-    let mut candidates = Vec::new();
-    let mut specs: BTreeMap<String, Spec> = BTreeMap::new();
-    for name in &exp.candidates {
-        let (c, s) = try_candidate(exp, &spec, name, &declared);
-        if let Some(s) = s {
-            specs.insert(name.clone(), s);
-        }
-        candidates.push(c);
-    }
-    tell_candidates(&mut story, &candidates);
-    let selected = candidates
-        .iter()
-        .filter(|c| c.demanded)
-        .min_by(|a, b| a.bic.unwrap().total_cmp(&b.bic.unwrap()))
-        .map(|c| c.name.clone());
-    let (final_fit, final_residual) = match &selected {
-        Some(name) => {
-            let c = candidates.iter().find(|c| &c.name == name).unwrap();
-            let f = c.fit.clone().unwrap();
-            let r = analyse_fit(exp, &f);
-            tell_selected(&mut story, name, &declared, &f, &r);
-            (f, r)
-        }
-        None => {
-            tell_none_selected(&mut story, &residual);
-            (declared.clone(), residual.clone())
-        }
+    let selection = forward_selection(exp, &spec, &declared, &mut story);
+    let final_fit = selection.fit.clone();
+    let final_residual = if selection.kept.is_empty() {
+        tell_none_selected(&mut story, &residual);
+        residual.clone()
+    } else {
+        let r = analyse_fit(exp, &final_fit);
+        tell_selected(&mut story, &selection.kept, &declared, &final_fit, &r);
+        r
     };
     let improvement = declared.rmse / final_fit.rmse;
 
-    let final_spec = selected.as_ref().map(|name| &specs[name]);
+    let final_spec = (!selection.kept.is_empty()).then_some(&selection.spec);
     let held = held_out_check(exp, &spec, &declared, final_spec, &final_fit);
     tell_held_out(&mut story, &held);
     let validation = validate(exp, &declared, &final_fit);
@@ -790,8 +845,10 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         datasets: exp.datasets.iter().map(|d| d.name.clone()).collect(),
         declared,
         residual,
-        candidates,
-        selected,
+        candidates: selection.rounds[0].candidates.clone(),
+        selected: selection.kept.first().map(|k| k.name.clone()),
+        selected_effects: selection.kept,
+        rounds: selection.rounds,
         final_fit,
         final_residual,
         improvement,
@@ -799,6 +856,93 @@ pub fn calibrate(exp: &Experiment) -> Result<Report, CalibrateError> {
         validation,
         story,
     })
+}
+
+/// The outcome of the forward selection: its rounds, the effects kept,
+/// and the final model's spec and fit (the declared ones when none is
+/// kept).
+struct Selection {
+    rounds: Vec<Round>,
+    kept: Vec<SelectedEffect>,
+    spec: Spec,
+    fit: FitSummary,
+}
+
+/// Forward selection from the declared model (`spec` fitted as
+/// `declared`): each round adds every remaining candidate to the current
+/// model, keeps the demanded one of lowest BIC and goes on from it, until
+/// none is demanded or none is left. A candidate that cannot be tried on
+/// these data (not applicable, already declared) is reported in the first
+/// round and not again.
+fn forward_selection(
+    exp: &Experiment,
+    spec: &Spec,
+    declared: &FitSummary,
+    story: &mut Vec<String>,
+) -> Selection {
+    let mut current = (spec.clone(), declared.clone());
+    let mut remaining: Vec<String> = exp.candidates.clone();
+    let mut rounds: Vec<Round> = Vec::new();
+    let mut kept: Vec<SelectedEffect> = Vec::new();
+    loop {
+        let mut candidates = Vec::new();
+        let mut specs: BTreeMap<String, Spec> = BTreeMap::new();
+        for name in &remaining {
+            let (c, s) = try_candidate(exp, &current.0, name, &current.1);
+            if let Some(s) = s {
+                specs.insert(name.clone(), s);
+            }
+            candidates.push(c);
+        }
+        tell_candidates(story, rounds.len() + 1, &current.1.name, &candidates);
+        let best = candidates
+            .iter()
+            .filter(|c| c.demanded)
+            .min_by(|a, b| a.bic.unwrap().total_cmp(&b.bic.unwrap()))
+            .map(|c| c.name.clone());
+        let mut round = Round {
+            base: current.1.name.clone(),
+            candidates,
+            kept: best.clone(),
+        };
+        let Some(name) = best else {
+            if !kept.is_empty() {
+                tell_selection_stops(story, &current.1, &round.candidates);
+            }
+            rounds.push(round);
+            break;
+        };
+        let c = round
+            .candidates
+            .iter_mut()
+            .find(|c| c.name == name)
+            .unwrap();
+        let fit = c.fit.take().expect("a demanded candidate has its fit");
+        let step = SelectedEffect {
+            name: name.clone(),
+            rmse_before: current.1.rmse,
+            rmse_after: fit.rmse,
+            delta_bic: fit.bic - current.1.bic,
+        };
+        tell_kept(story, kept.len() + 1, &step, &current.1, &fit);
+        kept.push(step);
+        current = (specs.remove(&name).unwrap(), fit);
+        // The kept one is part of the model now; a candidate that cannot be
+        // tried on these data (its variants refused, a reason of the data or
+        // the declaration) is not tried again, one whose refits failed is.
+        remaining
+            .retain(|n| *n != name && candidate_variants(exp, &current.0, n, &current.1).is_ok());
+        rounds.push(round);
+        if remaining.is_empty() {
+            break;
+        }
+    }
+    Selection {
+        rounds,
+        kept,
+        spec: current.0,
+        fit: current.1,
+    }
 }
 
 /// The fit of the declared model, which must converge.
@@ -900,14 +1044,19 @@ fn unstable_note(s: &Stability) -> String {
     )
 }
 
-/// The candidate `name` refitted from the declared fit with each of its
-/// variants of added parameters, the variant of lowest BIC kept; with the
-/// spec of that refit, if one succeeded.
+/// The candidate `name` added to the current model (`spec` fitted as
+/// `current`) and refitted from the current fit with each of its variants
+/// of added parameters, the variant of lowest BIC kept; with the spec of
+/// that refit, if one succeeded. Candidates compose: each adds its own
+/// parameters to the spec (a Prony series, a bulk modulus that makes the
+/// homogeneous kinds compressible, a friction coefficient that makes the
+/// plates contact obstacles), and the forward models take any of them
+/// together.
 fn try_candidate(
     exp: &Experiment,
     spec: &Spec,
     name: &str,
-    declared: &FitSummary,
+    current: &FitSummary,
 ) -> (Candidate, Option<Spec>) {
     let mut c = Candidate {
         name: name.to_string(),
@@ -924,7 +1073,7 @@ fn try_candidate(
         explains_residual: None,
         fit: None,
     };
-    let variants = match candidate_variants(exp, name, declared) {
+    let variants = match candidate_variants(exp, spec, name, current) {
         Err(why) => {
             c.note = why;
             return (c, None);
@@ -935,10 +1084,10 @@ fn try_candidate(
     let mut errors: Vec<String> = Vec::new();
     for added in variants {
         let mut s = spec.clone();
-        s.name = name.to_string();
-        // Start from the declared fit.
+        s.name = with_effect(&spec.name, name);
+        // Start from the current fit.
         for fp in s.free.iter_mut() {
-            fp.start = declared.params[&fp.name].value;
+            fp.start = current.params[&fp.name].value;
         }
         for (p, v) in added {
             s.fixed.remove(&p);
@@ -948,7 +1097,7 @@ fn try_candidate(
                 // tissue: kappa stays below its incompressible tie.
                 fp.hi = fp
                     .hi
-                    .min(forward::INCOMPRESSIBLE_BULK_RATIO * shear_modulus(declared));
+                    .min(forward::INCOMPRESSIBLE_BULK_RATIO * shear_modulus(current));
             }
             s.free.push(fp);
         }
@@ -974,9 +1123,9 @@ fn try_candidate(
     c.nrmse = Some(f.nrmse);
     c.bic = Some(f.bic);
     c.aic = Some(f.aic);
-    c.delta_bic = Some(f.bic - declared.bic);
-    c.delta_aic = Some(f.aic - declared.aic);
-    c.demanded = f.bic - declared.bic < -BIC_THRESHOLD && f.converged && f.stability.stable;
+    c.delta_bic = Some(f.bic - current.bic);
+    c.delta_aic = Some(f.aic - current.aic);
+    c.demanded = f.bic - current.bic < -BIC_THRESHOLD && f.converged && f.stability.stable;
     c.explains_residual = Some(analyse_fit(exp, &f).consistent_with_noise);
     if name == "viscoelastic" {
         c.note = format!(
@@ -1000,13 +1149,15 @@ fn try_candidate(
     (c, Some(s))
 }
 
-/// The story of the candidates: each one's error and BIC against the
-/// declared model, or why it was not tried.
-fn tell_candidates(story: &mut Vec<String>, candidates: &[Candidate]) {
-    story.push(
-        "Candidate effects, each refitted with its added parameters (dBIC < -10 to be kept):"
-            .into(),
-    );
+/// The story of one round of candidates (`round`, from 1, each added to
+/// the model `base`): each one's error and BIC against that model, or why
+/// it was not tried.
+fn tell_candidates(story: &mut Vec<String>, round: usize, base: &str, candidates: &[Candidate]) {
+    story.push(if round == 1 {
+        format!("Candidate effects, each refitted with its added parameters (dBIC < -{BIC_THRESHOLD} to be kept):")
+    } else {
+        format!("Round {round}: the remaining candidates, each added to {base} and refitted (dBIC against {base} < -{BIC_THRESHOLD} to be kept):")
+    });
     for c in candidates {
         if c.tried {
             story.push(format!(
@@ -1037,28 +1188,75 @@ fn tell_candidates(story: &mut Vec<String>, candidates: &[Candidate]) {
     }
 }
 
-/// The story of the selected candidate `name`, fitted as `f` with the
-/// residual `r`: how much lower its error is, and whether it explains the
-/// residual.
+/// The story of one kept effect (`step`, the `number`th), added to the
+/// model fitted as `before` and fitted as `after`.
+fn tell_kept(
+    story: &mut Vec<String>,
+    number: usize,
+    step: &SelectedEffect,
+    before: &FitSummary,
+    after: &FitSummary,
+) {
+    story.push(format!(
+        "Kept {} (step {number}): RMSE {} -> {} ({:.2}x lower), dBIC {:+.1} against {}; the next round starts from it.",
+        step.name,
+        fmt_rmse(before),
+        fmt_rmse(after),
+        step.rmse_before / step.rmse_after,
+        step.delta_bic,
+        before.name
+    ));
+}
+
+/// The story of the round where the selection stops: none of the
+/// remaining candidates is demanded by the model `current`.
+fn tell_selection_stops(story: &mut Vec<String>, current: &FitSummary, candidates: &[Candidate]) {
+    story.push(if candidates.iter().any(|c| c.tried) {
+        format!(
+            "None of the remaining candidates is demanded: the selection stops at {}.",
+            current.name
+        )
+    } else {
+        format!(
+            "None of the remaining candidates could be tried: the selection stops at {}.",
+            current.name
+        )
+    });
+}
+
+/// The story of the selected effects `kept`, in order, the final model
+/// fitted as `f` with the residual `r`: how much lower its error is than
+/// the declared one, and whether it explains the residual.
 fn tell_selected(
     story: &mut Vec<String>,
-    name: &str,
+    kept: &[SelectedEffect],
     declared: &FitSummary,
     f: &FitSummary,
     r: &ResidualSummary,
 ) {
+    let names = kept
+        .iter()
+        .map(|k| k.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", then ");
     story.push(format!(
-        "Selected {name}: RMSE {} -> {} ({:.2}x lower), parameters {}.",
+        "Selected {names}: RMSE {} -> {} ({:.2}x lower), parameters {}.",
         fmt_rmse(declared),
         fmt_rmse(f),
         declared.rmse / f.rmse,
         fmt_params(&f.params)
     ));
     if r.consistent_with_noise {
-        story.push("With it the residual is consistent with noise.".into());
+        story.push(format!(
+            "With {} the residual is consistent with noise.",
+            if kept.len() == 1 { "it" } else { "them" }
+        ));
     } else {
         story.push(format!(
-            "{name} is demanded by the data but does not explain the whole residual: it is still structured ({}). The model still lacks something none of the candidates supplies.",
+            "{} {} demanded by the data but {} not explain the whole residual: it is still structured ({}). The model still lacks something none of the candidates supplies.",
+            f.name,
+            if kept.len() == 1 { "is" } else { "are" },
+            if kept.len() == 1 { "does" } else { "do" },
             r.structure.iter().flat_map(|a| a.findings.iter().map(move |f| format!("{}: {f}", a.dataset))).collect::<Vec<_>>().join("; ")
         ));
     }
@@ -1074,8 +1272,8 @@ fn tell_none_selected(story: &mut Vec<String>, residual: &ResidualSummary) {
     }
 }
 
-/// The held-out check of the declared fit and of the final one (the
-/// selected candidate's spec, or the declared model again without one).
+/// The held-out check of the declared fit and of the final one (the spec
+/// with the selected effects, or the declared model again without one).
 fn held_out_check(
     exp: &Experiment,
     spec: &Spec,
@@ -1131,13 +1329,19 @@ pub fn fmt_params(p: &BTreeMap<String, Estimate>) -> String {
         .join(", ")
 }
 
-fn fmt_rmse(f: &FitSummary) -> String {
+/// The unit of a fit's RMSE over all its datasets ("(mixed units)" where
+/// they differ).
+fn rmse_unit(f: &FitSummary) -> &'static str {
     let units: Vec<&str> = f.datasets.iter().map(|d| d.unit).collect();
     if units.windows(2).all(|w| w[0] == w[1]) {
-        format!("{:.4} {}", f.rmse, units[0])
+        units[0]
     } else {
-        format!("{:.4} (mixed units)", f.rmse)
+        "(mixed units)"
     }
+}
+
+fn fmt_rmse(f: &FitSummary) -> String {
+    format!("{:.4} {}", f.rmse, rmse_unit(f))
 }
 
 #[cfg(test)]

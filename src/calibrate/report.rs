@@ -44,8 +44,7 @@ fn validation_plots(report: &Report, exp: &Experiment, dir: &Path) -> Result<(),
     if exp.validation.is_empty() {
         return Ok(());
     }
-    let sel = report.selected.clone().unwrap_or_else(|| "none".into());
-    let final_label = format!("final ({sel}), predicted");
+    let final_label = format!("final ({}), predicted", report.final_effects());
     for (file, vs_time) in [(VALIDATION_PLOTS[0], true), (VALIDATION_PLOTS[1], false)] {
         let mut panels = Vec::new();
         for (ds, v) in exp.validation.iter().zip(&report.validation) {
@@ -96,8 +95,7 @@ fn validation_plots(report: &Report, exp: &Experiment, dir: &Path) -> Result<(),
 }
 
 fn plots(report: &Report, exp: &Experiment, dir: &Path) -> Result<(), String> {
-    let sel = report.selected.clone().unwrap_or_else(|| "none".into());
-    let final_label = format!("final ({sel})");
+    let final_label = format!("final ({})", report.final_effects());
     let resid = |f: &FitSummary, k: usize| -> Vec<f64> {
         f.predictions[k]
             .iter()
@@ -372,39 +370,78 @@ fn declared_residual_section(out: &mut String, r: &Report) {
     }
 }
 
-/// The table of candidate effects: each one's RMSE, dBIC, dAIC and
-/// parameters, or why it was not tried.
+/// The candidate effects, one table per round of the forward selection
+/// (each one's RMSE, dBIC, dAIC and parameters against the round's model,
+/// or why it was not tried), and the table of the effects kept.
 fn candidates_section(out: &mut String, r: &Report) {
     let _ = writeln!(
         out,
-        "\n## Candidate effects\n\nEach is refitted with its added parameters; it is kept only when it lowers the BIC by more than {}.\n\n| candidate | RMSE | dBIC | dAIC | demanded | residual then consistent | parameters / note |\n|---|---|---|---|---|---|---|",
+        "\n## Candidate effects\n\nForward selection: in each round every remaining candidate is added to the current model and refitted; the demanded one of lowest BIC (it must lower the current model's BIC by more than {}) is kept and the next round starts from it.",
         super::BIC_THRESHOLD
     );
-    for c in &r.candidates {
-        if c.tried {
-            let _ = writeln!(
-                out,
-                "| {} | {:.4} | {:+.1} | {:+.1} | {} | {} | {} {} |",
-                c.name,
-                c.rmse.unwrap(),
-                c.delta_bic.unwrap(),
-                c.delta_aic.unwrap(),
-                if c.demanded { "yes" } else { "no" },
-                if c.explains_residual == Some(true) {
-                    "yes"
-                } else {
-                    "no"
-                },
-                fmt_params(&c.params),
-                c.note
-            );
-        } else {
-            let _ = writeln!(
-                out,
-                "| {} | - | - | - | - | - | not tried: {} |",
-                c.name, c.note
-            );
+    for (i, round) in r.rounds.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "\n### Round {}: added to {}\n\n| candidate | RMSE | dBIC | dAIC | demanded | residual then consistent | parameters / note |\n|---|---|---|---|---|---|---|",
+            i + 1,
+            round.base
+        );
+        for c in &round.candidates {
+            if c.tried {
+                let _ = writeln!(
+                    out,
+                    "| {} | {:.4} | {:+.1} | {:+.1} | {} | {} | {} {} |",
+                    c.name,
+                    c.rmse.unwrap(),
+                    c.delta_bic.unwrap(),
+                    c.delta_aic.unwrap(),
+                    if c.demanded { "yes" } else { "no" },
+                    if c.explains_residual == Some(true) {
+                        "yes"
+                    } else {
+                        "no"
+                    },
+                    fmt_params(&c.params),
+                    c.note
+                );
+            } else {
+                let _ = writeln!(
+                    out,
+                    "| {} | - | - | - | - | - | not tried: {} |",
+                    c.name, c.note
+                );
+            }
         }
+        let _ = writeln!(
+            out,
+            "\nKept: **{}**.",
+            round.kept.as_deref().unwrap_or("none")
+        );
+    }
+    selected_effects_table(out, r);
+}
+
+/// The effects kept, in order, with the RMSE before and after each and its
+/// BIC change.
+fn selected_effects_table(out: &mut String, r: &Report) {
+    if r.selected_effects.is_empty() {
+        return;
+    }
+    let unit = super::rmse_unit(&r.final_fit);
+    let _ = writeln!(
+        out,
+        "\n### Selected effects\n\n| step | effect | RMSE before | RMSE after | dBIC |\n|---:|---|---:|---:|---:|"
+    );
+    for (i, k) in r.selected_effects.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.4} {unit} | {:.4} {unit} | {:+.1} |",
+            i + 1,
+            k.name,
+            k.rmse_before,
+            k.rmse_after,
+            k.delta_bic
+        );
     }
 }
 
@@ -414,9 +451,11 @@ fn final_model_section(out: &mut String, r: &Report) {
     let _ = writeln!(
         out,
         "\n## Final model: {}\n",
-        r.selected
-            .clone()
-            .unwrap_or_else(|| "declared (no effect added)".into())
+        if r.selected_effects.is_empty() {
+            "declared (no effect added)".to_string()
+        } else {
+            r.final_fit.name.clone()
+        }
     );
     fit_table(out, &r.final_fit);
     let _ = writeln!(
