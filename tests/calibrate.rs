@@ -1,6 +1,7 @@
-//! The calibration loop: forward models against the solver, synthetic data
-//! holding an undeclared effect (one test per candidate), data with no
-//! missing effect, bad input, and the real muscle data.
+//! The calibration loop: forward models against the solver and the closed
+//! forms of every homogeneous kind, synthetic data holding an undeclared
+//! effect (one test per candidate, and two at once), data with no missing
+//! effect, bad input, and the real muscle data.
 //!
 //! Synthetic data are made by independent closed forms written here (the
 //! incompressible Yeoh/Mooney-Rivlin uniaxial stress, its hereditary
@@ -56,30 +57,46 @@ fn w1(m: &Truth, i1m3: f64) -> f64 {
     m.c10 + 2.0 * m.c20 * i1m3 + 3.0 * m.c30 * i1m3 * i1m3
 }
 
-/// Incompressible uniaxial 2nd Piola-Kirchhoff isochoric stresses
-/// (S11, S22) at stretch l, and the nominal stress with hereditary parts
-/// q = (Q11, Q22): P11 = l (S11 + Q11) - (S22 + Q22) / l^2.
-fn s_iso(m: &Truth, l: f64) -> (f64, f64) {
-    let i1 = l * l + 2.0 / l;
-    let i2 = 2.0 * l + 1.0 / (l * l);
-    let a = 2.0 * w1(m, i1 - 3.0);
-    let b = 2.0 * m.c01;
-    // S_iso = 2 W1 (I - I1/3 C^-1) + 2 W2 (I1 I - C - 2/3 I2 C^-1), C = diag(l^2, 1/l, 1/l).
-    let s11 = a * (1.0 - i1 / (3.0 * l * l)) + b * (i1 - l * l - 2.0 * i2 / (3.0 * l * l));
-    let s22 = a * (1.0 - i1 * l / 3.0) + b * (i1 - 1.0 / l - 2.0 * i2 * l / 3.0);
-    (s11, s22)
+/// The principal stretches of the incompressible stretch test `kind` at
+/// stretch `l`: uniaxial (l, l^-1/2, l^-1/2), equibiaxial (l, l, l^-2),
+/// pure shear (l, 1, 1/l).
+fn principal_stretches(kind: Kind, l: f64) -> [f64; 3] {
+    match kind {
+        Kind::Uniaxial => [l, 1.0 / l.sqrt(), 1.0 / l.sqrt()],
+        Kind::Equibiaxial => [l, l, 1.0 / (l * l)],
+        Kind::PureShear => [l, 1.0, 1.0 / l],
+        other => panic!("{other:?} is not a stretch test"),
+    }
 }
 
-/// Nominal (or Cauchy) uniaxial stress history of the incompressible
-/// viscoelastic law, by quadrature of the hereditary integral on a grid of
-/// `fine` points per data interval, stretch interpolated linearly.
-fn uniaxial_truth(m: &Truth, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
+/// Incompressible 2nd Piola-Kirchhoff isochoric stresses (S11, S33) at the
+/// principal stretches `s`:
+/// S_i = 2 W1 (1 - I1 / (3 c_i)) + 2 W2 (I1 - c_i - 2 I2 / (3 c_i)), c_i = s_i^2.
+fn s_iso(m: &Truth, s: [f64; 3]) -> (f64, f64) {
+    let c = s.map(|x| x * x);
+    let i1 = c[0] + c[1] + c[2];
+    let i2 = c[0] * c[1] + c[1] * c[2] + c[0] * c[2];
+    let a = 2.0 * w1(m, i1 - 3.0);
+    let b = 2.0 * m.c01;
+    let si = |ci: f64| a * (1.0 - i1 / (3.0 * ci)) + b * (i1 - ci - 2.0 * i2 / (3.0 * ci));
+    (si(c[0]), si(c[2]))
+}
+
+/// Nominal (or Cauchy) stress history along the stretch of the
+/// incompressible viscoelastic law in the stretch test `kind`, by
+/// quadrature of the hereditary integral on a grid of `fine` points per
+/// data interval, stretch interpolated linearly. With hereditary parts
+/// q = (Q11, Q33) and the third axis stress-free,
+/// P11 = l (S11 + Q11) - c3 (S33 + Q33) / l, c3 = l3^2.
+fn stretch_truth(m: &Truth, kind: Kind, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
     let fine = 400;
     let mut q = [[0.0f64; 2]; 2];
-    let (mut s_prev, mut t_prev) = (s_iso(m, l[0]), t[0]);
+    let s_at = |l: f64| s_iso(m, principal_stretches(kind, l));
+    let (mut s_prev, mut t_prev) = (s_at(l[0]), t[0]);
     let nominal = |l: f64, s: (f64, f64), q: &[[f64; 2]; 2]| {
-        let (q11, q22) = (q[0][0] + q[1][0], q[0][1] + q[1][1]);
-        let p = l * (s.0 + q11) - (s.1 + q22) / (l * l);
+        let (q11, q33) = (q[0][0] + q[1][0], q[0][1] + q[1][1]);
+        let c3 = principal_stretches(kind, l)[2].powi(2);
+        let p = l * (s.0 + q11) - c3 * (s.1 + q33) / l;
         if cauchy {
             p * l
         } else {
@@ -95,7 +112,7 @@ fn uniaxial_truth(m: &Truth, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
         for j in 1..=fine {
             let tj = t[k - 1] + (t[k] - t[k - 1]) * j as f64 / fine as f64;
             let lj = l[k - 1] + (l[k] - l[k - 1]) * j as f64 / fine as f64;
-            let s = s_iso(m, lj);
+            let s = s_at(lj);
             let h = tj - t_prev;
             for i in 0..2 {
                 // Midpoint quadrature of int g exp(-(t - s)/tau) dS.
@@ -112,19 +129,33 @@ fn uniaxial_truth(m: &Truth, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
     out
 }
 
-/// Compressible uniaxial nominal stress (Yeoh, kappa/2 (ln J)^2), the
-/// lateral stretch found by bisection of the principal lateral stress.
-fn compressible_truth(m: &Truth, kappa: f64, l: f64) -> f64 {
-    let p_of = |t: f64| {
-        let j = l * t * t;
+/// The uniaxial history of [`stretch_truth`].
+fn uniaxial_truth(m: &Truth, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
+    stretch_truth(m, Kind::Uniaxial, t, l, cauchy)
+}
+
+/// Compressible nominal stress along the stretch (Yeoh, kappa/2 (ln J)^2)
+/// of the stretch test `kind` at stretch `l`: F = diag(l, l2, x), l2 = x,
+/// l, 1 (uniaxial, equibiaxial, pure shear), the free stretch x found by
+/// bisection of the principal stress of its axis,
+/// P_i = 2 W1 J^-2/3 (l_i - I1 / (3 l_i)) + kappa ln J / l_i.
+fn compressible_stretch_truth(m: &Truth, kappa: f64, kind: Kind, l: f64) -> f64 {
+    let p_of = |x: f64| {
+        let l2 = match kind {
+            Kind::Uniaxial => x,
+            Kind::Equibiaxial => l,
+            Kind::PureShear => 1.0,
+            other => panic!("{other:?} is not a stretch test"),
+        };
+        let j = l * l2 * x;
         let j23 = j.powf(-2.0 / 3.0);
-        let i1 = l * l + 2.0 * t * t;
+        let i1 = l * l + l2 * l2 + x * x;
         let w = w1(m, j23 * i1 - 3.0);
         let p11 = 2.0 * w * j23 * (l - i1 / (3.0 * l)) + kappa * j.ln() / l;
-        let p22 = 2.0 * w * j23 * (t - i1 / (3.0 * t)) + kappa * j.ln() / t;
-        (p11, p22)
+        let p33 = 2.0 * w * j23 * (x - i1 / (3.0 * x)) + kappa * j.ln() / x;
+        (p11, p33)
     };
-    let (mut lo, mut hi) = (0.3, 3.0);
+    let (mut lo, mut hi) = (0.1, 5.0);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if p_of(mid).1 > 0.0 {
@@ -134,6 +165,11 @@ fn compressible_truth(m: &Truth, kappa: f64, l: f64) -> f64 {
         }
     }
     p_of(0.5 * (lo + hi)).0
+}
+
+/// The uniaxial stress of [`compressible_stretch_truth`].
+fn compressible_truth(m: &Truth, kappa: f64, l: f64) -> f64 {
+    compressible_stretch_truth(m, kappa, Kind::Uniaxial, l)
 }
 
 /// A ramp from stretch 1 to `l_end` over `t_ramp`, then a hold to `t_end`, `n` samples.
@@ -426,6 +462,361 @@ fn incompressible_closed_form_is_exact_for_a_stiff_material() {
             g[k],
             ours[k]
         );
+    }
+}
+
+/// The closed forms of the equibiaxial and pure-shear kinds: the exactly
+/// incompressible forward model against the nominal stresses derived here,
+/// in tension and compression, nominal and Cauchy, for a law with C20,
+/// C30 and C01,
+///   equibiaxial, F = diag(l, l, l^-2):  P = 2 (l - l^-5) (W1 + l^2 C01),  I1 = 2 l^2 + l^-4,
+///   pure shear,  F = diag(l, 1, 1/l):   P = 2 (l - l^-3) (W1 + C01),      I1 = l^2 + 1 + l^-2,
+/// (from sigma_i - sigma_3 = 2 (l_i^2 - l_3^2) W1 - 2 (l_i^-2 - l_3^-2) W2,
+/// P = sigma_1 / l, the third axis stress-free), and the library's own
+/// closed forms used by the stability check; with Prony terms against the
+/// hereditary integral by quadrature; and the compressible variant
+/// against the principal-stretch equations solved by bisection.
+#[test]
+fn equibiaxial_and_pure_shear_closed_forms_are_exact() {
+    let m = Truth {
+        c30: 20.0,
+        c01: 80.0,
+        ..BASE
+    };
+    let yeoh = glossa::terms::yeoh::YeohParams {
+        c10_pa: m.c10,
+        c20_pa: m.c20,
+        c30_pa: m.c30,
+        c01_pa: m.c01,
+    };
+    let tissue = TissueParams {
+        yeoh,
+        ..Default::default()
+    };
+    let equibiaxial = |l: f64| {
+        let i1 = 2.0 * l * l + l.powi(-4);
+        2.0 * (l - l.powi(-5)) * (w1(&m, i1 - 3.0) + l * l * m.c01)
+    };
+    let pure_shear = |l: f64| {
+        let i1 = l * l + 1.0 + l.powi(-2);
+        2.0 * (l - l.powi(-3)) * (w1(&m, i1 - 3.0) + m.c01)
+    };
+    let cases: [(
+        Kind,
+        forward::StretchTest,
+        &dyn Fn(f64) -> f64,
+        fn(&glossa::terms::yeoh::YeohParams, f64) -> f64,
+    ); 2] = [
+        (
+            Kind::Equibiaxial,
+            forward::StretchTest::Equibiaxial,
+            &equibiaxial,
+            glossa::terms::yeoh::equibiaxial_nominal_stress,
+        ),
+        (
+            Kind::PureShear,
+            forward::StretchTest::PureShear,
+            &pure_shear,
+            glossa::terms::yeoh::pure_shear_nominal_stress,
+        ),
+    ];
+    for (kind, test, closed, library) in cases {
+        for l_end in [2.0, 0.6] {
+            let (t, l) = ramp_hold(l_end, 10.0, 10.0, 30);
+            let nominal = forward::stretch_test_incompressible(
+                test,
+                &tissue,
+                &t,
+                &l,
+                Measured::NominalStressPa,
+            );
+            let cauchy = forward::stretch_test_incompressible(
+                test,
+                &tissue,
+                &t,
+                &l,
+                Measured::CauchyStressPa,
+            );
+            for k in 1..t.len() {
+                let p = closed(l[k]);
+                let rel = |x: f64, truth: f64| ((x - truth) / truth).abs();
+                assert!(
+                    rel(nominal[k], p) < 1e-9,
+                    "{kind:?} l {}: {} vs {p}",
+                    l[k],
+                    nominal[k]
+                );
+                assert!(
+                    rel(cauchy[k], l[k] * p) < 1e-9,
+                    "{kind:?} Cauchy at l {}",
+                    l[k]
+                );
+                assert!(
+                    rel(library(&yeoh, l[k]), p) < 1e-12,
+                    "{kind:?} library at l {}",
+                    l[k]
+                );
+            }
+        }
+        // Relaxation: two Prony terms, ramp and hold, in tension and
+        // compression (the recursion's sub-steps against the quadrature: at
+        // most 1.1e-4 here).
+        let mv = Truth {
+            g: [0.5, 0.3],
+            tau: [2.0, 20.0],
+            ..m
+        };
+        let mut visco = tissue;
+        visco.prony.g = [0.5, 0.3, 0.0];
+        visco.prony.tau_s = [2.0, 20.0, 1.0];
+        for l_end in [1.5, 0.7] {
+            let (t, l) = ramp_hold(l_end, 10.0, 60.0, 31);
+            let truth = stretch_truth(&mv, kind, &t, &l, true);
+            let ours = forward::stretch_test_incompressible(
+                test,
+                &visco,
+                &t,
+                &l,
+                Measured::CauchyStressPa,
+            );
+            for k in 1..t.len() {
+                let err = ((ours[k] - truth[k]) / truth[k]).abs();
+                assert!(
+                    err < 5e-4,
+                    "{kind:?} t {}: {} vs {} ({err})",
+                    t[k],
+                    ours[k],
+                    truth[k]
+                );
+            }
+        }
+        // Compressible, without C01: kappa = 2 mu, the free stretch solved
+        // by Newton.
+        let kappa = 2.0 * 2.0 * m.c10;
+        let mut soft = TissueParams {
+            yeoh: glossa::terms::yeoh::YeohParams {
+                c01_pa: 0.0,
+                ..yeoh
+            },
+            ..Default::default()
+        };
+        soft.volumetric.bulk_modulus_pa = kappa;
+        let elastic = Truth { c01: 0.0, ..m };
+        for l_end in [1.6, 0.7] {
+            let (t, l) = ramp_hold(l_end, 10.0, 10.0, 20);
+            let ours = forward::stretch_test(test, &soft, &t, &l, Measured::NominalStressPa);
+            for k in 1..t.len() {
+                let truth = compressible_stretch_truth(&elastic, kappa, kind, l[k]);
+                let err = ((ours[k] - truth) / truth).abs();
+                assert!(
+                    err < 1e-8,
+                    "{kind:?} compressible l {}: {} vs {truth}",
+                    l[k],
+                    ours[k]
+                );
+            }
+        }
+    }
+}
+
+/// The stability check of the equibiaxial and pure-shear kinds follows
+/// their own closed forms. A law that softens (C10 = 0.2 MPa, C20 = -12
+/// kPa) loses its tangent stiffness at a stretch of 1.56 in equibiaxial
+/// tension, 2.01 in pure shear and 2.12 in uniaxial tension: to 1.9 it is
+/// unstable equibiaxially only, its least tangent the slope of the
+/// equibiaxial nominal stress; to 2.06 in pure shear but not uniaxially.
+#[test]
+fn stability_follows_the_kind_of_stretch_test() {
+    let m = Truth {
+        c10: 2.0e5,
+        c20: -1.2e4,
+        ..BASE
+    };
+    let tissue = TissueParams {
+        yeoh: glossa::terms::yeoh::YeohParams {
+            c10_pa: m.c10,
+            c20_pa: m.c20,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let dataset = |kind: Kind, l_end: f64| {
+        let (t, l) = ramp_hold(l_end, 10.0, 10.0, 20);
+        Dataset {
+            name: kind.name().into(),
+            kind,
+            file: PathBuf::new(),
+            measured: Measured::NominalStressPa,
+            time_s: t.clone(),
+            drive: l,
+            data: vec![0.0; t.len()],
+            noise: None,
+            specimen: Specimen::Homogeneous,
+            mesh: [1, 1, 1],
+        }
+    };
+    let st = glossa::calibrate::stability(&[dataset(Kind::Equibiaxial, 1.9)], &tissue);
+    assert!(!st.stable, "{st:?}");
+    assert_eq!(st.dataset.as_deref(), Some("equibiaxial"));
+    assert_eq!(st.drive, Some("stretch"));
+    let at = st.at.unwrap();
+    let p = |l: f64| {
+        let i1 = 2.0 * l * l + l.powi(-4);
+        2.0 * (l - l.powi(-5)) * w1(&m, i1 - 3.0)
+    };
+    let h = 1e-5;
+    let slope = (p(at + h) - p(at - h)) / (2.0 * h);
+    let least = st.min_tangent_pa.unwrap();
+    assert!(
+        least < 0.0 && ((least - slope) / slope).abs() < 1e-4,
+        "least tangent {least} Pa at {at}, slope of the equibiaxial closed form {slope} Pa"
+    );
+    let stable = |kind: Kind, l_end: f64| {
+        glossa::calibrate::stability(&[dataset(kind, l_end)], &tissue).stable
+    };
+    assert!(stable(Kind::Uniaxial, 1.9) && stable(Kind::PureShear, 1.9));
+    assert!(!stable(Kind::PureShear, 2.06) && stable(Kind::Uniaxial, 2.06));
+}
+
+/// Fits of the new kinds recover known parameters: equibiaxial (nominal
+/// stress) and pure-shear (Cauchy stress) data of a viscoelastic Yeoh law
+/// (C10 = 400 Pa, C20 = 150 Pa, g = 0.5, tau = 5 s), tension and
+/// compression each ramped in 2 s and in 20 s and held, from the
+/// independent closed form with 5 Pa of noise; the declared model frees
+/// C10, C20, g1 and tau1 from a start off the truth. Each is recovered
+/// within three standard errors, the residual is noise.
+#[test]
+fn fits_recover_known_parameters_from_equibiaxial_and_pure_shear_data() {
+    let m = Truth {
+        g: [0.5, 0.0],
+        tau: [5.0, 1.0],
+        ..BASE
+    };
+    let sigma = 5.0;
+    for (kind, l_ends, cauchy) in [
+        (Kind::Equibiaxial, [1.4, 0.8], false),
+        (Kind::PureShear, [1.6, 0.7], true),
+    ] {
+        let mut case = Case::new();
+        let mut toml = String::new();
+        let header = if cauchy {
+            "time_s,stretch,cauchy_stress_pa"
+        } else {
+            "time_s,stretch,nominal_stress_pa"
+        };
+        let mut i = 0;
+        for l_end in l_ends {
+            for ramp in [2.0, 20.0] {
+                let (t, l) = ramp_hold(l_end, ramp, ramp + 40.0, 40);
+                let s = add_noise(&stretch_truth(&m, kind, &t, &l, cauchy), sigma, 101 + i);
+                let f = format!("d{i}.csv");
+                case.csv(&f, header, &columns(&t, &l, &s));
+                toml += &format!(
+                    "[[dataset]]\nkind = \"{}\"\nfile = \"{f}\"\nnoise = {sigma}\n\n",
+                    kind.name()
+                );
+                i += 1;
+            }
+        }
+        toml += "[model]\nmaterial = \"yeoh\"\nfit = [\"c10\", \"c20\", \"g1\", \"tau1\"]\n\
+                 [model.start]\nc10 = 300.0\nc20 = 50.0\ng1 = 0.2\ntau1 = 1.0\n\
+                 [candidates]\ntry = []\n";
+        let r = run(&case.write(&toml));
+        assert!(r.residual.consistent_with_noise, "{kind:?}");
+        assert!(
+            r.declared.rmse < 1.25 * sigma,
+            "{kind:?}: RMSE {} vs noise {sigma}",
+            r.declared.rmse
+        );
+        for (name, truth) in [("c10", m.c10), ("c20", m.c20), ("g1", 0.5), ("tau1", 5.0)] {
+            let e = &r.declared.params[name];
+            let se = e.std_error.expect("standard error");
+            println!("{kind:?} {name} = {} +/- {se} (truth {truth})", e.value);
+            assert!(
+                (e.value - truth).abs() < 3.0 * se,
+                "{kind:?} {name} {} +/- {se} vs {truth}",
+                e.value
+            );
+        }
+        assert!(r.declared.stability.stable);
+    }
+}
+
+/// Bad input of the new kinds is refused like that of the others: a
+/// missing stretch column, a stretch that is not positive, time that does
+/// not increase, a column of another kind, a specimen key, an unknown kind
+/// (the message lists them all).
+#[test]
+fn bad_equibiaxial_and_pure_shear_input_is_refused() {
+    let case = Case::new();
+    let write = |name: &str, text: &str| std::fs::write(case.dir.path().join(name), text).unwrap();
+    write("nostretch.csv", "time_s,nominal_stress_pa\n0,0\n1,2\n2,3\n");
+    write(
+        "negative.csv",
+        "time_s,stretch,nominal_stress_pa\n0,1,0\n1,-0.5,-50\n2,0.8,-120\n",
+    );
+    write(
+        "back.csv",
+        "time_s,stretch,cauchy_stress_pa\n0,1,0\n1,1.1,50\n1,1.2,120\n",
+    );
+    write(
+        "shear.csv",
+        "time_s,stretch,nominal_shear_stress_pa\n0,1,0\n1,1.1,5\n2,1.2,9\n",
+    );
+    write(
+        "ok.csv",
+        "time_s,stretch,nominal_stress_pa\n0,1,0\n1,1.1,50\n2,1.2,120\n",
+    );
+    let toml = |kind: &str, file: &str, extra: &str| {
+        format!("[[dataset]]\nkind = \"{kind}\"\nfile = \"{file}\"\n{extra}\n{DECLARED}")
+    };
+    let e = load_err(&case, &toml("equibiaxial", "nostretch.csv", ""));
+    assert!(
+        e.contains("nostretch.csv:1:1") && e.contains("missing column stretch"),
+        "{e}"
+    );
+    let e = load_err(&case, &toml("pure_shear", "negative.csv", ""));
+    assert!(
+        e.contains("negative.csv:3:3") && e.contains("stretch -0.5 must be > 0"),
+        "{e}"
+    );
+    let e = load_err(&case, &toml("equibiaxial", "back.csv", ""));
+    assert!(
+        e.contains("back.csv:4:1") && e.contains("time_s") && e.contains("increas"),
+        "{e}"
+    );
+    let e = load_err(&case, &toml("equibiaxial", "shear.csv", ""));
+    assert!(
+        e.contains("nominal_shear_stress_pa")
+            && e.contains("does not match the kind equibiaxial")
+            && e.contains(
+                "an equibiaxial dataset needs time_s,stretch,nominal_stress_pa or cauchy_stress_pa"
+            ),
+        "{e}"
+    );
+    let e = load_err(
+        &case,
+        &toml("pure_shear", "ok.csv", "specimen_m = [0.01, 0.01, 0.01]"),
+    );
+    assert!(
+        e.contains("experiment.toml:4:")
+            && e.contains("specimen_m has no meaning for a homogeneous pure_shear dataset"),
+        "{e}"
+    );
+    let e = load_err(&case, &toml("biaxial", "ok.csv", ""));
+    assert!(
+        e.contains("experiment.toml:2:")
+            && e.contains("dataset.kind")
+            && e.contains(
+                "unknown kind 'biaxial' (known: uniaxial, equibiaxial, pure_shear, shear, compression, indentation)"
+            ),
+        "{e}"
+    );
+    // And a good file of each kind loads, its drive the stretch.
+    for kind in ["equibiaxial", "pure_shear"] {
+        let exp = Experiment::load(&case.write(&toml(kind, "ok.csv", ""))).unwrap();
+        assert_eq!(exp.datasets[0].kind.name(), kind);
+        assert_eq!(exp.datasets[0].drive_name(), "stretch");
     }
 }
 

@@ -3,7 +3,7 @@
 //!
 //! ```toml
 //! [[dataset]]
-//! kind = "uniaxial"             # uniaxial | shear | compression | indentation
+//! kind = "uniaxial"             # uniaxial | equibiaxial | pure_shear | shear | compression | indentation
 //! file = "rate_F_01.csv"        # relative to the experiment file
 //! noise = 5.0                   # optional: standard deviation of the measurement, in its unit
 //!
@@ -24,8 +24,11 @@
 //! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction"]
 //! ```
 //!
-//! Columns by kind: `uniaxial`: `time_s,stretch,nominal_stress_pa` or
-//! `time_s,stretch,cauchy_stress_pa`; `shear`: `time_s,shear,nominal_shear_stress_pa`;
+//! Columns by kind: `uniaxial`, `equibiaxial`, `pure_shear`:
+//! `time_s,stretch,nominal_stress_pa` or `time_s,stretch,cauchy_stress_pa`,
+//! the stress along the stretch (equibiaxial: the same stretch in two
+//! directions, the stress in either; pure shear, or planar tension: the
+//! width held at its length); `shear`: `time_s,shear,nominal_shear_stress_pa`;
 //! `compression`: `time_s,displacement_m,force_n` with `specimen_m = [width, depth, height]`
 //! and `plates = "frictionless" | "bonded"`; `indentation`: `time_s,depth_m,force_n`
 //! with `block_m = [length, width, height]` and `indenter_radius_m` (a flat punch).
@@ -41,24 +44,69 @@ use toml::Spanned;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {
+    /// Uniaxial stress: F = diag(l, x, x).
     Uniaxial,
+    /// Equibiaxial stress: F = diag(l, l, x).
+    Equibiaxial,
+    /// Pure shear, or planar tension: F = diag(l, 1, x).
+    PureShear,
+    /// Simple shear: F = I + gamma e_x (x) e_y.
     Shear,
     Compression,
     Indentation,
 }
 
 impl Kind {
+    /// Every kind, in the order the documentation lists them.
+    pub const ALL: [Kind; 6] = [
+        Kind::Uniaxial,
+        Kind::Equibiaxial,
+        Kind::PureShear,
+        Kind::Shear,
+        Kind::Compression,
+        Kind::Indentation,
+    ];
+
     pub fn name(&self) -> &'static str {
         match self {
             Kind::Uniaxial => "uniaxial",
+            Kind::Equibiaxial => "equibiaxial",
+            Kind::PureShear => "pure_shear",
             Kind::Shear => "shear",
             Kind::Compression => "compression",
             Kind::Indentation => "indentation",
         }
     }
+
+    /// The kind's name with its article: "a uniaxial", "an equibiaxial".
+    pub fn with_article(&self) -> String {
+        let article = if self.name().starts_with(['a', 'e', 'i', 'o', 'u']) {
+            "an"
+        } else {
+            "a"
+        };
+        format!("{article} {}", self.name())
+    }
+
     /// Whether the homogeneous closed form stands in for the solver.
     pub fn homogeneous(&self) -> bool {
-        matches!(self, Kind::Uniaxial | Kind::Shear)
+        !matches!(self, Kind::Compression | Kind::Indentation)
+    }
+
+    /// Whether the drive is a stretch (the stretch tests: uniaxial,
+    /// equibiaxial, pure shear).
+    pub fn stretched(&self) -> bool {
+        matches!(self, Kind::Uniaxial | Kind::Equibiaxial | Kind::PureShear)
+    }
+
+    /// The drive's value in the undeformed state: stretch 1, shear,
+    /// displacement and depth 0.
+    pub fn rest(&self) -> f64 {
+        if self.stretched() {
+            1.0
+        } else {
+            0.0
+        }
     }
 }
 
@@ -105,7 +153,7 @@ pub enum Specimen {
     /// A block on a rigid bonded base under a frictionless flat punch of
     /// radius `radius_m` at the centre of its top face.
     Indented { size_m: [f64; 3], radius_m: f64 },
-    /// Homogeneous (uniaxial, shear).
+    /// Homogeneous (uniaxial, equibiaxial, pure shear, simple shear).
     Homogeneous,
 }
 
@@ -117,7 +165,8 @@ pub struct Dataset {
     pub file: PathBuf,
     pub measured: Measured,
     pub time_s: Vec<f64>,
-    /// Stretch (uniaxial), shear (shear), displacement or depth, m (solver kinds).
+    /// Stretch (uniaxial, equibiaxial, pure shear), shear (shear),
+    /// displacement or depth, m (solver kinds).
     pub drive: Vec<f64>,
     pub data: Vec<f64>,
     /// Declared noise (standard deviation) in the measured unit.
@@ -131,7 +180,7 @@ impl Dataset {
     /// Name of the driving column.
     pub fn drive_name(&self) -> &'static str {
         match self.kind {
-            Kind::Uniaxial => "stretch",
+            Kind::Uniaxial | Kind::Equibiaxial | Kind::PureShear => "stretch",
             Kind::Shear => "shear",
             Kind::Compression => "displacement_m",
             Kind::Indentation => "depth_m",
@@ -421,19 +470,20 @@ impl Source<'_> {
 
     /// A dataset's `kind`.
     fn dataset_kind(&self, d: &RawDataset, section: &str) -> Result<Kind, CalibrateError> {
-        match d.kind.get_ref().as_str() {
-            "uniaxial" => Ok(Kind::Uniaxial),
-            "shear" => Ok(Kind::Shear),
-            "compression" => Ok(Kind::Compression),
-            "indentation" => Ok(Kind::Indentation),
-            other => Err(self.at(
-                d.kind.span(),
-                &format!("{section}.kind"),
-                format!(
-                    "unknown kind '{other}' (known: uniaxial, shear, compression, indentation)"
-                ),
-            )),
-        }
+        let name = d.kind.get_ref().as_str();
+        Kind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                self.at(
+                    d.kind.span(),
+                    &format!("{section}.kind"),
+                    format!(
+                        "unknown kind '{name}' (known: {})",
+                        Kind::ALL.map(|k| k.name()).join(", ")
+                    ),
+                )
+            })
     }
 
     /// A dataset's specimen: none for the homogeneous kinds (which refuse
@@ -446,7 +496,7 @@ impl Source<'_> {
                     None => Err(self.at(
                         d.kind.span(),
                         key,
-                        format!("a {} dataset needs {key}", kind.name()),
+                        format!("{} dataset needs {key}", kind.with_article()),
                     )),
                     Some(s) if s.get_ref().iter().all(|x| x.is_finite() && *x > 0.0) => {
                         Ok(*s.get_ref())
@@ -457,7 +507,7 @@ impl Source<'_> {
                 }
             };
         Ok(match kind {
-            Kind::Uniaxial | Kind::Shear => {
+            Kind::Uniaxial | Kind::Equibiaxial | Kind::PureShear | Kind::Shear => {
                 for (v, key) in [
                     (d.specimen_m.as_ref().map(|s| s.span()), "specimen_m"),
                     (d.block_m.as_ref().map(|s| s.span()), "block_m"),
@@ -734,7 +784,7 @@ struct ColumnsAt {
 /// A kind's driving column and the measured columns it accepts.
 fn kind_columns(kind: Kind) -> (&'static str, &'static [Measured]) {
     match kind {
-        Kind::Uniaxial => (
+        Kind::Uniaxial | Kind::Equibiaxial | Kind::PureShear => (
             "stretch",
             &[Measured::NominalStressPa, Measured::CauchyStressPa],
         ),
@@ -800,9 +850,9 @@ fn locate_columns(
             .find(|c| foreign_column(c, drive_name, allowed))
             .map(|c| {
                 format!(
-                    "; the column '{c}' does not match the kind {} (units or quantity): a {} dataset needs {expected}",
+                    "; the column '{c}' does not match the kind {} (units or quantity): {} dataset needs {expected}",
                     kind.name(),
-                    kind.name()
+                    kind.with_article()
                 )
             })
             .unwrap_or_default();
@@ -849,7 +899,7 @@ fn locate_columns(
 
 /// One sample's row (line `ln`, 0-based): its time (s), drive and
 /// measured value, each a finite number, the time after the previous
-/// sample's `prev` and a uniaxial stretch > 0.
+/// sample's `prev` and a stretch > 0 (the stretch tests).
 fn sample_row(
     line: &str,
     ln: usize,
@@ -921,7 +971,7 @@ fn sample_row(
             ));
         }
     }
-    if kind == Kind::Uniaxial && d <= 0.0 {
+    if kind.stretched() && d <= 0.0 {
         return Err(err(
             ln + 1,
             column_of(at.drive),

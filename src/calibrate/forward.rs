@@ -1,16 +1,19 @@
 //! Forward models: the predicted measurement of a dataset for a parameter set.
 //!
-//! - `uniaxial`, `shear`: the homogeneous deformation of the same 3D
-//!   material law the element uses ([`TissueParams::first_piola`] plus the Prony
-//!   recursion of [`prony::update`]), integrated along the data's
-//!   piecewise-linear time history with sub-steps. In uniaxial stress the
-//!   lateral stretch is solved at every sub-step so that the total lateral
-//!   stress (viscous part included) vanishes: it is one hexahedron of the
-//!   solver without inertia. `tests/calibrate.rs` checks it against the
-//!   solver (a frictionless block compressed and held) to 0.5%.
-//!   Without a declared bulk modulus they are exactly incompressible
-//!   instead: F = diag(l, l^-1/2, l^-1/2), the pressure from the vanishing
-//!   lateral stress ([`uniaxial_incompressible`], [`shear_incompressible`]).
+//! - `uniaxial`, `equibiaxial`, `pure_shear`, `shear`: the homogeneous
+//!   deformation of the same 3D material law the element uses
+//!   ([`TissueParams::first_piola`] plus the Prony recursion of
+//!   [`prony::update`]), integrated along the data's piecewise-linear time
+//!   history with sub-steps. In the stretch tests ([`StretchTest`]: uniaxial
+//!   F = diag(l, x, x), equibiaxial diag(l, l, x), pure shear diag(l, 1, x))
+//!   the free stretch x is solved at every sub-step so that the total stress
+//!   of its axis (viscous part included) vanishes: it is one hexahedron of
+//!   the solver without inertia. `tests/calibrate.rs` checks the uniaxial
+//!   one against the solver (a frictionless block compressed and held) to
+//!   0.5%. Without a declared bulk modulus they are exactly incompressible
+//!   instead: x = l^-1/2, l^-2, 1/l, the pressure from the vanishing stress
+//!   of the free axis ([`stretch_test_incompressible`],
+//!   [`shear_incompressible`]).
 //! - `compression`, `indentation`: glossa's explicit solver on a quarter
 //!   mesh of the specimen (symmetry planes x = 0, y = 0), the plate or punch
 //!   driven by the measured displacement through a
@@ -93,17 +96,22 @@ pub fn predict(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     } else {
         p.tissue.validate().map_err(|e| e.to_string())?;
     }
-    match (ds.kind, p.incompressible) {
-        (Kind::Uniaxial, false) => Ok(uniaxial(&p.tissue, &ds.time_s, &ds.drive, ds.measured)),
-        (Kind::Uniaxial, true) => Ok(uniaxial_incompressible(
-            &p.tissue,
-            &ds.time_s,
-            &ds.drive,
-            ds.measured,
-        )),
-        (Kind::Shear, false) => Ok(shear(&p.tissue, &ds.time_s, &ds.drive)),
-        (Kind::Shear, true) => Ok(shear_incompressible(&p.tissue, &ds.time_s, &ds.drive)),
-        (Kind::Compression | Kind::Indentation, _) => solver(p, ds),
+    let stretched = |test: StretchTest| -> Result<Vec<f64>, String> {
+        Ok(if p.incompressible {
+            stretch_test_incompressible(test, &p.tissue, &ds.time_s, &ds.drive, ds.measured)
+        } else {
+            stretch_test(test, &p.tissue, &ds.time_s, &ds.drive, ds.measured)
+        })
+    };
+    match ds.kind {
+        Kind::Uniaxial => stretched(StretchTest::Uniaxial),
+        Kind::Equibiaxial => stretched(StretchTest::Equibiaxial),
+        Kind::PureShear => stretched(StretchTest::PureShear),
+        Kind::Shear if p.incompressible => {
+            Ok(shear_incompressible(&p.tissue, &ds.time_s, &ds.drive))
+        }
+        Kind::Shear => Ok(shear(&p.tissue, &ds.time_s, &ds.drive)),
+        Kind::Compression | Kind::Indentation => solver(p, ds),
     }
 }
 
@@ -194,11 +202,70 @@ fn along_history(
     out
 }
 
-/// Homogeneous uniaxial stress along x of the exactly incompressible
-/// tissue: F = diag(l, l^-1/2, l^-1/2), the pressure p taken from the
-/// vanishing lateral stress, P22 = P22_iso - p / F22 = 0, so that
+/// The homogeneous stretch tests: the stretch l imposed along x, the
+/// stretch along y set by the test, and the stretch x along z free, its
+/// stress vanishing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StretchTest {
+    /// Uniaxial stress: F = diag(l, x, x), both lateral faces free
+    /// (P22 = P33 = 0).
+    Uniaxial,
+    /// Equibiaxial stress: F = diag(l, l, x), the same stretch in two
+    /// directions and the thickness free (P33 = 0).
+    Equibiaxial,
+    /// Pure shear (planar tension): F = diag(l, 1, x), the width held at
+    /// its length and the thickness free (P33 = 0).
+    PureShear,
+}
+
+impl StretchTest {
+    /// The deformation gradient at stretch `l` and free stretch `x`.
+    fn deformation(self, l: f64, x: f64) -> DMat3 {
+        DMat3::from_diagonal(match self {
+            StretchTest::Uniaxial => DVec3::new(l, x, x),
+            StretchTest::Equibiaxial => DVec3::new(l, l, x),
+            StretchTest::PureShear => DVec3::new(l, 1.0, x),
+        })
+    }
+
+    /// The free stretch of the incompressible tissue (J = 1): l^-1/2,
+    /// l^-2, 1/l.
+    fn incompressible_free_stretch(self, l: f64) -> f64 {
+        match self {
+            StretchTest::Uniaxial => 1.0 / l.sqrt(),
+            StretchTest::Equibiaxial => 1.0 / (l * l),
+            StretchTest::PureShear => 1.0 / l,
+        }
+    }
+
+    /// The free stretch `x` found at `l_prev`, carried to `l` as an
+    /// incompressible tissue would move it: the start of the next Newton
+    /// solve.
+    fn carry_free_stretch(self, x: f64, l_prev: f64, l: f64) -> f64 {
+        let r = l_prev / l;
+        match self {
+            StretchTest::Uniaxial => x * r.sqrt(),
+            StretchTest::Equibiaxial => x * r * r,
+            StretchTest::PureShear => x * r,
+        }
+    }
+}
+
+/// The measured quantity from the nominal stress P11 at F = diag(l, .., ..)
+/// of determinant `j`: P11 itself, or the Cauchy stress sigma11 = l P11 / J.
+fn measured_stress(measured: Measured, p11: f64, l: f64, j: f64) -> f64 {
+    match measured {
+        Measured::CauchyStressPa => l * p11 / j,
+        _ => p11,
+    }
+}
+
+/// A homogeneous stretch test (`test`) of the exactly incompressible
+/// tissue, stretch `l` along x: the pressure p taken from the vanishing
+/// stress of the free axis z, P33 = P33_iso - p / F33 = 0, so that
 /// P11 = P11_iso - p / l; the Cauchy stress is l P11 (J = 1).
-pub fn uniaxial_incompressible(
+pub fn stretch_test_incompressible(
+    test: StretchTest,
     tissue: &TissueParams,
     time: &[f64],
     stretch: &[f64],
@@ -207,17 +274,24 @@ pub fn uniaxial_incompressible(
     let mut prev = [0.0; HISTORY_STRIDE];
     let mut next = [0.0; HISTORY_STRIDE];
     along_history(tissue, time, stretch, 1.0, |l, h| {
-        let x = 1.0 / l.sqrt();
-        let f = DMat3::from_diagonal(DVec3::new(l, x, x));
+        let x = test.incompressible_free_stretch(l);
+        let f = test.deformation(l, x);
         let p_iso = isochoric_stress(tissue, f, h, &prev, &mut next);
         prev = next;
-        let pressure = p_iso.y_axis.y * x;
-        let p11 = p_iso.x_axis.x - pressure / l;
-        match measured {
-            Measured::CauchyStressPa => l * p11,
-            _ => p11,
-        }
+        let pressure = p_iso.z_axis.z * x;
+        measured_stress(measured, p_iso.x_axis.x - pressure / l, l, 1.0)
     })
+}
+
+/// Homogeneous uniaxial stress along x of the exactly incompressible
+/// tissue: F = diag(l, l^-1/2, l^-1/2) ([`stretch_test_incompressible`]).
+pub fn uniaxial_incompressible(
+    tissue: &TissueParams,
+    time: &[f64],
+    stretch: &[f64],
+    measured: Measured,
+) -> Vec<f64> {
+    stretch_test_incompressible(StretchTest::Uniaxial, tissue, time, stretch, measured)
 }
 
 /// Homogeneous simple shear of the exactly incompressible tissue (simple
@@ -234,9 +308,12 @@ pub fn shear_incompressible(tissue: &TissueParams, time: &[f64], gamma: &[f64]) 
     })
 }
 
-/// Homogeneous uniaxial stress along x: nominal or Cauchy axial stress at
-/// each sample.
-pub fn uniaxial(
+/// A homogeneous stretch test (`test`) of the compressible tissue, stretch
+/// `l` along x: the free stretch x solved at every sub-step by Newton so
+/// that the total stress of the free axis (viscous part included)
+/// vanishes, P33 = 0; nominal or Cauchy axial stress at each sample.
+pub fn stretch_test(
+    test: StretchTest,
     tissue: &TissueParams,
     time: &[f64],
     stretch: &[f64],
@@ -244,17 +321,16 @@ pub fn uniaxial(
 ) -> Vec<f64> {
     let mut prev = [0.0; HISTORY_STRIDE];
     let mut next = [0.0; HISTORY_STRIDE];
-    let mut solve = |lam: f64, h: f64, lat: &mut f64, prev: &mut [f64; HISTORY_STRIDE]| -> f64 {
-        // Newton on the lateral stretch: P22(total) = 0.
-        let mut x = *lat;
+    let mut solve = |lam: f64, h: f64, free: &mut f64, prev: &mut [f64; HISTORY_STRIDE]| -> f64 {
+        // Newton on the free stretch: P33(total) = 0.
+        let mut x = *free;
         let f_of = |x: f64, next: &mut [f64; HISTORY_STRIDE]| {
-            let f = DMat3::from_diagonal(DVec3::new(lam, x, x));
-            total_stress(tissue, f, h, prev, next)
+            total_stress(tissue, test.deformation(lam, x), h, prev, next)
         };
         for _ in 0..30 {
-            let r = f_of(x, &mut next).y_axis.y;
+            let r = f_of(x, &mut next).z_axis.z;
             let dx = 1e-7 * x;
-            let r2 = f_of(x + dx, &mut next).y_axis.y;
+            let r2 = f_of(x + dx, &mut next).z_axis.z;
             let slope = (r2 - r) / dx;
             if slope == 0.0 || !slope.is_finite() {
                 break;
@@ -265,26 +341,35 @@ pub fn uniaxial(
                 break;
             }
         }
-        *lat = x;
-        let p = f_of(x, &mut next);
+        *free = x;
+        let f = test.deformation(lam, x);
+        let p = total_stress(tissue, f, h, prev, &mut next);
         *prev = next;
-        match measured {
-            Measured::CauchyStressPa => p.x_axis.x / (x * x),
-            _ => p.x_axis.x,
-        }
+        measured_stress(measured, p.x_axis.x, lam, f.determinant())
     };
     // Newton on each sub-step starts from the incompressible update of the
-    // last solution (at the first point, the incompressible lateral stretch).
+    // last solution (at the first point, the incompressible free stretch).
     let mut last: Option<(f64, f64)> = None;
     along_history(tissue, time, stretch, 1.0, |lam, h| {
-        let mut lat = match last {
-            None => 1.0 / lam.sqrt(),
-            Some((lat, lam_prev)) => lat * (lam_prev / lam).sqrt(),
+        let mut free = match last {
+            None => test.incompressible_free_stretch(lam),
+            Some((free, lam_prev)) => test.carry_free_stretch(free, lam_prev, lam),
         };
-        let s = solve(lam, h, &mut lat, &mut prev);
-        last = Some((lat, lam));
+        let s = solve(lam, h, &mut free, &mut prev);
+        last = Some((free, lam));
         s
     })
+}
+
+/// Homogeneous uniaxial stress along x of the compressible tissue,
+/// F = diag(l, x, x) ([`stretch_test`]).
+pub fn uniaxial(
+    tissue: &TissueParams,
+    time: &[f64],
+    stretch: &[f64],
+    measured: Measured,
+) -> Vec<f64> {
+    stretch_test(StretchTest::Uniaxial, tissue, time, stretch, measured)
 }
 
 /// Homogeneous simple shear F = I + gamma e_x (x) e_y: nominal shear stress P_xy.

@@ -5,8 +5,8 @@
 //!
 //! - [`experiment`]: the experiment file (TOML) and datasets (CSV), strict.
 //! - [`forward`]: the forward models (homogeneous closed forms of the
-//!   element's own law for uniaxial and shear, the solver for compression and
-//!   indentation).
+//!   element's own law for uniaxial, equibiaxial, pure shear and simple
+//!   shear, the solver for compression and indentation).
 //! - [`fit`]: bounded Levenberg-Marquardt with standard errors.
 //! - [`residual`]: runs and autocorrelation tests, structure of the residual.
 //! - [`report`]: report.md, report.json; [`plot`]: PNG plots.
@@ -112,9 +112,10 @@ pub struct FitSummary {
 }
 
 /// The stability of a fitted law over the data's range: its equilibrium
-/// tangent stiffness, dP/dl of the incompressible uniaxial nominal stress
-/// P(l) for a uniaxial dataset, dtau/dgamma of the simple-shear stress for
-/// a shear one, at [`STABILITY_POINTS`] points from the undeformed state to
+/// tangent stiffness, dP/dl of the incompressible nominal stress P(l) of
+/// the dataset's stretch test (uniaxial, equibiaxial, pure shear) for a
+/// stretch dataset, dtau/dgamma of the simple-shear stress for a shear one,
+/// at [`STABILITY_POINTS`] points from the undeformed state to
 /// each end of the dataset's range. A law whose tangent is not positive
 /// there softens under load within the data: it fits a curve, it is not a
 /// material law. (The solver kinds refuse any law unstable at some strain,
@@ -135,13 +136,20 @@ pub const STABILITY_POINTS: usize = 400;
 
 /// The stability ([`Stability`]) of `tissue` over the datasets' ranges.
 pub fn stability(datasets: &[Dataset], tissue: &crate::model::TissueParams) -> Stability {
-    use crate::terms::yeoh::{simple_shear_stress, uniaxial_nominal_stress};
+    use crate::terms::yeoh::{
+        equibiaxial_nominal_stress, pure_shear_nominal_stress, simple_shear_stress,
+        uniaxial_nominal_stress,
+    };
     let mut least: Option<(f64, &Dataset, f64)> = None;
-    for ds in datasets.iter().filter(|d| d.kind.homogeneous()) {
-        let (rest, law): (f64, &dyn Fn(f64) -> f64) = match ds.kind {
-            Kind::Uniaxial => (1.0, &|l| uniaxial_nominal_stress(&tissue.yeoh, l)),
-            _ => (0.0, &|g| simple_shear_stress(&tissue.yeoh, g)),
+    for ds in datasets {
+        let law: &dyn Fn(f64) -> f64 = match ds.kind {
+            Kind::Uniaxial => &|l| uniaxial_nominal_stress(&tissue.yeoh, l),
+            Kind::Equibiaxial => &|l| equibiaxial_nominal_stress(&tissue.yeoh, l),
+            Kind::PureShear => &|l| pure_shear_nominal_stress(&tissue.yeoh, l),
+            Kind::Shear => &|g| simple_shear_stress(&tissue.yeoh, g),
+            Kind::Compression | Kind::Indentation => continue,
         };
+        let rest = ds.kind.rest();
         let lo = ds.drive.iter().fold(rest, |a, b| a.min(*b));
         let hi = ds.drive.iter().fold(rest, |a, b| a.max(*b));
         let h = 1e-6 * (hi - lo).max(1e-9);
@@ -495,14 +503,6 @@ fn dataset_scale(ds: &Dataset) -> f64 {
     })
 }
 
-fn rest_of(ds: &Dataset) -> f64 {
-    if ds.kind == Kind::Uniaxial {
-        1.0
-    } else {
-        0.0
-    }
-}
-
 /// A model to fit: the free parameters and the fixed values.
 #[derive(Clone, Debug)]
 struct Spec {
@@ -671,7 +671,7 @@ fn analyse_fit(exp: &Experiment, fit: &FitSummary) -> ResidualSummary {
                 &ds.name,
                 &ds.time_s,
                 &ds.drive,
-                rest_of(ds),
+                ds.kind.rest(),
                 &r,
                 ds.noise,
                 kd,

@@ -156,6 +156,23 @@ pub fn uniaxial_nominal_stress(p: &YeohParams, l: f64) -> f64 {
     2.0 * (l - 1.0 / (l * l)) * (dw_di1bar(p, i1m3) + p.c01_pa / l)
 }
 
+/// Equibiaxial nominal stress (force per reference area, in either
+/// stretched direction) of the incompressible law at stretch `l` in two
+/// directions, F = diag(l, l, l^-2), the thickness stress-free:
+/// P = 2 (l - l^-5) (W1(I1 = 2 l^2 + l^-4) + l^2 C01).
+pub fn equibiaxial_nominal_stress(p: &YeohParams, l: f64) -> f64 {
+    let i1m3 = 2.0 * l * l + 1.0 / l.powi(4) - 3.0;
+    2.0 * (l - 1.0 / l.powi(5)) * (dw_di1bar(p, i1m3) + l * l * p.c01_pa)
+}
+
+/// Pure-shear (planar tension) nominal stress of the incompressible law at
+/// stretch `l`, the width held, F = diag(l, 1, 1/l), the thickness
+/// stress-free: P = 2 (l - l^-3) (W1(I1 = l^2 + 1 + l^-2) + C01).
+pub fn pure_shear_nominal_stress(p: &YeohParams, l: f64) -> f64 {
+    let i1m3 = l * l + 1.0 / (l * l) - 2.0;
+    2.0 * (l - 1.0 / l.powi(3)) * (dw_di1bar(p, i1m3) + p.c01_pa)
+}
+
 /// Simple-shear nominal shear stress of the incompressible law at shear
 /// `gamma`: P12 = 2 gamma (W1(I1 = 3 + gamma^2) + C01).
 pub fn simple_shear_stress(p: &YeohParams, gamma: f64) -> f64 {
