@@ -1,7 +1,7 @@
 //! `glossa calibrate EXPERIMENT.toml --out DIR`: fit the declared model to
 //! measured data, analyse the residual, try the candidate effects, keep
-//! the one the data demand, and write DIR/report.md, DIR/report.json and
-//! PNG plots (see [`glossa::calibrate`]).
+//! those the data demand one at a time (forward selection), and write
+//! DIR/report.md, DIR/report.json and PNG plots (see [`glossa::calibrate`]).
 
 use anyhow::Context;
 use std::path::PathBuf;
