@@ -20,7 +20,7 @@ pub mod state;
 pub mod tissue;
 
 pub use error::SolverError;
-pub use state::{DisplacementPeak, Energies, TimeStepStats};
+pub use state::{DisplacementPeak, Energies, StepClock, TimeStepStats};
 pub use tissue::{MassParams, TissueParams};
 
 use crate::element::hex8;

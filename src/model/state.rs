@@ -41,6 +41,25 @@ pub struct TimeStepStats {
     pub min_element: Option<u64>,
 }
 
+/// Where a run stands in time: enough for another backend to continue
+/// from the same state with the same steps (a GPU batch branching from a
+/// CPU simulation's state, as the tracking's perturbed runs do).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepClock {
+    /// t(n), s.
+    pub time_s: f64,
+    /// n.
+    pub step: u64,
+    /// dt(n - 1/2), s (0 before the first step).
+    pub dt_previous_s: f64,
+    /// The step the next step will take, s.
+    pub dt_s: f64,
+    /// Steps since the last critical-step check.
+    pub steps_since_check: u32,
+    /// The run's first step, s: the contact stiffness is sized by it.
+    pub initial_dt_s: f64,
+}
+
 /// The largest nodal displacement |u| a run has reached, and where and
 /// when: kept up to date as the run goes (after every step on the CPU, by
 /// the node pass that makes the new displacements: see

@@ -10,7 +10,7 @@ use super::passes::node_update::{
 };
 use super::passes::stable_time_step::{first_time_step, stable_time_step};
 use crate::model::state::MusclePeaks;
-use crate::model::{DisplacementPeak, Energies, Model, SolverError, TimeStepStats};
+use crate::model::{DisplacementPeak, Energies, Model, SolverError, StepClock, TimeStepStats};
 use crate::terms::contact::contact_stiffness;
 
 mod team;
@@ -176,6 +176,18 @@ impl Simulation {
 
     pub fn time_step_stats(&self) -> TimeStepStats {
         self.stats
+    }
+
+    /// Where the run stands in time ([`StepClock`]).
+    pub fn clock(&self) -> StepClock {
+        StepClock {
+            time_s: self.state.time,
+            step: self.state.step,
+            dt_previous_s: self.state.dt_previous,
+            dt_s: self.dt,
+            steps_since_check: self.steps_since_check,
+            initial_dt_s: self.stats.initial_s,
+        }
     }
 
     /// The largest displacement reached so far, checked after every step

@@ -31,7 +31,7 @@ use crate::backend::cpu::passes::element_forces::InternalState;
 use crate::backend::cpu::passes::element_outputs::{ElementOutput, ElementOutputGpu};
 use crate::backend::cpu::passes::node_update::NodeStep;
 use crate::backend::cpu::passes::stable_time_step::first_time_step;
-use crate::model::{Model, SolverError, TimeStepStats};
+use crate::model::{Model, SolverError, StepClock, TimeStepStats};
 use crate::muscle_names::MuscleName;
 use crate::terms::activation::ActivationCurve;
 
@@ -111,10 +111,62 @@ impl GpuSimulation {
         curves: Vec<Vec<Vec<ActivationCurve>>>,
         options: &BatchOptions,
     ) -> Result<GpuSimulation, GpuError> {
-        ctx.check()?;
         check_batch(model, &curves)?;
-        let patterns = curves.len();
         let (dt, element) = first_step(model, &curves)?;
+        GpuSimulation::build(ctx, model, curves, options, dt, model.element_ids[element])
+    }
+
+    /// B patterns given as curves per channel that continue from a state
+    /// at `clock` (a CPU simulation's, [`crate::backend::cpu::Simulation::clock`]):
+    /// the batch's clock is set to it, so that its steps are the ones that
+    /// simulation would take, and its contact stiffness is sized by the
+    /// same first step. Each pattern's state is then written with
+    /// [`GpuSimulation::set_state`], [`GpuSimulation::set_internal`] and
+    /// [`GpuSimulation::set_stick_anchors`] (until then it is the model's
+    /// initial state).
+    pub fn continuing(
+        ctx: &GpuContext,
+        model: &Model,
+        curves: Vec<Vec<Vec<ActivationCurve>>>,
+        clock: StepClock,
+        options: &BatchOptions,
+    ) -> Result<GpuSimulation, GpuError> {
+        check_batch(model, &curves)?;
+        let non_negative = |x: f64| x.is_finite() && x >= 0.0;
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(non_negative(clock.time_s)
+            && non_negative(clock.dt_previous_s)
+            && positive(clock.dt_s)
+            && positive(clock.initial_dt_s))
+        {
+            return Err(GpuError::Config(format!(
+                "a batch cannot continue from the clock {clock:?}"
+            )));
+        }
+        let first = model.element_ids.first().copied().unwrap_or(0);
+        let mut sim = GpuSimulation::build(ctx, model, curves, options, clock.initial_dt_s, first)?;
+        sim.time = clock.time_s;
+        sim.step = clock.step;
+        sim.dt_previous = clock.dt_previous_s;
+        sim.dt = clock.dt_s;
+        sim.steps_since_check = clock.steps_since_check;
+        sim.stats.min_s = clock.dt_s.min(clock.initial_dt_s);
+        sim.stats.max_s = clock.dt_s.max(clock.initial_dt_s);
+        sim.stats.min_element = None;
+        Ok(sim)
+    }
+
+    /// The batch with first step `dt` (set by element `critical_element`, a file id).
+    fn build(
+        ctx: &GpuContext,
+        model: &Model,
+        curves: Vec<Vec<Vec<ActivationCurve>>>,
+        options: &BatchOptions,
+        dt: f64,
+        critical_element: u64,
+    ) -> Result<GpuSimulation, GpuError> {
+        ctx.check()?;
+        let patterns = curves.len();
         let (n, e) = (model.n_nodes, model.n_elements);
         if ceil_div(e.max(n), WG) > ctx.limits.max_compute_workgroups_per_dimension {
             return Err(GpuError::Limits(format!(
@@ -152,8 +204,8 @@ impl GpuSimulation {
                 initial_s: dt,
                 min_s: dt,
                 max_s: dt,
-                critical_element: model.element_ids[element],
-                min_element: Some(model.element_ids[element]),
+                critical_element,
+                min_element: Some(critical_element),
             },
             errors: (0..patterns).map(|_| None).collect(),
         })
