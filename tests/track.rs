@@ -69,7 +69,7 @@ fn an_undeclared_jaw_is_found_added_and_replayed() {
             p.distance_mm
         );
     }
-    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
     let story = outcome.story.join("\n");
     let declared = &outcome.declared.analysis;
     assert!(!declared.consistent_with_noise, "{story}");
@@ -172,7 +172,7 @@ fn a_recording_without_jaw_motion_adds_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let tracking = write_case(dir.path(), &rec.csv, INVERSE);
     let prepared = prepare::prepare(&tracking).unwrap();
-    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
     let story = outcome.story.join("\n");
     assert!(outcome.held_out, "{story}");
     assert_eq!(
@@ -336,7 +336,7 @@ fn largest_strain_tracking(opening_mm: f64, extra: &str) -> (f64, usize, Option<
     let settings = format!("{INVERSE}{extra}\n[effects]\ncandidates = []\nheld_out = false\n");
     let tracking = write_case(dir.path(), &rec.csv, &settings);
     let prepared = prepare::prepare(&tracking).unwrap();
-    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
     let t = &outcome.declared.tracked;
     (t.largest_strain, t.guarded_windows, t.stopped.clone())
 }
@@ -375,7 +375,7 @@ fn each_trial_is_reported_to_where_it_stopped() {
     let settings = format!("{INVERSE}\n[effects]\ncandidates = []\nheld_out = false\n");
     let tracking = write_case(dir.path(), &small_recording(|_, l| l), &settings);
     let prepared = prepare::prepare(&tracking).unwrap();
-    let mut outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let mut outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
     let n = prepared.recording.times_s.len();
     assert!(outcome.final_trial.tracked.stopped.is_none());
     assert_eq!(outcome.final_trial.tracked.model_mm[0].len(), n);
@@ -431,7 +431,7 @@ fn the_replay_follows_a_tracking_that_stepped_back() {
         format!("{INVERSE}strain_limit = 0.5\n[effects]\ncandidates = []\nheld_out = false\n");
     let tracking = write_case(dir.path(), &rec.csv, &settings);
     let prepared = prepare::prepare(&tracking).unwrap();
-    let outcome = select::select(&tracking, &prepared, &|_, _, _| {}).unwrap();
+    let outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
     let t = &outcome.final_trial.tracked;
     assert!(t.stopped.is_none(), "{:?}", t.stopped);
     assert!(t.commit_fallbacks > 0, "no window stepped back");

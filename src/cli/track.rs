@@ -5,6 +5,8 @@
 //! [`glossa::track`]).
 
 use anyhow::Context;
+use glossa::backend::gpu::GpuOptions;
+use glossa::run::{self, Backend, BackendChoice};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -19,6 +21,14 @@ pub struct Args {
     /// Threads of the CPU backend (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Where each window's batch of forward runs (the sensitivities) runs.
+    /// auto: a hardware GPU when there is one, else the CPU (a software
+    /// adapter such as lavapipe only with GLOSSA_ALLOW_SOFTWARE_GPU=1; the
+    /// log says why the CPU was taken); gpu: a GPU or an error; cpu: the
+    /// CPU's threads. The committing runs are on the CPU either way; with
+    /// the hyoid effect the batches are too.
+    #[arg(long, default_value = "auto")]
+    pub backend: BackendChoice,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -56,13 +66,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.name, p.distance_mm
         );
     }
+    let backend = run::select_logged(args.backend, &GpuOptions::default(), &mut |note| {
+        eprintln!("glossa: {note}")
+    })
+    .context("--backend gpu: no usable GPU")?;
+    let gpu = match &backend {
+        Backend::Gpu(ctx) => Some(ctx.as_ref()),
+        Backend::Cpu => None,
+    };
+    let batches = match gpu {
+        Some(ctx) => format!(
+            "batches on gpu: {}, commits on cpu ({} threads)",
+            ctx.describe(),
+            rayon::current_num_threads()
+        ),
+        None => format!("cpu ({} threads)", rayon::current_num_threads()),
+    };
     eprintln!(
-        "glossa: tracking on {} ({} hexahedra), {} free muscles, windows of {} s, cpu ({} threads); declared effects: {}; candidates: {}",
+        "glossa: tracking on {} ({} hexahedra), {} free muscles, windows of {} s, {batches}; declared effects: {}; candidates: {}",
         tracking.scenario.mesh.source,
         tracking.scenario.mesh.elements.len(),
         tracking.muscles.len(),
         tracking.track.window_s,
-        rayon::current_num_threads(),
         select::label(&tracking.declared),
         select::label(&tracking.candidates),
     );
@@ -79,7 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         bar.set_position(done as u64);
     };
-    let outcome = select::select(&tracking, &prepared, &progress);
+    let outcome = select::select(&tracking, &prepared, gpu, &progress);
     bar.finish_and_clear();
     let outcome = outcome?;
     for line in &outcome.story {

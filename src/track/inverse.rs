@@ -41,11 +41,12 @@ use super::effects::Setup;
 use super::file::{Effect, TargetKind, Tracking};
 use super::registration::{Attachment, Registration};
 use super::TrackError;
-use super::{guard, qp};
+use super::{gpu_batch, guard, qp};
 use crate::backend::cpu::Simulation;
+use crate::backend::gpu::{GpuContext, GpuError};
 use crate::model::boundary::RigidTrajectory;
 use crate::model::SolverError;
-use crate::terms::activation::dynamics::KNOT_SPACING_S;
+use crate::terms::activation::dynamics::{ActivationDynamics, KNOT_SPACING_S};
 use crate::terms::activation::ActivationCurve;
 use rayon::prelude::*;
 
@@ -67,6 +68,9 @@ pub struct Input<'a> {
     pub targets: &'a [Target],
     /// Run the leave-one-target-out folds.
     pub folds: bool,
+    /// The GPU to run the windows' batches on (the CPU's thread pool
+    /// without one).
+    pub gpu: Option<&'a GpuContext>,
 }
 
 /// A tracking's result.
@@ -167,10 +171,20 @@ impl WindowRun {
 
 /// The targets' positions in the recording's frame, mm.
 fn sensor_positions(sim: &Simulation, targets: &[Target], reg: &Registration) -> Vec<[f64; 3]> {
+    sensor_positions_of(&sim.state.u, targets, reg)
+}
+
+/// The targets' positions in the recording's frame at the displacements
+/// `u`, mm.
+pub fn sensor_positions_of(
+    u: &[[f64; 3]],
+    targets: &[Target],
+    reg: &Registration,
+) -> Vec<[f64; 3]> {
     targets
         .iter()
         .map(|t| {
-            let d = t.attachment.displacement(&sim.state.u);
+            let d = t.attachment.displacement(u);
             let p = t.attachment.point_m;
             reg.to_recording([p[0] + d[0], p[1] + d[1], p[2] + d[2]])
         })
@@ -179,11 +193,104 @@ fn sensor_positions(sim: &Simulation, targets: &[Target], reg: &Registration) ->
 
 /// The targets' velocities in the recording's frame, mm/s.
 fn sensor_velocities(sim: &Simulation, targets: &[Target], reg: &Registration) -> Vec<[f64; 3]> {
+    sensor_velocities_of(&sim.state.v, targets, reg)
+}
+
+/// The targets' velocities in the recording's frame at the nodal
+/// velocities `v`, mm/s.
+pub fn sensor_velocities_of(
+    v: &[[f64; 3]],
+    targets: &[Target],
+    reg: &Registration,
+) -> Vec<[f64; 3]> {
     let s = 1e3 / reg.scale;
     targets
         .iter()
-        .map(|t| t.attachment.displacement(&sim.state.v).map(|c| c * s))
+        .map(|t| t.attachment.displacement(v).map(|c| c * s))
         .collect()
+}
+
+/// A control's knots over the window from t0 (its activation `a0`) to t1
+/// with its value `x`: a muscle's under `activation_dynamics` follow the
+/// first-order law from a0 under the excitation x held, every
+/// [`KNOT_SPACING_S`] at most; otherwise the line from a0 to x.
+fn window_knots(
+    setup: &Setup,
+    control: &Control,
+    a0: f64,
+    x: f64,
+    t0: f64,
+    t1: f64,
+) -> Vec<[f64; 2]> {
+    match (&control.kind, &setup.dynamics) {
+        (ControlKind::Muscle { .. }, Some(law)) => {
+            let n = ((t1 - t0) / KNOT_SPACING_S).ceil().max(1.0) as usize;
+            let h = (t1 - t0) / n as f64;
+            let mut a = a0;
+            let mut p = vec![[t0, a0]];
+            for i in 1..=n {
+                a = law.advance(a, x, h);
+                p.push([if i == n { t1 } else { t0 + i as f64 * h }, a]);
+            }
+            p
+        }
+        _ => vec![[t0, a0], [t1, x]],
+    }
+}
+
+/// `knots` continued from their last to `t_end` under the excitation `x`
+/// held (the lookahead of a muscle under `activation_dynamics`).
+fn held_excitation_knots(
+    law: &ActivationDynamics,
+    knots: &[[f64; 2]],
+    x: f64,
+    t_end: f64,
+) -> Vec<[f64; 2]> {
+    let mut points = knots.to_vec();
+    let [t1, mut a] = *knots.last().expect("a knot");
+    let n = ((t_end - t1) / KNOT_SPACING_S).ceil().max(1.0) as usize;
+    let h = (t_end - t1) / n as f64;
+    for i in 1..=n {
+        a = law.advance(a, x, h);
+        points.push([t1 + i as f64 * h, a]);
+    }
+    points
+}
+
+/// Sets every channel of the muscle `control` to follow `points`.
+fn drive_channels(model: &mut crate::model::Model, control: &Control, points: &[[f64; 2]]) {
+    if let ControlKind::Muscle { channels } = &control.kind {
+        for &k in channels {
+            model.channels[k].curves = vec![ActivationCurve::Piecewise {
+                points: points.to_vec(),
+            }];
+        }
+    }
+}
+
+/// The activation curves of every channel of `b`'s model for a window run
+/// from `b` with the controls `x` over t0..t1 and the lookahead to
+/// `ahead_end` (as [`run_window`] sets them): what a GPU batch's pattern
+/// is given.
+fn window_curves(
+    setup: &Setup,
+    controls: &[Control],
+    b: &Branch,
+    x: &[f64],
+    t1: f64,
+    ahead_end: Option<f64>,
+) -> Vec<Vec<ActivationCurve>> {
+    let t0 = b.sim.state.time;
+    let mut model = b.sim.model.clone();
+    for (c, control) in controls.iter().enumerate() {
+        let knots = window_knots(setup, control, b.activation[c], x[c], t0, t1);
+        let points = match (&setup.dynamics, ahead_end) {
+            (Some(law), Some(t_end)) => held_excitation_knots(law, &knots, x[c], t_end),
+            _ => knots,
+        };
+        drive_channels(&mut model, control, &points);
+    }
+    model.channels.into_iter().map(|c| c.curves).collect()
 }
 
 /// Drives `b` from its time t0 over the samples `sample_times` (model
@@ -205,31 +312,8 @@ fn run_window(
     let t1 = *sample_times.last().expect("a window has a sample");
     let mut knots = Vec::with_capacity(controls.len());
     for (c, control) in controls.iter().enumerate() {
-        let a0 = b.activation[c];
-        let points = match (&control.kind, &setup.dynamics) {
-            (ControlKind::Muscle { .. }, Some(law)) => {
-                let n = ((t1 - t0) / KNOT_SPACING_S).ceil().max(1.0) as usize;
-                let h = (t1 - t0) / n as f64;
-                let mut a = a0;
-                let mut p = vec![[t0, a0]];
-                for i in 1..=n {
-                    a = law.advance(a, x[c], h);
-                    p.push([if i == n { t1 } else { t0 + i as f64 * h }, a]);
-                }
-                p
-            }
-            _ => vec![[t0, a0], [t1, x[c]]],
-        };
-        match &control.kind {
-            ControlKind::Muscle { channels } => {
-                for &k in channels {
-                    b.sim.model.channels[k].curves = vec![ActivationCurve::Piecewise {
-                        points: points.clone(),
-                    }];
-                }
-            }
-            ControlKind::Hyoid { .. } => {}
-        }
+        let points = window_knots(setup, control, b.activation[c], x[c], t0, t1);
+        drive_channels(&mut b.sim.model, control, &points);
         b.activation[c] = points.last().expect("a knot")[1];
         knots.push(points);
     }
@@ -266,20 +350,9 @@ fn run_window(
     if let (Some(law), Some(&t_end)) = (&setup.dynamics, ahead.last()) {
         // The activations go on following the held excitations.
         for (c, control) in controls.iter().enumerate() {
-            if let ControlKind::Muscle { channels } = &control.kind {
-                let mut points = knots[c].clone();
-                let n = ((t_end - t1) / KNOT_SPACING_S).ceil().max(1.0) as usize;
-                let h = (t_end - t1) / n as f64;
-                let mut a = b.activation[c];
-                for i in 1..=n {
-                    a = law.advance(a, x[c], h);
-                    points.push([t1 + i as f64 * h, a]);
-                }
-                for &k in channels {
-                    b.sim.model.channels[k].curves = vec![ActivationCurve::Piecewise {
-                        points: points.clone(),
-                    }];
-                }
+            if let ControlKind::Muscle { .. } = &control.kind {
+                let points = held_excitation_knots(law, &knots[c], x[c], t_end);
+                drive_channels(&mut b.sim.model, control, &points);
             }
         }
     }
@@ -429,9 +502,17 @@ struct Context<'a> {
     terms: ControlTerms,
     velocity_weight_s: f64,
     guard: guard::Guard,
+    /// The GPU the windows' batches run on, if any.
+    gpu: Option<&'a GpuContext>,
 }
 
 impl<'a> Context<'a> {
+    /// The GPU for this tracking's batches: none with the `hyoid` effect,
+    /// whose patterns move the seat each their own way.
+    fn gpu_batch(&self) -> Option<&'a GpuContext> {
+        self.gpu.filter(|_| self.setup.hyoid_motion.is_none())
+    }
+
     /// The context of tracking `tr` with `controls` on `setup`'s model.
     fn of(
         setup: &'a Setup,
@@ -439,8 +520,10 @@ impl<'a> Context<'a> {
         targets: &'a [Target],
         reg: &'a Registration,
         tr: &Tracking,
+        gpu: Option<&'a GpuContext>,
     ) -> Context<'a> {
         Context {
+            gpu,
             setup,
             controls,
             targets,
@@ -679,14 +762,16 @@ struct Batch {
 /// control moved by its perturbation (down where up would leave its
 /// bounds), and each running fold's nominal pattern. A fold whose run
 /// fails stops; a failed perturbed run counts in
-/// `perturbation_failures`.
+/// `perturbation_failures`. On the GPU when the tracking has one and no
+/// `hyoid` effect ([`super::gpu_batch`]), else spread over the thread
+/// pool; a device failure is the error.
 fn run_batch(
     cx: &Context,
     main: &Branch,
     folds: &mut Folds,
     span: &WindowSamples,
     perturbation_failures: &mut usize,
-) -> Batch {
+) -> Result<Batch, GpuError> {
     let n = cx.controls.len();
     let mut jobs: Vec<(Job, Vec<f64>)> = vec![(Job::Nominal, main.x.clone())];
     let mut deltas = vec![0.0; n];
@@ -704,17 +789,62 @@ fn run_batch(
         }
     }
     let branches = &folds.branches;
-    let results: Vec<(Job, Result<WindowRun, SolverError>)> = jobs
-        .into_par_iter()
-        .map(|(job, x)| {
-            let from = match job {
-                Job::Nominal | Job::Perturbed(_) => main.clone(),
-                Job::FoldNominal(f) => branches[f].clone().expect("a running fold"),
-            };
-            (job, cx.run(from, &x, &span.sample_times, &span.ahead_times))
-        })
-        .collect();
+    let from = |job: Job| match job {
+        Job::Nominal | Job::Perturbed(_) => main,
+        Job::FoldNominal(f) => branches[f].as_ref().expect("a running fold"),
+    };
     let vw = cx.velocity_weight_s;
+    let results: Vec<(Job, Result<(Observed, Vec<f64>), SolverError>)> = match cx.gpu_batch() {
+        Some(ctx) => {
+            let t1 = *span.sample_times.last().expect("a window has a sample");
+            let patterns = jobs
+                .iter()
+                .map(|(job, x)| {
+                    let b = from(*job);
+                    let curves = window_curves(
+                        cx.setup,
+                        cx.controls,
+                        b,
+                        x,
+                        t1,
+                        span.ahead_times.last().copied(),
+                    );
+                    gpu_batch::WindowPattern {
+                        from: &b.sim,
+                        curves,
+                    }
+                })
+                .collect();
+            let runs = gpu_batch::run(
+                ctx,
+                patterns,
+                &span.sample_times,
+                &span.ahead_times,
+                cx.targets,
+                cx.reg,
+            )?;
+            jobs.iter()
+                .zip(runs)
+                .map(|((job, _), r)| {
+                    let r = r.map(|run| {
+                        let mut observed = run.positions;
+                        observed.push(run.velocities.iter().map(|v| v.map(|c| c * vw)).collect());
+                        (observed, run.peak_strain)
+                    });
+                    (*job, r)
+                })
+                .collect()
+        }
+        None => jobs
+            .into_par_iter()
+            .map(|(job, x)| {
+                let r = cx
+                    .run(from(job).clone(), &x, &span.sample_times, &span.ahead_times)
+                    .map(|run| (run.observed(vw), run.peak_strain));
+                (job, r)
+            })
+            .collect(),
+    };
     let mut batch = Batch {
         nominal: None,
         perturbed: vec![None; n],
@@ -726,24 +856,24 @@ fn run_batch(
     };
     for (job, r) in results {
         match (job, r) {
-            (Job::Nominal, Ok(run)) => {
-                batch.nominal = Some(run.observed(vw));
-                batch.nominal_strain = run.peak_strain;
+            (Job::Nominal, Ok((observed, strain))) => {
+                batch.nominal = Some(observed);
+                batch.nominal_strain = strain;
             }
             (Job::Nominal, Err(_)) => {}
-            (Job::Perturbed(j), Ok(run)) => {
-                batch.perturbed[j] = Some((run.observed(vw), deltas[j]));
-                batch.perturbed_strain[j] = Some((run.peak_strain, deltas[j]));
+            (Job::Perturbed(j), Ok((observed, strain))) => {
+                batch.perturbed[j] = Some((observed, deltas[j]));
+                batch.perturbed_strain[j] = Some((strain, deltas[j]));
             }
             (Job::Perturbed(_), Err(_)) => *perturbation_failures += 1,
-            (Job::FoldNominal(f), Ok(run)) => {
-                batch.fold_nominal[f] = Some(run.observed(vw));
-                batch.fold_nominal_strain[f] = Some(run.peak_strain);
+            (Job::FoldNominal(f), Ok((observed, strain))) => {
+                batch.fold_nominal[f] = Some(observed);
+                batch.fold_nominal_strain[f] = Some(strain);
             }
             (Job::FoldNominal(f), Err(e)) => folds.stop(f, cx.targets, span.t_rec, e),
         }
     }
-    batch
+    Ok(batch)
 }
 
 /// What a window's least squares wants: the targets' tracked positions at
@@ -989,7 +1119,7 @@ impl Tracker {
         span: &WindowSamples,
         target_mm: &[Vec<[f64; 3]>],
         target_velocity: &[Vec<[f64; 3]>],
-    ) -> Result<(), String> {
+    ) -> Result<(), WindowEnd> {
         let t_rec = span.t_rec;
         let batch = run_batch(
             cx,
@@ -997,7 +1127,8 @@ impl Tracker {
             &mut self.folds,
             span,
             &mut self.perturbation_failures,
-        );
+        )
+        .map_err(WindowEnd::Device)?;
         let commits =
             match &batch.nominal {
                 Some(nominal) => {
@@ -1031,13 +1162,22 @@ impl Tracker {
             &mut self.commit_fallbacks,
         )
         .map_err(|e| {
-            format!("stopped at the window ending at t = {t_rec:.3} s of the recording: {e}")
+            WindowEnd::Stopped(format!(
+                "stopped at the window ending at t = {t_rec:.3} s of the recording: {e}"
+            ))
         })?;
         self.history.record(&run, cx.controls, span);
         self.largest_strain = self.largest_strain.max(peak(&run.peak_strain));
         self.main = run.branch;
         Ok(())
     }
+}
+
+/// Why a window did not finish: the tracking stopped there (why, for the
+/// report), or the GPU failed (an error of the whole tracking).
+enum WindowEnd {
+    Stopped(String),
+    Device(GpuError),
 }
 
 /// The simulation the windows start from: the model of `setup` settled
@@ -1138,14 +1278,23 @@ pub fn track(
     let n_targets = targets.len();
     let use_folds = input.folds && n_targets >= 2;
     let folds = Folds::starting(use_folds, &main, &first);
-    let cx = Context::of(setup, &controls, targets, reg, tr);
+    let cx = Context::of(setup, &controls, targets, reg, tr, input.gpu);
     let mut tracker = Tracker::starting(main, folds, History::at_rest(&controls, &first));
     let mut stopped = None;
     for (w, window) in windows.iter().enumerate() {
         let span = WindowSamples::of(window, lookahead, &model_times, times);
-        if let Err(why) = tracker.window(&cx, &span, &target_mm, &target_velocity) {
-            stopped = Some(why);
-            break;
+        match tracker.window(&cx, &span, &target_mm, &target_velocity) {
+            Ok(()) => {}
+            Err(WindowEnd::Stopped(why)) => {
+                stopped = Some(why);
+                break;
+            }
+            Err(WindowEnd::Device(source)) => {
+                return Err(TrackError::Gpu {
+                    context: format!("the batch of the window ending at t = {:.3} s", span.t_rec),
+                    source,
+                })
+            }
         }
         progress(w + 1, windows.len());
     }

@@ -31,6 +31,7 @@ pub mod analysis;
 pub mod controls;
 pub mod effects;
 pub mod file;
+pub mod gpu_batch;
 pub mod guard;
 pub mod inverse;
 pub mod jaw;
@@ -70,6 +71,13 @@ pub enum TrackError {
     /// The scenario part of the file, or a run.
     #[error(transparent)]
     Glossa(#[from] crate::Error),
+    /// The GPU failed (not a run's own failure: the device's).
+    #[error("{context}: the GPU: {source}")]
+    Gpu {
+        context: String,
+        #[source]
+        source: crate::backend::gpu::GpuError,
+    },
     /// A forward run failed.
     #[error("{context}: {source}")]
     Run {

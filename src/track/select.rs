@@ -34,6 +34,7 @@ use super::file::{Effect, Tracking};
 use super::inverse::{self, Input, Tracked};
 use super::prepare::Prepared;
 use super::TrackError;
+use crate::backend::gpu::GpuContext;
 
 /// One tracking of one set of effects, judged.
 #[derive(Clone, Debug)]
@@ -120,11 +121,13 @@ pub struct Outcome {
     pub story: Vec<String>,
 }
 
-/// Tracks with `effects` and judges the result.
+/// Tracks with `effects` and judges the result; the windows' batches on
+/// `gpu` when given ([`super::gpu_batch`]).
 pub fn trial(
     tracking: &Tracking,
     prepared: &Prepared,
     effects: &[Effect],
+    gpu: Option<&GpuContext>,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Trial, TrackError> {
     let setup = effects::setup(tracking, effects, prepared.jaw_path.as_ref())?;
@@ -135,6 +138,7 @@ pub fn trial(
         times_s: &prepared.recording.times_s,
         targets: &prepared.targets,
         folds: tracking.effects.held_out,
+        gpu,
     };
     let tracked = inverse::track(&input, &setup, &|done, total| progress(&label, done, total))?;
     let names: Vec<String> = prepared.targets.iter().map(|t| t.name.clone()).collect();
@@ -168,13 +172,15 @@ pub fn trial(
     })
 }
 
-/// Tracks the declared model, then selects among the candidates.
+/// Tracks the declared model, then selects among the candidates (the
+/// windows' batches on `gpu` when given).
 pub fn select(
     tracking: &Tracking,
     prepared: &Prepared,
+    gpu: Option<&GpuContext>,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Outcome, TrackError> {
-    let declared = trial(tracking, prepared, &tracking.declared, progress)?;
+    let declared = trial(tracking, prepared, &tracking.declared, gpu, progress)?;
     let held_out = declared.held_out.is_some();
     let mut story = declared_story(tracking, prepared, &declared);
     let margin = tracking.effects.held_out_margin;
@@ -192,6 +198,7 @@ pub fn select(
             &current.effects,
             &remaining,
             round,
+            gpu,
             progress,
             &mut story,
         )?;
@@ -359,12 +366,14 @@ fn declared_story(tracking: &Tracking, prepared: &Prepared, declared: &Trial) ->
 
 /// Round `round`'s trials: each remaining candidate added to the current
 /// model's effects and tracked, in turn, each told in the story.
+#[allow(clippy::too_many_arguments)]
 fn round_trials(
     tracking: &Tracking,
     prepared: &Prepared,
     current: &[Effect],
     remaining: &[Effect],
     round: usize,
+    gpu: Option<&GpuContext>,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
     story: &mut Vec<String>,
 ) -> Result<Vec<(Effect, Trial)>, TrackError> {
@@ -372,7 +381,7 @@ fn round_trials(
     for &c in remaining {
         let mut effects = current.to_vec();
         effects.push(c);
-        let t = trial(tracking, prepared, &effects, progress)?;
+        let t = trial(tracking, prepared, &effects, gpu, progress)?;
         story.push(format!(
             "Round {round}: + {}: {:.2} mm RMS, held out {}{}.",
             c.name(),
