@@ -48,6 +48,10 @@ pub struct GpuContext {
     pub timeout: Duration,
     /// Set by the device-lost callback and the uncaptured-error handler.
     fault: Arc<Mutex<Option<String>>>,
+    /// Every pass's pipeline, compiled by the first simulation on this
+    /// device and shared by the later ones (a tracking makes a batch per
+    /// window; compiling them again each time cost 0.3 s on lavapipe).
+    pipelines: Arc<Mutex<Option<Arc<super::buffers::Pipelines>>>>,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -147,7 +151,19 @@ impl GpuContext {
             limits,
             timeout: options.timeout,
             fault,
+            pipelines: Arc::new(Mutex::new(None)),
         })
+    }
+
+    /// The passes' pipelines on this device, compiled on first use.
+    pub(crate) fn pipelines(&self) -> Result<Arc<super::buffers::Pipelines>, GpuError> {
+        let mut cached = self.pipelines.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(p) = cached.as_ref() {
+            return Ok(p.clone());
+        }
+        let p = Arc::new(super::buffers::Pipelines::new(self)?);
+        *cached = Some(p.clone());
+        Ok(p)
     }
 
     /// The adapter's name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.

@@ -64,7 +64,7 @@ pub struct GpuSimulation {
     ctx: GpuContext,
     model: Model,
     patterns: usize,
-    pipelines: Pipelines,
+    pipelines: std::sync::Arc<Pipelines>,
     chunks: Vec<Chunk>,
     shared: SharedBuffers,
     n_motions: usize,
@@ -175,7 +175,7 @@ impl GpuSimulation {
             )));
         }
         let shared = SharedBuffers::new(ctx, model, dt)?;
-        let pipelines = Pipelines::new(ctx)?;
+        let pipelines = ctx.pipelines()?;
         let mut chunk_size = buffers::chunk_capacity(ctx, model, &curves)?.min(patterns);
         if let Some(m) = options.max_chunk {
             chunk_size = chunk_size.min(m.max(1));
