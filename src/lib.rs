@@ -32,6 +32,7 @@
 
 pub mod backend;
 pub mod calibrate;
+pub mod csv_table;
 pub mod element;
 pub mod error;
 pub mod geometry;

@@ -36,6 +36,7 @@
 //! compression.
 
 use super::CalibrateError;
+use crate::csv_table::{increasing_time, Row, ShapeFault, Table};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -730,18 +731,16 @@ pub fn parse_csv(text: &str, path: &Path, kind: Kind) -> Result<Columns, Calibra
     let err = |line: usize, column: usize, key: &str, message: String| {
         data_err(&file, line, column, key, message)
     };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (hl, header) = lines
-        .next()
-        .ok_or_else(|| err(1, 1, "", "the file is empty (it needs a header)".into()))?;
-    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let shape = |f: ShapeFault| err(f.line, 1, "", f.message);
+    let table = Table::read(text).map_err(shape)?;
+    let hl = table.header_line - 1;
+    let cols: Vec<String> = table.columns.iter().map(|c| c.to_string()).collect();
+    let header = table.header;
     let at = locate_columns(&cols, header, hl, kind, &file)?;
     let (mut t, mut dv, mut mv) = (vec![], vec![], vec![]);
-    for (ln, line) in lines {
-        let (tv, d, m) = sample_row(line, ln, &cols, &at, kind, t.last().copied(), &file)?;
+    for row in table {
+        let row = row.map_err(shape)?;
+        let (tv, d, m) = sample_row(&row, &cols, &at, kind, t.last().copied(), &file)?;
         t.push(tv);
         dv.push(d);
         mv.push(m);
@@ -901,33 +900,20 @@ fn locate_columns(
 /// measured value, each a finite number, the time after the previous
 /// sample's `prev` and a stretch > 0 (the stretch tests).
 fn sample_row(
-    line: &str,
-    ln: usize,
+    row: &Row,
     cols: &[String],
     at: &ColumnsAt,
     kind: Kind,
     prev: Option<f64>,
     file: &str,
 ) -> Result<(f64, f64, f64), CalibrateError> {
+    let ln = row.line - 1;
     let err = |line: usize, column: usize, key: &str, message: String| {
         data_err(file, line, column, key, message)
     };
-    let fields: Vec<&str> = line.split(',').collect();
-    if fields.len() != cols.len() {
-        return Err(err(
-            ln + 1,
-            1,
-            "",
-            format!(
-                "{} fields where the header has {}",
-                fields.len(),
-                cols.len()
-            ),
-        ));
-    }
-    let column_of = |i: usize| fields[..i].iter().map(|f| f.len() + 1).sum::<usize>() + 1;
+    let column_of = |i: usize| row.column_of(i);
     let get = |i: usize| -> Result<f64, CalibrateError> {
-        let s = fields[i].trim();
+        let s = row.field(i);
         let v: f64 = s.parse().map_err(|_| {
             err(
                 ln + 1,
@@ -961,16 +947,7 @@ fn sample_row(
         Ok(v)
     };
     let (tv, d, m) = (get(at.time)?, get(at.drive)?, get(at.data)?);
-    if let Some(prev) = prev {
-        if tv <= prev {
-            return Err(err(
-                ln + 1,
-                column_of(at.time),
-                "time_s",
-                format!("time {tv} s does not increase (previous {prev} s): time must be strictly increasing"),
-            ));
-        }
-    }
+    increasing_time(tv, prev).map_err(|m| err(ln + 1, column_of(at.time), "time_s", m))?;
     if kind.stretched() && d <= 0.0 {
         return Err(err(
             ln + 1,

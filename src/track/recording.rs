@@ -7,6 +7,7 @@
 //! the window, is refused with the sensor, the column and the lines.
 
 use super::TrackError;
+use crate::csv_table::{increasing_time, Row, ShapeFault, Table};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -76,22 +77,19 @@ struct ColumnsAt {
 
 /// Parses recording text (`file` names it in messages).
 pub fn parse(text: &str, file: &str, spec: &ReadSpec) -> Result<Recording, TrackError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (hl, header) = lines.next().ok_or_else(|| {
-        recording_err(file, 1, "the file is empty (it needs a header line)".into())
-    })?;
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let shape = |f: ShapeFault| recording_err(file, f.line, f.message);
+    let table = Table::read(text).map_err(shape)?;
+    let hl = table.header_line - 1;
+    let cols = table.columns.clone();
     let at = locate_columns(&cols, hl, spec, file)?;
     let (mut times, mut rows): (Vec<f64>, Vec<Vec<Option<[f64; 3]>>>) = (vec![], vec![]);
     let mut lines_of = Vec::new();
-    for (ln, line) in lines {
-        let (t, row) = sample_row(line, ln, &cols, &at, spec, times.last().copied(), file)?;
+    for row in table {
+        let row = row.map_err(shape)?;
+        let (t, sample) = sample_row(&row, &cols, &at, spec, times.last().copied(), file)?;
         times.push(t);
-        rows.push(row);
-        lines_of.push(ln + 1);
+        rows.push(sample);
+        lines_of.push(row.line);
     }
     let (lo, hi) = window_samples(&times, spec, hl, file)?;
     let times = times[lo..hi].to_vec();
@@ -135,72 +133,51 @@ fn locate_columns(
     })
 }
 
-/// One sample's row (line `ln`, 0-based): its time (s), finite and after
-/// the previous sample's `prev`, and each sensor's position (mm, `None`
-/// where a component is empty, `NaN` or not finite).
+/// One sample's row: its time (s), finite and after the previous
+/// sample's `prev`, and each sensor's position (mm, `None` where a
+/// component is empty, `NaN` or not finite).
 fn sample_row(
-    line: &str,
-    ln: usize,
+    row: &Row,
     cols: &[&str],
     at: &ColumnsAt,
     spec: &ReadSpec,
     prev: Option<f64>,
     file: &str,
 ) -> Result<(f64, Vec<Option<[f64; 3]>>), TrackError> {
-    let err = |line: usize, message: String| recording_err(file, line, message);
+    let err = |message: String| recording_err(file, row.line, message);
     let (t_col, sensor_cols) = (at.time, &at.sensors);
-    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-    if fields.len() != cols.len() {
-        return Err(err(
-            ln + 1,
-            format!(
-                "{} fields where the header has {}",
-                fields.len(),
-                cols.len()
-            ),
-        ));
-    }
-    let t: f64 = fields[t_col].parse().map_err(|_| {
-        err(
-            ln + 1,
-            format!(
-                "time '{}' in column {} is not a number",
-                fields[t_col], spec.time_column
-            ),
-        )
+    let t: f64 = row.field(t_col).parse().map_err(|_| {
+        err(format!(
+            "time '{}' in column {} is not a number",
+            row.field(t_col),
+            spec.time_column
+        ))
     })?;
     if !t.is_finite() {
-        return Err(err(ln + 1, format!("time {t} is not finite")));
+        return Err(err(format!("time {t} is not finite")));
     }
-    if let Some(prev) = prev {
-        if t <= prev {
-            return Err(err(
-                ln + 1,
-                format!("time {t} s does not increase (the line before has {prev} s)"),
-            ));
-        }
-    }
-    let mut row = Vec::with_capacity(sensor_cols.len());
+    increasing_time(t, prev).map_err(err)?;
+    let mut positions = Vec::with_capacity(sensor_cols.len());
     for (name, idx) in sensor_cols {
         let mut p = [0.0; 3];
         let mut missing = false;
         for (k, &i) in idx.iter().enumerate() {
-            let s = fields[i];
+            let s = row.field(i);
             match s.parse::<f64>() {
                 Ok(v) if v.is_finite() => p[k] = v * spec.mm_per_unit,
                 Ok(_) => missing = true,
                 Err(_) if s.is_empty() || s.eq_ignore_ascii_case("nan") => missing = true,
                 Err(_) => {
-                    return Err(err(
-                        ln + 1,
-                        format!("sensor {name}, column {}: '{s}' is not a number", cols[i]),
-                    ))
+                    return Err(err(format!(
+                        "sensor {name}, column {}: '{s}' is not a number",
+                        cols[i]
+                    )))
                 }
             }
         }
-        row.push((!missing).then_some(p));
+        positions.push((!missing).then_some(p));
     }
-    Ok((t, row))
+    Ok((t, positions))
 }
 
 /// The samples `lo..hi` in the time window of `spec` (all without one),
