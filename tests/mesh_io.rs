@@ -110,6 +110,51 @@ fn good_inp() -> String {
     s
 }
 
+/// `Mesh::quality` on blocks of known elements: the edge spread, the edge
+/// ratio, the scaled Jacobian and the uniform share.
+#[test]
+fn element_quality_of_known_blocks() {
+    // 4 x 2 x 1 elements of 2 x 3 x 4 mm: every element alike.
+    let m = block([4, 2, 1], [0.008, 0.006, 0.004]);
+    let q = m.quality();
+    for v in [
+        q.shortest_edge_m.min,
+        q.shortest_edge_m.median,
+        q.shortest_edge_m.max,
+    ] {
+        assert!((v - 0.002).abs() < 1e-15, "{v}");
+    }
+    assert!((q.edge_ratio.max - 2.0).abs() < 1e-12);
+    assert!((q.scaled_jacobian.min - 1.0).abs() < 1e-12);
+    assert_eq!(q.uniform_share, 1.0);
+    assert_eq!(m.info().quality, q);
+    // Elements four times as long as they are thick are not uniform.
+    let flat = block([2, 2, 2], [0.008, 0.008, 0.002]);
+    let q = flat.quality();
+    assert!((q.edge_ratio.min - 4.0).abs() < 1e-12);
+    assert_eq!(q.uniform_share, 0.0);
+    // A mesh with one element in ten a tenth as thick: the thin ones fall
+    // short of 0.6 of the median shortest edge.
+    let mut layered = block([10, 1, 1], [0.01, 0.001, 0.001]);
+    for p in &mut layered.nodes {
+        // x nodes at 0, 0.1 mm, 1.1 mm, ...: the first element is thin.
+        let i = (p[0] / 0.001).round();
+        p[0] = if i == 0.0 {
+            0.0
+        } else {
+            0.001 * (i - 1.0) + 0.0001
+        };
+    }
+    let q = layered.quality();
+    assert!((q.shortest_edge_m.min - 0.0001).abs() < 1e-15);
+    assert!((q.uniform_share - 0.9).abs() < 1e-12, "{}", q.uniform_share);
+    // Percentiles are the sorted values' entries at (n - 1) p.
+    let values: Vec<f64> = (0..101).map(f64::from).collect();
+    let s = glossa::mesh::Spread::of(&values);
+    assert_eq!((s.min, s.p1, s.p5, s.median), (0.0, 1.0, 5.0, 50.0));
+    assert_eq!((s.p95, s.p99, s.max), (95.0, 99.0, 100.0));
+}
+
 #[test]
 fn abaqus_good_file_parses() {
     let dir = tempfile::tempdir().unwrap();

@@ -167,6 +167,81 @@ pub fn repeated_corner<T: PartialEq>(conn: &[T; 8]) -> Option<(usize, usize)> {
 /// quadrature point divided by (mean edge length / 2)^3, which is 1 for a cube.
 pub const DEGENERATE_RELATIVE_JACOBIAN: f64 = 1e-6;
 
+/// The twelve edges of a hexahedron, as pairs of its nodes (VTK order).
+pub const HEX_EDGES: [[usize; 2]; 12] = [
+    [0, 1],
+    [1, 2],
+    [2, 3],
+    [3, 0],
+    [4, 5],
+    [5, 6],
+    [6, 7],
+    [7, 4],
+    [0, 4],
+    [1, 5],
+    [2, 6],
+    [3, 7],
+];
+
+/// How a per-element quantity spreads over a mesh's elements: its smallest
+/// and largest values and its percentiles (the value at rank (n - 1) p of
+/// the n sorted values, rounded down).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Spread {
+    pub min: f64,
+    pub p1: f64,
+    pub p5: f64,
+    pub median: f64,
+    pub p95: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values` (NaN everywhere when there are none; a NaN
+    /// value sorts last).
+    pub fn of(values: &[f64]) -> Spread {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |p: f64| {
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                v[((v.len() - 1) as f64 * p) as usize]
+            }
+        };
+        Spread {
+            min: at(0.0),
+            p1: at(0.01),
+            p5: at(0.05),
+            median: at(0.5),
+            p95: at(0.95),
+            p99: at(0.99),
+            max: at(1.0),
+        }
+    }
+}
+
+/// The size and shape of a mesh's elements.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MeshQuality {
+    /// Shortest edge of each element, m.
+    pub shortest_edge_m: Spread,
+    /// Longest over shortest edge of each element.
+    pub edge_ratio: Spread,
+    /// Smallest scaled Jacobian of each element (1 for a cube).
+    pub scaled_jacobian: Spread,
+    /// Share of the elements that are uniform in the sense of
+    /// [`UNIFORM_SHORTEST_EDGE`] and [`UNIFORM_EDGE_RATIO`].
+    pub uniform_share: f64,
+}
+
+/// An element counts as uniform when its shortest edge is at least this
+/// fraction of the mesh's median shortest edge ...
+pub const UNIFORM_SHORTEST_EDGE: f64 = 0.6;
+/// ... and its longest edge at most this many times its shortest.
+pub const UNIFORM_EDGE_RATIO: f64 = 3.0;
+
 /// Summary numbers of a mesh, as `glossa mesh info` prints them.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MeshInfo {
@@ -181,6 +256,8 @@ pub struct MeshInfo {
     pub worst_quality: f64,
     /// Element id with the smallest scaled Jacobian.
     pub worst_element: u64,
+    /// Element sizes and shapes.
+    pub quality: MeshQuality,
 }
 
 impl Mesh {
@@ -232,7 +309,53 @@ impl Mesh {
         self.muscles.iter().find(|m| m.name == n)
     }
 
-    /// Counts, volume, box, per-muscle element counts and worst quality.
+    /// Shortest and longest edge of element `e`, m.
+    pub fn element_edge_range(&self, e: usize) -> (f64, f64) {
+        let x = self.element_nodes(e);
+        HEX_EDGES
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &[a, b]| {
+                let d = [x[b][0] - x[a][0], x[b][1] - x[a][1], x[b][2] - x[a][2]];
+                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                (lo.min(l), hi.max(l))
+            })
+    }
+
+    /// The size and shape of the elements: [`MeshQuality`].
+    pub fn quality(&self) -> MeshQuality {
+        let n = self.elements.len();
+        let (mut shortest, mut ratio, mut jacobian) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for e in 0..n {
+            let (lo, hi) = self.element_edge_range(e);
+            shortest.push(lo);
+            ratio.push(hi / lo);
+            jacobian.push(hex8::scaled_jacobian(&self.element_nodes(e)));
+        }
+        let shortest_edge_m = Spread::of(&shortest);
+        let uniform = shortest
+            .iter()
+            .zip(&ratio)
+            .filter(|&(&l, &q)| {
+                l >= UNIFORM_SHORTEST_EDGE * shortest_edge_m.median && q <= UNIFORM_EDGE_RATIO
+            })
+            .count();
+        MeshQuality {
+            shortest_edge_m,
+            edge_ratio: Spread::of(&ratio),
+            scaled_jacobian: Spread::of(&jacobian),
+            uniform_share: if n == 0 {
+                0.0
+            } else {
+                uniform as f64 / n as f64
+            },
+        }
+    }
+
+    /// Counts, volume, box, per-muscle element counts and element quality.
     pub fn info(&self) -> MeshInfo {
         let (lo, hi) = self.bounding_box();
         let mut worst = f64::INFINITY;
@@ -262,6 +385,7 @@ impl Mesh {
                 .collect(),
             worst_quality: worst,
             worst_element,
+            quality: self.quality(),
         }
     }
 
