@@ -23,6 +23,12 @@ fn mesh_info_prints_counts_volume_and_quality() {
         "volume",
         "cm^3",
         "worst scaled Jacobian",
+        "shortest edge (mm)",
+        "edge ratio",
+        "uniform:",
+        "critical step",
+        "step (us)",
+        "limited by its",
         "GGP",
         "hyoid",
         "mandible",
@@ -34,13 +40,44 @@ fn mesh_info_prints_counts_volume_and_quality() {
         .output()
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let mesh = glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse).mesh;
     assert_eq!(
         v["elements"].as_u64().unwrap() as usize,
-        glossa::mesh::tongue::generate(glossa::mesh::tongue::Resolution::Coarse)
-            .mesh
-            .elements
-            .len()
+        mesh.elements.len()
     );
+    let share = v["quality"]["uniform_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share <= 1.0, "{share}");
+    // The smallest critical step is the spread's minimum, and a cause is
+    // named for it.
+    let steps = &v["critical_step"];
+    let worst = steps["worst"]["step_s"].as_f64().unwrap();
+    assert_eq!(worst, steps["step_s"]["min"].as_f64().unwrap());
+    assert!(worst > 0.0 && worst < steps["step_s"]["median"].as_f64().unwrap());
+    let cause = steps["worst"]["limited_by"].as_str().unwrap();
+    assert!(
+        [
+            "size",
+            "bulk modulus",
+            "shear modulus",
+            "hourglass control",
+            "fibre stiffness"
+        ]
+        .contains(&cause),
+        "{cause}"
+    );
+    // An activation stiffens the fibres and shortens the steps.
+    let active = glossa()
+        .args(["mesh", "info", "coarse", "--json", "--activation", "0.5"])
+        .output()
+        .unwrap();
+    let a: serde_json::Value = serde_json::from_slice(&active.stdout).unwrap();
+    assert!(a["critical_step"]["step_s"]["min"].as_f64().unwrap() < worst);
+    let bad = glossa()
+        .args(["mesh", "info", "coarse", "--activation", "2"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--activation"));
 }
 
 /// The quick form on the coarse tongue: `muscle` at 0.1 for 5 ms, quiet,

@@ -15,6 +15,7 @@
 
 mod anchors;
 pub mod boundary;
+pub mod critical_step;
 pub mod error;
 pub mod state;
 pub mod tissue;

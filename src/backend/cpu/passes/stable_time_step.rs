@@ -1,69 +1,18 @@
-//! Pass `stable_time_step` (twin of `shaders/passes/stable_time_step.wgsl`).
-//!
-//! The critical step of a one-point hexahedron with lumped mass follows
-//! from its largest eigenfrequency (Flanagan & Belytschko 1981):
-//!
-//! omega_max^2 <= 8 c^2 sum_a |b_a|^2,  dt_crit = 2 / omega_max,
-//!
-//! with b_a = F^-T B_a the current gradients and c the largest wave speed
-//! the current tangent allows:
-//!
-//! rho c^2 = kappa + 4/3 mu_t + alpha_hg mu + E_fibre,
-//!
-//! mu_t the Yeoh tangent shear modulus at the current I1bar (with the C01
-//! term, and times 1 + sum g_i for a viscoelastic tissue) and E_fibre the
-//! sum over the element's fibres of an upper bound of their tangent
-//! stiffness at the current stretch and activation (dilatational and active
-//! fibre waves, as the issue asks), the series elastic element's
-//! sigma_max a fL / eps_se included (the stiffness of the contractile
-//! element's Maxwell branch, see [`crate::terms::fibre`]). By Irons' element eigenvalue theorem the
-//! mesh's omega_max is at most the largest element's, so the minimum over
-//! elements is a safe step.
+//! Pass `stable_time_step` (twin of `shaders/passes/stable_time_step.wgsl`):
+//! the smallest critical step over the elements, and the element that sets
+//! it. Each element's critical step is the law of
+//! [`crate::model::critical_step`] (Flanagan & Belytschko's bound with the
+//! current gradients, wave moduli and the element's density).
 
-use crate::element::{deformation_gradient, trace_ftf};
+use crate::model::critical_step::element_step_terms;
 use crate::model::{Model, SolverError};
-use crate::terms::{fibre, volumetric};
-use glam::DVec3;
 use rayon::prelude::*;
 
-/// Critical step of element `e` at displacement `u`, activation `activation`.
+/// Critical step of element `e` at displacement `u`, activation
+/// `activation` (0 for an inverted element).
+#[inline]
 pub fn element_critical_step(model: &Model, e: usize, u: &[[f64; 3]], activation: &[f64]) -> f64 {
-    let conn = &model.elements[e];
-    let b = &model.gradients[e];
-    let (f, _) = deformation_gradient(conn, b, u, u);
-    let j = f.determinant();
-    if !(j > 0.0) {
-        return 0.0;
-    }
-    let f_inv_t = f.inverse().transpose();
-    let mut bb = 0.0;
-    for ba in b {
-        bb += (f_inv_t * DVec3::from_array(*ba)).length_squared();
-    }
-    let t = &model.tissue;
-    let i1m3 = j.powf(-2.0 / 3.0) * trace_ftf(f) - 3.0;
-    let i1m3 = i1m3.max(0.0);
-    // Tangent shear modulus, times 1 + sum g_i for the instantaneous
-    // response of a viscoelastic tissue (1 when elastic).
-    let mu_t = t.yeoh.tangent_shear_modulus_pa(i1m3) * t.prony.instantaneous_factor();
-    let mut modulus = volumetric::wave_modulus_pa(&t.volumetric)
-        + 4.0 / 3.0 * mu_t
-        + model.hourglass_coefficient_mu();
-    let lo = model.fibre_offsets[e] as usize;
-    let hi = model.fibre_offsets[e + 1] as usize;
-    for entry in &model.fibres[lo..hi] {
-        let stretch = (f * DVec3::from_array(entry.direction)).length();
-        // 10% of headroom: the stretch cannot grow more than that before
-        // the next check, check_interval steps later.
-        modulus += fibre::fibre_stiffness_bound(
-            &model.fibre,
-            activation[entry.channel as usize],
-            1.1 * stretch,
-        );
-    }
-    let c2 = modulus / t.mass.density_kg_m3;
-    let omega = (8.0 * c2 * bb).sqrt();
-    2.0 / omega
+    element_step_terms(model, e, u, activation).map_or(0.0, |t| t.critical_step_s())
 }
 
 /// The smaller of two (critical step, element) pairs, the lower element on
