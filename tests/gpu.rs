@@ -690,6 +690,76 @@ fn stable_time_step_pass_matches_cpu() {
     }
 }
 
+/// The stable step with mass scaling: both sides take the element's
+/// density as the tissue's times its mass scale. The scaled model's step
+/// must differ from the unscaled one's for the test to mean anything.
+#[test]
+fn stable_time_step_pass_with_mass_scaling_matches_cpu() {
+    let ctx = gpu_or_skip!("stable_time_step_pass_with_mass_scaling_matches_cpu");
+    let (mesh, mut config) = rich_config();
+    let plain = Model::new(&mesh, &config).unwrap();
+    let rest = vec![[0.0; 3]; plain.n_nodes];
+    let full = vec![plain.max_activation(); plain.channels.len()];
+    let (unscaled, _) = stable_time_step(&plain, &rest, &full);
+    // Scale to 1.5 times the smallest step: several elements get mass.
+    config.time_step.mass_scaling_dt_s = Some(1.5 * plain.time_step.safety * unscaled);
+    config.time_step.mass_scaling_above_cap = true;
+    let model = Model::new(&mesh, &config).unwrap();
+    let scaled = model.mass_scaling.as_ref().unwrap();
+    assert!(scaled.elements > 0);
+    let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+    let mut rng = Rng(5);
+    let mut act = Vec::new();
+    for time in [0.0, 0.03] {
+        let (u, v) = random_state(&model, &mut rng);
+        gpu.set_state(0, &u, &round_v(&v)).unwrap();
+        let got = gpu.run_stable_time_step(time).unwrap();
+        model.activations_at(time, &mut act);
+        let (want, _) = stable_time_step(&model, &u, &act);
+        let (without, _) = stable_time_step(&plain, &u, &act);
+        let rel = (got - want).abs() / want;
+        eprintln!(
+            "stable_time_step with mass scaling at t = {time}: {got:.6e} vs {want:.6e} ({rel:.1e}); unscaled {without:.6e}"
+        );
+        assert!(rel < 1e-5, "{got} vs {want}");
+        assert!(
+            (want - without).abs() > 1e-3 * without,
+            "scaling changed nothing"
+        );
+    }
+}
+
+/// A mass-scaled run, CPU against GPU: the GPU reads the scaled node
+/// masses from its node data and the mass scales from its element data,
+/// and takes the same steps.
+#[test]
+fn mass_scaled_ggp_on_the_coarse_tongue_matches_cpu() {
+    let ctx = gpu_or_skip!("mass_scaled_ggp_on_the_coarse_tongue_matches_cpu");
+    let (mesh, mut config) = coarse_config();
+    config.activations = vec![(m("GGP"), constant(0.1))];
+    let plain = Model::new(&mesh, &config).unwrap();
+    let dt0 = Simulation::new(plain).unwrap().time_step_stats().initial_s;
+    config.time_step.mass_scaling_dt_s = Some(1.3 * dt0);
+    config.time_step.mass_scaling_above_cap = true;
+    let model = Model::new(&mesh, &config).unwrap();
+    assert!(model.mass_scaling.as_ref().unwrap().elements > 0);
+    let mut cpu = Simulation::new(model.clone()).unwrap();
+    cpu.advance_to(0.1).unwrap();
+    let (gpu, gu) = gpu_run(ctx, &model, 0.1);
+    let scale = max_norm(&cpu.state.u);
+    let diff = max_difference(&gu, &cpu.state.u);
+    eprintln!(
+        "GGP 0.1 with mass scaling, 100 ms, coarse: max |u| {:.4} mm, max |u_gpu - u_cpu| {:.3e} mm ({:.2e} of max); steps cpu {} gpu {}",
+        scale * 1e3,
+        diff * 1e3,
+        diff / scale,
+        cpu.state.step,
+        gpu.step_count()
+    );
+    assert!(scale > 1e-4, "GGP should move the tongue: {scale}");
+    assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
+}
+
 /// The viscoelastic term of `element_forces` (and the trial update of
 /// `element_outputs`) on random Prony histories. The history is that of a
 /// random earlier state (S_iso of that state and the instantaneous Q_i)

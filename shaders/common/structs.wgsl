@@ -75,7 +75,9 @@ struct ElementData {
     volume: f32,
     fibre_start: u32,
     fibre_count: u32,
-    _pad0: u32,
+    // The element's density over the tissue's (mass scaling), for its
+    // critical step.
+    mass_scale: f32,
     _pad1: u32,
     _pad2: u32,
 }

@@ -4,7 +4,9 @@
 // an integer atomicMin is a float min). Per element:
 //
 // omega_max^2 <= 8 c^2 sum_a |F^-T B_a|^2,  dt_crit = 2 / omega_max,
-// rho c^2 = kappa + 4/3 mu_t + alpha_hg mu + sum_fibres E_fibre,
+// rho_e c^2 = kappa + 4/3 mu_t + alpha_hg mu + sum_fibres E_fibre,
+// rho_e the tissue's density times the element's mass scale (the law:
+// src/model/critical_step.rs),
 // E_fibre with the series elastic element's sigma_max a / eps_se
 // (fibre_stiffness_bound),
 //
@@ -39,7 +41,8 @@ fn element_critical_step(e: u32, b: u32) -> f32 {
         // that before the next check.
         modulus += fibre_stiffness_bound(activation(b, fibres[q].channel, step.time_next), 1.1 * stretch);
     }
-    let c2 = modulus / model.density_kg_m3;
+    // The element's density: the tissue's times its mass scale.
+    let c2 = modulus / (model.density_kg_m3 * elements[e].mass_scale);
     return 2.0 / sqrt(8.0 * c2 * bb);
 }
 

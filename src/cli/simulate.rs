@@ -235,6 +235,34 @@ fn print_summary(summary: &output::Summary, scenario: &Scenario) {
             None => String::new(),
         }
     );
+    if let Some(m) = &summary.mass_scaling {
+        println!(
+            "mass scaling to dt {:.3e} s (the smallest step was {:.3e} s): {:.3} g added to {} elements, {:.3}% of the model's {:.2} g (density up to {:.2} times the tissue's)",
+            m.target_dt_s,
+            m.smallest_step_before_s,
+            1e3 * m.added_kg,
+            m.elements,
+            100.0 * m.added_fraction,
+            1e3 * m.mass_kg,
+            m.largest_scale
+        );
+        let per_muscle: Vec<String> = m
+            .muscles
+            .iter()
+            .filter(|s| s.added_kg > 0.0)
+            .map(|s| {
+                format!(
+                    "{} {:.3} g ({:.2}%)",
+                    s.muscle,
+                    1e3 * s.added_kg,
+                    100.0 * s.added_fraction
+                )
+            })
+            .collect();
+        if !per_muscle.is_empty() {
+            println!("  added per muscle: {}", per_muscle.join(", "));
+        }
+    }
     println!(
         "max displacement {:.2} mm, volume change {:+.3}%",
         1e3 * summary.max_displacement_m,

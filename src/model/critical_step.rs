@@ -1,7 +1,7 @@
 //! The critical step of an element, the law behind the `stable_time_step`
 //! pass (src/backend/cpu/passes/stable_time_step.rs and its WGSL twin
-//! shaders/passes/stable_time_step.wgsl) and behind `glossa mesh info`'s
-//! distribution of the elements' critical steps.
+//! shaders/passes/stable_time_step.wgsl) and behind mass scaling
+//! ([`super::mass_scaling`]).
 //!
 //! The critical step of a one-point hexahedron with lumped mass follows
 //! from its largest eigenfrequency (Flanagan & Belytschko 1981):
@@ -13,7 +13,9 @@
 //!
 //! rho c^2 = kappa + 4/3 mu_t + alpha_hg mu + E_fibre,
 //!
-//! rho the tissue's density, mu_t the Yeoh tangent shear modulus at the current I1bar (with the C01
+//! rho the element's density (the tissue's, times the element's mass scale
+//! where mass scaling added mass to its nodes: [`Model::mass_scale`]),
+//! mu_t the Yeoh tangent shear modulus at the current I1bar (with the C01
 //! term, and times 1 + sum g_i for a viscoelastic tissue) and E_fibre the
 //! sum over the element's fibres of an upper bound of their tangent
 //! stiffness at the current stretch and activation (dilatational and active
@@ -21,8 +23,9 @@
 //! included (the stiffness of the contractile element's Maxwell branch,
 //! see [`crate::terms::fibre`]). By Irons' element eigenvalue theorem the
 //! mesh's omega_max is at most the largest element's, the elements' mass
-//! matrices being their shares of the lumped masses (rho V_e / 8 at each
-//! node), so the minimum over elements is a safe step.
+//! matrices being their shares of the lumped masses (rho_e V_e / 8 at each
+//! node, mass scaling's included), so the minimum over elements is a safe
+//! step.
 
 use super::Model;
 use crate::element::{deformation_gradient, trace_ftf};
@@ -31,7 +34,9 @@ use glam::DVec3;
 
 /// The terms of an element's critical step: the geometric factor
 /// sum_a |b_a|^2 and the wave modulus rho c^2 with its parts, at one
-/// displacement and activation.
+/// displacement and activation. The element's density is the tissue's times
+/// its mass scale ([`Model::mass_scale`], 1 unless mass scaling added mass
+/// to its nodes).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepTerms {
     /// sum_a |F^-T B_a|^2, 1/m^2.
@@ -120,6 +125,6 @@ pub fn element_step_terms(
         shear_pa,
         hourglass_pa,
         fibre_pa,
-        density_kg_m3: t.mass.density_kg_m3,
+        density_kg_m3: t.mass.density_kg_m3 * model.mass_scale[e],
     })
 }

@@ -17,6 +17,7 @@ mod anchors;
 pub mod boundary;
 pub mod critical_step;
 pub mod error;
+pub mod mass_scaling;
 pub mod state;
 pub mod tissue;
 
@@ -70,6 +71,20 @@ crate::params::parameters! {
         /// step, so it takes the same steps.
         initial_dt_s: Option<f64> = None, unit "s", range Range::open(0.0, 1.0),
             source "none: the automatic step";
+        /// Selective mass scaling to this step, s: the elements whose step
+        /// (safety times their critical step, at rest, every muscle at the
+        /// run's largest activation: the first step's conditions) is below
+        /// it get mass on their nodes until theirs reaches it
+        /// (`glossa::model::mass_scaling`).
+        mass_scaling_dt_s: Option<f64> = None, unit "s", range Range::open(0.0, 1.0),
+            source "none: no mass added (LS-DYNA's DT2MS < 0 when set)";
+        /// The most mass that mass scaling may add, as a fraction of the
+        /// model's mass; more is refused unless `mass_scaling_above_cap`.
+        mass_scaling_cap: f64 = 0.01, unit "-", range Range::closed(0.0, 1e3),
+            source "glossa's choice: 1% of the mass, a small part of the inertia";
+        /// Accept added mass above `mass_scaling_cap` (it is reported as below it).
+        mass_scaling_above_cap: bool = false, unit "-", range Range::FINITE,
+            source "none: refused above the cap";
     }
 }
 
@@ -422,8 +437,15 @@ pub struct Model {
     pub n_nodes: usize,
     pub n_elements: usize,
     pub reference_positions: Vec<[f64; 3]>,
-    /// Lumped nodal mass, kg (rho V_e / 8 from each element).
+    /// Lumped nodal mass, kg (rho_e V_e / 8 from each element, rho_e the
+    /// tissue's density times the element's [`Model::mass_scale`]).
     pub mass: Vec<f64>,
+    /// Each element's density over the tissue's: 1, or more where mass
+    /// scaling added mass to its nodes ([`mass_scaling`]); its critical
+    /// step is computed with that density.
+    pub mass_scale: Vec<f64>,
+    /// What mass scaling added (None without it).
+    pub mass_scaling: Option<mass_scaling::MassScaling>,
     pub elements: Vec<[u32; 8]>,
     /// Uniform-strain gradients B_a per element.
     pub gradients: Vec<[[f64; 3]; 8]>,
@@ -709,6 +731,8 @@ impl Model {
             n_elements: mesh.elements.len(),
             reference_positions: mesh.nodes.clone(),
             mass: arrays.mass,
+            mass_scale: vec![1.0; mesh.elements.len()],
+            mass_scaling: None,
             elements: mesh.elements.clone(),
             gradients: arrays.gradients,
             hourglass_moments: arrays.hourglass_moments,
@@ -742,6 +766,14 @@ impl Model {
         }
         for (name, k) in &config.moving_obstacles {
             model.set_obstacle_motion(name, *k)?;
+        }
+        let ts = &config.time_step;
+        if let Some(target) = ts.mass_scaling_dt_s {
+            let scaling = model.scale_masses(target);
+            if scaling.added_fraction > ts.mass_scaling_cap && !ts.mass_scaling_above_cap {
+                return Err(mass_scaling::above_cap(&scaling, ts.mass_scaling_cap));
+            }
+            model.mass_scaling = Some(scaling);
         }
         Ok(model)
     }

@@ -95,6 +95,9 @@ pub struct Summary {
     pub simulated_s: f64,
     pub steps: u64,
     pub time_step: TimeStepStats,
+    /// The mass that selective mass scaling added, in all and per muscle
+    /// (null without it: `[solver.time_step] mass_scaling_dt_s`).
+    pub mass_scaling: Option<crate::model::mass_scaling::MassScaling>,
     pub wall_time_s: f64,
     pub steps_per_s: f64,
     pub element_updates_per_s: f64,
@@ -279,6 +282,7 @@ impl SummaryTracker {
             simulated_s: 0.0,
             steps: 0,
             time_step,
+            mass_scaling: model.mass_scaling.clone(),
             wall_time_s: 0.0,
             steps_per_s: 0.0,
             element_updates_per_s: 0.0,

@@ -66,7 +66,9 @@ pub struct ElementData {
     pub volume: f32,
     pub fibre_start: u32,
     pub fibre_count: u32,
-    pub _pad0: u32,
+    /// The element's density over the tissue's (mass scaling), for its
+    /// critical step.
+    pub mass_scale: f32,
     pub _pad1: u32,
     pub _pad2: u32,
 }
@@ -234,7 +236,7 @@ pub fn reflection() -> Vec<StructLayout> {
             volume,
             fibre_start,
             fibre_count,
-            _pad0,
+            mass_scale,
             _pad1,
             _pad2
         }),

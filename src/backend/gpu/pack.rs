@@ -178,6 +178,7 @@ fn element(model: &Model, k: usize) -> ElementData {
     d.volume = model.volumes[k] as f32;
     d.fibre_start = model.fibre_offsets[k];
     d.fibre_count = model.fibre_offsets[k + 1] - model.fibre_offsets[k];
+    d.mass_scale = model.mass_scale[k] as f32;
     d
 }
 
