@@ -55,6 +55,9 @@
 //! check_interval = 25             # steps between re-evaluations of it
 //! # fixed_dt_s = 1e-5             # a fixed step instead (refused above the critical one)
 //! # initial_dt_s = 1e-5           # the first step only, then re-evaluated (a replay's)
+//! # mass_scaling_dt_s = 2e-5      # selective mass scaling: elements below it get mass
+//! # mass_scaling_cap = 0.01        # at most this share of the mass added (else refused)
+//! # mass_scaling_above_cap = false # accept more than the cap
 //!
 //! [contact]                       # penalty contact with the obstacles
 //! enabled = true
