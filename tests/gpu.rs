@@ -27,7 +27,7 @@ use glossa::backend::cpu::passes::element_outputs::{element_outputs, ElementOutp
 use glossa::backend::cpu::passes::node_update::{node_update, node_update_with_friction, NodeStep};
 use glossa::backend::cpu::passes::stable_time_step::stable_time_step;
 use glossa::backend::cpu::Simulation;
-use glossa::backend::gpu::{BatchOptions, GpuContext, GpuOptions, GpuSimulation, Pattern};
+use glossa::backend::gpu::{BatchOptions, GpuContext, GpuSimulation, Pattern};
 use glossa::mesh::tongue::{self, Resolution};
 use glossa::model::boundary::RigidMotion;
 use glossa::model::{Model, ModelConfig, SolverError};
@@ -35,7 +35,6 @@ use glossa::muscle_names::MuscleName;
 use glossa::terms::activation::dynamics::ActivationDynamics;
 use glossa::terms::activation::ActivationCurve;
 use glossa::terms::contact::contact_stiffness;
-use std::sync::OnceLock;
 
 /// A deterministic generator (SplitMix64), uniform in [-1, 1).
 struct Rng(u64);
@@ -51,27 +50,7 @@ impl Rng {
     }
 }
 
-/// The device, made once for the whole file (None: no adapter).
-fn context() -> Option<&'static GpuContext> {
-    static CTX: OnceLock<Option<GpuContext>> = OnceLock::new();
-    CTX.get_or_init(|| {
-        let options = GpuOptions {
-            allow_software: true,
-            ..Default::default()
-        };
-        match GpuContext::new(&options) {
-            Ok(c) => {
-                eprintln!("wgpu adapter: {}", c.describe());
-                Some(c)
-            }
-            Err(e) => {
-                eprintln!("no wgpu adapter: {e}");
-                None
-            }
-        }
-    })
-    .as_ref()
-}
+use common::gpu_context as context;
 
 macro_rules! gpu_or_skip {
     ($name:expr) => {

@@ -8,7 +8,7 @@
 mod common;
 
 use glossa::backend::cpu::Simulation;
-use glossa::backend::gpu::{GpuContext, GpuOptions};
+use glossa::backend::gpu::GpuContext;
 use glossa::mesh::tongue::Resolution;
 use glossa::terms::activation::ActivationCurve;
 use glossa::track::controls::{self, ControlKind};
@@ -16,23 +16,6 @@ use glossa::track::file::{Effect, Tracking};
 use glossa::track::select::{self, Trial};
 use glossa::track::{effects, gpu_batch, inverse, prepare, synthetic};
 use std::path::Path;
-
-fn context() -> Option<GpuContext> {
-    let options = GpuOptions {
-        allow_software: true,
-        ..Default::default()
-    };
-    match GpuContext::new(&options) {
-        Ok(c) => {
-            eprintln!("wgpu adapter: {}", c.describe());
-            Some(c)
-        }
-        Err(e) => {
-            eprintln!("no wgpu adapter: {e}");
-            None
-        }
-    }
-}
 
 /// A 0.1 s recording of the coarse tongue with a jaw opening, its three
 /// dorsal targets and two jaw references, tracked on the coarse tongue
@@ -89,7 +72,7 @@ fn largest_gap(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>]) -> f64 {
 }
 
 fn compare(name: &str, effects: &[Effect]) {
-    let Some(ctx) = context() else {
+    let Some(ctx) = common::gpu_context() else {
         common::skip_without_adapter(name, "no adapter for the GPU batch");
         return;
     };
@@ -100,7 +83,7 @@ fn compare(name: &str, effects: &[Effect]) {
         select::trial(&tracking, &prepared, effects, gpu, &|_, _, _| {}).unwrap()
     };
     let cpu = run(None);
-    let gpu = run(Some(&ctx));
+    let gpu = run(Some(ctx));
     assert!(cpu.tracked.stopped.is_none(), "{:?}", cpu.tracked.stopped);
     assert!(gpu.tracked.stopped.is_none(), "{:?}", gpu.tracked.stopped);
     assert_eq!(cpu.tracked.windows, gpu.tracked.windows);
@@ -177,7 +160,7 @@ fn the_gpu_batch_tracks_as_the_cpu_batch_with_jaw_and_dynamics() {
 #[test]
 fn a_window_batch_on_the_gpu_observes_as_the_cpu() {
     let name = "a_window_batch_on_the_gpu_observes_as_the_cpu";
-    let Some(ctx) = context() else {
+    let Some(ctx) = common::gpu_context() else {
         common::skip_without_adapter(name, "no adapter for the GPU batch");
         return;
     };
@@ -213,7 +196,7 @@ fn a_window_batch_on_the_gpu_observes_as_the_cpu() {
             .collect::<Vec<_>>()
     };
     let gpu = gpu_batch::run(
-        &ctx,
+        ctx,
         levels
             .iter()
             .map(|&l| gpu_batch::WindowPattern {

@@ -257,15 +257,28 @@ fn held_excitation_knots(
     points
 }
 
-/// Sets every channel of the muscle `control` to follow `points`.
-fn drive_channels(model: &mut crate::model::Model, control: &Control, points: &[[f64; 2]]) {
+/// Hands `set` each channel of the muscle `control` with the curves that
+/// follow `points` (a hyoid control has none).
+fn drive_channels(
+    control: &Control,
+    points: &[[f64; 2]],
+    mut set: impl FnMut(usize, Vec<ActivationCurve>),
+) {
     if let ControlKind::Muscle { channels } = &control.kind {
         for &k in channels {
-            model.channels[k].curves = vec![ActivationCurve::Piecewise {
-                points: points.to_vec(),
-            }];
+            set(
+                k,
+                vec![ActivationCurve::Piecewise {
+                    points: points.to_vec(),
+                }],
+            );
         }
     }
+}
+
+/// Sets every channel of the muscle `control` of `model` to follow `points`.
+fn drive_model(model: &mut crate::model::Model, control: &Control, points: &[[f64; 2]]) {
+    drive_channels(control, points, |k, c| model.channels[k].curves = c);
 }
 
 /// The activation curves of every channel of `b`'s model for a window run
@@ -281,16 +294,22 @@ fn window_curves(
     ahead_end: Option<f64>,
 ) -> Vec<Vec<ActivationCurve>> {
     let t0 = b.sim.state.time;
-    let mut model = b.sim.model.clone();
+    let mut curves: Vec<Vec<ActivationCurve>> = b
+        .sim
+        .model
+        .channels
+        .iter()
+        .map(|c| c.curves.clone())
+        .collect();
     for (c, control) in controls.iter().enumerate() {
         let knots = window_knots(setup, control, b.activation[c], x[c], t0, t1);
         let points = match (&setup.dynamics, ahead_end) {
             (Some(law), Some(t_end)) => held_excitation_knots(law, &knots, x[c], t_end),
             _ => knots,
         };
-        drive_channels(&mut model, control, &points);
+        drive_channels(control, &points, |k, curve| curves[k] = curve);
     }
-    model.channels.into_iter().map(|c| c.curves).collect()
+    curves
 }
 
 /// Drives `b` from its time t0 over the samples `sample_times` (model
@@ -313,7 +332,7 @@ fn run_window(
     let mut knots = Vec::with_capacity(controls.len());
     for (c, control) in controls.iter().enumerate() {
         let points = window_knots(setup, control, b.activation[c], x[c], t0, t1);
-        drive_channels(&mut b.sim.model, control, &points);
+        drive_model(&mut b.sim.model, control, &points);
         b.activation[c] = points.last().expect("a knot")[1];
         knots.push(points);
     }
@@ -352,7 +371,7 @@ fn run_window(
         for (c, control) in controls.iter().enumerate() {
             if let ControlKind::Muscle { .. } = &control.kind {
                 let points = held_excitation_knots(law, &knots[c], x[c], t_end);
-                drive_channels(&mut b.sim.model, control, &points);
+                drive_model(&mut b.sim.model, control, &points);
             }
         }
     }

@@ -3,6 +3,7 @@
 // Each test file compiles this module on its own and uses part of it.
 #![allow(dead_code)]
 
+use glossa::backend::gpu::{GpuContext, GpuOptions};
 use glossa::mesh::Obstacle;
 use glossa::model::Model;
 
@@ -85,4 +86,27 @@ impl Rng {
     pub fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
+}
+
+/// The wgpu device (a software adapter such as lavapipe accepted), made
+/// once per test file; None without an adapter (the reason is printed).
+pub fn gpu_context() -> Option<&'static GpuContext> {
+    static CTX: std::sync::OnceLock<Option<GpuContext>> = std::sync::OnceLock::new();
+    CTX.get_or_init(|| {
+        let options = GpuOptions {
+            allow_software: true,
+            ..Default::default()
+        };
+        match GpuContext::new(&options) {
+            Ok(c) => {
+                eprintln!("wgpu adapter: {}", c.describe());
+                Some(c)
+            }
+            Err(e) => {
+                eprintln!("no wgpu adapter: {e}");
+                None
+            }
+        }
+    })
+    .as_ref()
 }
