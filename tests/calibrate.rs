@@ -351,6 +351,7 @@ fn homogeneous_closed_form_agrees_with_the_solver() {
             plates: Plates::Frictionless,
         },
         mesh: [2, 2, 2],
+        fibre: None,
     };
     let p = forward::Physical {
         tissue,
@@ -653,6 +654,7 @@ fn stability_follows_the_kind_of_stretch_test() {
             noise: None,
             specimen: Specimen::Homogeneous,
             mesh: [1, 1, 1],
+            fibre: None,
         }
     };
     let st = glossa::calibrate::stability(&[dataset(Kind::Equibiaxial, 1.9)], &tissue);
@@ -1440,6 +1442,7 @@ fn compression_dataset(size: [f64; 3], mesh: [usize; 3], strain: f64, n: usize) 
             plates: Plates::Frictionless,
         },
         mesh,
+        fibre: None,
     }
 }
 
@@ -1603,6 +1606,7 @@ fn indentation_fits_yeoh_from_finer_mesh_data() {
             radius_m: 0.003,
         },
         mesh: [12, 12, 6],
+        fibre: None,
     };
     let f = forward::predict(
         &forward::Physical {
@@ -1847,5 +1851,436 @@ fn real_muscle_data_fitted_in_one_direction_do_not_predict_the_other() {
             );
         }
         assert!(r.story.iter().any(|l| l.contains("it does not predict")));
+    }
+}
+
+// ---- The tissue's fibre reinforcement (`anisotropic`) ----
+
+/// The reinforcement's nominal stress of the independent closed forms:
+/// k_f (exp(b (l - 1)) - 1) for l > 1 (the data stay below the curve's
+/// linear part at 1.4), 0 otherwise.
+fn reinforcement(kf: f64, b: f64, l: f64) -> f64 {
+    assert!(l < 1.4, "the closed form has no linear part (stretch {l})");
+    if l > 1.0 {
+        kf * ((b * (l - 1.0)).exp() - 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// Incompressible 2nd Piola-Kirchhoff isochoric stresses of all three axes
+/// at the principal stretches `s` (as [`s_iso`]).
+fn s_iso3(m: &Truth, s: [f64; 3]) -> [f64; 3] {
+    let c = s.map(|x| x * x);
+    let i1 = c[0] + c[1] + c[2];
+    let i2 = c[0] * c[1] + c[1] * c[2] + c[0] * c[2];
+    let a = 2.0 * w1(m, i1 - 3.0);
+    let b = 2.0 * m.c01;
+    c.map(|ci| a * (1.0 - i1 / (3.0 * ci)) + b * (i1 - ci - 2.0 * i2 / (3.0 * ci)))
+}
+
+/// Uniaxial stress of the incompressible, viscoelastic (Prony terms of
+/// `m` on the isochoric stress) tissue reinforced along x (`across` false)
+/// or y (true) by k_f, b: principal stretches (l, y, 1/(l y)), y found at
+/// every point of a grid of 400 per data interval by bisection so that both
+/// lateral Cauchy stresses vanish,
+/// c2 (S2 + Q2 + s(y) / y) = c3 (S3 + Q3) = p,
+/// the hereditary parts Q by midpoint quadrature (as [`stretch_truth`]);
+/// sigma11 = c1 (S1 + Q1 + [along] s(l) / l) - p, P11 = sigma11 / l.
+#[allow(clippy::too_many_arguments)]
+fn reinforced_truth(
+    m: &Truth,
+    kf: f64,
+    b: f64,
+    across: bool,
+    t: &[f64],
+    l: &[f64],
+    cauchy: bool,
+) -> Vec<f64> {
+    let fine = 400;
+    let mut q = [[0.0f64; 3]; 2];
+    let (mut s_prev, mut t_prev) = (s_iso3(m, [1.0; 3]), t[0]);
+    assert_eq!(l[0], 1.0, "the samples start at rest");
+    let mut out = vec![0.0];
+    // The state at (l, y) with the hereditary parts advanced by h from q.
+    let state = |lam: f64, y: f64, h: f64, q: &[[f64; 3]; 2], s_prev: &[f64; 3]| {
+        let s = [lam, y, 1.0 / (lam * y)];
+        let si = s_iso3(m, s);
+        let mut qn = *q;
+        for i in 0..2 {
+            let d = (-h / m.tau[i]).exp();
+            let mid = (-0.5 * h / m.tau[i]).exp();
+            for k in 0..3 {
+                qn[i][k] = d * q[i][k] + m.g[i] * mid * (si[k] - s_prev[k]);
+            }
+        }
+        let total = |k: usize| si[k] + qn[0][k] + qn[1][k];
+        let c = s.map(|x| x * x);
+        let fibre = |k: usize| {
+            if (k == 1) == across && k < 2 {
+                reinforcement(kf, b, s[k]) / s[k]
+            } else {
+                0.0
+            }
+        };
+        let sigma = [0, 1, 2].map(|k| c[k] * (total(k) + fibre(k)));
+        (sigma, si, qn)
+    };
+    for k in 1..t.len() {
+        for j in 1..=fine {
+            let tj = t[k - 1] + (t[k] - t[k - 1]) * j as f64 / fine as f64;
+            let lj = l[k - 1] + (l[k] - l[k - 1]) * j as f64 / fine as f64;
+            let h = tj - t_prev;
+            let y = if across {
+                // Below the curve's linear part (the data's lateral
+                // stretches stay within 0.8 .. 1.25).
+                let (mut lo, mut hi) = (0.5, 1.39);
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    let (sigma, _, _) = state(lj, mid, h, &q, &s_prev);
+                    if sigma[1] - sigma[2] > 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                assert!(
+                    lo > 0.51 && hi < 1.38,
+                    "lateral stretch {lo} out of the bracket"
+                );
+                0.5 * (lo + hi)
+            } else {
+                1.0 / lj.sqrt()
+            };
+            let (sigma, si, qn) = state(lj, y, h, &q, &s_prev);
+            q = qn;
+            s_prev = si;
+            t_prev = tj;
+            if j == fine {
+                let s11 = sigma[0] - sigma[2];
+                out.push(if cauchy { s11 } else { s11 / lj });
+            }
+        }
+    }
+    out
+}
+
+/// Along- and across-fibre uniaxial data of the reinforced truth: each
+/// direction compressed to 0.7 and stretched to 1.3 (`ramps`: the ramp
+/// times, each held 60 s), with `sigma` Pa of noise; the experiment's
+/// `[[dataset]]` entries declare each one's fibre.
+fn reinforced_case(m: &Truth, kf: f64, b: f64, ramps: &[f64], sigma: f64) -> (Case, String) {
+    let mut case = Case::new();
+    let mut toml = String::new();
+    let mut seed = 301;
+    for across in [false, true] {
+        for l_end in [0.7, 1.3] {
+            for ramp in ramps {
+                let (t, l) = ramp_hold(l_end, *ramp, ramp + 60.0, 40);
+                let s = add_noise(
+                    &reinforced_truth(m, kf, b, across, &t, &l, true),
+                    sigma,
+                    seed,
+                );
+                seed += 1;
+                let dir = if across { "across" } else { "along" };
+                let f = format!("{dir}_{l_end}_{ramp}.csv");
+                case.csv(&f, "time_s,stretch,cauchy_stress_pa", &columns(&t, &l, &s));
+                toml += &format!(
+                    "[[dataset]]\nkind = \"uniaxial\"\nfile = \"{f}\"\nnoise = {sigma}\nfibre = \"{dir}\"\n\n"
+                );
+            }
+        }
+    }
+    (case, toml)
+}
+
+/// The library's homogeneous forward model of the reinforced tissue
+/// (uniaxial, exactly incompressible; along the fibre, and across it where
+/// the lateral stretches differ) against the independent closed form, with
+/// and without relaxation: within 1e-4 of the largest stress.
+#[test]
+fn reinforced_closed_form_matches_the_independent_solution() {
+    let (kf, b) = (300.0, 5.0);
+    for m in [
+        BASE,
+        Truth {
+            g: [0.8, 0.0],
+            tau: [8.0, 1.0],
+            ..BASE
+        },
+    ] {
+        let mut tissue = TissueParams::default();
+        tissue.yeoh.c10_pa = m.c10;
+        tissue.yeoh.c20_pa = m.c20;
+        tissue.prony.g[0] = m.g[0];
+        tissue.prony.tau_s[0] = m.tau[0];
+        tissue.anisotropy.fibre_stiffness_pa = kf;
+        tissue.anisotropy.fibre_exponent = b;
+        for (across, a0) in [(false, glam::DVec3::X), (true, glam::DVec3::Y)] {
+            for l_end in [0.7, 1.3] {
+                let (t, l) = ramp_hold(l_end, 10.0, 40.0, 30);
+                let truth = reinforced_truth(&m, kf, b, across, &t, &l, true);
+                let ours = forward::stretch_test_incompressible_along(
+                    forward::StretchTest::Uniaxial,
+                    &tissue,
+                    Some(a0),
+                    &t,
+                    &l,
+                    Measured::CauchyStressPa,
+                );
+                let iso = forward::stretch_test_incompressible(
+                    forward::StretchTest::Uniaxial,
+                    &tissue,
+                    &t,
+                    &l,
+                    Measured::CauchyStressPa,
+                );
+                let scale = truth.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+                let err = ours
+                    .iter()
+                    .zip(&truth)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                let effect = iso
+                    .iter()
+                    .zip(&ours)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                println!(
+                    "across {across}, to {l_end}, g {}: {err:.3e} of {scale:.3e} (the reinforcement: {effect:.3e})",
+                    m.g[0]
+                );
+                assert!(err < 1e-4 * scale, "{err} of {scale}");
+                // Compressed along the fibre or stretched across it the
+                // reinforcement is slack (the lateral stretch is below 1);
+                // otherwise it carries a good share of the stress.
+                if across == (l_end < 1.0) {
+                    assert!(effect > 0.1 * scale, "{effect} of {scale}");
+                } else {
+                    assert!(effect < 1e-9 * scale, "{effect} of {scale}");
+                }
+            }
+        }
+    }
+}
+
+/// The compressible forward model (a declared bulk modulus) with the fibre
+/// across the stretch solves both lateral stretches: at a bulk modulus of
+/// 1e4 mu it agrees with the exactly incompressible form within 0.1%.
+#[test]
+fn reinforced_compressible_form_approaches_the_incompressible_one() {
+    let mut tissue = TissueParams::default();
+    tissue.yeoh.c10_pa = 400.0;
+    tissue.yeoh.c20_pa = 150.0;
+    tissue.volumetric.bulk_modulus_pa = 1e4 * 800.0;
+    tissue.anisotropy.fibre_stiffness_pa = 300.0;
+    let (t, l) = ramp_hold(0.7, 10.0, 20.0, 20);
+    let test = forward::StretchTest::Uniaxial;
+    let a0 = Some(glam::DVec3::Y);
+    let exact = forward::stretch_test_incompressible_along(
+        test,
+        &tissue,
+        a0,
+        &t,
+        &l,
+        Measured::CauchyStressPa,
+    );
+    let penalty = forward::stretch_test_along(test, &tissue, a0, &t, &l, Measured::CauchyStressPa);
+    let scale = exact.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    for (a, b) in penalty.iter().zip(&exact) {
+        assert!((a - b).abs() < 1e-3 * scale, "{a} vs {b}");
+    }
+}
+
+/// Along- and across-fibre compression and tension of a reinforced tissue
+/// (k_f = 150 Pa at the muscle's exponent 6.6), with 5 Pa of noise, fitted
+/// by the isotropic two-term Yeoh law from a wrong start: the residual is
+/// structured, `anisotropic` is kept, the final error is the noise and
+/// k_f is recovered within 10%.
+#[test]
+fn finds_undeclared_anisotropy() {
+    let sigma = 5.0;
+    let (case, datasets) = reinforced_case(&BASE, 150.0, 6.6, &[10.0], sigma);
+    let path = case.write(&(datasets + DECLARED));
+    let r = run(&path);
+    assert_found(&r, "anisotropic", sigma);
+    let kf = param(&r, "fibre_stiffness");
+    assert!((kf / 150.0 - 1.0).abs() < 0.10, "fibre_stiffness {kf}");
+    assert!((param(&r, "c10") / 400.0 - 1.0).abs() < 0.05);
+}
+
+/// The same experiment on isotropic tissue (k_f = 0): the fibres are
+/// declared but the data lack nothing, and no effect is kept.
+#[test]
+fn declared_fibres_on_isotropic_data_add_nothing() {
+    let sigma = 5.0;
+    let (case, datasets) = reinforced_case(&BASE, 0.0, 6.6, &[10.0], sigma);
+    let r = run(&case.write(&(datasets + DECLARED)));
+    assert!(r.residual.consistent_with_noise);
+    assert_eq!(r.selected, None, "{:?}", r.selected_effects);
+    let c = r
+        .candidates
+        .iter()
+        .find(|c| c.name == "anisotropic")
+        .unwrap();
+    assert!(c.tried && !c.demanded, "{c:?}");
+}
+
+/// Two effects at once, anisotropy and relaxation, both found whichever
+/// dominates: a strong reinforcement with a weak relaxation keeps
+/// `anisotropic` first, a weak one with a strong relaxation keeps
+/// `viscoelastic` first; both end at the noise with both effects kept.
+#[test]
+fn finds_anisotropy_and_relaxation_in_either_order() {
+    let sigma = 5.0;
+    for (kf, g, first, second) in [
+        (300.0, 0.15, "anisotropic", "viscoelastic"),
+        (80.0, 1.5, "viscoelastic", "anisotropic"),
+    ] {
+        let m = Truth {
+            g: [g, 0.0],
+            tau: [8.0, 1.0],
+            ..BASE
+        };
+        let (case, datasets) = reinforced_case(&m, kf, 6.6, &[4.0, 30.0], sigma);
+        let extra = "[candidates]\ntry = [\"viscoelastic\", \"anisotropic\", \"yeoh_c30\"]\n";
+        let r = run(&case.write(&(datasets + DECLARED + extra)));
+        let kept: Vec<&str> = r.selected_effects.iter().map(|k| k.name.as_str()).collect();
+        assert_eq!(kept, [first, second], "k_f {kf}, g {g}");
+        assert!(
+            r.final_fit.rmse < 1.25 * sigma,
+            "final RMSE {} (noise {sigma})",
+            r.final_fit.rmse
+        );
+        assert!(r.final_residual.consistent_with_noise);
+        assert!((param(&r, "fibre_stiffness") / kf - 1.0).abs() < 0.15);
+        assert!((param(&r, "g1") / g - 1.0).abs() < 0.15);
+    }
+}
+
+/// Bad `fibre` keys are refused with the file, the line and the key; an
+/// anisotropic candidate needs every dataset's direction, and a declared
+/// reinforcement with a dataset that has none is a clear error.
+#[test]
+fn bad_fibre_keys_are_refused() {
+    let mut case = Case::new();
+    let (t, l) = ramp_hold(0.7, 10.0, 20.0, 10);
+    case.csv(
+        "a.csv",
+        "time_s,stretch,cauchy_stress_pa",
+        &columns(&t, &l, &vec![0.0; 10]),
+    );
+    for (value, want) in [
+        ("\"sideways\"", "expected \"along\", \"across\" or a vector"),
+        (
+            "[1.0, 1.0, 0.0]",
+            "is not along an axis of the uniaxial test",
+        ),
+        ("[0.0, 0.0, 0.0]", "non-zero length"),
+        ("[1.0, 0.0]", "three numbers"),
+        ("3", "found integer"),
+    ] {
+        let toml = format!(
+            "[[dataset]]\nkind = \"uniaxial\"\nfile = \"a.csv\"\nfibre = {value}\n{DECLARED}"
+        );
+        let path = case.write(&toml);
+        let e = Experiment::load(&path).unwrap_err().to_string();
+        assert!(e.contains(want), "{value}: {e}");
+        assert!(
+            e.contains("dataset.fibre") && e.contains("experiment.toml:4:"),
+            "{value}: {e}"
+        );
+        assert!(e.contains("experiment.toml"), "{e}");
+    }
+    // A reinforced declared model with no direction.
+    let toml = "[[dataset]]\nkind = \"uniaxial\"\nfile = \"a.csv\"\n[model]\nmaterial = \"yeoh\"\nfit = [\"c10\"]\n[model.start]\nc10 = 300.0\nfibre_stiffness = 100.0\n";
+    let exp = Experiment::load(&case.write(toml)).unwrap();
+    let e = calibrate(&exp).unwrap_err().to_string();
+    assert!(e.contains("declares no fibre direction"), "{e}");
+    // The candidate on data without directions is not tried, and says why.
+    let toml = format!("[[dataset]]\nkind = \"uniaxial\"\nfile = \"a.csv\"\nnoise = 1.0\n{DECLARED}[candidates]\ntry = [\"anisotropic\"]\n");
+    let exp = Experiment::load(&case.write(&toml)).unwrap();
+    let r = calibrate(&exp).unwrap();
+    let c = &r.candidates[0];
+    assert!(
+        !c.tried && c.note.contains("no dataset declares its fibre direction"),
+        "{c:?}"
+    );
+}
+
+/// The solver's reinforcement (the element pass's `TISSUE_FIBRE` entries,
+/// along the dataset's direction) against the homogeneous closed form: a
+/// block compressed between frictionless plates to 0.75 and held, the
+/// fibres along the load (slack) and across it (stretched by the lateral
+/// expansion): force / A0 within 0.5% of the closed form's nominal stress,
+/// which the reinforcement moves by more than 10% across the fibres.
+#[test]
+fn the_solver_reinforcement_agrees_with_the_closed_form() {
+    let mut tissue = TissueParams::default();
+    tissue.yeoh.c10_pa = 400.0;
+    tissue.yeoh.c20_pa = 150.0;
+    tissue.anisotropy.fibre_stiffness_pa = 400.0;
+    let h = 0.01;
+    let (t, l) = ramp_hold(0.75, 5.0, 8.0, 9);
+    let disp: Vec<f64> = l.iter().map(|l| (1.0 - l) * h).collect();
+    let p = forward::Physical {
+        tissue,
+        friction: 0.0,
+        incompressible: false,
+    };
+    for (fibre, homogeneous) in [
+        ([0.0, 0.0, 1.0], glam::DVec3::X),
+        ([1.0, 0.0, 0.0], glam::DVec3::Y),
+    ] {
+        let ds = Dataset {
+            name: "block".into(),
+            kind: Kind::Compression,
+            file: PathBuf::new(),
+            measured: Measured::ForceN,
+            time_s: t.clone(),
+            drive: disp.clone(),
+            data: vec![0.0; t.len()],
+            noise: None,
+            specimen: Specimen::Block {
+                size_m: [h, h, h],
+                plates: Plates::Frictionless,
+            },
+            mesh: [2, 2, 2],
+            fibre: Some(fibre),
+        };
+        let force = forward::predict(&p, &ds).unwrap();
+        let test = forward::StretchTest::Uniaxial;
+        let closed = forward::stretch_test_along(
+            test,
+            &tissue,
+            Some(homogeneous),
+            &t,
+            &l,
+            Measured::NominalStressPa,
+        );
+        let isotropic = forward::stretch_test(test, &tissue, &t, &l, Measured::NominalStressPa);
+        let mut worst: f64 = 0.0;
+        for k in 1..t.len() {
+            let solver = -force[k] / (h * h);
+            worst = worst.max((solver - closed[k]).abs() / closed[k].abs());
+        }
+        let n = t.len() - 1;
+        let effect = (closed[n] - isotropic[n]).abs() / closed[n].abs();
+        println!(
+            "fibre {fibre:?}: worst {:.3}%, the reinforcement {:.1}%",
+            100.0 * worst,
+            100.0 * effect
+        );
+        assert!(
+            worst < 0.005,
+            "fibre {fibre:?}: worst disagreement {:.3}%",
+            100.0 * worst
+        );
+        if fibre[0] == 1.0 {
+            assert!(effect > 0.1, "{effect}");
+        } else {
+            assert!(effect < 1e-6, "{effect}");
+        }
     }
 }

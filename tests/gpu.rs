@@ -1494,3 +1494,108 @@ fn the_initial_step_is_the_cpus_on_the_gpu() {
         ))
     ));
 }
+
+/// The tissue's fibre reinforcement (terms/anisotropy) in the element,
+/// stable-step and output passes against the CPU's: the rich model with a
+/// reinforcement along one direction in every element and along the
+/// muscles' fibres. Its share of the forces must be material for the
+/// comparison to mean anything: the CPU forces with and without it differ
+/// by more than 1% of the largest.
+#[test]
+fn anisotropic_tissue_passes_match_cpu() {
+    let ctx = gpu_or_skip!("anisotropic_tissue_passes_match_cpu");
+    let (mesh, base) = rich_config();
+    let isotropic = Model::new(&mesh, &base).unwrap();
+    for direction in [
+        glossa::model::FibreDirection::Uniform([0.0, 0.6, 0.8]),
+        glossa::model::FibreDirection::Muscles,
+    ] {
+        let mut config = base.clone();
+        config.tissue.anisotropy.fibre_stiffness_pa = 2.0e4;
+        config.tissue.anisotropy.fibre_exponent = 5.0;
+        config.tissue_fibre = direction;
+        let model = Model::new(&mesh, &config).unwrap();
+        let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+        let mut rng = Rng(21);
+        let mut act = Vec::new();
+        let (u, v) = random_state(&model, &mut rng);
+        let v = round_v(&v);
+        let time = 0.03;
+        let h = 2e-5;
+        let prev = InternalState {
+            prony: vec![],
+            rates: vec![0.0; model.fibres.len()],
+        };
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_internal(0, &prev).unwrap();
+        gpu.run_element_forces_after(time, h).unwrap();
+        let got = gpu.forces_of(0).unwrap();
+        model.activations_at(time, &mut act);
+        let forces = |m: &Model| {
+            let mut out = vec![[[0.0; 3]; 8]; m.n_elements];
+            let prev = InternalState {
+                prony: vec![],
+                rates: vec![0.0; m.fibres.len()],
+            };
+            let mut next = prev.clone();
+            element_forces_with_internal(
+                m,
+                &u,
+                &v,
+                &act,
+                prev.view(m, h),
+                next.view_mut(),
+                &mut out,
+            )
+            .unwrap();
+            out.into_iter().flatten().flatten().collect::<Vec<f64>>()
+        };
+        let want = forces(&model);
+        let without = forces(&isotropic);
+        let share = relative_difference(&without, &want);
+        let got: Vec<f64> = got.into_iter().flatten().flatten().collect();
+        let diff = relative_difference(&got, &want);
+        eprintln!("anisotropic {direction:?}: the reinforcement moves the forces by {share:.2e}, GPU vs CPU {diff:.2e}");
+        assert!(
+            share > 1e-2,
+            "the reinforcement is too weak to test: {share:e}"
+        );
+        assert!(diff < 1e-3, "{direction:?}: element forces {diff:e}");
+
+        let dt_gpu = gpu.run_stable_time_step(time).unwrap();
+        let (dt_cpu, _) = stable_time_step(&model, &u, &act);
+        let (dt_iso, _) = stable_time_step(&isotropic, &u, &act);
+        eprintln!("anisotropic stable step: {dt_gpu:.6e} vs {dt_cpu:.6e} (isotropic {dt_iso:.6e})");
+        assert!((dt_gpu - dt_cpu).abs() / dt_cpu < 1e-5);
+
+        // The outputs from rest's internal variables, as the CPU's below
+        // (a fresh simulation: the element pass above moved the rates).
+        let mut fresh = GpuSimulation::single(ctx, &model).unwrap();
+        fresh.set_state(0, &u, &v).unwrap();
+        let outputs = fresh.element_outputs().unwrap().remove(0);
+        model.activations_at(0.0, &mut act);
+        let mut want_out = Vec::new();
+        element_outputs(
+            &model,
+            &u,
+            &v,
+            &act,
+            InternalState::rest(&model).view(&model, 0.0),
+            &mut want_out,
+        );
+        for (name, field) in [
+            (
+                "strain_energy",
+                (|o: &ElementOutput| o.strain_energy) as fn(&ElementOutput) -> f64,
+            ),
+            ("fibre_stretch", |o: &ElementOutput| o.fibre_stretch),
+            ("von_mises_stress", |o: &ElementOutput| o.von_mises_stress),
+        ] {
+            let g: Vec<f64> = outputs.iter().map(field).collect();
+            let w: Vec<f64> = want_out.iter().map(field).collect();
+            let d = relative_difference(&g, &w);
+            eprintln!("anisotropic outputs {name}: {d:.2e}");
+            assert!(d < 1e-3, "{name}: {d:e}");
+        }
+    }
+}

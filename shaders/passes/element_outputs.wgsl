@@ -69,6 +69,10 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     var act = 0.0;
     for (var q = lo; q < hi; q++) {
         let stretch = length(f * fibre_dir(q));
+        if (fibres[q].channel == TISSUE_FIBRE) {
+            energy += reinforcement_energy(stretch);
+            continue;
+        }
         energy += passive_energy(stretch);
         act = max(act, activation(b, fibres[q].channel, t));
     }
@@ -96,7 +100,7 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     var out: ElementOutput;
     out.von_mises_strain = von_mises_strain(k.h);
     out.von_mises_stress = vm_stress;
-    out.fibre_stretch = select(1.0, stress.max_stretch, hi > lo);
+    out.fibre_stretch = select(1.0, stress.max_stretch, stress.max_stretch > 0.0);
     out.activation = act;
     out.jacobian = j;
     out.strain_energy = elements[e].volume * energy + hg;

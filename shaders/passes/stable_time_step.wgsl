@@ -39,7 +39,11 @@ fn element_critical_step(e: u32, b: u32) -> f32 {
         let stretch = length(f * fibre_dir(q));
         // 10% of headroom, as the CPU: the stretch cannot grow more than
         // that before the next check.
-        modulus += fibre_stiffness_bound(activation(b, fibres[q].channel, step.time_next), 1.1 * stretch);
+        if (fibres[q].channel == TISSUE_FIBRE) {
+            modulus += reinforcement_stiffness_bound(1.1 * stretch);
+        } else {
+            modulus += fibre_stiffness_bound(activation(b, fibres[q].channel, step.time_next), 1.1 * stretch);
+        }
     }
     // The element's density: the tissue's times its mass scale.
     let c2 = modulus / (model.density_kg_m3 * elements[e].mass_scale);

@@ -1,7 +1,8 @@
 // Term fibre (twin of src/terms/fibre.rs): the Hill-type fibre,
 // s(lambda, r, a) = sigma_max (a fL(lambda) fV(r) + fP(lambda)),
 // P_f = (s / lambda) (F a0) (x) a0, with the contractile rate r of the
-// series elastic element.
+// series elastic element. An entry of the channel TISSUE_FIBRE is the
+// tissue's reinforcement instead (terms/anisotropy, assembled before).
 
 struct FibreParams {
     sigma_max_pa: f32,
@@ -152,6 +153,11 @@ fn add_fibre_stress(p0: mat3x3<f32>, e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3
         let r = contractile_rate(fibre_rate[(step.parity * model.batch + b) * model.n_fibres + k], rate, step.dt_previous);
         if (store) {
             fibre_rate[((1u - step.parity) * model.batch + b) * model.n_fibres + k] = r;
+        }
+        if (fibres[k].channel == TISSUE_FIBRE) {
+            // The tissue's passive reinforcement (terms/anisotropy).
+            p += outer(fa * (reinforcement_nominal_stress(stretch) / stretch), a0);
+            continue;
         }
         let s = fibre_nominal_stress(stretch, r, activation(b, fibres[k].channel, t));
         p += outer(fa * (s / stretch), a0);

@@ -6,6 +6,8 @@
 //! kind = "uniaxial"             # uniaxial | equibiaxial | pure_shear | shear | compression | indentation
 //! file = "rate_F_01.csv"        # relative to the experiment file
 //! noise = 5.0                   # optional: standard deviation of the measurement, in its unit
+//! fibre = "along"               # optional: the tissue's fibres along the stretch, "across" it,
+//!                               # or [x, y, z] along an axis of the kind's frame (Kind::fibre_axes)
 //!
 //! [model]
 //! material = "yeoh"
@@ -21,7 +23,7 @@
 //! file = "rate_XF_01.csv"
 //!
 //! [candidates]                  # optional; default: every candidate
-//! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction"]
+//! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction", "anisotropic"]
 //! ```
 //!
 //! Columns by kind: `uniaxial`, `equibiaxial`, `pure_shear`:
@@ -67,6 +69,31 @@ impl Kind {
         Kind::Compression,
         Kind::Indentation,
     ];
+
+    /// The fibre directions "along" and "across" in the kind's frame: the
+    /// stretch axis x and the lateral y (uniaxial, pure shear, where y is
+    /// the held width), x and the thickness z (equibiaxial), the shear
+    /// direction x and the sheared planes' normal y (shear), the loading
+    /// axis z and x (compression, indentation).
+    pub fn fibre_axes(&self) -> ([f64; 3], [f64; 3]) {
+        const X: [f64; 3] = [1.0, 0.0, 0.0];
+        const Y: [f64; 3] = [0.0, 1.0, 0.0];
+        const Z: [f64; 3] = [0.0, 0.0, 1.0];
+        match self {
+            Kind::Uniaxial | Kind::PureShear | Kind::Shear => (X, Y),
+            Kind::Equibiaxial => (X, Z),
+            Kind::Compression | Kind::Indentation => (Z, X),
+        }
+    }
+
+    /// The kind's frame, in words (for messages).
+    pub fn frame(&self) -> &'static str {
+        match self {
+            Kind::Uniaxial | Kind::Equibiaxial | Kind::PureShear => "x is the stretch axis",
+            Kind::Shear => "x is the shear direction, y the normal of the sheared planes",
+            Kind::Compression | Kind::Indentation => "z is the loading axis",
+        }
+    }
 
     pub fn name(&self) -> &'static str {
         match self {
@@ -175,6 +202,9 @@ pub struct Dataset {
     pub specimen: Specimen,
     /// Elements of the specimen mesh per axis (solver kinds).
     pub mesh: [usize; 3],
+    /// The tissue's fibre direction, a unit vector along an axis of the
+    /// kind's frame ([`Kind::fibre_axes`]); None when not declared.
+    pub fibre: Option<[f64; 3]>,
 }
 
 impl Dataset {
@@ -187,6 +217,46 @@ impl Dataset {
             Kind::Indentation => "depth_m",
         }
     }
+}
+
+/// A dataset's `fibre`: "along" or "across" (the axes of
+/// [`Kind::fibre_axes`]) or a vector [x, y, z] in the kind's frame, which
+/// must lie along one of its axes (the homogeneous deformations and the
+/// quarter meshes of the solver kinds keep their symmetry only then).
+fn fibre_axis(kind: Kind, value: &toml::Value) -> Result<[f64; 3], String> {
+    let (along, across) = kind.fibre_axes();
+    let expected = "expected \"along\", \"across\" or a vector [x, y, z]";
+    let v = match value {
+        toml::Value::String(s) if s == "along" => return Ok(along),
+        toml::Value::String(s) if s == "across" => return Ok(across),
+        toml::Value::String(s) => return Err(format!("\"{s}\": {expected}")),
+        toml::Value::Array(a) => a
+            .iter()
+            .map(|x| match x {
+                toml::Value::Float(f) => Some(*f),
+                toml::Value::Integer(i) => Some(*i as f64),
+                _ => None,
+            })
+            .collect::<Option<Vec<f64>>>()
+            .filter(|v| v.len() == 3)
+            .ok_or_else(|| format!("{value}: {expected} of three numbers"))?,
+        other => return Err(format!("found {}: {expected}", other.type_str())),
+    };
+    let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if !(len > 0.0) || !len.is_finite() {
+        return Err(format!(
+            "{value}: a direction needs a finite, non-zero length"
+        ));
+    }
+    let unit = [v[0] / len, v[1] / len, v[2] / len];
+    if unit.iter().filter(|c| c.abs() > 1e-9).count() != 1 {
+        return Err(format!(
+            "{value} is not along an axis of the {} test ({}): a fibre off its axes would shear the homogeneous deformation or break the quarter mesh's symmetry",
+            kind.name(),
+            kind.frame()
+        ));
+    }
+    Ok(unit.map(|c| if c.abs() > 1e-9 { c.signum() } else { 0.0 }))
 }
 
 /// The parameters a calibration may fit or hold: the tissue's
@@ -235,6 +305,7 @@ pub const CANDIDATES: &[&str] = &[
     "mooney_c01",
     "compressible",
     "friction",
+    "anisotropic",
 ];
 
 /// The declared model.
@@ -285,6 +356,7 @@ struct RawDataset {
     block_m: Option<Spanned<[f64; 3]>>,
     indenter_radius_m: Option<Spanned<f64>>,
     mesh: Option<Spanned<[usize; 3]>>,
+    fibre: Option<Spanned<toml::Value>>,
 }
 
 #[derive(serde::Deserialize)]
@@ -444,6 +516,13 @@ impl Source<'_> {
                 format!("cannot read {}: {e}", csv_path.display()),
             )
         })?;
+        let fibre = match &d.fibre {
+            None => None,
+            Some(v) => Some(
+                fibre_axis(kind, v.get_ref())
+                    .map_err(|m| self.at(v.span(), &format!("{section}.fibre"), m))?,
+            ),
+        };
         let (measured, time_s, drive, data) = parse_csv(&csv, &csv_path, kind)?;
         let name = d
             .name
@@ -466,6 +545,7 @@ impl Source<'_> {
             noise,
             specimen,
             mesh,
+            fibre,
         })
     }
 

@@ -30,7 +30,7 @@
 use super::experiment::{Dataset, Kind, Measured, Plates, Specimen};
 use crate::backend::cpu::Simulation;
 use crate::model::boundary::{ProgressHistory, RigidMotion};
-use crate::model::{Model, ModelConfig, SolverParams, TissueParams};
+use crate::model::{FibreDirection, Model, ModelConfig, SolverParams, TissueParams};
 use crate::terms::prony::{self, HISTORY_STRIDE};
 use glam::{DMat3, DVec3};
 use std::collections::BTreeMap;
@@ -96,22 +96,49 @@ pub fn predict(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     } else {
         p.tissue.validate().map_err(|e| e.to_string())?;
     }
+    let fibre = reinforcement_direction(p, ds)?;
     let stretched = |test: StretchTest| -> Result<Vec<f64>, String> {
         Ok(if p.incompressible {
-            stretch_test_incompressible(test, &p.tissue, &ds.time_s, &ds.drive, ds.measured)
+            stretch_test_incompressible_along(
+                test,
+                &p.tissue,
+                fibre,
+                &ds.time_s,
+                &ds.drive,
+                ds.measured,
+            )
         } else {
-            stretch_test(test, &p.tissue, &ds.time_s, &ds.drive, ds.measured)
+            stretch_test_along(test, &p.tissue, fibre, &ds.time_s, &ds.drive, ds.measured)
         })
     };
     match ds.kind {
         Kind::Uniaxial => stretched(StretchTest::Uniaxial),
         Kind::Equibiaxial => stretched(StretchTest::Equibiaxial),
         Kind::PureShear => stretched(StretchTest::PureShear),
-        Kind::Shear if p.incompressible => {
-            Ok(shear_incompressible(&p.tissue, &ds.time_s, &ds.drive))
-        }
-        Kind::Shear => Ok(shear(&p.tissue, &ds.time_s, &ds.drive)),
+        Kind::Shear => Ok(shear_along(
+            &p.tissue,
+            fibre,
+            p.incompressible,
+            &ds.time_s,
+            &ds.drive,
+        )),
         Kind::Compression | Kind::Indentation => solver(p, ds),
+    }
+}
+
+/// The fibre direction of the tissue's reinforcement in dataset `ds` (in
+/// the frame of its kind, [`Dataset::fibre`]): None for an isotropic
+/// tissue; an anisotropic one needs every dataset to declare it.
+fn reinforcement_direction(p: &Physical, ds: &Dataset) -> Result<Option<DVec3>, String> {
+    if !p.tissue.anisotropy.is_active() {
+        return Ok(None);
+    }
+    match ds.fibre {
+        Some(a) => Ok(Some(DVec3::from_array(a))),
+        None => Err(format!(
+            "dataset {} declares no fibre direction (fibre = \"along\" | \"across\" | [x, y, z]), but the tissue is anisotropic (fibre_stiffness > 0)",
+            ds.name
+        )),
     }
 }
 
@@ -148,9 +175,17 @@ fn substeps(tissue: &TissueParams, dt: f64) -> usize {
     ((dt / (0.1 * tau)).ceil() as usize).clamp(4, 400)
 }
 
-/// Total first Piola-Kirchhoff stress at F with the viscous update.
-fn total_stress(tissue: &TissueParams, f: DMat3, h: f64, prev: &[f64], next: &mut [f64]) -> DMat3 {
-    let mut p = tissue.first_piola(f);
+/// Total first Piola-Kirchhoff stress at F with the viscous update and
+/// the reinforcement along `fibre`.
+fn total_stress(
+    tissue: &TissueParams,
+    fibre: Option<DVec3>,
+    f: DMat3,
+    h: f64,
+    prev: &[f64],
+    next: &mut [f64],
+) -> DMat3 {
+    let mut p = tissue.first_piola_along(f, fibre);
     if tissue.prony.is_active() {
         p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
     }
@@ -158,16 +193,17 @@ fn total_stress(tissue: &TissueParams, f: DMat3, h: f64, prev: &[f64], next: &mu
 }
 
 /// The isochoric first Piola-Kirchhoff stress at F (J = 1) with the
-/// viscous update: the total stress of an incompressible tissue but for
-/// its pressure.
+/// viscous update and the reinforcement along `fibre`: the total stress of
+/// an incompressible tissue but for its pressure.
 fn isochoric_stress(
     tissue: &TissueParams,
+    fibre: Option<DVec3>,
     f: DMat3,
     h: f64,
     prev: &[f64],
     next: &mut [f64],
 ) -> DMat3 {
-    let mut p = crate::terms::yeoh::first_piola(&tissue.yeoh, f);
+    let mut p = crate::terms::yeoh::first_piola(&tissue.yeoh, f) + tissue.reinforcement(f, fibre);
     if tissue.prony.is_active() {
         p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
     }
@@ -271,14 +307,66 @@ pub fn stretch_test_incompressible(
     stretch: &[f64],
     measured: Measured,
 ) -> Vec<f64> {
+    stretch_test_incompressible_along(test, tissue, None, time, stretch, measured)
+}
+
+/// Whether a uniaxial test with a reinforcement along `fibre` loses its
+/// symmetry about x: a fibre across the stretch makes the two lateral
+/// stretches differ.
+fn lateral_asymmetry(test: StretchTest, fibre: Option<DVec3>) -> bool {
+    test == StretchTest::Uniaxial && fibre.is_some_and(|a| a.x.abs() < 1.0 - 1e-12)
+}
+
+/// [`stretch_test_incompressible`] with the reinforcement along `fibre`
+/// (an axis of the test). A uniaxial test with the fibre across the
+/// stretch, F = diag(l, y, 1/(l y)): y is solved at every sub-step (by
+/// Newton on a finite-difference slope) so that both lateral stresses
+/// vanish, sigma22 = sigma33 (= p), the viscous part included.
+pub fn stretch_test_incompressible_along(
+    test: StretchTest,
+    tissue: &TissueParams,
+    fibre: Option<DVec3>,
+    time: &[f64],
+    stretch: &[f64],
+    measured: Measured,
+) -> Vec<f64> {
     let mut prev = [0.0; HISTORY_STRIDE];
     let mut next = [0.0; HISTORY_STRIDE];
+    let asymmetric = lateral_asymmetry(test, fibre);
+    let mut last: Option<(f64, f64)> = None;
     along_history(tissue, time, stretch, 1.0, |l, h| {
-        let x = test.incompressible_free_stretch(l);
-        let f = test.deformation(l, x);
-        let p_iso = isochoric_stress(tissue, f, h, &prev, &mut next);
+        let f = if asymmetric {
+            let mut y = match last {
+                None => 1.0 / l.sqrt(),
+                Some((y, l_prev)) => y * (l_prev / l).sqrt(),
+            };
+            let of = |y: f64| DMat3::from_diagonal(DVec3::new(l, y, 1.0 / (l * y)));
+            let mut scratch = [0.0; HISTORY_STRIDE];
+            let mut gap = |y: f64| {
+                let p = isochoric_stress(tissue, fibre, of(y), h, &prev, &mut scratch);
+                p.y_axis.y * y - p.z_axis.z / (l * y)
+            };
+            for _ in 0..40 {
+                let r = gap(y);
+                let dy = 1e-7 * y;
+                let slope = (gap(y + dy) - r) / dy;
+                if slope == 0.0 || !slope.is_finite() {
+                    break;
+                }
+                let step = -r / slope;
+                y = (y + step).clamp(0.5 * y, 2.0 * y);
+                if step.abs() < 1e-13 * y {
+                    break;
+                }
+            }
+            last = Some((y, l));
+            of(y)
+        } else {
+            test.deformation(l, test.incompressible_free_stretch(l))
+        };
+        let p_iso = isochoric_stress(tissue, fibre, f, h, &prev, &mut next);
         prev = next;
-        let pressure = p_iso.z_axis.z * x;
+        let pressure = p_iso.z_axis.z * f.z_axis.z;
         measured_stress(measured, p_iso.x_axis.x - pressure / l, l, 1.0)
     })
 }
@@ -298,11 +386,28 @@ pub fn uniaxial_incompressible(
 /// shear keeps J = 1; the pressure does not enter P_xy): nominal shear
 /// stress P_xy.
 pub fn shear_incompressible(tissue: &TissueParams, time: &[f64], gamma: &[f64]) -> Vec<f64> {
+    shear_along(tissue, None, true, time, gamma)
+}
+
+/// Homogeneous simple shear F = I + gamma e_x (x) e_y with the
+/// reinforcement along `fibre`, exactly incompressible ([`shear_incompressible`])
+/// or not ([`shear`]): nominal shear stress P_xy at each sample.
+pub fn shear_along(
+    tissue: &TissueParams,
+    fibre: Option<DVec3>,
+    incompressible: bool,
+    time: &[f64],
+    gamma: &[f64],
+) -> Vec<f64> {
     let mut prev = [0.0; HISTORY_STRIDE];
     let mut next = [0.0; HISTORY_STRIDE];
     along_history(tissue, time, gamma, 0.0, |g, h| {
         let f = DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
-        let p = isochoric_stress(tissue, f, h, &prev, &mut next);
+        let p = if incompressible {
+            isochoric_stress(tissue, fibre, f, h, &prev, &mut next)
+        } else {
+            total_stress(tissue, fibre, f, h, &prev, &mut next)
+        };
         prev = next;
         p.y_axis.x
     })
@@ -319,41 +424,93 @@ pub fn stretch_test(
     stretch: &[f64],
     measured: Measured,
 ) -> Vec<f64> {
+    stretch_test_along(test, tissue, None, time, stretch, measured)
+}
+
+/// [`stretch_test`] with the reinforcement along `fibre` (an axis of the
+/// test). A uniaxial test with the fibre across the stretch has two free
+/// stretches, F = diag(l, y, z), solved together (Newton on a
+/// finite-difference Jacobian) so that P22 = P33 = 0.
+pub fn stretch_test_along(
+    test: StretchTest,
+    tissue: &TissueParams,
+    fibre: Option<DVec3>,
+    time: &[f64],
+    stretch: &[f64],
+    measured: Measured,
+) -> Vec<f64> {
     let mut prev = [0.0; HISTORY_STRIDE];
     let mut next = [0.0; HISTORY_STRIDE];
-    let mut solve = |lam: f64, h: f64, free: &mut f64, prev: &mut [f64; HISTORY_STRIDE]| -> f64 {
-        // Newton on the free stretch: P33(total) = 0.
-        let mut x = *free;
-        let f_of = |x: f64, next: &mut [f64; HISTORY_STRIDE]| {
-            total_stress(tissue, test.deformation(lam, x), h, prev, next)
+    let asymmetric = lateral_asymmetry(test, fibre);
+    // Newton on the free stretches (y, z): y = z but in the asymmetric test.
+    let mut solve =
+        |lam: f64, h: f64, free: &mut [f64; 2], prev: &mut [f64; HISTORY_STRIDE]| -> f64 {
+            let of = |x: [f64; 2]| {
+                if asymmetric {
+                    DMat3::from_diagonal(DVec3::new(lam, x[0], x[1]))
+                } else {
+                    test.deformation(lam, x[1])
+                }
+            };
+            let mut x = *free;
+            let stress = |x: [f64; 2], next: &mut [f64; HISTORY_STRIDE]| {
+                let p = total_stress(tissue, fibre, of(x), h, prev, next);
+                [p.y_axis.y, p.z_axis.z]
+            };
+            for _ in 0..30 {
+                if asymmetric {
+                    let r = stress(x, &mut next);
+                    let mut jac = [[0.0; 2]; 2];
+                    for (k, col) in [0, 1].iter().enumerate() {
+                        let mut xp = x;
+                        let dx = 1e-7 * x[*col];
+                        xp[*col] += dx;
+                        let rp = stress(xp, &mut next);
+                        jac[0][k] = (rp[0] - r[0]) / dx;
+                        jac[1][k] = (rp[1] - r[1]) / dx;
+                    }
+                    let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
+                    if det == 0.0 || !det.is_finite() {
+                        break;
+                    }
+                    let step = [
+                        -(jac[1][1] * r[0] - jac[0][1] * r[1]) / det,
+                        -(-jac[1][0] * r[0] + jac[0][0] * r[1]) / det,
+                    ];
+                    for i in 0..2 {
+                        x[i] = (x[i] + step[i]).clamp(0.5 * x[i], 2.0 * x[i]);
+                    }
+                    if step[0].abs().max(step[1].abs()) < 1e-13 * x[0].min(x[1]) {
+                        break;
+                    }
+                } else {
+                    let r = stress(x, &mut next)[1];
+                    let dx = 1e-7 * x[1];
+                    let r2 = stress([x[0], x[1] + dx], &mut next)[1];
+                    let slope = (r2 - r) / dx;
+                    if slope == 0.0 || !slope.is_finite() {
+                        break;
+                    }
+                    let step = -r / slope;
+                    x[1] = (x[1] + step).clamp(0.5 * x[1], 2.0 * x[1]);
+                    if step.abs() < 1e-13 * x[1] {
+                        break;
+                    }
+                }
+            }
+            *free = x;
+            let f = of(x);
+            let p = total_stress(tissue, fibre, f, h, prev, &mut next);
+            *prev = next;
+            measured_stress(measured, p.x_axis.x, lam, f.determinant())
         };
-        for _ in 0..30 {
-            let r = f_of(x, &mut next).z_axis.z;
-            let dx = 1e-7 * x;
-            let r2 = f_of(x + dx, &mut next).z_axis.z;
-            let slope = (r2 - r) / dx;
-            if slope == 0.0 || !slope.is_finite() {
-                break;
-            }
-            let step = -r / slope;
-            x = (x + step).clamp(0.5 * x, 2.0 * x);
-            if step.abs() < 1e-13 * x {
-                break;
-            }
-        }
-        *free = x;
-        let f = test.deformation(lam, x);
-        let p = total_stress(tissue, f, h, prev, &mut next);
-        *prev = next;
-        measured_stress(measured, p.x_axis.x, lam, f.determinant())
-    };
     // Newton on each sub-step starts from the incompressible update of the
     // last solution (at the first point, the incompressible free stretch).
-    let mut last: Option<(f64, f64)> = None;
+    let mut last: Option<([f64; 2], f64)> = None;
     along_history(tissue, time, stretch, 1.0, |lam, h| {
         let mut free = match last {
-            None => test.incompressible_free_stretch(lam),
-            Some((free, lam_prev)) => test.carry_free_stretch(free, lam_prev, lam),
+            None => [test.incompressible_free_stretch(lam); 2],
+            Some((free, lam_prev)) => free.map(|x| test.carry_free_stretch(x, lam_prev, lam)),
         };
         let s = solve(lam, h, &mut free, &mut prev);
         last = Some((free, lam));
@@ -374,28 +531,7 @@ pub fn uniaxial(
 
 /// Homogeneous simple shear F = I + gamma e_x (x) e_y: nominal shear stress P_xy.
 pub fn shear(tissue: &TissueParams, time: &[f64], gamma: &[f64]) -> Vec<f64> {
-    let (t, g, skip) = with_start(time, gamma, 0.0);
-    let mut prev = [0.0; HISTORY_STRIDE];
-    let mut next = [0.0; HISTORY_STRIDE];
-    let mut out = Vec::with_capacity(time.len());
-    let f_of = |g: f64| DMat3::from_cols(DVec3::X, DVec3::new(g, 1.0, 0.0), DVec3::Z);
-    let p = total_stress(tissue, f_of(g[0]), 0.0, &prev, &mut next);
-    prev = next;
-    if skip == 0 {
-        out.push(p.y_axis.x);
-    }
-    for k in 1..t.len() {
-        let n = substeps(tissue, t[k] - t[k - 1]);
-        let h = (t[k] - t[k - 1]) / n as f64;
-        let mut s = 0.0;
-        for j in 1..=n {
-            let gj = g[k - 1] + (g[k] - g[k - 1]) * j as f64 / n as f64;
-            s = total_stress(tissue, f_of(gj), h, &prev, &mut next).y_axis.x;
-            prev = next;
-        }
-        out.push(s);
-    }
-    out
+    shear_along(tissue, None, false, time, gamma)
 }
 
 /// Moves the node columns of a quarter block (`half` = its x and y
@@ -474,6 +610,7 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     let sim_t: Vec<f64> = t.iter().map(|x| (x - t0) * s).collect();
     let config = ModelConfig {
         tissue,
+        tissue_fibre: solver_fibre(p, ds)?,
         solver: SolverParams {
             damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
             ..Default::default()
@@ -500,6 +637,15 @@ fn solver(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, String> {
     let model = Model::new(&mesh, &config).map_err(|e| e.to_string())?;
     // Quarter model: four times the force the tissue exerts on the plate.
     record_force(model, &sim_t, &d, dmax, &mesh.node_sets[top], skip, 4.0)
+}
+
+/// The reinforcement's direction in the specimen's mesh (its frame is the
+/// dataset's: z the loading axis).
+fn solver_fibre(p: &Physical, ds: &Dataset) -> Result<FibreDirection, String> {
+    Ok(match reinforcement_direction(p, ds)? {
+        Some(a) => FibreDirection::Uniform(a.to_array()),
+        None => FibreDirection::default(),
+    })
 }
 
 /// Runs `model`, whose prescribed motion 0 follows the data's history
@@ -676,6 +822,7 @@ pub fn solver_with_friction(p: &Physical, ds: &Dataset) -> Result<Vec<f64>, Stri
     };
     let config = ModelConfig {
         tissue,
+        tissue_fibre: solver_fibre(p, ds)?,
         solver: SolverParams {
             damping_alpha_per_s: 2.0 * 2.0 * std::f64::consts::PI / t1,
             ..Default::default()

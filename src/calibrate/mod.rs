@@ -803,6 +803,35 @@ fn candidate_variants(
             // with the solver's stick/slip law, forward::solver_with_friction).
             Ok(vec![vec![("friction".into(), 0.2)]])
         }
+        "anisotropic" => {
+            already("fibre_stiffness")?;
+            let undeclared: Vec<&str> = exp
+                .datasets
+                .iter()
+                .chain(&exp.validation)
+                .filter(|d| d.fibre.is_none())
+                .map(|d| d.name.as_str())
+                .collect();
+            if undeclared.len() == exp.datasets.len() + exp.validation.len() {
+                return Err("not applicable: no dataset declares its fibre direction (fibre = \"along\" | \"across\" | [x, y, z])".into());
+            }
+            if !undeclared.is_empty() {
+                return Err(format!(
+                    "not applicable: {} declare(s) no fibre direction, and a reinforcement needs one in every dataset",
+                    undeclared.join(", ")
+                ));
+            }
+            // The muscle's passive fibre law along each dataset's fibre
+            // (crate::terms::anisotropy): its stiffness alone at the
+            // muscle's exponent, or with the exponent.
+            Ok(vec![
+                vec![("fibre_stiffness".into(), c10)],
+                vec![
+                    ("fibre_stiffness".into(), c10),
+                    ("fibre_exponent".into(), 6.6),
+                ],
+            ])
+        }
         other => Err(format!("unknown candidate {other}")),
     }
 }
@@ -1045,8 +1074,9 @@ fn unstable_note(s: &Stability) -> String {
 }
 
 /// The candidate `name` added to the current model (`spec` fitted as
-/// `current`) and refitted from the current fit with each of its variants
-/// of added parameters, the variant of lowest BIC kept; with the spec of
+/// `current`) and refitted from the current fit (and, when that fit is an
+/// unstable law, from `spec`'s own start values too) with each of its
+/// variants of added parameters, the variant of lowest BIC kept; with the spec of
 /// that refit, if one succeeded. Candidates compose: each adds its own
 /// parameters to the spec (a Prony series, a bulk modulus that makes the
 /// homogeneous kinds compressible, a friction coefficient that makes the
@@ -1082,14 +1112,40 @@ fn try_candidate(
     };
     let mut best: Option<(FitSummary, Spec)> = None;
     let mut errors: Vec<String> = Vec::new();
-    for added in variants {
+    // Each variant starts from the current fit; where that fit is not a
+    // stable law (an isotropic law bent to fit what it cannot, e.g. a C20
+    // far below zero), also from the current model's own start values,
+    // which a missing effect has not distorted.
+    let restarts: &[bool] = if current.stability.stable {
+        &[false]
+    } else {
+        &[false, true]
+    };
+    let starts = variants
+        .iter()
+        .flat_map(|v| restarts.iter().map(move |r| (v.clone(), *r)));
+    for (added, restart) in starts {
         let mut s = spec.clone();
         s.name = with_effect(&spec.name, name);
-        // Start from the current fit.
-        for fp in s.free.iter_mut() {
-            fp.start = current.params[&fp.name].value;
+        // The added stiffnesses are sized by the current C10; from the
+        // model's own start they follow its C10 instead.
+        let mut rescale = 1.0;
+        if restart {
+            if let (Some(start), Some(now)) = (
+                s.free.iter().find(|f| f.name == "c10").map(|f| f.start),
+                current.params.get("c10").map(|e| e.value),
+            ) {
+                rescale = start / now;
+            }
+        } else {
+            for fp in s.free.iter_mut() {
+                fp.start = current.params[&fp.name].value;
+            }
         }
-        for (p, v) in added {
+        for (p, mut v) in added {
+            if parameter_unit(&p) == Some("Pa") {
+                v *= rescale;
+            }
             s.fixed.remove(&p);
             let mut fp = free_param(&p, v, exp);
             if p == "bulk_modulus" {

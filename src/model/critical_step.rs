@@ -29,7 +29,7 @@
 
 use super::Model;
 use crate::element::{deformation_gradient, trace_ftf};
-use crate::terms::{fibre, volumetric};
+use crate::terms::{anisotropy, fibre, volumetric};
 use glam::DVec3;
 
 /// The terms of an element's critical step: the geometric factor
@@ -110,11 +110,15 @@ pub fn element_step_terms(
         let stretch = (f * DVec3::from_array(entry.direction)).length();
         // 10% of headroom: the stretch cannot grow more than that before
         // the next check, check_interval steps later.
-        let k = fibre::fibre_stiffness_bound(
-            &model.fibre,
-            activation[entry.channel as usize],
-            1.1 * stretch,
-        );
+        let k = if entry.channel == anisotropy::TISSUE_FIBRE {
+            anisotropy::stiffness_bound(&t.anisotropy, 1.1 * stretch)
+        } else {
+            fibre::fibre_stiffness_bound(
+                &model.fibre,
+                activation[entry.channel as usize],
+                1.1 * stretch,
+            )
+        };
         modulus += k;
         fibre_pa += k;
     }

@@ -23,7 +23,7 @@ pub mod tissue;
 
 pub use error::SolverError;
 pub use state::{DisplacementPeak, Energies, StepClock, TimeStepStats};
-pub use tissue::{MassParams, TissueParams};
+pub use tissue::{FibreDirection, MassParams, TissueParams};
 
 use crate::element::hex8;
 use crate::mesh::{AnchorSpec, Mesh, Obstacle};
@@ -31,6 +31,7 @@ use crate::muscle_names::{MuscleName, Side};
 use crate::params::{ParamError, ParamSet, Range};
 use crate::terms::activation::ActivationCurve;
 use crate::terms::anchors::AnchorTable;
+use crate::terms::anisotropy;
 use crate::terms::contact::{ContactParams, DistanceGrid};
 use crate::terms::fibre::FibreParams;
 use crate::terms::hourglass::{self, HourglassParams};
@@ -93,6 +94,9 @@ crate::params::parameters! {
 pub struct ModelConfig {
     /// The passive tissue (`[material]`).
     pub tissue: TissueParams,
+    /// Where the tissue's fibre reinforcement runs
+    /// (`[material.anisotropy] direction`; used when it is active).
+    pub tissue_fibre: FibreDirection,
     /// The Hill-type fibres (`[muscle]`).
     pub fibre: FibreParams,
     /// Damping and gravity (`[solver]`).
@@ -161,6 +165,10 @@ impl ModelConfig {
                 ],
             ),
             ("material.prony", vec![&mut t.prony as &mut dyn ParamSet]),
+            (
+                "material.anisotropy",
+                vec![&mut t.anisotropy as &mut dyn ParamSet],
+            ),
             ("muscle", vec![&mut self.fibre as &mut dyn ParamSet]),
             (
                 "solver",
@@ -286,8 +294,9 @@ impl ModelConfig {
     }
 }
 
-/// One muscle fibre in one element: its unit reference direction and the
-/// activation channel that drives it.
+/// One fibre in one element: its unit reference direction and the
+/// activation channel of the muscle that drives it, or
+/// [`anisotropy::TISSUE_FIBRE`] for the tissue's passive reinforcement.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FibreEntry {
     pub direction: [f64; 3],
@@ -564,8 +573,17 @@ fn mesh_channels(mesh: &Mesh) -> (Vec<Channel>, Vec<[u32; 2]>) {
 }
 
 /// Each element's fibres, flat with offsets: an element of a paired set
-/// takes the channel of its centroid's side (y >= 0: left).
-fn fibre_table(mesh: &Mesh, set_channels: &[[u32; 2]]) -> (Vec<u32>, Vec<FibreEntry>) {
+/// takes the channel of its centroid's side (y >= 0: left). With an active
+/// reinforcement of the tissue ([`crate::terms::anisotropy`]) each element
+/// it covers gets one more entry, of the channel
+/// [`anisotropy::TISSUE_FIBRE`], after its muscles': along the uniform
+/// direction, or along the element's first muscle fibre (an element of no
+/// muscle then has none; a mesh of no muscle is refused).
+fn fibre_table(
+    mesh: &Mesh,
+    set_channels: &[[u32; 2]],
+    config: &ModelConfig,
+) -> Result<(Vec<u32>, Vec<FibreEntry>), SolverError> {
     let n_elements = mesh.elements.len();
     let mut per_element: Vec<Vec<FibreEntry>> = vec![vec![]; n_elements];
     for (s, m) in mesh.muscles.iter().enumerate() {
@@ -579,6 +597,40 @@ fn fibre_table(mesh: &Mesh, set_channels: &[[u32; 2]]) -> (Vec<u32>, Vec<FibreEn
             });
         }
     }
+    if config.tissue.anisotropy.is_active() {
+        let reinforcement = |direction| FibreEntry {
+            direction,
+            channel: anisotropy::TISSUE_FIBRE,
+        };
+        match config.tissue_fibre {
+            FibreDirection::Uniform(d) => {
+                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if !(len > 0.0) || !len.is_finite() {
+                    return Err(SolverError::Config(format!(
+                        "material.anisotropy.direction = {d:?}: not a direction (its length is {len})"
+                    )));
+                }
+                let a0 = d.map(|c| c / len);
+                for list in &mut per_element {
+                    list.push(reinforcement(a0));
+                }
+            }
+            FibreDirection::Muscles => {
+                if mesh.muscles.is_empty() {
+                    return Err(SolverError::Config(format!(
+                        "material.anisotropy: fibre_stiffness_pa > 0 along the muscles' fibres (direction = \"muscles\"), but the mesh {} has no muscle: give the direction as [x, y, z]",
+                        mesh.source
+                    )));
+                }
+                for list in &mut per_element {
+                    if let Some(first) = list.first() {
+                        let a0 = first.direction;
+                        list.push(reinforcement(a0));
+                    }
+                }
+            }
+        }
+    }
     let mut fibre_offsets = Vec::with_capacity(n_elements + 1);
     let mut fibres = Vec::new();
     fibre_offsets.push(0);
@@ -586,7 +638,7 @@ fn fibre_table(mesh: &Mesh, set_channels: &[[u32; 2]]) -> (Vec<u32>, Vec<FibreEn
         fibres.extend(list);
         fibre_offsets.push(fibres.len() as u32);
     }
-    (fibre_offsets, fibres)
+    Ok((fibre_offsets, fibres))
 }
 
 /// The node gather table: for node n, the element-local force slots
@@ -706,7 +758,7 @@ impl Model {
                 "activation of {name}: {message}"
             )));
         }
-        let (fibre_offsets, fibres) = fibre_table(mesh, &set_channels);
+        let (fibre_offsets, fibres) = fibre_table(mesh, &set_channels, config)?;
         let (node_offsets, node_entries) = gather_table(mesh);
         let (node_constraint, prescribed) = constraints(mesh, config)?;
         let c = config.contact;

@@ -3,15 +3,17 @@
 //!
 //! W(F) = W_iso(F) + U(J): the isochoric Yeoh law ([`yeoh`]) and the
 //! volumetric penalty ([`volumetric`]), with an optional Prony series on
-//! the isochoric stress ([`prony`]) and the tissue's density. Together
-//! they are the `[material]` section of a scenario.
+//! the isochoric stress ([`prony`]), an optional passive fibre
+//! reinforcement along a direction ([`anisotropy`]) and the tissue's
+//! density. Together they are the `[material]` section of a scenario.
 
 use crate::element::inverse_transpose_and_det;
 use crate::params::{ParamError, ParamSet, Range};
+use crate::terms::anisotropy::{self, AnisotropyParams};
 use crate::terms::prony::PronySeries;
 use crate::terms::volumetric::{self, VolumetricParams};
 use crate::terms::yeoh::{self, YeohParams};
-use glam::DMat3;
+use glam::{DMat3, DVec3};
 
 crate::params::parameters! {
     /// The tissue's mass (scenario section `[material]`).
@@ -31,6 +33,21 @@ pub struct TissueParams {
     /// Prony series of the isochoric stress (viscoelasticity). Default: no
     /// terms (elastic).
     pub prony: PronySeries,
+    /// The passive fibre reinforcement. Default: none (isotropic).
+    pub anisotropy: AnisotropyParams,
+}
+
+/// Where the tissue's fibre reinforcement runs in a model
+/// (`[material.anisotropy] direction`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FibreDirection {
+    /// Along each element's first muscle fibre; elements outside the
+    /// muscles are isotropic.
+    #[default]
+    Muscles,
+    /// One unit direction in the model's frame, in every element.
+    Uniform([f64; 3]),
 }
 
 impl TissueParams {
@@ -65,6 +82,7 @@ impl TissueParams {
         self.volumetric.validate()?;
         self.mass.validate()?;
         self.prony.validate()?;
+        self.anisotropy.validate()?;
         self.check_penalty()
     }
 
@@ -106,6 +124,25 @@ impl TissueParams {
         let ln_j = j.ln();
         yeoh::first_piola_from(&self.yeoh, f, f_inv_t, ln_j)
             + volumetric::first_piola(&self.volumetric, f_inv_t, ln_j)
+    }
+
+    /// [`TissueParams::first_piola`] with the fibre reinforcement along
+    /// the unit vector `fibre` added (none: isotropic, or no direction).
+    #[inline]
+    pub fn first_piola_along(&self, f: DMat3, fibre: Option<DVec3>) -> DMat3 {
+        self.first_piola(f) + self.reinforcement(f, fibre)
+    }
+
+    /// The fibre reinforcement's stress alone along `fibre`, Pa (zero
+    /// without a direction or a reinforcement).
+    #[inline]
+    pub fn reinforcement(&self, f: DMat3, fibre: Option<DVec3>) -> DMat3 {
+        match fibre {
+            Some(a0) if self.anisotropy.is_active() => {
+                anisotropy::first_piola(&self.anisotropy, f, a0)
+            }
+            _ => DMat3::ZERO,
+        }
     }
 }
 

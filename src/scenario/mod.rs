@@ -10,6 +10,10 @@
 //! c10_pa = 192.0
 //! c20_pa = 90.0
 //!
+//! [material.anisotropy]         # optional: a passive fibre reinforcement
+//! fibre_stiffness_pa = 200.0    # k_f of the muscle's passive curve (0: isotropic)
+//! direction = "muscles"         # each element's muscle fibre, or [x, y, z]
+//!
 //! [muscle]                      # Hill-type fibres, every key optional
 //! sigma_max_pa = 1.0e5
 //!
@@ -70,7 +74,8 @@
 //! frame_interval_s = 0.05
 //! ```
 //!
-//! Every numeric key of `[material]`, `[material.prony]`, `[muscle]`,
+//! Every numeric key of `[material]`, `[material.prony]`,
+//! `[material.anisotropy]`, `[muscle]`,
 //! `[activation_dynamics]`, `[solver]`, `[solver.time_step]`, `[contact]`
 //! and `[output]` is a parameter of the registry ([`crate::params`]; the
 //! list with units, ranges, defaults and sources is `glossa params` and
@@ -81,7 +86,7 @@ pub mod file;
 
 use crate::mesh::tongue::{self, Resolution};
 use crate::mesh::{AnchorSpec, Mesh, Obstacle};
-use crate::model::{component_mask, ModelConfig};
+use crate::model::{component_mask, FibreDirection, ModelConfig};
 use crate::muscle_names::MuscleName;
 use crate::params::{apply_table, ParamSet, Range, TableError};
 use crate::terms::activation::dynamics::ActivationDynamics;
@@ -539,13 +544,19 @@ fn apply_sections<'a>(
     dynamics: &mut Option<ActivationDynamics>,
 ) -> Result<(), crate::Error> {
     let prony = reader.sub_table(raw.material.as_ref(), "material", "prony")?;
+    let anisotropy = reader.sub_table(raw.material.as_ref(), "material", "anisotropy")?;
+    if let Some(d) = anisotropy.and_then(|t| t.get("direction")) {
+        config.tissue_fibre =
+            fibre_direction(d).map_err(|m| reader.value_err("material.anisotropy.direction", m))?;
+    }
     let time_step = reader.sub_table(raw.solver.as_ref(), "solver", "time_step")?;
     // The run's length is read with the model's [solver] keys.
     let mut run = Some(run as &'a mut dyn ParamSet);
     for (section, mut sets) in config.sections() {
         let (table, skip): (Option<&toml::Table>, &[&str]) = match section {
-            "material" => (raw.material.as_ref(), &["prony"]),
+            "material" => (raw.material.as_ref(), &["prony", "anisotropy"]),
             "material.prony" => (prony, &[]),
+            "material.anisotropy" => (anisotropy, &["direction"]),
             "muscle" => (raw.muscle.as_ref(), &[]),
             "solver" => {
                 sets.extend(run.take());
@@ -567,6 +578,39 @@ fn apply_sections<'a>(
         )?;
     }
     Ok(())
+}
+
+/// `[material.anisotropy] direction`: "muscles" or a vector [x, y, z] of
+/// non-zero length (normalised).
+fn fibre_direction(value: &toml::Value) -> Result<FibreDirection, String> {
+    let expected = "expected \"muscles\" or a direction [x, y, z]";
+    match value {
+        toml::Value::String(s) if s == "muscles" => Ok(FibreDirection::Muscles),
+        toml::Value::String(s) => Err(format!("\"{s}\": {expected}")),
+        toml::Value::Array(a) => {
+            let v: Vec<f64> = a
+                .iter()
+                .map(|x| match x {
+                    toml::Value::Float(f) => Some(*f),
+                    toml::Value::Integer(i) => Some(*i as f64),
+                    _ => None,
+                })
+                .collect::<Option<_>>()
+                .ok_or_else(|| format!("{value}: {expected} of numbers"))?;
+            let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if v.len() != 3 || !(len > 0.0) || !len.is_finite() {
+                return Err(format!(
+                    "{value}: {expected} of three numbers, not all zero"
+                ));
+            }
+            Ok(FibreDirection::Uniform([
+                v[0] / len,
+                v[1] / len,
+                v[2] / len,
+            ]))
+        }
+        other => Err(format!("found {}: {expected}", other.type_str())),
+    }
 }
 
 /// The `[[activation]]` entries, each muscle named and each curve checked.
@@ -864,6 +908,7 @@ pub fn parameter_sets() -> Vec<(&'static str, Vec<Box<dyn ParamSet>>)> {
             vec![Box::new(t.yeoh), Box::new(t.volumetric), Box::new(t.mass)],
         ),
         ("material.prony", vec![Box::new(t.prony)]),
+        ("material.anisotropy", vec![Box::new(t.anisotropy)]),
         ("muscle", vec![Box::new(c.fibre)]),
         (
             "activation_dynamics",

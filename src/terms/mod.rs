@@ -5,6 +5,8 @@
 //! - [`yeoh`]: the isochoric passive tissue, Yeoh with a Mooney C01 term
 //!   (Gerard et al. 2005; the chapter, section 2);
 //! - [`volumetric`]: the volumetric penalty kappa/2 (ln J)^2;
+//! - [`anisotropy`]: the tissue's passive fibre reinforcement, the
+//!   muscle's passive fibre law along a declared direction;
 //! - [`fibre`]: the Hill-type fibre with its series elastic element
 //!   (Blemker, Pinsky & Delp 2005; Nazari et al. 2013);
 //! - [`prony`]: finite-strain viscoelasticity, a Prony series on the
@@ -21,6 +23,7 @@
 
 pub mod activation;
 pub mod anchors;
+pub mod anisotropy;
 pub mod contact;
 pub mod fibre;
 pub mod hourglass;
@@ -31,9 +34,10 @@ pub mod yeoh;
 
 /// Every term, by module name: each has `src/terms/<name>.rs` (or
 /// `<name>/mod.rs`) and `shaders/terms/<name>.wgsl` (checked by a test).
-pub const TERMS: [&str; 9] = [
+pub const TERMS: [&str; 10] = [
     "activation",
     "anchors",
+    "anisotropy",
     "contact",
     "fibre",
     "hourglass",

@@ -43,7 +43,7 @@ pub struct TermUniform {
 /// The terms' parameter uniforms of `model` (group 1 of the passes): one
 /// line per term that has parameters on the GPU.
 pub fn term_uniforms(model: &Model) -> Vec<TermUniform> {
-    use crate::terms::{fibre, hourglass, prony, volumetric, yeoh};
+    use crate::terms::{anisotropy, fibre, hourglass, prony, volumetric, yeoh};
     fn term<T: bytemuck::Pod>(
         name: &'static str,
         wgsl_struct: &'static str,
@@ -83,6 +83,12 @@ pub fn term_uniforms(model: &Model) -> Vec<TermUniform> {
             "HourglassParams",
             model.hourglass.gpu(),
             hourglass::HourglassGpu::members(),
+        ),
+        term(
+            "anisotropy",
+            "AnisotropyParams",
+            t.anisotropy.gpu(),
+            anisotropy::AnisotropyGpu::members(),
         ),
     ]
 }

@@ -4,7 +4,9 @@
 //!
 //! F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
 //! P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
-//! s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)),
+//! s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)) for a muscle's fibre,
+//! s = k_f fP(lambda) for the tissue's reinforcement
+//! ([`crate::terms::anisotropy`], channel `TISSUE_FIBRE`),
 //! f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b
 //! (evaluated through the hourglass moments, see [`element_force`]),
 //!
@@ -39,7 +41,7 @@
 use crate::element::{deformation_gradient, hex8, inverse_transpose_and_det};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
-use crate::terms::{fibre, hourglass, prony, volumetric, yeoh};
+use crate::terms::{anisotropy, fibre, hourglass, prony, volumetric, yeoh};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -198,6 +200,12 @@ pub fn element_stress(
         let r = fibre::relax_toward(prev.rates[k], rate, prev.decay);
         if let Some(out) = next_rates.as_deref_mut() {
             out[k] = r;
+        }
+        if entry.channel == anisotropy::TISSUE_FIBRE {
+            // The tissue's passive reinforcement: not a muscle's fibre.
+            let s = anisotropy::nominal_stress(&t.anisotropy, stretch);
+            p += fibre::fibre_first_piola(f, a0, s, stretch);
+            continue;
         }
         let s = fibre::fibre_nominal_stress(
             &model.fibre,

@@ -4,7 +4,7 @@
 use super::element_forces::{element_stress, Internal};
 use crate::element::{deformation_gradient, hex8};
 use crate::model::Model;
-use crate::terms::{fibre, hourglass, measures, volumetric, yeoh};
+use crate::terms::{anisotropy, fibre, hourglass, measures, volumetric, yeoh};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -118,6 +118,10 @@ pub fn element_output(
     let mut act: f64 = 0.0;
     for entry in &model.fibres[lo..hi] {
         let stretch = (f * DVec3::from_array(entry.direction)).length();
+        if entry.channel == anisotropy::TISSUE_FIBRE {
+            energy += anisotropy::energy(&t.anisotropy, stretch);
+            continue;
+        }
         energy += fibre::passive_energy(&model.fibre, stretch);
         act = act.max(activation[entry.channel as usize]);
     }
@@ -138,7 +142,9 @@ pub fn element_output(
         } else {
             f64::NAN
         },
-        fibre_stretch: if hi > lo { max_stretch } else { 1.0 },
+        // A muscle's fibre has a positive stretch; the tissue's reinforcement
+        // is not counted.
+        fibre_stretch: if max_stretch > 0.0 { max_stretch } else { 1.0 },
         activation: act,
         jacobian: j,
         strain_energy: model.volumes[e] * energy + hg,
