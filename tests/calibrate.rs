@@ -2284,3 +2284,38 @@ fn the_solver_reinforcement_agrees_with_the_closed_form() {
         }
     }
 }
+
+/// The real data along and across the fibres fitted together
+/// (experiments/muscle_joint.toml, each dataset declaring its fibres): the
+/// forward selection keeps the relaxation and the reinforcement, the
+/// reinforcement lowering the error the relaxation left by more than
+/// 40% (measured: 180 to 78 Pa), the whole selection more than 4 times
+/// (measured 5.6).
+#[test]
+fn real_muscle_data_along_and_across_demand_the_reinforcement() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("../shared/data/muscle-compression");
+    if !data.exists() {
+        common::skip_without_data("real_muscle_data_along_and_across", &data);
+        return;
+    }
+    let exp = Experiment::load(&root.join("experiments/muscle_joint.toml")).unwrap();
+    let r = calibrate(&exp).unwrap();
+    for l in &r.story {
+        println!("{l}");
+    }
+    let kept: Vec<&str> = r.selected_effects.iter().map(|k| k.name.as_str()).collect();
+    assert_eq!(&kept[..2], ["viscoelastic", "anisotropic"], "{kept:?}");
+    let a = &r.selected_effects[1];
+    assert!(a.rmse_after < 0.6 * a.rmse_before, "{a:?}");
+    assert!(r.improvement > 4.0, "{}", r.improvement);
+    // The isotropic candidates alone do not reach it: the first round's
+    // best isotropic refit stays above twice the final error.
+    let best_isotropic = r
+        .candidates
+        .iter()
+        .filter(|c| c.name != "anisotropic")
+        .filter_map(|c| c.rmse)
+        .fold(f64::INFINITY, f64::min);
+    assert!(best_isotropic > 2.0 * r.final_fit.rmse);
+}

@@ -469,3 +469,82 @@ fn an_inverting_run_stops_with_the_element_and_keeps_what_it_wrote() {
         glossa::mesh::vtu::read_frame(&f).unwrap();
     }
 }
+
+/// `[material.anisotropy]`: the reinforcement along the muscles' fibres
+/// gives each muscle element one more fibre entry (the channel
+/// `TISSUE_FIBRE`, along its first muscle fibre), a uniform direction one
+/// in every element; a run with it deforms differently from one without.
+/// Bad directions are refused at their key and line; "muscles" on a mesh
+/// without muscles is refused by the model.
+#[test]
+fn the_tissue_reinforcement_is_read_and_built() {
+    use glossa::model::{FibreDirection, Model};
+    use glossa::terms::anisotropy::TISSUE_FIBRE;
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material.anisotropy]\nfibre_stiffness_pa = 800.0\ndirection = \"muscles\"\n";
+    let s = parse(text).unwrap();
+    assert_eq!(s.config.tissue_fibre, FibreDirection::Muscles);
+    assert_eq!(s.config.tissue.anisotropy.fibre_stiffness_pa, 800.0);
+    let model = Model::new(&s.mesh, &s.config).unwrap();
+    let reinforced = model
+        .fibres
+        .iter()
+        .filter(|f| f.channel == TISSUE_FIBRE)
+        .count();
+    let muscular = (0..model.n_elements)
+        .filter(|&e| model.fibre_offsets[e + 1] > model.fibre_offsets[e])
+        .count();
+    assert_eq!(reinforced, muscular);
+    for e in 0..model.n_elements {
+        let list =
+            &model.fibres[model.fibre_offsets[e] as usize..model.fibre_offsets[e + 1] as usize];
+        if let Some(last) = list.last() {
+            assert_eq!(last.channel, TISSUE_FIBRE, "element {e}");
+            assert_eq!(last.direction, list[0].direction, "element {e}");
+        }
+    }
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material.anisotropy]\nfibre_stiffness_pa = 800.0\ndirection = [0.0, 0.0, 2.0]\n";
+    let s = parse(text).unwrap();
+    assert_eq!(
+        s.config.tissue_fibre,
+        FibreDirection::Uniform([0.0, 0.0, 1.0])
+    );
+    let model = Model::new(&s.mesh, &s.config).unwrap();
+    let reinforced = model
+        .fibres
+        .iter()
+        .filter(|f| f.channel == TISSUE_FIBRE)
+        .count();
+    assert_eq!(reinforced, model.n_elements);
+
+    for (direction, want) in [
+        ("[0.0, 0.0, 0.0]", "not all zero"),
+        ("\"sideways\"", "expected \"muscles\" or a direction"),
+        ("[1.0, 2.0]", "three numbers"),
+        ("7", "found integer"),
+    ] {
+        let text = format!("[mesh]\nbuiltin = \"coarse\"\n\n[material.anisotropy]\nfibre_stiffness_pa = 800.0\ndirection = {direction}\n");
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("test.toml:6") && e.contains("material.anisotropy.direction"),
+            "{e}"
+        );
+        assert!(e.contains(want), "{direction}: {e}");
+    }
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material.anisotropy]\nfibre_stiffness_pa = -1.0\n";
+    let e = parse(text).unwrap_err().to_string();
+    assert!(
+        e.contains("test.toml:5") && e.contains("material.anisotropy.fibre_stiffness_pa"),
+        "{e}"
+    );
+
+    let block = glossa::mesh::block([2, 2, 2], [0.01, 0.01, 0.01]);
+    let mut config = glossa::model::ModelConfig::default();
+    config.tissue.anisotropy.fibre_stiffness_pa = 100.0;
+    let e = Model::new(&block, &config).unwrap_err().to_string();
+    assert!(
+        e.contains("has no muscle") && e.contains("[x, y, z]"),
+        "{e}"
+    );
+    config.tissue_fibre = FibreDirection::Uniform([1.0, 0.0, 0.0]);
+    assert!(Model::new(&block, &config).is_ok());
+}
