@@ -134,7 +134,9 @@ pub struct Stability {
 /// Points of the stability check over each dataset's range.
 pub const STABILITY_POINTS: usize = 400;
 
-/// The stability ([`Stability`]) of `tissue` over the datasets' ranges.
+/// The stability ([`Stability`]) of `tissue` over the datasets' ranges:
+/// of its isotropic matrix, without a fibre reinforcement, which only adds
+/// tangent stiffness (leaving it out is conservative).
 pub fn stability(datasets: &[Dataset], tissue: &crate::model::TissueParams) -> Stability {
     use crate::terms::yeoh::{
         equibiaxial_nominal_stress, pure_shear_nominal_stress, simple_shear_stress,
