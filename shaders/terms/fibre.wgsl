@@ -154,14 +154,17 @@ fn add_fibre_stress(p0: mat3x3<f32>, e: u32, b: u32, f: mat3x3<f32>, f_dot: mat3
         if (store) {
             fibre_rate[((1u - step.parity) * model.batch + b) * model.n_fibres + k] = r;
         }
+        // The fibre's nominal stress s: the tissue's passive reinforcement
+        // or a muscle fibre's Hill-type stress.
+        var s = 0.0;
         if (fibres[k].channel == TISSUE_FIBRE) {
-            // The tissue's passive reinforcement (terms/anisotropy).
-            p += outer(fa * (reinforcement_nominal_stress(stretch) / stretch), a0);
-            continue;
+            // terms/anisotropy
+            s = reinforcement_nominal_stress(stretch);
+        } else {
+            s = fibre_nominal_stress(stretch, r, activation(b, fibres[k].channel, t));
+            max_stretch = max(max_stretch, stretch);
         }
-        let s = fibre_nominal_stress(stretch, r, activation(b, fibres[k].channel, t));
         p += outer(fa * (s / stretch), a0);
-        max_stretch = max(max_stretch, stretch);
     }
     return FibreStress(p, max_stretch);
 }

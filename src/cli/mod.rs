@@ -3,6 +3,7 @@
 
 pub mod calibrate;
 pub mod figure;
+pub mod gpu;
 pub mod mesh;
 pub mod params;
 pub mod render;
@@ -40,6 +41,8 @@ pub enum Command {
     Track(track::Args),
     /// Every parameter: unit, valid range, default and source (markdown).
     Params(params::Args),
+    /// The GPU adapter `--backend gpu` takes, its driver, and every compute pass compiled on it.
+    Gpu(gpu::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -52,6 +55,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Track(a) => track::run(a),
         Command::Params(a) => params::run(a),
+        Command::Gpu(a) => gpu::run(a),
     }
 }
 

@@ -72,6 +72,30 @@ pub fn is_hardware(info: &wgpu::AdapterInfo) -> bool {
     )
 }
 
+/// The first Mesa release whose lavapipe is known to compile glossa's passes
+/// soundly (25.0.7 checked under valgrind; 22.3.6, Debian 12's own, writes
+/// memory it has freed while compiling them: docs/gpu-lavapipe.md).
+pub const LAVAPIPE_SOUND_FROM_MESA: u32 = 25;
+
+/// A warning for a driver that may corrupt memory while
+/// compiling glossa's passes: Mesa's software Vulkan driver (lavapipe)
+/// before [`LAVAPIPE_SOUND_FROM_MESA`]. `None` for every other driver.
+pub fn driver_warning(info: &wgpu::AdapterInfo) -> Option<String> {
+    if info.backend != wgpu::Backend::Vulkan || info.driver != "llvmpipe" {
+        return None;
+    }
+    let version = info.driver_info.strip_prefix("Mesa ")?;
+    let major: u32 = version.split(['.', ' ', '-']).next()?.parse().ok()?;
+    (major < LAVAPIPE_SOUND_FROM_MESA).then(|| {
+        format!(
+            "lavapipe from Mesa {} is older than {LAVAPIPE_SOUND_FROM_MESA}: Mesa 22.3's \
+             corrupts the heap while compiling glossa's passes (crashes at random); \
+             install Mesa {LAVAPIPE_SOUND_FROM_MESA} or newer (docs/gpu-lavapipe.md)",
+            version.split(' ').next().unwrap_or(version)
+        )
+    })
+}
+
 fn rank(info: &wgpu::AdapterInfo) -> u32 {
     let ty = match info.device_type {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -166,15 +190,29 @@ impl GpuContext {
         Ok(p)
     }
 
+    /// Compiles every compute pass on this device now (otherwise the first
+    /// simulation does) and returns how long it took: a check of the
+    /// driver, which is what `glossa gpu` runs.
+    pub fn compile_passes(&self) -> Result<Duration, GpuError> {
+        let start = std::time::Instant::now();
+        self.pipelines()?;
+        self.check()?;
+        Ok(start.elapsed())
+    }
+
     /// The adapter's name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.
     pub fn adapter_name(&self) -> &str {
         &self.info.name
     }
 
-    /// A one-line description: name, type and backend.
+    /// A one-line description: name, type and backend, and the
+    /// [`driver_warning`] if the driver has one.
     pub fn describe(&self) -> String {
+        let warning = driver_warning(&self.info)
+            .map(|w| format!("; warning: {w}"))
+            .unwrap_or_default();
         format!(
-            "{} ({:?}, {:?})",
+            "{} ({:?}, {:?}){warning}",
             self.info.name, self.info.device_type, self.info.backend
         )
     }
@@ -234,5 +272,48 @@ impl GpuContext {
         };
         buffer.unmap();
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lavapipe(driver_info: &str) -> wgpu::AdapterInfo {
+        wgpu::AdapterInfo {
+            name: "llvmpipe (LLVM 15.0.6, 256 bits)".into(),
+            vendor: 65541,
+            device: 0,
+            device_type: wgpu::DeviceType::Cpu,
+            device_pci_bus_id: String::new(),
+            driver: "llvmpipe".into(),
+            driver_info: driver_info.into(),
+            backend: wgpu::Backend::Vulkan,
+            subgroup_min_size: 8,
+            subgroup_max_size: 8,
+            transient_saves_memory: Some(false),
+            limit_bucket: None,
+        }
+    }
+
+    #[test]
+    fn debian_12s_lavapipe_is_warned_of_and_a_newer_one_is_not() {
+        let old = driver_warning(&lavapipe("Mesa 22.3.6 (LLVM 15.0.6)")).expect("a warning");
+        assert!(old.contains("Mesa 22.3.6 is older than 25"), "{old}");
+        assert!(old.contains("docs/gpu-lavapipe.md"), "{old}");
+        assert_eq!(
+            driver_warning(&lavapipe("Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)")),
+            None
+        );
+        assert_eq!(driver_warning(&lavapipe("Mesa 26.1.0")), None);
+        // Not Mesa's lavapipe, or a version that cannot be read: no claim.
+        let mut gl = lavapipe("Mesa 22.3.6");
+        gl.backend = wgpu::Backend::Gl;
+        assert_eq!(driver_warning(&gl), None);
+        let mut nvidia = lavapipe("560.35.03");
+        nvidia.driver = "NVIDIA".into();
+        nvidia.device_type = wgpu::DeviceType::DiscreteGpu;
+        assert_eq!(driver_warning(&nvidia), None);
+        assert_eq!(driver_warning(&lavapipe("unknown")), None);
     }
 }
