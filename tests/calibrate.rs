@@ -42,6 +42,8 @@ struct Truth {
     c01: f64,
     g: [f64; 2],
     tau: [f64; 2],
+    /// The strain sensitivity of the Prony weights: g_i max(0, 1 + beta (I1 - 3)).
+    beta: f64,
 }
 
 const BASE: Truth = Truth {
@@ -51,7 +53,15 @@ const BASE: Truth = Truth {
     c01: 0.0,
     g: [0.0; 2],
     tau: [1.0; 2],
+    beta: 0.0,
 };
+
+/// The weights' strain factor max(0, 1 + beta (I1 - 3)) at the principal
+/// stretches `s` (incompressible: I1bar = I1).
+fn weight(m: &Truth, s: [f64; 3]) -> f64 {
+    let i1 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+    (1.0 + m.beta * (i1 - 3.0)).max(0.0)
+}
 
 fn w1(m: &Truth, i1m3: f64) -> f64 {
     m.c10 + 2.0 * m.c20 * i1m3 + 3.0 * m.c30 * i1m3 * i1m3
@@ -84,10 +94,12 @@ fn s_iso(m: &Truth, s: [f64; 3]) -> (f64, f64) {
 
 /// Nominal (or Cauchy) stress history along the stretch of the
 /// incompressible viscoelastic law in the stretch test `kind`, by
-/// quadrature of the hereditary integral on a grid of `fine` points per
-/// data interval, stretch interpolated linearly. With hereditary parts
-/// q = (Q11, Q33) and the third axis stress-free,
-/// P11 = l (S11 + Q11) - c3 (S33 + Q33) / l, c3 = l3^2.
+/// quadrature of the hereditary integral
+/// Q_i(t) = int g_i w(s) exp(-(t - s)/tau_i) dS_iso(s) on a grid of `fine`
+/// points per data interval (midpoint rule, the weight w at the midpoint),
+/// stretch interpolated linearly. With hereditary parts q = (Q11, Q33) and
+/// the third axis stress-free, P11 = l (S11 + Q11) - c3 (S33 + Q33) / l,
+/// c3 = l3^2.
 fn stretch_truth(m: &Truth, kind: Kind, t: &[f64], l: &[f64], cauchy: bool) -> Vec<f64> {
     let fine = 400;
     let mut q = [[0.0f64; 2]; 2];
@@ -114,12 +126,14 @@ fn stretch_truth(m: &Truth, kind: Kind, t: &[f64], l: &[f64], cauchy: bool) -> V
             let lj = l[k - 1] + (l[k] - l[k - 1]) * j as f64 / fine as f64;
             let s = s_at(lj);
             let h = tj - t_prev;
+            let l_mid = lj - 0.5 * (l[k] - l[k - 1]) / fine as f64;
+            let w = weight(m, principal_stretches(kind, l_mid));
             for i in 0..2 {
-                // Midpoint quadrature of int g exp(-(t - s)/tau) dS.
+                // Midpoint quadrature of int g w exp(-(t - s)/tau) dS.
                 let d = (-h / m.tau[i]).exp();
                 let mid = (-0.5 * h / m.tau[i]).exp();
-                q[i][0] = d * q[i][0] + m.g[i] * mid * (s.0 - s_prev.0);
-                q[i][1] = d * q[i][1] + m.g[i] * mid * (s.1 - s_prev.1);
+                q[i][0] = d * q[i][0] + m.g[i] * w * mid * (s.0 - s_prev.0);
+                q[i][1] = d * q[i][1] + m.g[i] * w * mid * (s.1 - s_prev.1);
             }
             s_prev = s;
             t_prev = tj;
@@ -994,6 +1008,73 @@ fn finds_undeclared_viscoelasticity() {
         param(&r, "tau1")
     );
     assert!((param(&r, "c10") / 400.0 - 1.0).abs() < 0.05);
+    // Quasi-linear data: the strain-dependent weights are not demanded.
+    let kept: Vec<&str> = r.selected_effects.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(kept, ["viscoelastic"]);
+}
+
+/// Relaxation whose strength depends on the strain (strain-dependent
+/// Prony weights, beta = 3: at the deepest compression the tissue relaxes
+/// three times as much as near rest), undeclared: compression ramps to
+/// three depths at three rates, held. A quasi-linear series cannot fit
+/// all three; the quasi-linear one is kept first, then its strain
+/// dependence on top of it (which waits for it), its parameters recovered
+/// from a wrong start, and nothing else is added.
+#[test]
+fn finds_undeclared_nonlinear_viscoelasticity() {
+    let m = Truth {
+        g: [0.8, 0.0],
+        tau: [8.0, 1.0],
+        beta: 3.0,
+        ..BASE
+    };
+    let mut case = Case::new();
+    let sigma = 8.0;
+    let mut files = vec![];
+    for (i, (l_end, ramp)) in [(0.9, 5.0), (0.75, 15.0), (0.6, 45.0)].iter().enumerate() {
+        let (t, l) = ramp_hold(*l_end, *ramp, ramp + 60.0, 40);
+        let s = add_noise(&uniaxial_truth(&m, &t, &l, true), sigma, 31 + i as u64);
+        let f = format!("depth{i}.csv");
+        case.csv(&f, "time_s,stretch,cauchy_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let r = run(&case.write(&uniaxial_toml(&names, sigma, "")));
+    let kept: Vec<&str> = r.selected_effects.iter().map(|e| e.name.as_str()).collect();
+    println!("kept: {kept:?}");
+    // The quasi-linear series first, then its strain dependence on top of
+    // it, and nothing else.
+    assert_eq!(kept, ["viscoelastic", "nonlinear_viscoelastic"]);
+    let first = |name: &str| r.candidates.iter().find(|c| c.name == name).unwrap();
+    assert!(!first("nonlinear_viscoelastic").tried);
+    assert!(
+        first("nonlinear_viscoelastic")
+            .note
+            .contains("builds on the relaxation of viscoelastic"),
+        "{}",
+        first("nonlinear_viscoelastic").note
+    );
+    assert!(!r.residual.consistent_with_noise);
+    assert!(
+        r.final_fit.rmse < 1.25 * sigma,
+        "final RMSE {}",
+        r.final_fit.rmse
+    );
+    assert!(r.final_residual.consistent_with_noise);
+    for (name, want, tol) in [
+        ("strain_sensitivity", 3.0, 0.15),
+        ("g1", 0.8, 0.15),
+        ("tau1", 8.0, 0.15),
+        ("c10", 400.0, 0.05),
+    ] {
+        let got = param(&r, name);
+        assert!(
+            (got / want - 1.0).abs() < tol,
+            "{name} {got} (truth {want})"
+        );
+    }
+    let after = r.held_out.final_fit.as_ref().expect("held-out final");
+    assert!(after.rmse < 1.5 * sigma, "held out {}", after.rmse);
 }
 
 /// Tension to 1.8 and compression to 0.55 with an undeclared C30.
@@ -1897,6 +1978,10 @@ fn reinforced_truth(
     l: &[f64],
     cauchy: bool,
 ) -> Vec<f64> {
+    assert_eq!(
+        m.beta, 0.0,
+        "the reinforced truth has strain-independent weights"
+    );
     let fine = 400;
     let mut q = [[0.0f64; 3]; 2];
     let (mut s_prev, mut t_prev) = (s_iso3(m, [1.0; 3]), t[0]);

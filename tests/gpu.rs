@@ -148,10 +148,13 @@ fn rich_config() -> (glossa::mesh::Mesh, ModelConfig) {
 /// A Prony series with three active terms, fast to slow, strong enough
 /// that the viscous stress is a good share of the element forces (the
 /// volumetric stress, kappa = 2500 mu, dominates them otherwise).
+/// Three Prony terms whose weights depend on the strain (beta = 10: the
+/// weights grow by 10-60% at the strains of these tests).
 fn three_term_prony() -> glossa::terms::prony::PronySeries {
     glossa::terms::prony::PronySeries {
         g: [4.0, 2.0, 1.0],
         tau_s: [0.004, 0.05, 1.0],
+        strain_sensitivity: 10.0,
     }
 }
 
@@ -257,6 +260,39 @@ fn check_layouts(module: &naga::Module, layouts: &[(&str, usize, Vec<(&str, usiz
             );
         }
     }
+}
+
+/// The constants the shaders spell out for the CPU's: the slot of I1bar - 3
+/// among the Prony internal variables and the reinforcement's channel,
+/// in every pass that declares them (and at least one does).
+#[test]
+fn wgsl_constants_agree_with_rust() {
+    use glossa::backend::gpu::shaders::Pass;
+    let want = [
+        (
+            "PRONY_STRAIN_SLOT",
+            glossa::terms::prony::STRAIN_SLOT as u32,
+        ),
+        ("TISSUE_FIBRE", glossa::terms::anisotropy::TISSUE_FIBRE),
+    ];
+    let mut seen = [0usize; 2];
+    for pass in Pass::ALL {
+        let module = naga::front::wgsl::parse_str(&pass.source()).expect("the pass parses");
+        for (_, c) in module.constants.iter() {
+            for (k, (name, value)) in want.iter().enumerate() {
+                if c.name.as_deref() == Some(*name) {
+                    match module.global_expressions[c.init] {
+                        naga::Expression::Literal(naga::Literal::U32(v)) => {
+                            assert_eq!(v, *value, "{name} in {pass:?}")
+                        }
+                        ref other => panic!("{name} in {pass:?} is {other:?}, not a u32"),
+                    }
+                    seen[k] += 1;
+                }
+            }
+        }
+    }
+    assert!(seen.iter().all(|&n| n > 0), "declared in no pass: {seen:?}");
 }
 
 #[test]
@@ -788,11 +824,14 @@ fn element_forces_pass_with_prony_history_matches_cpu() {
         )
         .unwrap();
         let mut history = earlier.prony;
+        let slot = glossa::terms::prony::STRAIN_SLOT;
         for el in history.chunks_mut(stride) {
             let scale = el[..6].iter().fold(0.0f64, |s, x| s.max(x.abs()));
-            for q in el[6..].iter_mut() {
+            for q in el[6..slot].iter_mut() {
                 *q += 0.3 * scale * rng.next();
             }
+            // I1bar - 3 of the earlier state, perturbed by 30% and kept >= 0.
+            el[slot] = (el[slot] * (1.0 + 0.3 * rng.next())).max(0.0);
             for x in el.iter_mut() {
                 *x = *x as f32 as f64;
             }
@@ -1050,16 +1089,23 @@ fn viscoelastic_ggp_on_the_coarse_tongue_matches_cpu() {
     plain.tissue.prony = Default::default();
     let mut elastic = Simulation::new(plain).unwrap();
     elastic.advance_to(t_end).unwrap();
+    let mut linear = model.clone();
+    linear.tissue.prony.strain_sensitivity = 0.0;
+    let mut quasi_linear = Simulation::new(linear).unwrap();
+    quasi_linear.advance_to(t_end).unwrap();
     let (gpu, gu) = gpu_run(ctx, &model, t_end);
     let scale = max_norm(&cpu.state.u);
     let diff = max_difference(&gu, &cpu.state.u);
     let viscous = max_difference(&elastic.state.u, &cpu.state.u);
+    let nonlinear = max_difference(&quasi_linear.state.u, &cpu.state.u);
     eprintln!(
         "viscoelastic GGP 0.1, {t_end} s, coarse: max |u| {:.4} mm, gpu - cpu {:.2e} of max, \
-         elastic - viscoelastic {:.2e} of max; steps cpu {} gpu {}, dt cpu {:.3e} gpu {:.3e}",
+         elastic - viscoelastic {:.2e} of max, quasi-linear - strain-dependent {:.2e} of max; \
+         steps cpu {} gpu {}, dt cpu {:.3e} gpu {:.3e}",
         scale * 1e3,
         diff / scale,
         viscous / scale,
+        nonlinear / scale,
         cpu.state.step,
         gpu.step_count(),
         cpu.time_step(),
@@ -1069,6 +1115,10 @@ fn viscoelastic_ggp_on_the_coarse_tongue_matches_cpu() {
     assert!(
         viscous > 1e-2 * scale,
         "the Prony terms do not change the run"
+    );
+    assert!(
+        nonlinear > 10.0 * diff,
+        "the strain-dependent weights do not change the run beyond the f32 agreement"
     );
     assert!(diff <= 1e-3 * scale, "{diff} vs {scale}");
     let (a, b) = (cpu.time_step(), gpu.time_step());

@@ -23,7 +23,8 @@
 //! file = "rate_XF_01.csv"
 //!
 //! [candidates]                  # optional; default: every candidate
-//! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction", "anisotropic"]
+//! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction", "anisotropic",
+//!        "nonlinear_viscoelastic"]
 //! ```
 //!
 //! Columns by kind: `uniaxial`, `equibiaxial`, `pure_shear`:
@@ -306,6 +307,7 @@ pub const CANDIDATES: &[&str] = &[
     "compressible",
     "friction",
     "anisotropic",
+    "nonlinear_viscoelastic",
 ];
 
 /// The declared model.

@@ -834,9 +834,41 @@ fn candidate_variants(
                 ],
             ])
         }
+        "nonlinear_viscoelastic" => {
+            already("strain_sensitivity")?;
+            // Relaxation whose strength depends on the strain: the Prony
+            // weights g_i max(0, 1 + beta (I1bar - 3)) (crate::terms::prony)
+            // on the model's own Prony terms, beta > 0 relaxing more and
+            // beta < 0 less the further the tissue is deformed. It builds
+            // on relaxation the model already has, so that its one
+            // parameter is tested against the quasi-linear series it
+            // extends (tried from scratch, it would be kept in place of
+            // viscoelastic for a tiny gain, beta standing in for another
+            // effect and carried on unidentified).
+            let has_prony = spec.free.iter().any(|f| f.name == "g1")
+                || spec.fixed.get("g1").is_some_and(|g| *g > 0.0);
+            if !has_prony {
+                return Err(if exp.candidates.iter().any(|c| c == BUILDS_ON.1) {
+                    format!("not tried yet: it builds on the relaxation of {}, which the model does not have yet", BUILDS_ON.1)
+                } else {
+                    format!(
+                        "not applicable: it builds on Prony terms, and the model has none (declare g1 and tau1, or add {} to the candidates)",
+                        BUILDS_ON.1
+                    )
+                });
+            }
+            // beta starts at 1 (beta is fitted on a linear scale, so the
+            // fit reaches either sign from there).
+            Ok(vec![vec![("strain_sensitivity".into(), 1.0)]])
+        }
         other => Err(format!("unknown candidate {other}")),
     }
 }
+
+/// A candidate that extends another (its parameters act on what the other
+/// adds): it is tried only once the other is in the model, and waits for it
+/// while the other may still be kept.
+const BUILDS_ON: (&str, &str) = ("nonlinear_viscoelastic", "viscoelastic");
 
 /// How many Prony terms a set of values holds.
 fn prony_terms(params: &BTreeMap<String, Estimate>) -> usize {
@@ -904,7 +936,8 @@ struct Selection {
 /// model, keeps the demanded one of lowest BIC and goes on from it, until
 /// none is demanded or none is left. A candidate that cannot be tried on
 /// these data (not applicable, already declared) is reported in the first
-/// round and not again.
+/// round and not again; one that builds on another ([`BUILDS_ON`]) waits
+/// for it while it may still be kept.
 fn forward_selection(
     exp: &Experiment,
     spec: &Spec,
@@ -961,8 +994,17 @@ fn forward_selection(
         // The kept one is part of the model now; a candidate that cannot be
         // tried on these data (its variants refused, a reason of the data or
         // the declaration) is not tried again, one whose refits failed is.
-        remaining
-            .retain(|n| *n != name && candidate_variants(exp, &current.0, n, &current.1).is_ok());
+        // A candidate waiting for one that may still be kept stays.
+        let waiting = |n: &str| n == BUILDS_ON.0 && remaining.iter().any(|r| r == BUILDS_ON.1);
+        let stays: Vec<bool> = remaining
+            .iter()
+            .map(|n| {
+                *n != name
+                    && (candidate_variants(exp, &current.0, n, &current.1).is_ok() || waiting(n))
+            })
+            .collect();
+        let mut stays = stays.into_iter();
+        remaining.retain(|_| stays.next().unwrap_or(false));
         rounds.push(round);
         if remaining.is_empty() {
             break;
@@ -1191,6 +1233,16 @@ fn try_candidate(
             prony_terms(&f.params)
         );
     }
+    if name == "nonlinear_viscoelastic" {
+        if let Some(beta) = f.params.get("strain_sensitivity") {
+            c.note = format!(
+                "strain sensitivity {:.3} of the Prony weights ({} term(s)): the tissue relaxes {} the further it is deformed",
+                beta.value,
+                prony_terms(&f.params),
+                if beta.value >= 0.0 { "more" } else { "less" }
+            );
+        }
+    }
     let mut notes = vec![std::mem::take(&mut c.note)];
     if !f.converged {
         notes.push("the refit did not converge".into());
@@ -1219,7 +1271,7 @@ fn tell_candidates(story: &mut Vec<String>, round: usize, base: &str, candidates
     for c in candidates {
         if c.tried {
             story.push(format!(
-                "  {:<13} RMSE {:.4e}  dBIC {:+.1}  dAIC {:+.1}  {}{}{}",
+                "  {:<22} RMSE {:.4e}  dBIC {:+.1}  dAIC {:+.1}  {}{}{}",
                 c.name,
                 c.rmse.unwrap(),
                 c.delta_bic.unwrap(),
@@ -1241,7 +1293,7 @@ fn tell_candidates(story: &mut Vec<String>, round: usize, base: &str, candidates
                 }
             ));
         } else {
-            story.push(format!("  {:<13} not tried: {}", c.name, c.note));
+            story.push(format!("  {:<22} not tried: {}", c.name, c.note));
         }
     }
 }

@@ -96,9 +96,9 @@ pub fn element_step_terms(
     let t = &model.tissue;
     let i1m3 = j.powf(-2.0 / 3.0) * trace_ftf(f) - 3.0;
     let i1m3 = i1m3.max(0.0);
-    // Tangent shear modulus, times 1 + sum g_i for the instantaneous
-    // response of a viscoelastic tissue (1 when elastic).
-    let mu_t = t.yeoh.tangent_shear_modulus_pa(i1m3) * t.prony.instantaneous_factor();
+    // Tangent shear modulus, times 1 + sum g_i w(I1bar) for the
+    // instantaneous response of a viscoelastic tissue (1 when elastic).
+    let mu_t = t.yeoh.tangent_shear_modulus_pa(i1m3) * t.prony.instantaneous_factor_at(i1m3);
     let bulk_pa = volumetric::wave_modulus_pa(&t.volumetric);
     let shear_pa = 4.0 / 3.0 * mu_t;
     let hourglass_pa = model.hourglass_coefficient_mu();
