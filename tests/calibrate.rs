@@ -1160,6 +1160,14 @@ fn finds_undeclared_compressibility() {
         "kappa {}",
         param(&r, "bulk_modulus")
     );
+    // An Ogden law in place of Yeoh (alpha about 1.4, softer than
+    // neo-Hookean) mimics the compressible softening in uniaxial tension
+    // about as well, at a lower BIC (it adds no parameter); the extension
+    // that leaves a residual of noise goes first, the replacement gives
+    // way, and is not kept on top of it.
+    let ogden = r.candidates.iter().find(|c| c.name == "ogden").unwrap();
+    assert!(ogden.demanded, "{ogden:?}");
+    assert_eq!(r.selected_effects.len(), 1);
 }
 
 /// Two effects missing at once, relaxation and an undeclared C30: tension
@@ -2403,4 +2411,75 @@ fn real_muscle_data_along_and_across_demand_the_reinforcement() {
         .filter_map(|c| c.rmse)
         .fold(f64::INFINITY, f64::min);
     assert!(best_isotropic > 2.0 * r.final_fit.rmse);
+}
+
+/// Uniaxial nominal stress of an incompressible one-term Ogden solid,
+/// W = (2 mu / alpha^2) (l1^alpha + l2^alpha + l3^alpha - 3) at
+/// F = diag(l, l^-1/2, l^-1/2): P = dW/dl = (2 mu / alpha)
+/// (l^(alpha - 1) - l^(-alpha/2 - 1)), written here from the energy.
+fn ogden_uniaxial_truth(mu: f64, alpha: f64, l: f64) -> f64 {
+    let w =
+        |l: f64| 2.0 * mu / (alpha * alpha) * (l.powf(alpha) + 2.0 * l.powf(-alpha / 2.0) - 3.0);
+    // The derivative of the energy along the path, by a five-point rule
+    // (independent of the closed form the model uses).
+    let h = 1e-4;
+    (-w(l + 2.0 * h) + 8.0 * w(l + h) - 8.0 * w(l - h) + w(l - 2.0 * h)) / (12.0 * h)
+}
+
+/// A brain-like tissue, stiffer in compression than in tension (one Ogden
+/// term, mu = 700 Pa, alpha = -19: Budday et al. 2017), loaded in tension
+/// to 1.15 and compression to 0.85 and back: no polynomial in I1bar
+/// follows the asymmetry; the Ogden law in place of Yeoh is kept, its
+/// parameters found from the Yeoh fit's modulus and a wrong exponent, and
+/// nothing else is added.
+#[test]
+fn finds_an_undeclared_tension_compression_asymmetry() {
+    let (mu, alpha) = (700.0, -19.0);
+    let mut case = Case::new();
+    let sigma = 10.0;
+    let mut files = vec![];
+    for (i, l_end) in [1.15, 0.85, 1.08, 0.92].iter().enumerate() {
+        let n = 41;
+        let t: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        // Up to l_end and back (quasi-static: the tissue is elastic).
+        let l: Vec<f64> = t
+            .iter()
+            .map(|&k| 1.0 + (l_end - 1.0) * (1.0 - (k / 20.0 - 1.0).abs()))
+            .collect();
+        let s: Vec<f64> = l
+            .iter()
+            .map(|&l| ogden_uniaxial_truth(mu, alpha, l))
+            .collect();
+        let s = add_noise(&s, sigma, 71 + i as u64);
+        let f = format!("ogden{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    let path = case.write(&uniaxial_toml(&names, sigma, ""));
+    let r = run(&path);
+    let kept: Vec<&str> = r.selected_effects.iter().map(|k| k.name.as_str()).collect();
+    assert_eq!(kept, ["ogden"]);
+    assert_found(&r, "ogden", sigma);
+    let ogden = r.candidates.iter().find(|c| c.name == "ogden").unwrap();
+    assert!(
+        ogden.note.contains("stiffer in compression"),
+        "{}",
+        ogden.note
+    );
+    for (name, truth, tol) in [("ogden_mu1", mu, 0.05), ("ogden_alpha1", alpha, 0.05)] {
+        let got = param(&r, name);
+        assert!((got / truth - 1.0).abs() < tol, "{name} {got} vs {truth}");
+    }
+    // The Yeoh terms are out of the final model, held at nothing.
+    for (name, held) in [("c10", 1e-3), ("c20", 0.0), ("c30", 0.0), ("c01", 0.0)] {
+        let e = &r.final_fit.params[name];
+        assert!(!e.free && e.value == held, "{name}: {e:?}");
+    }
+    // Yeoh's own extensions are not tried on top of Ogden.
+    let last = r.rounds.last().unwrap();
+    assert!(last
+        .candidates
+        .iter()
+        .all(|c| c.name != "yeoh_c30" && c.name != "mooney_c01"));
 }

@@ -1649,3 +1649,128 @@ fn anisotropic_tissue_passes_match_cpu() {
         }
     }
 }
+
+/// The Ogden terms (`[material.ogden]`) on both backends, in place of the
+/// Yeoh law (C10 at its floor, C20 = 0) and beside it: the coarse tongue's
+/// rich model at a random state. Element forces, the stable step (whose
+/// bound the Ogden terms' stiffening raises) and the outputs agree, and
+/// the Ogden terms move the forces materially.
+#[test]
+fn ogden_tissue_passes_match_cpu() {
+    let ctx = gpu_or_skip!("ogden_tissue_passes_match_cpu");
+    let (mesh, base) = rich_config();
+    let yeoh_only = Model::new(&mesh, &base).unwrap();
+    for (alone, ogden) in [
+        (
+            true,
+            glossa::terms::ogden::OgdenParams {
+                mu1_pa: 2.0e4,
+                alpha1: -8.0,
+                mu2_pa: 5.0e3,
+                alpha2: 4.0,
+            },
+        ),
+        (
+            false,
+            glossa::terms::ogden::OgdenParams {
+                mu1_pa: 1.0e4,
+                alpha1: 6.0,
+                ..Default::default()
+            },
+        ),
+    ] {
+        let mut config = base.clone();
+        config.tissue.ogden = ogden;
+        if alone {
+            config.tissue.yeoh.c10_pa = 1e-3;
+            config.tissue.yeoh.c20_pa = 0.0;
+        }
+        let model = Model::new(&mesh, &config).unwrap();
+        let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
+        let mut rng = Rng(23);
+        let mut act = Vec::new();
+        let (u, v) = random_state(&model, &mut rng);
+        let v = round_v(&v);
+        let time = 0.03;
+        let h = 2e-5;
+        let prev = InternalState {
+            prony: vec![],
+            rates: vec![0.0; model.fibres.len()],
+        };
+        gpu.set_state(0, &u, &v).unwrap();
+        gpu.set_internal(0, &prev).unwrap();
+        gpu.run_element_forces_after(time, h).unwrap();
+        let got: Vec<f64> = gpu
+            .forces_of(0)
+            .unwrap()
+            .into_iter()
+            .flatten()
+            .flatten()
+            .collect();
+        model.activations_at(time, &mut act);
+        let forces = |m: &Model| {
+            let mut out = vec![[[0.0; 3]; 8]; m.n_elements];
+            let prev = InternalState {
+                prony: vec![],
+                rates: vec![0.0; m.fibres.len()],
+            };
+            let mut next = prev.clone();
+            element_forces_with_internal(
+                m,
+                &u,
+                &v,
+                &act,
+                prev.view(m, h),
+                next.view_mut(),
+                &mut out,
+            )
+            .unwrap();
+            out.into_iter().flatten().flatten().collect::<Vec<f64>>()
+        };
+        let want = forces(&model);
+        let share = relative_difference(&forces(&yeoh_only), &want);
+        let diff = relative_difference(&got, &want);
+        eprintln!("ogden (alone {alone}): moves the forces by {share:.2e}, GPU vs CPU {diff:.2e}");
+        assert!(
+            share > 1e-2,
+            "the Ogden terms are too weak to test: {share:e}"
+        );
+        assert!(
+            diff < 1e-3,
+            "ogden (alone {alone}): element forces {diff:e}"
+        );
+
+        let dt_gpu = gpu.run_stable_time_step(time).unwrap();
+        let (dt_cpu, _) = stable_time_step(&model, &u, &act);
+        let (dt_yeoh, _) = stable_time_step(&yeoh_only, &u, &act);
+        eprintln!("ogden stable step: {dt_gpu:.6e} vs {dt_cpu:.6e} (Yeoh alone {dt_yeoh:.6e})");
+        assert!((dt_gpu - dt_cpu).abs() / dt_cpu < 1e-5);
+
+        let mut fresh = GpuSimulation::single(ctx, &model).unwrap();
+        fresh.set_state(0, &u, &v).unwrap();
+        let outputs = fresh.element_outputs().unwrap().remove(0);
+        model.activations_at(0.0, &mut act);
+        let mut want_out = Vec::new();
+        element_outputs(
+            &model,
+            &u,
+            &v,
+            &act,
+            InternalState::rest(&model).view(&model, 0.0),
+            &mut want_out,
+        );
+        for (name, field) in [
+            (
+                "strain_energy",
+                (|o: &ElementOutput| o.strain_energy) as fn(&ElementOutput) -> f64,
+            ),
+            ("von_mises_stress", |o: &ElementOutput| o.von_mises_stress),
+        ] {
+            let g: Vec<f64> = outputs.iter().map(field).collect();
+            let w: Vec<f64> = want_out.iter().map(field).collect();
+            let d = relative_difference(&g, &w);
+            eprintln!("ogden outputs {name}: {d:.2e}");
+            assert!(d < 1e-3, "{name}: {d:e}");
+        }
+    }
+}

@@ -548,3 +548,45 @@ fn the_tissue_reinforcement_is_read_and_built() {
     config.tissue_fibre = FibreDirection::Uniform([1.0, 0.0, 0.0]);
     assert!(Model::new(&block, &config).is_ok());
 }
+
+/// `[material.ogden]` and `[material.prony] strain_sensitivity`: read into
+/// the tissue (an Ogden term stiffens the run's small-strain modulus);
+/// values outside their ranges and an unknown key are refused with the
+/// file, the line and the key, an active term with a zero exponent by the
+/// model, naming the term.
+#[test]
+fn ogden_terms_and_strain_dependent_relaxation_are_read_and_checked() {
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material]\nc10_pa = 0.001\nc20_pa = 0.0\n\n[material.ogden]\nmu1_pa = 700.0\nalpha1 = -19.0\n\n[material.prony]\ng = [0.5, 0.0, 0.0]\ntau_s = [1.0, 1.0, 1.0]\nstrain_sensitivity = 2.5\n";
+    let s = parse(text).unwrap();
+    let t = &s.config.tissue;
+    assert_eq!((t.ogden.mu1_pa, t.ogden.alpha1), (700.0, -19.0));
+    assert_eq!(t.prony.strain_sensitivity, 2.5);
+    assert!((t.shear_modulus_pa() - (700.0 + 0.002)).abs() < 1e-9);
+    assert!(glossa::model::Model::new(&s.mesh, &s.config).is_ok());
+
+    for (line, want_line, key) in [
+        ("mu1_pa = -5.0", 9, "material.ogden.mu1_pa"),
+        ("alpha1 = 400.0", 9, "material.ogden.alpha1"),
+        ("mu3_pa = 1.0", 9, "mu3_pa"),
+    ] {
+        let text = format!("[mesh]\nbuiltin = \"coarse\"\n\n[material]\nc10_pa = 100.0\n\n[material.ogden]\nmu2_pa = 10.0\n{line}\n");
+        let e = parse(&text).err().expect("refused").to_string();
+        assert!(
+            e.contains(&format!("test.toml:{want_line}")) && e.contains(key),
+            "{line}: {e}"
+        );
+    }
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material.ogden]\nmu1_pa = 100.0\nalpha1 = 0.0\n";
+    let s = parse(text).unwrap();
+    let e = glossa::model::Model::new(&s.mesh, &s.config)
+        .err()
+        .expect("alpha1 = 0 refused")
+        .to_string();
+    assert!(e.contains("alpha1") && e.contains("at least 0.01"), "{e}");
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[material.prony]\nstrain_sensitivity = 1000.0\n";
+    let e = parse(text).err().expect("beta refused").to_string();
+    assert!(
+        e.contains("test.toml:5") && e.contains("material.prony.strain_sensitivity"),
+        "{e}"
+    );
+}

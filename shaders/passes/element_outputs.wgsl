@@ -65,7 +65,7 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     let stress = element_stress(e, b, f, k.h_dot, inv, t, false);
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;
-    var energy = yeoh_energy(f, inv) + volumetric_energy(inv);
+    var energy = yeoh_energy(f, inv) + ogden_energy(f, inv) + volumetric_energy(inv);
     var act = 0.0;
     for (var q = lo; q < hi; q++) {
         let stretch = length(f * fibre_dir(q));

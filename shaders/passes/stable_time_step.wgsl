@@ -29,10 +29,11 @@ fn element_critical_step(e: u32, b: u32) -> f32 {
         bb += dot(g, g);
     }
     let i1m3 = max(inv.i1m3, 0.0);
-    // Tangent shear modulus with the C01 term, times 1 + sum g_i w(I1bar)
+    // Tangent shear modulus with the C01 term and the Ogden terms, times 1 + sum g_i w(I1bar)
     // for the instantaneous response of a viscoelastic tissue (1 when
     // elastic).
-    let mu_t = yeoh_tangent_shear_modulus(i1m3) * prony_instantaneous_factor(i1m3);
+    let mu_t = (yeoh_tangent_shear_modulus(i1m3) + ogden_tangent_shear_modulus(f, inv))
+        * prony_instantaneous_factor(i1m3);
     var modulus = volumetric_wave_modulus() + 4.0 / 3.0 * mu_t + hourglass_wave_modulus();
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;

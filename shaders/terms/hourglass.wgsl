@@ -61,7 +61,7 @@ fn hourglass_energy(e: u32, q: array<vec3<f32>, 4>) -> f32 {
 // The hourglass modes' share of the wave modulus, c_hg (32/5) mu / 8, Pa
 // (hourglass::wave_modulus_pa).
 fn hourglass_wave_modulus() -> f32 {
-    return hourglass.hourglass_coefficient * (32.0 / 5.0) * yeoh_shear_modulus() / 8.0;
+    return hourglass.hourglass_coefficient * (32.0 / 5.0) * (yeoh_shear_modulus() + ogden_shear_modulus()) / 8.0;
 }
 
 // The hourglass part of element e's nodal forces, as the element pass

@@ -78,7 +78,7 @@ fn viscous_stress(e: u32, b: u32, f: mat3x3<f32>, inv: Invariants, store: bool) 
     }
     let j = 1.0 + inv.jm1;
     let f_inv = transpose(cofactor(f)) * (1.0 / j);
-    let s_iso = f_inv * yeoh_first_piola(f, transpose(f_inv), inv);
+    let s_iso = f_inv * (yeoh_first_piola(f, transpose(f_inv), inv) + ogden_first_piola(f, inv));
     let prev = history_index(step.parity, b, e);
     let next = history_index(1u - step.parity, b, e);
     let ds = s_iso - sym_load(prev);

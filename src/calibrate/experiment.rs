@@ -24,7 +24,7 @@
 //!
 //! [candidates]                  # optional; default: every candidate
 //! try = ["viscoelastic", "yeoh_c30", "mooney_c01", "compressible", "friction", "anisotropic",
-//!        "nonlinear_viscoelastic"]
+//!        "nonlinear_viscoelastic", "ogden"]
 //! ```
 //!
 //! Columns by kind: `uniaxial`, `equibiaxial`, `pure_shear`:
@@ -308,6 +308,7 @@ pub const CANDIDATES: &[&str] = &[
     "friction",
     "anisotropic",
     "nonlinear_viscoelastic",
+    "ogden",
 ];
 
 /// The declared model.

@@ -187,7 +187,8 @@ fn total_stress(
 ) -> DMat3 {
     let mut p = tissue.first_piola_along(f, fibre);
     if tissue.prony.is_active() {
-        p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
+        let p_iso = tissue.isochoric_first_piola(f);
+        p += prony::viscous_stress(&tissue.prony, p_iso, f, h, prev, next);
     }
     p
 }
@@ -203,9 +204,10 @@ fn isochoric_stress(
     prev: &[f64],
     next: &mut [f64],
 ) -> DMat3 {
-    let mut p = crate::terms::yeoh::first_piola(&tissue.yeoh, f) + tissue.reinforcement(f, fibre);
+    let p_iso = tissue.isochoric_first_piola(f);
+    let mut p = p_iso + tissue.reinforcement(f, fibre);
     if tissue.prony.is_active() {
-        p += prony::viscous_stress(&tissue.prony, &tissue.yeoh, f, h, prev, next);
+        p += prony::viscous_stress(&tissue.prony, p_iso, f, h, prev, next);
     }
     p
 }

@@ -138,17 +138,21 @@ pub const STABILITY_POINTS: usize = 400;
 /// of its isotropic matrix, without a fibre reinforcement, which only adds
 /// tangent stiffness (leaving it out is conservative).
 pub fn stability(datasets: &[Dataset], tissue: &crate::model::TissueParams) -> Stability {
-    use crate::terms::yeoh::{
-        equibiaxial_nominal_stress, pure_shear_nominal_stress, simple_shear_stress,
-        uniaxial_nominal_stress,
-    };
+    use crate::terms::{ogden, yeoh};
+    let (y, o) = (&tissue.yeoh, &tissue.ogden);
     let mut least: Option<(f64, &Dataset, f64)> = None;
     for ds in datasets {
         let law: &dyn Fn(f64) -> f64 = match ds.kind {
-            Kind::Uniaxial => &|l| uniaxial_nominal_stress(&tissue.yeoh, l),
-            Kind::Equibiaxial => &|l| equibiaxial_nominal_stress(&tissue.yeoh, l),
-            Kind::PureShear => &|l| pure_shear_nominal_stress(&tissue.yeoh, l),
-            Kind::Shear => &|g| simple_shear_stress(&tissue.yeoh, g),
+            Kind::Uniaxial => {
+                &|l| yeoh::uniaxial_nominal_stress(y, l) + ogden::uniaxial_nominal_stress(o, l)
+            }
+            Kind::Equibiaxial => &|l| {
+                yeoh::equibiaxial_nominal_stress(y, l) + ogden::equibiaxial_nominal_stress(o, l)
+            },
+            Kind::PureShear => {
+                &|l| yeoh::pure_shear_nominal_stress(y, l) + ogden::pure_shear_nominal_stress(o, l)
+            }
+            Kind::Shear => &|g| yeoh::simple_shear_stress(y, g) + ogden::simple_shear_stress(o, g),
             Kind::Compression | Kind::Indentation => continue,
         };
         let rest = ds.kind.rest();
@@ -740,6 +744,14 @@ fn candidate_variants(
             Ok(())
         }
     };
+    // The Yeoh law's own extensions are no extensions of an Ogden law.
+    let not_after_ogden = || -> Result<(), String> {
+        if spec.free.iter().any(|f| f.name == "ogden_mu1") {
+            Err("not applicable: the model's isochoric law is Ogden's now, not Yeoh's".into())
+        } else {
+            Ok(())
+        }
+    };
     let c10 = current.params.get("c10").map(|e| e.value).unwrap_or(192.0);
     let t_span = exp
         .datasets
@@ -772,10 +784,12 @@ fn candidate_variants(
         }
         "yeoh_c30" => {
             already("c30")?;
+            not_after_ogden()?;
             Ok(vec![vec![("c30".into(), 0.01 * c10)]])
         }
         "mooney_c01" => {
             already("c01")?;
+            not_after_ogden()?;
             Ok(vec![vec![("c01".into(), 0.1 * c10)]])
         }
         "compressible" => {
@@ -849,7 +863,10 @@ fn candidate_variants(
                 || spec.fixed.get("g1").is_some_and(|g| *g > 0.0);
             if !has_prony {
                 return Err(if exp.candidates.iter().any(|c| c == BUILDS_ON.1) {
-                    format!("not tried yet: it builds on the relaxation of {}, which the model does not have yet", BUILDS_ON.1)
+                    format!(
+                        "waits for {0}: it builds on the relaxation of {0}, which the model has not got yet",
+                        BUILDS_ON.1
+                    )
                 } else {
                     format!(
                         "not applicable: it builds on Prony terms, and the model has none (declare g1 and tau1, or add {} to the candidates)",
@@ -861,7 +878,45 @@ fn candidate_variants(
             // fit reaches either sign from there).
             Ok(vec![vec![("strain_sensitivity".into(), 1.0)]])
         }
+        "ogden" => {
+            already("ogden_mu1")?;
+            // An Ogden law in place of the Yeoh polynomial
+            // (crate::terms::ogden; the Yeoh terms are held at nothing,
+            // [`replaced_by`]), its shear modulus started at the current
+            // one: one term at exponents of either sign (negative: stiffer
+            // in compression than in tension), and two terms of opposite
+            // signs.
+            let mu = shear_modulus(current);
+            let one: &[f64] = if solver {
+                &[-4.0, 4.0]
+            } else {
+                &[-8.0, -2.0, 2.0, 8.0]
+            };
+            let mut v: Vec<Vec<(String, f64)>> = one
+                .iter()
+                .map(|a| vec![("ogden_mu1".into(), mu), ("ogden_alpha1".into(), *a)])
+                .collect();
+            if !solver {
+                v.push(vec![
+                    ("ogden_mu1".into(), 0.5 * mu),
+                    ("ogden_alpha1".into(), -8.0),
+                    ("ogden_mu2".into(), 0.5 * mu),
+                    ("ogden_alpha2".into(), 4.0),
+                ]);
+            }
+            Ok(v)
+        }
         other => Err(format!("unknown candidate {other}")),
+    }
+}
+
+/// The parameters a candidate takes out of the model, with the values
+/// they are held at: `ogden` replaces the Yeoh polynomial (C10 at the
+/// registry's floor, the other terms at 0).
+fn replaced_by(name: &str) -> &'static [(&'static str, f64)] {
+    match name {
+        "ogden" => &[("c10", 1e-3), ("c20", 0.0), ("c30", 0.0), ("c01", 0.0)],
+        _ => &[],
     }
 }
 
@@ -937,7 +992,9 @@ struct Selection {
 /// none is demanded or none is left. A candidate that cannot be tried on
 /// these data (not applicable, already declared) is reported in the first
 /// round and not again; one that builds on another ([`BUILDS_ON`]) waits
-/// for it while it may still be kept.
+/// for it while it may still be kept; one that replaces the declared law
+/// ([`replaced_by`]) gives way to a demanded extension that leaves a
+/// residual of noise.
 fn forward_selection(
     exp: &Experiment,
     spec: &Spec,
@@ -959,9 +1016,17 @@ fn forward_selection(
             candidates.push(c);
         }
         tell_candidates(story, rounds.len() + 1, &current.1.name, &candidates);
+        // A candidate that replaces the declared law (ogden) gives way to
+        // an extension of it that is demanded and leaves a residual of
+        // noise: the smaller change that explains the data goes first (it
+        // may still be tried on top of it in the next round).
+        let extension_explains = candidates.iter().any(|c| {
+            c.demanded && c.explains_residual == Some(true) && replaced_by(&c.name).is_empty()
+        });
         let best = candidates
             .iter()
             .filter(|c| c.demanded)
+            .filter(|c| !(extension_explains && !replaced_by(&c.name).is_empty()))
             .min_by(|a, b| a.bic.unwrap().total_cmp(&b.bic.unwrap()))
             .map(|c| c.name.clone());
         let mut round = Round {
@@ -1104,6 +1169,8 @@ fn shear_modulus(fit: &FitSummary) -> f64 {
     let v = |n: &str| fit.params.get(n).map(|e| e.value);
     let c10 = v("c10").unwrap_or(crate::terms::yeoh::YeohParams::default().c10_pa);
     2.0 * (c10 + v("c01").unwrap_or(0.0))
+        + v("ogden_mu1").unwrap_or(0.0)
+        + v("ogden_mu2").unwrap_or(0.0)
 }
 
 /// Why an unstable law is not a material law, where it fails.
@@ -1186,6 +1253,10 @@ fn try_candidate(
                 fp.start = current.params[&fp.name].value;
             }
         }
+        for (p, held) in replaced_by(name) {
+            s.free.retain(|f| f.name != *p);
+            s.fixed.insert(p.to_string(), *held);
+        }
         for (p, mut v) in added {
             if parameter_unit(&p) == Some("Pa") {
                 v *= rescale;
@@ -1231,6 +1302,27 @@ fn try_candidate(
         c.note = format!(
             "{} Prony term(s) (the count with the lowest BIC)",
             prony_terms(&f.params)
+        );
+    }
+    if name == "ogden" {
+        let v = |n: &str| f.params.get(n).map(|e| e.value);
+        let terms: Vec<String> = [("ogden_mu1", "ogden_alpha1"), ("ogden_mu2", "ogden_alpha2")]
+            .iter()
+            .filter_map(|(m, a)| Some(format!("mu {:.4e} Pa, alpha {:.3}", v(m)?, v(a)?)))
+            .collect();
+        let asymmetry = [("ogden_mu1", "ogden_alpha1"), ("ogden_mu2", "ogden_alpha2")]
+            .iter()
+            .filter_map(|(m, a)| Some(v(m)? * v(a)?.signum()))
+            .sum::<f64>();
+        c.note = format!(
+            "Ogden in place of Yeoh, {} term(s): {}; the fitted law is {}",
+            terms.len(),
+            terms.join("; "),
+            if asymmetry < 0.0 {
+                "stiffer in compression than in tension"
+            } else {
+                "stiffer in tension than in compression"
+            }
         );
     }
     if name == "nonlinear_viscoelastic" {

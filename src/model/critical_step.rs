@@ -98,7 +98,7 @@ pub fn element_step_terms(
     let i1m3 = i1m3.max(0.0);
     // Tangent shear modulus, times 1 + sum g_i w(I1bar) for the
     // instantaneous response of a viscoelastic tissue (1 when elastic).
-    let mu_t = t.yeoh.tangent_shear_modulus_pa(i1m3) * t.prony.instantaneous_factor_at(i1m3);
+    let mu_t = t.tangent_shear_modulus_pa(f, i1m3) * t.prony.instantaneous_factor_at(i1m3);
     let bulk_pa = volumetric::wave_modulus_pa(&t.volumetric);
     let shear_pa = 4.0 / 3.0 * mu_t;
     let hourglass_pa = model.hourglass_coefficient_mu();

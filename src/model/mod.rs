@@ -165,6 +165,7 @@ impl ModelConfig {
                 ],
             ),
             ("material.prony", vec![&mut t.prony as &mut dyn ParamSet]),
+            ("material.ogden", vec![&mut t.ogden as &mut dyn ParamSet]),
             (
                 "material.anisotropy",
                 vec![&mut t.anisotropy as &mut dyn ParamSet],

@@ -1,8 +1,8 @@
 //! The passive tissue: the sum of its terms, as the element passes and
 //! the calibration's homogeneous forward models evaluate it.
 //!
-//! W(F) = W_iso(F) + U(J): the isochoric Yeoh law ([`yeoh`]) and the
-//! volumetric penalty ([`volumetric`]), with an optional Prony series on
+//! W(F) = W_iso(F) + U(J): the isochoric Yeoh law ([`yeoh`]) with optional
+//! Ogden terms ([`ogden`]) and the volumetric penalty ([`volumetric`]), with an optional Prony series on
 //! the isochoric stress ([`prony`]), an optional passive fibre
 //! reinforcement along a direction ([`anisotropy`]) and the tissue's
 //! density. Together they are the `[material]` section of a scenario.
@@ -10,6 +10,7 @@
 use crate::element::inverse_transpose_and_det;
 use crate::params::{ParamError, ParamSet, Range};
 use crate::terms::anisotropy::{self, AnisotropyParams};
+use crate::terms::ogden::{self, OgdenParams};
 use crate::terms::prony::PronySeries;
 use crate::terms::volumetric::{self, VolumetricParams};
 use crate::terms::yeoh::{self, YeohParams};
@@ -28,6 +29,9 @@ crate::params::parameters! {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct TissueParams {
     pub yeoh: YeohParams,
+    /// Ogden terms of the isochoric tissue, added to the Yeoh law.
+    /// Default: none.
+    pub ogden: OgdenParams,
     pub volumetric: VolumetricParams,
     pub mass: MassParams,
     /// Prony series of the isochoric stress (viscoelasticity). Default: no
@@ -60,14 +64,36 @@ impl TissueParams {
         }
     }
 
-    /// Small-strain (equilibrium) shear modulus mu = 2 (C10 + C01), Pa.
+    /// Small-strain (equilibrium) shear modulus mu = 2 (C10 + C01) +
+    /// sum_p mu_p (Ogden), Pa.
     pub fn shear_modulus_pa(&self) -> f64 {
-        self.yeoh.shear_modulus_pa()
+        self.yeoh.shear_modulus_pa() + self.ogden.shear_modulus_pa()
+    }
+
+    /// The isochoric law's tangent shear modulus at F (an upper bound of
+    /// its stiffness in any direction, for the stable time step), Pa:
+    /// Yeoh's at I1bar - 3 = `i1m3` plus the Ogden terms' at F's
+    /// principal stretches.
+    pub fn tangent_shear_modulus_pa(&self, f: DMat3, i1m3: f64) -> f64 {
+        let mut mu = self.yeoh.tangent_shear_modulus_pa(i1m3);
+        if self.ogden.is_active() {
+            mu += self
+                .ogden
+                .tangent_shear_modulus_pa(ogden::principal_stretches(f).0);
+        }
+        mu
+    }
+
+    /// The isochoric first Piola-Kirchhoff stress (Yeoh and Ogden), Pa:
+    /// what drives the Prony series.
+    pub fn isochoric_first_piola(&self, f: DMat3) -> DMat3 {
+        yeoh::first_piola(&self.yeoh, f) + ogden::first_piola(&self.ogden, f)
     }
 
     /// Checks every parameter's range, that the bulk modulus is at least
-    /// C10 (a penalty softer than the tissue is no penalty) and that the
-    /// Yeoh law is stable at every strain ([`YeohParams::check_stable`]).
+    /// C10 (a penalty softer than the tissue is no penalty), that an active
+    /// Ogden term's exponent is not 0 and that the Yeoh law is stable at
+    /// every strain ([`YeohParams::check_stable`]).
     pub fn validate(&self) -> Result<(), ParamError> {
         self.validate_at_bounded_strain()?;
         self.check_stable()
@@ -79,6 +105,7 @@ impl TissueParams {
     /// data's range).
     pub fn validate_at_bounded_strain(&self) -> Result<(), ParamError> {
         self.yeoh.validate()?;
+        self.ogden.validate()?;
         self.volumetric.validate()?;
         self.mass.validate()?;
         self.prony.validate()?;
@@ -99,6 +126,9 @@ impl TissueParams {
     }
 
     fn check_penalty(&self) -> Result<(), ParamError> {
+        self.ogden
+            .check_exponents()
+            .map_err(|message| ParamError::Inconsistent { message })?;
         if self.volumetric.bulk_modulus_pa < self.yeoh.c10_pa {
             return Err(ParamError::Inconsistent {
                 message: format!(
@@ -113,6 +143,7 @@ impl TissueParams {
     /// Strain energy per reference volume W_iso(F) + U(J), J/m^3.
     pub fn strain_energy(&self, f: DMat3) -> f64 {
         yeoh::strain_energy(&self.yeoh, f)
+            + ogden::strain_energy(&self.ogden, f)
             + volumetric::strain_energy(&self.volumetric, f.determinant().ln())
     }
 
@@ -123,6 +154,7 @@ impl TissueParams {
         let (f_inv_t, j) = inverse_transpose_and_det(f);
         let ln_j = j.ln();
         yeoh::first_piola_from(&self.yeoh, f, f_inv_t, ln_j)
+            + ogden::first_piola(&self.ogden, f)
             + volumetric::first_piola(&self.volumetric, f_inv_t, ln_j)
     }
 

@@ -10,6 +10,10 @@
 //! c10_pa = 192.0
 //! c20_pa = 90.0
 //!
+//! [material.ogden]              # optional: Ogden terms added to the Yeoh law
+//! mu1_pa = 700.0                # (c10_pa = 0.001, c20_pa = 0 for Ogden alone)
+//! alpha1 = -19.0                # negative: stiffer in compression than tension
+//!
 //! [material.anisotropy]         # optional: a passive fibre reinforcement
 //! fibre_stiffness_pa = 200.0    # k_f of the muscle's passive curve (0: isotropic)
 //! direction = "muscles"         # each element's muscle fibre, or [x, y, z]
@@ -544,6 +548,7 @@ fn apply_sections<'a>(
     dynamics: &mut Option<ActivationDynamics>,
 ) -> Result<(), crate::Error> {
     let prony = reader.sub_table(raw.material.as_ref(), "material", "prony")?;
+    let ogden = reader.sub_table(raw.material.as_ref(), "material", "ogden")?;
     let anisotropy = reader.sub_table(raw.material.as_ref(), "material", "anisotropy")?;
     if let Some(d) = anisotropy.and_then(|t| t.get("direction")) {
         config.tissue_fibre =
@@ -554,8 +559,9 @@ fn apply_sections<'a>(
     let mut run = Some(run as &'a mut dyn ParamSet);
     for (section, mut sets) in config.sections() {
         let (table, skip): (Option<&toml::Table>, &[&str]) = match section {
-            "material" => (raw.material.as_ref(), &["prony", "anisotropy"]),
+            "material" => (raw.material.as_ref(), &["prony", "ogden", "anisotropy"]),
             "material.prony" => (prony, &[]),
+            "material.ogden" => (ogden, &[]),
             "material.anisotropy" => (anisotropy, &["direction"]),
             "muscle" => (raw.muscle.as_ref(), &[]),
             "solver" => {
@@ -908,6 +914,7 @@ pub fn parameter_sets() -> Vec<(&'static str, Vec<Box<dyn ParamSet>>)> {
             vec![Box::new(t.yeoh), Box::new(t.volumetric), Box::new(t.mass)],
         ),
         ("material.prony", vec![Box::new(t.prony)]),
+        ("material.ogden", vec![Box::new(t.ogden)]),
         ("material.anisotropy", vec![Box::new(t.anisotropy)]),
         ("muscle", vec![Box::new(c.fibre)]),
         (

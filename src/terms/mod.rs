@@ -4,6 +4,8 @@
 //!
 //! - [`yeoh`]: the isochoric passive tissue, Yeoh with a Mooney C01 term
 //!   (Gerard et al. 2005; the chapter, section 2);
+//! - [`ogden`]: an Ogden law of the principal stretches, beside or in
+//!   place of Yeoh's (tension-compression asymmetry; Budday et al. 2017);
 //! - [`volumetric`]: the volumetric penalty kappa/2 (ln J)^2;
 //! - [`anisotropy`]: the tissue's passive fibre reinforcement, the
 //!   muscle's passive fibre law along a declared direction;
@@ -28,13 +30,14 @@ pub mod contact;
 pub mod fibre;
 pub mod hourglass;
 pub mod measures;
+pub mod ogden;
 pub mod prony;
 pub mod volumetric;
 pub mod yeoh;
 
 /// Every term, by module name: each has `src/terms/<name>.rs` (or
 /// `<name>/mod.rs`) and `shaders/terms/<name>.wgsl` (checked by a test).
-pub const TERMS: [&str; 10] = [
+pub const TERMS: [&str; 11] = [
     "activation",
     "anchors",
     "anisotropy",
@@ -42,6 +45,7 @@ pub const TERMS: [&str; 10] = [
     "fibre",
     "hourglass",
     "measures",
+    "ogden",
     "prony",
     "volumetric",
     "yeoh",

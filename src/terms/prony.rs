@@ -219,13 +219,14 @@ pub fn update(
 /// The viscous first Piola-Kirchhoff stress F sum_i Q_i(n) at deformation
 /// `f`, from the internal variables `prev` of the previous step, `h`
 /// seconds before; writes the new internal variables to `next`. The Q_i
-/// are driven by the isochoric stress of the Yeoh law `yeoh`,
-/// S_iso = F^-1 P_iso(F), weighted at I1bar = J^-2/3 tr(F^T F). Zero (and
-/// `next` untouched) when the series has no active term.
+/// are driven by the isochoric stress `p_iso` at F (the Yeoh law's and the
+/// Ogden terms'), S_iso = F^-1 P_iso(F), weighted at
+/// I1bar = J^-2/3 tr(F^T F). Zero (and `next` untouched) when the series
+/// has no active term.
 #[inline]
 pub fn viscous_stress(
     prony: &PronySeries,
-    yeoh: &super::yeoh::YeohParams,
+    p_iso: DMat3,
     f: DMat3,
     h: f64,
     prev: &[f64],
@@ -234,7 +235,7 @@ pub fn viscous_stress(
     if !prony.is_active() {
         return DMat3::ZERO;
     }
-    let s_iso = f.inverse() * super::yeoh::first_piola(yeoh, f);
+    let s_iso = f.inverse() * p_iso;
     let i1m3 = f.determinant().powf(-2.0 / 3.0) * crate::element::trace_ftf(f) - 3.0;
     f * update(prony, s_iso, i1m3, h, prev, next)
 }

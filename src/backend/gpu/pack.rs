@@ -43,7 +43,7 @@ pub struct TermUniform {
 /// The terms' parameter uniforms of `model` (group 1 of the passes): one
 /// line per term that has parameters on the GPU.
 pub fn term_uniforms(model: &Model) -> Vec<TermUniform> {
-    use crate::terms::{anisotropy, fibre, hourglass, prony, volumetric, yeoh};
+    use crate::terms::{anisotropy, fibre, hourglass, ogden, prony, volumetric, yeoh};
     fn term<T: bytemuck::Pod>(
         name: &'static str,
         wgsl_struct: &'static str,
@@ -60,6 +60,12 @@ pub fn term_uniforms(model: &Model) -> Vec<TermUniform> {
     let t = &model.tissue;
     vec![
         term("yeoh", "YeohParams", t.yeoh.gpu(), yeoh::YeohGpu::members()),
+        term(
+            "ogden",
+            "OgdenParams",
+            t.ogden.gpu(),
+            ogden::OgdenGpu::members(),
+        ),
         term(
             "volumetric",
             "VolumetricParams",

@@ -41,7 +41,7 @@
 use crate::element::{deformation_gradient, hex8, inverse_transpose_and_det};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
-use crate::terms::{anisotropy, fibre, hourglass, prony, volumetric, yeoh};
+use crate::terms::{anisotropy, fibre, hourglass, ogden, prony, volumetric, yeoh};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -185,7 +185,10 @@ pub fn element_stress(
     let t = &model.tissue;
     let (f_inv_t, j) = inverse_transpose_and_det(f);
     let ln_j = j.ln();
-    let (p_iso, i1bar) = yeoh::first_piola_and_i1bar(&t.yeoh, f, f_inv_t, ln_j);
+    let (mut p_iso, i1bar) = yeoh::first_piola_and_i1bar(&t.yeoh, f, f_inv_t, ln_j);
+    if t.ogden.is_active() {
+        p_iso += ogden::first_piola(&t.ogden, f);
+    }
     let mut p = p_iso + volumetric::first_piola(&t.volumetric, f_inv_t, ln_j);
     let mut max_stretch: f64 = 0.0;
     let lo = model.fibre_offsets[e] as usize;
@@ -222,7 +225,7 @@ pub fn element_stress(
             Some(n) => n,
             None => &mut scratch[..prev.prony.len()],
         };
-        p += prony::viscous_stress(&t.prony, &t.yeoh, f, prev.h, prev.prony, out);
+        p += prony::viscous_stress(&t.prony, p_iso, f, prev.h, prev.prony, out);
     }
     ElementStress {
         first_piola: p,

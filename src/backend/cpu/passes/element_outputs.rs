@@ -4,7 +4,7 @@
 use super::element_forces::{element_stress, Internal};
 use crate::element::{deformation_gradient, hex8};
 use crate::model::Model;
-use crate::terms::{anisotropy, fibre, hourglass, measures, volumetric, yeoh};
+use crate::terms::{anisotropy, fibre, hourglass, measures, ogden, volumetric, yeoh};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -113,8 +113,9 @@ pub fn element_output(
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
     let t = &model.tissue;
-    let mut energy =
-        yeoh::strain_energy(&t.yeoh, f) + volumetric::strain_energy(&t.volumetric, j.ln());
+    let mut energy = yeoh::strain_energy(&t.yeoh, f)
+        + ogden::strain_energy(&t.ogden, f)
+        + volumetric::strain_energy(&t.volumetric, j.ln());
     let mut act: f64 = 0.0;
     for entry in &model.fibres[lo..hi] {
         let stretch = (f * DVec3::from_array(entry.direction)).length();
