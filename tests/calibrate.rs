@@ -2426,6 +2426,31 @@ fn ogden_uniaxial_truth(mu: f64, alpha: f64, l: f64) -> f64 {
     (-w(l + 2.0 * h) + 8.0 * w(l + h) - 8.0 * w(l - h) + w(l - 2.0 * h)) / (12.0 * h)
 }
 
+/// Uniaxial loadings of the brain-like Ogden tissue (mu = 700 Pa,
+/// alpha = -19) to each stretch of `l_ends` and back, quasi-statically,
+/// with `sigma` of noise, calibrated from the declared Yeoh law.
+fn ogden_brain_report(l_ends: &[f64], sigma: f64, seed: u64) -> Report {
+    let mut case = Case::new();
+    let mut files = vec![];
+    for (i, l_end) in l_ends.iter().enumerate() {
+        let t: Vec<f64> = (0..41).map(|k| k as f64).collect();
+        let l: Vec<f64> = t
+            .iter()
+            .map(|&k| 1.0 + (l_end - 1.0) * (1.0 - (k / 20.0 - 1.0).abs()))
+            .collect();
+        let s: Vec<f64> = l
+            .iter()
+            .map(|&l| ogden_uniaxial_truth(700.0, -19.0, l))
+            .collect();
+        let s = add_noise(&s, sigma, seed + i as u64);
+        let f = format!("ogden{i}.csv");
+        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
+        files.push(f);
+    }
+    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
+    run(&case.write(&uniaxial_toml(&names, sigma, "")))
+}
+
 /// A brain-like tissue, stiffer in compression than in tension (one Ogden
 /// term, mu = 700 Pa, alpha = -19: Budday et al. 2017), loaded in tension
 /// to 1.15 and compression to 0.85 and back: no polynomial in I1bar
@@ -2435,29 +2460,8 @@ fn ogden_uniaxial_truth(mu: f64, alpha: f64, l: f64) -> f64 {
 #[test]
 fn finds_an_undeclared_tension_compression_asymmetry() {
     let (mu, alpha) = (700.0, -19.0);
-    let mut case = Case::new();
     let sigma = 10.0;
-    let mut files = vec![];
-    for (i, l_end) in [1.15, 0.85, 1.08, 0.92].iter().enumerate() {
-        let n = 41;
-        let t: Vec<f64> = (0..n).map(|k| k as f64).collect();
-        // Up to l_end and back (quasi-static: the tissue is elastic).
-        let l: Vec<f64> = t
-            .iter()
-            .map(|&k| 1.0 + (l_end - 1.0) * (1.0 - (k / 20.0 - 1.0).abs()))
-            .collect();
-        let s: Vec<f64> = l
-            .iter()
-            .map(|&l| ogden_uniaxial_truth(mu, alpha, l))
-            .collect();
-        let s = add_noise(&s, sigma, 71 + i as u64);
-        let f = format!("ogden{i}.csv");
-        case.csv(&f, "time_s,stretch,nominal_stress_pa", &columns(&t, &l, &s));
-        files.push(f);
-    }
-    let names: Vec<&str> = files.iter().map(|s| s.as_str()).collect();
-    let path = case.write(&uniaxial_toml(&names, sigma, ""));
-    let r = run(&path);
+    let r = ogden_brain_report(&[1.15, 0.85, 1.08, 0.92], sigma, 71);
     let kept: Vec<&str> = r.selected_effects.iter().map(|k| k.name.as_str()).collect();
     assert_eq!(kept, ["ogden"]);
     assert_found(&r, "ogden", sigma);
@@ -2482,4 +2486,22 @@ fn finds_an_undeclared_tension_compression_asymmetry() {
         .candidates
         .iter()
         .all(|c| c.name != "yeoh_c30" && c.name != "mooney_c01"));
+}
+
+/// The same brain-like tissue in compression only: nothing in these data
+/// can show an asymmetry between tension and compression, so `ogden` is
+/// not tried, and says why.
+#[test]
+fn ogden_is_not_tried_on_data_in_compression_only() {
+    let r = ogden_brain_report(&[0.85, 0.92], 10.0, 81);
+    let ogden = r.candidates.iter().find(|c| c.name == "ogden").unwrap();
+    assert!(!ogden.tried);
+    assert!(
+        ogden
+            .note
+            .contains("do not span both tension and compression"),
+        "{}",
+        ogden.note
+    );
+    assert!(r.selected_effects.iter().all(|k| k.name != "ogden"));
 }

@@ -1556,6 +1556,8 @@ fn anisotropic_tissue_passes_match_cpu() {
     let ctx = gpu_or_skip!("anisotropic_tissue_passes_match_cpu");
     let (mesh, base) = rich_config();
     let isotropic = Model::new(&mesh, &base).unwrap();
+    let mut fields = ENERGY_AND_STRESS.to_vec();
+    fields.push(("fibre_stretch", |o| o.fibre_stretch));
     for direction in [
         glossa::model::FibreDirection::Uniform([0.0, 0.6, 0.8]),
         glossa::model::FibreDirection::Muscles,
@@ -1565,90 +1567,105 @@ fn anisotropic_tissue_passes_match_cpu() {
         config.tissue.anisotropy.fibre_exponent = 5.0;
         config.tissue_fibre = direction;
         let model = Model::new(&mesh, &config).unwrap();
-        let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
-        let mut rng = Rng(21);
-        let mut act = Vec::new();
-        let (u, v) = random_state(&model, &mut rng);
-        let v = round_v(&v);
-        let time = 0.03;
-        let h = 2e-5;
-        let prev = InternalState {
-            prony: vec![],
-            rates: vec![0.0; model.fibres.len()],
-        };
-        gpu.set_state(0, &u, &v).unwrap();
-        gpu.set_internal(0, &prev).unwrap();
-        gpu.run_element_forces_after(time, h).unwrap();
-        let got = gpu.forces_of(0).unwrap();
-        model.activations_at(time, &mut act);
-        let forces = |m: &Model| {
-            let mut out = vec![[[0.0; 3]; 8]; m.n_elements];
-            let prev = InternalState {
-                prony: vec![],
-                rates: vec![0.0; m.fibres.len()],
-            };
-            let mut next = prev.clone();
-            element_forces_with_internal(
-                m,
-                &u,
-                &v,
-                &act,
-                prev.view(m, h),
-                next.view_mut(),
-                &mut out,
-            )
-            .unwrap();
-            out.into_iter().flatten().flatten().collect::<Vec<f64>>()
-        };
-        let want = forces(&model);
-        let without = forces(&isotropic);
-        let share = relative_difference(&without, &want);
-        let got: Vec<f64> = got.into_iter().flatten().flatten().collect();
-        let diff = relative_difference(&got, &want);
-        eprintln!("anisotropic {direction:?}: the reinforcement moves the forces by {share:.2e}, GPU vs CPU {diff:.2e}");
-        assert!(
-            share > 1e-2,
-            "the reinforcement is too weak to test: {share:e}"
-        );
-        assert!(diff < 1e-3, "{direction:?}: element forces {diff:e}");
-
-        let dt_gpu = gpu.run_stable_time_step(time).unwrap();
-        let (dt_cpu, _) = stable_time_step(&model, &u, &act);
-        let (dt_iso, _) = stable_time_step(&isotropic, &u, &act);
-        eprintln!("anisotropic stable step: {dt_gpu:.6e} vs {dt_cpu:.6e} (isotropic {dt_iso:.6e})");
-        assert!((dt_gpu - dt_cpu).abs() / dt_cpu < 1e-5);
-
-        // The outputs from rest's internal variables, as the CPU's below
-        // (a fresh simulation: the element pass above moved the rates).
-        let mut fresh = GpuSimulation::single(ctx, &model).unwrap();
-        fresh.set_state(0, &u, &v).unwrap();
-        let outputs = fresh.element_outputs().unwrap().remove(0);
-        model.activations_at(0.0, &mut act);
-        let mut want_out = Vec::new();
-        element_outputs(
-            &model,
-            &u,
-            &v,
-            &act,
-            InternalState::rest(&model).view(&model, 0.0),
-            &mut want_out,
-        );
-        for (name, field) in [
-            (
-                "strain_energy",
-                (|o: &ElementOutput| o.strain_energy) as fn(&ElementOutput) -> f64,
-            ),
-            ("fibre_stretch", |o: &ElementOutput| o.fibre_stretch),
-            ("von_mises_stress", |o: &ElementOutput| o.von_mises_stress),
-        ] {
-            let g: Vec<f64> = outputs.iter().map(field).collect();
-            let w: Vec<f64> = want_out.iter().map(field).collect();
-            let d = relative_difference(&g, &w);
-            eprintln!("anisotropic outputs {name}: {d:.2e}");
-            assert!(d < 1e-3, "{name}: {d:e}");
-        }
+        let label = format!("anisotropic {direction:?}");
+        assert_term_passes_match(ctx, &label, &model, &isotropic, 21, &fields);
     }
 }
+
+/// A tissue term's passes on both backends at a random state of `model`:
+/// the element forces (which the term must move by more than 1% of the
+/// largest against `reference`, the model without it, for the comparison
+/// to mean anything), the stable step and the output `fields`.
+fn assert_term_passes_match(
+    ctx: &GpuContext,
+    label: &str,
+    model: &Model,
+    reference: &Model,
+    seed: u64,
+    fields: &[(&str, fn(&ElementOutput) -> f64)],
+) {
+    let mut gpu = GpuSimulation::single(ctx, model).unwrap();
+    let mut rng = Rng(seed);
+    let mut act = Vec::new();
+    let (u, v) = random_state(model, &mut rng);
+    let v = round_v(&v);
+    let time = 0.03;
+    let h = 2e-5;
+    let prev = InternalState {
+        prony: vec![],
+        rates: vec![0.0; model.fibres.len()],
+    };
+    gpu.set_state(0, &u, &v).unwrap();
+    gpu.set_internal(0, &prev).unwrap();
+    gpu.run_element_forces_after(time, h).unwrap();
+    let got: Vec<f64> = gpu
+        .forces_of(0)
+        .unwrap()
+        .into_iter()
+        .flatten()
+        .flatten()
+        .collect();
+    model.activations_at(time, &mut act);
+    let forces = |m: &Model| {
+        let mut out = vec![[[0.0; 3]; 8]; m.n_elements];
+        let prev = InternalState {
+            prony: vec![],
+            rates: vec![0.0; m.fibres.len()],
+        };
+        let mut next = prev.clone();
+        element_forces_with_internal(m, &u, &v, &act, prev.view(m, h), next.view_mut(), &mut out)
+            .unwrap();
+        out.into_iter().flatten().flatten().collect::<Vec<f64>>()
+    };
+    let want = forces(model);
+    let share = relative_difference(&forces(reference), &want);
+    let diff = relative_difference(&got, &want);
+    eprintln!("{label}: the term moves the forces by {share:.2e}, GPU vs CPU {diff:.2e}");
+    assert!(
+        share > 1e-2,
+        "{label}: the term is too weak to test: {share:e}"
+    );
+    assert!(diff < 1e-3, "{label}: element forces {diff:e}");
+
+    let dt_gpu = gpu.run_stable_time_step(time).unwrap();
+    let (dt_cpu, _) = stable_time_step(model, &u, &act);
+    let (dt_reference, _) = stable_time_step(reference, &u, &act);
+    eprintln!(
+        "{label} stable step: {dt_gpu:.6e} vs {dt_cpu:.6e} (without the term {dt_reference:.6e})"
+    );
+    assert!(
+        (dt_gpu - dt_cpu).abs() / dt_cpu < 1e-5,
+        "{label}: stable step"
+    );
+
+    // The outputs from rest's internal variables, as the CPU's below (a
+    // fresh simulation: the element pass above moved the rates).
+    let mut fresh = GpuSimulation::single(ctx, model).unwrap();
+    fresh.set_state(0, &u, &v).unwrap();
+    let outputs = fresh.element_outputs().unwrap().remove(0);
+    model.activations_at(0.0, &mut act);
+    let mut want_out = Vec::new();
+    element_outputs(
+        model,
+        &u,
+        &v,
+        &act,
+        InternalState::rest(model).view(model, 0.0),
+        &mut want_out,
+    );
+    for (name, field) in fields {
+        let g: Vec<f64> = outputs.iter().map(field).collect();
+        let w: Vec<f64> = want_out.iter().map(field).collect();
+        let d = relative_difference(&g, &w);
+        eprintln!("{label} outputs {name}: {d:.2e}");
+        assert!(d < 1e-3, "{label}: {name}: {d:e}");
+    }
+}
+
+const ENERGY_AND_STRESS: [(&str, fn(&ElementOutput) -> f64); 2] = [
+    ("strain_energy", |o| o.strain_energy),
+    ("von_mises_stress", |o| o.von_mises_stress),
+];
 
 /// The Ogden terms (`[material.ogden]`) on both backends, in place of the
 /// Yeoh law (C10 at its floor, C20 = 0) and beside it: the coarse tongue's
@@ -1686,91 +1703,7 @@ fn ogden_tissue_passes_match_cpu() {
             config.tissue.yeoh.c20_pa = 0.0;
         }
         let model = Model::new(&mesh, &config).unwrap();
-        let mut gpu = GpuSimulation::single(ctx, &model).unwrap();
-        let mut rng = Rng(23);
-        let mut act = Vec::new();
-        let (u, v) = random_state(&model, &mut rng);
-        let v = round_v(&v);
-        let time = 0.03;
-        let h = 2e-5;
-        let prev = InternalState {
-            prony: vec![],
-            rates: vec![0.0; model.fibres.len()],
-        };
-        gpu.set_state(0, &u, &v).unwrap();
-        gpu.set_internal(0, &prev).unwrap();
-        gpu.run_element_forces_after(time, h).unwrap();
-        let got: Vec<f64> = gpu
-            .forces_of(0)
-            .unwrap()
-            .into_iter()
-            .flatten()
-            .flatten()
-            .collect();
-        model.activations_at(time, &mut act);
-        let forces = |m: &Model| {
-            let mut out = vec![[[0.0; 3]; 8]; m.n_elements];
-            let prev = InternalState {
-                prony: vec![],
-                rates: vec![0.0; m.fibres.len()],
-            };
-            let mut next = prev.clone();
-            element_forces_with_internal(
-                m,
-                &u,
-                &v,
-                &act,
-                prev.view(m, h),
-                next.view_mut(),
-                &mut out,
-            )
-            .unwrap();
-            out.into_iter().flatten().flatten().collect::<Vec<f64>>()
-        };
-        let want = forces(&model);
-        let share = relative_difference(&forces(&yeoh_only), &want);
-        let diff = relative_difference(&got, &want);
-        eprintln!("ogden (alone {alone}): moves the forces by {share:.2e}, GPU vs CPU {diff:.2e}");
-        assert!(
-            share > 1e-2,
-            "the Ogden terms are too weak to test: {share:e}"
-        );
-        assert!(
-            diff < 1e-3,
-            "ogden (alone {alone}): element forces {diff:e}"
-        );
-
-        let dt_gpu = gpu.run_stable_time_step(time).unwrap();
-        let (dt_cpu, _) = stable_time_step(&model, &u, &act);
-        let (dt_yeoh, _) = stable_time_step(&yeoh_only, &u, &act);
-        eprintln!("ogden stable step: {dt_gpu:.6e} vs {dt_cpu:.6e} (Yeoh alone {dt_yeoh:.6e})");
-        assert!((dt_gpu - dt_cpu).abs() / dt_cpu < 1e-5);
-
-        let mut fresh = GpuSimulation::single(ctx, &model).unwrap();
-        fresh.set_state(0, &u, &v).unwrap();
-        let outputs = fresh.element_outputs().unwrap().remove(0);
-        model.activations_at(0.0, &mut act);
-        let mut want_out = Vec::new();
-        element_outputs(
-            &model,
-            &u,
-            &v,
-            &act,
-            InternalState::rest(&model).view(&model, 0.0),
-            &mut want_out,
-        );
-        for (name, field) in [
-            (
-                "strain_energy",
-                (|o: &ElementOutput| o.strain_energy) as fn(&ElementOutput) -> f64,
-            ),
-            ("von_mises_stress", |o: &ElementOutput| o.von_mises_stress),
-        ] {
-            let g: Vec<f64> = outputs.iter().map(field).collect();
-            let w: Vec<f64> = want_out.iter().map(field).collect();
-            let d = relative_difference(&g, &w);
-            eprintln!("ogden outputs {name}: {d:.2e}");
-            assert!(d < 1e-3, "{name}: {d:e}");
-        }
+        let label = format!("ogden (alone {alone})");
+        assert_term_passes_match(ctx, &label, &model, &yeoh_only, 23, &ENERGY_AND_STRESS);
     }
 }

@@ -752,7 +752,13 @@ fn candidate_variants(
             Ok(())
         }
     };
-    let c10 = current.params.get("c10").map(|e| e.value).unwrap_or(192.0);
+    // The added stiffnesses are sized by the current C10, or by half the
+    // shear modulus once an Ogden law holds it (C10 then sits at its floor).
+    let c10 = if current.params.contains_key("ogden_mu1") {
+        0.5 * shear_modulus(current)
+    } else {
+        current.params.get("c10").map(|e| e.value).unwrap_or(192.0)
+    };
     let t_span = exp
         .datasets
         .iter()
@@ -880,6 +886,9 @@ fn candidate_variants(
         }
         "ogden" => {
             already("ogden_mu1")?;
+            if !spans_tension_and_compression(&exp.datasets) {
+                return Err("not applicable: the data do not span both tension and compression, the asymmetry an Ogden exponent is tried for".into());
+            }
             // An Ogden law in place of the Yeoh polynomial
             // (crate::terms::ogden; the Yeoh terms are held at nothing,
             // [`replaced_by`]), its shear modulus started at the current
@@ -908,6 +917,22 @@ fn candidate_variants(
         }
         other => Err(format!("unknown candidate {other}")),
     }
+}
+
+/// Whether the fitted datasets load the tissue both in tension (a stretch
+/// test above 1) and in compression (a stretch test below 1, or a
+/// compression or indentation test); simple shear is symmetric and shows
+/// neither.
+fn spans_tension_and_compression(datasets: &[Dataset]) -> bool {
+    let eps = 1e-3;
+    let tension = datasets
+        .iter()
+        .any(|d| d.kind.stretched() && d.drive.iter().any(|l| *l > 1.0 + eps));
+    let compression = datasets.iter().any(|d| {
+        matches!(d.kind, Kind::Compression | Kind::Indentation)
+            || (d.kind.stretched() && d.drive.iter().any(|l| *l < 1.0 - eps))
+    });
+    tension && compression
 }
 
 /// The parameters a candidate takes out of the model, with the values
