@@ -30,42 +30,80 @@ struct Eigen {
     vectors: mat3x3<f32>,
 }
 
-// Eigenvalues and orthonormal eigenvectors of a symmetric matrix by cyclic
-// Jacobi rotations (ogden::symmetric_eigen): six sweeps, more than f32
-// needs for a 3 x 3.
-fn symmetric_eigen(a: mat3x3<f32>) -> Eigen {
-    var m = a;
-    var v = identity3();
-    for (var sweep = 0u; sweep < 6u; sweep++) {
-        for (var k = 0u; k < 3u; k++) {
-            // The planes (0, 1), (0, 2), (1, 2).
-            let p = select(0u, 1u, k == 2u);
-            let q = select(k + 1u, 2u, k == 2u);
-            let apq = m[q][p];
-            if (abs(apq) > 1e-30) {
-                let theta = (m[q][q] - m[p][p]) / (2.0 * apq);
-                let t = select(-1.0, 1.0, theta >= 0.0) / (abs(theta) + sqrt(theta * theta + 1.0));
-                let c = inverseSqrt(t * t + 1.0);
-                let s = t * c;
-                // m <- m J (columns p, q), then J^T m (rows p, q), v <- v J.
-                let cp = m[p];
-                let cq = m[q];
-                m[p] = cp * c - cq * s;
-                m[q] = cp * s + cq * c;
-                for (var j = 0u; j < 3u; j++) {
-                    let rp = m[j][p];
-                    let rq = m[j][q];
-                    m[j][p] = c * rp - s * rq;
-                    m[j][q] = s * rp + c * rq;
-                }
-                let vp = v[p];
-                let vq = v[q];
-                v[p] = vp * c - vq * s;
-                v[q] = vp * s + vq * c;
-            }
-        }
+// Eigenvalues and orthonormal eigenvectors of a symmetric matrix
+// (ogden::symmetric_eigen): scaled to entries of order 1; the eigenvalue
+// farthest from the other two from the trigonometric solution of the
+// cubic, its eigenvector from the largest cross product of two rows of
+// A - lambda I; the other two from one Jacobi rotation in the plane
+// orthogonal to it, stable however close they are.
+fn symmetric_eigen(a_in: mat3x3<f32>) -> Eigen {
+    let scale = max(max(max(abs(a_in[0].x), abs(a_in[1].y)), max(abs(a_in[2].z), abs(a_in[1].x))),
+        max(abs(a_in[2].x), abs(a_in[2].y)));
+    if (!(scale > 0.0)) {
+        return Eigen(vec3<f32>(a_in[0].x), identity3());
     }
-    return Eigen(vec3<f32>(m[0][0], m[1][1], m[2][2]), v);
+    let a = a_in * (1.0 / scale);
+    let q = (a[0].x + a[1].y + a[2].z) / 3.0;
+    let b00 = a[0].x - q;
+    let b11 = a[1].y - q;
+    let b22 = a[2].z - q;
+    let a01 = a[1].x;
+    let a02 = a[2].x;
+    let a12 = a[2].y;
+    let off2 = a01 * a01 + a02 * a02 + a12 * a12;
+    let p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * off2) / 6.0;
+    let size2 = a[0].x * a[0].x + a[1].y * a[1].y + a[2].z * a[2].z + 2.0 * off2;
+    if (p2 <= 1e-14 * size2) {
+        // A multiple of the identity to f32's digits: any basis.
+        return Eigen(vec3<f32>(q * scale), identity3());
+    }
+    let p = sqrt(p2);
+    let det_b = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+        + a02 * (a01 * a12 - b11 * a02);
+    let r = clamp(det_b / (2.0 * p * p * p), -1.0, 1.0);
+    let phi = acos(r) / 3.0;
+    let largest = q + 2.0 * p * cos(phi);
+    let smallest = q + 2.0 * p * cos(phi + 2.0943951);
+    let middle = 3.0 * q - largest - smallest;
+    let single = select(smallest, largest, largest - middle >= middle - smallest);
+    let m = a - identity3() * single;
+    let r0 = vec3<f32>(m[0].x, m[1].x, m[2].x);
+    let r1 = vec3<f32>(m[0].y, m[1].y, m[2].y);
+    let r2 = vec3<f32>(m[0].z, m[1].z, m[2].z);
+    var best = cross(r0, r1);
+    let c02 = cross(r0, r2);
+    let c12 = cross(r1, r2);
+    if (dot(c02, c02) > dot(best, best)) {
+        best = c02;
+    }
+    if (dot(c12, c12) > dot(best, best)) {
+        best = c12;
+    }
+    let v = normalize(best);
+    // The plane orthogonal to v, against the axis least aligned with it.
+    let av = abs(v);
+    var axis = vec3<f32>(0.0, 0.0, 1.0);
+    if (av.x <= av.y && av.x <= av.z) {
+        axis = vec3<f32>(1.0, 0.0, 0.0);
+    } else if (av.y <= av.z) {
+        axis = vec3<f32>(0.0, 1.0, 0.0);
+    }
+    let u = normalize(cross(v, axis));
+    let w = cross(v, u);
+    let m00 = dot(u, a * u);
+    let m01 = dot(u, a * w);
+    let m11 = dot(w, a * w);
+    var t = 0.0;
+    var c = 1.0;
+    var s = 0.0;
+    if (m01 != 0.0) {
+        let theta = (m11 - m00) / (2.0 * m01);
+        t = select(-1.0, 1.0, theta >= 0.0) / (abs(theta) + sqrt(theta * theta + 1.0));
+        c = inverseSqrt(t * t + 1.0);
+        s = t * c;
+    }
+    let values = vec3<f32>(single, m00 - t * m01, m11 + t * m01) * scale;
+    return Eigen(values, mat3x3<f32>(v, u * c - w * s, u * s + w * c));
 }
 
 struct Principal {

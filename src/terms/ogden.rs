@@ -18,8 +18,9 @@
 //! S = sum_a (tau_a / lambda_a^2) N_a (x) N_a,      P = F S.
 //!
 //! Equal stretches give equal tau_a, so any orthonormal eigenbasis of a
-//! repeated eigenvalue gives the same stress; the eigenvectors come from
-//! cyclic Jacobi rotations ([`symmetric_eigen`]), which always return an
+//! repeated eigenvalue gives the same stress; the eigenproblem
+//! ([`symmetric_eigen`]: the closed-form cubic for the most separated
+//! eigenvalue, one Jacobi rotation for the other two) always returns an
 //! orthonormal basis. mu_p = 0 switches a term off; both are off by
 //! default (the chapter's tissue is Yeoh's). The WGSL twin is
 //! `shaders/terms/ogden.wgsl`.
@@ -107,62 +108,92 @@ impl OgdenParams {
 }
 
 /// Eigenvalues and orthonormal eigenvectors (the columns) of a symmetric
-/// 3x3 matrix, by cyclic Jacobi rotations until the off-diagonal part is
-/// below 1e-15 of the matrix's size (at most 16 sweeps; a few suffice).
+/// 3x3 matrix. The eigenvalue farthest from the other two comes from the
+/// trigonometric solution of the characteristic cubic (accurate where its
+/// gap is largest), its eigenvector from the largest cross product of two
+/// rows of A - lambda I; the other two from one Jacobi rotation of A
+/// restricted to the plane orthogonal to it, exact and stable however
+/// close they are. Repeated eigenvalues get an orthonormal basis of their
+/// eigenspace.
 pub fn symmetric_eigen(a: DMat3) -> (DVec3, DMat3) {
-    let mut m = [[0.0f64; 3]; 3];
-    for (i, row) in m.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = a.col(j)[i];
-        }
+    // Scaled to entries of order 1, so that neither the cubic's p^3 nor the
+    // rows' cross products underflow (a strain of 1e-82 occurs at rest).
+    let scale = a.to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return (DVec3::splat(a.x_axis.x), DMat3::IDENTITY);
     }
-    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    let size: f64 = m.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
-    for _sweep in 0..16 {
-        let off = (m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2]).sqrt();
-        if off <= 1e-15 * size {
-            break;
-        }
-        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
-            jacobi_rotate(&mut m, &mut v, p, q);
-        }
+    let (values, vectors) = unit_symmetric_eigen(a * (1.0 / scale));
+    (values * scale, vectors)
+}
+
+/// [`symmetric_eigen`] of a matrix whose largest entry is 1 in magnitude.
+fn unit_symmetric_eigen(a: DMat3) -> (DVec3, DMat3) {
+    let (a00, a11, a22) = (a.x_axis.x, a.y_axis.y, a.z_axis.z);
+    let (a01, a02, a12) = (a.y_axis.x, a.z_axis.x, a.z_axis.y);
+    let q = (a00 + a11 + a22) / 3.0;
+    let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
+    let off2 = a01 * a01 + a02 * a02 + a12 * a12;
+    let p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * off2) / 6.0;
+    let size2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * off2;
+    if p2 <= 1e-30 * size2 || p2 == 0.0 {
+        // A multiple of the identity: every basis is an eigenbasis.
+        return (DVec3::splat(q), DMat3::IDENTITY);
     }
-    let values = DVec3::new(m[0][0], m[1][1], m[2][2]);
-    let vectors = DMat3::from_cols(
-        DVec3::new(v[0][0], v[1][0], v[2][0]),
-        DVec3::new(v[0][1], v[1][1], v[2][1]),
-        DVec3::new(v[0][2], v[1][2], v[2][2]),
-    );
+    let p = p2.sqrt();
+    let det_b = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+        + a02 * (a01 * a12 - b11 * a02);
+    let r = (det_b / (2.0 * p * p * p)).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let middle = 3.0 * q - largest - smallest;
+    let single = if largest - middle >= middle - smallest {
+        largest
+    } else {
+        smallest
+    };
+    let m = a - DMat3::IDENTITY * single;
+    let (r0, r1, r2) = (m.row(0), m.row(1), m.row(2));
+    let v = [r0.cross(r1), r0.cross(r2), r1.cross(r2)]
+        .into_iter()
+        .max_by(|x, y| x.length_squared().total_cmp(&y.length_squared()))
+        .unwrap_or(DVec3::X)
+        .normalize();
+    let (u, w) = plane_basis(v);
+    let (au, aw) = (a * u, a * w);
+    let (m00, m01, m11) = (u.dot(au), u.dot(aw), w.dot(aw));
+    let (t, c, s) = jacobi_angle(m00, m01, m11);
+    let values = DVec3::new(single, m00 - t * m01, m11 + t * m01);
+    let vectors = DMat3::from_cols(v, u * c - w * s, u * s + w * c);
     (values, vectors)
 }
 
-/// One Jacobi rotation in the (p, q) plane that zeroes m[p][q]: m <- J^T m J,
-/// v <- v J.
-fn jacobi_rotate(m: &mut [[f64; 3]; 3], v: &mut [[f64; 3]; 3], p: usize, q: usize) {
-    let apq = m[p][q];
-    if apq == 0.0 {
-        return;
+/// An orthonormal basis (u, w) of the plane orthogonal to the unit `v`,
+/// with (v, u, w) right-handed.
+fn plane_basis(v: DVec3) -> (DVec3, DVec3) {
+    // Against the axis least aligned with v.
+    let axis = if v.x.abs() <= v.y.abs() && v.x.abs() <= v.z.abs() {
+        DVec3::X
+    } else if v.y.abs() <= v.z.abs() {
+        DVec3::Y
+    } else {
+        DVec3::Z
+    };
+    let u = v.cross(axis).normalize();
+    (u, v.cross(u))
+}
+
+/// The Jacobi rotation that diagonalises [[m00, m01], [m01, m11]]: tan,
+/// cos and sin of its angle (t = 0 when it is diagonal already).
+fn jacobi_angle(m00: f64, m01: f64, m11: f64) -> (f64, f64, f64) {
+    if m01 == 0.0 {
+        return (0.0, 1.0, 0.0);
     }
-    let theta = (m[q][q] - m[p][p]) / (2.0 * apq);
+    let theta = (m11 - m00) / (2.0 * m01);
     let sign = if theta >= 0.0 { 1.0 } else { -1.0 };
     let t = sign / (theta.abs() + (theta * theta + 1.0).sqrt());
     let c = 1.0 / (t * t + 1.0).sqrt();
-    let s = t * c;
-    for row in m.iter_mut() {
-        let (mkp, mkq) = (row[p], row[q]);
-        row[p] = c * mkp - s * mkq;
-        row[q] = s * mkp + c * mkq;
-    }
-    for k in 0..3 {
-        let (mpk, mqk) = (m[p][k], m[q][k]);
-        m[p][k] = c * mpk - s * mqk;
-        m[q][k] = s * mpk + c * mqk;
-    }
-    for row in v.iter_mut() {
-        let (vkp, vkq) = (row[p], row[q]);
-        row[p] = c * vkp - s * vkq;
-        row[q] = s * vkp + c * vkq;
-    }
+    (t, c, t * c)
 }
 
 /// The logarithms x_a = ln lbar_a of the isochoric principal stretches,
@@ -398,5 +429,153 @@ mod tests {
         assert!(flat.check_exponents().unwrap_err().contains("alpha1"));
         assert_eq!(OgdenParams::default().shear_modulus_pa(), 0.0);
         assert_eq!(first_piola(&OgdenParams::default(), f), DMat3::ZERO);
+    }
+}
+
+#[cfg(test)]
+mod eigen_tests {
+    use super::*;
+
+    fn jacobi_reference(a: DMat3) -> (DVec3, DMat3) {
+        let mut m = [[0.0f64; 3]; 3];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = a.col(j)[i];
+            }
+        }
+        let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let size: f64 = m.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+        for _sweep in 0..16 {
+            let off = (m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2]).sqrt();
+            if off <= 1e-15 * size {
+                break;
+            }
+            for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+                jacobi_rotate(&mut m, &mut v, p, q);
+            }
+        }
+        let values = DVec3::new(m[0][0], m[1][1], m[2][2]);
+        let vectors = DMat3::from_cols(
+            DVec3::new(v[0][0], v[1][0], v[2][0]),
+            DVec3::new(v[0][1], v[1][1], v[2][1]),
+            DVec3::new(v[0][2], v[1][2], v[2][2]),
+        );
+        (values, vectors)
+    }
+
+    /// One Jacobi rotation in the (p, q) plane that zeroes m[p][q]: m <- J^T m J,
+    /// v <- v J.
+    fn jacobi_rotate(m: &mut [[f64; 3]; 3], v: &mut [[f64; 3]; 3], p: usize, q: usize) {
+        let apq = m[p][q];
+        if apq == 0.0 {
+            return;
+        }
+        let theta = (m[q][q] - m[p][p]) / (2.0 * apq);
+        let sign = if theta >= 0.0 { 1.0 } else { -1.0 };
+        let t = sign / (theta.abs() + (theta * theta + 1.0).sqrt());
+        let c = 1.0 / (t * t + 1.0).sqrt();
+        let s = t * c;
+        for row in m.iter_mut() {
+            let (mkp, mkq) = (row[p], row[q]);
+            row[p] = c * mkp - s * mkq;
+            row[q] = s * mkp + c * mkq;
+        }
+        for k in 0..3 {
+            let (mpk, mqk) = (m[p][k], m[q][k]);
+            m[p][k] = c * mpk - s * mqk;
+            m[q][k] = s * mpk + c * mqk;
+        }
+        for row in v.iter_mut() {
+            let (vkp, vkq) = (row[p], row[q]);
+            row[p] = c * vkp - s * vkq;
+            row[q] = s * vkp + c * vkq;
+        }
+    }
+
+    #[test]
+    fn agrees_with_jacobi_on_random_cases() {
+        let mut state = 0x1234_5678_9abc_def1u64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..2000 {
+            let mut a = DMat3::ZERO;
+            for c in 0..3 {
+                for r in 0..=c {
+                    let v = unit() * 0.2;
+                    a.col_mut(c)[r] = v;
+                    a.col_mut(r)[c] = v;
+                }
+            }
+            let (l1, _) = symmetric_eigen(a);
+            let (l2, _) = jacobi_reference(a);
+            let mut x = l1.to_array();
+            let mut y = l2.to_array();
+            x.sort_by(f64::total_cmp);
+            y.sort_by(f64::total_cmp);
+            for i in 0..3 {
+                assert!(
+                    (x[i] - y[i]).abs() < 1e-12,
+                    "case {k}: {x:?} vs {y:?} of {a}"
+                );
+            }
+        }
+    }
+
+    /// Seeded matrices C - I of deformation gradients near and far from
+    /// rest, with repeated and nearly repeated stretches: finite,
+    /// orthonormal and reconstructing to 1e-12 of the matrix's size.
+    #[test]
+    fn the_eigenproblem_holds_over_seeded_deformations() {
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..20000 {
+            let scale = [1e-90, 1e-15, 1e-12, 1e-9, 1e-5, 1e-2, 0.3][k % 7];
+            let mut f = DMat3::IDENTITY;
+            for c in 0..3 {
+                for r in 0..3 {
+                    f.col_mut(c)[r] += scale * unit();
+                }
+            }
+            if k % 5 == 0 {
+                // An axisymmetric stretch: two equal eigenvalues.
+                f = DMat3::from_diagonal(DVec3::new(1.0 + scale, 1.0 - scale, 1.0 - scale));
+            }
+            let a = f.transpose() * f - DMat3::IDENTITY;
+            let (l, n) = symmetric_eigen(a);
+            let size = a.to_cols_array().iter().map(|x| x * x).sum::<f64>().sqrt();
+            assert!(l.is_finite() && n.is_finite(), "case {k}: {a} -> {l} {n}");
+            let back = n * DMat3::from_diagonal(l) * n.transpose();
+            let err = (back - a)
+                .to_cols_array()
+                .iter()
+                .map(|x| x.abs())
+                .fold(0.0, f64::max);
+            assert!(
+                err <= 1e-12 * size.max(1e-300),
+                "case {k}: error {err:e} of {size:e}"
+            );
+            let ortho = (n.transpose() * n - DMat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .map(|x| x.abs())
+                .fold(0.0, f64::max);
+            assert!(ortho < 1e-12, "case {k}: orthonormality {ortho:e}");
+            let p = OgdenParams {
+                mu1_pa: 384.0,
+                alpha1: 2.0,
+                ..Default::default()
+            };
+            let stress = first_piola(&p, f);
+            assert!(stress.is_finite(), "case {k}: {f} -> {stress}");
+        }
     }
 }
