@@ -320,7 +320,7 @@ mod tests {
     }
 
     #[test]
-    fn jacobi_diagonalises_with_an_orthonormal_basis_also_for_repeated_eigenvalues() {
+    fn the_eigenbasis_is_orthonormal_and_exact_also_for_repeated_eigenvalues() {
         let f = sheared(0.3);
         for a in [
             f.transpose() * f,
