@@ -1667,6 +1667,40 @@ const ENERGY_AND_STRESS: [(&str, fn(&ElementOutput) -> f64); 2] = [
     ("von_mises_stress", |o| o.von_mises_stress),
 ];
 
+/// The stiffening of active muscle (`[muscle] active_stiffness_ratio`) on
+/// both backends, with Yeoh and with Ogden tissue: the coarse tongue's rich
+/// model (constant, ramped and dynamic activations) at a random state. The
+/// element forces (isochoric stress and hourglass springs scaled per
+/// element), the stable step (whose isochoric and hourglass shares it
+/// raises) and the outputs (energy, von Mises stress) agree.
+#[test]
+fn active_stiffening_passes_match_cpu() {
+    let ctx = gpu_or_skip!("active_stiffening_passes_match_cpu");
+    let (mesh, base) = rich_config();
+    let passive = Model::new(&mesh, &base).unwrap();
+    for ogden in [false, true] {
+        let mut config = base.clone();
+        config.fibre.active_stiffness_ratio = 200.0;
+        if ogden {
+            config.tissue.ogden = glossa::terms::ogden::OgdenParams {
+                mu1_pa: 2.0e3,
+                alpha1: -6.0,
+                ..Default::default()
+            };
+        }
+        let model = Model::new(&mesh, &config).unwrap();
+        let reference = if ogden {
+            let mut c = config.clone();
+            c.fibre.active_stiffness_ratio = 1.0;
+            Model::new(&mesh, &c).unwrap()
+        } else {
+            passive.clone()
+        };
+        let label = format!("active stiffening (ogden {ogden})");
+        assert_term_passes_match(ctx, &label, &model, &reference, 29, &ENERGY_AND_STRESS);
+    }
+}
+
 /// The Ogden terms (`[material.ogden]`) on both backends, in place of the
 /// Yeoh law (C10 at its floor, C20 = 0) and beside it: the coarse tongue's
 /// rich model at a random state. Element forces, the stable step (whose

@@ -624,3 +624,162 @@ fn the_initial_step_starts_a_run_and_is_bounded_by_the_critical_one() {
         .unwrap();
     assert!(e.to_string().contains("initial_dt_s"), "{e}");
 }
+
+/// The coarse tongue with GGP at 0.5 and STY at 0.2 (constant), its tissue
+/// stiffening by the ratio `r` where muscles are active.
+fn stiffening_tongue(r: f64) -> Model {
+    use glossa::mesh::tongue::{self, Resolution};
+    use glossa::muscle_names::MuscleName;
+    let t = tongue::generate(Resolution::Coarse);
+    let level = |muscle: &str, level: f64| {
+        (
+            MuscleName::parse(muscle).unwrap(),
+            ActivationCurve::Constant {
+                level,
+                start_s: 0.0,
+            },
+        )
+    };
+    let mut config = ModelConfig {
+        fixed_sets: vec![("hyoid".into(), 7), ("mandible".into(), 7)],
+        activations: vec![level("GGP", 0.5), level("STY", 0.2)],
+        ..ModelConfig::for_tongue(&t)
+    };
+    config.fibre.active_stiffness_ratio = r;
+    Model::new(&t.mesh, &config).unwrap()
+}
+
+/// `[muscle] active_stiffness_ratio` r: each element's tissue stiffens by
+/// s = 1 + (r - 1) a, a the largest activation of its muscles (0.5 in GGP,
+/// 0.2 in STY alone, none elsewhere), which scales its isochoric stress
+/// and its hourglass springs, nothing else. Checked element by element at
+/// a rough displacement (large hourglass parts) against the forces of the
+/// same tongue without stiffening, split into the stress's share
+/// -V0 P B_a and the hourglass springs' rest:
+/// f_r = -V0 (P_1 + (s - 1) P_iso) B_a + s (f_1 + V0 P_1 B_a).
+#[test]
+fn active_stiffening_scales_the_isochoric_stress_and_the_springs_of_active_elements() {
+    use glossa::backend::cpu::passes::element_forces::element_stress;
+    use glossa::element::deformation_gradient;
+    let (passive, stiff) = (stiffening_tongue(1.0), stiffening_tongue(11.0));
+    let mut act = Vec::new();
+    stiff.activations_at(0.01, &mut act);
+    let in_set = |name: &str, e: usize| {
+        stiff
+            .muscle_sets
+            .iter()
+            .filter(|(m, _)| m.muscle.abbreviation() == name)
+            .any(|(_, els)| els.contains(&(e as u32)))
+    };
+    let u: Vec<[f64; 3]> = rough_displacement(stiff.n_nodes)
+        .iter()
+        .map(|d| d.map(|c| c * 0.5))
+        .collect();
+    let v = vec![[0.0; 3]; stiff.n_nodes];
+    let mut f1 = vec![[[0.0; 3]; 8]; stiff.n_elements];
+    let mut fr = f1.clone();
+    element_forces(&passive, &u, &v, &act, &mut f1).unwrap();
+    element_forces(&stiff, &u, &v, &act, &mut fr).unwrap();
+    let rest = InternalState::rest(&stiff);
+    let (mut active, mut worst) = (0, 0.0f64);
+    for e in 0..stiff.n_elements {
+        let a: f64 = if in_set("GGP", e) {
+            0.5
+        } else if in_set("STY", e) {
+            0.2
+        } else {
+            0.0
+        };
+        let s = stiff.element_stiffening(e, &act);
+        assert_eq!(s, 1.0 + 10.0 * a, "element {e}");
+        assert_eq!(passive.element_stiffening(e, &act), 1.0);
+        if a == 0.0 {
+            assert_eq!(fr[e], f1[e], "element {e} outside the active muscles");
+            continue;
+        }
+        active += 1;
+        let (f, f_dot) = deformation_gradient(&stiff.elements[e], &stiff.gradients[e], &u, &v);
+        let p1 = element_stress(
+            &passive,
+            e,
+            f,
+            f_dot,
+            &act,
+            rest.view(&passive, 0.0).of(&passive, e),
+            None,
+        )
+        .first_piola;
+        let p_iso = passive.tissue.isochoric_first_piola(f);
+        let v0 = stiff.volumes[e];
+        let mut scale = 0.0f64;
+        for a_node in 0..8 {
+            let b = DVec3::from_array(stiff.gradients[e][a_node]);
+            let stress_1 = (p1 * b) * -v0;
+            let springs_1 = DVec3::from_array(f1[e][a_node]) - stress_1;
+            let want = (p1 + p_iso * (s - 1.0)) * b * -v0 + springs_1 * s;
+            let got = DVec3::from_array(fr[e][a_node]);
+            scale = scale.max(want.length()).max(stress_1.length());
+            worst = worst.max((got - want).length() / scale.max(1e-300));
+        }
+    }
+    assert!(active > 100, "only {active} active elements");
+    assert!(
+        worst < 1e-9,
+        "stiffened forces depart from the law by {worst:e}"
+    );
+}
+
+/// The consequence the stiffening is for: the same activations strain a
+/// stiffened tongue less. The coarse tongue (GGP 0.5, STY 0.2) after 50
+/// ms: the largest von Mises strain of the GGP elements falls by more than
+/// a quarter with Duck's ratio (17.7), and the stable step the stiffer
+/// elements allow is no longer.
+#[test]
+fn stiffened_active_muscle_strains_less() {
+    use glossa::terms::fibre::CONTRACTED_OVER_RELAXED;
+    let mut peak = [0.0f64; 2];
+    let mut steps = [0.0f64; 2];
+    for (k, r) in [1.0, CONTRACTED_OVER_RELAXED].into_iter().enumerate() {
+        let model = stiffening_tongue(r);
+        let ggp: Vec<u32> = model
+            .muscle_sets
+            .iter()
+            .filter(|(m, _)| m.muscle.abbreviation() == "GGP")
+            .flat_map(|(_, els)| els.clone())
+            .collect();
+        let mut sim = Simulation::new(model).unwrap();
+        steps[k] = sim.time_step();
+        sim.advance_to(0.05).unwrap();
+        let mut act = Vec::new();
+        sim.model.activations_at(sim.state.time, &mut act);
+        let mut out = Vec::new();
+        element_outputs(
+            &sim.model,
+            &sim.state.u,
+            &sim.state.v,
+            &act,
+            InternalState::rest(&sim.model).view(&sim.model, 0.0),
+            &mut out,
+        );
+        peak[k] = ggp
+            .iter()
+            .map(|&e| out[e as usize].von_mises_strain)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "ratio {r:.1}: GGP's largest von Mises strain at 50 ms {:.4}, first step {:.3e} s",
+            peak[k], steps[k]
+        );
+    }
+    assert!(
+        peak[0] > 0.02,
+        "the activations barely strain the tongue: {}",
+        peak[0]
+    );
+    assert!(
+        peak[1] < 0.75 * peak[0],
+        "stiffening: {:.4} against {:.4} without",
+        peak[1],
+        peak[0]
+    );
+    assert!(steps[1] <= steps[0]);
+}

@@ -590,3 +590,30 @@ fn ogden_terms_and_strain_dependent_relaxation_are_read_and_checked() {
         "{e}"
     );
 }
+
+/// `[muscle] active_stiffness_ratio`: read into the model (the default 1
+/// leaves the tissue passive), and refused below 1 (active muscle softer
+/// than relaxed) with the file, the line and the key.
+#[test]
+fn the_active_stiffness_ratio_is_read_and_checked() {
+    let text = "[mesh]\nbuiltin = \"coarse\"\n\n[muscle]\nactive_stiffness_ratio = 17.7\n";
+    let s = parse(text).unwrap();
+    assert_eq!(s.config.fibre.active_stiffness_ratio, 17.7);
+    assert!(s.config.fibre.stiffens());
+    assert!(!parse("[mesh]\nbuiltin = \"coarse\"\n")
+        .unwrap()
+        .config
+        .fibre
+        .stiffens());
+    for value in ["0.5", "-2.0", "1e6"] {
+        let text =
+            format!("[mesh]\nbuiltin = \"coarse\"\n\n[muscle]\nactive_stiffness_ratio = {value}\n");
+        let e = parse(&text).err().expect("refused").to_string();
+        assert!(
+            e.contains("test.toml:5")
+                && e.contains("muscle.active_stiffness_ratio")
+                && e.contains("in [1, 10000]"),
+            "{value}: {e}"
+        );
+    }
+}

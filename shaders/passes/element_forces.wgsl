@@ -2,7 +2,9 @@
 // element e and pattern b of a chunk:
 //
 // F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
-// P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
+// P = s_e P_iso(F) + P_vol + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
+// s_e the stiffening of the element's tissue by its active muscles
+// (element_stiffening, which scales K_hg too),
 // s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)), r the fibre's
 //     contractile rate advanced toward lambda_dot (contractile_rate),
 // f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b
@@ -59,7 +61,7 @@ fn element_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     // With gamma_ka = h_ka / 8 - B_a . d_k: f_a = (M - V0 P) B_a
     // - sum_k h_ka w_k / 8, w_k = K q_k, M = sum_k w_k (x) d_k.
     let q = hourglass_modes(e, ua, k.h);
-    let hg = accumulate_hourglass_forces(e, q, p * (-v0));
+    let hg = accumulate_hourglass_forces(e, q, p * (-v0), stress.stiffening);
     for (var a = 0u; a < 8u; a++) {
         let s = hourglass_signs(a);
         out[a] = hg.m * ba[a] - (hg.w[0] * s.x + hg.w[1] * s.y + hg.w[2] * s.z + hg.w[3] * s.w);

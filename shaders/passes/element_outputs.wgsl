@@ -65,7 +65,8 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     let stress = element_stress(e, b, f, k.h_dot, inv, t, false);
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;
-    var energy = yeoh_energy(f, inv) + ogden_energy(f, inv) + volumetric_energy(inv);
+    // The elastic energy at the element's present stiffening.
+    var energy = (yeoh_energy(f, inv) + ogden_energy(f, inv)) * stress.stiffening + volumetric_energy(inv);
     var act = 0.0;
     for (var q = lo; q < hi; q++) {
         let stretch = length(f * fibre_dir(q));
@@ -80,7 +81,7 @@ fn element_outputs(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var a = 0u; a < 8u; a++) {
         ua[a] = node_u(b, elements[e].nodes[a]);
     }
-    let hg = hourglass_energy(e, hourglass_modes(e, ua, k.h));
+    let hg = hourglass_energy(e, hourglass_modes(e, ua, k.h), stress.stiffening);
     var x: array<vec3<f32>, 8>;
     let n0 = elements[e].nodes[0];
     let x0 = vec3<f32>(nodes[n0].ref_x, nodes[n0].ref_y, nodes[n0].ref_z);

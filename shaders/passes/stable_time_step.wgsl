@@ -4,7 +4,8 @@
 // an integer atomicMin is a float min). Per element:
 //
 // omega_max^2 <= 8 c^2 sum_a |F^-T B_a|^2,  dt_crit = 2 / omega_max,
-// rho_e c^2 = kappa + 4/3 mu_t + alpha_hg mu + sum_fibres E_fibre,
+// rho_e c^2 = kappa + s (4/3 mu_t + alpha_hg mu) + sum_fibres E_fibre,
+// s the stiffening of the element's active muscles (element_stiffening),
 // rho_e the tissue's density times the element's mass scale (the law:
 // src/model/critical_step.rs),
 // E_fibre with the series elastic element's sigma_max a / eps_se
@@ -32,9 +33,12 @@ fn element_critical_step(e: u32, b: u32) -> f32 {
     // Tangent shear modulus with the C01 term and the Ogden terms, times 1 + sum g_i w(I1bar)
     // for the instantaneous response of a viscoelastic tissue (1 when
     // elastic).
+    // The isochoric and hourglass shares times the stiffening of the
+    // element's active muscles.
+    let s = element_stiffening(e, b, step.time_next);
     let mu_t = (yeoh_tangent_shear_modulus(i1m3) + ogden_tangent_shear_modulus(f, inv))
-        * prony_instantaneous_factor(i1m3);
-    var modulus = volumetric_wave_modulus() + 4.0 / 3.0 * mu_t + hourglass_wave_modulus();
+        * prony_instantaneous_factor(i1m3) * s;
+    var modulus = volumetric_wave_modulus() + 4.0 / 3.0 * mu_t + hourglass_wave_modulus() * s;
     let lo = elements[e].fibre_start;
     let hi = lo + elements[e].fibre_count;
     for (var q = lo; q < hi; q++) {

@@ -14,9 +14,9 @@ struct FibreParams {
     hill_k: f32,
     eccentric_plateau: f32,
     series_elastic_strain: f32,
+    active_stiffness_ratio: f32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
 }
 
 // One fibre of an element: its unit reference direction and its channel.
@@ -111,6 +111,24 @@ fn contractile_rate(previous: f32, rate: f32, h: f32) -> f32 {
 // s(lambda, r, a) at the contractile rate r.
 fn fibre_nominal_stress(stretch: f32, rate: f32, a: f32) -> f32 {
     return fibre.sigma_max_pa * (a * force_length(stretch) * force_velocity(rate) + passive(stretch));
+}
+
+// The stiffening of element e's tissue by its active muscles at activation
+// time t, pattern b (Model::element_stiffening): 1 + (r - 1) a, a the
+// largest activation of its muscle fibres (fibre::active_stiffening).
+fn element_stiffening(e: u32, b: u32, t: f32) -> f32 {
+    if (fibre.active_stiffness_ratio == 1.0) {
+        return 1.0;
+    }
+    var a = 0.0;
+    let lo = elements[e].fibre_start;
+    let hi = lo + elements[e].fibre_count;
+    for (var k = lo; k < hi; k++) {
+        if (fibres[k].channel != TISSUE_FIBRE) {
+            a = max(a, activation(b, fibres[k].channel, t));
+        }
+    }
+    return 1.0 + (fibre.active_stiffness_ratio - 1.0) * clamp(a, 0.0, 1.0);
 }
 
 // Upper bound of the fibre's tangent stiffness (Pa), as the CPU's

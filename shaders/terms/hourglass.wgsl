@@ -48,9 +48,10 @@ fn hourglass_tensor(e: u32) -> mat3x3<f32> {
     return mat3x3<f32>(vec3<f32>(k[0], k[3], k[5]), vec3<f32>(k[3], k[1], k[4]), vec3<f32>(k[5], k[4], k[2]));
 }
 
-// The energy 1/2 sum_k q_k . K q_k of the springs.
-fn hourglass_energy(e: u32, q: array<vec3<f32>, 4>) -> f32 {
-    let kh = hourglass_tensor(e);
+// The energy 1/2 sum_k q_k . K q_k of the springs, K scaled by the
+// element's stiffening s.
+fn hourglass_energy(e: u32, q: array<vec3<f32>, 4>, s: f32) -> f32 {
+    let kh = hourglass_tensor(e) * s;
     var hg = 0.0;
     for (var m = 0u; m < 4u; m++) {
         hg += dot(q[m], kh * q[m]);
@@ -73,8 +74,9 @@ struct HourglassForces {
     w: array<vec3<f32>, 4>,
 }
 
-fn accumulate_hourglass_forces(e: u32, q: array<vec3<f32>, 4>, m0: mat3x3<f32>) -> HourglassForces {
-    let kh = hourglass_tensor(e);
+// K is scaled by the element's stiffening s.
+fn accumulate_hourglass_forces(e: u32, q: array<vec3<f32>, 4>, m0: mat3x3<f32>, s: f32) -> HourglassForces {
+    let kh = hourglass_tensor(e) * s;
     var m = m0;
     var w: array<vec3<f32>, 4>;
     for (var mode = 0u; mode < 4u; mode++) {

@@ -16,7 +16,9 @@
 //! rho the element's density (the tissue's, times the element's mass scale
 //! where mass scaling added mass to its nodes: [`Model::mass_scale`]),
 //! mu_t the Yeoh tangent shear modulus at the current I1bar (with the C01
-//! term, and times 1 + sum g_i for a viscoelastic tissue) and E_fibre the
+//! term, and times 1 + sum g_i for a viscoelastic tissue; the isochoric and
+//! hourglass shares times the stiffening of the element's active muscles,
+//! [`Model::element_stiffening`]) and E_fibre the
 //! sum over the element's fibres of an upper bound of their tangent
 //! stiffness at the current stretch and activation (dilatational and active
 //! fibre waves), the series elastic element's sigma_max a fL / eps_se
@@ -98,10 +100,15 @@ pub fn element_step_terms(
     let i1m3 = i1m3.max(0.0);
     // Tangent shear modulus, times 1 + sum g_i w(I1bar) for the
     // instantaneous response of a viscoelastic tissue (1 when elastic).
-    let mu_t = t.tangent_shear_modulus_pa(f, i1m3) * t.prony.instantaneous_factor_at(i1m3);
+    // Both scaled by the stiffening of the element's active muscles (the
+    // Prony terms' share a little more than needed: they relax the passive
+    // stress).
+    let stiffening = model.element_stiffening(e, activation);
+    let mu_t =
+        t.tangent_shear_modulus_pa(f, i1m3) * t.prony.instantaneous_factor_at(i1m3) * stiffening;
     let bulk_pa = volumetric::wave_modulus_pa(&t.volumetric);
     let shear_pa = 4.0 / 3.0 * mu_t;
-    let hourglass_pa = model.hourglass_coefficient_mu();
+    let hourglass_pa = model.hourglass_coefficient_mu() * stiffening;
     let mut modulus = bulk_pa + shear_pa + hourglass_pa;
     let mut fibre_pa = 0.0;
     let lo = model.fibre_offsets[e] as usize;

@@ -33,7 +33,7 @@ use crate::terms::activation::ActivationCurve;
 use crate::terms::anchors::AnchorTable;
 use crate::terms::anisotropy;
 use crate::terms::contact::{ContactParams, DistanceGrid};
-use crate::terms::fibre::FibreParams;
+use crate::terms::fibre::{self, FibreParams};
 use crate::terms::hourglass::{self, HourglassParams};
 use boundary::{Motion, ProgressHistory, RigidMotion, RigidPose, RigidTrajectory};
 
@@ -734,6 +734,26 @@ impl Model {
     /// modulus, Pa ([`hourglass::wave_modulus_pa`]).
     pub fn hourglass_coefficient_mu(&self) -> f64 {
         hourglass::wave_modulus_pa(&self.hourglass, self.tissue.shear_modulus_pa())
+    }
+
+    /// The stiffening of element `e`'s tissue at `activation` (per
+    /// channel): [`fibre::active_stiffening`] of the largest activation of
+    /// its muscle fibres (1 when the tissue does not stiffen or the element
+    /// has none). The element passes scale its isochoric stress and its
+    /// hourglass stiffness by it, the stable step their wave moduli.
+    #[inline]
+    pub fn element_stiffening(&self, e: usize, activation: &[f64]) -> f64 {
+        if !self.fibre.stiffens() {
+            return 1.0;
+        }
+        let lo = self.fibre_offsets[e] as usize;
+        let hi = self.fibre_offsets[e + 1] as usize;
+        let a = self.fibres[lo..hi]
+            .iter()
+            .filter(|entry| entry.channel != anisotropy::TISSUE_FIBRE)
+            .map(|entry| activation[entry.channel as usize])
+            .fold(0.0, f64::max);
+        fibre::active_stiffening(&self.fibre, a)
     }
 
     /// Builds the model, checking every parameter and name.

@@ -20,6 +20,7 @@
 //!
 //! [muscle]                      # Hill-type fibres, every key optional
 //! sigma_max_pa = 1.0e5
+//! active_stiffness_ratio = 1.0  # tissue stiffness at full activation over rest (Duck 1990: 17.7)
 //!
 //! [[activation]]
 //! muscle = "GGP"                # GGA GGM GGP STY HG VERT TRANS SL IL GH MH, or STY_L ...

@@ -98,6 +98,11 @@ crate::params::parameters! {
         /// tau = eps_se fV'(0) / (v_max l_opt) (see the module doc).
         series_elastic_strain: f64 = 0.04, unit "-", range Range::closed(0.005, 0.2),
             source "Zajac (1989): tendon strain 3.3% at the maximal isometric force";
+        /// r: the tissue's isochoric stiffness where its muscles are fully
+        /// active over that at rest ([`active_stiffening`]); 1: active
+        /// muscle is as soft across its fibres as relaxed muscle.
+        active_stiffness_ratio: f64 = 1.0, unit "-", range Range::closed(1.0, 1e4),
+            source "1: the chapter's tissue is passive; Duck (1990) measured 6.2 kPa relaxed and 110 kPa contracted muscle (17.7), the law of Buchaillard et al. (2009)", short "active_stiffening";
     }
     gpu FibreGpu;
 }
@@ -115,6 +120,40 @@ pub fn force_length(p: &FibreParams, stretch: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// Young's modulus of contracted over relaxed muscle, 110 kPa over 6.2 kPa
+/// (Duck 1990, as Buchaillard et al. 2009 take it): the
+/// `active_stiffness_ratio` of the tracking's `active_stiffening` effect
+/// where the file gives none.
+pub const CONTRACTED_OVER_RELAXED: f64 = 110.0 / 6.2;
+
+impl FibreParams {
+    /// Whether active muscle stiffens the tissue (r != 1).
+    #[inline]
+    pub fn stiffens(&self) -> bool {
+        self.active_stiffness_ratio != 1.0
+    }
+}
+
+/// The stiffening of an element's tissue by its active muscles: the factor
+///
+/// s(a) = 1 + (r - 1) a,  a in [0, 1] the largest activation of the
+/// element's muscle fibres,
+///
+/// on its isochoric elastic stress (Yeoh and Ogden), its hourglass
+/// stiffness and their shares of the stable step's wave modulus (r =
+/// `active_stiffness_ratio`). Contracted muscle is stiffer across its
+/// fibres than relaxed muscle (Duck 1990: Young's moduli of 6.2 and 110
+/// kPa); Buchaillard et al. (2009) make each element's modulus grow
+/// linearly with its activation between the two, and the chapter's
+/// section 2 reads the in vivo stiffening of Schiavone et al. (2008) the
+/// same way. It is elastic: the Prony series, where there is one, acts on
+/// the passive stress; the volumetric penalty and the fibres' own stress
+/// are unchanged.
+#[inline(always)]
+pub fn active_stiffening(p: &FibreParams, activation: f64) -> f64 {
+    1.0 + (p.active_stiffness_ratio - 1.0) * activation.clamp(0.0, 1.0)
 }
 
 /// Passive fibre factor fP, in units of sigma_max.

@@ -3,11 +3,13 @@
 //! For element e with reference gradients B_a, volume V0, fibres (a0, c):
 //!
 //! F = I + sum_a u_a (x) B_a,  J = det F (refused if J <= 0),
-//! P = P_yeoh(F) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
+//! P = s_e P_iso(F) + P_vol(J) + P_v + sum_fibres (s / lambda) (F a0) (x) a0,
+//! s_e = 1 + (r - 1) max_c a_c the stiffening of the element's tissue by
+//! its active muscles ([`fibre::active_stiffening`]; 1 by default),
 //! s = sigma_max (a_c fL(lambda) fV(r) + fP(lambda)) for a muscle's fibre,
 //! s = k_f fP(lambda) for the tissue's reinforcement
 //! ([`crate::terms::anisotropy`], channel `TISSUE_FIBRE`),
-//! f_a = -V0 P B_a - sum_k gamma_ka K_hg q_k,  q_k = sum_b gamma_kb u_b
+//! f_a = -V0 P B_a - sum_k gamma_ka s_e K_hg q_k,  q_k = sum_b gamma_kb u_b
 //! (evaluated through the hourglass moments, see [`element_force`]),
 //!
 //! f_a being the force the element exerts on its node a.
@@ -160,6 +162,10 @@ pub struct ElementStress {
     /// The isochoric invariant I1bar = J^(-2/3) tr(F^T F) of the tissue's
     /// law.
     pub i1bar: f64,
+    /// The stiffening s of the element's tissue by its active muscles
+    /// ([`Model::element_stiffening`]; 1 without), which its hourglass
+    /// stiffness takes too.
+    pub stiffening: f64,
 }
 
 /// The total first Piola-Kirchhoff stress of element `e` at F, Fdot, with
@@ -189,7 +195,10 @@ pub fn element_stress(
     if t.ogden.is_active() {
         p_iso += ogden::first_piola(&t.ogden, f);
     }
-    let mut p = p_iso + volumetric::first_piola(&t.volumetric, f_inv_t, ln_j);
+    // The active muscles' stiffening scales the elastic isochoric stress;
+    // the Prony series below relaxes the passive one.
+    let stiffening = model.element_stiffening(e, activation);
+    let mut p = p_iso * stiffening + volumetric::first_piola(&t.volumetric, f_inv_t, ln_j);
     let mut max_stretch: f64 = 0.0;
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
@@ -231,6 +240,7 @@ pub fn element_stress(
         first_piola: p,
         max_fibre_stretch: max_stretch,
         i1bar,
+        stiffening,
     }
 }
 
@@ -281,7 +291,7 @@ pub fn element_force(
         peaks.observe_element(e, &f, j, &p, stress.i1bar);
     }
     let v0 = model.volumes[e];
-    let k = hourglass::tensor(&model.hourglass_stiffness[e]);
+    let k = hourglass::tensor(&model.hourglass_stiffness[e]) * stress.stiffening;
     let mut ua = [DVec3::ZERO; 8];
     for (x, &n) in ua.iter_mut().zip(conn) {
         *x = DVec3::from_array(u[n as usize]);

@@ -113,8 +113,9 @@ pub fn element_output(
     let lo = model.fibre_offsets[e] as usize;
     let hi = model.fibre_offsets[e + 1] as usize;
     let t = &model.tissue;
-    let mut energy = yeoh::strain_energy(&t.yeoh, f)
-        + ogden::strain_energy(&t.ogden, f)
+    // The elastic energy at the element's present stiffening.
+    let mut energy = (yeoh::strain_energy(&t.yeoh, f) + ogden::strain_energy(&t.ogden, f))
+        * stress.stiffening
         + volumetric::strain_energy(&t.volumetric, j.ln());
     let mut act: f64 = 0.0;
     for entry in &model.fibres[lo..hi] {
@@ -126,7 +127,7 @@ pub fn element_output(
         energy += fibre::passive_energy(&model.fibre, stretch);
         act = act.max(activation[entry.channel as usize]);
     }
-    let k = hourglass::tensor(&model.hourglass_stiffness[e]);
+    let k = hourglass::tensor(&model.hourglass_stiffness[e]) * stress.stiffening;
     let ua = conn.map(|n| DVec3::from_array(u[n as usize]));
     let modes = hourglass::modes(&ua, f - DMat3::IDENTITY, &model.hourglass_moments[e]);
     let hg = hourglass::energy(k, &modes);
