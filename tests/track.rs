@@ -177,7 +177,7 @@ fn a_recording_without_jaw_motion_adds_nothing() {
     assert!(outcome.held_out, "{story}");
     assert_eq!(
         outcome.tried.iter().filter(|t| t.round == 1).count(),
-        3,
+        4,
         "every candidate is tried: {story}"
     );
     assert!(

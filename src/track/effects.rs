@@ -12,13 +12,19 @@
 //!   each window, and each muscle's activation follows them by the
 //!   first-order law of [`crate::terms::activation::dynamics`] (the
 //!   scenario's `[activation_dynamics]`; its time constants when the
-//!   file gives the table, Zajac's otherwise).
+//!   file gives the table, Zajac's otherwise);
+//! - `active_stiffening`: the tissue's isochoric and hourglass stiffness
+//!   grows with the activation of the element's muscles
+//!   ([`crate::terms::fibre::active_stiffening`], the scenario's
+//!   `[muscle] active_stiffness_ratio`; where the file leaves it at 1,
+//!   Duck's contracted over relaxed muscle, 17.7).
 
 use super::file::{Effect, Tracking};
 use super::TrackError;
 use crate::model::boundary::RigidTrajectory;
 use crate::model::Model;
 use crate::terms::activation::dynamics::ActivationDynamics;
+use crate::terms::fibre;
 
 /// The model of a set of effects, and how the inverse reaches them.
 #[derive(Clone, Debug)]
@@ -32,6 +38,19 @@ pub struct Setup {
     pub dynamics: Option<ActivationDynamics>,
     /// The jaw's path, with `jaw`.
     pub jaw_path: Option<RigidTrajectory>,
+}
+
+/// The ratio of active to passive tissue stiffness the
+/// `active_stiffening` effect takes: the scenario's
+/// `[muscle] active_stiffness_ratio`, or where it is 1 (the default)
+/// [`fibre::CONTRACTED_OVER_RELAXED`].
+pub fn stiffness_ratio(tracking: &Tracking) -> f64 {
+    let r = tracking.scenario.config.fibre.active_stiffness_ratio;
+    if r != 1.0 {
+        r
+    } else {
+        fibre::CONTRACTED_OVER_RELAXED
+    }
 }
 
 /// A path that holds the rest pose (the start of one the inverse extends).
@@ -89,6 +108,11 @@ pub fn setup(
     let dynamics = effects
         .contains(&Effect::ActivationDynamics)
         .then(|| scenario.activation_dynamics.clone().unwrap_or_default());
+    config.fibre.active_stiffness_ratio = if effects.contains(&Effect::ActiveStiffening) {
+        stiffness_ratio(tracking)
+    } else {
+        1.0
+    };
     // The inverse sets every channel's curve itself.
     config.activations.clear();
     let model = Model::new(&scenario.mesh, &config).map_err(|e| TrackError::Run {

@@ -41,7 +41,7 @@
 //!
 //! [effects]
 //! declared = []                # effects the model is declared with
-//! candidates = ["jaw", "hyoid", "activation_dynamics"]
+//! candidates = ["jaw", "hyoid", "activation_dynamics", "active_stiffening"]
 //! held_out = true              # judge by leave-one-target-out folds (false: in-sample)
 //! held_out_margin = 0.1        # a candidate must lower the held-out error by this share
 //! in_sample_margin = 0.1       # ... and the in-sample error by this share
@@ -240,16 +240,25 @@ pub enum Effect {
     Hyoid,
     /// The activations follow neural excitations (first-order dynamics).
     ActivationDynamics,
+    /// The tissue stiffens where its muscles are active
+    /// ([`crate::terms::fibre::active_stiffening`]).
+    ActiveStiffening,
 }
 
 impl Effect {
-    pub const ALL: [Effect; 3] = [Effect::Jaw, Effect::Hyoid, Effect::ActivationDynamics];
+    pub const ALL: [Effect; 4] = [
+        Effect::Jaw,
+        Effect::Hyoid,
+        Effect::ActivationDynamics,
+        Effect::ActiveStiffening,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Effect::Jaw => "jaw",
             Effect::Hyoid => "hyoid",
             Effect::ActivationDynamics => "activation_dynamics",
+            Effect::ActiveStiffening => "active_stiffening",
         }
     }
 
@@ -610,7 +619,8 @@ impl Tables<'_> {
                             self.bad(
                                 &format!("effects.{key}"),
                                 format!(
-                                    "unknown effect '{n}' (known: jaw, hyoid, activation_dynamics)"
+                                    "unknown effect '{n}' (known: {})",
+                                    Effect::ALL.map(|e| e.name()).join(", ")
                                 ),
                             )
                         })
@@ -623,6 +633,10 @@ impl Tables<'_> {
         if scenario.activation_dynamics.is_some() && !declared.contains(&Effect::ActivationDynamics)
         {
             declared.push(Effect::ActivationDynamics);
+        }
+        // So does one whose active muscle stiffens the tissue.
+        if scenario.config.fibre.stiffens() && !declared.contains(&Effect::ActiveStiffening) {
+            declared.push(Effect::ActiveStiffening);
         }
         let candidates: Vec<Effect> = list("candidates", Effect::ALL.to_vec())?
             .into_iter()

@@ -7,10 +7,12 @@
 //! With `activation_dynamics` the curves written are the activations the
 //! law made of the found excitations (the excitations are in
 //! activations.csv), so the replay has no `[activation_dynamics]` table.
+//! With `active_stiffening` its `[muscle]` table has the stiffness ratio
+//! the tracking took.
 
 use super::controls::ControlKind;
 use super::effects;
-use super::file::Tracking;
+use super::file::{Effect, Tracking};
 use super::inverse::Tracked;
 use super::prepare::Prepared;
 use super::TrackError;
@@ -112,6 +114,17 @@ pub fn write_scenario(
 ) -> Result<(), TrackError> {
     let mut t = tracking.scenario_table.clone();
     t.remove("activation_dynamics");
+    if tracked.effects.contains(&Effect::ActiveStiffening) {
+        let muscle = t
+            .entry("muscle")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Table(m) = muscle {
+            m.insert(
+                "active_stiffness_ratio".into(),
+                toml::Value::Float(effects::stiffness_ratio(tracking)),
+            );
+        }
+    }
     set_duration_and_output(&mut t, tracked);
     t.insert(
         "activation".into(),
