@@ -6,8 +6,10 @@
 //! current model's held-out error by at least `held_out_margin` and its
 //! in-sample error by at least `in_sample_margin` (a tenth each by default)
 //! is kept, or, where the current model's tracking stops, the best with
-//! which it reaches the recording's end; the rounds stop when none is kept
-//! or none is left.
+//! which it reaches the recording's end, or, where the current model's
+//! held-out folds stop (the rounds then judge in-sample errors), the one
+//! with which every fold reaches the end, fitting no worse ([`decide`]);
+//! the rounds stop when none is kept or none is left.
 //!
 //! Both errors, because the held-out one alone rewards any smoothing of
 //! the inverse: `activation_dynamics` only restricts the activation paths
@@ -84,6 +86,106 @@ impl Trial {
     pub fn label(&self) -> String {
         label(&self.effects)
     }
+
+    /// What the selection's decision reads of the trial.
+    fn standing(&self) -> Standing {
+        Standing {
+            reaches_end: self.tracked.stopped.is_none(),
+            folds_failed: !self.tracked.fold_failures.is_empty(),
+            held_out_mm: self.held_out.as_ref().map(|h| h.rmse_mm),
+            rmse_mm: self.errors.rmse_mm,
+        }
+    }
+}
+
+/// A trial as the selection's decision sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Standing {
+    /// Its tracking reaches the recording's end.
+    reaches_end: bool,
+    /// A held-out fold of it stopped.
+    folds_failed: bool,
+    held_out_mm: Option<f64>,
+    rmse_mm: f64,
+}
+
+impl Standing {
+    /// As [`Trial::criterion_mm`].
+    fn criterion_mm(&self, held_out: bool) -> f64 {
+        if !self.reaches_end {
+            f64::INFINITY
+        } else if held_out {
+            self.held_out_mm.unwrap_or(f64::INFINITY)
+        } else {
+            self.rmse_mm
+        }
+    }
+}
+
+/// Why a round keeps a candidate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reason {
+    /// The current model's tracking stops and with it the tracking
+    /// reaches the recording's end.
+    ReachesEnd,
+    /// It lowers the error compared by `margin` and the in-sample error
+    /// by `fit_margin`.
+    Lowers,
+    /// The current model's held-out folds stop (so the rounds judge
+    /// in-sample errors), with it every fold reaches the recording's end,
+    /// and it fits no worse.
+    FoldsReachEnd,
+}
+
+/// Which candidate a round keeps, and why: `trials` (in `order`, best
+/// first) against `current`, judging held-out errors when `held_out`,
+/// with the margins (held-out or compared, in-sample).
+///
+/// 1. Where the current model's tracking stops, the best with which it
+///    reaches the recording's end, whatever its errors.
+/// 2. Otherwise the best that lowers both errors by their margins: one
+///    that predicts better without fitting better only smooths the
+///    inverse, as a restriction of the controls does.
+/// 3. Otherwise, where the selection judges in-sample errors because the
+///    current model's folds stopped, the candidate with the lowest
+///    held-out error among those with which every fold reaches the end
+///    and which fit no worse: the current model cannot predict the
+///    held-out sensors past its folds' stops, and it can. The rounds after
+///    it judge held-out errors.
+fn decide(
+    current: Standing,
+    trials: &[Standing],
+    order: &[usize],
+    held_out: bool,
+    (margin, fit_margin): (f64, f64),
+) -> Option<(usize, Reason)> {
+    let first = *order.first()?;
+    if !current.reaches_end && trials[first].reaches_end {
+        return Some((first, Reason::ReachesEnd));
+    }
+    let threshold = (1.0 - margin) * current.criterion_mm(held_out);
+    let fit_threshold = (1.0 - fit_margin) * current.rmse_mm;
+    if let Some(i) = order.iter().copied().find(|&i| {
+        let t = &trials[i];
+        t.criterion_mm(held_out) < threshold && t.rmse_mm < fit_threshold
+    }) {
+        return Some((i, Reason::Lowers));
+    }
+    if held_out || !current.reaches_end || !current.folds_failed {
+        return None;
+    }
+    order
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let t = &trials[i];
+            t.reaches_end && t.held_out_mm.is_some() && t.rmse_mm <= current.rmse_mm
+        })
+        .min_by(|&a, &b| {
+            let h = |i: usize| trials[i].held_out_mm.unwrap_or(f64::INFINITY);
+            h(a).total_cmp(&h(b))
+        })
+        .map(|i| (i, Reason::FoldsReachEnd))
 }
 
 /// The effects' names joined by " + " ("none" for none).
@@ -181,7 +283,7 @@ pub fn select(
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Outcome, TrackError> {
     let declared = trial(tracking, prepared, &tracking.declared, gpu, progress)?;
-    let held_out = declared.held_out.is_some();
+    let mut held_out = declared.held_out.is_some();
     let mut story = declared_story(tracking, prepared, &declared);
     let margin = tracking.effects.held_out_margin;
     let fit_margin = tracking.effects.in_sample_margin;
@@ -209,21 +311,17 @@ pub fn select(
             let (ra, rb) = (trials[a].1.ranking(held_out), trials[b].1.ranking(held_out));
             ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1))
         });
-        // A candidate with which the tracking reaches the recording's end
-        // where the current model's stops is kept whatever its errors.
-        let reaches_where_current_stops =
-            current.tracked.stopped.is_some() && trials[order[0]].1.tracked.stopped.is_none();
-        // Otherwise the best that lowers both errors by their margins: one
-        // that predicts better without fitting better only smooths the
-        // inverse, as a restriction of the controls does.
-        let kept_index = if reaches_where_current_stops {
-            Some(order[0])
-        } else {
-            order.iter().copied().find(|&i| {
-                let t = &trials[i].1;
-                t.criterion_mm(held_out) < threshold && t.errors.rmse_mm < fit_threshold
-            })
-        };
+        let standings: Vec<Standing> = trials.iter().map(|(_, t)| t.standing()).collect();
+        let decision = decide(
+            current.standing(),
+            &standings,
+            &order,
+            held_out,
+            (margin, fit_margin),
+        );
+        let reaches_where_current_stops = matches!(decision, Some((_, Reason::ReachesEnd)));
+        let folds_reach_where_current_stop = matches!(decision, Some((_, Reason::FoldsReachEnd)));
+        let kept_index = decision.map(|(i, _)| i);
         let keep = kept_index.is_some();
         for &i in &order {
             let (c, t) = &trials[i];
@@ -247,7 +345,16 @@ pub fn select(
         for (i, (c, t)) in trials.into_iter().enumerate() {
             let kept = keep && i == best;
             if kept {
-                story.push(if reaches_where_current_stops {
+                story.push(if folds_reach_where_current_stop {
+                    format!(
+                        "Kept {}: the current model's held-out folds stop ({}), and with it every fold reaches the recording's end (held-out error {:.2} mm), fitting no worse (in-sample {:.2} mm against {:.2} mm); the rounds after it judge held-out errors.",
+                        c.name(),
+                        current.tracked.fold_failures.join("; "),
+                        t.held_out.as_ref().map_or(f64::NAN, |h| h.rmse_mm),
+                        t.errors.rmse_mm,
+                        current.errors.rmse_mm
+                    )
+                } else if reaches_where_current_stops {
                     format!(
                         "Kept {}: the current model ({}) does not reach the recording's end, and with it the tracking does ({}).",
                         c.name(),
@@ -282,6 +389,9 @@ pub fn select(
                 selected.push(c);
                 remaining.retain(|r| *r != c);
                 current = t.clone();
+                if folds_reach_where_current_stop {
+                    held_out = true;
+                }
             }
             tried.push(Tried {
                 round,
@@ -465,5 +575,87 @@ fn none_kept(
             threshold,
             best
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn standing(reaches_end: bool, held_out_mm: Option<f64>, rmse_mm: f64) -> Standing {
+        Standing {
+            reaches_end,
+            folds_failed: reaches_end && held_out_mm.is_none(),
+            held_out_mm,
+            rmse_mm,
+        }
+    }
+
+    const MARGINS: (f64, f64) = (0.1, 0.1);
+
+    /// The three rules, in their order, on the standings of the real
+    /// sentence's rounds and on their edges.
+    #[test]
+    fn a_round_keeps_by_the_first_rule_that_applies() {
+        // The current model stops: the best that reaches the end, whatever
+        // its errors.
+        let stops = standing(false, None, 4.0);
+        let trials = [standing(true, None, 6.0), standing(false, None, 3.0)];
+        assert_eq!(
+            decide(stops, &trials, &[0, 1], true, MARGINS),
+            Some((0, Reason::ReachesEnd))
+        );
+        // Held-out errors judged: both errors lowered by a tenth.
+        let current = standing(true, Some(2.0), 1.0);
+        let trials = [
+            standing(true, Some(1.5), 0.95), // predicts better, fits no better
+            standing(true, Some(1.7), 0.8),
+        ];
+        assert_eq!(
+            decide(current, &trials, &[0, 1], true, MARGINS),
+            Some((1, Reason::Lowers))
+        );
+        assert_eq!(decide(current, &trials[..1], &[0], true, MARGINS), None);
+        // The real sentence, 2026-12-24: the declared model reaches the end
+        // but its folds stop, so in-sample errors are judged (4.16 mm);
+        // the jaw's tracking stops, active stiffening's folds all reach the
+        // end (held out 6.67 mm) and it fits better by 5.5 % only.
+        let declared = standing(true, None, 4.16);
+        let trials = [
+            standing(true, Some(6.67), 3.93),
+            standing(false, None, 5.10),
+        ];
+        assert_eq!(
+            decide(declared, &trials, &[0, 1], false, MARGINS),
+            Some((0, Reason::FoldsReachEnd))
+        );
+        // ... not if it fitted worse, nor where held-out errors are judged
+        // already, nor where the current model's folds reached the end.
+        let worse = [standing(true, Some(6.67), 4.2)];
+        assert_eq!(decide(declared, &worse, &[0], false, MARGINS), None);
+        assert_eq!(decide(declared, &trials, &[0, 1], true, MARGINS), None);
+        let single_target = Standing {
+            folds_failed: false,
+            ..declared
+        };
+        assert_eq!(
+            decide(single_target, &trials, &[0, 1], false, MARGINS),
+            None
+        );
+        // Among several whose folds reach the end, the lowest held-out error.
+        let trials = [
+            standing(true, Some(6.0), 4.1),
+            standing(true, Some(5.0), 4.15),
+        ];
+        assert_eq!(
+            decide(declared, &trials, &[0, 1], false, MARGINS),
+            Some((1, Reason::FoldsReachEnd))
+        );
+        // A candidate that lowers the in-sample error by a tenth goes first.
+        let trials = [standing(true, None, 3.5), standing(true, Some(5.0), 4.0)];
+        assert_eq!(
+            decide(declared, &trials, &[0, 1], false, MARGINS),
+            Some((0, Reason::Lowers))
+        );
     }
 }
