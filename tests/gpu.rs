@@ -1741,3 +1741,66 @@ fn ogden_tissue_passes_match_cpu() {
         assert_term_passes_match(ctx, &label, &model, &yeoh_only, 23, &ENERGY_AND_STRESS);
     }
 }
+
+/// The counts a roofline estimate is built on (BENCHMARKS.md): two
+/// dispatches per step and chunk, one more per chunk at each
+/// critical-step check; and what each pass touches per pattern: the
+/// element pass writes its own force slots (24 floats per element) and
+/// the contractile rates, the node pass reads those forces.
+#[test]
+fn a_batch_counts_its_dispatches_and_the_bytes_each_pass_touches() {
+    let ctx = gpu_or_skip!("a_batch_counts_its_dispatches_and_the_bytes_each_pass_touches");
+    let (mesh, mut config) = coarse_config();
+    config.activations = vec![(m("GGP"), constant(0.1))];
+    let model = Model::new(&mesh, &config).unwrap();
+    let patterns: Vec<Pattern> = (0..3)
+        .map(|k| vec![(m("GGP"), constant(0.05 * (k + 1) as f64))])
+        .collect();
+    let mut sim =
+        GpuSimulation::new(ctx, &model, &patterns, &BatchOptions { max_chunk: Some(2) }).unwrap();
+    assert_eq!(sim.chunks(), 2);
+    assert_eq!(sim.dispatch_count(), 0);
+    let dt = sim.time_step();
+    sim.advance_to(60.0 * dt).unwrap();
+    let steps = sim.step_count();
+    let interval = model.time_step.check_interval as u64;
+    // A check ends a block every `interval` steps; the last block ends at
+    // the requested time, checked only if it fills its interval.
+    let checks = steps / interval;
+    assert!(steps >= 60 / 2 && checks >= 1, "{steps} steps");
+    assert_eq!(sim.dispatch_count(), 2 * (2 * steps + checks));
+
+    let traffic = sim.pass_traffic();
+    let of = |pass: &str| traffic.iter().find(|t| t.pass == pass).unwrap();
+    let bytes = |pass: &str, buffer: &str| {
+        of(pass)
+            .buffers
+            .iter()
+            .find(|b| b.0 == buffer)
+            .map(|b| (b.1, b.2, b.3))
+    };
+    let e = model.n_elements as u64;
+    let forces = (e * 24 * 4).max(64);
+    assert_eq!(
+        bytes("element_forces", "forces"),
+        Some((forces, false, true))
+    );
+    assert_eq!(bytes("node_update", "forces"), Some((forces, true, false)));
+    assert_eq!(bytes("element_forces", "nodes"), None);
+    let rates = (2 * model.fibres.len() as u64 * 4).max(64);
+    assert_eq!(
+        bytes("element_forces", "fibre_rate"),
+        Some((rates, true, true))
+    );
+    let written: u64 = of("element_forces")
+        .buffers
+        .iter()
+        .filter(|b| b.3)
+        .map(|b| b.1)
+        .sum();
+    assert_eq!(of("element_forces").per_pattern_written, written);
+    assert!(
+        of("element_forces").shared_read >= e * 4 * 8,
+        "the element table"
+    );
+}

@@ -291,31 +291,34 @@ impl SharedBuffers {
         })
     }
 
-    /// The buffer bound as `name`, if it is one of these.
-    fn resource(&self, name: &str) -> Option<wgpu::BindingResource<'_>> {
-        fn whole(b: &wgpu::Buffer) -> Option<wgpu::BindingResource<'_>> {
-            Some(b.as_entire_binding())
-        }
+    /// The buffer bound as `name`, if it is one of these (the step
+    /// uniform is bound at a dynamic offset: see [`SharedBuffers::resource`]).
+    pub fn buffer(&self, name: &str) -> Option<&wgpu::Buffer> {
         match name {
-            "step" => Some(wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            "step" => Some(&self.step_params),
+            "motions" => Some(&self.motions),
+            "elements" => Some(&self.elements),
+            "fibres" => Some(&self.fibres),
+            "nodes" => Some(&self.nodes),
+            "node_entries" => Some(&self.node_entries),
+            "obstacles" => Some(&self.obstacles),
+            "distances" => Some(&self.distances),
+            "anchor_strands" => Some(&self.anchor_strands),
+            other => self.terms.iter().find(|(n, _)| *n == other).map(|(_, b)| b),
+        }
+    }
+
+    /// The binding of `name`, if it is one of these: the whole buffer,
+    /// except the step uniform (one slot, at a dynamic offset).
+    fn resource(&self, name: &str) -> Option<wgpu::BindingResource<'_>> {
+        if name == DYNAMIC {
+            return Some(wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                 buffer: &self.step_params,
                 offset: 0,
                 size: wgpu::BufferSize::new(size_of::<StepParams>() as u64),
-            })),
-            "motions" => whole(&self.motions),
-            "elements" => whole(&self.elements),
-            "fibres" => whole(&self.fibres),
-            "nodes" => whole(&self.nodes),
-            "node_entries" => whole(&self.node_entries),
-            "obstacles" => whole(&self.obstacles),
-            "distances" => whole(&self.distances),
-            "anchor_strands" => whole(&self.anchor_strands),
-            other => self
-                .terms
-                .iter()
-                .find(|(n, _)| *n == other)
-                .map(|(_, b)| b.as_entire_binding()),
+            }));
         }
+        self.buffer(name).map(|b| b.as_entire_binding())
     }
 }
 
@@ -433,8 +436,8 @@ impl Chunk {
     }
 
     /// The buffer bound as `name`, if it is one of the chunk's.
-    fn resource(&self, name: &str) -> Option<wgpu::BindingResource<'_>> {
-        let b = match name {
+    pub fn buffer(&self, name: &str) -> Option<&wgpu::Buffer> {
+        Some(match name {
             "model" => &self.params,
             "u" => &self.u,
             "u_err" => &self.u_err,
@@ -450,8 +453,11 @@ impl Chunk {
             "curves" => &self.curves,
             "curve_points" => &self.curve_points,
             _ => return None,
-        };
-        Some(b.as_entire_binding())
+        })
+    }
+
+    fn resource(&self, name: &str) -> Option<wgpu::BindingResource<'_>> {
+        self.buffer(name).map(|b| b.as_entire_binding())
     }
 }
 

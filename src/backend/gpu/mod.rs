@@ -32,7 +32,7 @@ pub mod shaders;
 pub mod simulation;
 
 pub use context::{GpuContext, GpuOptions, ALLOW_SOFTWARE_ENV};
-pub use simulation::{BatchOptions, GpuSimulation, Pattern};
+pub use simulation::{BatchOptions, GpuSimulation, PassTraffic, Pattern};
 
 use std::time::Duration;
 

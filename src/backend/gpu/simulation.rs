@@ -76,6 +76,27 @@ pub struct GpuSimulation {
     steps_since_check: u32,
     stats: TimeStepStats,
     errors: Vec<Option<SolverError>>,
+    /// Dispatches encoded so far (every pass, every chunk).
+    dispatches: std::sync::atomic::AtomicU64,
+}
+
+/// What one dispatch of a pass touches at most, bytes: the buffers it
+/// reads and writes (naga's analysis of the pass, [`super::reflect`]),
+/// whole, split into those the batch shares (the model's tables, the terms'
+/// parameters, the step uniforms: read once per dispatch, whatever the
+/// batch) and the chunk's own (the patterns' state, forces and curves),
+/// the latter per pattern. An upper bound on the distinct bytes: the
+/// passes touch less (a node's stick anchors and the obstacles' distance
+/// grids only near an obstacle, a curve's points near t).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PassTraffic {
+    pub pass: &'static str,
+    pub shared_read: u64,
+    pub per_pattern_read: u64,
+    pub per_pattern_written: u64,
+    /// Each buffer the pass uses: name, bytes (the chunk's per pattern),
+    /// read, written.
+    pub buffers: Vec<(String, u64, bool, bool)>,
 }
 
 fn ceil_div(a: usize, b: u32) -> u32 {
@@ -208,7 +229,60 @@ impl GpuSimulation {
                 min_element: Some(critical_element),
             },
             errors: (0..patterns).map(|_| None).collect(),
+            dispatches: std::sync::atomic::AtomicU64::new(0),
         })
+    }
+
+    /// The dispatches encoded since the batch was made: two per step and
+    /// chunk, one more per chunk at each critical-step check, and those of
+    /// outputs and single passes.
+    pub fn dispatch_count(&self) -> u64 {
+        self.dispatches.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// What one dispatch of each pass touches at most ([`PassTraffic`]),
+    /// from the passes' reflected bindings and the first chunk's buffers.
+    pub fn pass_traffic(&self) -> Vec<PassTraffic> {
+        let Some(chunk) = self.chunks.first() else {
+            return Vec::new();
+        };
+        Pass::ALL
+            .iter()
+            .map(|&pass| {
+                let mut out = PassTraffic {
+                    pass: pass.name(),
+                    shared_read: 0,
+                    per_pattern_read: 0,
+                    per_pattern_written: 0,
+                    buffers: Vec::new(),
+                };
+                for b in &self.pipelines.of(pass).bindings {
+                    if !(b.read || b.written) {
+                        continue;
+                    }
+                    let bytes = if let Some(buf) = chunk.buffer(&b.name) {
+                        let per = buf.size().div_ceil(chunk.batch as u64);
+                        out.per_pattern_read += if b.read { per } else { 0 };
+                        out.per_pattern_written += if b.written { per } else { 0 };
+                        per
+                    } else if let Some(buf) = self.shared.buffer(&b.name) {
+                        // A dispatch reads one slot of the step uniforms and
+                        // of the motions.
+                        let size = match b.name.as_str() {
+                            "step" => SLOT,
+                            "motions" => buf.size() / (MAX_BLOCK as u64 + 1),
+                            _ => buf.size(),
+                        };
+                        out.shared_read += size;
+                        size
+                    } else {
+                        0
+                    };
+                    out.buffers.push((b.name.clone(), bytes, b.read, b.written));
+                }
+                out
+            })
+            .collect()
     }
 
     /// Number of patterns.
@@ -383,6 +457,8 @@ impl GpuSimulation {
             pass.set_bind_group(g as u32, group, offsets);
         }
         pass.dispatch_workgroups(ceil_div(items, WG), chunk.batch as u32, 1);
+        self.dispatches
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// Runs a planned block; returns the smallest critical step after it when `check`.
