@@ -443,3 +443,95 @@ fn the_replay_follows_a_tracking_that_stepped_back() {
         t.commit_fallbacks
     );
 }
+
+/// The small recording with its jaw sensors raised by up to 4 mm, most at
+/// sample 6 (the jaw closes, then opens again).
+fn closing_jaw_recording() -> String {
+    small_recording(|i, l| {
+        if i == 0 {
+            return l;
+        }
+        let k = i as f64 - 1.0;
+        let dz = 4.0 * (1.0 - (k - 6.0).abs() / 6.0);
+        l.replace(
+            "-1.5,0.0,-3.0,-16.0,12.0,-4.0",
+            &format!("-1.5,0.0,{:.3},-16.0,12.0,{:.3}", -3.0 + dz, -4.0 + dz),
+        )
+    })
+}
+
+/// `[jaw] rest = "closest"`: the model's rest mandible is the jaw's most
+/// closed sample, so the poses are referred to it (the identity there, an
+/// opening at the first sample) and the path opens the mandible from rest
+/// to the first sample's pose during the first half of the settling. The
+/// default refers them to the first sample. A bad value, and the rest
+/// without a settling to open in, are refused by key and line.
+#[test]
+fn the_jaw_rest_at_its_most_closed_sample_opens_the_mandible_before_the_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = closing_jaw_recording();
+    // A pose applied to a point (x, z) of the recording, about the default hinge.
+    let apply = |p: &glossa::track::jaw::JawPose, x: [f64; 2]| {
+        let (a, b) = (x[0] + 85.0, x[1] - 25.0);
+        let (s, c) = p.theta_rad.sin_cos();
+        [
+            c * a + s * b - 85.0 + p.dx_mm,
+            -s * a + c * b + 25.0 + p.dz_mm,
+        ]
+    };
+    let incisor = [-1.5, -3.0];
+
+    let first = write_case(dir.path(), &csv, "[effects]\ncandidates = [\"jaw\"]\n");
+    let p = prepare::prepare(&first).unwrap();
+    let from_first = p.jaw_poses.clone().unwrap();
+    assert_eq!(from_first[0], Default::default());
+    let closed = apply(&from_first[6], incisor);
+    assert!(closed[1] > incisor[1] + 2.0, "{from_first:?}");
+    let path = p.jaw_path.as_ref().unwrap();
+    assert_eq!(path.times_s[0], 0.0);
+    assert_eq!(path.rotation_rad[0], [0.0; 3]);
+
+    let closest = write_case(
+        dir.path(),
+        &csv,
+        "[effects]\ncandidates = [\"jaw\"]\n[jaw]\nrest = \"closest\"\n[tracking]\nsettle_s = 0.1\n",
+    );
+    let p = prepare::prepare(&closest).unwrap();
+    let poses = p.jaw_poses.as_ref().unwrap();
+    assert!(
+        poses[6].theta_rad.abs() < 1e-12 && poses[6].dz_mm.abs() < 1e-12,
+        "{poses:?}"
+    );
+    // From the rest (the closed sample's incisor), the first sample's pose
+    // brings the incisor down to where it was measured, and no pose takes
+    // it above rest.
+    let at_first = apply(&poses[0], closed);
+    assert!((at_first[1] - incisor[1]).abs() < 1e-9, "{at_first:?}");
+    for q in poses {
+        assert!(apply(q, closed)[1] <= closed[1] + 1e-9, "past rest: {q:?}");
+    }
+    let path = p.jaw_path.as_ref().unwrap();
+    let at = |t: f64| path.at(t);
+    assert_eq!(at(0.0).translation_m, [0.0; 3]);
+    let open = at(0.05);
+    let first_sample = at(0.1);
+    assert_eq!(open.translation_m, first_sample.translation_m);
+    assert!((first_sample.translation_m[2] - 1e-3 * poses[0].dz_mm).abs() < 1e-15);
+    let halfway = at(0.025);
+    assert!(
+        (halfway.translation_m[2] - 0.5 * first_sample.translation_m[2]).abs()
+            < 0.02 * first_sample.translation_m[2].abs(),
+        "{halfway:?} {first_sample:?}"
+    );
+
+    let e = prepare_error(
+        &csv,
+        "[effects]\ncandidates = [\"jaw\"]\n[jaw]\nrest = \"open\"\n",
+    );
+    assert!(e.contains("jaw.rest") && e.contains("track.toml:"), "{e}");
+    let e = prepare_error(
+        &csv,
+        "[effects]\ncandidates = [\"jaw\"]\n[jaw]\nrest = \"closest\"\n",
+    );
+    assert!(e.contains("jaw.rest") && e.contains("settle_s"), "{e}");
+}

@@ -50,6 +50,9 @@
 //! hinge_mm = [-85.0, 0.0, 25.0]  # its rotation centre, in the recording's frame
 //! translation_weight = 1.0     # how much a translation costs beside the rotation
 //! smoothing_s = 0.01           # Gaussian smoothing of the estimated pose
+//! rest = "first"               # first | closest: the sample the model's rest mandible is
+//!                              # (closest: the most closed one; the mandible opens to the
+//!                              # first sample's pose over the first half of settle_s)
 //! # sets = ["mandible", "mylohyoid_line", "sublingual"]  # the nodes that ride on it
 //! # obstacles = ["mandible"]   # the obstacles that ride on it
 //!
@@ -230,6 +233,20 @@ pub enum TargetKind {
     Position,
 }
 
+/// Which sample of the recording the model's rest mandible stands for
+/// (`[jaw] rest`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JawRest {
+    /// The first sample: the mandible's path starts at rest.
+    First,
+    /// The jaw's most closed sample (its incisor sensor highest): a model
+    /// whose rest has the teeth together (the default tongue's) then never
+    /// closes its mandible past that, and opens it to the first sample's
+    /// pose while the tongue settles before the first sample.
+    Closest,
+}
+
 /// An effect the model may lack.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -292,6 +309,7 @@ pub struct Tracking {
     pub jaw: JawParams,
     pub jaw_sets: Vec<String>,
     pub jaw_obstacles: Vec<String>,
+    pub jaw_rest: JawRest,
     pub hyoid: HyoidParams,
     pub hyoid_set: String,
     /// The file's scenario tables as written (the tracking's own removed,
@@ -335,11 +353,17 @@ impl Tracking {
         let reg = tables.registration(&raw)?;
         let (track, muscles) = tables.tracking(&raw)?;
         let (effects, declared, candidates) = tables.effects(&raw, &scenario)?;
-        let (jaw, jaw_sets, jaw_obstacles) = tables.jaw(&raw, &scenario)?;
+        let (jaw, jaw_sets, jaw_obstacles, jaw_rest) = tables.jaw(&raw, &scenario)?;
         let (hyoid, hyoid_set) = tables.hyoid(&raw)?;
 
         let uses = |e: Effect| declared.contains(&e) || candidates.contains(&e);
         tables.check_effect_parts(&scenario, &sensors, &jaw_sets, &hyoid_set, uses)?;
+        if jaw_rest == JawRest::Closest && uses(Effect::Jaw) && track.settle_s <= 0.0 {
+            return Err(tables.bad(
+                "jaw.rest",
+                "rest = \"closest\" opens the mandible to the first sample's pose before the first sample: set tracking.settle_s (0.2 s, say) for it".into(),
+            ));
+        }
         Ok(Tracking {
             file: file.into(),
             scenario,
@@ -360,6 +384,7 @@ impl Tracking {
             jaw,
             jaw_sets,
             jaw_obstacles,
+            jaw_rest,
             hyoid,
             hyoid_set,
             scenario_table: scenario_table(text, base),
@@ -646,17 +671,33 @@ impl Tables<'_> {
     }
 
     /// `[jaw]`: its numbers, the node sets it moves (those of the mesh's
-    /// mandible, mylohyoid line and sublingual sets by default) and the
-    /// obstacles it carries (the mandible by default).
+    /// mandible, mylohyoid line and sublingual sets by default), the
+    /// obstacles it carries (the mandible by default) and the sample its
+    /// rest stands for.
+    #[allow(clippy::type_complexity)]
     fn jaw(
         &self,
         raw: &ScenarioFile,
         scenario: &Scenario,
-    ) -> Result<(JawParams, Vec<String>, Vec<String>), TrackError> {
+    ) -> Result<(JawParams, Vec<String>, Vec<String>, JawRest), TrackError> {
         let jw = self.table(&raw.jaw, "jaw")?.unwrap_or_default();
         let mut jaw = JawParams::default();
-        self.reader
-            .apply("jaw", Some(&jw), &mut [&mut jaw], &["sets", "obstacles"])?;
+        self.reader.apply(
+            "jaw",
+            Some(&jw),
+            &mut [&mut jaw],
+            &["sets", "obstacles", "rest"],
+        )?;
+        let rest = match self.string(&jw, "jaw", "rest")?.as_deref() {
+            None | Some("first") => JawRest::First,
+            Some("closest") => JawRest::Closest,
+            Some(other) => {
+                return Err(self.bad(
+                    "jaw.rest",
+                    format!("'{other}': expected \"first\" or \"closest\""),
+                ))
+            }
+        };
         let jaw_sets = self.strings(&jw, "jaw", "sets")?.unwrap_or_else(|| {
             ["mandible", "mylohyoid_line", "sublingual"]
                 .iter()
@@ -673,7 +714,7 @@ impl Tables<'_> {
                 .map(|o| o.name.clone())
                 .collect()
         });
-        Ok((jaw, jaw_sets, jaw_obstacles))
+        Ok((jaw, jaw_sets, jaw_obstacles, rest))
     }
 
     /// `[hyoid]`: its numbers and the node set of its seat (`hyoid` by

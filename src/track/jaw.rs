@@ -128,6 +128,67 @@ pub fn gaussian_smooth(t: &[f64], v: &[f64], sigma_s: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The sample whose pose raises the point `p0_mm` (x, z: the incisor
+/// sensor at the first sample) highest about `hinge`: the jaw's most
+/// closed sample. Ties go to the earliest.
+pub fn most_closed(poses: &[JawPose], p0_mm: [f64; 2], hinge: [f64; 2]) -> usize {
+    let height = |p: &JawPose| {
+        let (_, z) = rotate(p.theta_rad, p0_mm[0] - hinge[0], p0_mm[1] - hinge[1]);
+        z + hinge[1] + p.dz_mm
+    };
+    let mut best = 0;
+    for (k, p) in poses.iter().enumerate() {
+        if height(p) > height(&poses[best]) {
+            best = k;
+        }
+    }
+    best
+}
+
+/// The poses referred to sample `k` instead of the first: with P_t(x) =
+/// R(theta_t) (x - c) + c + d_t the motion from the first sample to
+/// sample t, Q_t = P_t o P_k^-1 moves the jaw from its pose at sample k:
+///
+/// Q_t(y) = R(theta_t - theta_k) (y - c) + c + d_t - R(theta_t - theta_k) d_k,
+///
+/// so Q_k is the identity and Q_0 = P_k^-1.
+pub fn rebase(poses: &[JawPose], k: usize) -> Vec<JawPose> {
+    let pk = poses[k];
+    poses
+        .iter()
+        .map(|p| {
+            let theta = p.theta_rad - pk.theta_rad;
+            let (rx, rz) = rotate(theta, pk.dx_mm, pk.dz_mm);
+            JawPose {
+                theta_rad: theta,
+                dx_mm: p.dx_mm - rx,
+                dz_mm: p.dz_mm - rz,
+            }
+        })
+        .collect()
+}
+
+/// Knots of the opening before the first sample: from the rest pose
+/// (identity) at t = 0 to `first` at `open_s`, by the smooth step s(t) =
+/// (1 - cos(pi t / open_s)) / 2 of the angle and the translation (no jump
+/// in the mandible's velocity at either end), `knots` + 1 of them.
+pub fn opening(first: JawPose, open_s: f64, knots: usize) -> Vec<(f64, JawPose)> {
+    (0..=knots)
+        .map(|i| {
+            let t = open_s * i as f64 / knots as f64;
+            let s = 0.5 * (1.0 - (std::f64::consts::PI * t / open_s).cos());
+            (
+                t,
+                JawPose {
+                    theta_rad: s * first.theta_rad,
+                    dx_mm: s * first.dx_mm,
+                    dz_mm: s * first.dz_mm,
+                },
+            )
+        })
+        .collect()
+}
+
 /// The path of the poses in the model's frame, at the model's times
 /// `model_times_s` (one per sample): a rotation about y through the
 /// registered hinge, the translation registered.
@@ -176,6 +237,53 @@ mod tests {
         let q: Vec<[f64; 2]> = p0.iter().map(|a| [a[0] + 1.0, a[1] - 2.0]).collect();
         let pose = fit_pose(&p0, &q, hinge, 0.0);
         assert!(pose.theta_rad.abs() < 1e-9 && (pose.dx_mm - 1.0).abs() < 1e-9);
+    }
+
+    /// Referring the poses to a later sample composes the motions: a
+    /// point carried by Q_t from where sample k put it lands where P_t
+    /// puts it from the first sample.
+    #[test]
+    fn rebased_poses_compose_to_the_same_motion() {
+        let hinge = [-85.0, 25.0];
+        let poses = [
+            JawPose::default(),
+            JawPose {
+                theta_rad: 0.05,
+                dx_mm: 0.8,
+                dz_mm: -0.4,
+            },
+            JawPose {
+                theta_rad: -0.09,
+                dx_mm: -1.1,
+                dz_mm: 0.6,
+            },
+        ];
+        let apply = |p: &JawPose, x: [f64; 2]| {
+            let (rx, rz) = rotate(p.theta_rad, x[0] - hinge[0], x[1] - hinge[1]);
+            [rx + hinge[0] + p.dx_mm, rz + hinge[1] + p.dz_mm]
+        };
+        let x0 = [-6.0, -28.0];
+        let q = rebase(&poses, 2);
+        assert_eq!(q[2], JawPose::default());
+        let at_k = apply(&poses[2], x0);
+        for (p, qt) in poses.iter().zip(&q) {
+            let want = apply(p, x0);
+            let got = apply(qt, at_k);
+            assert!(
+                (want[0] - got[0]).abs() < 1e-12 && (want[1] - got[1]).abs() < 1e-12,
+                "{want:?} {got:?}"
+            );
+        }
+        // theta > 0 turns the front down about a hinge behind and above
+        // it (the jaw opens): the third pose, turned up and raised, is the
+        // most closed.
+        assert_eq!(most_closed(&poses, x0, hinge), 2);
+        // The opening starts at rest, ends at the pose, and is smooth.
+        let knots = opening(q[0], 0.1, 10);
+        assert_eq!(knots[0].1, JawPose::default());
+        assert!((knots[10].0 - 0.1).abs() < 1e-15);
+        assert!((knots[10].1.theta_rad - q[0].theta_rad).abs() < 1e-15);
+        assert!((knots[1].1.dz_mm / q[0].dz_mm) < 0.03);
     }
 
     #[test]

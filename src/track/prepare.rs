@@ -4,7 +4,7 @@
 //! is tested against).
 
 use super::analysis::Covariate;
-use super::file::{Role, Tracking};
+use super::file::{JawRest, Role, Tracking};
 use super::inverse::Target;
 use super::jaw::{self, JawPose};
 use super::recording::{self, FilledGap, ReadSpec, Recording};
@@ -33,10 +33,15 @@ pub struct Prepared {
     pub registration: Registration,
     pub targets: Vec<Target>,
     pub placements: Vec<Placement>,
-    /// The jaw's poses at the samples and its path in the model's clock,
-    /// when jaw sensors are given.
+    /// The jaw's poses at the samples (from the model's rest: the first
+    /// sample, or the most closed with `[jaw] rest = "closest"`) and its
+    /// path in the model's clock, when jaw sensors are given.
     pub jaw_poses: Option<Vec<JawPose>>,
     pub jaw_path: Option<RigidTrajectory>,
+    /// The sample the model's rest mandible stands for, with its opening
+    /// there (from the rest to the first sample's pose), when jaw sensors
+    /// are given.
+    pub jaw_rest: Option<JawRestSample>,
     /// The reference and jaw sensors' displacements from the first sample,
     /// by axis.
     pub covariates: Vec<Covariate>,
@@ -49,7 +54,7 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
     let rec = recording::read(&tracking.recording_file, &spec)?;
     let reg = registration_of(tracking)?;
     let (targets, placements) = attach_targets(tracking, &rec, &reg)?;
-    let (jaw_poses, jaw_path) = jaw_from_sensors(tracking, &rec, &reg)?;
+    let (jaw_poses, jaw_path, jaw_rest) = jaw_from_sensors(tracking, &rec, &reg)?;
     let covariates = displacement_covariates(tracking, &rec);
     Ok(Prepared {
         filled: rec.filled.clone(),
@@ -58,6 +63,7 @@ pub fn prepare(tracking: &Tracking) -> Result<Prepared, TrackError> {
         targets,
         placements,
         jaw_poses,
+        jaw_rest,
         jaw_path,
         covariates,
     })
@@ -153,15 +159,40 @@ fn attach_targets(
     Ok((targets, placements))
 }
 
+/// The sample the model's rest mandible stands for (`[jaw] rest`) and the
+/// first sample's pose from there.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct JawRestSample {
+    pub rest: JawRest,
+    pub sample: usize,
+    pub time_s: f64,
+    /// The first sample's pose from the rest (the identity for `first`).
+    pub first_pose: JawPose,
+}
+
+/// Knots of the mandible's opening before the first sample (`[jaw] rest =
+/// "closest"`): enough for the smooth step to be smooth at 100 Hz.
+const OPENING_KNOTS: usize = 20;
+
 /// The jaw's poses at the samples and its path in the model's clock
 /// (after `track.settle_s`), estimated from the jaw sensors; `None`
-/// without jaw sensors.
+/// without jaw sensors. With `[jaw] rest = "closest"` the poses are
+/// referred to the jaw's most closed sample (the model's rest), and the
+/// path opens the mandible from rest to the first sample's pose over the
+/// first half of the settling, holding it for the second.
 #[allow(clippy::type_complexity)]
 fn jaw_from_sensors(
     tracking: &Tracking,
     rec: &Recording,
     reg: &Registration,
-) -> Result<(Option<Vec<JawPose>>, Option<RigidTrajectory>), TrackError> {
+) -> Result<
+    (
+        Option<Vec<JawPose>>,
+        Option<RigidTrajectory>,
+        Option<JawRestSample>,
+    ),
+    TrackError,
+> {
     let times = &rec.times_s;
     let model_times: Vec<f64> = times
         .iter()
@@ -172,21 +203,38 @@ fn jaw_from_sensors(
         .map(|s| rec.positions_mm[&s.name].as_slice())
         .collect();
     Ok(if jaw_tracks.is_empty() {
-        (None, None)
+        (None, None, None)
     } else {
-        let poses = jaw::estimate(
+        let hinge = tracking.jaw.hinge_mm;
+        let mut poses = jaw::estimate(
             &jaw_tracks,
             times,
-            tracking.jaw.hinge_mm,
+            hinge,
             tracking.jaw.translation_weight,
             tracking.jaw.smoothing_s,
         );
-        let path = jaw::trajectory(&poses, &model_times, tracking.jaw.hinge_mm, reg);
+        let mut knots: Vec<(f64, JawPose)> = Vec::new();
+        let mut sample = 0;
+        if tracking.jaw_rest == JawRest::Closest {
+            let incisor = [jaw_tracks[0][0][0], jaw_tracks[0][0][2]];
+            sample = jaw::most_closed(&poses, incisor, [hinge[0], hinge[2]]);
+            poses = jaw::rebase(&poses, sample);
+            knots = jaw::opening(poses[0], 0.5 * tracking.track.settle_s, OPENING_KNOTS);
+        }
+        let rest = JawRestSample {
+            rest: tracking.jaw_rest,
+            sample,
+            time_s: times[sample],
+            first_pose: poses[0],
+        };
+        knots.extend(model_times.iter().copied().zip(poses.iter().copied()));
+        let (knot_times, knot_poses): (Vec<f64>, Vec<JawPose>) = knots.into_iter().unzip();
+        let path = jaw::trajectory(&knot_poses, &knot_times, hinge, reg);
         path.validate().map_err(|m| TrackError::File {
             file: tracking.file.clone(),
             message: format!("the jaw's path from its sensors: {m}"),
         })?;
-        (Some(poses), Some(path))
+        (Some(poses), Some(path), Some(rest))
     })
 }
 

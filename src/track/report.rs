@@ -21,7 +21,7 @@
 
 use super::analysis::{Analysis, Errors};
 use super::controls::ControlKind;
-use super::file::{Role, TargetKind, Tracking};
+use super::file::{JawRest, Role, TargetKind, Tracking};
 use super::inverse::Tracked;
 use super::prepare::{Placement, Prepared};
 use super::registration::Registration;
@@ -143,6 +143,8 @@ struct RegistrationJson {
     scale: f64,
     targets: TargetKind,
     reference_s: f64,
+    /// The sample the model's rest mandible stands for (`[jaw] rest`).
+    jaw_rest: Option<super::prepare::JawRestSample>,
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> TrackError + '_ {
@@ -274,6 +276,7 @@ fn report_json<'a>(
             scale: prepared.registration.scale,
             targets: tracking.targets,
             reference_s: tracking.registration.reference_s,
+            jaw_rest: prepared.jaw_rest,
         },
         declared: trial_json(d),
         residual: &d.analysis,
@@ -953,12 +956,22 @@ fn recording_md(s: &mut String, tracking: &Tracking, prepared: &Prepared) {
 fn registration_md(s: &mut String, prepared: &Prepared) {
     s.push_str("\n## Registration\n\n");
     s.push_str(&format!(
-        "Upper incisor at ({:.4}, {:.4}, {:.4}) m, scale {}.\n\n| sensor | attached at (m) | distance (mm) |\n|---|---|---|\n",
+        "Upper incisor at ({:.4}, {:.4}, {:.4}) m, scale {}.\n\n",
         prepared.registration.incisor_m[0],
         prepared.registration.incisor_m[1],
         prepared.registration.incisor_m[2],
         prepared.registration.scale
     ));
+    if let Some(r) = prepared.jaw_rest.filter(|r| r.rest == JawRest::Closest) {
+        s.push_str(&format!(
+            "The model's rest mandible is the jaw's most closed sample (t = {:.2} s); the `jaw` effect opens it to the first sample's pose ({:.2} deg about the hinge, {:+.2} mm forward, {:+.2} mm up) while the tongue settles.\n\n",
+            r.time_s,
+            r.first_pose.theta_rad.to_degrees(),
+            r.first_pose.dx_mm,
+            r.first_pose.dz_mm
+        ));
+    }
+    s.push_str("| sensor | attached at (m) | distance (mm) |\n|---|---|---|\n");
     for p in &prepared.placements {
         s.push_str(&format!(
             "| {} | ({:.4}, {:.4}, {:.4}){} | {:.2} |\n",
