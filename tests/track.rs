@@ -534,4 +534,12 @@ fn the_jaw_rest_at_its_most_closed_sample_opens_the_mandible_before_the_first() 
         "[effects]\ncandidates = [\"jaw\"]\n[jaw]\nrest = \"closest\"\n",
     );
     assert!(e.contains("jaw.rest") && e.contains("settle_s"), "{e}");
+    // Without the jaw effect the rest needs no settling.
+    let unused = write_case(
+        dir.path(),
+        &csv,
+        "[effects]\ncandidates = [\"hyoid\"]\n[jaw]\nrest = \"closest\"\n",
+    );
+    let p = prepare::prepare(&unused).unwrap();
+    assert_eq!(p.jaw_rest.unwrap().sample, 6);
 }

@@ -219,7 +219,11 @@ fn jaw_from_sensors(
             let incisor = [jaw_tracks[0][0][0], jaw_tracks[0][0][2]];
             sample = jaw::most_closed(&poses, incisor, [hinge[0], hinge[2]]);
             poses = jaw::rebase(&poses, sample);
-            knots = jaw::opening(poses[0], 0.5 * tracking.track.settle_s, OPENING_KNOTS);
+            // (A file whose jaw effect is unused may leave settle_s at 0:
+            // its path then starts open.)
+            if tracking.track.settle_s > 0.0 {
+                knots = jaw::opening(poses[0], 0.5 * tracking.track.settle_s, OPENING_KNOTS);
+            }
         }
         let rest = JawRestSample {
             rest: tracking.jaw_rest,
