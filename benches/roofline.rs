@@ -1,5 +1,6 @@
 //! The GPU path's counts for a roofline estimate: dispatches per step and
-//! the bytes each pass binds (shared by the batch, and per pattern), read
+//! the bytes each pass reads and writes (shared by the batch, and per
+//! pattern; whole buffers, an upper bound), read
 //! from a real batch on whatever adapter GpuContext finds (software ones
 //! allowed), with the model's element, node and fibre counts and the
 //! measured time per step on that adapter. BENCHMARKS.md turns these into

@@ -190,8 +190,9 @@ pub fn opening(first: JawPose, open_s: f64, knots: usize) -> Vec<(f64, JawPose)>
 }
 
 /// The path of the poses in the model's frame, at the model's times
-/// `model_times_s` (one per sample): a rotation about y through the
-/// registered hinge, the translation registered.
+/// `model_times_s` (one per pose: the samples, and any knots before them):
+/// a rotation about y through the registered hinge, the translation
+/// registered.
 pub fn trajectory(
     poses: &[JawPose],
     model_times_s: &[f64],
