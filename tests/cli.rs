@@ -858,3 +858,69 @@ fn render_finds_the_runs_obstacles_from_any_folder() {
     assert!(out.status.success(), "{err}");
     assert!(png.exists() && !err.contains("no obstacles drawn"), "{err}");
 }
+
+/// A whole run on the processor's widest lanes writes the frames of the
+/// run element by element to the byte (GLOSSA_CPU_ISA = scalar), and the
+/// same largest displacement: the lane pass computes each element's
+/// forces to the bit, so the runs cannot drift apart.
+#[test]
+fn a_run_on_lanes_writes_the_frames_of_the_scalar_run_to_the_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |isa: Option<&str>, name: &str| {
+        let out_dir = dir.path().join(name);
+        let mut cmd = glossa();
+        cmd.args([
+            "simulate",
+            "--mesh",
+            "coarse",
+            "--muscle",
+            "GGP",
+            "--activation",
+            "0.1",
+            "--duration",
+            "0.03",
+            "--frame-interval",
+            "0.01",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out_dir);
+        match isa {
+            Some(isa) => cmd.env("GLOSSA_CPU_ISA", isa),
+            None => cmd.env_remove("GLOSSA_CPU_ISA"),
+        };
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out_dir.join("summary.json")).unwrap()).unwrap();
+        let mut files = files_of(&out_dir);
+        files.retain(|p, _| p.file_name().unwrap() != "summary.json");
+        (summary, files.into_values().collect::<Vec<_>>())
+    };
+    let (s_scalar, f_scalar) = run(Some("scalar"), "scalar");
+    let (s_lanes, f_lanes) = run(None, "lanes");
+    let backend = |s: &serde_json::Value| s["backend"].as_str().unwrap().to_string();
+    assert!(
+        backend(&s_scalar).contains("scalar lanes"),
+        "{}",
+        backend(&s_scalar)
+    );
+    let widest = glossa::backend::cpu::simd::Isa::best_available().name();
+    assert!(
+        backend(&s_lanes).contains(&format!("{widest} lanes")),
+        "{}",
+        backend(&s_lanes)
+    );
+    assert!(f_scalar.len() >= 4, "frames written: {}", f_scalar.len());
+    assert!(f_scalar == f_lanes, "the frames differ");
+    assert_eq!(
+        s_scalar["max_displacement_m"],
+        s_lanes["max_displacement_m"]
+    );
+    assert_eq!(s_scalar["steps"], s_lanes["steps"]);
+    assert!(s_scalar["max_displacement_m"].as_f64().unwrap() > 1e-5);
+}

@@ -3,7 +3,7 @@
 use anyhow::Context;
 use glossa::backend::gpu::GpuOptions;
 use glossa::output;
-use glossa::run::{self, Backend, BackendChoice, Progress};
+use glossa::run::{self, BackendChoice, Progress};
 use glossa::scenario::Scenario;
 use std::path::PathBuf;
 
@@ -80,10 +80,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("glossa: {note}")
     })
     .context("--backend gpu: no usable GPU")?;
-    let describe = |b: &Backend| match b {
-        Backend::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
-        gpu => gpu.describe(),
-    };
     eprintln!(
         "glossa: {} on {} ({} hexahedra, {} nodes), {} s, backend {}, output {}",
         scenario.name,
@@ -91,7 +87,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scenario.mesh.elements.len(),
         scenario.mesh.nodes.len(),
         scenario.duration_s,
-        describe(&backend),
+        backend.describe(),
         scenario.output.dir.display()
     );
     // The simulated time, in millionths of the run.

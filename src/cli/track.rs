@@ -76,11 +76,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let batches = match gpu {
         Some(ctx) => format!(
-            "batches on gpu: {}, commits on cpu ({} threads)",
+            "batches on gpu: {}, commits on {}",
             ctx.describe(),
-            rayon::current_num_threads()
+            glossa::backend::cpu::describe()
         ),
-        None => format!("cpu ({} threads)", rayon::current_num_threads()),
+        None => glossa::backend::cpu::describe(),
     };
     eprintln!(
         "glossa: tracking on {} ({} hexahedra), {} free muscles, windows of {} s, {batches}; declared effects: {}; candidates: {}",

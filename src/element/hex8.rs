@@ -183,9 +183,14 @@ pub fn hourglass_moments(x: &[[f64; 3]; 8]) -> [[f64; 3]; 4] {
 }
 
 /// The sums h_k . u = sum_a h_ka u_a of eight nodal vectors for the four
-/// hourglass base vectors (signed sums: every h_ka is +-1).
+/// hourglass base vectors (signed sums: every h_ka is +-1). Generic over
+/// the vector: glam's `DVec3` for one element, the lane vectors of
+/// [`crate::backend::cpu::simd`] for several at once.
 #[inline(always)]
-pub fn hourglass_sums(u: &[glam::DVec3; 8]) -> [glam::DVec3; 4] {
+pub fn hourglass_sums<V>(u: &[V; 8]) -> [V; 4]
+where
+    V: Copy + std::ops::Add<Output = V> + std::ops::Sub<Output = V> + std::ops::Neg<Output = V>,
+{
     // Shared partial sums of the sign patterns of HOURGLASS_BASE.
     let (s01, d01) = (u[0] + u[1], u[0] - u[1]);
     let (s23, d23) = (u[2] + u[3], u[2] - u[3]);

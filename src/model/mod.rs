@@ -16,6 +16,7 @@
 mod anchors;
 pub mod boundary;
 pub mod critical_step;
+pub mod element_groups;
 pub mod error;
 pub mod mass_scaling;
 pub mod state;
@@ -498,6 +499,10 @@ pub struct Model {
     /// Ids of nodes and elements in the mesh file, for messages.
     pub node_ids: Vec<u64>,
     pub element_ids: Vec<u64>,
+    /// `gradients`, `hourglass_moments`, `hourglass_stiffness` and
+    /// `volumes` in groups of eight elements, as the CPU's lane passes
+    /// read them (built by [`Model::new`]).
+    pub element_groups: element_groups::ElementGroups,
 }
 
 /// The per-element arrays of [`Model`] that follow from the reference
@@ -833,7 +838,9 @@ impl Model {
             element_ids: mesh.element_ids.clone(),
             contact: c,
             time_step: config.time_step,
+            element_groups: Default::default(),
         };
+        model.element_groups = element_groups::ElementGroups::new(&model);
         if !config.anchors.is_empty() {
             model.set_anchors(mesh, &config.anchors)?;
         }

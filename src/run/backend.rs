@@ -47,10 +47,11 @@ pub enum Backend {
 }
 
 impl Backend {
-    /// For logs and summaries: `cpu (N threads)` or `gpu: <adapter>`.
+    /// For logs and summaries: `cpu (N threads, <isa> lanes)`
+    /// ([`crate::backend::cpu::describe`]) or `gpu: <adapter>`.
     pub fn describe(&self) -> String {
         match self {
-            Backend::Cpu => format!("cpu ({} threads)", rayon::current_num_threads()),
+            Backend::Cpu => crate::backend::cpu::describe(),
             Backend::Gpu(c) => format!("gpu: {}", c.describe()),
         }
     }

@@ -74,7 +74,12 @@ pub fn run_scenario_until(
         wall_s: clock.elapsed().as_secs_f64(),
     });
     let label = match backend {
-        Backend::Cpu => "cpu".to_string(),
+        // The threads have their own field; the lanes say which element
+        // pass ran.
+        Backend::Cpu => format!(
+            "cpu ({} lanes)",
+            crate::backend::cpu::simd::Isa::detect().name()
+        ),
         gpu => gpu.describe(),
     };
     run_to_outputs_until(scenario, &mut run, &label, stop, progress)

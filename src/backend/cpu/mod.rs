@@ -35,6 +35,7 @@
 //! bit-identical results (BENCHMARKS.md).
 
 pub mod passes;
+pub mod simd;
 pub mod simulation;
 pub mod team;
 
@@ -43,6 +44,16 @@ pub use simulation::{Simulation, State};
 /// Below this many items a pass runs on the calling thread: waking the
 /// thread pool costs more than a few thousand items of work.
 pub const PARALLEL_THRESHOLD: usize = 4096;
+
+/// For logs and summaries: `cpu (N threads, <isa> lanes)`, the element
+/// pass's instruction set ([`simd::Isa::detect`]).
+pub fn describe() -> String {
+    format!(
+        "cpu ({} threads, {} lanes)",
+        rayon::current_num_threads(),
+        simd::Isa::detect().name()
+    )
+}
 
 /// Whether a pass over `n` items should use the thread pool.
 #[inline]

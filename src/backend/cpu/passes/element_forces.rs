@@ -40,6 +40,9 @@
 //! does not: the GPU's maxima are read off its output pass between blocks
 //! of steps.
 
+pub mod simd;
+
+use crate::backend::cpu::simd::Isa;
 use crate::element::{deformation_gradient, hex8, inverse_transpose_and_det};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
@@ -107,7 +110,7 @@ pub struct InternalMut<'a> {
 impl<'a> InternalMut<'a> {
     /// Splits off the slots of the next `n` elements, the first being `e`
     /// (whose slots must lead `self`); `self` keeps the rest.
-    fn take_elements(&mut self, model: &Model, e: usize, n: usize) -> InternalMut<'a> {
+    pub(crate) fn take_elements(&mut self, model: &Model, e: usize, n: usize) -> InternalMut<'a> {
         let np = n * model.history_stride();
         let nf = (model.fibre_offsets[e + n] - model.fibre_offsets[e]) as usize;
         let (p, prony) = std::mem::take(&mut self.prony).split_at_mut(np);
@@ -324,8 +327,63 @@ pub struct InvertedElement {
 /// still done; with `peaks`, each element is taken into its muscles'
 /// maxima. The work item of both the thread-pool pass below and the
 /// stepping team ([`super::team`]).
+///
+/// Runs on the processor's widest lanes ([`Isa::detect`], the [`simd`]
+/// pass) where they apply, element by element
+/// ([`element_forces_range_scalar`]) elsewhere: the same results to the
+/// bit.
 #[allow(clippy::too_many_arguments)]
+#[inline]
 pub fn element_forces_range(
+    model: &Model,
+    lo: usize,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    prev: Internal,
+    next: InternalMut,
+    peaks: Option<&MusclePeaks>,
+    out: &mut [[[f64; 3]; 8]],
+) -> Option<InvertedElement> {
+    element_forces_range_on(
+        Isa::detect(),
+        model,
+        lo,
+        u,
+        v,
+        activation,
+        prev,
+        next,
+        peaks,
+        out,
+    )
+}
+
+/// [`element_forces_range`] on the instruction set `isa` (`Isa::Scalar`:
+/// element by element), for comparisons of the two.
+#[allow(clippy::too_many_arguments)]
+pub fn element_forces_range_on(
+    isa: Isa,
+    model: &Model,
+    lo: usize,
+    u: &[[f64; 3]],
+    v: &[[f64; 3]],
+    activation: &[f64],
+    prev: Internal,
+    next: InternalMut,
+    peaks: Option<&MusclePeaks>,
+    out: &mut [[[f64; 3]; 8]],
+) -> Option<InvertedElement> {
+    if isa != Isa::Scalar && simd::applies(model) {
+        simd::element_forces_range_lanes(isa, model, lo, u, v, activation, prev, next, peaks, out)
+    } else {
+        element_forces_range_scalar(model, lo, u, v, activation, prev, next, peaks, out)
+    }
+}
+
+/// [`element_forces_range`] element by element ([`element_force`]).
+#[allow(clippy::too_many_arguments)]
+pub fn element_forces_range_scalar(
     model: &Model,
     lo: usize,
     u: &[[f64; 3]],
