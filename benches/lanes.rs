@@ -11,11 +11,11 @@
 use std::time::Instant;
 
 use glossa::backend::cpu::passes::element_forces::{element_forces_range_on, InternalState};
-use glossa::backend::cpu::simd::Isa;
 use glossa::backend::cpu::Simulation;
 use glossa::mesh::tongue::{generate, Resolution};
 use glossa::model::{Model, ModelConfig};
 use glossa::muscle_names::MuscleName;
+use glossa::simd::Isa;
 use glossa::terms::activation::ActivationCurve;
 
 fn median(x: &mut [f64]) -> f64 {

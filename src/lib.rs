@@ -44,6 +44,7 @@ pub mod params;
 pub mod render;
 pub mod run;
 pub mod scenario;
+pub mod simd;
 pub mod sweep;
 pub mod terms;
 pub mod track;

@@ -909,7 +909,7 @@ fn a_run_on_lanes_writes_the_frames_of_the_scalar_run_to_the_byte() {
         "{}",
         backend(&s_scalar)
     );
-    let widest = glossa::backend::cpu::simd::Isa::best_available().name();
+    let widest = glossa::simd::Isa::best_available().name();
     assert!(
         backend(&s_lanes).contains(&format!("{widest} lanes")),
         "{}",

@@ -185,7 +185,7 @@ pub fn hourglass_moments(x: &[[f64; 3]; 8]) -> [[f64; 3]; 4] {
 /// The sums h_k . u = sum_a h_ka u_a of eight nodal vectors for the four
 /// hourglass base vectors (signed sums: every h_ka is +-1). Generic over
 /// the vector: glam's `DVec3` for one element, the lane vectors of
-/// [`crate::backend::cpu::simd`] for several at once.
+/// [`crate::simd`] for several at once.
 #[inline(always)]
 pub fn hourglass_sums<V>(u: &[V; 8]) -> [V; 4]
 where

@@ -76,10 +76,7 @@ pub fn run_scenario_until(
     let label = match backend {
         // The threads have their own field; the lanes say which element
         // pass ran.
-        Backend::Cpu => format!(
-            "cpu ({} lanes)",
-            crate::backend::cpu::simd::Isa::detect().name()
-        ),
+        Backend::Cpu => format!("cpu ({} lanes)", crate::simd::Isa::detect().name()),
         gpu => gpu.describe(),
     };
     run_to_outputs_until(scenario, &mut run, &label, stop, progress)

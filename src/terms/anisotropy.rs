@@ -26,6 +26,7 @@
 //! muscles' fibres: a uniform direction, or its first muscle's.
 
 use crate::params::Range;
+use crate::simd::Wide;
 use crate::terms::fibre;
 use glam::{DMat3, DVec3};
 
@@ -72,9 +73,9 @@ impl AnisotropyParams {
 
 /// Nominal stress s(lambda) = k_f fP(lambda), Pa.
 #[inline(always)]
-pub fn nominal_stress(p: &AnisotropyParams, stretch: f64) -> f64 {
+pub fn nominal_stress<W: Wide>(p: &AnisotropyParams, stretch: W) -> W {
     let f = p.as_fibre();
-    f.sigma_max_pa * fibre::passive(&f, stretch)
+    W::splat(f.sigma_max_pa) * fibre::passive(&f, stretch)
 }
 
 /// Energy per reference volume W_f = k_f integral_1^lambda fP, J/m^3.

@@ -59,6 +59,7 @@
 //! to the fibre's stretch (the element is rigid in the static response).
 
 use crate::params::Range;
+use crate::simd::{lanes_map, Wide};
 use glam::{DMat3, DVec3};
 
 crate::params::parameters! {
@@ -108,18 +109,26 @@ crate::params::parameters! {
 }
 
 /// Active force-length factor fL, dimensionless, in [0, 1].
+///
+/// The curves of this module are written once for any [`Wide`] register:
+/// `f64` for one fibre, a register of lanes for the fibres of several
+/// elements at once (the CPU's lane pass). The branches become blends of
+/// the branches' values, each value the same expression as on one lane,
+/// so that every lane computes what `f64` computes, to the bit.
 #[inline(always)]
-pub fn force_length(p: &FibreParams, stretch: f64) -> f64 {
-    let l = stretch / p.optimal_stretch;
-    if (0.4..0.6).contains(&l) {
-        9.0 * (l - 0.4) * (l - 0.4)
-    } else if (0.6..=1.4).contains(&l) {
-        1.0 - 4.0 * (1.0 - l) * (1.0 - l)
-    } else if l > 1.4 && l <= 1.6 {
-        9.0 * (l - 1.6) * (l - 1.6)
-    } else {
-        0.0
-    }
+pub fn force_length<W: Wide>(p: &FibreParams, stretch: W) -> W {
+    let l = stretch / W::splat(p.optimal_stretch);
+    let (c04, c06, c14, c16) = (W::splat(0.4), W::splat(0.6), W::splat(1.4), W::splat(1.6));
+    let (one, four, nine) = (W::splat(1.0), W::splat(4.0), W::splat(9.0));
+    // 9 (l - 0.4)^2 on [0.4, 0.6), 1 - 4 (1 - l)^2 on [0.6, 1.4],
+    // 9 (l - 1.6)^2 on (1.4, 1.6], 0 elsewhere (and for NaN).
+    let rising = W::and(c04.le(l), l.lt(c06));
+    let plateau = W::and(c06.le(l), l.le(c14));
+    let falling = W::and(c14.lt(l), l.le(c16));
+    let mut f = W::splat(0.0);
+    f = W::blend(falling, nine * (l - c16) * (l - c16), f);
+    f = W::blend(plateau, one - four * (one - l) * (one - l), f);
+    W::blend(rising, nine * (l - c04) * (l - c04), f)
 }
 
 /// Young's modulus of contracted over relaxed muscle, 110 kPa over 6.2 kPa
@@ -156,18 +165,27 @@ pub fn active_stiffening(p: &FibreParams, activation: f64) -> f64 {
     1.0 + (p.active_stiffness_ratio - 1.0) * activation.clamp(0.0, 1.0)
 }
 
-/// Passive fibre factor fP, in units of sigma_max.
+/// Passive fibre factor fP, in units of sigma_max: 0 up to lambda = 1,
+/// P1 (exp(P2 (lambda - 1)) - 1) up to l*, linear beyond (NaN for NaN).
+/// The exponential and the linear part are evaluated only where a lane
+/// needs them.
 #[inline(always)]
-pub fn passive(p: &FibreParams, stretch: f64) -> f64 {
-    let ls = p.passive_linear_stretch;
-    if stretch <= 1.0 {
-        0.0
-    } else if stretch < ls {
-        p.passive_p1 * ((p.passive_p2 * (stretch - 1.0)).exp() - 1.0)
-    } else {
+pub fn passive<W: Wide>(p: &FibreParams, stretch: W) -> W {
+    let one = W::splat(1.0);
+    let ls = W::splat(p.passive_linear_stretch);
+    // NaN where the stretch is NaN, 0 elsewhere.
+    let mut f = W::splat(0.0) * stretch;
+    let linear = ls.le(stretch);
+    if W::any(linear) {
         let (p3, p4) = passive_linear_coefficients(p);
-        p3 * stretch + p4
+        f = W::blend(linear, W::splat(p3) * stretch + W::splat(p4), f);
     }
+    let toe = W::and(one.lt(stretch), stretch.lt(ls));
+    if W::any(toe) {
+        let e = lanes_map(W::splat(p.passive_p2) * (stretch - one), f64::exp);
+        f = W::blend(toe, W::splat(p.passive_p1) * (e - one), f);
+    }
+    f
 }
 
 /// Slope p3 and intercept p4 of the linear continuation of fP beyond l*.
@@ -195,22 +213,24 @@ pub fn passive_energy(p: &FibreParams, stretch: f64) -> f64 {
 }
 
 /// Force-velocity factor fV for a fibre stretch rate `stretch_rate` (1/s),
-/// <= 1 in shortening.
+/// <= 1 in shortening: 0 for u <= -1 (u = lambda_dot / (v_max l_opt)),
+/// Hill's hyperbola (1 + u) / (1 - u / k) for -1 < u < 0, the eccentric
+/// branch 1 + (f_ecc - 1) u / (u + k_e) from u = 0 (1 where k_e <= 0).
 #[inline(always)]
-pub fn force_velocity(p: &FibreParams, stretch_rate: f64) -> f64 {
-    let u = stretch_rate / (p.vmax_per_s * p.optimal_stretch);
-    if u <= -1.0 {
-        0.0
-    } else if u < 0.0 {
-        (1.0 + u) / (1.0 - u / p.hill_k)
+pub fn force_velocity<W: Wide>(p: &FibreParams, stretch_rate: W) -> W {
+    let u = stretch_rate / W::splat(p.vmax_per_s * p.optimal_stretch);
+    let (zero, one) = (W::splat(0.0), W::splat(1.0));
+    let k_e = (p.eccentric_plateau - 1.0) * p.hill_k / (1.0 + p.hill_k);
+    let mut f = if k_e <= 0.0 {
+        one
     } else {
-        let k_e = (p.eccentric_plateau - 1.0) * p.hill_k / (1.0 + p.hill_k);
-        if k_e <= 0.0 {
-            1.0
-        } else {
-            1.0 + (p.eccentric_plateau - 1.0) * u / (u + k_e)
-        }
+        one + W::splat(p.eccentric_plateau - 1.0) * u / (u + W::splat(k_e))
+    };
+    let shortening = u.lt(zero);
+    if W::any(shortening) {
+        f = W::blend(shortening, (one + u) / (one - u / W::splat(p.hill_k)), f);
     }
+    W::blend(u.le(W::splat(-1.0)), zero, f)
 }
 
 /// dfV/du at u = 0 (u = lambda_dot / (v_max l_opt)): 1 + 1/k, the slope of
@@ -243,21 +263,21 @@ pub fn contractile_decay(p: &FibreParams, h: f64) -> f64 {
 
 /// [`contractile_rate`] with the decay exp(-h / tau) given
 /// ([`contractile_decay`]): r = lambda_dot + (r_old - lambda_dot) decay.
-#[inline]
-pub fn relax_toward(previous: f64, stretch_rate: f64, decay: f64) -> f64 {
+#[inline(always)]
+pub fn relax_toward<W: Wide>(previous: W, stretch_rate: W, decay: W) -> W {
     stretch_rate + (previous - stretch_rate) * decay
 }
 
 /// Nominal fibre stress s(lambda, r, a), Pa, at the fibre stretch lambda
 /// and the contractile rate r (the stretch rate itself in a steady motion).
 #[inline(always)]
-pub fn fibre_nominal_stress(
+pub fn fibre_nominal_stress<W: Wide>(
     p: &FibreParams,
-    stretch: f64,
-    stretch_rate: f64,
-    activation: f64,
-) -> f64 {
-    p.sigma_max_pa
+    stretch: W,
+    stretch_rate: W,
+    activation: W,
+) -> W {
+    W::splat(p.sigma_max_pa)
         * (activation * force_length(p, stretch) * force_velocity(p, stretch_rate)
             + passive(p, stretch))
 }
@@ -304,6 +324,84 @@ pub fn fibre_stiffness_bound(p: &FibreParams, max_activation: f64, max_stretch: 
 mod tests {
     use super::*;
     use crate::params::ParamSet;
+    use crate::simd::{lane, lanes_from_fn, Isa, MAX_LANES};
+
+    /// The curves on a register of lanes against `f64`, to the bit, over
+    /// stretches through every branch (the force-length curve's four, the
+    /// passive curve's three) and stretch rates through the force-velocity
+    /// curve's three, each register holding a mix of branches.
+    #[inline(always)]
+    fn curves_on_lanes_are_the_scalar_curves<W: Wide>() {
+        let p = FibreParams::default();
+        let eccentric_off = FibreParams {
+            eccentric_plateau: 1.0,
+            ..FibreParams::default()
+        };
+        let v = p.vmax_per_s * p.optimal_stretch;
+        for k in 0..400 {
+            // Stretches 0.2 to 2.2 and rates -2 v to +2 v, scrambled over the lanes.
+            let x = |i: usize| ((k * MAX_LANES + i) * 7919 % 3200) as f64 / 3200.0;
+            let stretch: W = lanes_from_fn(|i| 0.2 + 2.0 * x(i));
+            let rate: W = lanes_from_fn(|i| v * (4.0 * x(i + 3) - 2.0));
+            let level: W = lanes_from_fn(|i| x(i + 5));
+            let r0: W = lanes_from_fn(|i| 3.0 * x(i + 1) - 1.5);
+            for i in 0..W::N {
+                let (l, r, a, q) = (lane(stretch, i), lane(rate, i), lane(level, i), lane(r0, i));
+                let same = |got: W, want: f64| {
+                    assert_eq!(
+                        lane(got, i).to_bits(),
+                        want.to_bits(),
+                        "stretch {l}, rate {r}"
+                    )
+                };
+                same(force_length(&p, stretch), force_length(&p, l));
+                same(force_velocity(&p, rate), force_velocity(&p, r));
+                same(
+                    force_velocity(&eccentric_off, rate),
+                    force_velocity(&eccentric_off, r),
+                );
+                same(passive(&p, stretch), passive(&p, l));
+                same(
+                    fibre_nominal_stress(&p, stretch, rate, level),
+                    fibre_nominal_stress(&p, l, r, a),
+                );
+                same(
+                    relax_toward(r0, rate, W::splat(0.3)),
+                    relax_toward(q, r, 0.3),
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn curves_on_every_instruction_set_are_the_scalar_curves() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            unsafe fn on_avx2() {
+                curves_on_lanes_are_the_scalar_curves::<crate::simd::F64x4>()
+            }
+            #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
+            unsafe fn on_avx512() {
+                curves_on_lanes_are_the_scalar_curves::<crate::simd::F64x8>()
+            }
+            curves_on_lanes_are_the_scalar_curves::<crate::simd::F64x2>();
+            if Isa::Avx2.available() {
+                // SAFETY: the processor runs AVX2 (checked).
+                unsafe { on_avx2() }
+            }
+            if Isa::Avx512.available() {
+                // SAFETY: the processor runs AVX-512 F, DQ, VL (checked).
+                unsafe { on_avx512() }
+            }
+        }
+        // The branches were all taken: the curves' values at the edges.
+        let p = FibreParams::default();
+        assert_eq!(force_length(&p, 0.3 * p.optimal_stretch), 0.0);
+        assert!(force_length(&p, 0.5 * p.optimal_stretch) > 0.0);
+        assert!(force_length(&p, 1.5 * p.optimal_stretch) > 0.0);
+        assert!(passive(&p, 1.2) > 0.0 && passive(&p, 2.0) > passive(&p, 1.5));
+    }
 
     #[test]
     fn curves_have_their_documented_values() {

@@ -35,7 +35,6 @@
 //! bit-identical results (BENCHMARKS.md).
 
 pub mod passes;
-pub mod simd;
 pub mod simulation;
 pub mod team;
 
@@ -46,12 +45,12 @@ pub use simulation::{Simulation, State};
 pub const PARALLEL_THRESHOLD: usize = 4096;
 
 /// For logs and summaries: `cpu (N threads, <isa> lanes)`, the element
-/// pass's instruction set ([`simd::Isa::detect`]).
+/// pass's instruction set ([`crate::simd::Isa::detect`]).
 pub fn describe() -> String {
     format!(
         "cpu ({} threads, {} lanes)",
         rayon::current_num_threads(),
-        simd::Isa::detect().name()
+        crate::simd::Isa::detect().name()
     )
 }
 

@@ -42,10 +42,10 @@
 
 pub mod simd;
 
-use crate::backend::cpu::simd::Isa;
 use crate::element::{deformation_gradient, hex8, inverse_transpose_and_det};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
+use crate::simd::Isa;
 use crate::terms::{anisotropy, fibre, hourglass, ogden, prony, volumetric, yeoh};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;

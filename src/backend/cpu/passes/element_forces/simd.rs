@@ -5,7 +5,7 @@
 //!
 //! The lanes compute what the scalar pass computes, to the bit: the
 //! matrix and vector operations are glam's term for term
-//! ([`crate::backend::cpu::simd`]), the scalar laws (ln J, J^(-2/3), the
+//! ([`crate::simd`]), the scalar laws (ln J, J^(-2/3), the
 //! Yeoh polynomial, the fibre curves, the contractile rate, the
 //! stiffening) are the scalar functions applied lane by lane, and a term
 //! is summed in the same order. The tests hold it to that over every
@@ -23,13 +23,11 @@
 //! count keeps its stress as it was (a select, not an added zero).
 
 use super::{element_forces_range_scalar, Internal, InternalMut, InvertedElement};
-use crate::backend::cpu::simd::{
-    lane, lanes_from_fn, lanes_map, Isa, LaneMat3, LaneVec3, Wide, MAX_LANES,
-};
 use crate::element::hex8;
 use crate::model::element_groups::{GroupConstants, GROUP};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
+use crate::simd::{lane, lanes_from_fn, lanes_map, Isa, LaneMat3, LaneVec3, Wide, MAX_LANES};
 use crate::terms::{anisotropy, fibre, yeoh};
 
 /// Whether the lane pass computes `model`'s elements: elastic tissue
@@ -154,28 +152,33 @@ fn group<W: Wide>(
         let fa = f.mul_vec3(a0);
         let stretch = fa.length();
         let rate = fa.dot(f_dot.mul_vec3(a0)) / stretch;
-        let (stretch_l, rate_l) = (stretch.store(), rate.store());
-        let mut s = [0.0; MAX_LANES];
-        for i in 0..l {
-            if !has[i] {
-                continue;
-            }
-            let r = fibre::relax_toward(prev.rates[lo[i] + k], rate_l[i], prev.decay);
-            next.rates[lo[i] - slot0 + k] = r;
+        // The contractile rates (fibre::relax_toward), written back lane
+        // by lane; the fibre laws on all lanes at once.
+        let mut tissue = [false; MAX_LANES];
+        let mut previous = [0.0; MAX_LANES];
+        let mut level = [0.0; MAX_LANES];
+        for i in (0..l).filter(|&i| has[i]) {
+            previous[i] = prev.rates[lo[i] + k];
             let e = entry(i);
-            s[i] = if e.channel == anisotropy::TISSUE_FIBRE {
-                anisotropy::nominal_stress(&t.anisotropy, stretch_l[i])
+            if e.channel == anisotropy::TISSUE_FIBRE {
+                tissue[i] = true;
             } else {
-                fibre::fibre_nominal_stress(
-                    &model.fibre,
-                    stretch_l[i],
-                    r,
-                    activation[e.channel as usize],
-                )
-            };
+                level[i] = activation[e.channel as usize];
+            }
+        }
+        let r = fibre::relax_toward(W::load(&previous), rate, W::splat(prev.decay));
+        let r_lanes = r.store();
+        for i in (0..l).filter(|&i| has[i]) {
+            next.rates[lo[i] - slot0 + k] = r_lanes[i];
+        }
+        let mut s = fibre::fibre_nominal_stress(&model.fibre, stretch, r, W::load(&level));
+        if tissue.iter().any(|&x| x) {
+            // The tissue's passive reinforcement: not a muscle's fibre.
+            let reinforcement = anisotropy::nominal_stress(&t.anisotropy, stretch);
+            s = W::blend(W::mask_from(&tissue), reinforcement, s);
         }
         // fibre::fibre_first_piola: (s / lambda) (F a0) (x) a0.
-        let fs = fa.scale(W::load(&s) / stretch);
+        let fs = fa.scale(s / stretch);
         let p_f = LaneMat3::from_cols(fs.scale(a0.x), fs.scale(a0.y), fs.scale(a0.z));
         p = (p + p_f).select(&has, &p);
     }
@@ -309,7 +312,7 @@ unsafe fn range_avx512(
     peaks: Option<&MusclePeaks>,
     out: &mut [[[f64; 3]; 8]],
 ) -> Option<InvertedElement> {
-    range::<crate::backend::cpu::simd::F64x8>(model, lo, u, v, activation, prev, next, peaks, out)
+    range::<crate::simd::F64x8>(model, lo, u, v, activation, prev, next, peaks, out)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -326,7 +329,7 @@ unsafe fn range_avx2(
     peaks: Option<&MusclePeaks>,
     out: &mut [[[f64; 3]; 8]],
 ) -> Option<InvertedElement> {
-    range::<crate::backend::cpu::simd::F64x4>(model, lo, u, v, activation, prev, next, peaks, out)
+    range::<crate::simd::F64x4>(model, lo, u, v, activation, prev, next, peaks, out)
 }
 
 /// The lane pass over a range on the instruction set `isa` (which the
@@ -359,9 +362,7 @@ pub fn element_forces_range_lanes(
     }
     let _ = isa;
     #[cfg(target_arch = "x86_64")]
-    return range::<crate::backend::cpu::simd::F64x2>(
-        model, lo, u, v, activation, prev, next, peaks, out,
-    );
+    return range::<crate::simd::F64x2>(model, lo, u, v, activation, prev, next, peaks, out);
     #[cfg(not(target_arch = "x86_64"))]
     range::<f64>(model, lo, u, v, activation, prev, next, peaks, out)
 }

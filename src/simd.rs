@@ -1,4 +1,4 @@
-//! Lanes: the CPU passes' arithmetic on several elements at once.
+//! SIMD lanes: the CPU passes' arithmetic on several elements at once.
 //!
 //! A [`Wide`] register holds one f64 per element of a group of elements
 //! (structure of arrays): [`F64x8`] (AVX-512), [`F64x4`] (AVX2), [`F64x2`]
@@ -120,6 +120,21 @@ pub trait Wide:
     fn load(x: &[f64; MAX_LANES]) -> Self;
     fn store(self) -> [f64; MAX_LANES];
     fn sqrt(self) -> Self;
+
+    /// One truth value per lane.
+    type Mask: Copy;
+    /// `self < o` lane by lane (false where either is NaN, as `<`).
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `self <= o` lane by lane (false where either is NaN, as `<=`).
+    fn le(self, o: Self) -> Self::Mask;
+    /// Both masks.
+    fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Lane i is `t` where `m`, `f` elsewhere.
+    fn blend(m: Self::Mask, t: Self, f: Self) -> Self;
+    /// Whether any lane of `m` (of the first `N`) is set.
+    fn any(m: Self::Mask) -> bool;
+    /// The mask of the first `N` values of `keep`.
+    fn mask_from(keep: &[bool; MAX_LANES]) -> Self::Mask;
 }
 
 /// The widest register's lanes.
@@ -144,6 +159,35 @@ impl Wide for f64 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    type Mask = bool;
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> bool {
+        self <= o
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a && b
+    }
+    #[inline(always)]
+    fn blend(m: bool, t: Self, f: Self) -> Self {
+        if m {
+            t
+        } else {
+            f
+        }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn mask_from(keep: &[bool; MAX_LANES]) -> bool {
+        keep[0]
     }
 }
 
@@ -186,7 +230,8 @@ pub fn lane<W: Wide>(w: W, i: usize) -> f64 {
 }
 
 macro_rules! x86_wide {
-    ($name:ident, $reg:ty, $n:expr, $feature:literal, $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident, $xor:ident) => {
+    ($name:ident, $reg:ty, $n:expr, $feature:literal, $add:ident, $sub:ident, $mul:ident,
+     $div:ident, $sqrt:ident, $xor:ident, { $($mask:item)* }) => {
         /// A register of f64 lanes; its operations may run only where the
         /// processor has
         #[doc = concat!("`", $feature, "`")]
@@ -225,6 +270,7 @@ macro_rules! x86_wide {
                 // with the feature.
                 unsafe { $name(std::arch::x86_64::$sqrt(self.0)) }
             }
+            $($mask)*
         }
 
         #[cfg(target_arch = "x86_64")]
@@ -285,7 +331,40 @@ x86_wide!(
     _mm512_mul_pd,
     _mm512_div_pd,
     _mm512_sqrt_pd,
-    _mm512_xor_pd
+    _mm512_xor_pd,
+    {
+        type Mask = u8;
+        #[inline(always)]
+        fn lt(self, o: Self) -> u8 {
+            use std::arch::x86_64::*;
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> u8 {
+            use std::arch::x86_64::*;
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn and(a: u8, b: u8) -> u8 {
+            a & b
+        }
+        #[inline(always)]
+        fn blend(m: u8, t: Self, f: Self) -> Self {
+            unsafe { F64x8(std::arch::x86_64::_mm512_mask_blend_pd(m, f.0, t.0)) }
+        }
+        #[inline(always)]
+        fn any(m: u8) -> bool {
+            m != 0
+        }
+        #[inline(always)]
+        fn mask_from(keep: &[bool; MAX_LANES]) -> u8 {
+            let mut m = 0;
+            for (i, &k) in keep.iter().enumerate() {
+                m |= (k as u8) << i;
+            }
+            m
+        }
+    }
 );
 x86_wide!(
     F64x4,
@@ -297,7 +376,36 @@ x86_wide!(
     _mm256_mul_pd,
     _mm256_div_pd,
     _mm256_sqrt_pd,
-    _mm256_xor_pd
+    _mm256_xor_pd,
+    {
+        type Mask = F64x4;
+        #[inline(always)]
+        fn lt(self, o: Self) -> F64x4 {
+            use std::arch::x86_64::*;
+            unsafe { F64x4(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> F64x4 {
+            use std::arch::x86_64::*;
+            unsafe { F64x4(_mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn and(a: F64x4, b: F64x4) -> F64x4 {
+            unsafe { F64x4(std::arch::x86_64::_mm256_and_pd(a.0, b.0)) }
+        }
+        #[inline(always)]
+        fn blend(m: F64x4, t: Self, f: Self) -> Self {
+            unsafe { F64x4(std::arch::x86_64::_mm256_blendv_pd(f.0, t.0, m.0)) }
+        }
+        #[inline(always)]
+        fn any(m: F64x4) -> bool {
+            unsafe { std::arch::x86_64::_mm256_movemask_pd(m.0) != 0 }
+        }
+        #[inline(always)]
+        fn mask_from(keep: &[bool; MAX_LANES]) -> F64x4 {
+            F64x4::load(&keep.map(|k| f64::from_bits(if k { u64::MAX } else { 0 })))
+        }
+    }
 );
 x86_wide!(
     F64x2,
@@ -309,7 +417,35 @@ x86_wide!(
     _mm_mul_pd,
     _mm_div_pd,
     _mm_sqrt_pd,
-    _mm_xor_pd
+    _mm_xor_pd,
+    {
+        type Mask = F64x2;
+        #[inline(always)]
+        fn lt(self, o: Self) -> F64x2 {
+            unsafe { F64x2(std::arch::x86_64::_mm_cmplt_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> F64x2 {
+            unsafe { F64x2(std::arch::x86_64::_mm_cmple_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn and(a: F64x2, b: F64x2) -> F64x2 {
+            unsafe { F64x2(std::arch::x86_64::_mm_and_pd(a.0, b.0)) }
+        }
+        #[inline(always)]
+        fn blend(m: F64x2, t: Self, f: Self) -> Self {
+            use std::arch::x86_64::*;
+            unsafe { F64x2(_mm_or_pd(_mm_and_pd(m.0, t.0), _mm_andnot_pd(m.0, f.0))) }
+        }
+        #[inline(always)]
+        fn any(m: F64x2) -> bool {
+            unsafe { std::arch::x86_64::_mm_movemask_pd(m.0) != 0 }
+        }
+        #[inline(always)]
+        fn mask_from(keep: &[bool; MAX_LANES]) -> F64x2 {
+            F64x2::load(&keep.map(|k| f64::from_bits(if k { u64::MAX } else { 0 })))
+        }
+    }
 );
 
 /// A vector per lane, as glam's `DVec3`.
