@@ -211,18 +211,6 @@ pub fn lanes_map<W: Wide>(w: W, mut f: impl FnMut(f64) -> f64) -> W {
     W::load(&x)
 }
 
-/// Lane i is `a` where `keep[i]`, `b` elsewhere.
-#[inline(always)]
-pub fn lanes_select<W: Wide>(keep: &[bool; MAX_LANES], a: W, b: W) -> W {
-    let (a, mut out) = (a.store(), b.store());
-    for i in 0..W::N {
-        if keep[i] {
-            out[i] = a[i];
-        }
-    }
-    W::load(&out)
-}
-
 /// Lane `i` of `w`.
 #[inline(always)]
 pub fn lane<W: Wide>(w: W, i: usize) -> f64 {
@@ -691,18 +679,19 @@ impl<W: Wide> LaneMat3<W> {
         )
     }
 
-    /// Lane i is `self` where `keep[i]`, `other` elsewhere.
+    /// Lane i is `t` where `m`, `f` elsewhere.
     #[inline(always)]
-    pub fn select(&self, keep: &[bool; MAX_LANES], other: &Self) -> Self {
-        let mut out = *other;
-        for (o, a) in [
-            (&mut out.x_axis, &self.x_axis),
-            (&mut out.y_axis, &self.y_axis),
-            (&mut out.z_axis, &self.z_axis),
+    pub fn blend(m: W::Mask, t: &Self, f: &Self) -> Self {
+        // No closure: an intrinsic inside one would not be inlined.
+        let mut out = *f;
+        for (o, t) in [
+            (&mut out.x_axis, &t.x_axis),
+            (&mut out.y_axis, &t.y_axis),
+            (&mut out.z_axis, &t.z_axis),
         ] {
-            o.x = lanes_select(keep, a.x, o.x);
-            o.y = lanes_select(keep, a.y, o.y);
-            o.z = lanes_select(keep, a.z, o.z);
+            o.x = W::blend(m, t.x, o.x);
+            o.y = W::blend(m, t.y, o.y);
+            o.z = W::blend(m, t.z, o.z);
         }
         out
     }
@@ -788,7 +777,7 @@ mod tests {
             (a + b).lanes(),
             (a - b).lanes(),
             a.scale(s).lanes(),
-            a.select(&keep, &b).lanes(),
+            LaneMat3::blend(W::mask_from(&keep), &a, &b).lanes(),
         );
         for i in 0..W::N {
             assert_eq!(mm[i], la[i] * lb[i]);

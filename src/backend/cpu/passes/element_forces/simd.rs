@@ -180,7 +180,7 @@ fn group<W: Wide>(
         // fibre::fibre_first_piola: (s / lambda) (F a0) (x) a0.
         let fs = fa.scale(s / stretch);
         let p_f = LaneMat3::from_cols(fs.scale(a0.x), fs.scale(a0.y), fs.scale(a0.z));
-        p = (p + p_f).select(&has, &p);
+        p = LaneMat3::blend(W::mask_from(&has), &(p + p_f), &p);
     }
     if let Some(peaks) = peaks {
         let (fl, pl) = (f.lanes(), p.lanes());
