@@ -7,13 +7,19 @@
 //! and in the same order (a dot product is `(x x' + y y') + z z'`, a
 //! matrix times a vector `(X v.x + Y v.y) + Z v.z`), and Rust never fuses
 //! a multiply and an add on its own, so each lane computes, to the bit, what
-//! the scalar code computes for its element. Scalar functions of a scalar
-//! (a logarithm, the fibre curves, the Yeoh polynomial) are applied lane
-//! by lane with [`lanes_map`]: the same function, not a copy of it.
+//! the scalar code computes for its element. Laws with branches (the
+//! fibre curves of [`crate::terms::fibre`]) are written once, generic
+//! over the register, their branches blends of the branches' values
+//! ([`Wide::blend`]); the logarithm, the exponential and the Yeoh
+//! polynomial are applied lane by lane with [`lanes_map`]: the same
+//! function, not a copy of it.
 //!
-//! The registers' operations are the processor's own (`std::arch`), in
-//! `#[inline(always)]` functions that are only ever inlined into a pass
-//! compiled for that processor (`#[target_feature]`). The pass that
+//! The registers' arithmetic, compares and blends are the processor's own
+//! (`std::arch`), in `#[inline(always)]` functions that are only ever
+//! inlined into a pass compiled for that processor (`#[target_feature]`);
+//! their loads and stores are plain memory operations, which inline
+//! anywhere. (An intrinsic inside a closure stays a call: the helpers
+//! below use loops, not closures, around them.) The pass that
 //! uses them is compiled three times, for AVX-512 (8 lanes), AVX2 (4
 //! lanes) and the portable baseline (SSE2 on x86-64, 2 lanes; one lane
 //! elsewhere), and

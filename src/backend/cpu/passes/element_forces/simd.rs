@@ -1,14 +1,16 @@
 //! The element pass on groups of elements at once: each f64 of
-//! [`super::element_force`] becomes a [`Lanes`] of one value per element
-//! of the group (structure of arrays), the nodal displacements and the
-//! element constants gathered lane by lane.
+//! [`super::element_force`] becomes a [`Wide`] register of one value per
+//! element of the group (structure of arrays); the nodal displacements
+//! are gathered lane by lane, the element constants loaded whole from
+//! [`crate::model::element_groups`].
 //!
 //! The lanes compute what the scalar pass computes, to the bit: the
 //! matrix and vector operations are glam's term for term
-//! ([`crate::simd`]), the scalar laws (ln J, J^(-2/3), the
-//! Yeoh polynomial, the fibre curves, the contractile rate, the
-//! stiffening) are the scalar functions applied lane by lane, and a term
-//! is summed in the same order. The tests hold it to that over every
+//! ([`crate::simd`]), the fibre laws and the contractile rate are the
+//! same generic functions as the scalar pass's ([`crate::terms::fibre`]),
+//! ln J, J^(-2/3), the Yeoh polynomial and the stiffening are the scalar
+//! functions applied lane by lane, and a term is summed in the same
+//! order. The tests hold it to that over every
 //! element of the full tongue and random states.
 //!
 //! Where the lane pass does not apply it leaves the work to the scalar
@@ -20,7 +22,7 @@
 //!
 //! A group's elements have between none and several fibres each; the
 //! fibre loop runs to the group's largest count, and a lane past its own
-//! count keeps its stress as it was (a select, not an added zero).
+//! count keeps its stress as it was (a blend, not an added zero).
 
 use super::{element_forces_range_scalar, Internal, InternalMut, InvertedElement};
 use crate::element::hex8;
