@@ -832,10 +832,17 @@ mod tests {
         }
     }
 
+    /// Each set's lane count is its register's, the width its groups of
+    /// elements take.
     #[test]
-    fn the_detected_set_runs_here() {
-        let isa = Isa::detect();
-        assert!(isa.available(), "{isa:?}");
-        assert!(Isa::Portable.available());
+    fn each_set_groups_as_many_elements_as_its_register_holds() {
+        assert_eq!(Isa::Scalar.lanes(), <f64 as Wide>::N);
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert_eq!(Isa::Avx512.lanes(), F64x8::N);
+            assert_eq!(Isa::Avx2.lanes(), F64x4::N);
+            assert_eq!(Isa::Portable.lanes(), F64x2::N);
+        }
+        assert!(Isa::detect().available());
     }
 }
