@@ -177,13 +177,68 @@ fn a_recording_without_jaw_motion_adds_nothing() {
     assert!(outcome.held_out, "{story}");
     assert_eq!(
         outcome.tried.iter().filter(|t| t.round == 1).count(),
-        4,
+        5,
         "every candidate is tried: {story}"
     );
     assert!(
         outcome.selected.is_empty(),
         "kept {:?}\n{story}",
         outcome.selected
+    );
+}
+
+/// The recording's target sensors written 8 mm behind the points that
+/// moved (as a registration off by 8 mm would place them), no jaw motion,
+/// only the `attachment` candidate: the tracking moves them forward, keeps
+/// the candidate by its held-out and in-sample errors, and the report's
+/// replay follows the sensors where they were moved. (It finds the
+/// direction, not the size: the fit stops at +2 mm, where the coarse
+/// tongue's inverse follows the full tongue's points best;
+/// docs/tracking/method.md.)
+#[test]
+fn sensors_registered_off_their_points_are_moved_back() {
+    let mut spec = synthetic::Spec::standard(Resolution::Full, 0.0);
+    spec.sensor_shift_mm = [-8.0, 0.0, 0.0];
+    let rec = synthetic::record(&spec).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let extra = format!("{INVERSE}\n[effects]\ncandidates = [\"attachment\"]\n");
+    let tracking = write_case(dir.path(), &rec.csv, &extra);
+    let prepared = prepare::prepare(&tracking).unwrap();
+    let outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
+    let story = outcome.story.join("\n");
+    assert!(outcome.held_out, "{story}");
+    assert_eq!(
+        outcome
+            .selected
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>(),
+        ["attachment"],
+        "{story}"
+    );
+    let fit = outcome.final_trial.placement.as_ref().expect("a placement");
+    assert!(
+        fit.offset_mm[0] > 0.0 && fit.offset_mm[2] == 0.0,
+        "offset {:?}\n{story}",
+        fit.offset_mm
+    );
+    let (declared, fin) = (&outcome.declared.errors, &outcome.final_trial.errors);
+    assert!(fin.rmse_mm < 0.9 * declared.rmse_mm, "{story}");
+    // The sensors sit where the final tracking says, and the report's
+    // replay follows them there.
+    assert_eq!(
+        outcome.final_trial.tracked.attachments, fit.attachments,
+        "{story}"
+    );
+    let out = dir.path().join("out");
+    let deviation = report::write_all(&tracking, &prepared, &outcome, &out).unwrap();
+    assert!(deviation < 1e-9, "the replay departs by {deviation} mm");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert!(
+        json["final"]["placement"]["offset_mm"][0].is_number(),
+        "{}",
+        json["final"]
     );
 }
 
@@ -322,6 +377,25 @@ fn an_unknown_muscle_is_refused_with_its_line() {
         "[effects]\ncandidates = [\"lips\"]\n",
     );
     assert!(e.contains("unknown effect 'lips'"), "{e}");
+    // The attachment is fitted, never declared; its grid has a size.
+    let e = prepare_error(
+        &small_recording(|_, l| l),
+        "[effects]\ndeclared = [\"attachment\"]\n",
+    );
+    assert!(
+        e.contains("effects.declared")
+            && e.contains("only be a candidate")
+            && e.contains("attach_m"),
+        "{e}"
+    );
+    let e = prepare_error(
+        &small_recording(|_, l| l),
+        "[effects]\nattachment_reach_mm = 50.0\nattachment_step_mm = 0.1\n",
+    );
+    assert!(
+        e.contains("effects.attachment_step_mm") && e.contains("at most 501"),
+        "{e}"
+    );
 }
 
 // ------------------------------------------------------------ strain guard

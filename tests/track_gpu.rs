@@ -80,7 +80,15 @@ fn compare(name: &str, effects: &[Effect]) {
     let tracking = case(dir.path());
     let prepared = prepare::prepare(&tracking).unwrap();
     let run = |gpu: Option<&GpuContext>| -> Trial {
-        select::trial(&tracking, &prepared, effects, gpu, &|_, _, _| {}).unwrap()
+        select::trial(
+            &tracking,
+            &prepared,
+            effects,
+            Default::default(),
+            gpu,
+            &|_, _, _| {},
+        )
+        .unwrap()
     };
     let cpu = run(None);
     let gpu = run(Some(ctx));

@@ -18,6 +18,9 @@
 //!   ([`crate::terms::fibre::active_stiffening`], the scenario's
 //!   `[muscle] active_stiffness_ratio`; where the file leaves it at 1,
 //!   Duck's contracted over relaxed muscle, 17.7).
+//!
+//! The fifth candidate, `attachment`, changes nothing of the model: it
+//! moves the sensors on it ([`super::placement`]).
 
 use super::file::{Effect, Tracking};
 use super::TrackError;

@@ -41,10 +41,13 @@
 //!
 //! [effects]
 //! declared = []                # effects the model is declared with
-//! candidates = ["jaw", "hyoid", "activation_dynamics", "active_stiffening"]
+//! candidates = ["jaw", "hyoid", "activation_dynamics", "active_stiffening", "attachment"]
 //! held_out = true              # judge by leave-one-target-out folds (false: in-sample)
 //! held_out_margin = 0.1        # a candidate must lower the held-out error by this share
 //! in_sample_margin = 0.1       # ... and the in-sample error by this share
+//! attachment_reach_mm = 16.0   # `attachment`: the largest offset tried, forward and back
+//! attachment_step_mm = 2.0     # ... in steps of this
+//! attachment_refits = 3        # ... tracking again at most this often, from the last fit
 //!
 //! [jaw]                        # the `jaw` effect: the mandible follows the jaw sensors
 //! hinge_mm = [-85.0, 0.0, 25.0]  # its rotation centre, in the recording's frame
@@ -169,6 +172,17 @@ crate::params::parameters! {
         /// better as well as predicting them better.
         in_sample_margin: f64 = 0.1, unit "-", range Range::closed(0.0, 1.0),
             source "glossa's choice: a tenth, as held_out_margin";
+        /// The `attachment` candidate: the largest offset of the sensors'
+        /// points tried, forward and back (along x), mm.
+        attachment_reach_mm: f64 = 16.0, unit "mm", range Range::closed(0.0, 50.0),
+            source "glossa's choice: beyond the 14 to 15 mm the shared sentence's arc-length probe moved the sensors";
+        /// ... in steps of this, mm.
+        attachment_step_mm: f64 = 2.0, unit "mm", range Range::closed(0.1, 50.0),
+            source "glossa's choice: about the coarse tongue's shortest edges";
+        /// The most trackings the `attachment` candidate makes, each with
+        /// the sensors where the last one's record fits them best.
+        attachment_refits: u32 = 3, unit "-", range Range::closed(1.0, 10.0),
+            source "glossa's choice: on the tests' recording the offset held after the first";
     }
 }
 
@@ -260,14 +274,18 @@ pub enum Effect {
     /// The tissue stiffens where its muscles are active
     /// ([`crate::terms::fibre::active_stiffening`]).
     ActiveStiffening,
+    /// The target sensors sit at one common offset from where the
+    /// registration attached them ([`super::placement`]).
+    Attachment,
 }
 
 impl Effect {
-    pub const ALL: [Effect; 4] = [
+    pub const ALL: [Effect; 5] = [
         Effect::Jaw,
         Effect::Hyoid,
         Effect::ActivationDynamics,
         Effect::ActiveStiffening,
+        Effect::Attachment,
     ];
 
     pub fn name(self) -> &'static str {
@@ -276,6 +294,7 @@ impl Effect {
             Effect::Hyoid => "hyoid",
             Effect::ActivationDynamics => "activation_dynamics",
             Effect::ActiveStiffening => "active_stiffening",
+            Effect::Attachment => "attachment",
         }
     }
 
@@ -316,6 +335,10 @@ pub struct Tracking {
     /// paths made absolute): the replay scenario starts from them.
     pub scenario_table: toml::Table,
 }
+
+/// The most offsets the `attachment` candidate's grid may hold (each
+/// sensor's point at each is observed at every sample of every fold).
+pub const MAX_ATTACHMENT_OFFSETS: usize = 501;
 
 /// The eleven muscles, the default free set.
 pub const MUSCLES: [&str; 11] = [
@@ -634,6 +657,17 @@ impl Tables<'_> {
             &mut [&mut effects],
             &["declared", "candidates"],
         )?;
+        let offsets =
+            2.0 * (effects.attachment_reach_mm / effects.attachment_step_mm).floor() + 1.0;
+        if offsets > MAX_ATTACHMENT_OFFSETS as f64 {
+            return Err(self.bad(
+                "effects.attachment_step_mm",
+                format!(
+                    "{offsets} offsets for attachment_reach_mm = {}: at most {MAX_ATTACHMENT_OFFSETS} (a larger step or a smaller reach)",
+                    effects.attachment_reach_mm
+                ),
+            ));
+        }
         let list = |key: &str, default: Vec<Effect>| -> Result<Vec<Effect>, TrackError> {
             match self.strings(&ef, "effects", key)? {
                 None => Ok(default),
@@ -654,6 +688,12 @@ impl Tables<'_> {
             }
         };
         let mut declared = list("declared", vec![])?;
+        if declared.contains(&Effect::Attachment) {
+            return Err(self.bad(
+                "effects.declared",
+                "attachment is fitted on a tracking without it, so it can only be a candidate; to place the sensors yourself, give each [[sensor]] its attach_m (the report of a tracking that kept it lists them)".into(),
+            ));
+        }
         // A scenario with [activation_dynamics] declares the effect.
         if scenario.activation_dynamics.is_some() && !declared.contains(&Effect::ActivationDynamics)
         {

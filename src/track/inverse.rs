@@ -71,6 +71,14 @@ pub struct Input<'a> {
     /// The GPU to run the windows' batches on (the CPU's thread pool
     /// without one).
     pub gpu: Option<&'a GpuContext>,
+    /// Points of the model whose positions the tracking records at every
+    /// sample (the main tracking's and each fold's), without tracking
+    /// them: where the `attachment` candidate looks for the sensors
+    /// ([`super::placement`]).
+    pub observers: &'a [Attachment],
+    /// Where each target's fold predicts it (default: where the target
+    /// sits).
+    pub held_out_at: Option<&'a [Attachment]>,
 }
 
 /// A tracking's result.
@@ -100,6 +108,14 @@ pub struct Tracked {
     pub target_mm: Vec<Vec<[f64; 3]>>,
     /// Each target's position predicted by its fold (tracking the others).
     pub held_out_mm: Option<Vec<Vec<[f64; 3]>>>,
+    /// Where the targets sat on the model.
+    pub attachments: Vec<Attachment>,
+    /// Each of [`Input::observers`]' positions at the samples, mm,
+    /// recording frame.
+    pub observer_mm: Vec<Vec<[f64; 3]>>,
+    /// The same in each target's fold (empty without folds), to where the
+    /// fold reached.
+    pub fold_observer_mm: Vec<Vec<Vec<[f64; 3]>>>,
     /// Why folds stopped, if any did (their targets have no prediction).
     pub fold_failures: Vec<String>,
     pub windows: usize,
@@ -145,6 +161,9 @@ struct Branch {
 struct WindowRun {
     branch: Branch,
     positions: Vec<Vec<[f64; 3]>>,
+    /// The observed points' positions at each of the window's samples
+    /// (lookahead excluded), mm.
+    observed: Vec<Vec<[f64; 3]>>,
     /// The targets' velocities at t1, mm/s.
     velocities: Vec<[f64; 3]>,
     knots: Vec<Vec<[f64; 2]>>,
@@ -183,12 +202,16 @@ pub fn sensor_positions_of(
 ) -> Vec<[f64; 3]> {
     targets
         .iter()
-        .map(|t| {
-            let d = t.attachment.displacement(u);
-            let p = t.attachment.point_m;
-            reg.to_recording([p[0] + d[0], p[1] + d[1], p[2] + d[2]])
-        })
+        .map(|t| point_mm(u, &t.attachment, reg))
         .collect()
+}
+
+/// The position of the material point `a` in the recording's frame at the
+/// displacements `u`, mm.
+pub fn point_mm(u: &[[f64; 3]], a: &Attachment, reg: &Registration) -> [f64; 3] {
+    let d = a.displacement(u);
+    let p = a.point_m;
+    reg.to_recording([p[0] + d[0], p[1] + d[1], p[2] + d[2]])
 }
 
 /// The targets' velocities in the recording's frame, mm/s.
@@ -315,7 +338,8 @@ fn window_curves(
 /// Drives `b` from its time t0 over the samples `sample_times` (model
 /// clock) with the controls `x`, then on over the samples `ahead` with the
 /// controls held (the lookahead: the branch returned is then past t1, for
-/// its observations only).
+/// its observations only). The points `observers` are observed at the
+/// window's samples.
 #[allow(clippy::too_many_arguments)]
 fn run_window(
     setup: &Setup,
@@ -325,6 +349,7 @@ fn run_window(
     sample_times: &[f64],
     ahead: &[f64],
     targets: &[Target],
+    observers: &[Attachment],
     reg: &Registration,
 ) -> Result<WindowRun, SolverError> {
     let t0 = b.sim.state.time;
@@ -359,9 +384,16 @@ fn run_window(
             *peak = (*peak).max(o.von_mises_strain);
         }
     };
+    let mut observed = Vec::with_capacity(sample_times.len());
     for &t in sample_times {
         b.sim.advance_to(t)?;
         positions.push(sensor_positions(&b.sim, targets, reg));
+        observed.push(
+            observers
+                .iter()
+                .map(|a| point_mm(&b.sim.state.u, a, reg))
+                .collect(),
+        );
         note_strains(&b.sim);
     }
     b.x = x.to_vec();
@@ -384,6 +416,7 @@ fn run_window(
         velocities,
         branch: b,
         positions,
+        observed,
         knots,
         peak_strain,
     })
@@ -523,6 +556,13 @@ struct Context<'a> {
     guard: guard::Guard,
     /// The GPU the windows' batches run on, if any.
     gpu: Option<&'a GpuContext>,
+    /// The points the committing runs observe: where the folds predict
+    /// their targets (with [`Input::held_out_at`]), then
+    /// [`Input::observers`].
+    observers: Vec<Attachment>,
+    /// How many of `observers` are the folds' predicted points (0: the
+    /// folds predict their targets where they sit).
+    held_out_points: usize,
 }
 
 impl<'a> Context<'a> {
@@ -536,17 +576,18 @@ impl<'a> Context<'a> {
     fn of(
         setup: &'a Setup,
         controls: &'a [Control],
-        targets: &'a [Target],
-        reg: &'a Registration,
+        input: &'a Input,
         tr: &Tracking,
-        gpu: Option<&'a GpuContext>,
     ) -> Context<'a> {
+        let held_out = input.held_out_at.unwrap_or(&[]);
         Context {
-            gpu,
+            gpu: input.gpu,
+            observers: held_out.iter().chain(input.observers).copied().collect(),
+            held_out_points: held_out.len(),
+            targets: input.targets,
+            reg: &input.registration,
             setup,
             controls,
-            targets,
-            reg,
             terms: ControlTerms::of(controls, tr),
             velocity_weight_s: tr.track.velocity_weight_s,
             guard: guard::Guard {
@@ -572,6 +613,28 @@ impl<'a> Context<'a> {
             sample_times,
             ahead,
             self.targets,
+            &[],
+            self.reg,
+        )
+    }
+
+    /// A committing run: [`Context::run`] over the window's samples, the
+    /// context's points observed.
+    fn commit(
+        &self,
+        from: Branch,
+        x: &[f64],
+        sample_times: &[f64],
+    ) -> Result<WindowRun, SolverError> {
+        run_window(
+            self.setup,
+            self.controls,
+            from,
+            x,
+            sample_times,
+            &[],
+            self.targets,
+            &self.observers,
             self.reg,
         )
     }
@@ -717,20 +780,28 @@ struct Folds {
     branches: Vec<Option<Branch>>,
     failures: Vec<String>,
     held_out: Vec<Vec<[f64; 3]>>,
+    /// Each fold's observed points at the samples ([`Input::observers`]).
+    observer_mm: Vec<Vec<Vec<[f64; 3]>>>,
 }
 
 impl Folds {
-    /// With `use_folds`, one fold per target from `main`, the targets at
-    /// `first` (mm); else none.
-    fn starting(use_folds: bool, main: &Branch, first: &[[f64; 3]]) -> Folds {
+    /// With `use_folds`, one fold per target from `main`, the points the
+    /// folds predict at `first` and the observed points at `observed`
+    /// (mm); else none.
+    fn starting(
+        use_folds: bool,
+        main: &Branch,
+        first: &[[f64; 3]],
+        observed: &[[f64; 3]],
+    ) -> Folds {
+        let n = if use_folds { first.len() } else { 0 };
         Folds {
-            branches: if use_folds {
-                (0..first.len()).map(|_| Some(main.clone())).collect()
-            } else {
-                vec![]
-            },
+            branches: (0..n).map(|_| Some(main.clone())).collect(),
             failures: Vec::new(),
             held_out: first.iter().map(|p| vec![*p]).collect(),
+            observer_mm: (0..n)
+                .map(|_| observed.iter().map(|p| vec![*p]).collect())
+                .collect(),
         }
     }
 
@@ -941,14 +1012,18 @@ fn run_commits(
         .expect("the main commit");
     let committed: Vec<(Option<usize>, Result<WindowRun, SolverError>)> = commits
         .into_par_iter()
-        .map(|(who, b, x)| (who, cx.run(b, &x, &span.sample_times, &[])))
+        .map(|(who, b, x)| (who, cx.commit(b, &x, &span.sample_times)))
         .collect();
+    let block = cx.held_out_points;
     for (who, r) in committed {
         match (who, r) {
             (None, r) => main_run = Some(r),
             (Some(f), Ok(run)) => {
-                for pos in &run.positions {
-                    folds.held_out[f].push(pos[f]);
+                for (pos, seen) in run.positions.iter().zip(&run.observed) {
+                    folds.held_out[f].push(if block > 0 { seen[f] } else { pos[f] });
+                    for (track, p) in folds.observer_mm[f].iter_mut().zip(&seen[block..]) {
+                        track.push(*p);
+                    }
                 }
                 folds.branches[f] = Some(run.branch);
             }
@@ -1013,7 +1088,7 @@ fn step_back(
         Err(e) => first_error = Some(e),
     }
     for x in candidates {
-        match cx.run(main.clone(), &x, &span.sample_times, &[]) {
+        match cx.commit(main.clone(), &x, &span.sample_times) {
             Ok(run) if cx.within_guard(&run) => return Ok(run),
             Ok(run) => {
                 if best
@@ -1047,11 +1122,14 @@ struct History {
     knots: Vec<Vec<[f64; 2]>>,
     /// Each target's model position at the samples, mm.
     model_mm: Vec<Vec<[f64; 3]>>,
+    /// Each observed point's position at the samples, mm.
+    observer_mm: Vec<Vec<[f64; 3]>>,
 }
 
 impl History {
-    /// At rest, the targets at `first` (mm).
-    fn at_rest(controls: &[Control], first: &[[f64; 3]]) -> History {
+    /// At rest, the targets at `first` and the observed points at
+    /// `observed` (mm).
+    fn at_rest(controls: &[Control], first: &[[f64; 3]], observed: &[[f64; 3]]) -> History {
         let n = controls.len();
         History {
             values: vec![vec![0.0; n]],
@@ -1061,12 +1139,19 @@ impl History {
                 .collect::<Vec<f64>>()],
             knots: vec![vec![[0.0, 0.0]]; n],
             model_mm: first.iter().map(|p| vec![*p]).collect(),
+            observer_mm: observed.iter().map(|p| vec![*p]).collect(),
         }
     }
 
     /// Adds a window's committed run: its knots, the targets' positions,
     /// and the controls' values and activations at each of its samples.
-    fn record(&mut self, run: &WindowRun, controls: &[Control], span: &WindowSamples) {
+    fn record(
+        &mut self,
+        run: &WindowRun,
+        controls: &[Control],
+        span: &WindowSamples,
+        held_out_points: usize,
+    ) {
         for (c, k) in run.knots.iter().enumerate() {
             let continues = self.knots[c].last().map(|l| l[0]) == Some(k[0][0]);
             self.knots[c].extend_from_slice(if continues { &k[1..] } else { &k[..] });
@@ -1074,6 +1159,11 @@ impl History {
         for pos in &run.positions {
             for (i, q) in pos.iter().enumerate() {
                 self.model_mm[i].push(*q);
+            }
+        }
+        for seen in &run.observed {
+            for (track, p) in self.observer_mm.iter_mut().zip(&seen[held_out_points..]) {
+                track.push(*p);
             }
         }
         for _ in &span.samples {
@@ -1185,7 +1275,8 @@ impl Tracker {
                 "stopped at the window ending at t = {t_rec:.3} s of the recording: {e}"
             ))
         })?;
-        self.history.record(&run, cx.controls, span);
+        self.history
+            .record(&run, cx.controls, span, cx.held_out_points);
         self.largest_strain = self.largest_strain.max(peak(&run.peak_strain));
         self.main = run.branch;
         Ok(())
@@ -1296,9 +1387,22 @@ pub fn track(
     };
     let n_targets = targets.len();
     let use_folds = input.folds && n_targets >= 2;
-    let folds = Folds::starting(use_folds, &main, &first);
-    let cx = Context::of(setup, &controls, targets, reg, tr, input.gpu);
-    let mut tracker = Tracker::starting(main, folds, History::at_rest(&controls, &first));
+    let observed: Vec<[f64; 3]> = input
+        .observers
+        .iter()
+        .map(|a| point_mm(&main.sim.state.u, a, reg))
+        .collect();
+    let fold_first: Vec<[f64; 3]> = match input.held_out_at {
+        Some(points) => points
+            .iter()
+            .map(|a| point_mm(&main.sim.state.u, a, reg))
+            .collect(),
+        None => first.clone(),
+    };
+    let folds = Folds::starting(use_folds, &main, &fold_first, &observed);
+    let cx = Context::of(setup, &controls, input, tr);
+    let mut tracker =
+        Tracker::starting(main, folds, History::at_rest(&controls, &first, &observed));
     let mut stopped = None;
     for (w, window) in windows.iter().enumerate() {
         let span = WindowSamples::of(window, lookahead, &model_times, times);
@@ -1331,13 +1435,26 @@ pub fn track(
         activations,
         knots,
         model_mm,
+        observer_mm,
     } = history;
     let reached = model_mm[0].len();
     model_times.truncate(reached);
     target_mm.iter_mut().for_each(|t| t.truncate(reached));
     let fold_failures = folds.failures;
     let held_out_mm = if use_folds {
-        Some(Folds::predictions(folds.held_out, reached))
+        let mut predicted = Folds::predictions(folds.held_out, reached);
+        if tr.targets == TargetKind::Displacement {
+            // A fold that predicts its target at another point predicts its
+            // displacement: from the target's own first position, as the
+            // targets are tracked.
+            for (i, path) in predicted.iter_mut().enumerate() {
+                let shift = [0, 1, 2].map(|a| first[i][a] - fold_first[i][a]);
+                for p in path.iter_mut() {
+                    *p = [0, 1, 2].map(|a| p[a] + shift[a]);
+                }
+            }
+        }
+        Some(predicted)
     } else {
         None
     };
@@ -1355,6 +1472,9 @@ pub fn track(
         model_mm,
         target_mm,
         held_out_mm,
+        attachments: targets.iter().map(|t| t.attachment).collect(),
+        observer_mm,
+        fold_observer_mm: folds.observer_mm,
         fold_failures,
         windows: windows.len(),
         perturbation_failures,

@@ -19,8 +19,9 @@
 //! 5. [`analysis`]: is the residual noise, and what does it follow (time,
 //!    sensor speed, the jaw's and the lips' displacement)?
 //! 6. [`select`]: each candidate effect ([`effects`]: `jaw`, `hyoid`,
-//!    `activation_dynamics`) tracked in turn, kept only when the held-out
-//!    error says the data demand it;
+//!    `activation_dynamics`, `active_stiffening`; [`placement`]:
+//!    `attachment`) tracked in turn, kept only when the held-out error
+//!    says the data demand it;
 //! 7. [`report`]: report.md, report.json, the activations, the replay
 //!    scenario and the plots.
 //!
@@ -35,6 +36,7 @@ pub mod gpu_batch;
 pub mod guard;
 pub mod inverse;
 pub mod jaw;
+pub mod placement;
 pub mod prepare;
 pub mod qp;
 pub mod recording;

@@ -56,6 +56,8 @@ struct TrialJson<'a> {
     fold_failures: &'a [String],
     largest_strain: f64,
     guarded_windows: usize,
+    /// With the `attachment` effect: where the sensors were moved.
+    placement: Option<&'a super::placement::Fit>,
 }
 
 fn trial_json(t: &Trial) -> TrialJson<'_> {
@@ -73,6 +75,7 @@ fn trial_json(t: &Trial) -> TrialJson<'_> {
         fold_failures: &t.tracked.fold_failures,
         largest_strain: t.tracked.largest_strain,
         guarded_windows: t.tracked.guarded_windows,
+        placement: t.placement.as_ref(),
     }
 }
 
@@ -85,6 +88,9 @@ struct CandidateJson<'a> {
     held_out_rmse_mm: Option<f64>,
     kept: bool,
     residual: &'a Analysis,
+    /// The `attachment` candidate's placement.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    placement: Option<&'a super::placement::Fit>,
 }
 
 #[derive(Serialize)]
@@ -193,8 +199,8 @@ pub fn write_all(
     let reg = prepared.registration;
     let mut deviation = 0.0f64;
     for (k, x) in states.iter().enumerate() {
-        for (i, t) in prepared.targets.iter().enumerate() {
-            let a = &t.attachment;
+        // Where the final trial's sensors sat (moved, with `attachment`).
+        for (i, a) in fin.tracked.attachments.iter().enumerate() {
             let mut p = [0.0; 3];
             for (n, w) in a.nodes.iter().zip(a.weights) {
                 for c in 0..3 {
@@ -291,6 +297,11 @@ fn report_json<'a>(
                 held_out_rmse_mm: t.trial.held_out.as_ref().map(|h| h.rmse_mm),
                 kept: t.kept,
                 residual: &t.trial.analysis,
+                placement: t
+                    .trial
+                    .placement
+                    .as_ref()
+                    .filter(|_| t.candidate == super::file::Effect::Attachment),
             })
             .collect(),
         selected: outcome.selected.iter().map(|e| e.name()).collect(),
@@ -910,6 +921,9 @@ fn markdown(
         s.push_str(&format!("- {line}\n"));
     }
     registration_md(&mut s, prepared);
+    if let Some(fit) = &f.placement {
+        placement_md(&mut s, prepared, fit);
+    }
     errors_md(&mut s, tracking, d, f);
     s.push_str("## Residual\n\n");
     analysis_md(
@@ -981,6 +995,39 @@ fn registration_md(s: &mut String, prepared: &Prepared) {
             p.attached_m[2],
             if p.given { " given" } else { "" },
             p.distance_mm
+        ));
+    }
+}
+
+/// The `attachment` effect's placement of the final model: the offset,
+/// each sensor's new point (as `attach_m` would give it) and the folds'
+/// offsets.
+fn placement_md(s: &mut String, prepared: &Prepared, fit: &super::placement::Fit) {
+    s.push_str(&format!(
+        "\nThe `attachment` effect moved the target sensors' points {:+.1} mm forward before attaching them again to the upper surface; a tracking file that declares them there gives each `[[sensor]]` the `attach_m` below. Each fold predicted its sensor at the offset fitted without it{}.\n\n",
+        fit.offset_mm[0],
+        if fit.held_out_from_main.iter().any(|&m| m) {
+            " (from the main tracking's record where the fold had stopped)"
+        } else {
+            ""
+        }
+    ));
+    s.push_str("| sensor | attach_m | moved (mm) | its fold's offset (mm) |\n|---|---|---|---|\n");
+    for (i, t) in prepared.targets.iter().enumerate() {
+        let a = fit.attachments[i].point_m;
+        let moved: f64 = (0..3)
+            .map(|c| (a[c] - t.attachment.point_m[c]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let o = fit.held_out_offsets_mm[i];
+        s.push_str(&format!(
+            "| {} | [{:.4}, {:.4}, {:.4}] | {:.1} | {:+.0} |\n",
+            t.name,
+            a[0],
+            a[1],
+            a[2],
+            moved * 1e3,
+            o[0]
         ));
     }
 }

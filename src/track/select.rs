@@ -34,6 +34,7 @@ use super::analysis::{self, Analysis, Errors};
 use super::effects;
 use super::file::{Effect, Tracking};
 use super::inverse::{self, Input, Tracked};
+use super::placement::{self, Fit, Grid};
 use super::prepare::Prepared;
 use super::TrackError;
 use crate::backend::gpu::GpuContext;
@@ -48,6 +49,8 @@ pub struct Trial {
     /// fold failed).
     pub held_out: Option<Errors>,
     pub analysis: Analysis,
+    /// Where the sensors were moved to, with the `attachment` effect.
+    pub placement: Option<Fit>,
 }
 
 impl Trial {
@@ -223,24 +226,49 @@ pub struct Outcome {
     pub story: Vec<String>,
 }
 
-/// Tracks with `effects` and judges the result; the windows' batches on
-/// `gpu` when given ([`super::gpu_batch`]).
+/// How a trial places the sensors and what it observes beside them.
+#[derive(Clone, Copy, Default)]
+pub struct Observation<'a> {
+    /// The `attachment` effect's placement (the registration's without).
+    pub placement: Option<&'a Fit>,
+    /// The points the `attachment` candidate would move the sensors to,
+    /// recorded while it is still a candidate.
+    pub grid: Option<&'a Grid>,
+}
+
+/// Tracks with `effects` and judges the result, the sensors placed and
+/// observed as `observation` says; the windows' batches on `gpu` when
+/// given ([`super::gpu_batch`]).
 pub fn trial(
     tracking: &Tracking,
     prepared: &Prepared,
     effects: &[Effect],
+    observation: Observation,
     gpu: Option<&GpuContext>,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Trial, TrackError> {
     let setup = effects::setup(tracking, effects, prepared.jaw_path.as_ref())?;
     let label = label(&setup.effects);
+    let placement = observation
+        .placement
+        .filter(|_| setup.effects.contains(&Effect::Attachment));
+    if setup.effects.contains(&Effect::Attachment) && placement.is_none() {
+        return Err(TrackError::File {
+            file: tracking.file.clone(),
+            message: "the attachment effect needs a placement fitted on a tracking without it"
+                .into(),
+        });
+    }
+    let moved = placement.map(|f| placement::moved(&prepared.targets, f));
     let input = Input {
         tracking,
         registration: prepared.registration,
         times_s: &prepared.recording.times_s,
-        targets: &prepared.targets,
+        targets: moved.as_deref().unwrap_or(&prepared.targets),
         folds: tracking.effects.held_out,
         gpu,
+        observers: observation.grid.map_or(&[], |g| &g.observers),
+        held_out_at: placement.map(|f| f.held_out_attachments.as_slice()),
     };
     let tracked = inverse::track(&input, &setup, &|done, total| progress(&label, done, total))?;
     let names: Vec<String> = prepared.targets.iter().map(|t| t.name.clone()).collect();
@@ -271,6 +299,43 @@ pub fn trial(
         errors,
         held_out,
         analysis,
+        placement: placement.cloned(),
+    })
+}
+
+/// The grid of the `attachment` candidate's offsets for `prepared`'s
+/// targets (each from its registered point, or its `attach_m`), when the
+/// tracking has the candidate.
+pub fn attachment_grid(
+    tracking: &Tracking,
+    prepared: &Prepared,
+) -> Result<Option<Grid>, TrackError> {
+    if !tracking.candidates.contains(&Effect::Attachment) {
+        return Ok(None);
+    }
+    let base: Vec<[f64; 3]> = prepared
+        .placements
+        .iter()
+        .map(|p| {
+            if p.given {
+                p.attached_m
+            } else {
+                p.registered_m
+            }
+        })
+        .collect();
+    let e = &tracking.effects;
+    Grid::of(
+        &tracking.scenario.mesh,
+        &base,
+        e.attachment_reach_mm,
+        e.attachment_step_mm,
+    )
+    .map(Some)
+    .ok_or_else(|| TrackError::File {
+        file: tracking.file.clone(),
+        message: "the attachment candidate: the model has no upper surface to move the sensors on"
+            .into(),
     })
 }
 
@@ -282,7 +347,19 @@ pub fn select(
     gpu: Option<&GpuContext>,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Outcome, TrackError> {
-    let declared = trial(tracking, prepared, &tracking.declared, gpu, progress)?;
+    let grid = attachment_grid(tracking, prepared)?;
+    let observe = Observation {
+        placement: None,
+        grid: grid.as_ref(),
+    };
+    let declared = trial(
+        tracking,
+        prepared,
+        &tracking.declared,
+        observe,
+        gpu,
+        progress,
+    )?;
     let mut held_out = declared.held_out.is_some();
     let mut story = declared_story(tracking, prepared, &declared);
     let margin = tracking.effects.held_out_margin;
@@ -297,7 +374,7 @@ pub fn select(
         let trials = round_trials(
             tracking,
             prepared,
-            &current.effects,
+            (&current, grid.as_ref()),
             &remaining,
             round,
             gpu,
@@ -475,12 +552,14 @@ fn declared_story(tracking: &Tracking, prepared: &Prepared, declared: &Trial) ->
 }
 
 /// Round `round`'s trials: each remaining candidate added to the current
-/// model's effects and tracked, in turn, each told in the story.
+/// model's effects and tracked, in turn, each told in the story. The
+/// `attachment` candidate's placement is fitted on the current model's
+/// tracking, which recorded `grid`'s points; once kept, it holds.
 #[allow(clippy::too_many_arguments)]
 fn round_trials(
     tracking: &Tracking,
     prepared: &Prepared,
-    current: &[Effect],
+    (current, grid): (&Trial, Option<&Grid>),
     remaining: &[Effect],
     round: usize,
     gpu: Option<&GpuContext>,
@@ -489,9 +568,20 @@ fn round_trials(
 ) -> Result<Vec<(Effect, Trial)>, TrackError> {
     let mut trials = Vec::new();
     for &c in remaining {
-        let mut effects = current.to_vec();
+        let mut effects = current.effects.clone();
         effects.push(c);
-        let t = trial(tracking, prepared, &effects, gpu, progress)?;
+        let t = match (&current.placement, grid) {
+            (None, Some(g)) if c == Effect::Attachment => attachment_trial(
+                tracking, prepared, current, g, &effects, gpu, progress, story,
+            )?,
+            (placement, _) => {
+                let observe = Observation {
+                    placement: placement.as_ref(),
+                    grid: grid.filter(|_| !effects.contains(&Effect::Attachment)),
+                };
+                trial(tracking, prepared, &effects, observe, gpu, progress)?
+            }
+        };
         story.push(format!(
             "Round {round}: + {}: {:.2} mm RMS, held out {}{}.",
             c.name(),
@@ -510,6 +600,131 @@ fn round_trials(
         trials.push((c, t));
     }
     Ok(trials)
+}
+
+/// The `attachment` candidate's trial: the placement fitted on the
+/// current model's tracking (which recorded `grid`'s points), tracked
+/// with the sensors there, and fitted again on that tracking, up to
+/// `attachment_refits` trackings or until the offset holds (a fit made on
+/// a tracking that fitted the old points stops short of the new ones: the
+/// inverse had made the old points move as measured). Of the trackings,
+/// the one with the lowest in-sample error (among those reaching the
+/// recording's end, if any does).
+#[allow(clippy::too_many_arguments)]
+fn attachment_trial(
+    tracking: &Tracking,
+    prepared: &Prepared,
+    current: &Trial,
+    grid: &Grid,
+    effects: &[Effect],
+    gpu: Option<&GpuContext>,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+    story: &mut Vec<String>,
+) -> Result<Trial, TrackError> {
+    let displacement = tracking.targets == super::file::TargetKind::Displacement;
+    let fit_on = |on: &Trial| {
+        placement::fit(grid, &placement::Record::of(&on.tracked), displacement).ok_or_else(|| {
+            TrackError::File {
+                file: tracking.file.clone(),
+                message: "the attachment candidate: the tracking recorded no points to move the sensors to".into(),
+            }
+        })
+    };
+    let mut fit = fit_on(current)?;
+    story.push(placement_story(
+        prepared,
+        current,
+        &fit,
+        tracking.effects.held_out,
+    ));
+    let mut best: Option<Trial> = None;
+    let refits = tracking.effects.attachment_refits.max(1) as usize;
+    for refit in 1..=refits {
+        let observe = Observation {
+            placement: Some(&fit),
+            grid: (refit < refits).then_some(grid),
+        };
+        let t = trial(tracking, prepared, effects, observe, gpu, progress)?;
+        let next = (refit < refits).then(|| fit_on(&t)).transpose()?;
+        // Reaching the end first, then the in-sample error.
+        let better = best.as_ref().is_none_or(|b| {
+            let rank = |x: &Trial| (u8::from(x.tracked.stopped.is_some()), x.errors.rmse_mm);
+            let (a, b) = (rank(&t), rank(b));
+            a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).is_lt()
+        });
+        story.push(format!(
+            "The attachment candidate's tracking {refit} (offset {:+.0} mm forward): {:.2} mm RMS{}.",
+            fit.offset_mm[0],
+            t.errors.rmse_mm,
+            t.tracked
+                .stopped
+                .as_ref()
+                .map(|w| format!("; {w}"))
+                .unwrap_or_default()
+        ));
+        let stopped = t.tracked.stopped.is_some();
+        if better {
+            best = Some(t);
+        }
+        match next {
+            Some(n) if n.offset_mm != fit.offset_mm && !stopped => {
+                story.push(placement_story(
+                    prepared,
+                    best.as_ref().expect("a tracking"),
+                    &n,
+                    tracking.effects.held_out,
+                ));
+                fit = n;
+            }
+            _ => break,
+        }
+    }
+    Ok(best.expect("one tracking at least"))
+}
+
+/// The story's line of the `attachment` candidate's placement `f`,
+/// fitted on the current model's tracking.
+fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds: bool) -> String {
+    let moved: Vec<String> = prepared
+        .targets
+        .iter()
+        .zip(&f.attachments)
+        .map(|(t, a)| {
+            let d: f64 = (0..3)
+                .map(|c| (a.point_m[c] - t.attachment.point_m[c]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            format!("{} by {:.1} mm", t.name, d * 1e3)
+        })
+        .collect();
+    let folds_run = folds && prepared.targets.len() >= 2;
+    let folds: Vec<String> = prepared
+        .targets
+        .iter()
+        .zip(&f.held_out_offsets_mm)
+        .zip(&f.held_out_from_main)
+        .map(|((t, o), &main)| {
+            format!(
+                "without {} {:+.0}{}",
+                t.name,
+                o[0],
+                if main { " (on the main record)" } else { "" }
+            )
+        })
+        .collect();
+    format!(
+        "The attachment candidate: on the tracking of {} the sensors fit best {:+.0} mm forward of where the registration put them ({:.2} mm RMS there against {:.2} mm where they sat, before the inverse refits them): {}{}.",
+        current.label(),
+        f.offset_mm[0],
+        f.after_mm,
+        f.before_mm,
+        moved.join(", "),
+        if folds_run {
+            format!("; the folds' offsets (mm) {}", folds.join(", "))
+        } else {
+            String::new()
+        }
+    )
 }
 
 /// The story's line when round `round` keeps no candidate: the errors

@@ -34,6 +34,9 @@ pub struct Spec {
     pub hinge_mm: [f64; 3],
     /// Gaussian noise on every coordinate, standard deviation, mm.
     pub noise_mm: f64,
+    /// A constant offset added to the target sensors' recorded positions,
+    /// mm: a registration that puts them off the points that moved.
+    pub sensor_shift_mm: [f64; 3],
     pub seed: u64,
 }
 
@@ -65,6 +68,7 @@ impl Spec {
             jaw_start_s: 0.05,
             hinge_mm: [-85.0, 0.0, 25.0],
             noise_mm: 0.3,
+            sensor_shift_mm: [0.0; 3],
             seed: 2026,
         }
     }
@@ -79,7 +83,8 @@ pub const JAW_SENSORS: [&str; 2] = ["JAW", "JAWL"];
 pub struct Synthetic {
     /// The CSV text: `t_s` and `NAME_c1..3` per sensor, mm.
     pub csv: String,
-    /// The noise-free positions of each sensor (targets, then jaw), mm.
+    /// The noise-free positions of each sensor (targets, then jaw), mm
+    /// (the targets' shifted by [`Spec::sensor_shift_mm`]).
     pub truth_mm: Vec<Vec<[f64; 3]>>,
     pub times_s: Vec<f64>,
 }
@@ -218,7 +223,8 @@ pub fn record(spec: &Spec) -> Result<Synthetic, TrackError> {
         for (i, &node) in nodes.iter().enumerate() {
             let x = t.mesh.nodes[node as usize];
             let u = sim.state.u[node as usize];
-            truth[i].push(reg.to_recording([x[0] + u[0], x[1] + u[1], x[2] + u[2]]));
+            let p = reg.to_recording([x[0] + u[0], x[1] + u[1], x[2] + u[2]]);
+            truth[i].push([0, 1, 2].map(|a| p[a] + spec.sensor_shift_mm[a]));
         }
         let pose = path.at(if spec.jaw_opening_mm > 0.0 { time } else { 0.0 });
         for (j, p) in jaw_points.iter().enumerate() {
