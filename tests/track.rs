@@ -240,6 +240,13 @@ fn sensors_registered_off_their_points_are_moved_back() {
         "{}",
         json["final"]
     );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("The `attachment` effect moved")
+            && md.contains("Each fold predicted its sensor at the offset fitted without it")
+            && md.contains("| TT | ["),
+        "{md}"
+    );
 }
 
 // ------------------------------------------------------------ bad input

@@ -922,7 +922,8 @@ fn markdown(
     }
     registration_md(&mut s, prepared);
     if let Some(fit) = &f.placement {
-        placement_md(&mut s, prepared, fit);
+        let folds = tracking.effects.held_out && prepared.targets.len() >= 2;
+        placement_md(&mut s, prepared, fit, folds);
     }
     errors_md(&mut s, tracking, d, f);
     s.push_str("## Residual\n\n");
@@ -1000,17 +1001,17 @@ fn registration_md(s: &mut String, prepared: &Prepared) {
 }
 
 /// The `attachment` effect's placement of the final model: the offset,
-/// each sensor's new point (as `attach_m` would give it) and the folds'
-/// offsets.
-fn placement_md(s: &mut String, prepared: &Prepared, fit: &super::placement::Fit) {
+/// each sensor's new point (as `attach_m` would give it) and, when the
+/// tracking ran `folds`, the folds' offsets.
+fn placement_md(s: &mut String, prepared: &Prepared, fit: &super::placement::Fit, folds: bool) {
+    let folds_line = match (folds, fit.held_out_from_main.iter().any(|&m| m)) {
+        (false, _) => "",
+        (true, false) => " Each fold predicted its sensor at the offset fitted without it.",
+        (true, true) => " Each fold predicted its sensor at the offset fitted without it (on the main tracking's record where the fold had stopped).",
+    };
     s.push_str(&format!(
-        "\nThe `attachment` effect moved the target sensors' points {:+.1} mm forward before attaching them again to the upper surface; a tracking file that declares them there gives each `[[sensor]]` the `attach_m` below. Each fold predicted its sensor at the offset fitted without it{}.\n\n",
+        "\nThe `attachment` effect moved the target sensors' points {:+.1} mm forward before attaching them again to the upper surface; a tracking file that declares them there gives each `[[sensor]]` the `attach_m` below.{folds_line}\n\n",
         fit.offset_mm[0],
-        if fit.held_out_from_main.iter().any(|&m| m) {
-            " (from the main tracking's record where the fold had stopped)"
-        } else {
-            ""
-        }
     ));
     s.push_str("| sensor | attach_m | moved (mm) | its fold's offset (mm) |\n|---|---|---|---|\n");
     for (i, t) in prepared.targets.iter().enumerate() {
@@ -1020,14 +1021,18 @@ fn placement_md(s: &mut String, prepared: &Prepared, fit: &super::placement::Fit
             .sum::<f64>()
             .sqrt();
         let o = fit.held_out_offsets_mm[i];
+        let fold = if folds {
+            format!("{:+.0}", o[0])
+        } else {
+            "-".into()
+        };
         s.push_str(&format!(
-            "| {} | [{:.4}, {:.4}, {:.4}] | {:.1} | {:+.0} |\n",
+            "| {} | [{:.4}, {:.4}, {:.4}] | {:.1} | {fold} |\n",
             t.name,
             a[0],
             a[1],
             a[2],
             moved * 1e3,
-            o[0]
         ));
     }
 }
