@@ -605,17 +605,7 @@ impl<'a> Context<'a> {
         sample_times: &[f64],
         ahead: &[f64],
     ) -> Result<WindowRun, SolverError> {
-        run_window(
-            self.setup,
-            self.controls,
-            from,
-            x,
-            sample_times,
-            ahead,
-            self.targets,
-            &[],
-            self.reg,
-        )
+        self.run_observing(from, x, sample_times, ahead, &[])
     }
 
     /// A committing run: [`Context::run`] over the window's samples, the
@@ -626,15 +616,26 @@ impl<'a> Context<'a> {
         x: &[f64],
         sample_times: &[f64],
     ) -> Result<WindowRun, SolverError> {
+        self.run_observing(from, x, sample_times, &[], &self.observers)
+    }
+
+    fn run_observing(
+        &self,
+        from: Branch,
+        x: &[f64],
+        sample_times: &[f64],
+        ahead: &[f64],
+        observers: &[Attachment],
+    ) -> Result<WindowRun, SolverError> {
         run_window(
             self.setup,
             self.controls,
             from,
             x,
             sample_times,
-            &[],
+            ahead,
             self.targets,
-            &self.observers,
+            observers,
             self.reg,
         )
     }
