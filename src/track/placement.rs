@@ -208,19 +208,15 @@ pub fn fit(grid: &Grid, tracked: &Record, displacement: bool) -> Option<Fit> {
     let n = tracked.model_mm.len();
     let all: Vec<usize> = (0..n).collect();
     let (o, after_mm) = best(grid, tracked.observer_mm, tracked, &all, displacement);
-    let before_mm = {
-        // The error at the sensors' own points: the tracking's, on the
-        // same samples.
-        let (mut sum, mut count) = (0.0, 0usize);
-        for i in 0..n {
-            let (m, t) = (&tracked.model_mm[i], &tracked.target_mm[i]);
-            for k in first_counted(displacement)..m.len().min(t.len()) {
-                sum += (0..3).map(|a| (m[k][a] - t[k][a]).powi(2)).sum::<f64>();
-                count += 1;
-            }
-        }
-        (sum / count.max(1) as f64).sqrt()
-    };
+    // The error at the sensors' own points: the tracking's, on the same
+    // samples.
+    let before_mm = super::analysis::errors(
+        &vec![String::new(); n],
+        tracked.model_mm,
+        tracked.target_mm,
+        first_counted(displacement),
+    )
+    .rmse_mm;
     let mut held_out_offsets_mm = Vec::with_capacity(n);
     let mut held_out_attachments = Vec::with_capacity(n);
     let mut held_out_from_main = Vec::with_capacity(n);
