@@ -783,3 +783,49 @@ fn stiffened_active_muscle_strains_less() {
     );
     assert!(steps[1] <= steps[0]);
 }
+
+/// The default tongues at rest, nothing active, feel no force: every
+/// element's nodal forces are exactly zero on the processor's lanes and
+/// element by element. (A fibre direction one rounding longer than unit
+/// read as a fibre stretched at rest: four of the coarse tongue's, when it
+/// was first meshed by section, pulled with up to 6e-17 N, and a sweep's
+/// pattern of no activation reported a strain energy.)
+#[test]
+fn the_default_tongue_at_rest_feels_no_force() {
+    use glossa::backend::cpu::passes::element_forces::element_forces_range_on;
+    use glossa::mesh::tongue::{self, Resolution};
+    use glossa::simd::Isa;
+    for res in [Resolution::Coarse, Resolution::Full] {
+        let t = tongue::generate(res);
+        let model = Model::new(&t.mesh, &ModelConfig::for_tongue(&t)).unwrap();
+        let rest = vec![[0.0; 3]; model.n_nodes];
+        let act = vec![0.0; model.channels.len()];
+        for isa in [Isa::detect(), Isa::Scalar] {
+            let prev = InternalState::rest(&model);
+            let mut next = prev.clone();
+            let mut f = vec![[[1.0; 3]; 8]; model.n_elements];
+            let bad = element_forces_range_on(
+                isa,
+                &model,
+                0,
+                &rest,
+                &rest,
+                &act,
+                prev.view(&model, 0.0),
+                next.view_mut(),
+                None,
+                &mut f,
+            );
+            assert!(bad.is_none());
+            let pushed: Vec<usize> = (0..model.n_elements)
+                .filter(|&e| f[e].iter().flatten().any(|&c| c != 0.0))
+                .collect();
+            assert!(
+                pushed.is_empty(),
+                "{res:?}, {isa:?}: {} elements push at rest, the first {}",
+                pushed.len(),
+                pushed[0]
+            );
+        }
+    }
+}
