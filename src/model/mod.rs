@@ -598,7 +598,7 @@ fn fibre_table(
             let [left, right] = set_channels[s];
             let channel = if y >= 0.0 { left } else { right };
             per_element[e as usize].push(FibreEntry {
-                direction: at_most_unit(m.fibres[k]),
+                direction: m.fibres[k],
                 channel,
             });
         }
@@ -616,7 +616,7 @@ fn fibre_table(
                         "material.anisotropy.direction = {d:?}: not a direction (its length is {len})"
                     )));
                 }
-                let a0 = at_most_unit(d.map(|c| c / len));
+                let a0 = d.map(|c| c / len);
                 for list in &mut per_element {
                     list.push(reinforcement(a0));
                 }
@@ -645,25 +645,6 @@ fn fibre_table(
         fibre_offsets.push(fibres.len() as u32);
     }
     Ok((fibre_offsets, fibres))
-}
-
-/// A unit direction shortened by the last bits its rounding left over 1:
-/// at rest (F = I) the passes read the fibre stretch |F a0| as the
-/// length of `a0` (`glam`'s, in the same order of operations), and a unit
-/// direction one rounding longer than 1 would read as a fibre stretched
-/// at rest, its passive curve pulling with some 1e-17 N. Directions
-/// farther than 1e-12 from unit length are left as they are.
-fn at_most_unit(d: [f64; 3]) -> [f64; 3] {
-    let mut a = glam::DVec3::from_array(d);
-    if (a.length() - 1.0).abs() < 1e-12 {
-        for _ in 0..8 {
-            if a.length() <= 1.0 {
-                break;
-            }
-            a *= 1.0 - f64::EPSILON;
-        }
-    }
-    a.to_array()
 }
 
 /// The node gather table: for node n, the element-local force slots
