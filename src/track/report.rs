@@ -922,8 +922,12 @@ fn markdown(
     }
     registration_md(&mut s, prepared);
     if let Some(fit) = &f.placement {
-        let folds = tracking.effects.held_out && prepared.targets.len() >= 2;
-        placement_md(&mut s, prepared, fit, folds);
+        placement_md(
+            &mut s,
+            prepared,
+            fit,
+            super::select::folds_run(tracking, prepared),
+        );
     }
     errors_md(&mut s, tracking, d, f);
     s.push_str("## Residual\n\n");

@@ -635,7 +635,7 @@ fn attachment_trial(
         prepared,
         current,
         &fit,
-        tracking.effects.held_out,
+        folds_run(tracking, prepared),
     ));
     let mut best: Option<Trial> = None;
     let refits = tracking.effects.attachment_refits.max(1) as usize;
@@ -672,7 +672,7 @@ fn attachment_trial(
                     prepared,
                     best.as_ref().expect("a tracking"),
                     &n,
-                    tracking.effects.held_out,
+                    folds_run(tracking, prepared),
                 ));
                 fit = n;
             }
@@ -682,9 +682,16 @@ fn attachment_trial(
     Ok(best.expect("one tracking at least"))
 }
 
+/// Whether the trials run the leave-one-sensor-out folds: the file asks
+/// for them and there are two target sensors at least.
+pub(super) fn folds_run(tracking: &Tracking, prepared: &Prepared) -> bool {
+    tracking.effects.held_out && prepared.targets.len() >= 2
+}
+
 /// The story's line of the `attachment` candidate's placement `f`,
-/// fitted on the current model's tracking.
-fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds: bool) -> String {
+/// fitted on the current model's tracking; `folds_run`: whether the
+/// folds ran ([`folds_run`]).
+fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds_run: bool) -> String {
     let moved: Vec<String> = prepared
         .targets
         .iter()
@@ -697,7 +704,6 @@ fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds: bool) -
             format!("{} by {:.1} mm", t.name, d * 1e3)
         })
         .collect();
-    let folds_run = folds && prepared.targets.len() >= 2;
     let folds: Vec<String> = prepared
         .targets
         .iter()
