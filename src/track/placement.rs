@@ -111,6 +111,23 @@ pub struct Fit {
     pub held_out_from_main: Vec<bool>,
 }
 
+impl Fit {
+    /// How far each target's point moved from where the registration put
+    /// it (`targets`, in the fit's order), m.
+    pub fn moved_m(&self, targets: &[Target]) -> Vec<f64> {
+        targets
+            .iter()
+            .zip(&self.attachments)
+            .map(|(t, a)| {
+                (0..3)
+                    .map(|c| (a.point_m[c] - t.attachment.point_m[c]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect()
+    }
+}
+
 /// What a fit reads of a tracking.
 #[derive(Clone, Copy, Debug)]
 pub struct Record<'a> {

@@ -1018,12 +1018,10 @@ fn placement_md(s: &mut String, prepared: &Prepared, fit: &super::placement::Fit
         fit.offset_mm[0],
     ));
     s.push_str("| sensor | attach_m | moved (mm) | its fold's offset (mm) |\n|---|---|---|---|\n");
+    let moved_m = fit.moved_m(&prepared.targets);
     for (i, t) in prepared.targets.iter().enumerate() {
         let a = fit.attachments[i].point_m;
-        let moved: f64 = (0..3)
-            .map(|c| (a[c] - t.attachment.point_m[c]).powi(2))
-            .sum::<f64>()
-            .sqrt();
+        let moved = moved_m[i];
         let o = fit.held_out_offsets_mm[i];
         let fold = if folds {
             format!("{:+.0}", o[0])

@@ -689,22 +689,16 @@ pub(super) fn folds_run(tracking: &Tracking, prepared: &Prepared) -> bool {
 }
 
 /// The story's line of the `attachment` candidate's placement `f`,
-/// fitted on the current model's tracking; `folds_run`: whether the
-/// folds ran ([`folds_run`]).
-fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds_run: bool) -> String {
+/// fitted on the current model's tracking; `folds`: whether the folds
+/// ran ([`folds_run`]).
+fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds: bool) -> String {
     let moved: Vec<String> = prepared
         .targets
         .iter()
-        .zip(&f.attachments)
-        .map(|(t, a)| {
-            let d: f64 = (0..3)
-                .map(|c| (a.point_m[c] - t.attachment.point_m[c]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            format!("{} by {:.1} mm", t.name, d * 1e3)
-        })
+        .zip(f.moved_m(&prepared.targets))
+        .map(|(t, d)| format!("{} by {:.1} mm", t.name, d * 1e3))
         .collect();
-    let folds: Vec<String> = prepared
+    let fold_offsets: Vec<String> = prepared
         .targets
         .iter()
         .zip(&f.held_out_offsets_mm)
@@ -725,8 +719,8 @@ fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds_run: boo
         f.after_mm,
         f.before_mm,
         moved.join(", "),
-        if folds_run {
-            format!("; the folds' offsets (mm) {}", folds.join(", "))
+        if folds {
+            format!("; the folds' offsets (mm) {}", fold_offsets.join(", "))
         } else {
             String::new()
         }
