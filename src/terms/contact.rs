@@ -76,17 +76,29 @@ crate::params::parameters! {
 pub const MAX_GRID_POINTS: usize = 64_000_000;
 
 /// A signed-distance field sampled on a regular grid.
+///
+/// Its geometry (origin, spacing, points, distances) is fixed when it is
+/// built and read through methods, so that the mask of free points
+/// derived from it ([`DistanceGrid::sample_near`]) always matches it.
 #[derive(Clone, Debug)]
 pub struct DistanceGrid {
     pub name: String,
     /// Position of grid point (0, 0, 0), m.
-    pub origin_m: [f64; 3],
+    origin_m: [f64; 3],
     /// Grid spacing, m.
-    pub spacing_m: f64,
+    spacing_m: f64,
     /// Points per axis.
-    pub dims: [u32; 3],
+    dims: [u32; 3],
     /// Signed distances, m, x fastest.
-    pub distance_m: Vec<f64>,
+    distance_m: Vec<f64>,
+    /// One bit per grid point, in the order of `distance_m` (64 to a
+    /// word): set where the point's distance exceeds the cell diagonal,
+    /// d > 1.8 h, the test by which [`DistanceGrid::sample_near`] proves
+    /// a cell free. A 64th of the distances' memory: the node pass's
+    /// contact test of a node far from the obstacle (most of them, at
+    /// every step) reads a bit that stays in cache, not a distance that
+    /// does not.
+    free_point: Vec<u64>,
     /// Penetration depth beyond which a point is taken to be behind the surface.
     pub thickness_m: f64,
     /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
@@ -121,20 +133,54 @@ impl DistanceGrid {
             .par_chunks_mut(slice)
             .enumerate()
             .for_each(|(k, out)| geometry.fill_slice(k as u32, out, &tris));
+        let free_point = free_points(&distance_m, h);
         Ok(DistanceGrid {
             name: obstacle.name.clone(),
             origin_m: geometry.origin_m,
             spacing_m: h,
             dims,
             distance_m,
+            free_point,
             thickness_m: obstacle.thickness,
             friction_coefficient: 0.0,
             motion: None,
         })
     }
 
+    /// Position of grid point (0, 0, 0), m.
+    pub fn origin_m(&self) -> [f64; 3] {
+        self.origin_m
+    }
+
+    /// Grid spacing h, m.
+    pub fn spacing_m(&self) -> f64 {
+        self.spacing_m
+    }
+
+    /// Points per axis.
+    pub fn dims(&self) -> [u32; 3] {
+        self.dims
+    }
+
+    /// Signed distances at the grid points, m, x fastest.
+    pub fn distance_m(&self) -> &[f64] {
+        &self.distance_m
+    }
+
+    fn index(&self, i: u32, j: u32, k: u32) -> usize {
+        (i + self.dims[0] * (j + self.dims[1] * k)) as usize
+    }
+
     fn at(&self, i: u32, j: u32, k: u32) -> f64 {
-        self.distance_m[(i + self.dims[0] * (j + self.dims[1] * k)) as usize]
+        self.distance_m[self.index(i, j, k)]
+    }
+
+    /// Whether grid point (i, j, k) is farther than the cell diagonal from
+    /// the surface: `at(i, j, k) > 1.8 h`, read from the mask.
+    #[inline(always)]
+    fn free_at(&self, i: u32, j: u32, k: u32) -> bool {
+        let p = self.index(i, j, k);
+        self.free_point[p / 64] >> (p % 64) & 1 == 1
     }
 
     /// Trilinear signed distance and its gradient at `p`; `None` outside the grid.
@@ -167,7 +213,7 @@ impl DistanceGrid {
         // The signed distance is 1-Lipschitz, so a corner farther than the
         // cell diagonal from the surface proves the whole cell free: no
         // contact, and no need of the other seven corners (most samples).
-        if near_only && self.at(i, j, k) > 1.8 * self.spacing_m {
+        if near_only && self.free_at(i, j, k) {
             return None;
         }
         let c = |di: u32, dj: u32, dk: u32| self.at(i + di, j + dj, k + dk);
@@ -252,6 +298,25 @@ impl DistanceGrid {
         [-cap * t[0], -cap * t[1], -cap * t[2]]
     }
 }
+
+/// The mask of [`DistanceGrid::free_point`]: bit p set where
+/// `distance_m[p] > FREE_DIAGONALS * h` (a NaN distance is not free).
+fn free_points(distance_m: &[f64], h: f64) -> Vec<u64> {
+    let limit = FREE_DIAGONALS * h;
+    distance_m
+        .chunks(64)
+        .map(|word| {
+            word.iter()
+                .enumerate()
+                .fold(0u64, |bits, (b, &d)| bits | (u64::from(d > limit) << b))
+        })
+        .collect()
+}
+
+/// A cell whose first corner lies farther than this many spacings from
+/// the surface is free of it: the cell's diagonal is sqrt(3) h < 1.8 h,
+/// and the signed distance is 1-Lipschitz.
+const FREE_DIAGONALS: f64 = 1.8;
 
 /// Where the points of a distance grid lie, and how far from a triangle a
 /// point's distance is computed.
@@ -532,6 +597,39 @@ mod tests {
         // Behind the sheet, well inside the border, is still contact.
         let (d, _) = g.sample([0.0, 0.0, -0.002]).unwrap();
         assert!((d + 0.002).abs() < 1e-9, "{d}");
+    }
+
+    /// The mask of free points says what the distances say, point by
+    /// point, on a grid whose band reaches past 1.8 h (so that it holds
+    /// free points and near ones), and with a NaN distance (not free).
+    #[test]
+    fn the_free_point_mask_reads_as_the_distances() {
+        let o = floor();
+        let h = 0.001;
+        let mut g = DistanceGrid::build(&o, h, 0.004).unwrap();
+        g.distance_m[70] = f64::NAN;
+        g.free_point = free_points(&g.distance_m, h);
+        let [nx, ny, nz] = g.dims();
+        let (mut free, mut near) = (0, 0);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let d = g.at(i, j, k);
+                    assert_eq!(g.free_at(i, j, k), d > 1.8 * h, "({i}, {j}, {k}): {d}");
+                    if d > 1.8 * h {
+                        free += 1;
+                    } else {
+                        near += 1;
+                    }
+                }
+            }
+        }
+        assert!(free > 1000 && near > 1000, "{free} free, {near} near");
+        assert!(!g.free_at(70 % nx, (70 / nx) % ny, 70 / (nx * ny)));
+        // And a sample in a free cell is none, one beside the plane some.
+        assert!(g.sample_near([0.0, 0.0, 0.004]).is_none());
+        assert!(g.sample([0.0, 0.0, 0.004]).is_some());
+        assert!(g.sample_near([0.0, 0.0, 0.0005]).is_some());
     }
 
     #[test]

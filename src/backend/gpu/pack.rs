@@ -138,20 +138,20 @@ impl StaticData {
         let mut distances: Vec<f32> = Vec::new();
         for g in &model.obstacles {
             obstacles.push(layout::Obstacle {
-                origin_x: g.origin_m[0] as f32,
-                origin_y: g.origin_m[1] as f32,
-                origin_z: g.origin_m[2] as f32,
-                spacing: g.spacing_m as f32,
-                dims_x: g.dims[0],
-                dims_y: g.dims[1],
-                dims_z: g.dims[2],
+                origin_x: g.origin_m()[0] as f32,
+                origin_y: g.origin_m()[1] as f32,
+                origin_z: g.origin_m()[2] as f32,
+                spacing: g.spacing_m() as f32,
+                dims_x: g.dims()[0],
+                dims_y: g.dims()[1],
+                dims_z: g.dims()[2],
                 offset: distances.len() as u32,
                 thickness: g.thickness_m as f32,
                 friction: g.friction_coefficient as f32,
                 motion: g.motion.unwrap_or(u32::MAX),
                 ..Default::default()
             });
-            distances.extend(g.distance_m.iter().map(|&d| d as f32));
+            distances.extend(g.distance_m().iter().map(|&d| d as f32));
         }
         StaticData {
             elements: (0..model.n_elements).map(|e| element(model, e)).collect(),
