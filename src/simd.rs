@@ -869,6 +869,19 @@ impl<W: Wide> LaneMat3<W> {
     }
 }
 
+/// A matrix as a register of one lane.
+impl From<DMat3> for LaneMat3<f64> {
+    #[inline(always)]
+    fn from(m: DMat3) -> Self {
+        let col = |c: DVec3| LaneVec3 {
+            x: c.x,
+            y: c.y,
+            z: c.z,
+        };
+        LaneMat3::from_cols(col(m.x_axis), col(m.y_axis), col(m.z_axis))
+    }
+}
+
 impl<W: Wide> Add for LaneMat3<W> {
     type Output = Self;
     #[inline(always)]

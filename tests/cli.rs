@@ -922,5 +922,14 @@ fn a_run_on_lanes_writes_the_frames_of_the_scalar_run_to_the_byte() {
         s_lanes["max_displacement_m"]
     );
     assert_eq!(s_scalar["steps"], s_lanes["steps"]);
+    // Each muscle's largest strain and stress, taken at every step by the
+    // element pass (on the lanes, all of a register's elements at once).
+    assert_eq!(s_scalar["muscles"], s_lanes["muscles"]);
+    assert!(
+        s_scalar["muscles"]["GGP"]["max_von_mises_stress_pa"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     assert!(s_scalar["max_displacement_m"].as_f64().unwrap() > 1e-5);
 }

@@ -3,6 +3,7 @@
 //! each muscle's largest von Mises strain and stress.
 
 use crate::backend::cpu::passes::element_outputs::ElementOutput;
+use crate::simd::{LaneMat3, Wide};
 use crate::terms::measures;
 use glam::DMat3;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
@@ -381,16 +382,36 @@ impl MusclePeaks {
     /// floors, costs the Kirchhoff measure and two comparisons.
     #[inline(never)]
     pub fn observe_element(&self, e: usize, f: &DMat3, j: f64, p: &DMat3, i1bar: f64) {
-        let g = self.group_of[e];
-        if g == NO_MUSCLE {
-            return;
-        }
-        let group = &self.groups[g as usize];
-        let tau2 = measures::kirchhoff_von_mises_squared(*p, *f);
-        let strain_floor = f64::from_bits(group.strain_floor.load(Relaxed));
-        let stress_floor = f64::from_bits(group.stress_floor.load(Relaxed));
-        if i1bar > strain_floor || tau2 > stress_floor * (j * j) {
-            self.evaluate_element(group, f, j, p, i1bar, tau2);
+        self.observe_lanes::<f64>(e, &LaneMat3::from(*f), j, &LaneMat3::from(*p), i1bar);
+    }
+
+    /// [`MusclePeaks::observe_element`] of the elements `e0 .. e0 + W::N`
+    /// of a register (lane i: element e0 + i): the Kirchhoff measure on all
+    /// lanes at once, the comparisons lane by lane, each lane's decision
+    /// and measures the one-element call's to the bit.
+    #[inline(always)]
+    pub fn observe_lanes<W: Wide>(
+        &self,
+        e0: usize,
+        f: &LaneMat3<W>,
+        j: W,
+        p: &LaneMat3<W>,
+        i1bar: W,
+    ) {
+        let tau2 = measures::kirchhoff_von_mises_squared_lanes(p, f).store();
+        let (j, i1bar) = (j.store(), i1bar.store());
+        for i in 0..W::N {
+            let g = self.group_of[e0 + i];
+            if g == NO_MUSCLE {
+                continue;
+            }
+            let group = &self.groups[g as usize];
+            let strain_floor = f64::from_bits(group.strain_floor.load(Relaxed));
+            let stress_floor = f64::from_bits(group.stress_floor.load(Relaxed));
+            if i1bar[i] > strain_floor || tau2[i] > stress_floor * (j[i] * j[i]) {
+                let (fl, pl) = (f.lanes(), p.lanes());
+                self.evaluate_element(group, &fl[i], j[i], &pl[i], i1bar[i], tau2[i]);
+            }
         }
     }
 

@@ -2,6 +2,7 @@
 //! and the von Mises equivalent of the logarithmic (Hencky) strain. The
 //! WGSL twin is `shaders/terms/measures.wgsl`.
 
+use crate::simd::{LaneMat3, Wide};
 use glam::DMat3;
 
 /// Cauchy stress sigma = P F^T / J.
@@ -40,23 +41,30 @@ pub fn von_mises_stress_squared(sigma: DMat3) -> f64 {
 /// outputs instead: no WGSL twin).
 #[inline(always)]
 pub fn kirchhoff_von_mises_squared(first_piola: DMat3, f: DMat3) -> f64 {
-    let (p, f) = (first_piola.to_cols_array(), f.to_cols_array());
-    // tau_ij = sum_k P_ik F_jk, column k of a matrix at [3k..3k + 3]: the
-    // six entries of the upper triangle in pairs (xx, yy), (zz, xy),
-    // (yz, zx), each pair a product of two pairs summed over k.
-    let mut pairs = [[0.0f64; 2]; 3];
-    for k in 0..3 {
-        let (pc, fc) = (&p[3 * k..3 * k + 3], &f[3 * k..3 * k + 3]);
-        let left = [[pc[0], pc[1]], [pc[2], pc[0]], [pc[1], pc[2]]];
-        let right = [[fc[0], fc[1]], [fc[2], fc[1]], [fc[2], fc[0]]];
-        for ((sum, l), r) in pairs.iter_mut().zip(left).zip(right) {
-            sum[0] += l[0] * r[0];
-            sum[1] += l[1] * r[1];
-        }
+    kirchhoff_von_mises_squared_lanes(&LaneMat3::from(first_piola), &LaneMat3::from(f))
+}
+
+/// [`kirchhoff_von_mises_squared`] on every lane of a register of
+/// elements (on one lane, `f64`, it is that function): the same products
+/// summed in the same order, so each lane is the scalar value to the bit.
+#[inline(always)]
+pub fn kirchhoff_von_mises_squared_lanes<W: Wide>(first_piola: &LaneMat3<W>, f: &LaneMat3<W>) -> W {
+    // tau_ij = sum_k P_ik F_jk over the columns k of P and F: the six
+    // entries of the upper triangle.
+    let zero = W::splat(0.0);
+    let (mut xx, mut yy, mut zz, mut xy, mut yz, mut zx) = (zero, zero, zero, zero, zero, zero);
+    let columns = |m: &LaneMat3<W>| [m.x_axis, m.y_axis, m.z_axis];
+    for (pc, fc) in columns(first_piola).into_iter().zip(columns(f)) {
+        xx = xx + pc.x * fc.x;
+        yy = yy + pc.y * fc.y;
+        zz = zz + pc.z * fc.z;
+        xy = xy + pc.x * fc.y;
+        yz = yz + pc.y * fc.z;
+        zx = zx + pc.z * fc.x;
     }
-    let [[xx, yy], [zz, xy], [yz, zx]] = pairs;
-    0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
-        + 3.0 * (xy * xy + yz * yz + zx * zx)
+    let square = |x: W| x * x;
+    W::splat(0.5) * ((square(xx - yy) + square(yy - zz)) + square(zz - xx))
+        + W::splat(3.0) * ((xy * xy + yz * yz) + zx * zx)
 }
 
 #[inline(always)]

@@ -30,9 +30,7 @@ use crate::element::hex8;
 use crate::model::element_groups::{GroupConstants, GROUP};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
-use crate::simd::{
-    elementary, lane, lanes_from_fn, lanes_map, Isa, LaneMat3, LaneVec3, Wide, MAX_LANES,
-};
+use crate::simd::{elementary, lanes_from_fn, lanes_map, Isa, LaneMat3, LaneVec3, Wide, MAX_LANES};
 use crate::terms::{anisotropy, fibre, yeoh};
 
 /// Whether the lane pass computes `model`'s elements: elastic tissue
@@ -190,10 +188,7 @@ fn group<W: Wide>(
         p = LaneMat3::blend(W::mask_from(&has), &(p + p_f), &p);
     }
     if let Some(peaks) = peaks {
-        let (fl, pl) = (f.lanes(), p.lanes());
-        for i in 0..l {
-            peaks.observe_element(e0 + i, &fl[i], lane(j, i), &pl[i], lane(i1bar, i));
-        }
+        peaks.observe_lanes(e0, &f, j, &p, i1bar);
     }
 
     // The nodal forces (super::element_force, hourglass::modes,
