@@ -10,10 +10,9 @@
 //! the scalar code computes for its element. Laws with branches (the
 //! fibre curves of [`crate::terms::fibre`]) are written once, generic
 //! over the register, their branches blends of the branches' values
-//! ([`Wide::blend`]); so are the logarithm and the exponential
-//! ([`elementary`]), which the scalar passes call too. What remains lane
-//! by lane (the Yeoh polynomial, the stiffening) goes through
-//! [`lanes_map`]: the same function, not a copy of it.
+//! ([`Wide::blend`]); the logarithm, the exponential and the Yeoh
+//! polynomial are applied lane by lane with [`lanes_map`]: the same
+//! function, not a copy of it.
 //!
 //! The registers' arithmetic, compares and blends are the processor's own
 //! (`std::arch`), in `#[inline(always)]` functions that are only ever
@@ -29,8 +28,6 @@
 
 use glam::{DMat3, DVec3};
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
-
-pub mod elementary;
 
 /// The instruction sets a lane pass is compiled for, widest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -144,23 +141,6 @@ pub trait Wide:
     fn any(m: Self::Mask) -> bool;
     /// The mask of the first `N` values of `keep`.
     fn mask_from(keep: &[bool; MAX_LANES]) -> Self::Mask;
-    /// Whether every lane of `m` (of the first `N`) is set.
-    fn all(m: Self::Mask) -> bool;
-
-    // The bit patterns of the lanes, as u64 (what [`elementary`] needs
-    // to split a float into its exponent and significand and to build a
-    // power of two).
-
-    /// `bits(self) & bits(o)` lane by lane.
-    fn bits_and(self, o: Self) -> Self;
-    /// `bits(self) | bits(o)` lane by lane.
-    fn bits_or(self, o: Self) -> Self;
-    /// `bits(self) >> 52` (logical) lane by lane.
-    fn bits_shr52(self) -> Self;
-    /// `bits(self) << 52` lane by lane.
-    fn bits_shl52(self) -> Self;
-    /// `bits(self) + k` (wrapping) lane by lane.
-    fn bits_add(self, k: u64) -> Self;
 }
 
 /// The widest register's lanes.
@@ -214,30 +194,6 @@ impl Wide for f64 {
     #[inline(always)]
     fn mask_from(keep: &[bool; MAX_LANES]) -> bool {
         keep[0]
-    }
-    #[inline(always)]
-    fn all(m: bool) -> bool {
-        m
-    }
-    #[inline(always)]
-    fn bits_and(self, o: Self) -> Self {
-        f64::from_bits(self.to_bits() & o.to_bits())
-    }
-    #[inline(always)]
-    fn bits_or(self, o: Self) -> Self {
-        f64::from_bits(self.to_bits() | o.to_bits())
-    }
-    #[inline(always)]
-    fn bits_shr52(self) -> Self {
-        f64::from_bits(self.to_bits() >> 52)
-    }
-    #[inline(always)]
-    fn bits_shl52(self) -> Self {
-        f64::from_bits(self.to_bits() << 52)
-    }
-    #[inline(always)]
-    fn bits_add(self, k: u64) -> Self {
-        f64::from_bits(self.to_bits().wrapping_add(k))
     }
 }
 
@@ -402,46 +358,6 @@ x86_wide!(
             }
             m
         }
-        #[inline(always)]
-        fn all(m: u8) -> bool {
-            m == u8::MAX
-        }
-        #[inline(always)]
-        fn bits_and(self, o: Self) -> Self {
-            unsafe { F64x8(std::arch::x86_64::_mm512_and_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn bits_or(self, o: Self) -> Self {
-            unsafe { F64x8(std::arch::x86_64::_mm512_or_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn bits_shr52(self) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x8(_mm512_castsi512_pd(_mm512_srli_epi64::<52>(
-                    _mm512_castpd_si512(self.0),
-                )))
-            }
-        }
-        #[inline(always)]
-        fn bits_shl52(self) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x8(_mm512_castsi512_pd(_mm512_slli_epi64::<52>(
-                    _mm512_castpd_si512(self.0),
-                )))
-            }
-        }
-        #[inline(always)]
-        fn bits_add(self, k: u64) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x8(_mm512_castsi512_pd(_mm512_add_epi64(
-                    _mm512_castpd_si512(self.0),
-                    _mm512_set1_epi64(k as i64),
-                )))
-            }
-        }
     }
 );
 x86_wide!(
@@ -483,48 +399,6 @@ x86_wide!(
         fn mask_from(keep: &[bool; MAX_LANES]) -> F64x4 {
             F64x4::load(&keep.map(|k| f64::from_bits(if k { u64::MAX } else { 0 })))
         }
-        #[inline(always)]
-        fn all(m: F64x4) -> bool {
-            unsafe { std::arch::x86_64::_mm256_movemask_pd(m.0) == 0b1111 }
-        }
-        #[inline(always)]
-        fn bits_and(self, o: Self) -> Self {
-            unsafe { F64x4(std::arch::x86_64::_mm256_and_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn bits_or(self, o: Self) -> Self {
-            unsafe { F64x4(std::arch::x86_64::_mm256_or_pd(self.0, o.0)) }
-        }
-        // The integer shifts and adds below are AVX2's: F64x4 is used only
-        // in the pass compiled for AVX2.
-        #[inline(always)]
-        fn bits_shr52(self) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x4(_mm256_castsi256_pd(_mm256_srli_epi64::<52>(
-                    _mm256_castpd_si256(self.0),
-                )))
-            }
-        }
-        #[inline(always)]
-        fn bits_shl52(self) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x4(_mm256_castsi256_pd(_mm256_slli_epi64::<52>(
-                    _mm256_castpd_si256(self.0),
-                )))
-            }
-        }
-        #[inline(always)]
-        fn bits_add(self, k: u64) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x4(_mm256_castsi256_pd(_mm256_add_epi64(
-                    _mm256_castpd_si256(self.0),
-                    _mm256_set1_epi64x(k as i64),
-                )))
-            }
-        }
     }
 );
 x86_wide!(
@@ -564,46 +438,6 @@ x86_wide!(
         #[inline(always)]
         fn mask_from(keep: &[bool; MAX_LANES]) -> F64x2 {
             F64x2::load(&keep.map(|k| f64::from_bits(if k { u64::MAX } else { 0 })))
-        }
-        #[inline(always)]
-        fn all(m: F64x2) -> bool {
-            unsafe { std::arch::x86_64::_mm_movemask_pd(m.0) == 0b11 }
-        }
-        #[inline(always)]
-        fn bits_and(self, o: Self) -> Self {
-            unsafe { F64x2(std::arch::x86_64::_mm_and_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn bits_or(self, o: Self) -> Self {
-            unsafe { F64x2(std::arch::x86_64::_mm_or_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn bits_shr52(self) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x2(_mm_castsi128_pd(_mm_srli_epi64::<52>(_mm_castpd_si128(
-                    self.0,
-                ))))
-            }
-        }
-        #[inline(always)]
-        fn bits_shl52(self) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x2(_mm_castsi128_pd(_mm_slli_epi64::<52>(_mm_castpd_si128(
-                    self.0,
-                ))))
-            }
-        }
-        #[inline(always)]
-        fn bits_add(self, k: u64) -> Self {
-            use std::arch::x86_64::*;
-            unsafe {
-                F64x2(_mm_castsi128_pd(_mm_add_epi64(
-                    _mm_castpd_si128(self.0),
-                    _mm_set1_epi64x(k as i64),
-                )))
-            }
         }
     }
 );

@@ -152,7 +152,7 @@ impl TissueParams {
     #[inline(always)]
     pub fn first_piola(&self, f: DMat3) -> DMat3 {
         let (f_inv_t, j) = inverse_transpose_and_det(f);
-        let ln_j = crate::simd::elementary::ln(j);
+        let ln_j = j.ln();
         yeoh::first_piola_from(&self.yeoh, f, f_inv_t, ln_j)
             + ogden::first_piola(&self.ogden, f)
             + volumetric::first_piola(&self.volumetric, f_inv_t, ln_j)

@@ -59,7 +59,7 @@
 //! to the fibre's stretch (the element is rigid in the static response).
 
 use crate::params::Range;
-use crate::simd::Wide;
+use crate::simd::{lanes_map, Wide};
 use glam::{DMat3, DVec3};
 
 crate::params::parameters! {
@@ -182,7 +182,7 @@ pub fn passive<W: Wide>(p: &FibreParams, stretch: W) -> W {
     }
     let toe = W::and(one.lt(stretch), stretch.lt(ls));
     if W::any(toe) {
-        let e = crate::simd::elementary::exp(W::splat(p.passive_p2) * (stretch - one));
+        let e = lanes_map(W::splat(p.passive_p2) * (stretch - one), f64::exp);
         f = W::blend(toe, W::splat(p.passive_p1) * (e - one), f);
     }
     f

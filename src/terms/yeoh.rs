@@ -129,7 +129,7 @@ pub fn strain_energy(p: &YeohParams, f: DMat3) -> f64 {
 /// F^-1 P_iso drives the Prony series ([`super::prony`]).
 pub fn first_piola(p: &YeohParams, f: DMat3) -> DMat3 {
     let (f_inv_t, j) = inverse_transpose_and_det(f);
-    first_piola_from(p, f, f_inv_t, crate::simd::elementary::ln(j))
+    first_piola_from(p, f, f_inv_t, j.ln())
 }
 
 /// P_iso given F^-T and ln J (J^(-2/3) = exp(-2/3 ln J), which reuses the
@@ -145,7 +145,7 @@ pub fn first_piola_from(p: &YeohParams, f: DMat3, f_inv_t: DMat3, ln_j: f64) -> 
 #[inline(always)]
 pub fn first_piola_and_i1bar(p: &YeohParams, f: DMat3, f_inv_t: DMat3, ln_j: f64) -> (DMat3, f64) {
     let i1 = trace_ftf(f);
-    let j23 = crate::simd::elementary::exp(-2.0 / 3.0 * ln_j);
+    let j23 = (-2.0 / 3.0 * ln_j).exp();
     let i1bar = j23 * i1;
     let w1 = dw_di1bar(p, i1bar - 3.0);
     let mut pk = (f - f_inv_t * (i1 / 3.0)) * (2.0 * w1 * j23);

@@ -193,7 +193,7 @@ pub fn element_stress(
 ) -> ElementStress {
     let t = &model.tissue;
     let (f_inv_t, j) = inverse_transpose_and_det(f);
-    let ln_j = crate::simd::elementary::ln(j);
+    let ln_j = j.ln();
     let (mut p_iso, i1bar) = yeoh::first_piola_and_i1bar(&t.yeoh, f, f_inv_t, ln_j);
     if t.ogden.is_active() {
         p_iso += ogden::first_piola(&t.ogden, f);

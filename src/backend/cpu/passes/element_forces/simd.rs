@@ -8,10 +8,9 @@
 //! matrix and vector operations are glam's term for term
 //! ([`crate::simd`]), the fibre laws and the contractile rate are the
 //! same generic functions as the scalar pass's ([`crate::terms::fibre`]),
-//! so are ln J and J^(-2/3) = exp(-2/3 ln J)
-//! ([`crate::simd::elementary`]), the Yeoh polynomial and the stiffening
-//! are the scalar functions applied lane by lane, and a term is summed in
-//! the same order. The tests hold it to that over every
+//! ln J, J^(-2/3), the Yeoh polynomial and the stiffening are the scalar
+//! functions applied lane by lane, and a term is summed in the same
+//! order. The tests hold it to that over every
 //! element of the full tongue and random states.
 //!
 //! Where the lane pass does not apply it leaves the work to the scalar
@@ -30,7 +29,7 @@ use crate::element::hex8;
 use crate::model::element_groups::{GroupConstants, GROUP};
 use crate::model::state::MusclePeaks;
 use crate::model::Model;
-use crate::simd::{elementary, lanes_from_fn, lanes_map, Isa, LaneMat3, LaneVec3, Wide, MAX_LANES};
+use crate::simd::{lanes_from_fn, lanes_map, Isa, LaneMat3, LaneVec3, Wide, MAX_LANES};
 use crate::terms::{anisotropy, fibre, yeoh};
 
 /// Whether the lane pass computes `model`'s elements: elastic tissue
@@ -80,12 +79,10 @@ fn group<W: Wide>(
 
     // F = I + sum_a u_a (x) B_a, Fdot = sum_a v_a (x) B_a
     // (crate::element::deformation_gradient).
-    // The nodes' displacements, gathered once for F and the hourglass sums.
-    let ua: [LaneVec3<W>; 8] =
-        std::array::from_fn(|a| LaneVec3::from_fn(|i| u[conn(i)[a] as usize]));
     let mut f = LaneMat3::<W>::identity();
     let mut f_dot = LaneMat3::<W>::zero();
-    for (a, &ua) in ua.iter().enumerate() {
+    for a in 0..8 {
+        let ua = LaneVec3::from_fn(|i| u[conn(i)[a] as usize]);
         let va = LaneVec3::from_fn(|i| v[conn(i)[a] as usize]);
         let ba: LaneVec3<W> = vec_at(&gc.gradients[a], off);
         f.x_axis += ua.scale(ba.x);
@@ -107,13 +104,13 @@ fn group<W: Wide>(
         return false;
     }
     let f_inv_t = cof.scale(W::splat(1.0) / j);
-    let ln_j = elementary::ln(j);
+    let ln_j = lanes_map(j, f64::ln);
 
     // The stress (super::element_stress).
     let t = &model.tissue;
     // Yeoh (yeoh::first_piola_and_i1bar).
     let i1 = f.x_axis.length_squared() + f.y_axis.length_squared() + f.z_axis.length_squared();
-    let j23 = elementary::exp(W::splat(-2.0 / 3.0) * ln_j);
+    let j23 = lanes_map(ln_j, |x| (-2.0 / 3.0 * x).exp());
     let i1bar = j23 * i1;
     let w1 = lanes_map(i1bar, |x| yeoh::dw_di1bar(&t.yeoh, x - 3.0));
     let mut p_iso = (f - f_inv_t.scale(i1 / W::splat(3.0))).scale(W::splat(2.0) * w1 * j23);
@@ -213,6 +210,10 @@ fn group<W: Wide>(
         },
     )
     .scale(stiffening);
+    let mut ua = [LaneVec3::<W>::zero(); 8];
+    for (a, x) in ua.iter_mut().enumerate() {
+        *x = LaneVec3::from_fn(|i| u[conn(i)[a] as usize]);
+    }
     let h_dot_u = hex8::hourglass_sums(&ua);
     let displacement_gradient = f - LaneMat3::identity();
     let mut m = p.scale(-v0);
