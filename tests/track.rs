@@ -193,8 +193,10 @@ fn a_recording_without_jaw_motion_adds_nothing() {
 /// the candidate by its held-out and in-sample errors, and the report's
 /// replay follows the sensors where they were moved. (It finds the
 /// direction, not the size: the fit stops at +2 mm, where the coarse
-/// tongue's inverse follows the full tongue's points best;
-/// docs/tracking/method.md.)
+/// tongue's inverse follows the full tongue's points best. That +2 mm is
+/// decided by the cross-mesh error, not by the fit: a last-bit change of
+/// the element pass moves it to -4 mm, and on the coarse tongue's own
+/// recording the fit stays at 0; docs/tracking/method.md, 2026-12-25.)
 #[test]
 fn sensors_registered_off_their_points_are_moved_back() {
     let mut spec = synthetic::Spec::standard(Resolution::Full, 0.0);
