@@ -120,6 +120,19 @@ impl DistanceGrid {
     /// read as metres, or a tiny spacing): the message names the obstacle,
     /// its size and the spacing.
     pub fn build(obstacle: &Obstacle, h: f64, margin: f64) -> Result<DistanceGrid, MeshError> {
+        DistanceGrid::build_pruned(obstacle, h, margin, true)
+    }
+
+    /// [`DistanceGrid::build`], passing over a triangle at a point whose
+    /// distance to the triangle's plane already proves it no nearer than
+    /// the point's nearest so far (`prune`; the same grid, to the bit:
+    /// [`GridGeometry::fill_slice`]), or computing every pair.
+    fn build_pruned(
+        obstacle: &Obstacle,
+        h: f64,
+        margin: f64,
+        prune: bool,
+    ) -> Result<DistanceGrid, MeshError> {
         let band = obstacle.thickness + margin;
         let geometry = GridGeometry::around(obstacle, h, band)?;
         let tris = GridTriangle::all(obstacle, &geometry);
@@ -132,7 +145,7 @@ impl DistanceGrid {
         distance_m
             .par_chunks_mut(slice)
             .enumerate()
-            .for_each(|(k, out)| geometry.fill_slice(k as u32, out, &tris));
+            .for_each(|(k, out)| geometry.fill_slice(k as u32, out, &tris, prune));
         let free_point = free_points(&distance_m, h);
         Ok(DistanceGrid {
             name: obstacle.name.clone(),
@@ -381,8 +394,18 @@ impl GridGeometry {
     /// triangles that reach it: per point, that of the nearest triangle
     /// within the band, negative behind it (but not beside an open border);
     /// points out of every triangle's band keep what `out` holds.
-    fn fill_slice(&self, k: u32, out: &mut [f64], tris: &[GridTriangle]) {
+    ///
+    /// With `prune`, a triangle is passed over at a point whose squared
+    /// distance to the triangle's plane, (p - a) . n squared, exceeds the
+    /// point's bound (the nearest squared distance so far, or the band's)
+    /// by a relative 1e-9: the distance to a triangle is at least that to
+    /// its plane, so the closest point, computed, would have been refused
+    /// by the comparisons below (their rounding is some 1e-16 of the
+    /// values). Most pairs of a triangle's box are such; the result is
+    /// the same to the bit.
+    fn fill_slice(&self, k: u32, out: &mut [f64], tris: &[GridTriangle], prune: bool) {
         let (lo, h, dims, band) = (self.origin_m, self.spacing_m, self.dims, self.band_m);
+        let band2 = band * band;
         let mut best2 = vec![f64::INFINITY; out.len()];
         for t in tris
             .iter()
@@ -395,11 +418,18 @@ impl GridGeometry {
                         lo[1] + h * j as f64,
                         lo[2] + h * k as f64,
                     ];
+                    let idx = (i + dims[0] * j) as usize;
+                    if prune {
+                        let plane = dot(sub(p, t.a), t.normal);
+                        let bound = best2[idx].min(band2);
+                        if plane * plane > bound * (1.0 + 1e-9) + 1e-24 {
+                            continue;
+                        }
+                    }
                     let q = crate::mesh::obstacle::closest_point_on_triangle(p, t.a, t.b, t.c);
                     let d = sub(p, q);
                     let d2 = dot(d, d);
-                    let idx = (i + dims[0] * j) as usize;
-                    if d2 < best2[idx] && d2 <= band * band {
+                    if d2 < best2[idx] && d2 <= band2 {
                         best2[idx] = d2;
                         let behind = dot(d, t.normal) < 0.0
                             && !crate::mesh::obstacle::on_open_edge(q, t.a, t.b, t.c, t.open);
@@ -630,6 +660,32 @@ mod tests {
         assert!(g.sample_near([0.0, 0.0, 0.004]).is_none());
         assert!(g.sample([0.0, 0.0, 0.004]).is_some());
         assert!(g.sample_near([0.0, 0.0, 0.0005]).is_some());
+    }
+
+    /// Passing over the triangles that their planes prove farther (what
+    /// `build` does) leaves every distance of the default tongue's
+    /// obstacles' grids as computing every pair gives it, to the bit.
+    #[test]
+    fn the_pruned_grids_are_the_full_computations_to_the_bit() {
+        let tongue = crate::mesh::tongue::generate(crate::mesh::tongue::Resolution::Coarse);
+        assert!(tongue.obstacles.len() >= 4);
+        for o in &tongue.obstacles {
+            let h = 0.002;
+            let pruned = DistanceGrid::build_pruned(o, h, 2.0 * h, true).unwrap();
+            let full = DistanceGrid::build_pruned(o, h, 2.0 * h, false).unwrap();
+            assert_eq!(pruned.dims, full.dims, "{}", o.name);
+            let near = full.distance_m.iter().filter(|d| d.abs() < 0.01).count();
+            assert!(near > 1000, "{}: {near} points within 1 cm", o.name);
+            for (p, (a, b)) in pruned.distance_m.iter().zip(&full.distance_m).enumerate() {
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "{} point {p}: {a} against {b}",
+                    o.name
+                );
+            }
+            assert_eq!(pruned.free_point, full.free_point);
+        }
     }
 
     #[test]
