@@ -51,10 +51,14 @@ pub fn kirchhoff_von_mises_squared(first_piola: DMat3, f: DMat3) -> f64 {
 pub fn kirchhoff_von_mises_squared_lanes<W: Wide>(first_piola: &LaneMat3<W>, f: &LaneMat3<W>) -> W {
     // tau_ij = sum_k P_ik F_jk over the columns k of P and F: the six
     // entries of the upper triangle.
+    // (No closures around the register's operations: inside one, an
+    // intrinsic stays a call; crate::simd.)
     let zero = W::splat(0.0);
     let (mut xx, mut yy, mut zz, mut xy, mut yz, mut zx) = (zero, zero, zero, zero, zero, zero);
-    let columns = |m: &LaneMat3<W>| [m.x_axis, m.y_axis, m.z_axis];
-    for (pc, fc) in columns(first_piola).into_iter().zip(columns(f)) {
+    let pcs = [first_piola.x_axis, first_piola.y_axis, first_piola.z_axis];
+    let fcs = [f.x_axis, f.y_axis, f.z_axis];
+    for k in 0..3 {
+        let (pc, fc) = (pcs[k], fcs[k]);
         xx = xx + pc.x * fc.x;
         yy = yy + pc.y * fc.y;
         zz = zz + pc.z * fc.z;
@@ -62,9 +66,8 @@ pub fn kirchhoff_von_mises_squared_lanes<W: Wide>(first_piola: &LaneMat3<W>, f: 
         yz = yz + pc.y * fc.z;
         zx = zx + pc.z * fc.x;
     }
-    let square = |x: W| x * x;
-    W::splat(0.5) * ((square(xx - yy) + square(yy - zz)) + square(zz - xx))
-        + W::splat(3.0) * ((xy * xy + yz * yz) + zx * zx)
+    let (a, b, c) = (xx - yy, yy - zz, zz - xx);
+    W::splat(0.5) * ((a * a + b * b) + c * c) + W::splat(3.0) * ((xy * xy + yz * yz) + zx * zx)
 }
 
 #[inline(always)]
