@@ -99,6 +99,11 @@ pub struct DistanceGrid {
     /// every step) reads a bit that stays in cache, not a distance that
     /// does not.
     free_point: Vec<u64>,
+    /// The box of the points that are not free, m: lowest and highest
+    /// coordinates (lowest above highest when every point is free). A
+    /// position outside it by a cell lies in a cell whose first corner is
+    /// free, which six comparisons prove ([`DistanceGrid::sample_near`]).
+    near_box_m: [[f64; 3]; 2],
     /// Penetration depth beyond which a point is taken to be behind the surface.
     pub thickness_m: f64,
     /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
@@ -147,6 +152,7 @@ impl DistanceGrid {
             .enumerate()
             .for_each(|(k, out)| geometry.fill_slice(k as u32, out, &tris, prune));
         let free_point = free_points(&distance_m, h);
+        let near_box_m = near_box(&geometry, &distance_m, h);
         Ok(DistanceGrid {
             name: obstacle.name.clone(),
             origin_m: geometry.origin_m,
@@ -154,6 +160,7 @@ impl DistanceGrid {
             dims,
             distance_m,
             free_point,
+            near_box_m,
             thickness_m: obstacle.thickness,
             friction_coefficient: 0.0,
             motion: None,
@@ -210,6 +217,19 @@ impl DistanceGrid {
 
     #[inline(always)]
     fn sample_impl(&self, p: [f64; 3], near_only: bool) -> Option<(f64, [f64; 3])> {
+        // Outside the box of the points that are not free (below it, or
+        // above it by more than a cell): the cell's first corner, at or
+        // below p and within a cell of it, is free. The margins (a
+        // millionth of a cell) cover the rounding of the cell's index.
+        if near_only {
+            let [lo, hi] = self.near_box_m;
+            let (margin, reach) = (1e-6 * self.spacing_m, 1.000001 * self.spacing_m);
+            for a in 0..3 {
+                if p[a] < lo[a] - margin || p[a] > hi[a] + reach {
+                    return None;
+                }
+            }
+        }
         let mut cell = [0u32; 3];
         let mut w = [0.0; 3];
         for a in 0..3 {
@@ -324,6 +344,27 @@ fn free_points(distance_m: &[f64], h: f64) -> Vec<u64> {
                 .fold(0u64, |bits, (b, &d)| bits | (u64::from(d > limit) << b))
         })
         .collect()
+}
+
+/// The box of the grid points that are not free (d <= FREE_DIAGONALS h,
+/// or NaN), m, as [`DistanceGrid::near_box_m`].
+fn near_box(geometry: &GridGeometry, distance_m: &[f64], h: f64) -> [[f64; 3]; 2] {
+    let limit = FREE_DIAGONALS * h;
+    let [nx, ny, _] = geometry.dims.map(|d| d as usize);
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for (p, &d) in distance_m.iter().enumerate() {
+        if d > limit {
+            continue;
+        }
+        let index = [p % nx, (p / nx) % ny, p / (nx * ny)];
+        for a in 0..3 {
+            let x = geometry.origin_m[a] + h * index[a] as f64;
+            lo[a] = lo[a].min(x);
+            hi[a] = hi[a].max(x);
+        }
+    }
+    [lo, hi]
 }
 
 /// A cell whose first corner lies farther than this many spacings from
@@ -686,6 +727,70 @@ mod tests {
             }
             assert_eq!(pruned.free_point, full.free_point);
         }
+    }
+
+    /// The box test of `sample_near` decides as the mask alone would, at
+    /// points all over and around the default palate's grid (and passes
+    /// over a good share of them without the mask).
+    #[test]
+    fn the_near_box_decides_as_the_mask() {
+        let tongue = crate::mesh::tongue::generate(crate::mesh::tongue::Resolution::Coarse);
+        let h = 0.002;
+        let mut boxed = 0;
+        let mut seen = 0;
+        for o in &tongue.obstacles {
+            let g = DistanceGrid::build(o, h, 2.0 * h).unwrap();
+            // The mask's decision without the box: out of the grid or a
+            // free first corner, none; else the trilinear sample.
+            let by_mask = |p: [f64; 3]| -> Option<(f64, [f64; 3])> {
+                let mut cell = [0u32; 3];
+                for a in 0..3 {
+                    let s = (p[a] - g.origin_m[a]) / g.spacing_m;
+                    if !(s >= 0.0) || s >= (g.dims[a] - 1) as f64 {
+                        return None;
+                    }
+                    cell[a] = (s as u32).min(g.dims[a] - 2);
+                }
+                if g.free_at(cell[0], cell[1], cell[2]) {
+                    return None;
+                }
+                g.sample(p)
+            };
+            let [lo, hi] = g.near_box_m;
+            let mut state = 0x2545_f491_4f6c_dd1du64;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            for n in 0..60_000 {
+                let p: [f64; 3] = std::array::from_fn(|a| {
+                    let (a0, a1) = (g.origin_m[a], g.origin_m[a] + h * (g.dims[a] - 1) as f64);
+                    let x = a0 - 0.01 + (a1 - a0 + 0.02) * next();
+                    // Every fourth point on a grid plane or a box face.
+                    match n % 8 {
+                        0 => a0 + h * ((x - a0) / h).round(),
+                        1 => [lo[a], hi[a], hi[a] + h][n / 8 % 3],
+                        _ => x,
+                    }
+                });
+                let inside = (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a] + h);
+                boxed += usize::from(!inside);
+                seen += 1;
+                let (a, b) = (g.sample_near(p), by_mask(p));
+                assert_eq!(
+                    a.map(|(d, n)| (d.to_bits(), n.map(f64::to_bits))),
+                    b.map(|(d, n)| (d.to_bits(), n.map(f64::to_bits))),
+                    "{} at {p:?}",
+                    o.name
+                );
+            }
+        }
+        assert!(
+            boxed > seen / 5 && boxed < seen,
+            "{boxed} of {seen} outside the boxes"
+        );
     }
 
     #[test]
