@@ -99,11 +99,14 @@ pub struct DistanceGrid {
     /// every step) reads a bit that stays in cache, not a distance that
     /// does not.
     free_point: Vec<u64>,
-    /// The box of the points that are not free, m: lowest and highest
-    /// coordinates (lowest above highest when every point is free). A
-    /// position outside it by a cell lies in a cell whose first corner is
-    /// free, which six comparisons prove ([`DistanceGrid::sample_near`]).
-    near_box_m: [[f64; 3]; 2],
+    /// Where the positions proved free by six comparisons begin, m: below
+    /// `[0]` or above `[1]` on some axis ([`DistanceGrid::sample_near`]).
+    /// From the box of the points that are not free (lowest and highest
+    /// coordinates; empty when every point is free): below it, or above
+    /// it by more than a cell, a position lies in a cell whose first
+    /// corner is free. The margins (a millionth of a cell) cover the
+    /// rounding of the cell's index.
+    free_outside_m: [[f64; 3]; 2],
     /// Penetration depth beyond which a point is taken to be behind the surface.
     pub thickness_m: f64,
     /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
@@ -152,7 +155,7 @@ impl DistanceGrid {
             .enumerate()
             .for_each(|(k, out)| geometry.fill_slice(k as u32, out, &tris, prune));
         let free_point = free_points(&distance_m, h);
-        let near_box_m = near_box(&geometry, &distance_m, h);
+        let free_outside_m = free_outside(geometry.origin_m, h, dims, &free_point);
         Ok(DistanceGrid {
             name: obstacle.name.clone(),
             origin_m: geometry.origin_m,
@@ -160,7 +163,7 @@ impl DistanceGrid {
             dims,
             distance_m,
             free_point,
-            near_box_m,
+            free_outside_m,
             thickness_m: obstacle.thickness,
             friction_coefficient: 0.0,
             motion: None,
@@ -217,15 +220,12 @@ impl DistanceGrid {
 
     #[inline(always)]
     fn sample_impl(&self, p: [f64; 3], near_only: bool) -> Option<(f64, [f64; 3])> {
-        // Outside the box of the points that are not free (below it, or
-        // above it by more than a cell): the cell's first corner, at or
-        // below p and within a cell of it, is free. The margins (a
-        // millionth of a cell) cover the rounding of the cell's index.
+        // Out of the box of the points that are not free: the cell's
+        // first corner is free (see `free_outside_m`).
         if near_only {
-            let [lo, hi] = self.near_box_m;
-            let (margin, reach) = (1e-6 * self.spacing_m, 1.000001 * self.spacing_m);
+            let [below, above] = self.free_outside_m;
             for a in 0..3 {
-                if p[a] < lo[a] - margin || p[a] > hi[a] + reach {
+                if p[a] < below[a] || p[a] > above[a] {
                     return None;
                 }
             }
@@ -346,25 +346,26 @@ fn free_points(distance_m: &[f64], h: f64) -> Vec<u64> {
         .collect()
 }
 
-/// The box of the grid points that are not free (d <= FREE_DIAGONALS h,
-/// or NaN), m, as [`DistanceGrid::near_box_m`].
-fn near_box(geometry: &GridGeometry, distance_m: &[f64], h: f64) -> [[f64; 3]; 2] {
-    let limit = FREE_DIAGONALS * h;
-    let [nx, ny, _] = geometry.dims.map(|d| d as usize);
+/// [`DistanceGrid::free_outside_m`] of a grid (point (0, 0, 0) at
+/// `origin_m`, spacing `h`, `dims` points) with the mask `free_point`: the
+/// box of the points whose bit is clear, less a millionth of a cell below,
+/// plus a cell and a millionth above.
+fn free_outside(origin_m: [f64; 3], h: f64, dims: [u32; 3], free_point: &[u64]) -> [[f64; 3]; 2] {
+    let [nx, ny, nz] = dims.map(|d| d as usize);
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    for (p, &d) in distance_m.iter().enumerate() {
-        if d > limit {
+    for p in 0..nx * ny * nz {
+        if free_point[p / 64] >> (p % 64) & 1 == 1 {
             continue;
         }
         let index = [p % nx, (p / nx) % ny, p / (nx * ny)];
         for a in 0..3 {
-            let x = geometry.origin_m[a] + h * index[a] as f64;
+            let x = origin_m[a] + h * index[a] as f64;
             lo[a] = lo[a].min(x);
             hi[a] = hi[a].max(x);
         }
     }
-    [lo, hi]
+    [lo.map(|x| x - 1e-6 * h), hi.map(|x| x + 1.000001 * h)]
 }
 
 /// A cell whose first corner lies farther than this many spacings from
@@ -680,6 +681,7 @@ mod tests {
         let mut g = DistanceGrid::build(&o, h, 0.004).unwrap();
         g.distance_m[70] = f64::NAN;
         g.free_point = free_points(&g.distance_m, h);
+        g.free_outside_m = free_outside(g.origin_m, h, g.dims, &g.free_point);
         let [nx, ny, nz] = g.dims();
         let (mut free, mut near) = (0, 0);
         for k in 0..nz {
@@ -730,8 +732,9 @@ mod tests {
     }
 
     /// The box test of `sample_near` decides as the mask alone would, at
-    /// points all over and around the default palate's grid (and passes
-    /// over a good share of them without the mask).
+    /// points all over and around the default obstacles' grids, on the
+    /// box's faces and a cell above them (and passes over a good share of
+    /// them without the mask).
     #[test]
     fn the_near_box_decides_as_the_mask() {
         let tongue = crate::mesh::tongue::generate(crate::mesh::tongue::Resolution::Coarse);
@@ -756,7 +759,9 @@ mod tests {
                 }
                 g.sample(p)
             };
-            let [lo, hi] = g.near_box_m;
+            // The box of the points that are not free.
+            let [lo, hi] = g.free_outside_m;
+            let (lo, hi) = (lo.map(|x| x + 1e-6 * h), hi.map(|x| x - 1.000001 * h));
             let mut state = 0x2545_f491_4f6c_dd1du64;
             let mut next = || {
                 state ^= state << 13;
