@@ -107,6 +107,9 @@ pub struct DistanceGrid {
     /// corner is free. The margins (a millionth of a cell) cover the
     /// rounding of the cell's index.
     free_outside_m: [[f64; 3]; 2],
+    /// 1 / h, 1/m: the cell index found by a product for the free-cell
+    /// test, before the exact quotient ([`DistanceGrid::sample_near`]).
+    inverse_spacing_per_m: f64,
     /// Penetration depth beyond which a point is taken to be behind the surface.
     pub thickness_m: f64,
     /// Coulomb friction coefficient mu_f of this obstacle (0: frictionless).
@@ -164,6 +167,7 @@ impl DistanceGrid {
             distance_m,
             free_point,
             free_outside_m,
+            inverse_spacing_per_m: 1.0 / h,
             thickness_m: obstacle.thickness,
             friction_coefficient: 0.0,
             motion: None,
@@ -206,6 +210,35 @@ impl DistanceGrid {
         self.free_point[p / 64] >> (p % 64) & 1 == 1
     }
 
+    /// Whether `p` lies in a cell whose first corner is free, its cell
+    /// found by the product s' = (p - origin) / h computed as (p - origin)
+    /// times 1 / h, without the three divisions of the exact index: true
+    /// only where the exact quotient s = fl((p - origin) / h) falls in the
+    /// same cell, so that [`DistanceGrid::sample_near`] decides as with s
+    /// alone. s' is within a few units in the last place of s (two
+    /// roundings more), so the two floors agree wherever s' lies more than
+    /// 1e-9 of a cell from every integer, far more than that; nearer one,
+    /// or outside the grid, false (the exact path decides).
+    #[inline(always)]
+    fn free_by_product(&self, p: [f64; 3]) -> bool {
+        const GUARD: f64 = 1e-9;
+        let mut cell = [0u32; 3];
+        for a in 0..3 {
+            let s = (p[a] - self.origin_m[a]) * self.inverse_spacing_per_m;
+            // In the grid's interior cells, away from their faces.
+            if !(s > GUARD) || !(s < (self.dims[a] - 1) as f64 - GUARD) {
+                return false;
+            }
+            let c = s as u32;
+            let w = s - c as f64;
+            if !(w > GUARD && w < 1.0 - GUARD) {
+                return false;
+            }
+            cell[a] = c;
+        }
+        self.free_at(cell[0], cell[1], cell[2])
+    }
+
     /// Trilinear signed distance and its gradient at `p`; `None` outside the grid.
     pub fn sample(&self, p: [f64; 3]) -> Option<(f64, [f64; 3])> {
         self.sample_impl(p, false)
@@ -228,6 +261,9 @@ impl DistanceGrid {
                 if p[a] < below[a] || p[a] > above[a] {
                     return None;
                 }
+            }
+            if self.free_by_product(p) {
+                return None;
             }
         }
         let mut cell = [0u32; 3];
@@ -731,15 +767,17 @@ mod tests {
         }
     }
 
-    /// The box test of `sample_near` decides as the mask alone would, at
-    /// points all over and around the default obstacles' grids, on the
-    /// box's faces and a cell above them (and passes over a good share of
-    /// them without the mask).
+    /// The box test of `sample_near` and its cell found by a product
+    /// decide as the mask alone would with the exact quotient, at points
+    /// all over and around the default obstacles' grids, on grid planes
+    /// and a few units in the last place off them, on the box's faces and
+    /// a cell above them (and each passes over a good share of them).
     #[test]
-    fn the_near_box_decides_as_the_mask() {
+    fn the_near_box_and_the_product_decide_as_the_mask() {
         let tongue = crate::mesh::tongue::generate(crate::mesh::tongue::Resolution::Coarse);
         let h = 0.002;
         let mut boxed = 0;
+        let mut by_product = 0;
         let mut seen = 0;
         for o in &tongue.obstacles {
             let g = DistanceGrid::build(o, h, 2.0 * h).unwrap();
@@ -773,15 +811,22 @@ mod tests {
                 let p: [f64; 3] = std::array::from_fn(|a| {
                     let (a0, a1) = (g.origin_m[a], g.origin_m[a] + h * (g.dims[a] - 1) as f64);
                     let x = a0 - 0.01 + (a1 - a0 + 0.02) * next();
-                    // Every fourth point on a grid plane or a box face.
+                    // Three points in eight on a grid plane, a few units
+                    // in the last place off one, or a box face.
+                    let plane = a0 + h * ((x - a0) / h).round();
                     match n % 8 {
-                        0 => a0 + h * ((x - a0) / h).round(),
+                        0 => plane,
                         1 => [lo[a], hi[a], hi[a] + h][n / 8 % 3],
+                        2 => {
+                            let ulps = (n / 8 % 9) as i64 - 4;
+                            f64::from_bits((plane.to_bits() as i64 + ulps) as u64)
+                        }
                         _ => x,
                     }
                 });
                 let inside = (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a] + h);
                 boxed += usize::from(!inside);
+                by_product += usize::from(inside && g.free_by_product(p));
                 seen += 1;
                 let (a, b) = (g.sample_near(p), by_mask(p));
                 assert_eq!(
@@ -795,6 +840,10 @@ mod tests {
         assert!(
             boxed > seen / 5 && boxed < seen,
             "{boxed} of {seen} outside the boxes"
+        );
+        assert!(
+            by_product > seen / 20,
+            "{by_product} of {seen} proved free by the product"
         );
     }
 

@@ -55,8 +55,11 @@ pub fn gather_force(model: &Model, forces: &[[[f64; 3]; 8]], n: usize) -> [f64; 
     let mut f = [0.0; 3];
     let lo = model.node_offsets[n] as usize;
     let hi = model.node_offsets[n + 1] as usize;
+    // Entry e * 8 + a is corner a of element e: its place in the forces
+    // read as one run of corners.
+    let corners = forces.as_flattened();
     for &entry in &model.node_entries[lo..hi] {
-        let fe = forces[(entry / 8) as usize][(entry % 8) as usize];
+        let fe = corners[entry as usize];
         f[0] += fe[0];
         f[1] += fe[1];
         f[2] += fe[2];
