@@ -189,14 +189,13 @@ fn a_recording_without_jaw_motion_adds_nothing() {
 
 /// The recording's target sensors written 8 mm behind the points that
 /// moved (as a registration off by 8 mm would place them), no jaw motion,
-/// only the `attachment` candidate: the tracking moves them forward, keeps
-/// the candidate by its held-out and in-sample errors, and the report's
-/// replay follows the sensors where they were moved. (It finds the
-/// direction, not the size: the fit stops at +2 mm, where the coarse
-/// tongue's inverse follows the full tongue's points best. That +2 mm is
-/// decided by the cross-mesh error, not by the fit: a last-bit change of
-/// the element pass moves it to -4 mm, and on the coarse tongue's own
-/// recording the fit stays at 0; docs/tracking/method.md, 2026-12-25.)
+/// only the `attachment` candidate: the search of trackings moves them
+/// forward, the candidate is kept by its held-out and in-sample errors, and
+/// the report's replay follows the sensors where they were moved. (On the
+/// coarse tongue tracking the full tongue's recording the in-sample error
+/// falls from 0.82 mm at 0 to 0.68-0.69 mm at +2 to +4 mm and rises past
+/// +8 mm: the search finds the direction, not the size, which the
+/// cross-mesh error decides; docs/tracking/method.md, 2026-12-25.)
 #[test]
 fn sensors_registered_off_their_points_are_moved_back() {
     let mut spec = synthetic::Spec::standard(Resolution::Full, 0.0);

@@ -46,8 +46,7 @@
 //! held_out_margin = 0.1        # a candidate must lower the held-out error by this share
 //! in_sample_margin = 0.1       # ... and the in-sample error by this share
 //! attachment_reach_mm = 16.0   # `attachment`: the largest offset tried, forward and back
-//! attachment_step_mm = 2.0     # ... in steps of this
-//! attachment_refits = 3        # ... tracking again at most this often, from the last fit
+//! attachment_step_mm = 2.0     # ... in steps of this (a compass search of trackings)
 //!
 //! [jaw]                        # the `jaw` effect: the mandible follows the jaw sensors
 //! hinge_mm = [-85.0, 0.0, 25.0]  # its rotation centre, in the recording's frame
@@ -179,10 +178,6 @@ crate::params::parameters! {
         /// ... in steps of this, mm.
         attachment_step_mm: f64 = 2.0, unit "mm", range Range::closed(0.1, 50.0),
             source "glossa's choice: about the coarse tongue's shortest edges";
-        /// The most trackings the `attachment` candidate makes, each with
-        /// the sensors where the last one's record fits them best.
-        attachment_refits: u32 = 3, unit "-", range Range::closed(1.0, 10.0),
-            source "glossa's choice: on the tests' recording the offset held after the first";
     }
 }
 

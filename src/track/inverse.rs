@@ -71,11 +71,6 @@ pub struct Input<'a> {
     /// The GPU to run the windows' batches on (the CPU's thread pool
     /// without one).
     pub gpu: Option<&'a GpuContext>,
-    /// Points of the model whose positions the tracking records at every
-    /// sample (the main tracking's and each fold's), without tracking
-    /// them: where the `attachment` candidate looks for the sensors
-    /// ([`super::placement`]).
-    pub observers: &'a [Attachment],
     /// Where each target's fold predicts it (default: where the target
     /// sits).
     pub held_out_at: Option<&'a [Attachment]>,
@@ -110,12 +105,6 @@ pub struct Tracked {
     pub held_out_mm: Option<Vec<Vec<[f64; 3]>>>,
     /// Where the targets sat on the model.
     pub attachments: Vec<Attachment>,
-    /// Each of [`Input::observers`]' positions at the samples, mm,
-    /// recording frame.
-    pub observer_mm: Vec<Vec<[f64; 3]>>,
-    /// The same in each target's fold (empty without folds), to where the
-    /// fold reached.
-    pub fold_observer_mm: Vec<Vec<Vec<[f64; 3]>>>,
     /// Why folds stopped, if any did (their targets have no prediction).
     pub fold_failures: Vec<String>,
     pub windows: usize,
@@ -557,8 +546,7 @@ struct Context<'a> {
     /// The GPU the windows' batches run on, if any.
     gpu: Option<&'a GpuContext>,
     /// The points the committing runs observe: where the folds predict
-    /// their targets (with [`Input::held_out_at`]), then
-    /// [`Input::observers`].
+    /// their targets (with [`Input::held_out_at`]).
     observers: Vec<Attachment>,
     /// How many of `observers` are the folds' predicted points (0: the
     /// folds predict their targets where they sit).
@@ -582,7 +570,7 @@ impl<'a> Context<'a> {
         let held_out = input.held_out_at.unwrap_or(&[]);
         Context {
             gpu: input.gpu,
-            observers: held_out.iter().chain(input.observers).copied().collect(),
+            observers: held_out.to_vec(),
             held_out_points: held_out.len(),
             targets: input.targets,
             reg: &input.registration,
@@ -781,28 +769,17 @@ struct Folds {
     branches: Vec<Option<Branch>>,
     failures: Vec<String>,
     held_out: Vec<Vec<[f64; 3]>>,
-    /// Each fold's observed points at the samples ([`Input::observers`]).
-    observer_mm: Vec<Vec<Vec<[f64; 3]>>>,
 }
 
 impl Folds {
     /// With `use_folds`, one fold per target from `main`, the points the
-    /// folds predict at `first` and the observed points at `observed`
-    /// (mm); else none.
-    fn starting(
-        use_folds: bool,
-        main: &Branch,
-        first: &[[f64; 3]],
-        observed: &[[f64; 3]],
-    ) -> Folds {
+    /// folds predict at `first` (mm); else none.
+    fn starting(use_folds: bool, main: &Branch, first: &[[f64; 3]]) -> Folds {
         let n = if use_folds { first.len() } else { 0 };
         Folds {
             branches: (0..n).map(|_| Some(main.clone())).collect(),
             failures: Vec::new(),
             held_out: first.iter().map(|p| vec![*p]).collect(),
-            observer_mm: (0..n)
-                .map(|_| observed.iter().map(|p| vec![*p]).collect())
-                .collect(),
         }
     }
 
@@ -1022,9 +999,6 @@ fn run_commits(
             (Some(f), Ok(run)) => {
                 for (pos, seen) in run.positions.iter().zip(&run.observed) {
                     folds.held_out[f].push(if block > 0 { seen[f] } else { pos[f] });
-                    for (track, p) in folds.observer_mm[f].iter_mut().zip(&seen[block..]) {
-                        track.push(*p);
-                    }
                 }
                 folds.branches[f] = Some(run.branch);
             }
@@ -1123,14 +1097,11 @@ struct History {
     knots: Vec<Vec<[f64; 2]>>,
     /// Each target's model position at the samples, mm.
     model_mm: Vec<Vec<[f64; 3]>>,
-    /// Each observed point's position at the samples, mm.
-    observer_mm: Vec<Vec<[f64; 3]>>,
 }
 
 impl History {
-    /// At rest, the targets at `first` and the observed points at
-    /// `observed` (mm).
-    fn at_rest(controls: &[Control], first: &[[f64; 3]], observed: &[[f64; 3]]) -> History {
+    /// At rest, the targets at `first` (mm).
+    fn at_rest(controls: &[Control], first: &[[f64; 3]]) -> History {
         let n = controls.len();
         History {
             values: vec![vec![0.0; n]],
@@ -1140,19 +1111,12 @@ impl History {
                 .collect::<Vec<f64>>()],
             knots: vec![vec![[0.0, 0.0]]; n],
             model_mm: first.iter().map(|p| vec![*p]).collect(),
-            observer_mm: observed.iter().map(|p| vec![*p]).collect(),
         }
     }
 
     /// Adds a window's committed run: its knots, the targets' positions,
     /// and the controls' values and activations at each of its samples.
-    fn record(
-        &mut self,
-        run: &WindowRun,
-        controls: &[Control],
-        span: &WindowSamples,
-        held_out_points: usize,
-    ) {
+    fn record(&mut self, run: &WindowRun, controls: &[Control], span: &WindowSamples) {
         for (c, k) in run.knots.iter().enumerate() {
             let continues = self.knots[c].last().map(|l| l[0]) == Some(k[0][0]);
             self.knots[c].extend_from_slice(if continues { &k[1..] } else { &k[..] });
@@ -1160,11 +1124,6 @@ impl History {
         for pos in &run.positions {
             for (i, q) in pos.iter().enumerate() {
                 self.model_mm[i].push(*q);
-            }
-        }
-        for seen in &run.observed {
-            for (track, p) in self.observer_mm.iter_mut().zip(&seen[held_out_points..]) {
-                track.push(*p);
             }
         }
         for _ in &span.samples {
@@ -1276,8 +1235,7 @@ impl Tracker {
                 "stopped at the window ending at t = {t_rec:.3} s of the recording: {e}"
             ))
         })?;
-        self.history
-            .record(&run, cx.controls, span, cx.held_out_points);
+        self.history.record(&run, cx.controls, span);
         self.largest_strain = self.largest_strain.max(peak(&run.peak_strain));
         self.main = run.branch;
         Ok(())
@@ -1388,11 +1346,6 @@ pub fn track(
     };
     let n_targets = targets.len();
     let use_folds = input.folds && n_targets >= 2;
-    let observed: Vec<[f64; 3]> = input
-        .observers
-        .iter()
-        .map(|a| point_mm(&main.sim.state.u, a, reg))
-        .collect();
     let fold_first: Vec<[f64; 3]> = match input.held_out_at {
         Some(points) => points
             .iter()
@@ -1400,10 +1353,9 @@ pub fn track(
             .collect(),
         None => first.clone(),
     };
-    let folds = Folds::starting(use_folds, &main, &fold_first, &observed);
+    let folds = Folds::starting(use_folds, &main, &fold_first);
     let cx = Context::of(setup, &controls, input, tr);
-    let mut tracker =
-        Tracker::starting(main, folds, History::at_rest(&controls, &first, &observed));
+    let mut tracker = Tracker::starting(main, folds, History::at_rest(&controls, &first));
     let mut stopped = None;
     for (w, window) in windows.iter().enumerate() {
         let span = WindowSamples::of(window, lookahead, &model_times, times);
@@ -1436,7 +1388,6 @@ pub fn track(
         activations,
         knots,
         model_mm,
-        observer_mm,
     } = history;
     let reached = model_mm[0].len();
     model_times.truncate(reached);
@@ -1474,8 +1425,6 @@ pub fn track(
         target_mm,
         held_out_mm,
         attachments: targets.iter().map(|t| t.attachment).collect(),
-        observer_mm,
-        fold_observer_mm: folds.observer_mm,
         fold_failures,
         windows: windows.len(),
         perturbation_failures,

@@ -14,28 +14,30 @@
 //! folds, each fitting two sensors, then chose offsets 16 mm up or down
 //! and predicted their third sensor far worse.)
 //!
-//! The sensors only observe the model, so the fit needs no further run:
-//! the tracking without the candidate records, at every sample, the
-//! positions of every point the offsets of a grid (steps of
-//! `attachment_step_mm` up to `attachment_reach_mm` forward and back) would
-//! attach the sensors to ([`Grid::observers`]), in the main tracking and
-//! in each fold. The offset is the grid's with the lowest RMS error of the
-//! tracked sensors' paths against their targets, over the samples reached
-//! (with displacement targets, the point's displacement from its first
-//! sample against the measured one). The candidate's trial then tracks
-//! again with the sensors there, so that the inverse fits them where they
-//! sit.
+//! The offset is found by tracking: the in-sample error of a tracking with
+//! the sensors at an offset, over a compass search of the grid's offsets
+//! (steps of `attachment_step_mm` up to `attachment_reach_mm` forward and
+//! back; [`compass_search`]): from the registration's points (the current
+//! model's tracking), the offsets a stride forward and back, going on in
+//! the direction that fits better, the stride halved when neither does,
+//! down to one step. About six trackings without folds on the tests'
+//! recording. (A first version took the offset whose points, recorded
+//! beside the sensors during the current model's tracking, moved most as
+//! measured. That fit leans toward the sensors' old points, which the
+//! inverse had made move as measured, and a change of round-off in the
+//! solver moved its choice on the tests' recording from +2 mm to -4 mm for
+//! sensors registered 8 mm back: it was not measuring the placement.)
 //!
-//! Held out: the fold without sensor k predicts k at the offset fitted
-//! without k, on that fold's own record of the other sensors (on the main
-//! tracking's record of them where the fold stopped). The fold's tracked
-//! sensors sit where the main tracking puts them, since its sensitivities
-//! are the main tracking's rows: the offset they sit at was fitted with
-//! every sensor, k's among them. One offset for three sensors and hundreds
-//! of samples, so what k lends to its own prediction through it is small,
-//! but not nothing; the report says which offsets the folds used.
+//! Held out: the fold without sensor k predicts k at the searched offset
+//! whose tracking fitted the other sensors best (their in-sample error, k
+//! left out of it). The searched trackings tracked k too, so k lends its
+//! pull on the activations to that choice, and the fold's tracked sensors
+//! sit at the offset found with every sensor, k's among them; one offset
+//! for three sensors and hundreds of samples, so what k lends to its own
+//! prediction through it is small, but not nothing. The report lists the
+//! offsets searched, their errors and each fold's offset.
 
-use super::inverse::{Target, Tracked};
+use super::inverse::Target;
 use super::registration::{self, Attachment};
 use crate::mesh::Mesh;
 
@@ -45,8 +47,8 @@ pub struct Grid {
     /// The offsets, mm (x, y, z; y and z are 0), the smallest first.
     pub offsets_mm: Vec<[f64; 3]>,
     /// The distinct points the offsets attach the targets to.
-    pub observers: Vec<Attachment>,
-    /// For each offset, each target's point: an index into `observers`.
+    pub points: Vec<Attachment>,
+    /// For each offset, each target's point: an index into `points`.
     pub index: Vec<Vec<usize>>,
 }
 
@@ -64,7 +66,7 @@ impl Grid {
         }
         // The smallest offset first: ties go to it.
         offsets_mm.sort_by(|a, b| a[0].abs().total_cmp(&b[0].abs()));
-        let mut observers: Vec<Attachment> = Vec::new();
+        let mut points: Vec<Attachment> = Vec::new();
         let mut index = Vec::with_capacity(offsets_mm.len());
         for o in &offsets_mm {
             let mut row = Vec::with_capacity(base_m.len());
@@ -72,11 +74,11 @@ impl Grid {
                 let p = [b[0] + o[0] * 1e-3, b[1], b[2] + o[2] * 1e-3];
                 let a = registration::attach(mesh, &surface, p)?;
                 let same = |x: &Attachment| x.nodes == a.nodes && x.weights == a.weights;
-                let at = match observers.iter().position(same) {
+                let at = match points.iter().position(same) {
                     Some(i) => i,
                     None => {
-                        observers.push(a);
-                        observers.len() - 1
+                        points.push(a);
+                        points.len() - 1
                     }
                 };
                 row.push(at);
@@ -85,10 +87,21 @@ impl Grid {
         }
         Some(Grid {
             offsets_mm,
-            observers,
+            points,
             index,
         })
     }
+}
+
+/// One offset's tracking in the search.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Searched {
+    /// The offset, mm forward.
+    pub offset_mm: f64,
+    /// Its tracking's in-sample RMS error, mm (over the samples reached).
+    pub rmse_mm: f64,
+    /// Whether its tracking reached the recording's end.
+    pub reached_end: bool,
 }
 
 /// The fitted placement.
@@ -98,17 +111,16 @@ pub struct Fit {
     pub offset_mm: [f64; 3],
     /// Each target's point at it.
     pub attachments: Vec<Attachment>,
-    /// The RMS error of the tracking it was fitted on, at the sensors' old
-    /// points and at the new ones, mm (over the samples it reached).
+    /// The in-sample RMS error of the tracking with the sensors at the
+    /// registration's points, and at the offset found, mm.
     pub before_mm: f64,
     pub after_mm: f64,
-    /// Each target's fold: the offset fitted without it, and the point it
-    /// predicts the target at.
+    /// Each target's fold: the offset whose tracking fitted the other
+    /// targets best, and the point it predicts the target at.
     pub held_out_offsets_mm: Vec<[f64; 3]>,
     pub held_out_attachments: Vec<Attachment>,
-    /// Whether each fold's offset came from the main tracking's record
-    /// (the fold stopped before the end), not the fold's own.
-    pub held_out_from_main: Vec<bool>,
+    /// The offsets tracked, in the order of the search.
+    pub searched: Vec<Searched>,
 }
 
 impl Fit {
@@ -128,139 +140,81 @@ impl Fit {
     }
 }
 
-/// What a fit reads of a tracking.
-#[derive(Clone, Copy, Debug)]
-pub struct Record<'a> {
-    /// Each target's model position at the samples, mm.
-    pub model_mm: &'a [Vec<[f64; 3]>],
-    /// Each target's tracked position at the samples, mm.
-    pub target_mm: &'a [Vec<[f64; 3]>],
-    /// Each observer's position at the samples, mm: the main tracking's
-    /// and each fold's.
-    pub observer_mm: &'a [Vec<[f64; 3]>],
-    pub fold_observer_mm: &'a [Vec<Vec<[f64; 3]>>],
+/// How a tracking at an offset ranks in the search: one that reached the
+/// recording's end before one that stopped, then by its in-sample error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rank {
+    pub stopped: bool,
+    pub rmse_mm: f64,
 }
 
-impl<'a> Record<'a> {
-    pub fn of(t: &'a Tracked) -> Record<'a> {
-        Record {
-            model_mm: &t.model_mm,
-            target_mm: &t.target_mm,
-            observer_mm: &t.observer_mm,
-            fold_observer_mm: &t.fold_observer_mm,
-        }
+impl Rank {
+    /// Whether `self` ranks strictly before `other` (a NaN error never does).
+    pub fn better_than(&self, other: &Rank) -> bool {
+        (!self.stopped && other.stopped)
+            || (self.stopped == other.stopped && self.rmse_mm < other.rmse_mm)
     }
 }
 
-/// Which samples an error counts: from the second with displacement
-/// targets (the first is zero by construction), else from the first.
-fn first_counted(displacement: bool) -> usize {
-    usize::from(displacement)
-}
-
-/// The RMS error (mm, of the 3-D distance, as [`super::analysis::errors`]) of the targets `sensors` at offset `o` of `grid`,
-/// on the record `observer_mm` (the observers' paths) of a tracking whose
-/// targets were `tracked` (`target_mm`, each target's own first model
-/// position `first_mm`). With displacement targets a point's target is
-/// its first position plus the measured displacement; with position
-/// targets, the measured position.
-fn error_at(
-    grid: &Grid,
-    o: usize,
-    observer_mm: &[Vec<[f64; 3]>],
-    tracked: &Record,
-    sensors: &[usize],
-    displacement: bool,
-) -> f64 {
-    let (mut sum, mut count) = (0.0, 0usize);
-    for &i in sensors {
-        let path = &observer_mm[grid.index[o][i]];
-        let target = &tracked.target_mm[i];
-        let first = tracked.model_mm[i][0];
-        for k in first_counted(displacement)..path.len().min(target.len()) {
-            for a in 0..3 {
-                let want = if displacement {
-                    path[0][a] + target[k][a] - first[a]
-                } else {
-                    target[k][a]
-                };
-                sum += (path[k][a] - want).powi(2);
+/// The compass search over the offsets `-steps..=steps` (in grid steps),
+/// from 0 (ranked `at_zero`), first stride the largest power of two not
+/// over `steps / 2` (at least 1): poll the offsets a stride forward and
+/// back of the best so far (forward first); on a better one, go on by the
+/// stride in that direction while it improves, then poll again; when
+/// neither improves, halve the stride; stop below one step. `evaluate`
+/// tracks at an offset (each at most once); ties keep the best so far.
+/// Returns the best offset and every offset evaluated, in order, with
+/// its rank.
+pub fn compass_search<E>(
+    steps: i64,
+    at_zero: Rank,
+    mut evaluate: impl FnMut(i64) -> Result<Rank, E>,
+) -> Result<(i64, Vec<(i64, Rank)>), E> {
+    let mut seen: Vec<(i64, Rank)> = vec![(0, at_zero)];
+    let mut best = (0i64, at_zero);
+    let mut stride = 1i64;
+    while stride * 2 <= steps / 2 {
+        stride *= 2;
+    }
+    let rank_of = |seen: &mut Vec<(i64, Rank)>,
+                   evaluate: &mut dyn FnMut(i64) -> Result<Rank, E>,
+                   o: i64|
+     -> Result<Option<Rank>, E> {
+        if o.abs() > steps {
+            return Ok(None);
+        }
+        if let Some(&(_, r)) = seen.iter().find(|(x, _)| *x == o) {
+            return Ok(Some(r));
+        }
+        let r = evaluate(o)?;
+        seen.push((o, r));
+        Ok(Some(r))
+    };
+    while stride >= 1 && steps >= 1 {
+        let mut moved = false;
+        for dir in [1i64, -1] {
+            let o = best.0 + dir * stride;
+            match rank_of(&mut seen, &mut evaluate, o)? {
+                Some(r) if r.better_than(&best.1) => {
+                    best = (o, r);
+                    moved = true;
+                    loop {
+                        let next = best.0 + dir * stride;
+                        match rank_of(&mut seen, &mut evaluate, next)? {
+                            Some(r) if r.better_than(&best.1) => best = (next, r),
+                            _ => break,
+                        }
+                    }
+                    break;
+                }
+                _ => {}
             }
-            count += 1;
+        }
+        if !moved {
+            stride /= 2;
         }
     }
-    if count == 0 {
-        f64::INFINITY
-    } else {
-        (sum / count as f64).sqrt()
-    }
-}
-
-/// The offset of `grid` with the lowest error of `sensors` on the record
-/// `observer_mm`, and that error.
-fn best(
-    grid: &Grid,
-    observer_mm: &[Vec<[f64; 3]>],
-    tracked: &Record,
-    sensors: &[usize],
-    displacement: bool,
-) -> (usize, f64) {
-    let mut best = (0, f64::INFINITY);
-    for o in 0..grid.offsets_mm.len() {
-        let e = error_at(grid, o, observer_mm, tracked, sensors, displacement);
-        if e < best.1 {
-            best = (o, e);
-        }
-    }
-    best
-}
-
-/// The placement fitted on `tracked` (a tracking that recorded `grid`'s
-/// observers), with displacement targets when `displacement`; None when it
-/// recorded none.
-pub fn fit(grid: &Grid, tracked: &Record, displacement: bool) -> Option<Fit> {
-    if tracked.observer_mm.len() != grid.observers.len() || grid.offsets_mm.is_empty() {
-        return None;
-    }
-    let n = tracked.model_mm.len();
-    let all: Vec<usize> = (0..n).collect();
-    let (o, after_mm) = best(grid, tracked.observer_mm, tracked, &all, displacement);
-    // The error at the sensors' own points: the tracking's, on the same
-    // samples.
-    let before_mm = super::analysis::errors(
-        &vec![String::new(); n],
-        tracked.model_mm,
-        tracked.target_mm,
-        first_counted(displacement),
-    )
-    .rmse_mm;
-    let mut held_out_offsets_mm = Vec::with_capacity(n);
-    let mut held_out_attachments = Vec::with_capacity(n);
-    let mut held_out_from_main = Vec::with_capacity(n);
-    let reached = tracked.model_mm[0].len();
-    for k in 0..n {
-        let others: Vec<usize> = all.iter().copied().filter(|&i| i != k).collect();
-        let own = tracked
-            .fold_observer_mm
-            .get(k)
-            .filter(|r| r.first().is_some_and(|p| p.len() >= reached));
-        let (ok, _) = match own {
-            Some(record) => best(grid, record, tracked, &others, displacement),
-            None => best(grid, tracked.observer_mm, tracked, &others, displacement),
-        };
-        held_out_offsets_mm.push(grid.offsets_mm[ok]);
-        held_out_attachments.push(grid.observers[grid.index[ok][k]]);
-        held_out_from_main.push(own.is_none());
-    }
-    Some(Fit {
-        offset_mm: grid.offsets_mm[o],
-        attachments: grid.index[o].iter().map(|&i| grid.observers[i]).collect(),
-        before_mm,
-        after_mm,
-        held_out_offsets_mm,
-        held_out_attachments,
-        held_out_from_main,
-    })
+    Ok((best.0, seen))
 }
 
 /// `targets` attached where `fit` puts them.
@@ -280,112 +234,64 @@ mod tests {
     use super::*;
     use crate::mesh::tongue::{self, Resolution};
 
-    /// A grid of `offsets` offsets, each target's point its own observer.
-    fn grid(offsets: usize, targets: usize) -> Grid {
-        let a = Attachment {
-            nodes: [0; 3],
-            weights: [1.0, 0.0, 0.0],
-            point_m: [0.0; 3],
-            distance_m: 0.0,
-        };
-        Grid {
-            offsets_mm: (0..offsets).map(|o| [2.0 * o as f64, 0.0, 0.0]).collect(),
-            observers: vec![a; offsets * targets],
-            index: (0..offsets)
-                .map(|o| (0..targets).map(|i| o * targets + i).collect())
-                .collect(),
+    /// The search on a made-up error curve: the offsets it tracks at and
+    /// the one it returns.
+    fn search(steps: i64, error: impl Fn(i64) -> Rank) -> (i64, Vec<i64>) {
+        let (best, seen) = compass_search::<()>(steps, error(0), |o| Ok(error(o))).unwrap();
+        (best, seen.iter().map(|(o, _)| *o).collect())
+    }
+
+    fn bowl(min: f64) -> impl Fn(i64) -> Rank {
+        move |o| Rank {
+            stopped: false,
+            rmse_mm: 0.5 + 0.01 * (o as f64 - min).powi(2),
         }
     }
 
-    /// A path from `p0` moving by `step` per sample, `n` samples.
-    fn path(p0: [f64; 3], step: [f64; 3], n: usize) -> Vec<[f64; 3]> {
-        (0..n)
-            .map(|k| [0, 1, 2].map(|a| p0[a] + k as f64 * step[a]))
-            .collect()
-    }
-
-    /// Three targets measured moving up by 1 mm a sample; the tracking's
-    /// own points moved by half that; the observers of offset 1 move as
-    /// measured (from other first positions: displacements count), those
-    /// of offset 2 too but only for the first target. The fit takes offset
-    /// 1, its error zero; the folds, fitted without their own target, on
-    /// their own records.
+    /// Sensors 8 mm (4 steps) off: the first stride (4 steps) lands on
+    /// it, goes on to 8 steps and back, and the finer strides around it
+    /// find nothing better: six trackings besides the one at 0.
     #[test]
-    fn the_fit_takes_the_offset_whose_points_moved_as_measured() {
-        let n = 6;
-        let g = grid(3, 3);
-        let firsts = [[10.0, 0.0, 5.0], [0.0, 0.0, 8.0], [-10.0, 0.0, 9.0]];
-        let target_mm: Vec<Vec<[f64; 3]>> = firsts
-            .iter()
-            .map(|&p| path(p, [0.0, 0.0, 1.0], n))
-            .collect();
-        let model_mm: Vec<Vec<[f64; 3]>> = firsts
-            .iter()
-            .map(|&p| path(p, [0.0, 0.0, 0.5], n))
-            .collect();
-        let mut observer_mm = Vec::new();
-        for o in 0..3 {
-            for (i, p) in firsts.iter().enumerate() {
-                let moved = [p[0] - 2.0 * o as f64, p[1], p[2] + 1.0];
-                let rate = match (o, i) {
-                    (0, _) => 0.5,
-                    (1, _) => 1.0,
-                    (2, 0) => 1.0,
-                    _ => 0.2,
-                };
-                observer_mm.push(path(moved, [0.0, 0.0, rate], n));
+    fn the_search_finds_the_offset_of_a_bowl() {
+        let (best, seen) = search(8, bowl(4.0));
+        assert_eq!(best, 4);
+        assert_eq!(seen, [0, 4, 8, 6, 2, 5, 3]);
+        // Backward, off the grid's steps, at the reach, at 0.
+        assert_eq!(search(8, bowl(-2.6)).0, -3);
+        assert_eq!(search(8, bowl(11.0)).0, 8);
+        assert_eq!(search(8, bowl(0.2)).0, 0);
+        // Every offset once at most, within the reach.
+        for m in [-9.0, -5.5, -1.0, 0.0, 3.3, 7.9, 12.0] {
+            let (_, seen) = search(8, bowl(m));
+            for (i, o) in seen.iter().enumerate() {
+                assert!(o.abs() <= 8 && !seen[..i].contains(o), "{m}: {seen:?}");
             }
+            assert!(seen.len() <= 9, "{m}: {seen:?}");
         }
-        // Fold 1's own record: offset 2 fits its other targets (0 and 2),
-        // offset 1 does not.
-        let mut fold1 = observer_mm.clone();
-        fold1[2 * 3 + 2] = path([0.0; 3], [0.0, 0.0, 1.0], n);
-        fold1[3] = path([0.0; 3], [0.0, 0.0, 0.2], n);
-        let folds = vec![observer_mm.clone(), fold1, observer_mm.clone()];
-        let record = Record {
-            model_mm: &model_mm,
-            target_mm: &target_mm,
-            observer_mm: &observer_mm,
-            fold_observer_mm: &folds,
+    }
+
+    /// A tracking that stops ranks after every one that reaches the end,
+    /// whatever its error (forward fits better here, but stops); among
+    /// those that stop, the error decides. One step of reach: the stride
+    /// is one step.
+    #[test]
+    fn a_tracking_that_stops_ranks_last() {
+        let stops_forward = |o: i64| Rank {
+            stopped: o > 0,
+            rmse_mm: 1.0 - 0.1 * o as f64,
         };
-        let f = fit(&g, &record, true).unwrap();
-        assert_eq!(f.offset_mm, [2.0, 0.0, 0.0]);
-        assert!(f.after_mm < 1e-12, "{}", f.after_mm);
-        // Each sample k from the second: 0.5 k mm short.
-        let expected = ((1..n).map(|k| (0.5 * k as f64).powi(2)).sum::<f64>() / 5.0).sqrt();
-        assert!((f.before_mm - expected).abs() < 1e-12, "{}", f.before_mm);
-        assert_eq!(
-            f.held_out_offsets_mm,
-            [[2.0, 0.0, 0.0], [4.0, 0.0, 0.0], [2.0, 0.0, 0.0]]
-        );
-        assert_eq!(f.held_out_from_main, [false; 3]);
-        // Position targets: the first positions count too, and no point
-        // starts where its target does, so offset 1 is no longer exact.
-        let f = fit(&g, &record, false).unwrap();
-        assert!(f.after_mm > 0.5, "{}", f.after_mm);
-        // A fold that stopped short: its offset from the main record.
-        let short = vec![
-            observer_mm.clone(),
-            observer_mm.iter().map(|p| p[..3].to_vec()).collect(),
-            observer_mm.clone(),
-        ];
-        let f = fit(
-            &g,
-            &Record {
-                fold_observer_mm: &short,
-                ..record
-            },
-            true,
-        )
-        .unwrap();
-        assert_eq!(f.held_out_from_main, [false, true, false]);
-        assert_eq!(f.held_out_offsets_mm[1], [2.0, 0.0, 0.0]);
-        // A tracking that recorded no observers has no fit.
-        let none = Record {
-            observer_mm: &[],
-            ..record
+        assert_eq!(search(8, stops_forward).0, 0);
+        let all_stop = |o: i64| Rank {
+            stopped: true,
+            rmse_mm: (o as f64 - 1.0).abs(),
         };
-        assert!(fit(&g, &none, true).is_none());
+        assert_eq!(search(1, all_stop), (1, vec![0, 1]));
+        let nan = |o: i64| Rank {
+            stopped: false,
+            rmse_mm: if o == 0 { 1.0 } else { f64::NAN },
+        };
+        assert_eq!(search(4, nan).0, 0);
+        assert_eq!(search(0, bowl(3.0)), (0, vec![0]));
     }
 
     /// On the coarse tongue: the zero offset attaches each point where
@@ -404,10 +310,10 @@ mod tests {
         assert_eq!(g.offsets_mm.last().unwrap()[0].abs(), 4.0);
         for (i, b) in base.iter().enumerate() {
             let a = registration::attach(&t.mesh, &surface, *b).unwrap();
-            assert_eq!(g.observers[g.index[0][i]], a);
+            assert_eq!(g.points[g.index[0][i]], a);
         }
-        for (i, a) in g.observers.iter().enumerate() {
-            for b in &g.observers[..i] {
+        for (i, a) in g.points.iter().enumerate() {
+            for b in &g.points[..i] {
                 assert!(a.nodes != b.nodes || a.weights != b.weights);
             }
         }
@@ -417,8 +323,8 @@ mod tests {
             .iter()
             .position(|o| *o == [-4.0, 0.0, 0.0])
             .unwrap();
-        let p = g.observers[g.index[back][0]].point_m;
-        let p0 = g.observers[g.index[0][0]].point_m;
+        let p = g.points[g.index[back][0]].point_m;
+        let p0 = g.points[g.index[0][0]].point_m;
         assert!(p[0] < p0[0] - 0.002, "{p:?} against {p0:?}");
     }
 }

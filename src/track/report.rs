@@ -1008,14 +1008,28 @@ fn registration_md(s: &mut String, prepared: &Prepared) {
 /// each sensor's new point (as `attach_m` would give it) and, when the
 /// tracking ran `folds`, the folds' offsets.
 fn placement_md(s: &mut String, prepared: &Prepared, fit: &super::placement::Fit, folds: bool) {
-    let folds_line = match (folds, fit.held_out_from_main.iter().any(|&m| m)) {
-        (false, _) => "",
-        (true, false) => " Each fold predicted its sensor at the offset fitted without it.",
-        (true, true) => " Each fold predicted its sensor at the offset fitted without it (on the main tracking's record where the fold had stopped).",
+    let folds_line = if folds {
+        " Each fold predicted its sensor at the offset fitted without it: of the offsets searched, the one whose tracking fitted the other sensors best."
+    } else {
+        ""
     };
+    let searched: Vec<String> = fit
+        .searched
+        .iter()
+        .map(|t| {
+            format!(
+                "{:+.0} mm: {:.2} mm{}",
+                t.offset_mm,
+                t.rmse_mm,
+                if t.reached_end { "" } else { " (stopped)" }
+            )
+        })
+        .collect();
     s.push_str(&format!(
-        "\nThe `attachment` effect moved the target sensors' points {:+.1} mm forward before attaching them again to the upper surface; a tracking file that declares them there gives each `[[sensor]]` the `attach_m` below.{folds_line}\n\n",
+        "\nThe `attachment` effect moved the target sensors' points {:+.1} mm forward before attaching them again to the upper surface; a tracking file that declares them there gives each `[[sensor]]` the `attach_m` below. The offset was found by tracking at {} offsets, in the order of the search, each with its in-sample RMS error: {}.{folds_line}\n\n",
         fit.offset_mm[0],
+        fit.searched.len(),
+        searched.join("; "),
     ));
     s.push_str("| sensor | attach_m | moved (mm) | its fold's offset (mm) |\n|---|---|---|---|\n");
     let moved_m = fit.moved_m(&prepared.targets);

@@ -34,8 +34,9 @@ use super::analysis::{self, Analysis, Errors};
 use super::effects;
 use super::file::{Effect, Tracking};
 use super::inverse::{self, Input, Tracked};
-use super::placement::{self, Fit, Grid};
+use super::placement::{self, Fit, Grid, Rank, Searched};
 use super::prepare::Prepared;
+use super::registration::Attachment;
 use super::TrackError;
 use crate::backend::gpu::GpuContext;
 
@@ -231,9 +232,6 @@ pub struct Outcome {
 pub struct Observation<'a> {
     /// The `attachment` effect's placement (the registration's without).
     pub placement: Option<&'a Fit>,
-    /// The points the `attachment` candidate would move the sensors to,
-    /// recorded while it is still a candidate.
-    pub grid: Option<&'a Grid>,
 }
 
 /// Tracks with `effects` and judges the result, the sensors placed and
@@ -267,7 +265,6 @@ pub fn trial(
         targets: moved.as_deref().unwrap_or(&prepared.targets),
         folds: tracking.effects.held_out,
         gpu,
-        observers: observation.grid.map_or(&[], |g| &g.observers),
         held_out_at: placement.map(|f| f.held_out_attachments.as_slice()),
     };
     let tracked = inverse::track(&input, &setup, &|done, total| progress(&label, done, total))?;
@@ -348,10 +345,7 @@ pub fn select(
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Outcome, TrackError> {
     let grid = attachment_grid(tracking, prepared)?;
-    let observe = Observation {
-        placement: None,
-        grid: grid.as_ref(),
-    };
+    let observe = Observation { placement: None };
     let declared = trial(
         tracking,
         prepared,
@@ -577,7 +571,6 @@ fn round_trials(
             (placement, _) => {
                 let observe = Observation {
                     placement: placement.as_ref(),
-                    grid: grid.filter(|_| !effects.contains(&Effect::Attachment)),
                 };
                 trial(tracking, prepared, &effects, observe, gpu, progress)?
             }
@@ -602,14 +595,13 @@ fn round_trials(
     Ok(trials)
 }
 
-/// The `attachment` candidate's trial: the placement fitted on the
-/// current model's tracking (which recorded `grid`'s points), tracked
-/// with the sensors there, and fitted again on that tracking, up to
-/// `attachment_refits` trackings or until the offset holds (a fit made on
-/// a tracking that fitted the old points stops short of the new ones: the
-/// inverse had made the old points move as measured). Of the trackings,
-/// the one with the lowest in-sample error (among those reaching the
-/// recording's end, if any does).
+/// The `attachment` candidate's trial: the offset found by a compass
+/// search of trackings ([`placement::compass_search`], in-sample, without
+/// folds), from the current model's tracking at the registration's points
+/// (offset 0); then, at the offset found, the tracking with the folds,
+/// each predicting its sensor at the searched offset whose tracking fitted
+/// the other sensors best. Where nothing fits better than the
+/// registration's points, the trial is the current model's tracking.
 #[allow(clippy::too_many_arguments)]
 fn attachment_trial(
     tracking: &Tracking,
@@ -621,40 +613,54 @@ fn attachment_trial(
     progress: &(dyn Fn(&str, usize, usize) + Sync),
     story: &mut Vec<String>,
 ) -> Result<Trial, TrackError> {
-    let displacement = tracking.targets == super::file::TargetKind::Displacement;
-    let fit_on = |on: &Trial| {
-        placement::fit(grid, &placement::Record::of(&on.tracked), displacement).ok_or_else(|| {
-            TrackError::File {
-                file: tracking.file.clone(),
-                message: "the attachment candidate: the tracking recorded no points to move the sensors to".into(),
-            }
-        })
+    let step_mm = tracking.effects.attachment_step_mm;
+    let steps = (tracking.effects.attachment_reach_mm / step_mm).floor() as i64;
+    // The grid's offsets are i * step (Grid::of), so they compare exactly.
+    let row = |o: i64| {
+        grid.offsets_mm
+            .iter()
+            .position(|x| x[0] == o as f64 * step_mm)
+            .expect("the search stays within the grid's reach")
     };
-    let mut fit = fit_on(current)?;
-    story.push(placement_story(
-        prepared,
-        current,
-        &fit,
-        folds_run(tracking, prepared),
-    ));
-    let mut best: Option<Trial> = None;
-    let refits = tracking.effects.attachment_refits.max(1) as usize;
-    for refit in 1..=refits {
+    let points = |o: i64| -> Vec<Attachment> {
+        grid.index[row(o)]
+            .iter()
+            .map(|&i| grid.points[i])
+            .collect()
+    };
+    let at = |o: i64, held_out: &[i64], searched: Vec<Searched>, after_mm: f64| Fit {
+        offset_mm: [o as f64 * step_mm, 0.0, 0.0],
+        attachments: points(o),
+        before_mm: current.errors.rmse_mm,
+        after_mm,
+        held_out_offsets_mm: held_out
+            .iter()
+            .map(|&h| [h as f64 * step_mm, 0.0, 0.0])
+            .collect(),
+        held_out_attachments: held_out
+            .iter()
+            .enumerate()
+            .map(|(k, &h)| points(h)[k])
+            .collect(),
+        searched,
+    };
+    let rank = |t: &Trial| Rank {
+        stopped: t.tracked.stopped.is_some(),
+        rmse_mm: t.errors.rmse_mm,
+    };
+    let mut in_sample = tracking.clone();
+    in_sample.effects.held_out = false;
+    let n = prepared.targets.len();
+    let mut tracked: Vec<(i64, Trial)> = Vec::new();
+    let (best, seen) = placement::compass_search(steps, rank(current), |o| {
+        let fit = at(o, &vec![o; n], Vec::new(), f64::NAN);
         let observe = Observation {
             placement: Some(&fit),
-            grid: (refit < refits).then_some(grid),
         };
-        let t = trial(tracking, prepared, effects, observe, gpu, progress)?;
-        let next = (refit < refits).then(|| fit_on(&t)).transpose()?;
-        // Reaching the end first, then the in-sample error.
-        let better = best.as_ref().is_none_or(|b| {
-            let rank = |x: &Trial| (u8::from(x.tracked.stopped.is_some()), x.errors.rmse_mm);
-            let (a, b) = (rank(&t), rank(b));
-            a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).is_lt()
-        });
+        let t = trial(&in_sample, prepared, effects, observe, gpu, progress)?;
         story.push(format!(
-            "The attachment candidate's tracking {refit} (offset {:+.0} mm forward): {:.2} mm RMS{}.",
-            fit.offset_mm[0],
+            "The attachment candidate's tracking at {:+.0} mm forward: {:.2} mm RMS{}.",
+            o as f64 * step_mm,
             t.errors.rmse_mm,
             t.tracked
                 .stopped
@@ -662,24 +668,82 @@ fn attachment_trial(
                 .map(|w| format!("; {w}"))
                 .unwrap_or_default()
         ));
-        let stopped = t.tracked.stopped.is_some();
-        if better {
-            best = Some(t);
+        let r = rank(&t);
+        tracked.push((o, t));
+        Ok::<Rank, TrackError>(r)
+    })?;
+    let trial_at = |o: i64| -> &Trial {
+        if o == 0 {
+            current
+        } else {
+            &tracked.iter().find(|(x, _)| *x == o).expect("tracked").1
         }
-        match next {
-            Some(n) if n.offset_mm != fit.offset_mm && !stopped => {
-                story.push(placement_story(
-                    prepared,
-                    best.as_ref().expect("a tracking"),
-                    &n,
-                    folds_run(tracking, prepared),
-                ));
-                fit = n;
+    };
+    // Each fold's offset: the searched one whose tracking fitted the other
+    // targets best (reaching the end first), ties to the earlier searched.
+    let held_out: Vec<i64> = (0..n)
+        .map(|k| {
+            let others = |t: &Trial| {
+                let e: Vec<f64> = t
+                    .errors
+                    .sensors
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != k)
+                    .map(|(_, s)| s.rmse_mm * s.rmse_mm)
+                    .collect();
+                Rank {
+                    stopped: t.tracked.stopped.is_some(),
+                    rmse_mm: (e.iter().sum::<f64>() / e.len().max(1) as f64).sqrt(),
+                }
+            };
+            let mut pick = (seen[0].0, others(trial_at(seen[0].0)));
+            for &(o, _) in &seen[1..] {
+                let r = others(trial_at(o));
+                if r.better_than(&pick.1) {
+                    pick = (o, r);
+                }
             }
-            _ => break,
-        }
+            pick.0
+        })
+        .collect();
+    let searched: Vec<Searched> = seen
+        .iter()
+        .map(|(o, r)| Searched {
+            offset_mm: *o as f64 * step_mm,
+            rmse_mm: r.rmse_mm,
+            reached_end: !r.stopped,
+        })
+        .collect();
+    let fit = at(best, &held_out, searched, trial_at(best).errors.rmse_mm);
+    story.push(placement_story(
+        prepared,
+        &fit,
+        folds_run(tracking, prepared),
+    ));
+    if best == 0 {
+        // The registration's points: the current model's tracking.
+        let mut t = current.clone();
+        t.effects = effects::setup(tracking, effects, prepared.jaw_path.as_ref())?.effects;
+        let mut fit = fit;
+        fit.held_out_offsets_mm = vec![[0.0; 3]; n];
+        fit.held_out_attachments = points(0);
+        t.placement = Some(fit);
+        return Ok(t);
     }
-    Ok(best.expect("one tracking at least"))
+    if !folds_run(tracking, prepared) {
+        let mut t = tracked
+            .into_iter()
+            .find(|(o, _)| *o == best)
+            .expect("tracked")
+            .1;
+        t.placement = Some(fit);
+        return Ok(t);
+    }
+    let observe = Observation {
+        placement: Some(&fit),
+    };
+    trial(tracking, prepared, effects, observe, gpu, progress)
 }
 
 /// Whether the trials run the leave-one-sensor-out folds: the file asks
@@ -688,10 +752,9 @@ pub(super) fn folds_run(tracking: &Tracking, prepared: &Prepared) -> bool {
     tracking.effects.held_out && prepared.targets.len() >= 2
 }
 
-/// The story's line of the `attachment` candidate's placement `f`,
-/// fitted on the current model's tracking; `folds`: whether the folds
-/// ran ([`folds_run`]).
-fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds: bool) -> String {
+/// The story's line of the `attachment` candidate's placement `f`, found
+/// by the search; `folds`: whether the folds ran ([`folds_run`]).
+fn placement_story(prepared: &Prepared, f: &Fit, folds: bool) -> String {
     let moved: Vec<String> = prepared
         .targets
         .iter()
@@ -702,25 +765,43 @@ fn placement_story(prepared: &Prepared, current: &Trial, f: &Fit, folds: bool) -
         .targets
         .iter()
         .zip(&f.held_out_offsets_mm)
-        .zip(&f.held_out_from_main)
-        .map(|((t, o), &main)| {
+        .map(|(t, o)| format!("without {} {:+.0}", t.name, o[0]))
+        .collect();
+    let searched: Vec<String> = f
+        .searched
+        .iter()
+        .map(|s| {
             format!(
-                "without {} {:+.0}{}",
-                t.name,
-                o[0],
-                if main { " (on the main record)" } else { "" }
+                "{:+.0} mm {:.2}{}",
+                s.offset_mm,
+                s.rmse_mm,
+                if s.reached_end { "" } else { " (stopped)" }
             )
         })
         .collect();
+    let found = if f.offset_mm[0] == 0.0 {
+        format!(
+            "no offset fits better than the registration's points ({:.2} mm RMS)",
+            f.before_mm
+        )
+    } else {
+        format!(
+            "the sensors fit best {:+.0} mm forward of where the registration put them ({:.2} mm RMS against {:.2} mm): {}",
+            f.offset_mm[0],
+            f.after_mm,
+            f.before_mm,
+            moved.join(", ")
+        )
+    };
     format!(
-        "The attachment candidate: on the tracking of {} the sensors fit best {:+.0} mm forward of where the registration put them ({:.2} mm RMS there against {:.2} mm where they sat, before the inverse refits them): {}{}.",
-        current.label(),
-        f.offset_mm[0],
-        f.after_mm,
-        f.before_mm,
-        moved.join(", "),
+        "The attachment candidate, tracked at {} offsets ({}): {found}{}.",
+        f.searched.len(),
+        searched.join(", "),
         if folds {
-            format!("; the folds' offsets (mm) {}", fold_offsets.join(", "))
+            format!(
+                "; the folds' offsets (mm, the searched tracking that fitted the other sensors best) {}",
+                fold_offsets.join(", ")
+            )
         } else {
             String::new()
         }
