@@ -189,15 +189,23 @@ fn a_recording_without_jaw_motion_adds_nothing() {
 
 /// The recording's target sensors written 8 mm behind the points that
 /// moved (as a registration off by 8 mm would place them), no jaw motion,
-/// only the `attachment` candidate: the search of trackings moves them
-/// forward, the candidate is kept by its held-out and in-sample errors, and
-/// the report's replay follows the sensors where they were moved. (On the
-/// coarse tongue tracking the full tongue's recording the in-sample error
-/// falls from 0.82 mm at 0 to 0.68-0.69 mm at +2 to +4 mm and rises past
-/// +8 mm: the search finds the direction, not the size, which the
-/// cross-mesh error decides; docs/tracking/method.md, 2026-12-25.)
+/// only the `attachment` candidate: the candidate searches the offsets by
+/// tracking, takes the one whose tracking fits best, and is kept only when
+/// it lowers both the held-out and the in-sample errors by their margins;
+/// the report's replay follows the final model's sensors where they sat.
+///
+/// What the test does not ask: that the search moves the sensors forward,
+/// or that the candidate is kept. On this recording the placement is not
+/// identifiable: the coarse tongue's inverse makes points a few
+/// millimetres apart along the dorsum follow the full tongue's sensors
+/// about as well, and the trackings' errors move by about 0.1 mm with the
+/// last bit of the element pass. Measured 2026-12-25: the search keeps
+/// +4 mm (0.82 to 0.68 mm in-sample); with every J^(-2/3) of the element
+/// pass one unit in the last place off, it keeps -4 mm (0.71 to 0.62 mm);
+/// with the sensors 14 mm back it finds -8 mm and keeps nothing (0.65 to
+/// 0.63 mm); docs/tracking/method.md.
 #[test]
-fn sensors_registered_off_their_points_are_moved_back() {
+fn the_attachment_candidate_searches_the_offsets_by_tracking() {
     let mut spec = synthetic::Spec::standard(Resolution::Full, 0.0);
     spec.sensor_shift_mm = [-8.0, 0.0, 0.0];
     let rec = synthetic::record(&spec).unwrap();
@@ -208,44 +216,60 @@ fn sensors_registered_off_their_points_are_moved_back() {
     let outcome = select::select(&tracking, &prepared, None, &|_, _, _| {}).unwrap();
     let story = outcome.story.join("\n");
     assert!(outcome.held_out, "{story}");
-    assert_eq!(
-        outcome
-            .selected
-            .iter()
-            .map(|e| e.name())
-            .collect::<Vec<_>>(),
-        ["attachment"],
-        "{story}"
-    );
-    let fit = outcome.final_trial.placement.as_ref().expect("a placement");
-    assert!(
-        fit.offset_mm[0] > 0.0,
-        "offset {:?}\n{story}",
-        fit.offset_mm
-    );
-    let (declared, fin) = (&outcome.declared.errors, &outcome.final_trial.errors);
-    assert!(fin.rmse_mm < 0.9 * declared.rmse_mm, "{story}");
-    // The sensors sit where the final tracking says, and the report's
-    // replay follows them there.
-    assert_eq!(
-        outcome.final_trial.tracked.attachments, fit.attachments,
-        "{story}"
-    );
+    assert_eq!(outcome.tried.len(), 1, "{story}");
+    let tried = &outcome.tried[0];
+    assert_eq!(tried.candidate.name(), "attachment", "{story}");
+    let fit = tried.trial.placement.as_ref().expect("a placement");
+    // The search: from the registration's points, on the grid's 2 mm
+    // steps within 16 mm, each offset once, the strides down to a step.
+    let declared = &outcome.declared;
+    assert_eq!(fit.searched[0].offset_mm, 0.0, "{story}");
+    assert_eq!(fit.searched[0].rmse_mm, declared.errors.rmse_mm, "{story}");
+    assert!(fit.searched.len() >= 5, "{story}");
+    for (i, t) in fit.searched.iter().enumerate() {
+        assert!(
+            t.offset_mm.abs() <= 16.0
+                && t.offset_mm % 2.0 == 0.0
+                && fit.searched[..i].iter().all(|u| u.offset_mm != t.offset_mm),
+            "{story}"
+        );
+    }
+    // It takes the best of what it tracked, and the sensors sit there.
+    let best = fit
+        .searched
+        .iter()
+        .filter(|t| t.reached_end)
+        .min_by(|a, b| a.rmse_mm.total_cmp(&b.rmse_mm))
+        .expect("a tracking reached the end");
+    assert_eq!(fit.offset_mm[0], best.offset_mm, "{story}");
+    assert_eq!(fit.after_mm, best.rmse_mm, "{story}");
+    assert_eq!(fit.before_mm, declared.errors.rmse_mm, "{story}");
+    assert_eq!(tried.trial.tracked.attachments, fit.attachments, "{story}");
+    // Kept exactly when both errors fall by their tenth.
+    let held = |t: &select::Trial| t.held_out.as_ref().expect("held out").rmse_mm;
+    let demanded = held(&tried.trial) < 0.9 * held(declared)
+        && tried.trial.errors.rmse_mm < 0.9 * declared.errors.rmse_mm;
+    assert_eq!(tried.kept, demanded, "{story}");
+    assert_eq!(outcome.selected.len(), usize::from(demanded), "{story}");
+    // The report says where the final model's sensors sat, and its replay
+    // follows them there.
     let out = dir.path().join("out");
     let deviation = report::write_all(&tracking, &prepared, &outcome, &out).unwrap();
     assert!(deviation < 1e-9, "the replay departs by {deviation} mm");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    assert!(
+    assert_eq!(
         json["final"]["placement"]["offset_mm"][0].is_number(),
+        demanded,
         "{}",
         json["final"]
     );
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(
+    assert_eq!(
         md.contains("The `attachment` effect moved")
             && md.contains("Each fold predicted its sensor at the offset fitted without it")
             && md.contains("| TT | ["),
+        demanded,
         "{md}"
     );
 }

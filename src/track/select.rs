@@ -623,10 +623,7 @@ fn attachment_trial(
             .expect("the search stays within the grid's reach")
     };
     let points = |o: i64| -> Vec<Attachment> {
-        grid.index[row(o)]
-            .iter()
-            .map(|&i| grid.points[i])
-            .collect()
+        grid.index[row(o)].iter().map(|&i| grid.points[i]).collect()
     };
     let at = |o: i64, held_out: &[i64], searched: Vec<Searched>, after_mm: f64| Fit {
         offset_mm: [o as f64 * step_mm, 0.0, 0.0],
