@@ -76,6 +76,14 @@ pub struct Input<'a> {
     pub held_out_at: Option<&'a [Attachment]>,
 }
 
+impl Input<'_> {
+    /// Whether the tracking runs its folds: asked for, and two targets at
+    /// least.
+    fn use_folds(&self) -> bool {
+        self.folds && self.targets.len() >= 2
+    }
+}
+
 /// A tracking's result.
 #[derive(Clone, Debug)]
 pub struct Tracked {
@@ -546,11 +554,9 @@ struct Context<'a> {
     /// The GPU the windows' batches run on, if any.
     gpu: Option<&'a GpuContext>,
     /// The points the committing runs observe: where the folds predict
-    /// their targets (with [`Input::held_out_at`]).
+    /// their targets (with [`Input::held_out_at`] and folds; empty: the
+    /// folds, if any, predict their targets where they sit).
     observers: Vec<Attachment>,
-    /// How many of `observers` are the folds' predicted points (0: the
-    /// folds predict their targets where they sit).
-    held_out_points: usize,
 }
 
 impl<'a> Context<'a> {
@@ -567,11 +573,13 @@ impl<'a> Context<'a> {
         input: &'a Input,
         tr: &Tracking,
     ) -> Context<'a> {
-        let held_out = input.held_out_at.unwrap_or(&[]);
+        let held_out = input
+            .held_out_at
+            .filter(|_| input.use_folds())
+            .unwrap_or(&[]);
         Context {
             gpu: input.gpu,
             observers: held_out.to_vec(),
-            held_out_points: held_out.len(),
             targets: input.targets,
             reg: &input.registration,
             setup,
@@ -992,13 +1000,13 @@ fn run_commits(
         .into_par_iter()
         .map(|(who, b, x)| (who, cx.commit(b, &x, &span.sample_times)))
         .collect();
-    let block = cx.held_out_points;
+    let moved = !cx.observers.is_empty();
     for (who, r) in committed {
         match (who, r) {
             (None, r) => main_run = Some(r),
             (Some(f), Ok(run)) => {
                 for (pos, seen) in run.positions.iter().zip(&run.observed) {
-                    folds.held_out[f].push(if block > 0 { seen[f] } else { pos[f] });
+                    folds.held_out[f].push(if moved { seen[f] } else { pos[f] });
                 }
                 folds.branches[f] = Some(run.branch);
             }
@@ -1345,7 +1353,7 @@ pub fn track(
         hyoid: setup.hyoid_motion.map(|_| super::effects::rest_path()),
     };
     let n_targets = targets.len();
-    let use_folds = input.folds && n_targets >= 2;
+    let use_folds = input.use_folds();
     let fold_first: Vec<[f64; 3]> = match input.held_out_at {
         Some(points) => points
             .iter()

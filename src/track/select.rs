@@ -677,9 +677,14 @@ fn attachment_trial(
         }
     };
     // Each fold's offset: the searched one whose tracking fitted the other
-    // targets best (reaching the end first), ties to the earlier searched.
+    // targets best (reaching the end first), ties to the earlier searched;
+    // at the registration's points the trial is the current model's, whose
+    // folds predicted there.
     let held_out: Vec<i64> = (0..n)
         .map(|k| {
+            if best == 0 {
+                return 0;
+            }
             let others = |t: &Trial| {
                 let e: Vec<f64> = t
                     .errors
@@ -722,9 +727,6 @@ fn attachment_trial(
         // The registration's points: the current model's tracking.
         let mut t = current.clone();
         t.effects = effects::setup(tracking, effects, prepared.jaw_path.as_ref())?.effects;
-        let mut fit = fit;
-        fit.held_out_offsets_mm = vec![[0.0; 3]; n];
-        fit.held_out_attachments = points(0);
         t.placement = Some(fit);
         return Ok(t);
     }
